@@ -1,0 +1,115 @@
+"""Thin public API over the kernels: one reducer in, KE / backlash curves and maxima out.
+
+Kernel modules are imported lazily so ``import engine`` compiles nothing.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import ReducerGeometry
+
+RAD_TO_ARCSEC = 180.0 / np.pi * 3600.0
+SOLVERS = ("exact", "tpdpm")
+
+
+def input_grid_deg(start_deg: float, stop_deg: float, step_deg: float) -> np.ndarray:
+    """Inclusive input grid start, start+step, …, stop (DESIGN.md §2), degrees."""
+    for name, v in (("start_deg", start_deg), ("stop_deg", stop_deg), ("step_deg", step_deg)):
+        if not np.isfinite(v):
+            raise ValueError(f"input.{name}: must be finite, got {v!r}")
+    if step_deg <= 0:
+        raise ValueError(f"input.step_deg: must be positive, got {step_deg!r}")
+    if stop_deg < start_deg:
+        raise ValueError(f"input.stop_deg: must be >= start_deg ({start_deg}), got {stop_deg!r}")
+    count = int(np.floor((stop_deg - start_deg) / step_deg + 1e-9)) + 1
+    return start_deg + step_deg * np.arange(count)
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """KE and backlash of one reducer over an input grid (all angles arcsec, NaN = interfering)."""
+
+    solver: str
+    input_deg: np.ndarray
+    lag_arcsec: np.ndarray
+    lead_arcsec: np.ndarray
+    contact_pin_lag: np.ndarray
+    contact_pin_lead: np.ndarray
+    clearance_mm: np.ndarray
+
+    @property
+    def is_interfering_at(self) -> np.ndarray:
+        return np.isnan(self.lag_arcsec)
+
+    @property
+    def interference(self) -> bool:
+        return bool(self.is_interfering_at.any())
+
+    @property
+    def n_interfering_angles(self) -> int:
+        return int(self.is_interfering_at.sum())
+
+    @property
+    def ke_arcsec(self) -> np.ndarray:
+        """KE(φ1) = δ−(φ1) − δ−(φ1_0), φ1_0 the first non-interfering angle (Eq. 2.25)."""
+        ok = np.flatnonzero(~self.is_interfering_at)
+        if ok.size == 0:
+            return np.full_like(self.lag_arcsec, np.nan)
+        return self.lag_arcsec - self.lag_arcsec[ok[0]]
+
+    @property
+    def backlash_arcsec(self) -> np.ndarray:
+        return self.lead_arcsec - self.lag_arcsec
+
+    @property
+    def max_ke_arcsec(self) -> float | None:
+        """Peak-to-peak KE over the non-interfering angles; None if every angle interferes."""
+        lag = self.lag_arcsec[~self.is_interfering_at]
+        return float(lag.max() - lag.min()) if lag.size else None
+
+    @property
+    def max_backlash_arcsec(self) -> float | None:
+        bl = self.backlash_arcsec[~self.is_interfering_at]
+        return float(bl.max()) if bl.size else None
+
+    @property
+    def min_clearance_mm(self) -> float:
+        return float(self.clearance_mm.min())
+
+
+def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact") -> Analysis:
+    """Lag/lead curves of the single reducer in ``geometry`` at ``input_deg`` (degrees)."""
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
+    if geometry.n != 1:
+        raise ValueError(f"analyze takes one reducer, got {geometry.n}; use engine.batch.evaluate")
+    input_deg = np.ascontiguousarray(np.asarray(input_deg, dtype=float))
+    m = input_deg.shape[0]
+    lag, lead, clearance = np.empty(m), np.empty(m), np.empty(m)
+    pin_lag, pin_lead = np.empty(m, np.int64), np.empty(m, np.int64)
+    g = geometry
+    args = (
+        g.pin_x_mm[0], g.pin_y_mm[0], g.pin_radius_mm[0],
+        float(g.profile_Rg_mm[0]), float(g.profile_rg_mm[0]), float(g.profile_eg_mm[0]),
+        float(g.crank_eccentricity_mm[0]), g.tooth_angle_rad[0], int(g.nc), np.deg2rad(input_deg),
+        lag, lead, pin_lag, pin_lead, clearance,
+    )
+    if solver == "exact":
+        from .exact_numba import exact_curves
+
+        exact_curves(*args)
+    else:
+        from .tpdpm_numba import tpdpm_curves
+
+        tpdpm_curves(*args)
+    return Analysis(
+        solver=solver,
+        input_deg=input_deg,
+        lag_arcsec=lag * RAD_TO_ARCSEC,
+        lead_arcsec=lead * RAD_TO_ARCSEC,
+        contact_pin_lag=pin_lag,
+        contact_pin_lead=pin_lead,
+        clearance_mm=clearance,
+    )

@@ -1,0 +1,148 @@
+"""Case files (DESIGN.md §7): the JSON interchange format of one reducer.
+
+Errors raise :class:`CaseFileError` naming the file and the field.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .geometry import (
+    PER_PIN_ERRORS,
+    SCALAR_ERRORS,
+    Design,
+    GeometryError,
+    Modification,
+    ReducerGeometry,
+    geometry_from_errors,
+)
+
+TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source"}
+DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e"}
+INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
+DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
+
+
+class CaseFileError(ValueError):
+    def __init__(self, path, field: str, message: str):
+        super().__init__(f"{path}: {field}: {message}")
+        self.path, self.field, self.message = str(path), field, message
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    path: Path
+    design: Design
+    modification: Modification
+    errors: dict
+    input: dict
+    geometry: ReducerGeometry
+
+
+def _number(path, field, value, integer=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise CaseFileError(path, field, f"must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise CaseFileError(path, field, f"must be finite, got {value!r}")
+    if integer and int(value) != value:
+        raise CaseFileError(path, field, f"must be an integer, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _block(path, raw, key, allowed, required=()):
+    block = raw.get(key)
+    if block is None:
+        block = {}
+    if not isinstance(block, dict):
+        raise CaseFileError(path, key, f"must be an object, got {type(block).__name__}")
+    unknown = set(block) - set(allowed)
+    if unknown:
+        raise CaseFileError(path, f"{key}.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+    for r in required:
+        if r not in block:
+            raise CaseFileError(path, f"{key}.{r}", "missing")
+    return block
+
+
+def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
+    """Validate a decoded case object and build its geometry."""
+    path = Path(path)
+    if not isinstance(raw, dict):
+        raise CaseFileError(path, "(top level)", "must be a JSON object")
+    unknown = set(raw) - TOP_KEYS
+    if unknown:
+        raise CaseFileError(path, sorted(unknown)[0], f"unknown key (allowed: {', '.join(sorted(TOP_KEYS))})")
+    d = _block(path, raw, "design", DESIGN_KEYS, required=("nc", "Rp", "Rrp", "e"))
+    nc = _number(path, "design.nc", d["nc"], integer=True)
+    if "np" in d and d["np"] is not None:
+        np_given = _number(path, "design.np", d["np"], integer=True)
+        if np_given != nc + 1:
+            raise CaseFileError(path, "design.np", f"must equal nc + 1 = {nc + 1}, got {np_given}")
+    values = {k: _number(path, f"design.{k}", d[k]) for k in ("Rp", "Rrp", "e")}
+    m = _block(path, raw, "modification", {"dRp", "dRrp"})
+    mod = {k: _number(path, f"modification.{k}", m.get(k) or 0.0) for k in ("dRp", "dRrp")}
+    e = _block(path, raw, "errors", set(PER_PIN_ERRORS) | set(SCALAR_ERRORS))
+    errors: dict = {}
+    for k in PER_PIN_ERRORS:
+        v = e.get(k)
+        if v is None:
+            errors[k] = None
+            continue
+        if not isinstance(v, list):
+            raise CaseFileError(path, f"errors.{k}", f"must be a list of {nc + 1} numbers or null")
+        if len(v) != nc + 1:
+            raise CaseFileError(path, f"errors.{k}", f"needs {nc + 1} entries (one per pin, np = nc + 1), got {len(v)}")
+        errors[k] = np.array([_number(path, f"errors.{k}[{i + 1}]", x) for i, x in enumerate(v)])
+    for k in SCALAR_ERRORS:
+        v = e.get(k)
+        errors[k] = 0.0 if v is None else _number(path, f"errors.{k}", v)
+    if errors["Re"] is not None and np.any(errors["Re"] < 0):
+        i = int(np.flatnonzero(errors["Re"] < 0)[0])
+        raise CaseFileError(path, f"errors.Re[{i + 1}]", "pin-hole position degree must be >= 0")
+    inp = _block(path, raw, "input", INPUT_KEYS)
+    grid = {k: _number(path, f"input.{k}", inp.get(k, DEFAULT_INPUT[k])) for k in INPUT_KEYS}
+    if grid["step_deg"] <= 0:
+        raise CaseFileError(path, "input.step_deg", f"must be positive, got {grid['step_deg']}")
+    if grid["stop_deg"] < grid["start_deg"]:
+        raise CaseFileError(path, "input.stop_deg", "must be >= input.start_deg")
+    try:
+        design = Design(nc=nc, **values)
+        modification = Modification(**mod)
+        geometry = geometry_from_errors(design, modification, **errors)
+        geometry.validate()
+        if np.any(geometry.pin_radius_mm <= 0):
+            raise GeometryError("errors.A_Rrp", "makes a pin radius non-positive")
+    except GeometryError as exc:
+        field = exc.field if "." in exc.field or exc.field in ("design", "modification") else f"errors/{exc.field}"
+        if exc.field == "pin_radius_mm":
+            field = "errors.A_Rrp"
+        raise CaseFileError(path, field, exc.message) from None
+    name = raw.get("name") or path.stem
+    return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry)
+
+
+def load_case(path: str | Path) -> Case:
+    path = Path(path)
+    try:
+        raw = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CaseFileError(path, "(file)", "not found") from None
+    except json.JSONDecodeError as exc:
+        raise CaseFileError(path, f"(line {exc.lineno}, column {exc.colno})", f"invalid JSON: {exc.msg}") from None
+    return parse_case(raw, path)
+
+
+def case_paths(path: str | Path) -> list[Path]:
+    """The case files at ``path``: the file itself, or every ``*.json`` in a directory, sorted."""
+    path = Path(path)
+    if path.is_dir():
+        files = sorted(path.glob("*.json"))
+        if not files:
+            raise CaseFileError(path, "(directory)", "holds no *.json case files")
+        return files
+    return [path]

@@ -1,0 +1,118 @@
+"""Exact contact kernel: lag δ− and lead δ+ as the nearest clearance roots (DESIGN.md §4).
+
+Equivalent to the thesis's TCA (Eq. 2.23–2.24): at contact the pin centre lies on the
+parallel curve of the pin-centre trochoid at distance r − rg, and the common normal is the
+trochoid normal at the foot. Instead of solving (φ2, φ_TC, β) with fsolve per pin, for every
+pin we know its clearance g(δ) and, by the envelope theorem, dg/dδ exactly; δ± are the nearest
+roots of min_i g_i(δ) either side of δ = 0, found by a bracketed Newton iteration on the few
+pins whose linear root estimate is close to the smallest one. Converged to 1e-13 rad.
+"""
+import math
+
+import numpy as np
+
+from .accelerate import njit
+from .profile_numba import nominal_contact_parameter, pin_clearance
+
+INTERFERENCE_TOL_MM = 1e-12
+ROOT_TOL_RAD = 1e-13
+#: pins whose linear root estimate is within this factor (and margin) of the best are refined
+CANDIDATE_FACTOR = 2.0
+CANDIDATE_MARGIN_RAD = 5e-5
+
+
+@njit
+def _pin_root(px, py, r, ocx, ocy, out0, side, t_est, phi_guess, Rg, rg, eg, nc, teeth, has_pitch):
+    """|δ| of the first contact of one pin turning the disk in direction ``side`` (±1).
+
+    Bracketed Newton on g(side·t) from the linear estimate; inf when there is no root.
+    """
+    lo, hi = 0.0, math.inf
+    t = t_est
+    phi = phi_guess
+    for _ in range(60):
+        g, phi, _, dg = pin_clearance(px, py, r, ocx, ocy, out0 + side * t, phi, Rg, rg, eg, nc, teeth, has_pitch)
+        if g > 0.0:
+            lo = t
+        else:
+            hi = t
+        slope = side * dg  # dg/dt
+        if slope < 0.0:
+            t_new = t - g / slope
+        else:
+            t_new = math.inf
+        if not (lo < t_new < hi):
+            if hi == math.inf:
+                t_new = 2.0 * t + 1e-6
+                if t_new > 0.5:  # no contact within a quarter turn of the disk
+                    return math.inf, phi
+            else:
+                t_new = 0.5 * (lo + hi)
+        if abs(t_new - t) < ROOT_TOL_RAD:
+            return t_new, phi
+        t = t_new
+    return t, phi
+
+
+@njit
+def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, g0, dg0, phi0):
+    """Lag, lead (rad), their contact pins (1-based) and the min clearance at one input angle.
+
+    ``g0``, ``dg0``, ``phi0`` are scratch arrays of length np. Interfering angles give NaN
+    angles and pins 0.
+    """
+    npins = pin_x.shape[0]
+    ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
+    out0 = phi1 / nc
+    gmin = math.inf
+    for j in range(npins):
+        guess = nominal_contact_parameter(pin_x[j], pin_y[j], phi1, nc)
+        g, phi, _, dg = pin_clearance(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, guess, Rg, rg, eg, nc, teeth, has_pitch)
+        g0[j], dg0[j], phi0[j] = g, dg, phi
+        gmin = min(gmin, g)
+    if gmin < -INTERFERENCE_TOL_MM:
+        return math.nan, math.nan, 0, 0, gmin
+    lag = math.nan
+    lead = math.nan
+    pin_lag = 0
+    pin_lead = 0
+    for side in (-1.0, 1.0):
+        t_best_est = math.inf
+        for j in range(npins):
+            slope = side * dg0[j]
+            if slope < 0.0:
+                t_best_est = min(t_best_est, max(g0[j], 0.0) / -slope)
+        limit = CANDIDATE_FACTOR * t_best_est + CANDIDATE_MARGIN_RAD
+        t_best = math.inf
+        j_best = -1
+        for j in range(npins):
+            slope = side * dg0[j]
+            if slope >= 0.0:
+                continue
+            t_est = max(g0[j], 0.0) / -slope
+            if t_est > limit:
+                continue
+            t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi0[j], Rg, rg, eg, nc, teeth, has_pitch)
+            if t < t_best:
+                t_best, j_best = t, j
+        if side < 0.0:
+            lag, pin_lag = -t_best, j_best + 1
+        else:
+            lead, pin_lead = t_best, j_best + 1
+    return lag, lead, pin_lag, pin_lead, gmin
+
+
+@njit
+def exact_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad, lag, lead, pin_lag, pin_lead, clearance):
+    """Fill lag/lead (rad), contact pins and min clearance (mm) for every input angle."""
+    npins = pin_x.shape[0]
+    g0 = np.empty(npins)
+    dg0 = np.empty(npins)
+    phi0 = np.empty(npins)
+    has_pitch = False
+    for k in range(teeth.shape[0]):
+        if teeth[k] != teeth[0]:
+            has_pitch = True
+    for i in range(input_rad.shape[0]):
+        a, b, pa, pb, c = exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, input_rad[i], g0, dg0, phi0)
+        lag[i], lead[i], pin_lag[i], pin_lead[i], clearance[i] = a, b, pa, pb, c

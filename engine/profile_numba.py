@@ -1,0 +1,139 @@
+"""Numba primitives shared by both contact kernels: trochoid, profile, pin clearance.
+
+The disk profile (Eq. 2.13–2.18) is the inward parallel curve, at distance rg, of the
+pin-centre trochoid T(φ) = (Rg cos(φ/nc) − eg cos(φ·np/nc), −Rg sin(φ/nc) + eg sin(φ·np/nc)).
+Tooth k (φ ∈ [2πk, 2π(k+1)]) is turned rigidly by θ_k about the disk centre (pitch error).
+A pin of centre P and radius r, seen from the disk at output φ2 = φ1/nc + δ, sits at
+c = Rot(φ2)(P − O_c) in the disk frame; its clearance to tooth k is
+    g = d(Rot(−θ_k) c, T) + rg − r,
+with d the signed distance to T, positive outside the disk (DESIGN.md §4).
+"""
+import math
+
+from .accelerate import njit
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit
+def trochoid(phi, Rg, eg, nc):
+    """T(φ), T'(φ), T''(φ) of the pin-centre trochoid (6 floats)."""
+    k = (nc + 1.0) / nc
+    a = phi / nc
+    b = phi * k
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    tx = Rg * ca - eg * cb
+    ty = -Rg * sa + eg * sb
+    dx = -Rg / nc * sa + eg * k * sb
+    dy = -Rg / nc * ca + eg * k * cb
+    ddx = -Rg / (nc * nc) * ca + eg * k * k * cb
+    ddy = Rg / (nc * nc) * sa - eg * k * k * sb
+    return tx, ty, dx, dy, ddx, ddy
+
+
+@njit
+def profile_point(phi, Rg, rg, eg, nc):
+    """Point of the modified disk profile at parameter φ, disk frame (Eq. 2.18a)."""
+    tx, ty, dx, dy, _, _ = trochoid(phi, Rg, eg, nc)
+    inv = 1.0 / math.hypot(dx, dy)
+    # inward normal = clockwise perpendicular of T' (points into the disk)
+    return tx + rg * dy * inv, ty - rg * dx * inv
+
+
+@njit
+def pin_in_disk_frame(px, py, ocx, ocy, angle):
+    """c = Rot(angle)·(P − O_c): a fixed-frame point seen in a disk turned clockwise by ``angle``."""
+    ca, sa = math.cos(angle), math.sin(angle)
+    ux, uy = px - ocx, py - ocy
+    return ca * ux - sa * uy, sa * ux + ca * uy
+
+
+@njit
+def trochoid_foot(cx, cy, phi, Rg, eg, nc):
+    """Foot of the perpendicular from c onto T, by Newton from ``phi``.
+
+    Returns (φ_foot, signed distance, outward normal x, outward normal y, converged).
+    """
+    converged = False
+    for _ in range(40):
+        tx, ty, dx, dy, ddx, ddy = trochoid(phi, Rg, eg, nc)
+        rx, ry = cx - tx, cy - ty
+        f = rx * dx + ry * dy
+        df = -(dx * dx + dy * dy) + rx * ddx + ry * ddy
+        if df >= 0.0:  # not a distance minimum: fall back to a gradient step
+            step = f / (dx * dx + dy * dy)
+        else:
+            step = -f / df
+        phi += step
+        if abs(step) < 1e-14:
+            converged = True
+            break
+    tx, ty, dx, dy, _, _ = trochoid(phi, Rg, eg, nc)
+    inv = 1.0 / math.hypot(dx, dy)
+    nx, ny = -dy * inv, dx * inv
+    return phi, (cx - tx) * nx + (cy - ty) * ny, nx, ny, converged
+
+
+@njit
+def tooth_of(phi, nc):
+    """Index k of the tooth arc [2πk, 2π(k+1)) holding parameter φ (any real φ)."""
+    k = int(math.floor(phi / TWO_PI)) % nc
+    return k
+
+
+@njit
+def nominal_contact_parameter(px, py, phi1, nc):
+    """Trochoid parameter facing the pin at input φ1: φ = −nc·ψ − φ1, ψ the pin's polar angle.
+
+    Exact for a nominal pin (DESIGN.md §2), a close start for measured ones.
+    """
+    return -nc * math.atan2(py, px) - phi1
+
+
+@njit
+def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, tooth_angle, has_pitch):
+    """Clearance (mm) of one pin at one disk angle, with the tooth that faces it.
+
+    Returns (clearance, φ_foot, tooth k, dclearance/dδ). The derivative uses the envelope
+    theorem: dg/dδ = (perp c)·n_out at the foot. Near a valley with pitch error the pin may face
+    two differently turned teeth; the clearance is then the smaller of the two arc distances.
+    """
+    k = tooth_of(phi_guess, nc)
+    theta = tooth_angle[k]
+    cx, cy = pin_in_disk_frame(px, py, ocx, ocy, output_angle - theta)
+    phi, d, nx, ny, _ = trochoid_foot(cx, cy, phi_guess, Rg, eg, nc)
+    k2 = tooth_of(phi, nc)
+    if has_pitch and k2 != k:
+        k = k2
+        theta = tooth_angle[k]
+        cx, cy = pin_in_disk_frame(px, py, ocx, ocy, output_angle - theta)
+        phi, d, nx, ny, _ = trochoid_foot(cx, cy, phi, Rg, eg, nc)
+    g = d + rg - r
+    dg = -cy * nx + cx * ny
+    if has_pitch:
+        # near a valley the pin may also face the neighbouring, differently turned tooth
+        frac = phi / TWO_PI - math.floor(phi / TWO_PI)
+        if frac < 0.02 or frac > 0.98:
+            kb = (k - 1) % nc if frac < 0.5 else (k + 1) % nc
+            valley = TWO_PI * math.floor(phi / TWO_PI + 0.5)
+            gb, dgb = arc_clearance(px, py, r, ocx, ocy, output_angle - tooth_angle[kb], valley, kb, Rg, rg, eg, nc)
+            if gb < g:
+                g, dg = gb, dgb
+    return g, phi, k, dg
+
+
+@njit
+def arc_clearance(px, py, r, ocx, ocy, angle, valley, k, Rg, rg, eg, nc):
+    """Clearance of a pin to the arc of tooth k only: its foot, or else the profile end at the valley."""
+    cx, cy = pin_in_disk_frame(px, py, ocx, ocy, angle)
+    phi, d, nx, ny, _ = trochoid_foot(cx, cy, valley, Rg, eg, nc)
+    if tooth_of(phi, nc) == k:
+        return d + rg - r, -cy * nx + cx * ny
+    # foot beyond the arc: the nearest point of this tooth is the profile's end at the valley
+    ex, ey = profile_point(valley, Rg, rg, eg, nc)
+    ux, uy = cx - ex, cy - ey
+    dist = math.hypot(ux, uy)
+    if dist == 0.0:
+        return -r, 0.0
+    return dist - r, (-cy * ux + cx * uy) / dist
