@@ -1,0 +1,59 @@
+"""Evaluate many reducers at once: KE/backlash maxima per reducer, on threads (nogil kernels)."""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from .analysis import SOLVERS
+from .geometry import ReducerGeometry
+
+SUMMARY_COLUMNS = ("max_ke_arcsec", "max_backlash_arcsec", "n_interfering_angles", "min_clearance_mm")
+
+
+def default_threads() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", threads: int | None = None,
+             chunk: int = 256) -> dict[str, np.ndarray]:
+    """Per-reducer summaries of ``geometry`` over ``input_deg`` (degrees).
+
+    Returns numpy arrays of length n: ``max_ke_arcsec`` and ``max_backlash_arcsec`` (NaN when every
+    angle interferes), ``n_interfering_angles``, ``min_clearance_mm`` and ``is_interfering``
+    (any interfering angle). Work is split into chunks run on ``threads`` threads.
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
+    from .batch_numba import evaluate_batch
+
+    g = geometry
+    n = g.n
+    input_rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
+    out = {
+        "max_ke_arcsec": np.empty(n),
+        "max_backlash_arcsec": np.empty(n),
+        "n_interfering_angles": np.empty(n, np.int64),
+        "min_clearance_mm": np.empty(n),
+    }
+    use_tpdpm = solver == "tpdpm"
+
+    def run(lo: int, hi: int) -> None:
+        s = slice(lo, hi)
+        evaluate_batch(
+            g.pin_x_mm[s], g.pin_y_mm[s], g.pin_radius_mm[s], g.profile_Rg_mm[s], g.profile_rg_mm[s],
+            g.profile_eg_mm[s], g.crank_eccentricity_mm[s], g.tooth_angle_rad[s], int(g.nc), input_rad,
+            use_tpdpm, *(out[c][s] for c in SUMMARY_COLUMNS),
+        )
+
+    threads = default_threads() if threads is None else max(1, int(threads))
+    bounds = [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
+    if threads == 1 or len(bounds) <= 1:
+        for lo, hi in bounds:
+            run(lo, hi)
+    else:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(lambda b: run(*b), bounds))
+    out["is_interfering"] = out["n_interfering_angles"] > 0
+    return out
