@@ -1,0 +1,96 @@
+"""``cyclo analyze``: KE and backlash curves of one or more reducers from case files."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from engine.analysis import Analysis, analyze, input_grid_deg
+from engine.casefile import CaseFileError, case_paths, load_case
+
+from ..errors import fail
+
+
+def analysis_record(name: str, a: Analysis) -> dict:
+    """The ``--json`` object of one case (NaN written as null)."""
+
+    def clean(values):
+        return [None if (isinstance(v, float) and math.isnan(v)) else v for v in values]
+
+    return {
+        "case": name,
+        "solver": a.solver,
+        "max_ke_arcsec": a.max_ke_arcsec,
+        "max_backlash_arcsec": a.max_backlash_arcsec,
+        "interference": a.interference,
+        "n_interfering_angles": a.n_interfering_angles,
+        "min_clearance_mm": a.min_clearance_mm,
+        "input_deg": a.input_deg.tolist(),
+        "ke_arcsec": clean(a.ke_arcsec.tolist()),
+        "lag_arcsec": clean(a.lag_arcsec.tolist()),
+        "lead_arcsec": clean(a.lead_arcsec.tolist()),
+        "backlash_arcsec": clean(a.backlash_arcsec.tolist()),
+        "contact_pin_lag": a.contact_pin_lag.tolist(),
+        "contact_pin_lead": a.contact_pin_lead.tolist(),
+    }
+
+
+def analyze_command(
+    case: Annotated[list[Path], typer.Option("--case", help="Case file (DESIGN.md §7 JSON) or a directory of them; repeatable.")],
+    solver: Annotated[str, typer.Option(help="exact (clearance roots, 1e-13 rad) or tpdpm (thesis discrete method, 0.1″ steps).")] = "exact",
+    start_deg: Annotated[Optional[float], typer.Option(help="First input crank angle, deg (default: the case's input block).")] = None,
+    stop_deg: Annotated[Optional[float], typer.Option(help="Last input angle, deg, inclusive.")] = None,
+    step_deg: Annotated[Optional[float], typer.Option(help="Input step, deg.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON object per case per line on stdout, nothing else.")] = False,
+    plot: Annotated[Optional[Path], typer.Option(help="Write the KE and backlash curves to this PNG.")] = None,
+) -> None:
+    """Kinematic error and backlash of reducers described by case files.
+
+    Max KE is the peak-to-peak lag over the input range, max backlash the largest lead − lag, both
+    in arcsec; any interfering angle flags the reducer.
+    """
+    if solver not in ("exact", "tpdpm"):
+        fail(f"--solver: must be exact or tpdpm, got {solver!r}")
+    try:
+        cases = [load_case(p) for path in case for p in case_paths(path)]
+    except CaseFileError as exc:
+        fail(str(exc))
+    results = {}
+    for c in cases:
+        grid = dict(c.input)
+        for key, value in (("start_deg", start_deg), ("stop_deg", stop_deg), ("step_deg", step_deg)):
+            if value is not None:
+                grid[key] = value
+        try:
+            angles = input_grid_deg(**grid)
+        except ValueError as exc:
+            fail(f"{c.path}: {exc}")
+        a = analyze(c.geometry, angles, solver)
+        results[c.name] = a
+        if as_json:
+            typer.echo(json.dumps(analysis_record(c.name, a)))
+        else:
+            _print_summary(c.name, c.path, a)
+    if plot is not None:
+        from ..plots import plot_curves
+
+        path = plot_curves(results, plot)
+        if not as_json:
+            typer.echo(f"plot written to {path}")
+
+
+def _print_summary(name: str, path: Path, a: Analysis) -> None:
+    def f(v):
+        return "n/a (every angle interferes)" if v is None else f"{v:.3f} arcsec"
+
+    lines = [
+        f"{name}  ({path}, solver {a.solver}, {a.input_deg[0]:g}..{a.input_deg[-1]:g} deg, {a.input_deg.size} angles)",
+        f"  max kinematic error : {f(a.max_ke_arcsec)}",
+        f"  max backlash        : {f(a.max_backlash_arcsec)}",
+        f"  min clearance       : {a.min_clearance_mm * 1000:.3f} µm",
+        f"  interference        : {'YES at ' + str(a.n_interfering_angles) + ' angles' if a.interference else 'no'}",
+    ]
+    typer.echo("\n".join(lines))
