@@ -12,13 +12,47 @@ import math
 import numpy as np
 
 from .accelerate import njit
-from .profile_numba import nominal_contact_parameter, pin_clearance
+from .profile_numba import nominal_contact_parameter, pin_clearance, pin_in_disk_frame, tooth_of, trochoid
 
 INTERFERENCE_TOL_MM = 1e-12
 ROOT_TOL_RAD = 1e-13
 #: pins whose linear root estimate is within this factor (and margin) of the best are refined
 CANDIDATE_FACTOR = 2.0
 CANDIDATE_MARGIN_RAD = 5e-5
+#: input steps up to this size start each foot from the previous angle's (~2°)
+WARM_START_MAX_STEP_RAD = 0.035
+
+
+@njit
+def _contact_newton(px, py, r, ocx, ocy, out0, side, t, phi, Rg, rg, eg, nc, theta):
+    """Joint Newton on the contact equations (the TCA position/normal equations, Eq. 2.23–2.24,
+    with the pin parameter β eliminated): c(δ) = T(φ) + (r − rg)·n_out(φ), unknowns t = |δ| and φ.
+
+    Returns (t, φ, converged).
+    """
+    D = r - rg
+    for _ in range(12):
+        cx, cy = pin_in_disk_frame(px, py, ocx, ocy, out0 + side * t - theta)
+        tx, ty, dx, dy, ddx, ddy = trochoid(phi, Rg, eg, nc)
+        L = math.hypot(dx, dy)
+        nx, ny = -dy / L, dx / L
+        tdot = (dx * ddx + dy * ddy) / (L * L)
+        dnx = -ddy / L - nx * tdot
+        dny = ddx / L - ny * tdot
+        fx = cx - tx - D * nx
+        fy = cy - ty - D * ny
+        a11, a21 = -side * cy, side * cx  # dF/dt
+        a12, a22 = -dx - D * dnx, -dy - D * dny  # dF/dφ
+        det = a11 * a22 - a12 * a21
+        if det == 0.0:
+            return t, phi, False
+        dt = (-fx * a22 + fy * a12) / det
+        dphi = (-a11 * fy + a21 * fx) / det
+        t += dt
+        phi += dphi
+        if abs(dt) < ROOT_TOL_RAD and abs(dphi) < 1e-9:
+            return t, phi, True
+    return t, phi, False
 
 
 @njit
@@ -55,18 +89,19 @@ def _pin_root(px, py, r, ocx, ocy, out0, side, t_est, phi_guess, Rg, rg, eg, nc,
 
 
 @njit
-def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, g0, dg0, phi0):
+def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, g0, dg0, phi0, warm):
     """Lag, lead (rad), their contact pins (1-based) and the min clearance at one input angle.
 
-    ``g0``, ``dg0``, ``phi0`` are scratch arrays of length np. Interfering angles give NaN
-    angles and pins 0.
+    ``g0``, ``dg0``, ``phi0`` are scratch arrays of length np; with ``warm`` the feet in ``phi0``
+    (of the previous input angle, already shifted) start the foot iterations. Interfering
+    angles give NaN angles and pins 0.
     """
     npins = pin_x.shape[0]
     ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
     out0 = phi1 / nc
     gmin = math.inf
     for j in range(npins):
-        guess = nominal_contact_parameter(pin_x[j], pin_y[j], phi1, nc)
+        guess = phi0[j] if warm else nominal_contact_parameter(pin_x[j], pin_y[j], phi1, nc)
         g, phi, _, dg = pin_clearance(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, guess, Rg, rg, eg, nc, teeth, has_pitch)
         g0[j], dg0[j], phi0[j] = g, dg, phi
         gmin = min(gmin, g)
@@ -92,7 +127,15 @@ def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1,
             t_est = max(g0[j], 0.0) / -slope
             if t_est > limit:
                 continue
-            t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi0[j], Rg, rg, eg, nc, teeth, has_pitch)
+            # joint Newton from the linear estimate; the bracketed 1-D search when it fails,
+            # lands behind δ = 0 or leaves the tooth (pitch error)
+            k = tooth_of(phi0[j], nc)
+            phi_start = phi0[j] - nc * side * t_est  # the facing point moves by −nc·δ
+            t, phi_c, ok = _contact_newton(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi_start,
+                                            Rg, rg, eg, nc, teeth[k])
+            if not ok or t < -ROOT_TOL_RAD or (has_pitch and tooth_of(phi_c, nc) != k):
+                t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi0[j], Rg, rg, eg,
+                                 nc, teeth, has_pitch)
             if t < t_best:
                 t_best, j_best = t, j
         if side < 0.0:
@@ -114,5 +157,11 @@ def exact_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad, lag,
         if teeth[k] != teeth[0]:
             has_pitch = True
     for i in range(input_rad.shape[0]):
-        a, b, pa, pb, c = exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, input_rad[i], g0, dg0, phi0)
+        # warm start: each foot moves by −Δφ1 between input angles (exact with no error)
+        warm = i > 0 and abs(input_rad[i] - input_rad[i - 1]) < WARM_START_MAX_STEP_RAD
+        if warm:
+            for j in range(npins):
+                phi0[j] -= input_rad[i] - input_rad[i - 1]
+        a, b, pa, pb, c = exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, input_rad[i],
+                                      g0, dg0, phi0, warm)
         lag[i], lead[i], pin_lag[i], pin_lead[i], clearance[i] = a, b, pa, pb, c

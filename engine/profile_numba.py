@@ -13,6 +13,9 @@ import math
 from .accelerate import njit
 
 TWO_PI = 2.0 * math.pi
+#: Newton step (rad of φ) below which the foot is converged: the remaining distance error is
+#: second order, ~|T'|²·step² < 1e-13 mm
+FOOT_TOL = 1e-7
 
 
 @njit
@@ -53,6 +56,8 @@ def pin_in_disk_frame(px, py, ocx, ocy, angle):
 def trochoid_foot(cx, cy, phi, Rg, eg, nc):
     """Foot of the perpendicular from c onto T, by Newton from ``phi``.
 
+    Stops once the Newton step is below FOOT_TOL and returns the values at that iterate: the
+    distance is stationary at the foot, so its error is second order in the remaining step.
     Returns (φ_foot, signed distance, outward normal x, outward normal y, converged).
     """
     converged = False
@@ -65,14 +70,13 @@ def trochoid_foot(cx, cy, phi, Rg, eg, nc):
             step = f / (dx * dx + dy * dy)
         else:
             step = -f / df
-        phi += step
-        if abs(step) < 1e-14:
+        if abs(step) < FOOT_TOL:
             converged = True
             break
-    tx, ty, dx, dy, _, _ = trochoid(phi, Rg, eg, nc)
+        phi += step
     inv = 1.0 / math.hypot(dx, dy)
     nx, ny = -dy * inv, dx * inv
-    return phi, (cx - tx) * nx + (cy - ty) * ny, nx, ny, converged
+    return phi, rx * nx + ry * ny, nx, ny, converged
 
 
 @njit
