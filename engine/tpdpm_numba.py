@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from .accelerate import njit
-from .profile_numba import nominal_contact_parameter, pin_in_disk_frame, profile_point, tooth_of
+from .profile_numba import nominal_contact_parameter, profile_point, tooth_of
 
 ARCSEC = math.pi / 180.0 / 3600.0
 STAGE1_STEP_RAD = 0.2 * math.pi / 180.0 / 72.0  # 10″
@@ -40,27 +40,35 @@ INTERFERENCE_TOL_MM = 1e-12
 
 
 @njit
-def _point_distance(px, py, r, ocx, ocy, out_angle, phi, Rg, rg, eg, nc, teeth):
-    """Distance (mm) from the pin to the discrete profile point at parameter φ, minus the pin radius."""
+def _distance(ux, uy, r, out_angle, phi, Rg, rg, eg, nc, teeth, state):
+    """Distance (mm) from the pin to the discrete profile point at parameter φ, minus the pin radius.
+
+    ``u = P − O_c``; the point belongs to (and turns with) the tooth holding φ. ``state`` caches the
+    pin centre in the disk frame for the last tooth seen: [tooth, cx, cy].
+    """
     k = tooth_of(phi, nc)
-    cx, cy = pin_in_disk_frame(px, py, ocx, ocy, out_angle - teeth[k])
+    if k != int(state[0]):
+        a = out_angle - teeth[k]
+        ca, sa = math.cos(a), math.sin(a)
+        state[0], state[1], state[2] = k, ca * ux - sa * uy, sa * ux + ca * uy
     qx, qy = profile_point(phi, Rg, rg, eg, nc)
-    return math.hypot(cx - qx, cy - qy) - r
+    return math.hypot(state[1] - qx, state[2] - qy) - r
 
 
 @njit
-def _nearest_point(px, py, r, ocx, ocy, out_angle, base, h, m, Rg, rg, eg, nc, teeth):
+def _nearest_point(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
     """Discrete descent from point index m to the locally nearest point (galloping, then halving).
 
     Returns (index, distance − r).
     """
-    f0 = _point_distance(px, py, r, ocx, ocy, out_angle, base + m * h, Rg, rg, eg, nc, teeth)
-    fp = _point_distance(px, py, r, ocx, ocy, out_angle, base + (m + 1) * h, Rg, rg, eg, nc, teeth)
+    state[0] = -1.0
+    f0 = _distance(ux, uy, r, out_angle, base + m * h, Rg, rg, eg, nc, teeth, state)
+    fp = _distance(ux, uy, r, out_angle, base + (m + 1) * h, Rg, rg, eg, nc, teeth, state)
     if fp < f0:
         direction = 1
         f1 = fp
     else:
-        fm = _point_distance(px, py, r, ocx, ocy, out_angle, base + (m - 1) * h, Rg, rg, eg, nc, teeth)
+        fm = _distance(ux, uy, r, out_angle, base + (m - 1) * h, Rg, rg, eg, nc, teeth, state)
         if fm >= f0:
             return m, f0
         direction = -1
@@ -70,16 +78,16 @@ def _nearest_point(px, py, r, ocx, ocy, out_angle, base, h, m, Rg, rg, eg, nc, t
     step = 2
     while True:
         cand = best + direction * step
-        fc = _point_distance(px, py, r, ocx, ocy, out_angle, base + cand * h, Rg, rg, eg, nc, teeth)
+        fc = _distance(ux, uy, r, out_angle, base + cand * h, Rg, rg, eg, nc, teeth, state)
         if fc >= fbest:
             break
         best, fbest = cand, fc
         step *= 2
-    # the minimum lies within (best − step, best + step) along direction; halve the step
+    # the minimum lies within (best − step, best + step); halve the step
     step //= 2
     while step >= 1:
         for cand in (best - step, best + step):
-            fc = _point_distance(px, py, r, ocx, ocy, out_angle, base + cand * h, Rg, rg, eg, nc, teeth)
+            fc = _distance(ux, uy, r, out_angle, base + cand * h, Rg, rg, eg, nc, teeth, state)
             if fc < fbest:
                 best, fbest = cand, fc
         step //= 2
@@ -87,28 +95,26 @@ def _nearest_point(px, py, r, ocx, ocy, out_angle, base, h, m, Rg, rg, eg, nc, t
 
 
 @njit
-def _scan(pin_x, pin_y, pin_r, ocx, ocy, out_start, side, h_out, steps, base, best_m, last, radius,
-          Rg, rg, eg, nc, teeth):
+def _scan(ux, uy, pin_r, out_start, side, h_out, steps, base, best_m, last, dist, next_check, radius,
+          Rg, rg, eg, nc, teeth, state):
     """Scan candidates out_start + side·i·h_out for i = 0..steps−1, stopping at the first interfering.
 
-    Pin j's discrete points are φ = base[j] + m·h_p with h_p = nc·h_out; ``best_m[j]`` is its nearest
-    point at candidate ``last[j]`` (both updated in place; the facing point moves one index per step,
-    the approach line). Returns (first interfering candidate or −1, its pin index or −1).
+    Pin j's discrete points are φ = base[j] + m·h_p with h_p = nc·h_out; ``best_m[j]`` and ``dist[j]``
+    are its nearest point and margin at candidate ``last[j]`` (updated in place; the facing point
+    moves one index per step, the approach line). Pin j is provably clear until candidate
+    ``next_check[j]``. Returns (first interfering candidate or −1, its pin or −1).
     """
-    npins = pin_x.shape[0]
+    npins = ux.shape[0]
     h_p = nc * h_out
     step = -int(side)  # index shift of the facing point per output step
-    next_check = np.zeros(npins, np.int64)
     for i in range(steps):
         out_angle = out_start + side * i * h_out
         for j in range(npins):
             if i < next_check[j]:
                 continue
             start = best_m[j] + step * (i - last[j])
-            m, d = _nearest_point(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out_angle, base[j], h_p, start,
-                                  Rg, rg, eg, nc, teeth)
-            best_m[j] = m
-            last[j] = i
+            m, d = _nearest_point(ux[j], uy[j], pin_r[j], out_angle, base[j], h_p, start, Rg, rg, eg, nc, teeth, state)
+            best_m[j], last[j], dist[j] = m, i, d
             if d < -INTERFERENCE_TOL_MM:
                 return i, j
             # the pin centre moves radius·h_out per step: clear for the next d/(radius·h_out) steps
@@ -117,57 +123,77 @@ def _scan(pin_x, pin_y, pin_r, ocx, ocy, out_start, side, h_out, steps, base, be
 
 
 @njit
-def _side(pin_x, pin_y, pin_r, ocx, ocy, out0, side, base1, radius, Rg, rg, eg, nc, teeth):
-    """Two-stage TPDPM search on one side; returns (δ in rad or NaN, contact pin 1-based or 0)."""
-    npins = pin_x.shape[0]
+def _side(ux, uy, pin_r, out0, side, base1, dist0, radius, Rg, rg, eg, nc, teeth, state):
+    """Two-stage TPDPM search on one side; returns (δ in rad or NaN, contact pin 1-based or 0).
+
+    ``base1``/``dist0``: each pin's nearest stage-1 point and its margin at δ = 0.
+    """
+    npins = ux.shape[0]
+    h1, h2 = STAGE1_STEP_RAD, STAGE2_STEP_RAD
     best = np.zeros(npins, np.int64)
     last = np.zeros(npins, np.int64)
-    h1, h2 = STAGE1_STEP_RAD, STAGE2_STEP_RAD
-    i1, j1 = _scan(pin_x, pin_y, pin_r, ocx, ocy, out0, side, h1, STAGE1_STEPS * STAGE1_MAX_WIDENINGS + 1,
-                   base1, best, last, radius, Rg, rg, eg, nc, teeth)
+    dist = dist0.copy()
+    next_check = np.empty(npins, np.int64)
+    for j in range(npins):
+        next_check[j] = int(dist0[j] / (radius[j] * h1))
+    i1, j1 = _scan(ux, uy, pin_r, out0, side, h1, STAGE1_STEPS * STAGE1_MAX_WIDENINGS + 1,
+                   base1, best, last, dist, next_check, radius, Rg, rg, eg, nc, teeth, state)
     if i1 < 0:
         return math.nan, 0
     if i1 == 0:
         return 0.0, j1 + 1
-    # stage 2 starts one coarse step before the last free stage-1 candidate (when there is one),
-    # its points anchored at each pin's stage-1 nearest point
-    back = 2 if i1 >= 2 else 1
-    i_start = i1 - back
+    # stage 2: from the last free stage-1 candidate, 100 intervals up to the first interfering one,
+    # each pin's points anchored at its stage-1 nearest point. Should the finer points already
+    # interfere there, stage 2 restarts one coarse step earlier.
     base2 = np.empty(npins)
-    step1 = -int(side)
-    for j in range(npins):
-        base2[j] = base1[j] + (best[j] + step1 * (i_start - last[j])) * nc * h1
-        best[j] = 0
-        last[j] = 0
-    start = out0 + side * i_start * h1
-    i2, j2 = _scan(pin_x, pin_y, pin_r, ocx, ocy, start, side, h2, STAGE2_STEPS * back + 1,
-                   base2, best, last, radius, Rg, rg, eg, nc, teeth)
+    best2 = np.zeros(npins, np.int64)
+    last2 = np.zeros(npins, np.int64)
+    dist2 = np.empty(npins)
+    next2 = np.empty(npins, np.int64)
+    i_start = i1 - 1
+    while True:
+        for j in range(npins):
+            base2[j] = base1[j] + (best[j] - int(side) * (i_start - last[j])) * nc * h1
+            # margin known at stage-1 candidate last[j], less what the steps since can consume
+            # (and less the finer grid's possible gain, < 1e-8 mm)
+            lower = dist[j] - radius[j] * h1 * abs(i_start - last[j]) - 1e-8
+            next2[j] = 0 if (j == j1 or lower <= 0.0) else int(lower / (radius[j] * h2))
+            best2[j] = 0
+            last2[j] = 0
+        start = out0 + side * i_start * h1
+        i2, j2 = _scan(ux, uy, pin_r, start, side, h2, STAGE2_STEPS + 1,
+                       base2, best2, last2, dist2, next2, radius, Rg, rg, eg, nc, teeth, state)
+        if i2 != 0 or i_start == 0:
+            break
+        i_start -= 1
     if i2 < 0:
-        return side * (i_start * h1 + STAGE2_STEPS * back * h2), j1 + 1
+        return side * (i_start * h1 + STAGE2_STEPS * h2), j1 + 1
     if i2 == 0:
-        return side * i_start * h1, j2 + 1
+        return 0.0, j2 + 1
     return side * (i_start * h1 + (i2 - 1) * h2), j2 + 1
 
 
 @njit
-def tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, phi1, base, radius):
+def tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, phi1, base, radius, ux, uy, dist0, state):
     """Lag, lead (rad), contact pins (1-based) and the discrete min clearance (mm) at one input angle."""
     npins = pin_x.shape[0]
     ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
     out0 = phi1 / nc
     gmin = math.inf
+    h_p = nc * STAGE1_STEP_RAD
     for j in range(npins):
+        ux[j], uy[j] = pin_x[j] - ocx, pin_y[j] - ocy
+        radius[j] = math.hypot(ux[j], uy[j])
+        # theoretical contact point, then the nearest stage-1 point: the assembly check at δ = 0
         base[j] = nominal_contact_parameter(pin_x[j], pin_y[j], phi1, nc)
-        radius[j] = math.hypot(pin_x[j] - ocx, pin_y[j] - ocy)
-        # assembly check at δ = 0 with the stage-1 points
-        m, d = _nearest_point(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, base[j], nc * STAGE1_STEP_RAD, 0,
-                              Rg, rg, eg, nc, teeth)
-        base[j] += m * nc * STAGE1_STEP_RAD
+        m, d = _nearest_point(ux[j], uy[j], pin_r[j], out0, base[j], h_p, 0, Rg, rg, eg, nc, teeth, state)
+        base[j] += m * h_p
+        dist0[j] = d
         gmin = min(gmin, d)
     if gmin < -INTERFERENCE_TOL_MM:
         return math.nan, math.nan, 0, 0, gmin
-    lag, pin_lag = _side(pin_x, pin_y, pin_r, ocx, ocy, out0, -1.0, base, radius, Rg, rg, eg, nc, teeth)
-    lead, pin_lead = _side(pin_x, pin_y, pin_r, ocx, ocy, out0, 1.0, base, radius, Rg, rg, eg, nc, teeth)
+    lag, pin_lag = _side(ux, uy, pin_r, out0, -1.0, base, dist0, radius, Rg, rg, eg, nc, teeth, state)
+    lead, pin_lead = _side(ux, uy, pin_r, out0, 1.0, base, dist0, radius, Rg, rg, eg, nc, teeth, state)
     return lag, lead, pin_lag, pin_lead, gmin
 
 
@@ -175,8 +201,10 @@ def tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, phi1, base, radi
 def tpdpm_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad, lag, lead, pin_lag, pin_lead, clearance):
     """Fill lag/lead (rad), contact pins and min clearance (mm) for every input angle (TPDPM)."""
     npins = pin_x.shape[0]
-    base = np.empty(npins)
-    radius = np.empty(npins)
+    base, radius = np.empty(npins), np.empty(npins)
+    ux, uy, dist0 = np.empty(npins), np.empty(npins), np.empty(npins)
+    state = np.empty(3)
     for i in range(input_rad.shape[0]):
-        a, b, pa, pb, c = tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad[i], base, radius)
+        a, b, pa, pb, c = tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad[i],
+                                      base, radius, ux, uy, dist0, state)
         lag[i], lead[i], pin_lag[i], pin_lead[i], clearance[i] = a, b, pa, pb, c
