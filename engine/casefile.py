@@ -79,6 +79,8 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         raise CaseFileError(path, sorted(unknown)[0], f"unknown key (allowed: {', '.join(sorted(TOP_KEYS))})")
     d = _block(path, raw, "design", DESIGN_KEYS, required=("nc", "Rp", "Rrp", "e"))
     nc = _number(path, "design.nc", d["nc"], integer=True)
+    if nc < 2:
+        raise CaseFileError(path, "design.nc", f"must be an integer >= 2, got {nc}")
     if "np" in d and d["np"] is not None:
         np_given = _number(path, "design.np", d["np"], integer=True)
         if np_given != nc + 1:

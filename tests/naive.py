@@ -1,11 +1,12 @@
 """Slow, obviously-correct numpy twins of the kernels (the stumpy habit).
 
-The disk is a dense polygon of profile points, each tooth turned by its pitch angle; a pin's
-clearance is the distance from its centre to the nearest polygon point minus its radius, negative
-when the centre lies inside the disk. Lag and lead come from scanning the disk rotation.
+The disk is a dense polygon of profile points (Eq. 2.12–2.13 with atan2), each tooth turned by its
+pitch angle; a pin's clearance is the distance from its centre to the nearest polygon point minus its
+radius, negative when the centre lies inside the disk (behind the polygon edge there). Lag and lead
+come from scanning the disk rotation, then bisection.
 """
 import numpy as np
-from matplotlib.path import Path as _Path
+from scipy.spatial import cKDTree
 
 from engine.geometry import ReducerGeometry
 
@@ -26,22 +27,36 @@ def profile_polygon(g: ReducerGeometry, i: int = 0, points_per_tooth: int = 2000
     return np.concatenate(out)
 
 
-def pin_clearances(g: ReducerGeometry, phi1: float, delta: float = 0.0, i: int = 0, polygon=None) -> np.ndarray:
+class Disk:
+    """The profile polygon with a k-d tree for nearest-point queries."""
+
+    def __init__(self, g: ReducerGeometry, i: int = 0):
+        self.points = profile_polygon(g, i)
+        self.tree = cKDTree(self.points)
+
+    def signed_distance(self, centres: np.ndarray) -> np.ndarray:
+        dist, idx = self.tree.query(centres)
+        p = self.points
+        tangent = p[(idx + 1) % len(p)] - p[idx - 1]  # polygon runs clockwise round the disk
+        outward = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+        side = np.einsum("ij,ij->i", centres - p[idx], outward)
+        return np.where(side < 0, -dist, dist)
+
+
+def pin_clearances(g: ReducerGeometry, phi1: float, delta: float = 0.0, i: int = 0, disk=None) -> np.ndarray:
     """Signed clearance (mm) of every pin with the disk turned to φ1/nc + δ (clockwise)."""
-    poly = profile_polygon(g, i) if polygon is None else polygon
+    disk = Disk(g, i) if disk is None else disk
     ea = g.crank_eccentricity_mm[i]
     oc = ea * np.array([np.cos(phi1), np.sin(phi1)])
     ang = phi1 / g.nc + delta
     rot = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
     centres = (np.column_stack([g.pin_x_mm[i], g.pin_y_mm[i]]) - oc) @ rot.T
-    dist = np.sqrt(((centres[:, None, :] - poly[None, :, :]) ** 2).sum(-1)).min(axis=1)
-    inside = _Path(poly).contains_points(centres)
-    return np.where(inside, -dist, dist) - g.pin_radius_mm[i]
+    return disk.signed_distance(centres) - g.pin_radius_mm[i]
 
 
-def lag_lead(g: ReducerGeometry, phi1: float, i: int = 0, step: float = 2e-6, limit: float = 0.01):
+def lag_lead(g: ReducerGeometry, phi1: float, i: int = 0, step: float = 1e-5, limit: float = 0.01):
     """(lag, lead) in rad by scanning δ outwards until a pin's clearance turns negative."""
-    poly = profile_polygon(g, i)
+    poly = Disk(g, i)
     if pin_clearances(g, phi1, 0.0, i, poly).min() < 0:
         return np.nan, np.nan
     result = []
