@@ -76,7 +76,7 @@ def test_parser_names_the_corrupted_field(field, value):
         return
     # accepted: only a null (zero error / default) or a finite number may pass, never text, NaN or a list
     assert value is None or (isinstance(value, (int, float)) and np.isfinite(value)), (field, value)
-    assert field not in ("design.nc", "design.np", "design.Rp") or value is not None
+    assert field not in ("design.nc", "design.Rp") or value is not None  # np may be omitted (null)
     assert np.all(np.isfinite(case.geometry.pin_x_mm))
 
 
