@@ -1,1 +1,60 @@
-def bench_command(): """placeholder"""
+"""``cyclo bench``: the speed and memory targets, measured (never asserted in unit tests)."""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import time
+from typing import Annotated, Optional
+
+import typer
+
+#: name -> ("module:function", takes_quick). Each returns a dict of JSON keys.
+BENCHMARKS = {
+    "kernels": ("pipelines.bench_kernels:bench_kernels", False),
+    "evaluate": ("pipelines.lake.bench:bench_evaluate", True),
+    "optimize": ("pipelines.optimize.bench:bench_optimize", True),
+    "dask": ("pipelines.executor.bench:bench_dask", True),
+}
+
+
+def _load(spec: str):
+    module, _, name = spec.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def bench_command(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object with every figure, nothing else.")] = False,
+    quick: Annotated[bool, typer.Option(help="Scaled-down variants of the long benchmarks (CI); kernels are never scaled.")] = False,
+    only: Annotated[Optional[list[str]], typer.Option(help=f"Run only these benchmarks (repeatable): {', '.join(BENCHMARKS)}.")] = None,
+) -> None:
+    """Benchmark kernels (exact, TPDPM, classic fsolve TCA), batch evaluation, optimisation, Dask.
+
+    Kernel figures are medians per analysis of the thesis design with reference error set 1
+    (appendix 1, set 1), single thread, after JIT warm-up.
+    """
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    names = only or list(BENCHMARKS)
+    unknown = [n for n in names if n not in BENCHMARKS]
+    if unknown:
+        from ..errors import fail
+
+        fail(f"--only: unknown benchmark {unknown[0]!r} (known: {', '.join(BENCHMARKS)})")
+    figures: dict = {"quick": quick}
+    for name in names:
+        spec, takes_quick = BENCHMARKS[name]
+        t = time.perf_counter()
+        try:
+            fn = _load(spec)
+        except (ImportError, AttributeError) as exc:
+            figures[f"{name}_error"] = f"not available: {exc}"
+            continue
+        result = fn(quick=quick) if takes_quick else fn()
+        figures.update(result)
+        figures[f"{name}_bench_s"] = time.perf_counter() - t
+        if not as_json:
+            typer.echo(f"[{name}]", err=True)
+            for key, value in result.items():
+                typer.echo(f"  {key:34s} {value:.4g}" if isinstance(value, float) else f"  {key:34s} {value}", err=True)
+    if as_json:
+        typer.echo(json.dumps(figures))
