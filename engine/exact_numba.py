@@ -4,8 +4,13 @@ Equivalent to the thesis's TCA (Eq. 2.23–2.24): at contact the pin centre lies
 parallel curve of the pin-centre trochoid at distance r − rg, and the common normal is the
 trochoid normal at the foot. Instead of solving (φ2, φ_TC, β) with fsolve per pin, for every
 pin we know its clearance g(δ) and, by the envelope theorem, dg/dδ exactly; δ± are the nearest
-roots of min_i g_i(δ) either side of δ = 0, found by a bracketed Newton iteration on the few
-pins whose linear root estimate is close to the smallest one. Converged to 1e-13 rad.
+roots of min_i g_i(δ) either side of δ = 0. Per side: (1) a joint Newton solve of the contact
+equations for the pins whose linear root estimate is near the smallest, giving a first root t*;
+(2) every other pin whose clearance *could* reach zero before t* — by the bound
+g(t) ≥ g(0) + g'(0)·t − ½·M·t², M ≥ |g''| from the rotation and the trochoid's largest curvature —
+is checked at t* and, if it is already touching there, its earlier root is bracketed in (0, t*).
+So a contact on a pin with no first-order approach (a valley pin, large errors) is not missed.
+Converged to 1e-13 rad.
 """
 import math
 
@@ -19,6 +24,8 @@ ROOT_TOL_RAD = 1e-13
 #: pins whose linear root estimate is within this factor (and margin) of the best are refined
 CANDIDATE_FACTOR = 2.0
 CANDIDATE_MARGIN_RAD = 5e-5
+#: bound on the pin-centre-to-trochoid distance |d| ≈ |r − rg| used in the curvature bound, mm
+LARGE_OFFSET_MM = 0.5
 #: input steps up to this size start each foot from the previous angle's (~2°)
 WARM_START_MAX_STEP_RAD = 0.035
 
@@ -56,29 +63,27 @@ def _contact_newton(px, py, r, ocx, ocy, out0, side, t, phi, Rg, rg, eg, nc, the
 
 
 @njit
-def _pin_root(px, py, r, ocx, ocy, out0, side, t_est, phi_guess, Rg, rg, eg, nc, teeth, has_pitch):
+def _pin_root(px, py, r, ocx, ocy, out0, side, t_est, hi, phi_guess, Rg, rg, eg, nc, teeth, has_pitch):
     """|δ| of the first contact of one pin turning the disk in direction ``side`` (±1).
 
-    Bracketed Newton on g(side·t) from the linear estimate; inf when there is no root.
+    Bracketed Newton on g(side·t) from ``t_est``; ``hi`` is a known touching |δ| (or inf).
+    Returns (t, φ); t is inf when there is no root within a quarter turn.
     """
-    lo, hi = 0.0, math.inf
-    t = t_est
+    lo = 0.0
+    t = min(t_est, 0.5 * hi) if hi < math.inf else t_est
     phi = phi_guess
-    for _ in range(60):
+    for _ in range(80):
         g, phi, _, dg = pin_clearance(px, py, r, ocx, ocy, out0 + side * t, phi, Rg, rg, eg, nc, teeth, has_pitch)
         if g > 0.0:
             lo = t
         else:
             hi = t
         slope = side * dg  # dg/dt
-        if slope < 0.0:
-            t_new = t - g / slope
-        else:
-            t_new = math.inf
+        t_new = t - g / slope if slope < 0.0 else math.inf
         if not (lo < t_new < hi):
             if hi == math.inf:
                 t_new = 2.0 * t + 1e-6
-                if t_new > 0.5:  # no contact within a quarter turn of the disk
+                if t_new > 0.5:
                     return math.inf, phi
             else:
                 t_new = 0.5 * (lo + hi)
@@ -89,12 +94,22 @@ def _pin_root(px, py, r, ocx, ocy, out0, side, t_est, phi_guess, Rg, rg, eg, nc,
 
 
 @njit
-def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, g0, dg0, phi0, warm):
+def max_trochoid_curvature(Rg, eg, nc):
+    """Largest |curvature| (1/mm) of the pin-centre trochoid; it peaks at the valley or the tip."""
+    kmax = 0.0
+    for i in range(65):
+        _, _, dx, dy, ddx, ddy = trochoid(math.pi * i / 64.0, Rg, eg, nc)
+        kmax = max(kmax, abs(dx * ddy - dy * ddx) / math.hypot(dx, dy) ** 3)
+    return kmax
+
+
+@njit
+def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, kappa, g0, dg0, phi0, warm):
     """Lag, lead (rad), their contact pins (1-based) and the min clearance at one input angle.
 
-    ``g0``, ``dg0``, ``phi0`` are scratch arrays of length np; with ``warm`` the feet in ``phi0``
-    (of the previous input angle, already shifted) start the foot iterations. Interfering
-    angles give NaN angles and pins 0.
+    ``kappa`` is the trochoid's largest curvature; ``g0``, ``dg0``, ``phi0`` are scratch arrays of
+    length np; with ``warm`` the feet in ``phi0`` (of the previous input angle, already shifted)
+    start the foot iterations. Interfering angles give NaN angles and pins 0.
     """
     npins = pin_x.shape[0]
     ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
@@ -112,6 +127,7 @@ def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1,
     pin_lag = 0
     pin_lead = 0
     for side in (-1.0, 1.0):
+        # (1) joint Newton on the pins whose linear root estimate is near the smallest
         t_best_est = math.inf
         for j in range(npins):
             slope = side * dg0[j]
@@ -127,17 +143,38 @@ def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1,
             t_est = max(g0[j], 0.0) / -slope
             if t_est > limit:
                 continue
-            # joint Newton from the linear estimate; the bracketed 1-D search when it fails,
-            # lands behind δ = 0 or leaves the tooth (pitch error)
+            # the bracketed 1-D search when Newton fails, lands behind δ = 0 or leaves the tooth
             k = tooth_of(phi0[j], nc)
             phi_start = phi0[j] - nc * side * t_est  # the facing point moves by −nc·δ
             t, phi_c, ok = _contact_newton(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi_start,
                                             Rg, rg, eg, nc, teeth[k])
             if not ok or t < -ROOT_TOL_RAD or (has_pitch and tooth_of(phi_c, nc) != k):
-                t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi0[j], Rg, rg, eg,
-                                 nc, teeth, has_pitch)
+                t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, math.inf, phi0[j],
+                                 Rg, rg, eg, nc, teeth, has_pitch)
             if t < t_best:
                 t_best, j_best = t, j
+        # (2) any other pin that could touch before t_best: g(t) >= g0 + v·t − ½·M·t²
+        for j in range(npins):
+            if j == j_best:
+                continue
+            v = side * dg0[j]
+            radius = math.hypot(pin_x[j] - ocx, pin_y[j] - ocy)
+            M = radius + radius * radius * kappa / max(1.0 - kappa * LARGE_OFFSET_MM, 0.1)
+            t_lower = (v + math.sqrt(v * v + 2.0 * M * max(g0[j], 0.0))) / M
+            if t_lower >= t_best:
+                continue
+            if t_best < math.inf:
+                g_at, _, _, _ = pin_clearance(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0 + side * t_best,
+                                              phi0[j] - nc * side * t_best, Rg, rg, eg, nc, teeth, has_pitch)
+                if g_at >= 0.0:
+                    continue
+            t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, max(t_lower, 1e-9), t_best,
+                             phi0[j], Rg, rg, eg, nc, teeth, has_pitch)
+            if t < t_best:
+                t_best, j_best = t, j
+        if t_best == math.inf:
+            j_best = -1
+            t_best = math.nan
         if side < 0.0:
             lag, pin_lag = -t_best, j_best + 1
         else:
@@ -152,6 +189,7 @@ def exact_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad, lag,
     g0 = np.empty(npins)
     dg0 = np.empty(npins)
     phi0 = np.empty(npins)
+    kappa = max_trochoid_curvature(Rg, eg, nc)
     has_pitch = False
     for k in range(teeth.shape[0]):
         if teeth[k] != teeth[0]:
@@ -163,5 +201,5 @@ def exact_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad, lag,
             for j in range(npins):
                 phi0[j] -= input_rad[i] - input_rad[i - 1]
         a, b, pa, pb, c = exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, input_rad[i],
-                                      g0, dg0, phi0, warm)
+                                      kappa, g0, dg0, phi0, warm)
         lag[i], lead[i], pin_lag[i], pin_lead[i], clearance[i] = a, b, pa, pb, c

@@ -117,6 +117,23 @@ def test_exact_and_tpdpm_agree_within_one_arcsec(data):
 
 @SETTINGS
 @given(designs(), modifications(), st.floats(0.001, 0.01))
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(designs(), modifications(), st.integers(0, 2**32 - 1))
+def test_exact_finds_the_first_contact_on_random_reducers_with_large_errors(design, mod, seed):
+    """Errors of 2 µm σ on every part: contacts may jump to pins with no first-order approach
+    (e.g. the pin in the valley); exact must still agree with TPDPM's independent candidate scan."""
+    rng = np.random.default_rng(seed)
+    n = design.np
+    g = geometry_from_errors(design, mod, A_Rrp=rng.normal(0, 0.002, n), A_Rp=rng.normal(0, 0.002, n),
+                             Re=np.abs(rng.normal(0, 0.002, n)), Re_theta=rng.uniform(0, 2 * np.pi, n),
+                             D_A=rng.normal(0, 0.005), Fp=rng.normal(0, 0.01), A_A=rng.normal(0, 0.002))
+    a, b = analyze(g, GRID, "exact"), analyze(g, GRID, "tpdpm")
+    assert np.array_equal(np.isnan(a.lag_arcsec), np.isnan(b.lag_arcsec))
+    ok = ~np.isnan(a.lag_arcsec)
+    assert np.all(np.abs(a.lag_arcsec[ok] - b.lag_arcsec[ok]) <= 0.15)
+    assert np.all(np.abs(a.lead_arcsec[ok] - b.lead_arcsec[ok]) <= 0.15)
+
+
 def test_backlash_grows_with_dRrp(design, mod, extra):
     a = analyze(geometry_from_errors(design, mod), GRID)
     b = analyze(geometry_from_errors(design, Modification(mod.dRp, mod.dRrp + extra)), GRID)
