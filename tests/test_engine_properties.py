@@ -115,8 +115,6 @@ def test_exact_and_tpdpm_agree_within_one_arcsec(data):
     assert np.all(np.abs(a.lead_arcsec) - np.abs(b.lead_arcsec) <= 0.15)
 
 
-@SETTINGS
-@given(designs(), modifications(), st.floats(0.001, 0.01))
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(designs(), modifications(), st.integers(0, 2**32 - 1))
 def test_exact_finds_the_first_contact_on_random_reducers_with_large_errors(design, mod, seed):
@@ -134,6 +132,8 @@ def test_exact_finds_the_first_contact_on_random_reducers_with_large_errors(desi
     assert np.all(np.abs(a.lead_arcsec[ok] - b.lead_arcsec[ok]) <= 0.15)
 
 
+@SETTINGS
+@given(designs(), modifications(), st.floats(0.001, 0.01))
 def test_backlash_grows_with_dRrp(design, mod, extra):
     a = analyze(geometry_from_errors(design, mod), GRID)
     b = analyze(geometry_from_errors(design, Modification(mod.dRp, mod.dRrp + extra)), GRID)
