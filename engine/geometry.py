@@ -284,30 +284,18 @@ def geometry_from_measurements(
     ).validate()
 
 
-def min_convex_curvature_radius(Rg, eg, nc: int, samples: int = 1025, chunk: int = 1024) -> np.ndarray:
+def min_convex_curvature_radius(Rg, eg, nc: int) -> np.ndarray:
     """Smallest radius of curvature of the convex (tip) part of the pin-centre trochoid, mm.
 
     The inward parallel curve at distance rg (the disk profile) is undercut where this radius
-    is below rg (thesis §2.3). Vectorised over reducers in chunks (bounded memory); ``samples``
-    points over one tooth, the valley (φ = 0) and the tip (φ = π) among them.
+    is below rg (thesis §2.3). Vectorised over reducers (a numba scan plus golden-section refinement).
     """
-    Rg = np.atleast_1d(np.asarray(Rg, dtype=float))
-    eg = np.broadcast_to(np.atleast_1d(np.asarray(eg, dtype=float)), Rg.shape)
-    np_ = nc + 1
-    phi = np.linspace(0.0, 2.0 * np.pi, samples)[None, :]
-    a, b, k = phi / nc, phi * np_ / nc, np_ / nc
-    sa, ca, sb, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)
+    from .profile_numba import min_convex_curvature_radii
+
+    Rg = np.ascontiguousarray(np.atleast_1d(np.asarray(Rg, dtype=float)))
+    eg = np.ascontiguousarray(np.broadcast_to(np.atleast_1d(np.asarray(eg, dtype=float)), Rg.shape))
     out = np.empty(Rg.shape[0])
-    for lo in range(0, Rg.shape[0], chunk):
-        R, E = Rg[lo:lo + chunk, None], eg[lo:lo + chunk, None]
-        dx = -R / nc * sa + E * k * sb
-        dy = -R / nc * ca + E * k * cb
-        ddx = -R / nc**2 * ca + E * k**2 * cb
-        ddy = R / nc**2 * sa - E * k**2 * sb
-        cross = dx * ddy - dy * ddx  # < 0 where the clockwise curve bends round the disk centre
-        speed3 = np.hypot(dx, dy) ** 3
-        radius = np.where(cross < 0, speed3 / np.maximum(-cross, 1e-300), np.inf)
-        out[lo:lo + chunk] = radius.min(axis=1)
+    min_convex_curvature_radii(Rg, eg, int(nc), out)
     return out
 
 

@@ -141,3 +141,43 @@ def arc_clearance(px, py, r, ocx, ocy, angle, valley, k, Rg, rg, eg, nc):
     if dist == 0.0:
         return -r, 0.0
     return dist - r, (-cy * ux + cx * uy) / dist
+
+
+@njit
+def convex_curvature_radius(phi, Rg, eg, nc):
+    """Radius of curvature (mm) of the trochoid at φ where it bends round the disk centre, else inf."""
+    _, _, dx, dy, ddx, ddy = trochoid(phi, Rg, eg, nc)
+    cross = dx * ddy - dy * ddx
+    if cross >= 0.0:
+        return math.inf
+    return math.hypot(dx, dy) ** 3 / -cross
+
+
+@njit
+def min_convex_curvature_radii(Rg, eg, nc, out):
+    """Per reducer, the smallest convex radius of curvature over one tooth: a 129-point scan, then a
+    golden-section refinement between the neighbours of the smallest sample."""
+    coarse = 128
+    h = TWO_PI / coarse
+    golden = 0.5 * (math.sqrt(5.0) - 1.0)
+    for r in range(Rg.shape[0]):
+        best, i_best = math.inf, -1
+        for i in range(coarse + 1):
+            v = convex_curvature_radius(i * h, Rg[r], eg[r], nc)
+            if v < best:
+                best, i_best = v, i
+        if i_best >= 0:
+            a, b = (i_best - 1) * h, (i_best + 1) * h
+            c, d = b - golden * (b - a), a + golden * (b - a)
+            fc, fd = convex_curvature_radius(c, Rg[r], eg[r], nc), convex_curvature_radius(d, Rg[r], eg[r], nc)
+            for _ in range(40):
+                if fc < fd:
+                    b, d, fd = d, c, fc
+                    c = b - golden * (b - a)
+                    fc = convex_curvature_radius(c, Rg[r], eg[r], nc)
+                else:
+                    a, c, fc = c, d, fd
+                    d = a + golden * (b - a)
+                    fd = convex_curvature_radius(d, Rg[r], eg[r], nc)
+            best = min(best, fc, fd)
+        out[r] = best
