@@ -1,0 +1,118 @@
+"""``cyclo ingest PATH...``: measured parts (CMM inspection) into the lake as reducer samples."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..config import ConfigError, load_config
+from ..errors import fail
+from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, load_inspection
+from ..lake import Lake, LakeError
+
+
+def ingest_command(
+    paths: Annotated[list[Path], typer.Argument(help="Inspection files or directories: CSV files of the layout in docs/inspection-format.md, Q-DAS AQDEF .dfq, or .dfd (read with its .dfx). A directory contributes its .csv/.dfq/.dfd files; other files there are skipped.", show_default=False)],
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file whose \\[design] (nc, Rp, Rrp, e) and \\[modification] (dRp, dRrp) describe the reducers; \\[sampling] and \\[limits] become the defaults of `cyclo evaluate`.")] = None,
+    nc: Annotated[Optional[int], typer.Option("--nc", help="Disk teeth (overrides \\[design] nc; np = nc + 1 pins and holes).")] = None,
+    Rp: Annotated[Optional[float], typer.Option("--Rp", help="Nominal pin-circle radius, mm (overrides \\[design] Rp).")] = None,
+    Rrp: Annotated[Optional[float], typer.Option("--Rrp", help="Nominal pin radius, mm (overrides \\[design] Rrp).")] = None,
+    e: Annotated[Optional[float], typer.Option("--e", help="Nominal crank eccentricity, mm (overrides \\[design] e).")] = None,
+    dRp: Annotated[Optional[float], typer.Option("--dRp", help="Disk profile pin-circle modification, mm (overrides \\[modification] dRp).")] = None,
+    dRrp: Annotated[Optional[float], typer.Option("--dRrp", help="Disk profile equidistant modification, mm (overrides \\[modification] dRrp).")] = None,
+    set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override any config key, e.g. --set limits.ke_arcsec=120 (repeatable).")] = None,
+    max_deviation_mm: Annotated[float, typer.Option(min=0.0, help="Plausibility window: a measured value further than this from its nominal (hole centres, radii, eccentricity; angles as arc at Rp) is an error — it catches wrong units, hole numbering and frames.")] = DEFAULT_MAX_DEVIATION_MM,
+    check: Annotated[bool, typer.Option("--check", help="Only read and check the files (part files alone are fine: no assembly table needed); write nothing to the lake.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Ingest again even if these files (same contents, design and modification) were already ingested.")] = False,
+    plot: Annotated[Optional[Path], typer.Option(help="Write a PNG of the measured deviations against the \\[tolerances] zones.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default ingest-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout.")] = False,
+) -> None:
+    """Ingest measured parts and the assembly table: each reducer becomes one sample.
+
+    Every bad value of every file is reported (file, line, field) in one message, and then nothing is written (exit 2). The same files ingested again (same contents, design and modification) are a no-op that names the earlier run. Evaluate the run like a Monte Carlo one: `cyclo evaluate RUN`. Layout and examples: docs/inspection-format.md, data/examples/inspection/.
+    """
+    overrides = {"design.nc": nc, "design.Rp": Rp, "design.Rrp": Rrp, "design.e": e,
+                 "modification.dRp": dRp, "modification.dRrp": dRrp}
+    try:
+        cfg = load_config(config, overrides, set_ or [])
+        design, modification = cfg.design.engine(), cfg.modification.engine()
+        inspection = _load(paths, design, modification, max_deviation_mm, progress=not as_json,
+                           require_assemblies=not check)
+    except ConfigError as exc:
+        fail(str(exc))
+    except IngestError as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        fail("interrupted: nothing was written to the lake", code=130)
+    summary = {
+        "status": "checked", "run_id": None, "reducers": len(inspection.serials),
+        "parts": inspection.part_counts(), "unassembled_parts": inspection.unassembled(),
+        "files": [f.path for f in inspection.files], "input_sha256": inspection.input_sha256,
+        "ignored_characteristics": list(inspection.ignored),
+        "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
+        "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
+    }
+    if plot is not None:
+        from ..ingest.plot import plot_inspection
+
+        summary["plot"] = str(plot_inspection(inspection, cfg.tolerances, plot))
+    if not check:
+        from ..ingest.lake_io import find_ingest, write_inspection
+
+        try:
+            the_lake = Lake(lake)
+            summary["lake"] = str(the_lake.root)
+            earlier = None if force else find_ingest(the_lake, inspection.input_sha256)
+            if earlier is not None:
+                summary.update(status="already_ingested", run_id=earlier)
+            else:
+                limits = (cfg.limits.ke_arcsec, cfg.limits.backlash_arcsec)
+                summary["run_id"] = write_inspection(the_lake, inspection, cfg.as_dict(), max_deviation_mm,
+                                                     run_id=run_id, limits=limits)
+                summary["status"] = "ingested"
+        except LakeError as exc:
+            fail(str(exc))
+        except KeyboardInterrupt:
+            fail("interrupted: nothing was written to the lake", code=130)
+    _report(summary, as_json, lake)
+
+
+def _load(paths, design, modification, max_deviation_mm, progress: bool, require_assemblies: bool):
+    args = (paths, design, modification, max_deviation_mm, require_assemblies)
+    if not progress:
+        return load_inspection(*args)
+    from rich.console import Console
+
+    with Console(stderr=True).status("reading and checking inspection files"):
+        return load_inspection(*args)
+
+
+def _report(summary: dict, as_json: bool, lake) -> None:
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    parts = ", ".join(f"{v} {k}" for k, v in summary["parts"].items())
+    spare = sum(len(v) for v in summary["unassembled_parts"].values())
+    d, m = summary["design"], summary["modification"]
+    lines = []
+    if summary["status"] == "already_ingested":
+        lines.append(f"already ingested as run {summary['run_id']} (same file contents, design and modification); "
+                     "nothing written (use --force to ingest again)")
+    else:
+        head = "checked, nothing written" if summary["status"] == "checked" else f"{summary['run_id']}: ingested"
+        n_files = len(summary["files"])
+        lines.append(f"{head}: {summary['reducers']} reducers from {n_files} file{'s' if n_files != 1 else ''} ({parts}"
+                     + (f"; {spare} measured parts in no reducer" if spare else "") + ")")
+    lines.append(f"  design nc={d['nc']} Rp={d['Rp']:g} Rrp={d['Rrp']:g} e={d['e']:g} mm, "
+                 f"modification dRp={m['dRp']:g} dRrp={m['dRrp']:g} mm")
+    if summary["ignored_characteristics"]:
+        lines.append(f"  ignored AQDEF characteristics (no naming convention): {', '.join(summary['ignored_characteristics'])}")
+    if "plot" in summary:
+        lines.append(f"  plot written to {summary['plot']}")
+    if summary["run_id"]:
+        lines.append(f"next: cyclo evaluate {summary['run_id']}" + (f" --lake {lake}" if lake else ""))
+    typer.echo("\n".join(lines))

@@ -1,0 +1,225 @@
+"""``cyclo sensitivity``: thesis §3.3 sweeps and user sweeps into the lake, slopes, contributions, figures."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..errors import fail
+from ..lake import Lake, LakeError
+from ..sensitivity import schema as _schema  # noqa: F401  (registers the sensitivity tables on import)
+
+
+def _list_text() -> str:
+    from ..sensitivity.parameters import PARAMETERS
+    from ..sensitivity.thesis import THESIS_DEFINITIONS, thesis_sweep
+
+    lines = ["Built-in sweeps (thesis §3.3; --thesis NAME, or --all for every one):"]
+    for name in THESIS_DEFINITIONS:
+        s = thesis_sweep(name)
+        lines.append(f"  {name:22s} {s.n_points:4d} points  {s.source}")
+    lines.append("Parameters a sweep file may vary ([[axis]] parameter = ...):")
+    for p in PARAMETERS.values():
+        lines.append(f"  {p.name:22s} {p.unit:4s} {'per pin ' if p.per_pin else '        '}{p.description}")
+    return "\n".join(lines)
+
+
+def _specs(all_: bool, thesis: list[str], sweep_files: list[Path]):
+    from ..sensitivity.spec import load_sweep_file
+    from ..sensitivity.thesis import THESIS_DEFINITIONS, thesis_sweep, thesis_sweeps
+
+    specs = thesis_sweeps() if all_ else []
+    for name in thesis:
+        if name not in THESIS_DEFINITIONS:
+            fail(f"--thesis: unknown sweep {name!r} (known: {', '.join(THESIS_DEFINITIONS)})")
+        if not all_:
+            specs.append(thesis_sweep(name))
+    specs.extend(load_sweep_file(p) for p in sweep_files)
+    return specs
+
+
+def _check_override(specs, override) -> None:
+    """Input-grid options checked against every sweep, errors naming the option."""
+    from engine.analysis import input_grid_deg
+
+    for flag, v in (("--start-deg", override.start_deg), ("--stop-deg", override.stop_deg),
+                    ("--step-deg", override.step_deg)):
+        if v is not None and not math.isfinite(v):
+            fail(f"{flag}: must be finite, got {v}")
+    if override.step_deg is not None and override.step_deg <= 0:
+        fail(f"--step-deg: must be positive, got {override.step_deg}")
+    for s in specs:
+        grid, _ = override.apply(s)
+        try:
+            input_grid_deg(**grid)
+        except ValueError as exc:
+            fail(f"{s.origin}: input grid with the command-line options: {exc}")
+
+
+def _print_slopes(fits) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    t = Table(title="Sensitivity: regression slope of max KE and max backlash (queries/sensitivity.sql)")
+    for col in ("sweep", "parameter", "side", "range", "n", "KE slope", "R² KE", "BL slope", "R² BL"):
+        t.add_column(col, justify="right" if col not in ("sweep", "parameter", "side") else "left")
+
+    def f(v, spec=".4g"):
+        return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+    for r in fits.iter_rows(named=True):
+        per, unit = ("um", "″/µm") if r["unit"] == "mm" else ("deg", "″/°")
+        t.add_row(r["sweep_name"], escape(r["target"]), r["side"],
+                  f"{f(r['value_min'])}…{f(r['value_max'])} {r['unit']}",
+                  str(r["n_points"]), f"{f(r[f'slope_ke_arcsec_per_{per}'])} {unit}", f(r["r2_ke"], ".5f"),
+                  f"{f(r[f'slope_backlash_arcsec_per_{per}'])} {unit}", f(r["r2_backlash"], ".5f"))
+    Console(width=160).print(t)
+
+
+def _print_contribution(contrib) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    t = Table(title=f"Share of the variance (queries/contribution.sql), samples of {contrib['source_run_id'][0]}")
+    for col in ("response", "rank", "error", "share", "cumulative", "what"):
+        t.add_column(col)
+    for r in contrib.iter_rows(named=True):
+        t.add_row(r["response"], str(r["pareto_rank"]), r["error"], f"{r['share_pct']:.1f} %",
+                  f"{r['cumulative_share_pct']:.1f} %", escape(r["description"]))
+    Console(width=160).print(t)
+
+
+def write_report(lake: Lake, run_ids: list[str], report_dir: Path) -> Path:
+    """``sensitivity.html`` + PNGs for ``run_ids`` in ``report_dir``; files appear only when complete."""
+    from ..sensitivity.plots import sensitivity_report_section
+
+    report_dir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".sensitivity-", dir=report_dir))
+    try:
+        fragments, pngs = [], []
+        for rid in run_ids:
+            fragment, paths = sensitivity_report_section(lake, rid, staging, embed=False)
+            fragments.append(f'<section id="{rid}"><p class="run">run <code>{rid}</code></p>{fragment}</section>')
+            pngs.extend(paths)
+        page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>cyclo sensitivity</title>"
+                "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}table{border-collapse:collapse}"
+                "td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}figure{margin:1em 0}</style></head>"
+                "<body><h1>cyclo sensitivity</h1>" + "\n".join(fragments) + "</body></html>")
+        (staging / "sensitivity.html").write_text(page)
+        for p in pngs:
+            os.replace(p, report_dir / p.name)
+        os.replace(staging / "sensitivity.html", report_dir / "sensitivity.html")
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return report_dir / "sensitivity.html"
+
+
+def sensitivity_command(
+    all_: Annotated[bool, typer.Option("--all", help="Run every sweep of thesis §3.3 (Tables 3-5 … 3-10, the four position-degree classes of Fig. 3-26) in one run.")] = False,
+    thesis: Annotated[Optional[list[str]], typer.Option("--thesis", help="One built-in sweep by name (repeatable; see --list).")] = None,
+    sweep: Annotated[Optional[list[Path]], typer.Option("--sweep", help="A sweep TOML file: one or two parameters, range, step, base case (repeatable; examples in data/examples/sweeps/).")] = None,
+    contribution: Annotated[Optional[list[str]], typer.Option("--contribution", help="A sample or evaluate run: write each error's share of the variance of max KE / max BL as a new contribution run (repeatable).")] = None,
+    run: Annotated[Optional[list[str]], typer.Option("--run", help="An existing sensitivity or contribution run to print and report (repeatable).")] = None,
+    report: Annotated[Optional[Path], typer.Option("--report", help="Write sensitivity.html and the PNG figures of the runs to this directory.")] = None,
+    solver: Annotated[Optional[str], typer.Option(help="exact or tpdpm for every sweep (default: each sweep's own, exact).")] = None,
+    start_deg: Annotated[Optional[float], typer.Option(help="First input crank angle, deg, for every sweep (default: the sweep's base case, 0).")] = None,
+    stop_deg: Annotated[Optional[float], typer.Option(help="Last input angle, deg, inclusive (default 360).")] = None,
+    step_deg: Annotated[Optional[float], typer.Option(help="Input step, deg (default 1, the thesis's analysis step).")] = None,
+    threads: Annotated[Optional[int], typer.Option(help="Evaluation threads (default: all cores).")] = None,
+    run_id: Annotated[Optional[str], typer.Option(help="Id of the new sensitivity run (default <kind>-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    list_: Annotated[bool, typer.Option("--list", help="List the built-in sweeps and the parameters a sweep file may vary, then exit.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only one JSON object on stdout (run ids, slopes, contributions); no progress bar.")] = False,
+) -> None:
+    """Sensitivity of max kinematic error and max backlash to each manufacturing error (thesis §3.3).
+
+    Each sweep point is a reducer evaluated by the exact solver over 0–360° in 1° steps (the thesis's grid).
+
+    All sweeps of one call become one `sensitivity` lake run (tables samples, results, sweep_points).
+
+    Printed: slopes of queries/sensitivity.sql in arcsec per µm (per degree for angles) with R², over the sweep and on each side of the base value.
+
+    --contribution RUN ranks the errors of a Monte Carlo run by their share of the variance (queries/contribution.sql).
+
+    Examples: cyclo sensitivity --all --report reports/sensitivity; cyclo sensitivity --sweep data/examples/sweeps/fp_vs_crank_eccentricity.toml; cyclo sensitivity --contribution RUN; cyclo query sensitivity.
+    """
+    from ..sensitivity.contribution import contribution_run
+    from ..sensitivity.queries import run_query
+    from ..sensitivity.run import InputOverride, run_sweeps
+    from ..sensitivity.spec import SweepError
+
+    if list_:
+        typer.echo(_list_text())
+        return
+    thesis, sweep, contribution, run = thesis or [], sweep or [], contribution or [], run or []
+    if solver is not None and solver not in ("exact", "tpdpm"):
+        fail(f"--solver: must be exact or tpdpm, got {solver!r}")
+    if threads is not None and threads < 1:
+        fail(f"--threads: must be >= 1, got {threads}")
+    if not (all_ or thesis or sweep or contribution or run):
+        fail("nothing to do: give --all, --thesis NAME, --sweep FILE, --contribution RUN or --run RUN "
+             "(see cyclo sensitivity --help and --list)")
+    the_lake = Lake(lake)
+    summary: dict = {"lake": str(the_lake.root), "runs": []}
+    try:
+        specs = _specs(all_, thesis, sweep)
+        override = InputOverride(start_deg, stop_deg, step_deg, solver)
+        _check_override(specs, override)
+        for rid in run:
+            if not the_lake.has_run(rid):
+                fail(f"--run: run {rid!r} is not in the lake at {the_lake.root}")
+        new_runs = []
+        if specs:
+            new_runs.append(run_sweeps(the_lake, specs, run_id=run_id, override=override, threads=threads,
+                                       progress=not as_json))
+        for source in contribution:
+            new_runs.append(contribution_run(the_lake, source))
+        for rid in [*new_runs, *run]:
+            kind = the_lake.run_info(rid)["kind"]
+            entry = {"run_id": rid, "kind": kind}
+            if kind == "sensitivity":
+                fits = run_query(the_lake, "sensitivity", run_id=rid)
+                entry["slopes"] = fits.to_dicts()
+                if not as_json:
+                    typer.echo(f"sensitivity run {rid}")
+                    _print_slopes(fits)
+            elif kind == "contribution":
+                contrib = run_query(the_lake, "contribution", run_id=rid)
+                entry["contributions"] = contrib.to_dicts()
+                if not as_json:
+                    typer.echo(f"contribution run {rid}")
+                    _print_contribution(contrib)
+            else:
+                fail(f"--run: {rid!r} is a {kind} run; give a sensitivity or contribution run "
+                     f"(for a Monte Carlo run use --contribution {rid})")
+            summary["runs"].append(entry)
+        if report is not None:
+            page = write_report(the_lake, [e["run_id"] for e in summary["runs"]], report)
+            summary["report"] = str(page)
+            if not as_json:
+                typer.echo(f"report written to {page}")
+    except (SweepError, LakeError, ValueError, FileNotFoundError) as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        fail("interrupted: nothing was written to the lake", code=130)
+    if as_json:
+        typer.echo(json.dumps(_clean(summary), default=str, allow_nan=False))
+
+
+def _clean(v):
+    """JSON-ready copy: NaN/inf become null."""
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_clean(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v

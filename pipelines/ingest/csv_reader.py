@@ -1,0 +1,275 @@
+"""Reader of the inspection CSV layout (docs/inspection-format.md).
+
+One file holds one table; the table is told by its serial column (``reducer_serial`` → the
+assembly table, else ``ring_serial``, ``pin_serial``, ``disk_serial`` (+ ``tooth`` → per-tooth
+pitch), ``crank_serial``). Value columns are ``<quantity>_<unit>``; ``#`` lines are comments.
+Every bad cell is added to the file's problems with its physical line and column; reading goes on.
+"""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+
+from .features import Measurement, feature
+from .problems import Loc
+from .source import (INTEGER, AssemblyRow, ParsedFile, number_problem, parse_number, parse_timestamp, physical_lines,
+                     serial_problem)
+from .units import CANONICAL, check_unit, normalise_unit, to_canonical, unit_names
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """A part table: serial column, optional index column, alternative sets of value columns."""
+
+    name: str
+    part_kind: str
+    serial: str
+    index: str | None
+    forms: tuple[dict, ...]  # each: quantity -> feature name; exactly one form per file
+    optional: tuple[str, ...] = ()  # quantities whose cells may be empty
+
+    @property
+    def quantities(self) -> dict:
+        out = {}
+        for form in self.forms:
+            out.update(form)
+        return out
+
+
+PART_TABLES = {
+    t.name: t
+    for t in (
+        TableSpec("rings", "ring", "ring_serial", "hole",
+                  ({"x": "hole_x", "y": "hole_y"},
+                   {"radial_deviation": "hole_radial_deviation", "angular_deviation": "hole_angular_deviation"})),
+        TableSpec("pins", "pin", "pin_serial", None, ({"diameter": "pin_diameter"},)),
+        TableSpec("disks", "disk", "disk_serial", None,
+                  ({"profile_form_deviation": "profile_form_deviation",
+                    "cumulative_pitch_deviation": "cumulative_pitch_deviation"},),
+                  optional=("cumulative_pitch_deviation",)),
+        TableSpec("disk_teeth", "disk", "disk_serial", "tooth",
+                  ({"cumulative_pitch_deviation": "cumulative_pitch_deviation"},)),
+        TableSpec("cranks", "crank", "crank_serial", None,
+                  ({"eccentricity": "eccentricity"}, {"eccentricity_deviation": "eccentricity_deviation"})),
+    )
+}
+ASSEMBLY_COLUMNS = ("reducer_serial", "ring_serial", "disk_serial", "crank_serial", "pin_serials")
+TEXT_COLUMNS = ("measured_at", "note")
+TABLE_NAMES = ("assemblies",) + tuple(PART_TABLES)
+
+
+def _lines(path: str, data: bytes, problems) -> list[tuple[int, str]]:
+    """(line number, text) of the non-comment, non-blank lines."""
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        problems.add(Loc(path, line), f"not UTF-8 text (byte {exc.start}): save the file as UTF-8")
+        text = data.decode("utf-8-sig", errors="replace")
+    out = []
+    for number, line in enumerate(physical_lines(text), start=1):
+        if line.strip() and not line.lstrip().startswith("#"):
+            out.append((number, line))
+    return out
+
+
+def _cells(path: str, number: int, line: str, problems) -> list[str] | None:
+    try:
+        rows = list(csv.reader([line], strict=True))
+    except csv.Error as exc:
+        problems.add(Loc(path, number), f"not a valid CSV line ({exc}); quoted fields may not span lines")
+        return None
+    return [c.strip() for c in rows[0]] if rows else []
+
+
+def table_of(columns: list[str]) -> str | None:
+    """The table a header belongs to, from its serial column (None: not an inspection table)."""
+    cols = set(columns)
+    if "reducer_serial" in cols:
+        return "assemblies"
+    for name, spec in PART_TABLES.items():
+        if spec.serial in cols and (spec.index is None or spec.index in cols):
+            if name == "disks" and "tooth" in cols:
+                continue
+            return name
+    return None
+
+
+def _split_quantity(column: str, spec: TableSpec) -> tuple[str, str] | None:
+    """('diameter', 'mm') for 'diameter_mm'; the longest matching quantity wins."""
+    for q in sorted(spec.quantities, key=len, reverse=True):
+        if column == q:
+            return q, ""
+        if column.startswith(q + "_"):
+            return q, column[len(q) + 1:]
+    return None
+
+
+def read_csv(path: str, data: bytes, sha256: str = "") -> ParsedFile:
+    """Parse one inspection CSV file; problems are collected in the result, never raised."""
+    out = ParsedFile(path=path, sha256=sha256, format="csv")
+    p = out.problems
+    lines = _lines(path, data, p)
+    if not lines:
+        p.add(Loc(path), "empty: no header line")
+        out.incomplete = True
+        return out
+    header_line, header_text = lines[0]
+    written = _cells(path, header_line, header_text, p) or []
+    columns = [c.lower() for c in written]
+    if len(columns) == 1 and ";" in header_text:
+        p.add(Loc(path, header_line), "columns are separated by ';': use commas")
+    out.table = table_of(columns)
+    if out.table is None:
+        p.add(Loc(path, header_line),
+              "cannot tell which table this is: the header needs one of the columns reducer_serial (assemblies), "
+              "ring_serial + hole (rings), pin_serial (pins), disk_serial (disks), disk_serial + tooth "
+              "(per-tooth pitch), crank_serial (cranks)")
+        out.incomplete = True
+        return out
+    seen = {}
+    for j, c in enumerate(columns):
+        if c in seen:
+            p.add(Loc(path, header_line, written[j]), f"duplicated column (also column {seen[c] + 1})")
+        else:
+            seen[c] = j
+    if out.table == "assemblies":
+        _read_assemblies(out, lines[1:], header_line, columns, written)
+    else:
+        _read_parts(out, PART_TABLES[out.table], lines[1:], header_line, columns, written)
+    return out
+
+
+def _header_problem(out: ParsedFile, line: int, column: str, message: str) -> None:
+    out.problems.add(Loc(out.path, line, column), message)
+    out.incomplete = True
+
+
+def _read_parts(out: ParsedFile, spec: TableSpec, rows, header_line, columns, written) -> None:
+    path, p = out.path, out.problems
+    fixed = {spec.serial, *([spec.index] if spec.index else []), *TEXT_COLUMNS}
+    value_cols = {}  # column position -> (quantity, unit or None)
+    for j, c in enumerate(columns):
+        if c in fixed:
+            continue
+        split = _split_quantity(c, spec)
+        if split is None:
+            allowed = [spec.serial] + ([spec.index] if spec.index else []) + [f"{q}_<unit>" for q in spec.quantities]
+            _header_problem(out, header_line, written[j],
+                            f"unknown column {written[j]!r} (a {spec.name} file has: {', '.join(allowed + list(TEXT_COLUMNS))})")
+            continue
+        q, unit_text = split
+        dim = feature(spec.quantities[q], indexed=spec.index == "tooth").dimension
+        if not unit_text:
+            _header_problem(out, header_line, written[j],
+                            f"column {written[j]!r} states no unit: name it {q}_<unit> with a {dim} unit ({unit_names(dim)})")
+            value_cols[j] = (q, None)
+            continue
+        unit = normalise_unit(unit_text)
+        msg = check_unit(unit, dim)
+        if msg:
+            _header_problem(out, header_line, written[j], msg)
+            unit = None
+        value_cols[j] = (q, unit)
+    present = {q for q, _ in value_cols.values()}
+    used_forms = [f for f in spec.forms if present & set(f)]
+    alternatives = " or ".join(", ".join(f"{q}_<unit>" for q in f) for f in spec.forms)
+    if not used_forms:
+        _header_problem(out, header_line, ", ".join(f"{q}_<unit>" for q in spec.forms[0]),
+                        f"missing value column{'s' if len(spec.forms[0]) > 1 else ''}: give {alternatives}")
+    elif len(used_forms) > 1:
+        _header_problem(out, header_line, ", ".join(written[j] for j in value_cols),
+                        f"give one set of value columns, not several: {alternatives}")
+    else:
+        for q in used_forms[0]:
+            if q not in present and q not in spec.optional:
+                dim = feature(spec.quantities[q], indexed=spec.index == "tooth").dimension
+                _header_problem(out, header_line, f"{q}_<unit>", f"missing column (e.g. {q}_{CANONICAL[dim]})")
+    position = {c: j for j, c in reversed(list(enumerate(columns)))}
+    for number, text in rows:
+        cells = _cells(path, number, text, p)
+        if cells is None:
+            continue
+        if len(cells) != len(columns):
+            p.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(columns)}")
+            continue
+        serial = cells[position[spec.serial]]
+        msg = serial_problem(serial)
+        if msg:
+            p.add(Loc(path, number, written[position[spec.serial]]), msg)
+            continue
+        out.serials.append((spec.part_kind, serial, Loc(path, number)))
+        index = None
+        if spec.index:
+            raw = cells[position[spec.index]]
+            if INTEGER.match(raw):
+                index = int(raw)
+            else:
+                p.add(Loc(path, number, written[position[spec.index]]),
+                      f"must be a {spec.index} number (integer from 1), got {raw!r}")
+                out.flawed.add((spec.part_kind, serial))
+        measured_at = None
+        if "measured_at" in position and cells[position["measured_at"]]:
+            raw = cells[position["measured_at"]]
+            measured_at = parse_timestamp(raw)
+            if measured_at is None:
+                p.add(Loc(path, number, written[position["measured_at"]]),
+                      f"must be a date and time (ISO 8601, e.g. 2024-03-15T10:21:05Z), got {raw!r}")
+                out.flawed.add((spec.part_kind, serial))
+        for j, (q, unit) in value_cols.items():
+            loc = Loc(path, number, written[j])
+            raw = cells[j]
+            if not raw and q in spec.optional:
+                continue
+            value = parse_number(raw)
+            if value is None:
+                p.add(loc, number_problem(raw))
+                out.flawed.add((spec.part_kind, serial))
+                continue
+            if unit is None or (spec.index and index is None):
+                continue
+            f = feature(spec.quantities[q], indexed=spec.index == "tooth")
+            out.measurements.append(Measurement(
+                spec.part_kind, serial, f.name, index, to_canonical(value, unit, f.dimension),
+                CANONICAL[f.dimension], loc, measured_at, written[position[spec.index]] if spec.index else None,
+            ))
+
+
+def _read_assemblies(out: ParsedFile, rows, header_line, columns, written) -> None:
+    path, p = out.path, out.problems
+    for j, c in enumerate(columns):
+        if c not in ASSEMBLY_COLUMNS and c != "note":
+            _header_problem(out, header_line, written[j],
+                            f"unknown column {written[j]!r} (an assembly file has: {', '.join(ASSEMBLY_COLUMNS)}, note)")
+    missing = [c for c in ASSEMBLY_COLUMNS if c not in columns]
+    if missing:
+        _header_problem(out, header_line, ", ".join(missing), f"missing column{'s' if len(missing) > 1 else ''}")
+        return
+    position = {c: j for j, c in reversed(list(enumerate(columns)))}
+    names = {c: written[position[c]] for c in ASSEMBLY_COLUMNS}
+    for number, text in rows:
+        cells = _cells(path, number, text, p)
+        if cells is None:
+            continue
+        if len(cells) != len(columns):
+            p.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(columns)}")
+            continue
+        values, ok = {}, True
+        for c in ASSEMBLY_COLUMNS[:4]:
+            values[c] = cells[position[c]]
+            msg = serial_problem(values[c])
+            if msg:
+                p.add(Loc(path, number, names[c]), msg)
+                ok = False
+        pins = [s.strip() for s in cells[position["pin_serials"]].split(";")]
+        if pins == [""]:
+            p.add(Loc(path, number, names["pin_serials"]), "empty: list the pin serials in hole order, separated by ';'")
+            ok = False
+        elif any(not s for s in pins):
+            p.add(Loc(path, number, names["pin_serials"]), "has an empty pin serial (two ';' in a row or a trailing ';')")
+            ok = False
+        if ok:
+            out.assemblies.append(AssemblyRow(
+                values["reducer_serial"], values["ring_serial"], values["disk_serial"], values["crank_serial"],
+                tuple(pins), Loc(path, number), dict(names),
+            ))

@@ -1,0 +1,223 @@
+"""An inspection set: files → checked measurements, parts and reducer geometry (pure, no lake).
+
+``load_inspection(paths, design, modification)`` reads every file (CSV, AQDEF .dfq, .dfd + .dfx),
+collects every problem of every file, and raises one :class:`IngestError` listing them all, or
+returns an :class:`Inspection` whose reducers are ready for the engine.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import polars as pl
+
+from engine.geometry import Design, Modification
+
+from .aqdef_map import read_aqdef_file
+from .assemble import Reducers, assemble
+from .csv_reader import read_csv
+from .features import Measurement, nominal
+from .parts import PartSet, build_parts
+from .problems import IngestError, Loc, Problems
+from .source import ParsedFile
+
+#: a value further than this from its nominal is reported (wrong unit, numbering or frame)
+DEFAULT_MAX_DEVIATION_MM = 0.2
+CSV_SUFFIXES = (".csv",)
+AQDEF_SUFFIXES = (".dfq", ".dfd")
+
+
+@dataclass(frozen=True)
+class Source:
+    """One input: a CSV or .dfq file, or a .dfd with its .dfx."""
+
+    paths: tuple[Path, ...]
+    format: str  # csv | aqdef
+
+
+def _suffix(p: Path) -> str:
+    return p.suffix.lower()
+
+
+def _dfx_of(dfd: Path) -> Path | None:
+    for candidate in (dfd.with_suffix(".dfx"), dfd.with_suffix(".DFX")):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def discover(paths: list[str | Path], problems: Problems) -> list[Source]:
+    """The inputs named by ``paths`` (files, or directories read non-recursively), deduplicated.
+
+    In a directory, files other than .csv, .dfq, .dfd and .dfx (a README, a script) are skipped.
+    """
+    out: list[Source] = []
+    seen: set = set()
+
+    def add(p: Path, explicit: bool) -> None:
+        s = _suffix(p)
+        if s in CSV_SUFFIXES:
+            src = Source((p,), "csv")
+        elif s == ".dfq":
+            src = Source((p,), "aqdef")
+        elif s == ".dfd":
+            dfx = _dfx_of(p)
+            if dfx is None:
+                problems.add(Loc(str(p)), f"AQDEF header file without its values file {p.with_suffix('.dfx').name}")
+                return
+            src = Source((p, dfx), "aqdef")
+        elif s == ".dfx":
+            if explicit or not any(p.with_suffix(x).is_file() for x in (".dfd", ".DFD")):
+                problems.add(Loc(str(p)), f"AQDEF values file without its header: give {p.with_suffix('.dfd').name}")
+            return
+        else:
+            if explicit:
+                problems.add(Loc(str(p)), "not an inspection file: expected .csv, .dfq, or .dfd (+ .dfx)")
+            return
+        key = tuple(q.resolve() for q in src.paths)
+        if key not in seen:
+            seen.add(key)
+            out.append(src)
+
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir():
+            before = len(out)
+            for child in sorted(p.iterdir()):
+                if child.is_file() and not child.name.startswith("."):
+                    add(child, explicit=False)
+            if len(out) == before:
+                problems.add(Loc(str(p)), "directory holds no inspection files (.csv, .dfq, .dfd + .dfx)")
+        elif p.is_file():
+            add(p, explicit=True)
+        else:
+            problems.add(Loc(str(p)), "not found")
+    return out
+
+
+def read_source(src: Source) -> ParsedFile:
+    blobs = [(str(p), p.read_bytes()) for p in src.paths]
+    digest = "+".join(hashlib.sha256(b).hexdigest() for _, b in blobs)
+    if src.format == "csv":
+        return read_csv(blobs[0][0], blobs[0][1], digest)
+    return read_aqdef_file(blobs, digest)
+
+
+def input_sha256(files: list[ParsedFile], design: Design, modification: Modification) -> str:
+    """Identity of an ingest: the files' contents (not names or order), design and modification."""
+    ident = {
+        "files": sorted(f.sha256 for f in files),
+        "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
+        "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
+    }
+    return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Inspection:
+    design: Design
+    modification: Modification
+    files: tuple[ParsedFile, ...]
+    measurements: tuple[Measurement, ...]
+    parts: PartSet
+    reducers: Reducers
+    input_sha256: str
+    ignored: tuple[str, ...] = field(default=())
+
+    @property
+    def geometry(self):
+        return self.reducers.geometry
+
+    @property
+    def serials(self) -> list[str]:
+        return self.reducers.serials
+
+    def part_counts(self) -> dict:
+        return {"rings": len(self.parts.rings), "pins": len(self.parts.pin_radius_mm),
+                "disks": len(self.parts.disks), "cranks": len(self.parts.crank_eccentricity_mm)}
+
+    def unassembled(self) -> dict:
+        """Measured parts that are in no reducer, by kind."""
+        used = {("ring", r.ring_serial) for r in self.reducers.rows} | {("disk", r.disk_serial) for r in self.reducers.rows}
+        used |= {("crank", r.crank_serial) for r in self.reducers.rows}
+        used |= {("pin", s) for r in self.reducers.rows for s in r.pin_serials}
+        out: dict = {}
+        for kind, serial in self.parts.seen:
+            if (kind, serial) not in used:
+                out.setdefault(kind, []).append(serial)
+        return {k: sorted(v) for k, v in sorted(out.items())}
+
+    def inspections_frame(self) -> pl.DataFrame:
+        """The long ``inspections`` rows (lake file schema, no run_id), sorted by part and feature."""
+        sha = {}
+        for f in self.files:
+            for path, digest in zip(f.path.split(" + "), f.sha256.split("+")):
+                sha[path] = digest
+        rows = sorted(self.measurements, key=lambda m: (m.part_kind, m.part_serial, m.feature, m.feature_index or 0))
+        return pl.DataFrame({
+            "part_kind": [m.part_kind for m in rows],
+            "part_serial": [m.part_serial for m in rows],
+            "feature": [m.feature for m in rows],
+            "feature_index": [m.feature_index for m in rows],
+            "value": [m.value for m in rows],
+            "unit": [m.unit for m in rows],
+            "nominal": [nominal(self.design, m.feature, m.feature_index) for m in rows],
+            "measured_at_utc": [m.measured_at for m in rows],
+            "source_file": [m.loc.file for m in rows],
+            "source_line": [m.loc.line for m in rows],
+            "source_sha256": [sha[m.loc.file] for m in rows],
+        }, schema={"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int32,
+                   "value": pl.Float64, "unit": pl.String, "nominal": pl.Float64,
+                   "measured_at_utc": pl.Datetime("us", "UTC"), "source_file": pl.String, "source_line": pl.Int64,
+                   "source_sha256": pl.String})
+
+    def assemblies_frame(self) -> pl.DataFrame:
+        """The ``assemblies`` rows: one per part of each reducer (pins with their hole number)."""
+        rows = []
+        for i, r in enumerate(self.reducers.rows):
+            rows.append((r.reducer_serial, i, "ring", r.ring_serial, None))
+            rows += [(r.reducer_serial, i, "pin", s, k) for k, s in enumerate(r.pin_serials, start=1)]
+            rows.append((r.reducer_serial, i, "disk", r.disk_serial, None))
+            rows.append((r.reducer_serial, i, "crank", r.crank_serial, None))
+        return pl.DataFrame(rows, orient="row", schema={"serial": pl.String, "sample_index": pl.Int64,
+                                                        "part_kind": pl.String, "part_serial": pl.String,
+                                                        "position": pl.Int32})
+
+
+def load_inspection(paths: list[str | Path], design: Design, modification: Modification,
+                    max_deviation_mm: float = DEFAULT_MAX_DEVIATION_MM, require_assemblies: bool = True) -> Inspection:
+    """Read and check an inspection set; :class:`IngestError` lists every problem of every file.
+
+    ``require_assemblies=False`` checks part files alone (no reducers, no geometry).
+    """
+    problems = Problems()
+    sources = discover(paths, problems)
+    files = [read_source(s) for s in sources]
+    for f in files:
+        problems.extend(f.problems)
+    measurements = [m for f in files if not f.incomplete for m in f.measurements]
+    seen = {}
+    for f in files:
+        for kind, serial, loc in f.serials:
+            seen.setdefault((kind, serial), loc)
+    skip = {(kind, serial) for f in files if f.incomplete for kind, serial, _ in f.serials}
+    skip |= {key for f in files for key in f.flawed}
+    parts = build_parts(measurements, design, max_deviation_mm, problems, seen, skip)
+    rows = [row for f in files for row in f.assemblies]
+    assembly_files = [f for f in files if f.table == "assemblies"]
+    if files and not assembly_files and require_assemblies:
+        problems.add(Loc(", ".join(map(str, paths))),
+                     "no assembly table among these files: add a CSV with reducer_serial, ring_serial, disk_serial, "
+                     "crank_serial, pin_serials saying which parts make each reducer")
+    check_references = all(f.table is not None for f in files)
+    reducers = assemble(rows, parts, design, modification, problems, check_references)
+    if assembly_files and not rows and not any(f.problems for f in assembly_files):
+        problems.add(Loc(assembly_files[0].path), "the assembly table lists no reducer")
+    if not files and not problems:
+        problems.add(Loc("(no input)"), "no inspection files given")
+    if problems:
+        raise IngestError(problems)
+    return Inspection(design, modification, tuple(files), tuple(measurements), parts, reducers,
+                      input_sha256(files, design, modification), tuple(i for f in files for i in f.ignored))

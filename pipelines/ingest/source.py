@@ -1,0 +1,102 @@
+"""What a reader makes of one input file: its table kind, measurements or assembly rows."""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+from .features import Measurement
+from .problems import Loc, Problems
+
+#: a plain decimal number: no NaN, no infinity, no thousands separators, point as decimal mark
+NUMBER = re.compile(r"^[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
+INTEGER = re.compile(r"^\+?[0-9]+$")
+
+
+@dataclass(frozen=True)
+class AssemblyRow:
+    """One reducer of an assembly table: which ring, disk, crank and pins (hole order) make it."""
+
+    reducer_serial: str
+    ring_serial: str
+    disk_serial: str
+    crank_serial: str
+    pin_serials: tuple[str, ...]
+    loc: Loc  # the row (field None)
+    field_names: dict = field(default_factory=dict, compare=False)  # role -> column as written
+
+    def at(self, role: str) -> Loc:
+        return Loc(self.loc.file, self.loc.line, self.field_names.get(role, role))
+
+
+@dataclass
+class ParsedFile:
+    """The readable content of one file; ``problems`` holds what was wrong with it."""
+
+    path: str
+    sha256: str
+    format: str  # "csv" | "aqdef"
+    table: str | None = None  # rings, pins, disks, disk_teeth, cranks, assemblies (None: unknown)
+    measurements: list[Measurement] = field(default_factory=list)
+    #: (part_kind, serial, loc) of every part row read, even where its values were bad
+    serials: list[tuple[str, str, Loc]] = field(default_factory=list)
+    assemblies: list[AssemblyRow] = field(default_factory=list)
+    #: (part_kind, serial) of parts with a bad value here: their completeness is not checked further
+    flawed: set = field(default_factory=set)
+    #: the file's structure is broken (missing column, unknown table): its parts are not checked further
+    incomplete: bool = False
+    ignored: list[str] = field(default_factory=list)
+    problems: Problems = field(default_factory=Problems)
+
+
+def physical_lines(text: str) -> list[str]:
+    """Lines split at \\n, \\r\\n or \\r only (not at the Unicode separators str.splitlines knows)."""
+    lines = re.split(r"\r\n|\r|\n", text)
+    return lines[:-1] if lines and lines[-1] == "" else lines
+
+
+def parse_number(text: str) -> float | None:
+    """The float of a plain decimal number, or None (NaN, inf, text, empty)."""
+    t = text.strip()
+    return float(t) if NUMBER.match(t) else None
+
+
+def number_problem(text: str) -> str:
+    t = text.strip()
+    if not t:
+        return "empty: a measured value is required"
+    if t.lower() in ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "-infinity", "+infinity"):
+        return f"{t!r} is not a measured value (leave out parts that were not measured)"
+    if re.match(r"^[+-]?[0-9]+,[0-9]+$", t):
+        return f"{t!r}: use a point as the decimal mark"
+    return f"must be a number, got {t!r}"
+
+
+def parse_timestamp(text: str) -> datetime | None:
+    """ISO 8601 or the AQDEF form dd.mm.yyyy/hh:mm:ss; naive times are taken as UTC."""
+    t = text.strip()
+    for parse in (
+        datetime.fromisoformat,
+        lambda s: datetime.strptime(s, "%d.%m.%Y/%H:%M:%S"),
+        lambda s: datetime.strptime(s, "%d.%m.%Y %H:%M:%S"),
+        lambda s: datetime.strptime(s, "%d.%m.%Y/%H:%M"),
+    ):
+        try:
+            ts = parse(t)
+        except ValueError:
+            continue
+        return ts.replace(tzinfo=timezone.utc) if ts.tzinfo is None else ts.astimezone(timezone.utc)
+    return None
+
+
+def serial_problem(text: str) -> str | None:
+    """None for a usable serial number, else what is wrong with it."""
+    if not text:
+        return "empty: every part needs a serial number"
+    if ";" in text:
+        return f"serial {text!r} must not contain ';' (it separates pin serials)"
+    if any(ord(c) < 32 for c in text):
+        return f"serial {text!r} contains control characters"
+    if len(text) > 64:
+        return f"serial is {len(text)} characters long, at most 64"
+    return None

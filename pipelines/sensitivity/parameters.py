@@ -1,0 +1,87 @@
+"""What a sweep can vary: the swept parameters and how each one changes a reducer.
+
+A sweep point starts from its base case (design, modification, the six errors of thesis §3.2,
+DESIGN.md §3) and *sets* (never adds) the swept parameters. Per-pin parameters act on the pins
+listed in the axis (all pins by default, pin 1 first as in the case file).
+
+Parameters named after a physical dimension are the thesis's axes (Tables 3-5, 3-6, 3-8, 3-10):
+``pin_radius`` is the actual pin radius (A_Rrp = value − Rrp), ``pin_circle_radius`` the actual
+radial position of the pin centres (A_Rp = value − Rp), ``profile_eccentricity`` the generating
+eccentricity of the disk profile (D_A = value − e) and ``crank_eccentricity`` the assembly
+eccentricity (A_A = value − e). The error names themselves (A_Rrp, …, A_A) sweep the error.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.geometry import Design
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One sweepable quantity.
+
+    Attributes
+    ----------
+    name : the name used in sweep files and in the ``sweep_points`` table.
+    unit : unit of the swept value (``mm`` or ``deg``).
+    target : the error or modification it sets (a key of :func:`engine.geometry.geometry_from_errors`).
+    per_pin : whether it is set pin by pin (then an axis may name ``pins``).
+    offset : how the target follows from the value: ``target = value − offset(design)``.
+    description : one line for ``--help`` and the report.
+    """
+
+    name: str
+    unit: str
+    target: str
+    per_pin: bool
+    offset: str | None
+    description: str
+
+    def nominal(self, design: Design) -> float:
+        """The value of this parameter on the nominal reducer (no error, no modification change)."""
+        return float(getattr(design, self.offset)) if self.offset else 0.0
+
+    def to_target(self, value, design: Design):
+        """The error/modification value (mm, rad for Re_theta) that ``value`` stands for."""
+        value = np.asarray(value, dtype=float)
+        if self.unit == "deg":
+            return np.deg2rad(value)
+        return value - self.nominal(design)
+
+
+PARAMETERS: dict[str, Parameter] = {
+    p.name: p
+    for p in (
+        Parameter("pin_radius", "mm", "A_Rrp", True, "Rrp", "actual pin radius Rrp + A_Rrp (thesis Table 3-5)"),
+        Parameter("pin_circle_radius", "mm", "A_Rp", True, "Rp",
+                  "actual radial position of the pin centres Rp + A_Rp (thesis Table 3-6)"),
+        Parameter("profile_eccentricity", "mm", "D_A", False, "e",
+                  "generating eccentricity of the disk profile e + D_A (thesis Table 3-8)"),
+        Parameter("crank_eccentricity", "mm", "A_A", False, "e",
+                  "assembly (crank) eccentricity e + A_A (thesis Table 3-10)"),
+        Parameter("A_Rrp", "mm", "A_Rrp", True, None, "pin radius error"),
+        Parameter("A_Rp", "mm", "A_Rp", True, None, "pin radial position error"),
+        Parameter("Re", "mm", "Re", True, None, "pin-hole position degree: radius of the centre shift (>= 0)"),
+        Parameter("Re_theta_deg", "deg", "Re_theta", True, None,
+                  "direction of the position-degree shift, counter-clockwise from the tangential direction"),
+        Parameter("D_A", "mm", "D_A", False, None, "profile-form error (change of the generating eccentricity)"),
+        Parameter("Fp", "mm", "Fp", False, None, "max cumulative pitch error (thesis Table 3-9)"),
+        Parameter("A_A", "mm", "A_A", False, None, "crank eccentricity error"),
+        Parameter("dRp", "mm", "dRp", False, None, "pin-circle profile modification"),
+        Parameter("dRrp", "mm", "dRrp", False, None, "equidistant profile modification"),
+    )
+}
+
+PER_PIN_TARGETS = ("A_Rrp", "A_Rp", "Re", "Re_theta")
+SCALAR_TARGETS = ("D_A", "Fp", "A_A", "dRp", "dRrp")
+
+
+def parameter(name: str) -> Parameter:
+    """The parameter called ``name``; unknown names raise ``KeyError`` listing the known ones."""
+    try:
+        return PARAMETERS[name]
+    except KeyError:
+        raise KeyError(f"unknown parameter {name!r} (known: {', '.join(PARAMETERS)})") from None

@@ -1,0 +1,126 @@
+"""Run sweeps: evaluate every point with the engine and commit one ``sensitivity`` lake run.
+
+One run holds any number of sweeps (``cyclo sensitivity --all`` puts all of thesis §3.3 in one
+run). Tables written: ``samples`` (the geometry of every point), ``results`` (max KE, max
+backlash, interference; ``sample_run_id`` is the run itself), ``sweep_points`` (which sweep and
+which parameter values each sample stands for) and, when every sweep shares one design and
+modification, the run's ``designs`` row.
+"""
+from __future__ import annotations
+
+from contextlib import nullcontext
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.analysis import input_grid_deg
+from engine.batch import default_threads, evaluate
+from pipelines.lake import Lake
+from pipelines.lake.convert import design_to_table, geometry_to_table, results_to_table
+
+from .points import SweepPoints, expand
+from .spec import SweepError, SweepSpec
+
+RUN_KIND = "sensitivity"
+BLOCK = 64  # reducers per progress update
+
+
+@dataclass(frozen=True)
+class InputOverride:
+    """Command-line replacements of every sweep's input grid and solver (None: keep the sweep's)."""
+
+    start_deg: float | None = None
+    stop_deg: float | None = None
+    step_deg: float | None = None
+    solver: str | None = None
+
+    def apply(self, spec: SweepSpec) -> tuple[dict, str]:
+        grid = dict(spec.base.input)
+        for k in ("start_deg", "stop_deg", "step_deg"):
+            if getattr(self, k) is not None:
+                grid[k] = float(getattr(self, k))
+        return grid, self.solver or spec.solver
+
+    def as_dict(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if v is not None}
+
+
+def input_grid(spec: SweepSpec, override: InputOverride) -> tuple[np.ndarray, dict, str]:
+    """Input angles (deg), the grid as a dict, and the solver of ``spec`` after ``override``."""
+    grid, solver = override.apply(spec)
+    try:
+        angles = input_grid_deg(**grid)
+    except ValueError as exc:
+        raise SweepError(spec.origin, "base." + str(exc).split(":")[0], str(exc).split(": ", 1)[-1]) from None
+    return angles, grid, solver
+
+
+def evaluate_points(points: SweepPoints, input_deg: np.ndarray, solver: str, threads: int | None = None,
+                    advance=None) -> dict[str, np.ndarray]:
+    """``engine.batch.evaluate`` over the points in blocks; ``advance(k)`` after each block of k."""
+    g = points.geometry
+    threads = threads or default_threads()
+    parts = []
+    for lo in range(0, g.n, BLOCK):
+        hi = min(lo + BLOCK, g.n)
+        parts.append(evaluate(g[lo:hi], input_deg, solver, threads=threads,
+                              chunk=max(1, -(-(hi - lo) // threads))))
+        if advance is not None:
+            advance(hi - lo)
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def run_parameters(specs: list[SweepSpec], override: InputOverride) -> dict:
+    """The manifest parameters of a sensitivity run (the sweep definitions as given)."""
+    return {"sweeps": [s.raw for s in specs], "override": override.as_dict()}
+
+
+def _progress(enabled: bool, total: int):
+    if not enabled:
+        return nullcontext(None)
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), console=Console(stderr=True), transient=False)
+
+
+def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
+               override: InputOverride = InputOverride(), threads: int | None = None,
+               progress: bool = True) -> str:
+    """Evaluate ``specs`` and commit them as one ``sensitivity`` run; returns its run id.
+
+    Sweep names must be unique within the run. Every point is validated before anything is
+    evaluated; nothing becomes visible in the lake unless the whole run succeeds.
+    """
+    if not specs:
+        raise ValueError("no sweeps given")
+    names = [s.name for s in specs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise SweepError(next(s.origin for s in specs if s.name == dup[0]), "name",
+                         f"sweep name {dup[0]!r} is used twice in one run")
+    prepared, start = [], 0
+    for spec in specs:  # validate everything first: a bad sweep fails before any work
+        angles, grid, solver = input_grid(spec, override)
+        points = expand(spec, start)
+        prepared.append((spec, points, angles, grid, solver))
+        start += points.geometry.n
+    designs = {(s.base.design, s.base.modification) for s in specs}
+    with lake.run(RUN_KIND, run_parameters(specs, override), run_id=run_id) as run, \
+            _progress(progress, start) as bar:
+        for spec, points, angles, grid, solver in prepared:
+            task = bar.add_task(f"{spec.name} ({solver}, {angles.size} angles)", total=points.geometry.n) \
+                if bar is not None else None
+            out = evaluate_points(points, angles, solver, threads,
+                                  (lambda k, t=task: bar.advance(t, k)) if bar is not None else None)
+            n = points.geometry.n
+            run.write("samples", geometry_to_table(points.geometry, sample_index=points.sample_index))
+            run.write("results", results_to_table(
+                out, sample_run_id=run.run_id, sample_index=points.sample_index, serial=[None] * n,
+                solver=solver, ke_limit_arcsec=None, backlash_limit_arcsec=None, **grid))
+            run.write("sweep_points", points.table)
+        if len(designs) == 1:
+            design, modification = next(iter(designs))
+            run.write("designs", design_to_table(design, modification))
+        return run.run_id
