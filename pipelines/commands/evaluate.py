@@ -1,0 +1,64 @@
+"""``cyclo evaluate RUN``: KE / backlash of every sample of a run, streamed into a results run."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..config import ConfigError, load_config
+from ..errors import fail
+from ..evaluate import EvaluationSettings, evaluate_run
+from ..lake import Lake, LakeError
+from ..lake.store import ROW_GROUP_ROWS
+
+
+def evaluate_command(
+    run: Annotated[str, typer.Argument(help="Id of the run holding the samples (a `cyclo sample` or `cyclo ingest` run).")],
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file whose \\[sampling] grid/solver and \\[limits] override those recorded with the samples.")] = None,
+    solver: Annotated[Optional[str], typer.Option(help="exact (clearance roots) or tpdpm (thesis discrete method).")] = None,
+    start_deg: Annotated[Optional[float], typer.Option(help="First input crank angle, deg.")] = None,
+    stop_deg: Annotated[Optional[float], typer.Option(help="Last input angle, deg (inclusive).")] = None,
+    step_deg: Annotated[Optional[float], typer.Option(help="Input step, deg (thesis: 10 in optimisation, 1 in verification).")] = None,
+    ke_limit_arcsec: Annotated[Optional[float], typer.Option(help="Max KE limit, arcsec (a sample fails if it interferes or exceeds it).")] = None,
+    backlash_limit_arcsec: Annotated[Optional[float], typer.Option(help="Max backlash limit, arcsec.")] = None,
+    set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set sampling.step_deg=1 (repeatable).")] = None,
+    threads: Annotated[Optional[int], typer.Option(min=1, help="Worker threads (default: every core this process may use).")] = None,
+    batch_rows: Annotated[int, typer.Option(min=1, help="Reducers per streamed batch (memory bound; results do not depend on it).")] = ROW_GROUP_ROWS,
+    run_id: Annotated[Optional[str], typer.Option(help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress bar.")] = False,
+) -> None:
+    """Evaluate max KE, max backlash and interference of every reducer of RUN (thesis §4.4.3).
+
+    Defaults for the input grid, solver and limits are those recorded with the samples (their
+    \\[sampling] and \\[limits]); --config, --set and the options override them, in that order. The
+    results go to a new `evaluate` run, committed only when every sample is done.
+    """
+    try:
+        the_lake = Lake(lake)
+        if not the_lake.has_run(run):
+            fail(f"RUN {run!r}: no committed run of that id in the lake at {the_lake.root} (see `cyclo query runs`)")
+        recorded = the_lake.run_info(run)["parameters"].get("config", {})
+        overrides = {"sampling.solver": solver, "sampling.start_deg": start_deg, "sampling.stop_deg": stop_deg,
+                     "sampling.step_deg": step_deg, "limits.ke_arcsec": ke_limit_arcsec,
+                     "limits.backlash_arcsec": backlash_limit_arcsec}
+        cfg = load_config(config, overrides, set_ or [], base=recorded)
+        settings = EvaluationSettings.from_config(cfg)
+        summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
+                               progress=not as_json)
+    except (ConfigError, LakeError, ValueError) as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        fail("interrupted: no results were written to the lake", code=130)
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    n = summary["n_samples"]
+    typer.echo(f"{summary['run_id']}: {n} reducers of {run} ({summary['solver']}, {summary['input_angles']} angles) "
+               f"in {summary['elapsed_s']:.1f} s, {summary['reducers_per_s']:.0f} reducers/s")
+    typer.echo(f"  KE failures {summary['n_ke_failures']}, backlash failures {summary['n_backlash_failures']}, "
+               f"interfering {summary['n_interfering']}")
+    typer.echo(f"next: cyclo query reliability --param run_id={summary['run_id']}   or   "
+               f"cyclo report {summary['run_id']}")

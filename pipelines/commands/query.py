@@ -1,0 +1,112 @@
+"""``cyclo query NAME``: run one of ``queries/*.sql`` over the lake, parameters bound by DuckDB."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import polars as pl
+import typer
+
+from ..errors import fail
+from ..lake import Lake, LakeError
+from ..queries import QUERIES_DIR, QueryError, parse_query, run_query
+
+
+def _parse_params(items: list[str]) -> dict[str, str]:
+    values = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            fail(f"--param {item!r}: expected key=value, e.g. --param run_id=evaluate-20250101T000000-1a2b3c4d")
+        values[key.strip()] = value
+    return values
+
+
+def _jsonable(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if hasattr(v, "isoformat"):
+        return v.isoformat()
+    return v
+
+
+def _print_table(df: pl.DataFrame) -> None:
+    """A rich table if it fits the terminal (any width when piped), else one block per row."""
+    import sys
+
+    from rich.console import Console
+    from rich.table import Table
+
+    cells = [[_fmt(v) for v in row] for row in df.iter_rows()]
+    natural = sum(max([len(c)] + [len(r[i]) for r in cells]) + 3 for i, c in enumerate(df.columns)) + 1
+    tty = sys.stdout.isatty()
+    console = Console() if tty else Console(width=max(natural, 40))
+    if df.height == 0:
+        console.print("(no rows)")
+        return
+    if natural > console.width:  # too wide: one block of "column  value" lines per row
+        for i, row in enumerate(cells):
+            t = Table(show_header=False, box=None, pad_edge=False, title=f"row {i + 1} of {df.height}",
+                      title_justify="left")
+            t.add_column(style="bold")
+            t.add_column(overflow="fold")
+            for k, v in zip(df.columns, row):
+                t.add_row(k, v)
+            console.print(t)
+        return
+    t = Table(*df.columns)
+    for row in cells:
+        t.add_row(*row)
+    console.print(t)
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+def query_command(
+    name: Annotated[Optional[str], typer.Argument(help="Query name: a file queries/NAME.sql (reliability, verification, distribution, runs, ...). Omit to list the queries.")] = None,
+    param: Annotated[Optional[list[str]], typer.Option("--param", "-p", help="Query parameter key=value, bound by DuckDB (repeatable); see the list without NAME.")] = None,
+    format_: Annotated[str, typer.Option("--format", "-f", help="table (readable), csv or json (an array of objects, nulls for NaN).")] = "table",
+    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+) -> None:
+    """Run a SQL query of queries/ over the committed runs of the lake (DuckDB, in place).
+
+    Without NAME, lists every query with its grain and parameters.
+    """
+    if format_ not in ("table", "csv", "json"):
+        fail(f"--format: must be table, csv or json, got {format_!r}")
+    try:
+        if name is None:
+            for path in sorted(QUERIES_DIR.glob("*.sql")):
+                try:
+                    q = parse_query(path)
+                except QueryError as exc:
+                    typer.echo(f"{path.stem}: unreadable header: {exc}")
+                    continue
+                typer.echo(f"{q.name}: {q.grain}")
+                typer.echo(f"    {q.description}")
+                for p in q.params:
+                    default = "required" if p.required else f"default {'NULL' if p.default is None else p.default}"
+                    typer.echo(f"    --param {p.name}=<{p.type}>  ({default}) {p.help}")
+            return
+        df = run_query(Lake(lake), name, _parse_params(param or []))
+    except (QueryError, LakeError) as exc:
+        fail(str(exc))
+    except Exception as exc:  # DuckDB errors (e.g. a type the SQL rejects) without a traceback
+        if type(exc).__module__.startswith(("duckdb", "_duckdb")):
+            fail(f"query {name}: {exc}")
+        raise
+    if format_ == "csv":
+        typer.echo(df.write_csv(), nl=False)
+    elif format_ == "json":
+        rows = [{k: _jsonable(v) for k, v in row.items()} for row in df.iter_rows(named=True)]
+        typer.echo(json.dumps(rows, indent=1))
+    else:
+        _print_table(df)

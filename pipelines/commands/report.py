@@ -1,0 +1,37 @@
+"""``cyclo report RUN``: histograms of max KE / max backlash and a self-contained HTML page."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..errors import fail
+from ..lake import Lake, LakeError
+from ..queries import QueryError
+from ..report import build_report
+
+
+def report_command(
+    run: Annotated[str, typer.Argument(help="A results run (from `cyclo evaluate`), or a samples run: then its newest evaluation is reported.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Directory for the report; files go to OUT/<results run>/.")] = Path("out/reports"),
+    bins: Annotated[int, typer.Option(min=1, max=1000, help="Histogram bins per figure.")] = 30,
+    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON object with the written paths.")] = False,
+) -> None:
+    """Reliability report of one evaluation (thesis §4.5.2, Table 4-10, Fig. 4-3 / 4-4).
+
+    Writes max_ke_hist.png and max_backlash_hist.png (limits marked, bins above the limit in red)
+    and report.html (reliability table, design, parameters, figures embedded: one file to mail).
+    """
+    try:
+        paths = build_report(Lake(lake), run, out, bins=bins)
+    except (LakeError, QueryError) as exc:
+        fail(str(exc))
+    if as_json:
+        typer.echo(json.dumps(paths))
+    else:
+        typer.echo(f"report of {paths['run_id']}: {paths['html']}")
+        for p in paths["figures"].values():
+            typer.echo(f"  figure {p}")

@@ -1,0 +1,107 @@
+"""Batch evaluation: stream a run's samples through ``engine.batch.evaluate`` into a results run.
+
+Samples are read one row group (≤ ``batch_rows`` reducers) at a time, evaluated on ``threads``
+threads (nogil numba kernels) and appended to the results of a new ``evaluate`` run, so memory
+stays bounded by one batch whatever the run size. Failures follow DESIGN.md §5 (thesis §4.4.3).
+"""
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow.compute as pc
+
+from engine.analysis import SOLVERS, input_grid_deg
+
+from .lake import Lake, LakeError
+from .lake.convert import results_to_table, table_to_geometry
+from .lake.store import ROW_GROUP_ROWS
+
+
+@contextmanager
+def progress_bar(enabled: bool, description: str, total: int):
+    """A rich progress bar on stderr (``advance(n)``), or a no-op when ``enabled`` is false."""
+    if not enabled:
+        yield lambda n: None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("reducers"),
+               TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn())
+    with Progress(*columns, console=Console(stderr=True), transient=False) as progress:
+        task = progress.add_task(description, total=total)
+        yield lambda n: progress.advance(task, n)
+
+
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """Input grid, solver and limits of an evaluation (recorded in the run's parameters)."""
+
+    solver: str = "exact"
+    start_deg: float = 0.0
+    stop_deg: float = 360.0
+    step_deg: float = 10.0
+    ke_limit_arcsec: float | None = 150.0
+    backlash_limit_arcsec: float | None = 500.0
+
+    def __post_init__(self):
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)  # raises naming the field
+
+    @classmethod
+    def from_config(cls, config) -> "EvaluationSettings":
+        s, lim = config.sampling, config.limits
+        return cls(s.solver, s.start_deg, s.stop_deg, s.step_deg, lim.ke_arcsec, lim.backlash_arcsec)
+
+    def grid_deg(self) -> np.ndarray:
+        return input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)
+
+
+def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *, threads: int | None = None,
+                 batch_rows: int = ROW_GROUP_ROWS, run_id: str | None = None, progress: bool = False,
+                 executor=None) -> dict:
+    """Evaluate every sample of ``sample_run_id``; returns a summary with the new ``run_id``.
+
+    The results do not depend on ``threads``, ``batch_rows`` or ``executor`` (a
+    ``pipelines.executor.Executor``, e.g. Dask workers; None: ``threads`` threads here), so they are
+    not parameters of the run; re-running with the same ``run_id`` gives identical files.
+    """
+    from engine.batch import evaluate
+
+    if not lake.has_run(sample_run_id):
+        raise LakeError(f"run {sample_run_id!r} is not in the lake at {lake.root}")
+    total = lake.count("samples", sample_run_id)
+    if total == 0:
+        raise LakeError(f"run {sample_run_id!r} has no samples to evaluate")
+    grid = settings.grid_deg()
+    parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
+    designs = lake.read("designs", sample_run_id)
+    started = time.perf_counter()
+    counts = {"n_samples": 0, "n_interfering": 0, "n_ke_failures": 0, "n_backlash_failures": 0}
+    with lake.run("evaluate", parameters, seed=None, run_id=run_id) as run, \
+            progress_bar(progress, f"evaluate {sample_run_id}", total) as advance:
+        if designs.height:
+            run.write("designs", designs.drop("run_id").with_columns(
+                ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec))
+        for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
+            geometry = table_to_geometry(batch)
+            out = evaluate(geometry, grid, settings.solver, threads=threads) if executor is None \
+                else executor.evaluate(geometry, grid, settings.solver)
+            table = results_to_table(
+                out, sample_run_id=sample_run_id, sample_index=batch.column("sample_index"),
+                serial=batch.column("serial"), solver=settings.solver, start_deg=settings.start_deg,
+                stop_deg=settings.stop_deg, step_deg=settings.step_deg,
+                ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec)
+            run.write("results", table)
+            counts["n_samples"] += table.num_rows
+            counts["n_interfering"] += int(np.count_nonzero(out["is_interfering"]))
+            for key, col in (("n_ke_failures", "is_ke_failure"), ("n_backlash_failures", "is_backlash_failure")):
+                counts[key] += int(pc.sum(table.column(col).cast("int64")).as_py() or 0)
+            advance(table.num_rows)
+    elapsed = time.perf_counter() - started
+    return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,
+            "input_angles": int(grid.size), "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}

@@ -1,0 +1,156 @@
+"""Reliability report of one results run: histograms (PNG) and one self-contained HTML page.
+
+The figures follow thesis Fig. 4-3 / 4-4 (distribution of max KE / max backlash of the
+verification samples, the title giving how many meet the target); the tables are the
+``reliability`` and ``verification`` queries (thesis Table 4-10) and the run's design row.
+Files are written under temporary names and renamed into place, so a crash leaves no partial page.
+"""
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import os
+from pathlib import Path
+
+import polars as pl
+
+from .lake import Lake, LakeError
+from .queries import run_query
+
+FIGURES = {"max_ke_arcsec": ("max kinematic error", "max_ke_hist.png", "ke_limit_arcsec", "n_ke_failures"),
+           "max_backlash_arcsec": ("max backlash", "max_backlash_hist.png", "backlash_limit_arcsec",
+                                   "n_backlash_failures")}
+
+
+def resolve_results_run(lake: Lake, run_id: str) -> str:
+    """``run_id`` if it holds results, else the newest evaluate run of the samples ``run_id``."""
+    if not lake.has_run(run_id):
+        raise LakeError(f"RUN {run_id!r}: no committed run of that id in the lake at {lake.root}")
+    if lake.count("results", run_id):
+        return run_id
+    con = lake.connect()
+    rows = con.execute("SELECT run_id FROM results WHERE sample_run_id = $r GROUP BY run_id "
+                       "ORDER BY run_id DESC", {"r": run_id}).fetchall()
+    if not rows:
+        raise LakeError(f"RUN {run_id!r} has no results; run `cyclo evaluate {run_id}` first")
+    runs = lake.runs().filter(pl.col("run_id").is_in([r[0] for r in rows])).sort("committed_at_utc")
+    return runs["run_id"][-1]
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _fmt(v) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return html.escape(str(v))
+
+
+def _table(rows: list[tuple[str, object]]) -> str:
+    body = "".join(f"<tr><th>{html.escape(k)}</th><td>{_fmt(v)}</td></tr>" for k, v in rows)
+    return f"<table>{body}</table>"
+
+
+def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -> dict:
+    """Write ``max_ke_hist.png``, ``max_backlash_hist.png`` and ``report.html`` into ``out_dir/<run>``."""
+    from .plots import plot_distribution
+
+    results_run = resolve_results_run(lake, run_id)
+    con = lake.connect()
+    rel = run_query(lake, "reliability", {"run_id": results_run}, con=con).row(0, named=True)
+    ver = run_query(lake, "verification", {"run_id": results_run}, con=con).row(0, named=True)
+    dist = run_query(lake, "distribution", {"run_id": results_run, "bins": bins}, con=con)
+    info = lake.run_info(results_run)
+    design = lake.read("designs", results_run)
+    out = Path(out_dir) / results_run
+    out.mkdir(parents=True, exist_ok=True)
+    n = rel["n_samples"]
+    figures = {}
+    for metric, (quantity, filename, limit_key, fail_key) in FIGURES.items():
+        d = dist.filter(pl.col("metric") == metric)
+        tmp = out / f".{filename}.{os.getpid()}.tmp.png"
+        failures = rel[fail_key]
+        note = f"{rel['n_interfering']} interfering samples count as failures" if rel["n_interfering"] else ""
+        plot_distribution(d["bin_low_arcsec"], d["bin_high_arcsec"], d["n_samples"], tmp, quantity=quantity,
+                          limit_arcsec=rel[limit_key], n_within=None if failures is None else n - failures,
+                          n_total=n, note=note)
+        os.replace(tmp, out / filename)
+        figures[metric] = out / filename
+    from .sensitivity.plots import sensitivity_report_section
+
+    # sweep slopes and figures for a sensitivity run, the Pareto of error shares where one was computed
+    extra_html, extra_pngs = sensitivity_report_section(lake, run_id, out_dir=out, embed=True)
+    page = _page(lake, results_run, info, rel, ver, design, figures, extra_html)
+    _atomic_write(out / "report.html", page.encode("utf-8"))
+    return {"run_id": results_run, "html": str(out / "report.html"),
+            "figures": {**{k: str(v) for k, v in figures.items()}, **{Path(p).stem: str(p) for p in extra_pngs}}}
+
+
+def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.DataFrame, figures: dict,
+          extra_html: str = "") -> str:
+    def interval(prefix):
+        if rel[f"{prefix}_failure_rate"] is None:
+            return None
+        return (f"{100 * rel[f'{prefix}_failure_rate']:.4g} % "
+                f"[{100 * rel[f'{prefix}_failure_rate_lower']:.3g} %, {100 * rel[f'{prefix}_failure_rate_upper']:.3g} %]")
+
+    reliability = _table([
+        ("samples", rel["n_samples"]),
+        ("KE limit (arcsec)", rel["ke_limit_arcsec"]),
+        ("backlash limit (arcsec)", rel["backlash_limit_arcsec"]),
+        ("KE failures", rel["n_ke_failures"]),
+        ("backlash failures", rel["n_backlash_failures"]),
+        ("interfering samples", rel["n_interfering"]),
+        ("KE failure rate [95 % Wilson]", interval("ke")),
+        ("backlash failure rate [95 % Wilson]", interval("backlash")),
+        ("KE failures (ppm)", rel["ke_failure_ppm"]),
+        ("backlash failures (ppm)", rel["backlash_failure_ppm"]),
+        ("KE reliability (%)", ver["ke_reliability_pct"]),
+        ("backlash reliability (%)", ver["backlash_reliability_pct"]),
+        ("mean / sd of max KE (arcsec)", f"{_fmt(rel['mean_max_ke_arcsec'])} / {_fmt(rel['std_max_ke_arcsec'])}"),
+        ("mean / sd of max backlash (arcsec)",
+         f"{_fmt(rel['mean_max_backlash_arcsec'])} / {_fmt(rel['std_max_backlash_arcsec'])}"),
+        ("largest max KE / max backlash (arcsec)",
+         f"{_fmt(ver['max_max_ke_arcsec'])} / {_fmt(ver['max_max_backlash_arcsec'])}"),
+        ("Cp / Cpk of max KE", f"{_fmt(rel['cp_ke'])} / {_fmt(rel['cpk_ke'])}"),
+        ("Cp / Cpk of max backlash", f"{_fmt(rel['cp_backlash'])} / {_fmt(rel['cpk_backlash'])}"),
+    ])
+    params = info["parameters"]
+    seed = lake.run_info(rel["sample_run_id"])["seed"] if lake.has_run(rel["sample_run_id"]) else None
+    run_rows = [("results run", run_id), ("samples run", rel["sample_run_id"]), ("seed of the samples", seed),
+                ("solver", rel["solver"]),
+                ("input grid (deg)", f"{params.get('start_deg')} .. {params.get('stop_deg')} step {params.get('step_deg')}"),
+                ("created (UTC)", info["created_at_utc"]), ("code version", info["code_version"])]
+    design_html = _table(list(design.drop("run_id").row(0, named=True).items())) if design.height else "<p>—</p>"
+    imgs = "".join(
+        f'<figure><img alt="{html.escape(m)} histogram" src="data:image/png;base64,'
+        f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(m)}</figcaption></figure>'
+        for m, p in figures.items())
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>cyclo reliability report {html.escape(run_id)}</title>
+<style>
+body {{ font-family: system-ui, sans-serif; margin: 2em auto; max-width: 70em; color: #222; }}
+table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; }}
+th, td {{ border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-variant-numeric: tabular-nums; }}
+th {{ background: #f4f4f4; font-weight: 600; }}
+figure {{ display: inline-block; margin: 0 1em 1em 0; }} img {{ max-width: 34em; }}
+.grid {{ display: flex; gap: 2em; flex-wrap: wrap; }} pre {{ background: #f8f8f8; padding: 0.5em; overflow-x: auto; }}
+</style></head><body>
+<h1>Reliability of {html.escape(run_id)}</h1>
+<p>A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash
+(thesis §4.4.3). Rates carry 95 % Wilson score intervals; Cpk = (limit − mean) / (3 σ) over the
+non-interfering samples.</p>
+<div class="grid"><div><h2>Reliability</h2>{reliability}</div>
+<div><h2>Run</h2>{_table(run_rows)}<h2>Design</h2>{design_html}</div></div>
+<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}
+{extra_html}
+<h2>Parameters of the evaluation</h2><pre>{html.escape(json.dumps(params, indent=1, sort_keys=True))}</pre>
+</body></html>
+"""

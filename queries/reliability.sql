@@ -1,0 +1,112 @@
+-- name: reliability
+-- grain: one row per results run (results.run_id)
+-- description: reliability of a Monte Carlo or inspected lot against the KE and backlash limits
+--   (thesis §4.4, Eq. 4.1-4.2; DESIGN.md §5): failure counts, failure rates with Wilson score
+--   intervals, ppm, and one-sided capability of max KE and max backlash against their limits.
+--   A sample fails on KE if it interferes or max KE > limit (likewise backlash). Means, standard
+--   deviations and Cp/Cpk use the non-interfering samples; Cp = limit / (6 sd) (natural lower
+--   bound 0), Cpk = (limit - mean) / (3 sd).
+-- parameters:
+--   $run_id                 VARCHAR = NULL  results run to report (NULL: every run)
+--   $ke_limit_arcsec        DOUBLE  = NULL  KE limit, arcsec (NULL: the limit recorded with the results)
+--   $backlash_limit_arcsec  DOUBLE  = NULL  backlash limit, arcsec (NULL: the recorded limit)
+--   $z                      DOUBLE  = 1.959963984540054  normal quantile of the two-sided interval (95 %)
+WITH params AS (
+    SELECT
+        CAST($run_id AS VARCHAR) AS run_id,
+        CAST($ke_limit_arcsec AS DOUBLE) AS ke_limit_arcsec,
+        CAST($backlash_limit_arcsec AS DOUBLE) AS backlash_limit_arcsec,
+        CAST($z AS DOUBLE) AS z
+),
+judged AS (
+    SELECT
+        r.run_id,
+        r.sample_run_id,
+        r.solver,
+        r.step_deg,
+        r.is_interfering,
+        r.max_ke_arcsec,
+        r.max_backlash_arcsec,
+        COALESCE(p.ke_limit_arcsec, r.ke_limit_arcsec) AS ke_limit_arcsec,
+        COALESCE(p.backlash_limit_arcsec, r.backlash_limit_arcsec) AS backlash_limit_arcsec,
+        p.z
+    FROM results AS r
+    CROSS JOIN params AS p
+    WHERE p.run_id IS NULL OR r.run_id = p.run_id
+),
+flagged AS (
+    SELECT
+        *,
+        CASE WHEN ke_limit_arcsec IS NULL THEN NULL
+             ELSE is_interfering OR COALESCE(max_ke_arcsec > ke_limit_arcsec, TRUE) END AS is_ke_failure,
+        CASE WHEN backlash_limit_arcsec IS NULL THEN NULL
+             ELSE is_interfering OR COALESCE(max_backlash_arcsec > backlash_limit_arcsec, TRUE) END
+            AS is_backlash_failure
+    FROM judged
+),
+counts AS (
+    SELECT
+        run_id,
+        min(sample_run_id) AS sample_run_id,
+        min(solver) AS solver,
+        min(step_deg) AS step_deg,
+        count(*) AS n,
+        count_if(is_ke_failure) AS k_ke,
+        count_if(is_backlash_failure) AS k_bl,
+        count_if(is_ke_failure OR is_backlash_failure) AS k_any,
+        count_if(is_interfering) AS k_int,
+        bool_and(is_ke_failure IS NOT NULL) AS has_ke_limit,
+        bool_and(is_backlash_failure IS NOT NULL) AS has_bl_limit,
+        max(ke_limit_arcsec) AS ke_limit,
+        max(backlash_limit_arcsec) AS bl_limit,
+        avg(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_mean,
+        stddev_samp(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_sd,
+        avg(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_mean,
+        stddev_samp(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_sd,
+        min(z) AS z
+    FROM flagged
+    GROUP BY run_id
+),
+rates AS (
+    SELECT
+        *,
+        CASE WHEN has_ke_limit THEN k_ke / n END AS p_ke,
+        CASE WHEN has_bl_limit THEN k_bl / n END AS p_bl,
+        z * z / n AS z2n
+    FROM counts
+)
+SELECT
+    run_id::VARCHAR AS run_id,                                   -- results run
+    sample_run_id::VARCHAR AS sample_run_id,                     -- run holding the samples
+    solver::VARCHAR AS solver,                                   -- exact | tpdpm
+    step_deg::DOUBLE AS step_deg,                                -- input step of the evaluation, deg
+    n::BIGINT AS n_samples,                                      -- evaluated reducers
+    CASE WHEN has_ke_limit THEN k_ke END::BIGINT AS n_ke_failures,             -- interfering or max KE > limit
+    CASE WHEN has_bl_limit THEN k_bl END::BIGINT AS n_backlash_failures,       -- interfering or max BL > limit
+    CASE WHEN has_ke_limit AND has_bl_limit THEN k_any END::BIGINT AS n_failures, -- fails on KE or backlash
+    k_int::BIGINT AS n_interfering,                              -- reducers with an interfering angle
+    ke_limit::DOUBLE AS ke_limit_arcsec,
+    bl_limit::DOUBLE AS backlash_limit_arcsec,
+    p_ke::DOUBLE AS ke_failure_rate,                             -- fraction of samples, 0..1
+    CASE WHEN p_ke IS NULL THEN NULL WHEN p_ke = 0 THEN 0.0 ELSE greatest(0.0, (p_ke + z2n / 2 - z * sqrt(p_ke * (1 - p_ke) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+        AS ke_failure_rate_lower,                                -- Wilson score lower bound
+    CASE WHEN p_ke IS NULL THEN NULL WHEN p_ke = 1 THEN 1.0 ELSE least(1.0, (p_ke + z2n / 2 + z * sqrt(p_ke * (1 - p_ke) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+        AS ke_failure_rate_upper,                                -- Wilson score upper bound
+    (p_ke * 1e6)::DOUBLE AS ke_failure_ppm,                      -- parts per million
+    p_bl::DOUBLE AS backlash_failure_rate,
+    CASE WHEN p_bl IS NULL THEN NULL WHEN p_bl = 0 THEN 0.0 ELSE greatest(0.0, (p_bl + z2n / 2 - z * sqrt(p_bl * (1 - p_bl) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+        AS backlash_failure_rate_lower,
+    CASE WHEN p_bl IS NULL THEN NULL WHEN p_bl = 1 THEN 1.0 ELSE least(1.0, (p_bl + z2n / 2 + z * sqrt(p_bl * (1 - p_bl) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+        AS backlash_failure_rate_upper,
+    (p_bl * 1e6)::DOUBLE AS backlash_failure_ppm,
+    (k_int / n)::DOUBLE AS interference_rate,
+    ke_mean::DOUBLE AS mean_max_ke_arcsec,                       -- over non-interfering samples
+    ke_sd::DOUBLE AS std_max_ke_arcsec,
+    (ke_limit / (6 * nullif(ke_sd, 0)))::DOUBLE AS cp_ke,
+    ((ke_limit - ke_mean) / (3 * nullif(ke_sd, 0)))::DOUBLE AS cpk_ke,
+    bl_mean::DOUBLE AS mean_max_backlash_arcsec,
+    bl_sd::DOUBLE AS std_max_backlash_arcsec,
+    (bl_limit / (6 * nullif(bl_sd, 0)))::DOUBLE AS cp_backlash,
+    ((bl_limit - bl_mean) / (3 * nullif(bl_sd, 0)))::DOUBLE AS cpk_backlash
+FROM rates
+ORDER BY run_id
