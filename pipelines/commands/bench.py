@@ -9,12 +9,14 @@ from typing import Annotated, Optional
 
 import typer
 
-#: name -> ("module:function", takes_quick). Each returns a dict of JSON keys.
+#: name -> (module:function, keyword arguments for the full run, for the --quick run)
 BENCHMARKS = {
-    "kernels": ("pipelines.bench_kernels:bench_kernels", False),
-    "evaluate": ("pipelines.lake.bench:bench_evaluate", True),
-    "optimize": ("pipelines.optimize.bench:bench_optimize", True),
-    "dask": ("pipelines.executor.bench:bench_dask", True),
+    "kernels": ("pipelines.bench_kernels:bench_kernels", {}, {}),
+    "evaluate": ("pipelines.lake.bench:bench_evaluate",
+                 {"reducers": 20_000, "rss_samples": 1_000_000, "threads": 2},
+                 {"reducers": 5_000, "rss_samples": 100_000, "threads": 2}),
+    "optimize": ("pipelines.optimize.bench:bench_optimize", {"quick": False}, {"quick": True}),
+    "dask": ("pipelines.executor.bench:bench_dask", {"quick": False}, {"quick": True}),
 }
 
 
@@ -31,7 +33,9 @@ def bench_command(
     """Benchmark kernels (exact, TPDPM, classic fsolve TCA), batch evaluation, optimisation, Dask.
 
     Kernel figures are medians per analysis of the thesis design with reference error set 1
-    (appendix 1, set 1), single thread, after JIT warm-up.
+    (appendix 1, set 1), single thread, after JIT warm-up. Evaluation: reducers/s at 10° steps on
+    2 threads and the peak RSS of 10^6 samples (about 3 minutes; --quick: 10^5). The full run takes
+    several minutes on 2 cores; ratios are only comparable within one run.
     """
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     names = only or list(BENCHMARKS)
@@ -42,14 +46,14 @@ def bench_command(
         fail(f"--only: unknown benchmark {unknown[0]!r} (known: {', '.join(BENCHMARKS)})")
     figures: dict = {"quick": quick}
     for name in names:
-        spec, takes_quick = BENCHMARKS[name]
+        spec, full_kwargs, quick_kwargs = BENCHMARKS[name]
         t = time.perf_counter()
         try:
             fn = _load(spec)
         except (ImportError, AttributeError) as exc:
             figures[f"{name}_error"] = f"not available: {exc}"
             continue
-        result = fn(quick=quick) if takes_quick else fn()
+        result = fn(**(quick_kwargs if quick else full_kwargs))
         figures.update(result)
         figures[f"{name}_bench_s"] = time.perf_counter() - t
         if not as_json:
