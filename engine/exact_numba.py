@@ -24,6 +24,9 @@ ROOT_TOL_RAD = 1e-13
 #: pins whose linear root estimate is within this factor (and margin) of the best are refined
 CANDIDATE_FACTOR = 2.0
 CANDIDATE_MARGIN_RAD = 5e-5
+#: |dg/dδ| (mm/rad) below which a pin has no first-order approach (e.g. a pin tangent to a tip at
+#: zero clearance: g grows both ways, so it is not a contact)
+SLOPE_TOL = 1e-9
 #: bound on the pin-centre-to-trochoid distance |d| ≈ |r − rg| used in the curvature bound, mm
 LARGE_OFFSET_MM = 0.5
 #: input steps up to this size start each foot from the previous angle's (~2°)
@@ -131,14 +134,14 @@ def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1,
         t_best_est = math.inf
         for j in range(npins):
             slope = side * dg0[j]
-            if slope < 0.0:
+            if slope < -SLOPE_TOL:
                 t_best_est = min(t_best_est, max(g0[j], 0.0) / -slope)
         limit = CANDIDATE_FACTOR * t_best_est + CANDIDATE_MARGIN_RAD
         t_best = math.inf
         j_best = -1
         for j in range(npins):
             slope = side * dg0[j]
-            if slope >= 0.0:
+            if slope >= -SLOPE_TOL:  # no first-order approach: left to the bound-and-verify pass
                 continue
             t_est = max(g0[j], 0.0) / -slope
             if t_est > limit:
