@@ -10,6 +10,7 @@ import typer
 from ..config import ConfigError, load_config
 from ..errors import fail
 from ..evaluate import EvaluationSettings, evaluate_run
+from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
 from ..lake import Lake, LakeError
 from ..lake.store import ROW_GROUP_ROWS
 
@@ -25,6 +26,8 @@ def evaluate_command(
     backlash_limit_arcsec: Annotated[Optional[float], typer.Option(help="Max backlash limit, arcsec.")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set sampling.step_deg=1 (repeatable).")] = None,
     threads: Annotated[Optional[int], typer.Option(min=1, help="Worker threads (default: every core this process may use).")] = None,
+    executor: ExecutorOption = None,
+    scheduler: SchedulerOption = None,
     batch_rows: Annotated[int, typer.Option(min=1, help="Reducers per streamed batch (memory bound; results do not depend on it).")] = ROW_GROUP_ROWS,
     run_id: Annotated[Optional[str], typer.Option(help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
     lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
@@ -46,8 +49,10 @@ def evaluate_command(
                      "limits.backlash_arcsec": backlash_limit_arcsec}
         cfg = load_config(config, overrides, set_ or [], base=recorded)
         settings = EvaluationSettings.from_config(cfg)
-        summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
-                               progress=not as_json)
+        with cli_executor(cfg, executor, scheduler, threads) as ex:
+            summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
+                                   progress=not as_json, executor=ex)
+            summary["executor"] = ex.describe()
     except (ConfigError, LakeError, ValueError) as exc:
         fail(str(exc))
     except KeyboardInterrupt:

@@ -13,6 +13,7 @@ from engine.geometry import GeometryError, geometry_from_errors
 from ..config import Config, ConfigError, load_config
 from ..errors import fail
 from ..evaluate import progress_bar
+from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
 from ..lake import Lake, LakeError
 from ..lake.convert import design_to_table, geometry_to_table
 from ..lake.store import ROW_GROUP_ROWS
@@ -22,12 +23,13 @@ GENERATOR = "pipelines.sampling: PCG64 stream per (seed, variable), common rando
 
 
 def write_samples(lake: Lake, config: Config, *, run_id: str | None = None, chunk_rows: int = ROW_GROUP_ROWS,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, executor=None) -> dict:
     """Sample ``config.sampling.samples`` reducers (seed ``config.sampling.seed``) into a ``sample`` run.
 
     Errors follow DESIGN.md §5 (σ = TZ/6, Re half-normal, Re_theta uniform); the standard draws of
     sample i depend only on (seed, i, variable), so chunking does not change the numbers. The run
-    holds one ``designs`` row and ``samples`` rows; its parameters are the whole config.
+    holds one ``designs`` row and ``samples`` rows; its parameters are the whole config. ``executor``
+    (a ``pipelines.executor.Executor``, e.g. Dask workers) changes where samples are drawn, not them.
     """
     design, modification = config.design.engine(), config.modification.engine()
     tolerances = config.tolerances.engine()
@@ -41,7 +43,8 @@ def write_samples(lake: Lake, config: Config, *, run_id: str | None = None, chun
                                              config.limits.ke_arcsec, config.limits.backlash_arcsec))
         for start in range(0, s.samples, chunk_rows):
             count = min(chunk_rows, s.samples - start)
-            g = sample_geometry(design, modification, tolerances, s.seed, start=start, count=count)
+            g = sample_geometry(design, modification, tolerances, s.seed, start=start, count=count) \
+                if executor is None else executor.sample_geometry(design, modification, tolerances, s.seed, start, count)
             run.write("samples", geometry_to_table(g, start_index=start))
             advance(count)
     return {"run_id": run.run_id, "samples": s.samples, "seed": s.seed, "lake": str(lake.root),
@@ -55,6 +58,8 @@ def sample_command(
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override any config key, e.g. --set tolerances.A_Rrp=0.003 (repeatable; wins over the file).")] = None,
     run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default <kind>-<UTC time>-<hash of config>); an existing run of that id is replaced.")] = None,
     lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    executor: ExecutorOption = None,
+    scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress bar.")] = False,
 ) -> None:
     """Monte Carlo part dimensions (thesis §4.2–4.4) for a design, a modification and tolerance zones.
@@ -65,7 +70,9 @@ def sample_command(
     """
     try:
         cfg = load_config(config, {"sampling.samples": samples, "sampling.seed": seed}, set_ or [])
-        summary = write_samples(Lake(lake), cfg, run_id=run_id, progress=not as_json)
+        with cli_executor(cfg, executor, scheduler) as ex:
+            summary = write_samples(Lake(lake), cfg, run_id=run_id, progress=not as_json, executor=ex)
+            summary["executor"] = ex.describe()
     except (ConfigError, LakeError, GeometryError) as exc:
         fail(str(exc))
     except KeyboardInterrupt:

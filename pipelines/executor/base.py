@@ -1,0 +1,95 @@
+"""The executor interface: one code path for local threads and Dask workers.
+
+An :class:`Executor` wraps a ``concurrent.futures`` executor — a ``ThreadPoolExecutor`` locally
+(the kernels release the GIL), ``distributed.Client.get_executor()`` on Dask — and maps task
+functions of :mod:`pipelines.executor.tasks` over partitions. Results come back to the calling
+process in partition order; the caller writes them to the lake (inside ``lake.run``), so a run is
+committed only when every partition is done and a failure leaves nothing visible.
+"""
+from __future__ import annotations
+
+from collections import deque
+from concurrent.futures import Executor as FuturesExecutor
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+from engine.geometry import Design, Modification, ReducerGeometry
+
+from . import tasks
+from .partition import concat_geometry, concat_summaries, partition_rows_for, ranges
+
+
+class ExecutorError(RuntimeError):
+    """The executor failed while running (a worker or the scheduler was lost); nothing was committed."""
+
+
+class Executor:
+    """Partitioned work on ``slots`` concurrent task slots of a ``concurrent.futures`` pool."""
+
+    kind = "local"
+    #: smallest automatic partition (reducers): a Dask task costs a few ms, a local one microseconds
+    min_partition_rows = 64
+    #: task functions (instance attributes may replace them, e.g. for fault-injection tests)
+    evaluate_task: Callable = staticmethod(tasks.evaluate_partition)
+    sample_task: Callable = staticmethod(tasks.sample_partition)
+
+    def __init__(self, pool: FuturesExecutor, slots: int, partition_rows: int = 0):
+        self.pool = pool
+        self.slots = max(1, int(slots))
+        self.partition_rows = int(partition_rows)
+
+    # -- generic ---------------------------------------------------------------------------------
+    def map(self, fn: Callable, arguments: Iterable[tuple]) -> Iterator:
+        """``fn(*args)`` for each args, results in order; at most 2·slots tasks in flight."""
+        pending: deque = deque()
+        try:
+            for args in arguments:
+                pending.append(self.pool.submit(fn, *args))
+                if len(pending) >= 2 * self.slots:
+                    yield self._result(pending.popleft())
+            while pending:
+                yield self._result(pending.popleft())
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def _result(self, future):
+        return future.result()
+
+    def _rows_for(self, n: int) -> int:
+        return partition_rows_for(n, self.slots, self.partition_rows, self.min_partition_rows)
+
+    # -- cyclo work ------------------------------------------------------------------------------
+    def evaluate(self, geometry: ReducerGeometry, input_deg, solver: str = "exact") -> dict[str, np.ndarray]:
+        """Same output as ``engine.batch.evaluate(geometry, input_deg, solver)``, bit for bit."""
+        grid = np.asarray(input_deg, dtype=float)
+        n = geometry.n
+        if n == 0:
+            return tasks.evaluate_partition(geometry, grid, solver)
+        rows = self._rows_for(n)
+        parts = ((geometry[lo:lo + count], grid, solver) for lo, count in ranges(0, n, rows))
+        return concat_summaries(list(self.map(self.evaluate_task, parts)))
+
+    def sample_geometry(self, design: Design, modification: Modification, tolerances, seed: int,
+                        start: int = 0, count: int = 1000) -> ReducerGeometry:
+        """Same output as ``pipelines.sampling.sample_geometry`` (draws are partition-independent)."""
+        if count <= 0:
+            return tasks.sample_partition(design, modification, tolerances, seed, start, count)
+        rows = self._rows_for(count)
+        parts = ((design, modification, tolerances, seed, lo, c) for lo, c in ranges(start, count, rows))
+        return concat_geometry(list(self.map(self.sample_task, parts)))
+
+    # -- lifetime --------------------------------------------------------------------------------
+    def describe(self) -> dict:
+        """JSON-able summary (recorded in command summaries, never in run parameters)."""
+        return {"executor": self.kind, "slots": self.slots}
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> "Executor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

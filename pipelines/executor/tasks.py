@@ -1,0 +1,72 @@
+"""Task functions run on executor slots (a local thread or a Dask worker), importable by reference.
+
+Each task uses one numba thread (``threads=1``): the executor, not the kernel, spreads work over
+cores, so a worker with k Dask threads runs k kernels and never oversubscribes its cores.
+"""
+from __future__ import annotations
+
+import asyncio
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from engine.geometry import Design, Modification, ReducerGeometry
+
+ENGINE_DIR = Path(__file__).resolve().parents[2] / "engine"
+
+
+def _one_numba_thread() -> None:
+    """numba's thread count is per calling thread: keep any parallel kernel to one thread here."""
+    import numba
+
+    if numba.get_num_threads() != 1:
+        numba.set_num_threads(1)
+
+
+def evaluate_partition(geometry: ReducerGeometry, input_deg: np.ndarray, solver: str) -> dict[str, np.ndarray]:
+    """``engine.batch.evaluate`` of one partition on the calling thread."""
+    from engine.batch import evaluate
+
+    _one_numba_thread()
+    return evaluate(geometry, input_deg, solver, threads=1, chunk=max(1, geometry.n))
+
+
+def sample_partition(design: Design, modification: Modification, tolerances, seed: int, start: int,
+                     count: int) -> ReducerGeometry:
+    """Monte Carlo geometry of samples start..start+count−1 (partition-independent draws)."""
+    from ..sampling import sample_geometry
+
+    return sample_geometry(design, modification, tolerances, seed, start=start, count=count)
+
+
+def engine_fingerprint() -> str:
+    """sha256 (12 hex) of the engine's sources: equal on client and workers means the same kernels."""
+    h = hashlib.sha256()
+    for path in sorted(ENGINE_DIR.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def software_versions() -> dict[str, str]:
+    """What must match between the client and every worker for bit-identical results."""
+    import numba
+
+    return {"engine": engine_fingerprint(), "numba": numba.__version__, "numpy": np.__version__}
+
+
+def warm_kernels() -> dict[str, str]:
+    """Load (or compile, once per machine: ``cache=True``) both solvers on a tiny input; versions."""
+    from engine.geometry import geometry_from_errors
+
+    g = geometry_from_errors(Design(10, 30.0, 3.0, 1.1), Modification(0.01, 0.03))
+    grid = np.array([0.0, 10.0])
+    for solver in ("exact", "tpdpm"):
+        evaluate_partition(g, grid, solver)
+    return software_versions()
+
+
+async def warm_worker() -> dict[str, str]:
+    """``warm_kernels`` off the worker's event loop (for ``Client.run``; compiling may take a while)."""
+    return await asyncio.get_running_loop().run_in_executor(None, warm_kernels)

@@ -1,0 +1,79 @@
+"""``cyclo sample`` / ``cyclo evaluate`` with ``--executor`` / ``--scheduler`` through the real CLI."""
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+pytest.importorskip("distributed")
+
+from pipelines.cli import app  # noqa: E402
+from pipelines.executor.dask_executor import start_local_cluster  # noqa: E402
+from pipelines.lake import Lake  # noqa: E402
+
+runner = CliRunner()
+SAMPLE = ["--samples", 900, "--seed", 13]
+
+
+def cyclo(*args, code=0):
+    result = runner.invoke(app, [str(a) for a in args])
+    assert result.exit_code == code, (result.stdout, result.stderr)
+    return result
+
+
+def cyclo_json(*args):
+    return json.loads(cyclo(*args, "--json").stdout)
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    c = start_local_cluster(2, timeout_s=60)
+    yield c.scheduler_address
+    c.close()
+
+
+def test_sample_and_evaluate__dask_run_equals_local_run(scheduler, tmp_path):
+    lake = Lake(tmp_path)
+    s_local = cyclo_json("sample", "--lake", tmp_path, *SAMPLE, "--run-id", "s-local")
+    s_dask = cyclo_json("sample", "--lake", tmp_path, *SAMPLE, "--run-id", "s-dask", "--scheduler", scheduler)
+    assert lake.run_info("s-local")["parameters"] == lake.run_info("s-dask")["parameters"]
+    assert lake.read("samples", "s-local").drop("run_id").equals(lake.read("samples", "s-dask").drop("run_id"))
+    e_local = cyclo_json("evaluate", s_local["run_id"], "--lake", tmp_path, "--run-id", "e-local", "--threads", 2)
+    e_dask = cyclo_json("evaluate", s_dask["run_id"], "--lake", tmp_path, "--run-id", "e-dask",
+                        "--executor", "dask", "--scheduler", scheduler)
+    assert e_dask["executor"] == {"executor": "dask", "scheduler": scheduler, "workers": 2, "slots": 2}
+    for key in ("n_samples", "n_interfering", "n_ke_failures", "n_backlash_failures"):
+        assert e_dask[key] == e_local[key]
+    cols = ["sample_index", "max_ke_arcsec", "max_backlash_arcsec", "min_clearance_mm", "is_ke_failure"]
+    assert lake.read("results", "e-local").select(cols).equals(lake.read("results", "e-dask").select(cols))
+
+
+def test_executor_from_config_file_and_environment(scheduler, tmp_path, monkeypatch):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f'[executor]\nkind = "dask"\nscheduler = "{scheduler}"\n')
+    s = cyclo_json("sample", "--lake", tmp_path, "--samples", 300, "--config", cfg)
+    monkeypatch.setenv("CYCLO_SCHEDULER", scheduler)
+    e = cyclo_json("evaluate", s["run_id"], "--lake", tmp_path)
+    assert e["executor"]["executor"] == "dask" and e["n_samples"] == 300
+
+
+def test_bad_executor_and_unreachable_scheduler__exit_2_naming_it(tmp_path):
+    s = cyclo_json("sample", "--lake", tmp_path, "--samples", 50)
+    r = cyclo("evaluate", s["run_id"], "--lake", tmp_path, "--executor", "spark", code=2)
+    assert "--executor: must be local or dask, got 'spark'" in r.stderr
+    r = cyclo("evaluate", s["run_id"], "--lake", tmp_path, "--scheduler", "tcp://127.0.0.1:9",
+              "--set", "executor.connect_timeout_s=1", code=2)
+    assert "scheduler tcp://127.0.0.1:9: cannot connect within 1 s" in r.stderr
+    r = cyclo("sample", "--lake", tmp_path, "--samples", 50, "--set", "executor.kind=yarn", code=2)
+    assert "[executor] kind: must be local or dask" in r.stderr
+    assert Lake(tmp_path).runs().height == 1  # only the first sample run
+
+
+def test_optimize__dask_passes_give_the_local_optimum(scheduler, tmp_path):
+    args = ["optimize", "--evaluations", 7, "--samples", 200, "--seed", 2, "--set", "optimize.max_failure_rate=0.3"]
+    local = cyclo_json(*args, "--lake", tmp_path / "a")
+    remote = cyclo_json(*args, "--lake", tmp_path / "b", "--scheduler", scheduler)
+    drop = {"run_id", "wall_seconds", "compute_seconds", "seconds", "elapsed_s"}
+    assert local["optimum"] is not None
+    assert {k: v for k, v in remote.items() if k not in drop} == {k: v for k, v in local.items() if k not in drop}
+    rows = [Lake(tmp_path / d).read("optimize_evaluations").drop("run_id", "seconds", strict=False) for d in "ab"]
+    assert rows[0].equals(rows[1])
