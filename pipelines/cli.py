@@ -7,6 +7,16 @@ import typer
 
 from .commands import analyze as _analyze
 from .commands import bench as _bench
+from .commands import evaluate as _evaluate
+from .commands import ingest as _ingest
+from .commands import nightly as _nightly
+from .commands import optimize as _optimize
+from .commands import query as _query
+from .commands import report as _report
+from .commands import sample as _sample
+from .commands import sensitivity as _sensitivity
+from .commands import verify as _verify
+from .executor import settings as _executor_settings  # noqa: F401  (registers the [executor] config section)
 
 app = typer.Typer(
     name="cyclo",
@@ -18,7 +28,20 @@ app = typer.Typer(
 
 app.command("analyze")(_analyze.analyze_command)
 app.command("bench")(_bench.bench_command)
+app.command("sample")(_sample.sample_command)
+app.command("evaluate")(_evaluate.evaluate_command)
+app.command("ingest")(_ingest.ingest_command)
+app.command("query")(_query.query_command)
+app.command("optimize")(_optimize.optimize_command)
+app.command("verify")(_verify.verify_command)
+app.command("nightly")(_nightly.nightly_command)
+app.command("report")(_report.report_command)
+app.command("sensitivity")(_sensitivity.sensitivity_command)
 
 
 def main() -> None:
     app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,57 @@
+"""``cyclo nightly``: ingest → evaluate → reliability → optimise → verify → report, skipping what is unchanged."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..config import ConfigError, load_config
+from .. import nightly as _nightly_section  # noqa: F401  registers [nightly]
+from ..optimize import config as _optimize_sections  # noqa: F401  registers [optimize*], [verify]
+from ..errors import fail
+from ..lake import Lake, LakeError
+
+
+def nightly_command(
+    config: Annotated[Path, typer.Option("--config", "-c", help="TOML file: the shared sections (design, modification, limits, sampling), optimize*, verify and nightly (inspection lots, report_dir). Example: data/examples/nightly.toml.")],
+    set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set optimize.evaluations=50 (repeatable).")] = None,
+    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress display.")] = False,
+) -> None:
+    """Run the nightly chain over the lake: ingest new inspection files, evaluate and rate each lot, re-optimise the tolerances, verify the optimum, write the reports.
+
+    A stage whose inputs (file contents, upstream runs, settings) are unchanged since the last committed nightly run is skipped and its output reused. Every stage is recorded (table nightly_stages of a `nightly` run). A failed stage stops the chain with a message naming it; runs committed by earlier stages stay. Exit codes: 0 ok, 2 bad input, 3 no feasible optimum, 1 other failure.
+    """
+    from ..nightly import StageFailed, run_nightly
+
+    try:
+        cfg = load_config(config, assignments=set_ or [])
+        from ..optimize.config import optimize_config
+
+        optimize_config(cfg)  # every section checked before any stage runs
+    except (ConfigError, ValueError) as exc:
+        fail(str(exc))
+    echo = (lambda msg: None) if as_json else (lambda msg: typer.echo(msg, err=True))
+    try:
+        summary = run_nightly(Lake(lake), cfg, progress=not as_json, echo=echo)
+    except StageFailed as exc:
+        s = getattr(exc, "summary", {})
+        done = [f"{r['stage']}{' ' + r['lot'] if r['lot'] else ''}" for r in s.get("stages", []) if r["status"] != "failed"]
+        if as_json:
+            typer.echo(json.dumps(s, default=str))
+        fail(f"{exc}. Earlier stages are committed ({', '.join(done) or 'none'}); nightly record {s.get('run_id')}",
+             code=exc.exit_code)
+    except LakeError as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        fail("interrupted: stages committed so far stay; an interrupted optimisation resumes on the next run", code=130)
+    if as_json:
+        typer.echo(json.dumps(summary, default=str))
+        return
+    lines = [f"{summary['run_id']}: nightly done in {summary['seconds']:.1f} s"]
+    for r in summary["stages"]:
+        name = r["stage"] + (f" {r['lot']}" if r["lot"] else "")
+        lines.append(f"  {name:<34} {r['status']:<8} {r['seconds']:7.1f} s  {r['message']}")
+    typer.echo("\n".join(lines))

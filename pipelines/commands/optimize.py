@@ -1,0 +1,168 @@
+"""``cyclo optimize``: reliability-based tolerance optimisation with DIRECT (thesis Ch. 4)."""
+from __future__ import annotations
+
+import json
+import math
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..config import ConfigError
+from ..optimize import config as _optimize_sections  # noqa: F401  registers [optimize*], [verify]
+from ..errors import EXIT_TARGET_NOT_MET, fail
+from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
+from ..lake import Lake, LakeError
+
+
+@contextmanager
+def optimize_progress(enabled: bool, budget: int, label: str):
+    """Live display on stderr: evaluations, best feasible objective, feasible count, rate."""
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("evals"),
+               TextColumn("{task.fields[status]}"), TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn())
+    with Progress(*columns, console=Console(stderr=True), transient=False) as progress:
+        task = progress.add_task(label, total=budget, status="")
+
+        def update(p) -> None:
+            best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
+            rate = p.computed / p.elapsed_s if p.elapsed_s > 0 and p.computed else 0.0
+            hot = " (hot start)" if p.is_hot_start else ""
+            progress.update(task, completed=p.done,
+                            status=f"best feasible f {best} | feasible {p.n_feasible} | {rate:.1f} evals/s{hot}")
+
+        yield update
+
+
+def result_summary(result) -> dict:
+    """The JSON summary of a run (also what the text summary prints)."""
+    from ..optimize.problem import split_design_vector
+
+    c, best = result.config, result.best
+    out = {
+        "run_id": result.run_id, "problem_class": c.problem_class, "driver": c.driver,
+        "samples": c.samples, "seed": c.seed, "step_deg": c.input.step_deg,
+        "evaluations": len(result.records), "n_feasible": result.n_feasible, "n_hot_start": result.n_hot_start,
+        "n_samples_evaluated": sum(e.n_samples_evaluated for e, _, _ in result.records),
+        "wall_seconds": result.wall_seconds,
+        "compute_seconds": math.fsum(e.seconds for e, _, _ in result.records),
+        "driver_message": result.driver_message, "committed": result.committed, "optimum": None,
+    }
+    if best is not None:
+        tol, mod = split_design_vector(c, best.x)
+        out["optimum"] = {
+            "evaluation_index": result.best_index, "objective_mm": best.objective_mm,
+            "tolerance_zones_mm": tol.as_dict(), "dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp,
+            "n_ke_failures": best.n_ke_failures, "n_backlash_failures": best.n_backlash_failures,
+            "worst_max_ke_arcsec": _finite(best.worst_ke_arcsec),
+            "worst_max_backlash_arcsec": _finite(best.worst_backlash_arcsec),
+        }
+    return out
+
+
+def _finite(v):
+    return None if v is None or math.isnan(v) else v
+
+
+def _arcsec(v) -> str:
+    return "n/a" if v is None else f"{v:.1f}″"
+
+
+def print_summary(s: dict, lake_opt: str) -> None:
+    lines = [f"{s['run_id']}: class {s['problem_class']}, {s['driver']}, {s['evaluations']} evaluations "
+             f"x {s['samples']} samples ({s['step_deg']:g}° steps, seed {s['seed']}) in {s['wall_seconds']:.1f} s"
+             + (f" ({s['n_hot_start']} from the journal of an interrupted run)" if s["n_hot_start"] else "")]
+    lines.append(f"  feasible points {s['n_feasible']}, reducer evaluations {s['n_samples_evaluated']}")
+    o = s["optimum"]
+    if o is None:
+        lines.append("  no feasible point found: widen the budget (optimize.evaluations) or the bounds")
+    else:
+        lines.append(f"  optimum (evaluation {o['evaluation_index']}): objective f = Σ w·TZ = {o['objective_mm']:.4f} mm "
+                     f"(thesis prints −f)")
+        lines.append("  tolerance zones, mm: " + ", ".join(f"{k} {v:.4f}" for k, v in o["tolerance_zones_mm"].items()))
+        lines.append(f"  modification: dRp {o['dRp_mm']:.4f} mm, dRrp {o['dRrp_mm']:.4f} mm")
+        lines.append(f"  failures at the optimum: KE {o['n_ke_failures']}, backlash {o['n_backlash_failures']} "
+                     f"of {s['samples']}; worst max KE {_arcsec(o['worst_max_ke_arcsec'])}, "
+                     f"worst max backlash {_arcsec(o['worst_max_backlash_arcsec'])}")
+        lines.append(f"next: cyclo verify {s['run_id']} --samples 2000 --step-deg 1{lake_opt}")
+    typer.echo("\n".join(lines))
+
+
+def optimize_command(
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file with sections design, modification, limits, sampling, optimize, optimize_bounds, optimize_weights (see data/examples/optimize_*.toml). Missing keys take the thesis values (class 1 set 1, Ns 1000, 10° steps, 500 evaluations).")] = None,
+    set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set optimize.evaluations=100 (repeatable; wins over the file).")] = None,
+    evaluations: Annotated[Optional[int], typer.Option(min=1, help="DIRECT budget: Monte Carlo passes (overrides optimize.evaluations).")] = None,
+    samples: Annotated[Optional[int], typer.Option(min=1, help="Ns, samples per pass (overrides sampling.samples).")] = None,
+    seed: Annotated[Optional[int], typer.Option(min=0, help="Seed of the common random numbers (overrides sampling.seed). Same config + seed = same optimum.")] = None,
+    driver: Annotated[Optional[str], typer.Option(help="scipy-direct (default), scipy-direct-l or nlopt-orig-direct.")] = None,
+    fresh: Annotated[bool, typer.Option("--fresh", help="Ignore the journal of an interrupted run of this problem and start over (default: resume it without recomputing).")] = False,
+    replay_run: Annotated[Optional[str], typer.Option("--replay", help="Re-run the driver over a committed run's recorded evaluations, computing nothing, and check the same optimum comes out.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(help="Id of the run to write (default optimize-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    executor: ExecutorOption = None,
+    scheduler: SchedulerOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress display.")] = False,
+) -> None:
+    """Cheapest tolerance zones (class 2: and profile modification) keeping KE and backlash failures ≤ Pc.
+
+    Maximises f = Σ w·TZ (thesis Eq. 4.3/4.5) subject to N_fKE/Ns ≤ Pc and N_fBL/Ns ≤ Pc (Eq. 4.1–4.2) with DIRECT. Every Monte Carlo pass reuses the same standard draws (common random numbers), so the constraints are deterministic.
+
+    Each evaluation is journalled as it completes: after a crash or Ctrl-C, the same command resumes without recomputing. The run (one row per evaluation, and the optimum) is committed to the lake at the end. Exit code 3 when no feasible point was found.
+    """
+    from ..optimize.config import load_optimize_config
+    from ..optimize.recorder import JournalBusy
+    from ..optimize.runner import HotStartMismatch, optimize, replay
+
+    the_lake = Lake(lake)
+    lake_opt = f" --lake {lake}" if lake else ""
+    if replay_run is not None:
+        try:
+            original = the_lake.read("optimize_results", replay_run).to_dicts()
+            if not original:
+                fail(f"--replay {replay_run}: no committed optimize run of that id in the lake at {the_lake.root}")
+            result = replay(the_lake, replay_run)
+        except (LakeError, ValueError, HotStartMismatch) as exc:
+            fail(f"--replay {replay_run}: {exc}")
+        same = result.best_index == original[0]["best_evaluation_index"]
+        s = result_summary(result) | {"replay_matches": same}
+        typer.echo(json.dumps(s) if as_json else
+                   f"replayed {replay_run}: {len(result.records)} recorded evaluations, no computing; optimum "
+                   f"{'identical' if same else 'DIFFERENT'} (evaluation {result.best_index})")
+        if not same:
+            raise typer.Exit(1)
+        return
+    overrides = [f"optimize.evaluations={evaluations}"] if evaluations is not None else []
+    overrides += [f"sampling.samples={samples}"] if samples is not None else []
+    overrides += [f"sampling.seed={seed}"] if seed is not None else []
+    overrides += [f'optimize.driver="{driver}"'] if driver is not None else []
+    try:
+        cfg, problem = load_optimize_config(config, [*(set_ or []), *overrides])
+    except (ConfigError, ValueError) as exc:
+        fail(str(exc))
+    label = f"optimize class {problem.problem_class}"
+    try:
+        with cli_executor(cfg, executor, scheduler, problem.threads) as ex, \
+                optimize_progress(not as_json, problem.evaluations, label) as update:
+            result = optimize(problem, the_lake, on_progress=update, fresh=fresh, run_id=run_id, executor=ex)
+    except JournalBusy as exc:
+        fail(str(exc))
+    except HotStartMismatch as exc:
+        fail(f"cannot resume the interrupted run: {exc}; rerun with --fresh")
+    except LakeError as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        fail("interrupted: every finished evaluation is journalled; run the same command again to resume "
+             "(--fresh to start over)", code=130)
+    s = result_summary(result)
+    if as_json:
+        typer.echo(json.dumps(s))
+    else:
+        print_summary(s, lake_opt)
+    if result.best is None:
+        raise typer.Exit(EXIT_TARGET_NOT_MET)

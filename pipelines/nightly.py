@@ -1,0 +1,310 @@
+"""The nightly pipeline: ingest → evaluate → reliability → optimise → verify → report.
+
+Each stage has an *input key* (sha256 of everything it reads: file contents, upstream run ids,
+settings). A stage whose key matches one recorded by an earlier nightly run, whose output run is
+still in the lake, is skipped and its output reused; otherwise it runs and commits its own lake
+run (the ingest, evaluate, optimize, sample/evaluate/verify runs of the other modules). Every
+stage — ran, skipped or failed — is a row of the ``nightly_stages`` table of one ``nightly`` run,
+committed at the end, also when a stage failed: a failure stops the chain with a message naming
+the stage, and the runs committed by earlier stages stay. Interrupting the optimisation leaves
+its journal: the next nightly resumes it without recomputing.
+
+Config: the shared sections plus ``[nightly]`` (inspection lots, report directory). Relative
+inspection paths are relative to the config file's directory.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+import uuid
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import pyarrow as pa
+
+from .config import Config, register_section
+from .lake import Lake, make_run_id, register_table
+from .lake.store import canonical_json
+
+STAGES = ("ingest", "evaluate", "reliability", "optimize", "verify", "report")
+
+NIGHTLY_STAGES = pa.schema([
+    pa.field("run_id", pa.string(), False, metadata={"doc": "nightly run"}),
+    pa.field("stage_index", pa.int32(), False, metadata={"doc": "order of the stage in this nightly run"}),
+    pa.field("stage", pa.string(), False, metadata={"doc": "ingest | evaluate | reliability | optimize | verify | report"}),
+    pa.field("lot", pa.string(), True, metadata={"doc": "inspection lot (path as configured); null for design stages"}),
+    pa.field("status", pa.string(), False, metadata={"doc": "ran | skipped (inputs unchanged) | failed"}),
+    pa.field("input_key", pa.string(), True, metadata={"doc": "sha256 of the stage inputs (null if it failed before)"}),
+    pa.field("output_run_id", pa.string(), True, metadata={"doc": "lake run the stage wrote or reused"}),
+    pa.field("seconds", pa.float64(), False, metadata={"doc": "wall time of the stage"}),
+    pa.field("message", pa.string(), False, metadata={"doc": "what happened, or the error"}),
+    pa.field("summary_json", pa.string(), False, metadata={"doc": "stage summary (counts, rates, paths) as JSON"}),
+])
+register_table("nightly_stages", NIGHTLY_STAGES)
+
+
+@register_section("nightly")
+@dataclass(frozen=True)
+class NightlySection:
+    """The nightly pipeline (inspection lots to ingest, where reports go, which stages run)."""
+
+    inspection: list[str] = field(default_factory=lambda: ["inspection/csv"],
+                                  metadata={"help": "inspection lots: each a directory or file (relative to the config file)"})
+    report_dir: str = field(default="reports", metadata={"help": "directory of the HTML reports (relative to the working directory)"})
+    optimize: bool = field(default=True, metadata={"help": "run the optimise and verify stages"})
+    lot_step_deg: float = field(default=1.0, metadata={"help": "input step of the lot evaluation, deg ([sampling] "
+                                                         "step_deg is the optimisation's)"})
+
+    def __post_init__(self):
+        if not isinstance(self.inspection, list) or not all(isinstance(p, str) and p for p in self.inspection):
+            raise ValueError("inspection: must be a list of paths")
+        if not self.lot_step_deg > 0:
+            raise ValueError(f"lot_step_deg: must be > 0, got {self.lot_step_deg}")
+        if not self.report_dir:
+            raise ValueError("report_dir: must not be empty")
+
+
+class StageFailed(Exception):
+    def __init__(self, stage: str, message: str, exit_code: int = 1):
+        super().__init__(f"stage {stage} failed: {message}")
+        self.stage, self.message, self.exit_code = stage, message, exit_code
+
+
+def _key(*parts) -> str:
+    return hashlib.sha256(canonical_json(list(parts)).encode()).hexdigest()
+
+
+@dataclass
+class StageRecord:
+    stage: str
+    lot: str | None
+    status: str
+    input_key: str | None
+    output_run_id: str | None
+    seconds: float
+    message: str
+    summary: dict
+
+
+def prior_stages(lake: Lake) -> dict:
+    """(stage, input_key) -> (output_run_id, summary) of stages that ran or were skipped before."""
+    out = {}
+    if lake.runs(kind="nightly").height == 0:
+        return out
+    df = lake.read("nightly_stages").sort(["run_id", "stage_index"])
+    for r in df.iter_rows(named=True):
+        if r["status"] in ("ran", "skipped") and r["input_key"]:
+            out[(r["stage"], r["input_key"])] = (r["output_run_id"], json.loads(r["summary_json"]))
+    return out
+
+
+class Nightly:
+    """One nightly pass over a config; ``run()`` returns the stage records."""
+
+    def __init__(self, lake: Lake, cfg: Config, *, progress: bool = False, echo: Callable[[str], None] = print):
+        self.lake, self.cfg, self.progress, self.echo = lake, cfg, progress, echo
+        self.base = Path(cfg.source).parent if cfg.source else Path.cwd()
+        self.records: list[StageRecord] = []
+        self.prior = prior_stages(lake)
+
+    # -- bookkeeping ------------------------------------------------------------------------------
+    def _stage(self, stage: str, lot: str | None, key_fn: Callable[[], str], work: Callable[[], tuple[str | None, dict, str]],
+               output_exists: Callable[[str | None], bool] | None = None,
+               reuse: Callable[[str], tuple[str, dict] | None] | None = None):
+        t0 = time.perf_counter()
+        label = stage + (f" {lot}" if lot else "")
+        key = None
+        try:
+            key = key_fn()
+            prior = self.prior.get((stage, key)) or (reuse(key) if reuse else None)
+            exists = output_exists or (lambda rid: rid is None or self.lake.has_run(rid))
+            if prior is not None and exists(prior[0]):
+                rec = StageRecord(stage, lot, "skipped", key, prior[0], time.perf_counter() - t0,
+                                  "inputs unchanged since a committed run", prior[1])
+                self.echo(f"[{label}] skipped: inputs unchanged" + (f" (reusing {prior[0]})" if prior[0] else ""))
+            else:
+                self.echo(f"[{label}] running")
+                out_run, summary, message = work()
+                rec = StageRecord(stage, lot, "ran", key, out_run, time.perf_counter() - t0, message, summary)
+                self.echo(f"[{label}] {message}")
+        except StageFailed as exc:
+            self._fail(stage, lot, key, t0, exc.message)
+            raise
+        except KeyboardInterrupt:
+            self._fail(stage, lot, key, t0, "interrupted")
+            raise
+        except Exception as exc:  # a stage's own error: record it, stop the chain
+            message = f"{type(exc).__name__}: {exc}"
+            self._fail(stage, lot, key, t0, message)
+            code = 2 if isinstance(exc, ValueError) else 1
+            raise StageFailed(stage if not lot else f"{stage} ({lot})", message, code) from exc
+        self.records.append(rec)
+        self.prior[(stage, key)] = (rec.output_run_id, rec.summary)
+        return rec
+
+    def _fail(self, stage, lot, key, t0, message):
+        self.records.append(StageRecord(stage, lot, "failed", key, None, time.perf_counter() - t0, message, {}))
+
+    # -- stages -----------------------------------------------------------------------------------
+    def ingest(self, lot: str) -> StageRecord:
+        from .ingest import load_inspection
+        from .ingest.lake_io import find_ingest, write_inspection
+
+        path = Path(lot) if Path(lot).is_absolute() else self.base / lot
+        cfg = self.cfg
+        state = {}
+
+        def key():
+            if not path.exists():
+                raise ValueError(f"[nightly] inspection: {path} does not exist")
+            state["inspection"] = load_inspection([path], cfg["design"].engine(), cfg["modification"].engine())
+            return _key("ingest", state["inspection"].input_sha256)
+
+        def work():
+            insp = state["inspection"]
+            earlier = find_ingest(self.lake, insp.input_sha256)
+            if earlier is not None:
+                return earlier, {"reducers": len(insp.serials)}, f"already ingested as {earlier}"
+            limits = (cfg["limits"].ke_arcsec, cfg["limits"].backlash_arcsec)
+            from .ingest import DEFAULT_MAX_DEVIATION_MM
+
+            run_id = write_inspection(self.lake, insp, cfg.as_dict(), DEFAULT_MAX_DEVIATION_MM, limits=limits)
+            return run_id, {"reducers": len(insp.serials)}, f"{len(insp.serials)} reducers -> {run_id}"
+
+        return self._stage("ingest", lot, key, work)
+
+    def evaluate(self, lot: str, sample_run: str) -> StageRecord:
+        from .evaluate import EvaluationSettings, evaluate_run
+
+        settings = dataclasses.replace(EvaluationSettings.from_config(self.cfg), step_deg=self.cfg["nightly"].lot_step_deg)
+
+        def work():
+            s = evaluate_run(self.lake, sample_run, settings, progress=self.progress)
+            return s["run_id"], s, (f"{s['n_samples']} reducers: {s['n_ke_failures']} KE, "
+                                    f"{s['n_backlash_failures']} backlash failures -> {s['run_id']}")
+
+        return self._stage("evaluate", lot, lambda: _key("evaluate", sample_run, asdict(settings)), work)
+
+    def reliability(self, lot: str, results_run: str) -> StageRecord:
+        from .queries import run_query
+
+        def work():
+            row = run_query(self.lake, "reliability", {"run_id": results_run}).to_dicts()[0]
+            msg = (f"KE failure rate {100 * row['ke_failure_rate']:.2f} % "
+                   f"[{100 * row['ke_failure_rate_lower']:.2f}, {100 * row['ke_failure_rate_upper']:.2f}], backlash "
+                   f"{100 * row['backlash_failure_rate']:.2f} % [{100 * row['backlash_failure_rate_lower']:.2f}, "
+                   f"{100 * row['backlash_failure_rate_upper']:.2f}] (95 % Wilson)")
+            return None, row, msg
+
+        return self._stage("reliability", lot, lambda: _key("reliability", results_run), work)
+
+    def optimize(self) -> StageRecord:
+        from .optimize.config import optimize_config
+        from .optimize.runner import optimize
+
+        problem = optimize_config(self.cfg)
+
+        def work():
+            from .commands.optimize import optimize_progress
+
+            with optimize_progress(self.progress, problem.evaluations, "optimize") as update:
+                result = optimize(problem, self.lake, on_progress=update)
+            if result.best is None:
+                raise StageFailed("optimize", f"no feasible point in {problem.evaluations} evaluations "
+                                  f"(run {result.run_id} is recorded); raise [optimize] evaluations", 3)
+            s = {"objective_mm": result.best.objective_mm, "evaluations": len(result.records),
+                 "n_feasible": result.n_feasible, "wall_seconds": result.wall_seconds}
+            return result.run_id, s, f"f = {result.best.objective_mm:.4f} mm, {result.n_feasible} feasible -> {result.run_id}"
+
+        def committed(_key_value):
+            """An optimize run of this exact problem committed outside the nightly (cyclo optimize)."""
+            runs = self.lake.runs(kind="optimize")
+            for run_id, params in zip(reversed(runs["run_id"].to_list()), reversed(runs["parameters_json"].to_list())):
+                if json.loads(params).get("fingerprint") == problem.fingerprint():
+                    row = self.lake.read("optimize_results", run_id).to_dicts()[0]
+                    if row["best_evaluation_index"] is not None:
+                        return run_id, {"objective_mm": row["objective_mm"], "evaluations": row["n_evaluations"],
+                                        "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"]}
+            return None
+
+        return self._stage("optimize", None, lambda: _key("optimize", problem.fingerprint()), work, reuse=committed)
+
+    def verify(self, optimize_run: str) -> StageRecord:
+        from .optimize.verify import verify
+
+        v = self.cfg["verify"]
+
+        def work():
+            s = verify(self.lake, optimize_run, samples=v.samples, step_deg=v.step_deg, seed=v.seed,
+                       threads=v.threads, progress=self.progress)
+            summary = {k: s[k] for k in ("results_run_id", "sample_run_id", "seed", "samples", "step_deg",
+                                         "n_ke_failures", "n_backlash_failures", "n_interfering")}
+            return s["run_id"], summary, (f"{s['samples']} fresh samples: {s['n_ke_failures']} KE, "
+                                          f"{s['n_backlash_failures']} backlash failures -> {s['run_id']}")
+
+        settings = {k: val for k, val in asdict(v).items() if k != "threads"}  # threads change only speed
+        return self._stage("verify", None, lambda: _key("verify", optimize_run, settings), work)
+
+    def report(self, results_runs: list[str]) -> StageRecord:
+        from .report import build_report
+
+        out_dir = Path(self.cfg["nightly"].report_dir)
+
+        def exists(_):
+            return all((out_dir / r / "report.html").is_file() for r in results_runs)
+
+        def work():
+            pages = [build_report(self.lake, r, out_dir)["html"] for r in results_runs]
+            return None, {"pages": pages}, f"{len(pages)} report pages under {out_dir}"
+
+        return self._stage("report", None, lambda: _key("report", results_runs, str(out_dir.resolve())), work, exists)
+
+    # -- the chain --------------------------------------------------------------------------------
+    def run(self) -> list[StageRecord]:
+        results_runs = []
+        for lot in self.cfg["nightly"].inspection:
+            sample_run = self.ingest(lot).output_run_id
+            results_run = self.evaluate(lot, sample_run).output_run_id
+            self.reliability(lot, results_run)
+            results_runs.append(results_run)
+        if self.cfg["nightly"].optimize:
+            opt = self.optimize()
+            ver = self.verify(opt.output_run_id)
+            results_runs.append(ver.summary["results_run_id"])
+        self.report(results_runs)
+        return self.records
+
+    def commit(self) -> str:
+        """Record every stage as one ``nightly`` run (done also after a failed stage)."""
+        rows = [{"stage_index": i, "stage": r.stage, "lot": r.lot, "status": r.status, "input_key": r.input_key,
+                 "output_run_id": r.output_run_id, "seconds": r.seconds, "message": r.message,
+                 "summary_json": json.dumps(r.summary, default=str)} for i, r in enumerate(self.records)]
+        params = {"config": self.cfg.as_dict(), "config_file": str(self.cfg.source) if self.cfg.source else None}
+        params = json.loads(json.dumps(params, default=str))
+        # unique per pass: two passes in one second must not replace each other's record
+        run_id = f"{make_run_id('nightly', params, None)}-{uuid.uuid4().hex[:6]}"
+        with self.lake.run("nightly", params, run_id=run_id) as run:
+            run.write("nightly_stages", pa.Table.from_pylist(rows, schema=NIGHTLY_STAGES.remove(0)))
+        return run.run_id
+
+
+def run_nightly(lake: Lake, cfg: Config, *, progress: bool = False, echo=print) -> dict:
+    """Run the chain and record it; raises :class:`StageFailed` (after recording) if a stage fails."""
+    n = Nightly(lake, cfg, progress=progress, echo=echo)
+    t0 = time.perf_counter()
+    failure = None
+    try:
+        n.run()
+    except StageFailed as exc:
+        failure = exc
+    finally:
+        run_id = n.commit() if n.records else None
+    summary = {"run_id": run_id, "seconds": time.perf_counter() - t0,
+               "stages": [{**asdict(r)} for r in n.records], "failed": failure is not None}
+    if failure is not None:
+        failure.summary = summary
+        raise failure
+    return summary

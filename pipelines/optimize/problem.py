@@ -1,0 +1,203 @@
+"""The reliability-based tolerance problem (thesis §4.4, Eq. 4.1–4.6) as one object.
+
+One evaluation at design vector x is one Monte Carlo pass over Ns reducers: the objective
+f(x) = Σ w_i·TZ_i (mm; the thesis minimises −f), the failure counts N_fKE, N_fBL and the flag
+``is_feasible`` (N_fKE ≤ Pc·Ns and N_fBL ≤ Pc·Ns, Eq. 4.1–4.2). A sample fails on KE if it
+interferes or its max KE exceeds the limit, on backlash likewise (DESIGN.md §5).
+
+Common random numbers: the standard draws are taken once per run from the run's seed
+(``pipelines.sampling.standard_draws``); every x only rescales them, so f and the constraints are
+deterministic functions of x and DIRECT is not misled by sampling noise (thesis §4.5.1).
+The x-independent part of the geometry (the trigonometry of the pin-hole shift directions) is
+computed once too; geometry built here is bit-identical to ``sampling.sample_geometry``.
+
+Two sound shortcuts stop a pass before all Ns samples (``is_count_partial``; the counts are then
+those of the ``n_samples_evaluated`` samples computed, never presented as the full counts):
+
+- ``estimate_after`` K (penalty mode): samples in index order (already a random order), stop
+  once a constraint has K failures; the feasibility decision is exact (K > Pc·Ns) and the full
+  counts are estimated as N̂ = N·Ns/n (inverse binomial sampling). Points with fewer than K
+  failures are counted exactly.
+- ``stop_after_excess`` (hidden mode): the samples that failed most often at earlier points
+  first, stop at the first violation. The failure history that sets this order is rebuilt from
+  recorded evaluations on a hot start, so a resumed run evaluates in the same order.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.analysis import input_grid_deg
+from engine.batch import evaluate as evaluate_batch
+from engine.geometry import Modification, ReducerGeometry, nominal_pin_angles, tooth_angles
+
+from ..sampling import TOLERANCE_NAMES, Tolerances, errors_from_draws, standard_draws
+from .config import OptimizeConfig, check_undercut
+
+#: chunk sizes of a pass that may stop early: small first, then doubling
+FIRST_CHUNK = 32
+MAX_CHUNK = 512
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One Monte Carlo pass at one design vector (a recorder row)."""
+
+    x: tuple[float, ...]
+    objective_mm: float  # Σ w·TZ (maximised)
+    is_feasible: bool
+    n_ke_failures: int  # among the n_samples_evaluated samples
+    n_backlash_failures: int
+    n_interfering: int
+    n_samples_evaluated: int
+    is_count_partial: bool
+    worst_ke_arcsec: float  # largest max KE among evaluated non-interfering samples (NaN if none)
+    worst_backlash_arcsec: float
+    failed_samples: tuple[int, ...]  # indices of the failures found
+    seconds: float
+    samples: int  # Ns
+
+    @property
+    def estimated_ke_failures(self) -> float:
+        """N_fKE over all Ns samples: exact when complete, N·Ns/n when the pass stopped early."""
+        return self.n_ke_failures * self.samples / self.n_samples_evaluated
+
+    @property
+    def estimated_backlash_failures(self) -> float:
+        return self.n_backlash_failures * self.samples / self.n_samples_evaluated
+
+    def constraint_values(self, max_failure_rate: float) -> tuple[float, float]:
+        """g_KE, g_BL = N̂_f/Ns − Pc (≤ 0 feasible; Eq. 4.1–4.2)."""
+        return (self.estimated_ke_failures / self.samples - max_failure_rate,
+                self.estimated_backlash_failures / self.samples - max_failure_rate)
+
+
+def split_design_vector(config: OptimizeConfig, x) -> tuple[Tolerances, Modification]:
+    """Tolerance zones and modification of design vector x (class 2: x[6] = dRp, x[7] = dRrp − dRp)."""
+    x = np.asarray(x, dtype=float)
+    tol = Tolerances.from_vector(x[:6])
+    if config.problem_class == 2:
+        return tol, Modification(float(x[6]), float(x[6] + x[7]))
+    return tol, config.modification
+
+
+class ToleranceProblem:
+    """Design variables, bounds, objective and the Monte Carlo constraints of one config."""
+
+    def __init__(self, config: OptimizeConfig, executor=None):
+        """``executor``: a ``pipelines.executor.Executor`` for the passes (None: ``config.threads`` here)."""
+        check_undercut(config)
+        self.config = config
+        self.executor = executor
+        self.names = config.variable_names
+        self.lower = np.array([config.bounds_mm[k][0] for k in self.names])
+        self.upper = np.array([config.bounds_mm[k][1] for k in self.names])
+        self.weights = np.array([config.weights[k] for k in TOLERANCE_NAMES])
+        self.grid_deg = input_grid_deg(config.input.start_deg, config.input.stop_deg, config.input.step_deg)
+        self.allowed_failures = int(math.floor(config.max_failure_rate * config.samples + 1e-9))
+        d = config.design
+        self.draws = standard_draws(config.seed, 0, config.samples, d.np)
+        psi = nominal_pin_angles(d.np)[None, :]
+        shift_dir = psi + np.pi / 2 + self.draws["Re_theta"] * (2.0 * np.pi)
+        self._cos_psi, self._sin_psi = np.cos(psi), np.sin(psi)
+        self._cos_shift, self._sin_shift = np.cos(shift_dir), np.sin(shift_dir)
+        self.failure_history = np.zeros(config.samples, np.int64)
+
+    # --- design vector ---------------------------------------------------------------------------
+    def split(self, x) -> tuple[Tolerances, Modification]:
+        return split_design_vector(self.config, x)
+
+    def objective_mm(self, x) -> float:
+        """f = Σ w_i·TZ_i (Eq. 4.3, sign flipped: larger is cheaper)."""
+        return float(np.dot(self.weights, np.asarray(x, dtype=float)[:6]))
+
+    # --- Monte Carlo -----------------------------------------------------------------------------
+    def geometry(self, x, idx: np.ndarray | None = None) -> ReducerGeometry:
+        """Geometry of samples ``idx`` (all by default) at x: the draws rescaled, no new random numbers.
+
+        Same arithmetic as ``engine.geometry.geometry_from_errors`` (bit-identical results).
+        """
+        tol, mod = self.split(x)
+        d = self.config.design
+        sel = slice(None) if idx is None else idx
+        e = errors_from_draws({k: v[sel] for k, v in self.draws.items()}, tol)
+        centre_radius = d.Rp + e["A_Rp"]
+        n = e["D_A"].shape[0]
+        return ReducerGeometry(
+            nc=d.nc,
+            pin_x_mm=np.ascontiguousarray(centre_radius * self._cos_psi + e["Re"] * self._cos_shift[sel]),
+            pin_y_mm=np.ascontiguousarray(centre_radius * self._sin_psi + e["Re"] * self._sin_shift[sel]),
+            pin_radius_mm=np.ascontiguousarray(d.Rrp + e["A_Rrp"]),
+            profile_Rg_mm=np.full(n, d.Rp + mod.dRp),
+            profile_rg_mm=np.full(n, d.Rrp + mod.dRrp),
+            profile_eg_mm=np.ascontiguousarray(d.e + e["D_A"]),
+            crank_eccentricity_mm=np.ascontiguousarray(d.e + e["A_A"]),
+            tooth_angle_rad=np.ascontiguousarray(tooth_angles(d.nc, e["Fp"], d.Rp, d.Rrp)),
+        )
+
+    def excess_failures(self, n_ke: float, n_bl: float) -> float:
+        """Failing samples beyond the allowance Pc·Ns, summed over the KE and backlash constraints."""
+        return max(0.0, n_ke - self.allowed_failures) + max(0.0, n_bl - self.allowed_failures)
+
+    def observe(self, evaluation: Evaluation) -> None:
+        """Update the failure history (the hidden-mode sample order) with a computed or replayed evaluation."""
+        if evaluation.failed_samples:
+            self.failure_history[np.asarray(evaluation.failed_samples, dtype=np.int64)] += 1
+
+    def evaluate(self, x, *, estimate_after: int | None = None, stop_after_excess: int | None = None) -> Evaluation:
+        """One Monte Carlo pass at x; without arguments all Ns samples are counted.
+
+        ``estimate_after`` K: index order, stop once a constraint has K (> Pc·Ns) failures.
+        ``stop_after_excess`` E: most-often-failed samples first, stop at E excess failures.
+        """
+        c = self.config
+        t0 = time.perf_counter()
+        x = tuple(float(v) for v in x)
+        if estimate_after is not None and estimate_after <= self.allowed_failures:
+            raise ValueError(f"estimate_after: must exceed the allowed failures Pc·Ns = {self.allowed_failures}")
+        early = estimate_after is not None or stop_after_excess is not None
+        if stop_after_excess is not None:
+            order = np.argsort(-self.failure_history, kind="stable")
+        else:
+            order = np.arange(c.samples)
+        n_ke = n_bl = n_int = done = 0
+        worst_ke = worst_bl = -math.inf
+        failed: list[np.ndarray] = []
+        chunk = FIRST_CHUNK if early else c.samples
+        while done < c.samples:
+            idx = order[done:done + chunk]
+            if self.executor is not None:
+                r = self.executor.evaluate(self.geometry(x, idx), self.grid_deg, c.solver)
+            else:
+                r = evaluate_batch(self.geometry(x, idx), self.grid_deg, c.solver, threads=c.threads,
+                                   chunk=max(1, -(-idx.size // c.threads)))
+            interf = r["is_interfering"]
+            ke_fail = interf | (r["max_ke_arcsec"] > c.ke_limit_arcsec)
+            bl_fail = interf | (r["max_backlash_arcsec"] > c.backlash_limit_arcsec)
+            n_ke += int(ke_fail.sum())
+            n_bl += int(bl_fail.sum())
+            n_int += int(interf.sum())
+            ok = ~interf
+            if ok.any():
+                worst_ke = max(worst_ke, float(r["max_ke_arcsec"][ok].max()))
+                worst_bl = max(worst_bl, float(r["max_backlash_arcsec"][ok].max()))
+            failed.append(idx[ke_fail | bl_fail])
+            done += idx.size
+            if estimate_after is not None and max(n_ke, n_bl) >= estimate_after:
+                break
+            if stop_after_excess is not None and self.excess_failures(n_ke, n_bl) >= stop_after_excess:
+                break
+            chunk = min(2 * chunk, MAX_CHUNK)
+        feasible = n_ke <= self.allowed_failures and n_bl <= self.allowed_failures
+        return Evaluation(
+            x=x, objective_mm=self.objective_mm(x), is_feasible=bool(feasible), n_ke_failures=n_ke,
+            n_backlash_failures=n_bl, n_interfering=n_int, n_samples_evaluated=done,
+            is_count_partial=done < c.samples,
+            worst_ke_arcsec=worst_ke if worst_ke > -math.inf else math.nan,
+            worst_backlash_arcsec=worst_bl if worst_bl > -math.inf else math.nan,
+            failed_samples=tuple(int(i) for i in np.sort(np.concatenate(failed))),
+            seconds=time.perf_counter() - t0, samples=c.samples,
+        )

@@ -1,0 +1,235 @@
+"""One optimisation run: problem + driver + recorder, hot start, commit to the lake.
+
+``optimize(config, lake)`` is what ``cyclo optimize`` and the nightly pipeline call. The reported
+optimum is the best feasible recorded evaluation (largest f = Σ w·TZ; ties: the earliest).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from typing import Callable
+
+import numpy as np
+import pyarrow as pa
+
+from ..lake import Lake, make_run_id
+from .config import OptimizeConfig
+from .driver import MeritRule, run_direct
+from .problem import Evaluation, ToleranceProblem, split_design_vector
+from .recorder import OPTIMIZE_RESULTS, Journal, evaluation_rows, evaluations_from_lake
+
+RUN_KIND = "optimize"
+
+
+class HotStartMismatch(RuntimeError):
+    """The driver asked for a point other than the recorded one (config or code changed)."""
+
+
+@dataclass
+class Progress:
+    """What a live display shows after each evaluation."""
+
+    done: int
+    budget: int
+    n_feasible: int
+    best: Evaluation | None
+    last: Evaluation
+    is_hot_start: bool
+    elapsed_s: float
+    computed: int  # evaluations computed by this process (not hot-started)
+
+
+@dataclass
+class OptimizeResult:
+    run_id: str
+    config: OptimizeConfig
+    best: Evaluation | None
+    best_index: int | None
+    records: list = field(repr=False)  # (evaluation, merit, is_hot_start)
+    n_hot_start: int
+    wall_seconds: float
+    driver_message: str
+    committed: bool
+
+    @property
+    def n_feasible(self) -> int:
+        return sum(1 for e, _, _ in self.records if e.is_feasible)
+
+
+def best_feasible(records) -> tuple[int | None, Evaluation | None]:
+    best_i, best = None, None
+    for i, (e, *_) in enumerate(records):
+        if e.is_feasible and (best is None or e.objective_mm > best.objective_mm):
+            best_i, best = i, e
+    return best_i, best
+
+
+class _Session:
+    """The merit function DIRECT calls: hot start from recorded rows, else compute and record."""
+
+    def __init__(self, problem: ToleranceProblem, rule: MeritRule, recorded, journal: Journal | None,
+                 on_progress: Callable[[Progress], None] | None, compute: bool = True):
+        self.problem, self.rule, self.journal = problem, rule, journal
+        self.recorded = recorded
+        self.records: list[tuple[Evaluation, float, bool]] = []
+        self.on_progress = on_progress
+        self.compute = compute
+        self.t0 = time.perf_counter()
+        self.last: Evaluation | None = None
+        self.best: Evaluation | None = None
+        self.n_feasible = 0
+
+    def __call__(self, x: np.ndarray) -> float:
+        k = len(self.records)
+        x = tuple(float(v) for v in x)
+        if k < len(self.recorded):
+            e, _ = self.recorded[k]
+            if e.x != x:
+                raise HotStartMismatch(f"evaluation {k}: the driver asked for x = {x}, the record has {e.x}")
+            hot = True
+        elif self.compute:
+            e = self.problem.evaluate(x, **self.rule.pass_options)
+            hot = False
+        else:
+            raise HotStartMismatch(f"evaluation {k}: not in the record (replay computes nothing)")
+        self.problem.observe(e)
+        merit = self.rule(e)
+        if not hot and self.journal is not None:
+            self.journal.append(e, merit)
+        self.records.append((e, merit, hot))
+        self.last = e
+        if e.is_feasible:
+            self.n_feasible += 1
+            if self.best is None or e.objective_mm > self.best.objective_mm:
+                self.best = e
+        if self.on_progress is not None:
+            self.on_progress(Progress(k + 1, self.problem.config.evaluations, self.n_feasible, self.best, e, hot,
+                                      time.perf_counter() - self.t0, sum(1 for r in self.records if not r[2])))
+        return merit
+
+    def constraints(self, x) -> tuple[float, float]:
+        return self.rule.constraints(self.last)
+
+
+def _drive(problem: ToleranceProblem, session: _Session) -> str:
+    """DIRECT over the free variables (lower < upper); a variable with lower == upper is fixed."""
+    c = problem.config
+    free = problem.lower < problem.upper
+    if not free.any():
+        session(problem.lower.copy())
+        return "every variable is fixed (lower == upper): one evaluation"
+
+    def full(z) -> np.ndarray:
+        x = problem.lower.copy()
+        x[free] = z
+        return x
+
+    outcome = run_direct(c.driver, lambda z: session(full(z)), problem.lower[free], problem.upper[free],
+                         c.evaluations,
+                         constraints=session.constraints if c.driver == "nlopt-orig-direct" else None)
+    return outcome.message
+
+
+def make_rule(problem: ToleranceProblem) -> MeritRule:
+    c = problem.config
+    return MeritRule(c.infeasible, problem.allowed_failures, c.penalty_mm_per_failure,
+                     c.estimate_after_failures or None)
+
+
+def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=None, fresh: bool = False,
+             run_id: str | None = None, commit: bool = True, executor=None) -> OptimizeResult:
+    """Run DIRECT on ``config``; with a lake, journal every evaluation and commit the run.
+
+    ``executor`` (a ``pipelines.executor.Executor``, e.g. Dask workers) runs each Monte Carlo pass;
+    it changes only speed, so it is not part of the fingerprint.
+
+    An interrupted run of the same problem (same fingerprint) is resumed from its journal
+    unless ``fresh``. ``KeyboardInterrupt`` propagates after the journal is closed (resumable).
+    """
+    t0 = time.perf_counter()
+    problem = ToleranceProblem(config, executor=executor)
+    rule = make_rule(problem)
+    fingerprint = config.fingerprint()
+    journal, recorded = None, []
+    started = datetime.now(timezone.utc)
+    run_id = run_id or make_run_id(RUN_KIND, config.as_dict(), config.seed, started)
+    if lake is not None:
+        journal = Journal(Journal.path_for(lake.root, fingerprint))
+        header = {"format": "cyclo-optimize-journal/1", "fingerprint": fingerprint, "run_id": run_id,
+                  "started_at_utc": started.isoformat(), "parameters": config.as_dict()}
+        header, recorded = journal.open(header, fresh=fresh)
+        run_id = header["run_id"]
+    session = _Session(problem, rule, recorded, journal, on_progress)
+    ok = False
+    try:
+        message = _drive(problem, session)
+        ok = True
+    finally:
+        if journal is not None and not ok:
+            journal.close()
+    best_i, best = best_feasible(session.records)
+    result = OptimizeResult(run_id, config, best, best_i, session.records, len(recorded), time.perf_counter() - t0,
+                            message, committed=False)
+    if lake is not None:
+        try:
+            if commit:
+                write_run(lake, result)
+                result.committed = True
+        finally:
+            journal.close(delete=result.committed)
+    return result
+
+
+def write_run(lake: Lake, result: OptimizeResult) -> None:
+    """Commit the run: its evaluations and its result row, atomically."""
+    c = result.config
+    with lake.run(RUN_KIND, {**c.as_dict(), "fingerprint": c.fingerprint()}, seed=c.seed, run_id=result.run_id) as run:
+        run.write("optimize_evaluations", evaluation_rows(c, result.records))
+        run.write("optimize_results", result_row(result))
+
+
+def result_row(result: OptimizeResult) -> pa.Table:
+    c, best = result.config, result.best
+    row = {"problem_class": c.problem_class, "driver": c.driver, "best_evaluation_index": result.best_index}
+    if best is not None:
+        tol, mod = split_design_vector(c, best.x)
+        row |= {f"tz_{k}_mm": v for k, v in tol.as_dict().items()}
+        row |= {"dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp, "objective_mm": best.objective_mm,
+                "n_ke_failures": best.n_ke_failures, "n_backlash_failures": best.n_backlash_failures}
+    records = result.records
+    row |= {"samples": c.samples, "n_evaluations": len(records), "n_feasible": result.n_feasible,
+            "n_hot_start": result.n_hot_start, "n_samples_evaluated": sum(e.n_samples_evaluated for e, _, _ in records),
+            "compute_seconds": math.fsum(e.seconds for e, _, _ in records), "wall_seconds": result.wall_seconds,
+            "driver_message": result.driver_message}
+    schema = OPTIMIZE_RESULTS.remove(0)
+    return pa.Table.from_pylist([{f.name: row.get(f.name) for f in schema}], schema=schema)
+
+
+def load_run(lake: Lake, run_id: str) -> tuple[OptimizeConfig, list[tuple[Evaluation, float]], dict]:
+    """A committed optimize run: its config, (evaluation, merit) records and result row."""
+    info = lake.run_info(run_id)
+    if info["kind"] != RUN_KIND:
+        raise ValueError(f"run {run_id}: is a {info['kind']!r} run, not an optimize run")
+    params = {k: v for k, v in info["parameters"].items() if k != "fingerprint"}
+    config = OptimizeConfig.from_dict(params)
+    records = evaluations_from_lake(lake.read("optimize_evaluations", run_id), config.samples)
+    result = lake.read("optimize_results", run_id).to_dicts()[0]
+    return config, records, result
+
+
+def replay(lake: Lake, run_id: str, on_progress=None) -> OptimizeResult:
+    """Re-run the driver against a committed run's records, computing nothing.
+
+    Proves the run is reproducible from its rows: DIRECT must ask for exactly the recorded
+    points (else :class:`HotStartMismatch`) and the optimum must come out the same.
+    """
+    t0 = time.perf_counter()
+    config, recorded, _ = load_run(lake, run_id)
+    problem = ToleranceProblem(config)
+    session = _Session(problem, make_rule(problem), recorded, None, on_progress, compute=False)
+    message = _drive(problem, session)
+    best_i, best = best_feasible(session.records)
+    return OptimizeResult(run_id, config, best, best_i, session.records, len(recorded), time.perf_counter() - t0,
+                          message, committed=True)
