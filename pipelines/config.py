@@ -202,7 +202,7 @@ def _coerce(value, hint, where: str):
         inner = [a for a in args if a is not type(None)]
         return _coerce(value, inner[0], where)
     if origin in (list, tuple):
-        if not isinstance(value, list):
+        if not isinstance(value, (list, tuple)):  # a tuple: a value already coerced once (overrides)
             raise ConfigError(f"{where}: expected a list, got {value!r}")
         item = args[0] if args else Any
         items = [_coerce(v, item, f"{where}[{i}]") for i, v in enumerate(value)]

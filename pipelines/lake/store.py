@@ -84,10 +84,11 @@ def canonical_json(value) -> str:
 
 
 def make_run_id(kind: str, parameters: dict, seed: int | None, now: datetime | None = None) -> str:
-    """``<kind>-<UTC yyyymmddTHHMMSS>-<8 hex of sha256(parameters, seed)>``."""
+    """``<kind>-<UTC yyyymmddTHHMMSSmmm>-<8 hex of sha256(parameters, seed)>`` (millisecond resolution,
+    so two runs of the same parameters made one after the other do not share an id)."""
     now = now or datetime.now(timezone.utc)
     digest = hashlib.sha256(canonical_json({"parameters": parameters, "seed": seed}).encode()).hexdigest()[:8]
-    return f"{kind}-{now:%Y%m%dT%H%M%S}-{digest}"
+    return f"{kind}-{now:%Y%m%dT%H%M%S}{now.microsecond // 1000:03d}-{digest}"
 
 
 def check_run_id(run_id: str) -> str:
