@@ -21,9 +21,12 @@ from .profile_numba import nominal_contact_parameter, pin_clearance, pin_in_disk
 
 INTERFERENCE_TOL_MM = 1e-12
 ROOT_TOL_RAD = 1e-13
-#: pins whose linear root estimate is within this factor (and margin) of the best are refined
-CANDIDATE_FACTOR = 2.0
-CANDIDATE_MARGIN_RAD = 5e-5
+#: the joint Newton stops after a step smaller than this (the next error would be ~its square)
+NEWTON_STOP_RAD = 1e-9
+#: pins whose linear root estimate is within this factor (and margin) of the best are solved first;
+#: the bound-and-verify pass covers every other pin, so only the best one is needed
+CANDIDATE_FACTOR = 1.0
+CANDIDATE_MARGIN_RAD = 0.0
 #: |dg/dδ| (mm/rad) below which a pin has no first-order approach (e.g. a pin tangent to a tip at
 #: zero clearance: g grows both ways, so it is not a contact)
 SLOPE_TOL = 1e-9
@@ -60,7 +63,8 @@ def _contact_newton(px, py, r, ocx, ocy, out0, side, t, phi, Rg, rg, eg, nc, the
         dphi = (-a11 * fy + a21 * fx) / det
         t += dt
         phi += dphi
-        if abs(dt) < ROOT_TOL_RAD and abs(dphi) < 1e-9:
+        # quadratic convergence: after a step below NEWTON_STOP_RAD the error is ~1e-18 rad
+        if abs(dt) < NEWTON_STOP_RAD and abs(dphi) < nc * NEWTON_STOP_RAD * 10.0:
             return t, phi, True
     return t, phi, False
 
