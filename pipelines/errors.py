@@ -1,7 +1,6 @@
 """Turning bad input into a clear message and exit code 2 (never a traceback)."""
 from __future__ import annotations
 
-import sys
 from contextlib import contextmanager
 
 import typer

@@ -3,7 +3,7 @@
 Connecting checks what bit-identical results need: the scheduler answers within the timeout, it
 has workers, every worker imports cyclo and has the same engine sources, numba and numpy as this
 process. It also warms the kernels on every worker (``Client.run``: numba loads its ``cache=True``
-build from ``__pycache__`` next to the sources, or compiles once per machine). Worker death is
+build from the cache keyed by the engine digest, or compiles once per machine). Worker death is
 Dask's business: the scheduler re-runs the lost partitions on the remaining workers (up to
 ``distributed.scheduler.allowed-failures`` deaths per partition); task exceptions are retried
 ``retries`` times. Anything else ends the run with :class:`ExecutorError`, before the lake commit.

@@ -6,14 +6,12 @@ cores, so a worker with k Dask threads runs k kernels and never oversubscribes i
 from __future__ import annotations
 
 import asyncio
-import hashlib
 from pathlib import Path
 
 import numpy as np
 
 from engine.geometry import Design, Modification, ReducerGeometry
 
-ENGINE_DIR = Path(__file__).resolve().parents[2] / "engine"
 
 
 def _one_numba_thread() -> None:
@@ -41,12 +39,10 @@ def sample_partition(design: Design, modification: Modification, tolerances, see
 
 
 def engine_fingerprint() -> str:
-    """sha256 (12 hex) of the engine's sources: equal on client and workers means the same kernels."""
-    h = hashlib.sha256()
-    for path in sorted(ENGINE_DIR.glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:12]
+    """12 hex of the engine's source digest (the name of its numba cache): equal means the same kernels."""
+    from engine.accelerate import engine_source_digest
+
+    return engine_source_digest()[:12]
 
 
 def software_versions() -> dict[str, str]:
