@@ -6,7 +6,6 @@ cores, so a worker with k Dask threads runs k kernels and never oversubscribes i
 from __future__ import annotations
 
 import asyncio
-from pathlib import Path
 
 import numpy as np
 
