@@ -54,22 +54,6 @@ class Modification:
             _check_finite(f"modification.{name}", getattr(self, name))
 
 
-@dataclass(frozen=True)
-class ErrorSet:
-    """The six manufacturing errors of thesis §3.2 (DESIGN.md §3); ``None`` means zero.
-
-    Per-pin arrays have ``np`` entries, pin 1 first (pin ``np`` sits at angle 0).
-    """
-
-    A_Rrp: np.ndarray | None = None
-    A_Rp: np.ndarray | None = None
-    Re: np.ndarray | None = None
-    Re_theta: np.ndarray | None = None
-    D_A: float = 0.0
-    Fp: float = 0.0
-    A_A: float = 0.0
-
-
 PER_PIN_ERRORS = ("A_Rrp", "A_Rp", "Re", "Re_theta")
 SCALAR_ERRORS = ("D_A", "Fp", "A_A")
 
