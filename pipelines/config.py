@@ -24,7 +24,7 @@ import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Optional
 
 from engine.geometry import Design, Modification
 
@@ -73,8 +73,11 @@ class DesignSection:
     Rp: float = _help("pin-circle radius, mm", default=30.0)
     Rrp: float = _help("pin radius, mm", default=3.0)
     e: float = _help("crank eccentricity, mm", default=1.1)
+    np: Optional[int] = _help("pins; optional, must equal nc + 1 (as in case files)", default=None)
 
     def __post_init__(self):
+        if self.np is not None and self.np != self.nc + 1:
+            raise ValueError(f"np: must equal nc + 1 = {self.nc + 1}, got {self.np}")
         _engine_check(self)
 
     def engine(self) -> Design:

@@ -19,6 +19,9 @@ from .lake import Lake, LakeError
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
 
+#: reducers per executor slot (thread or Dask worker) evaluated between two progress-bar updates
+PROGRESS_ROWS = 4096
+
 
 @contextmanager
 def progress_bar(enabled: bool, description: str, total: int):
@@ -76,7 +79,11 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         raise LakeError(f"run {sample_run_id!r} is not in the lake at {lake.root}")
     total = lake.count("samples", sample_run_id)
     if total == 0:
-        raise LakeError(f"run {sample_run_id!r} has no samples to evaluate")
+        hint = ""
+        if lake.count("results", sample_run_id):
+            sources = sorted(set(lake.read("results", sample_run_id, columns=["sample_run_id"])["sample_run_id"]))
+            hint = f": it is a results run (of {', '.join(sources)}); evaluate the samples run instead"
+        raise LakeError(f"run {sample_run_id!r} has no samples to evaluate{hint}")
     grid = settings.grid_deg()
     parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
     designs = lake.read("designs", sample_run_id)
@@ -87,10 +94,19 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         if designs.height:
             run.write("designs", designs.drop("run_id").with_columns(
                 ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec))
+        # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
+        # results are per reducer, so they do not depend on the step
+        slots = getattr(executor, "slots", None) or threads or 2
+        step = PROGRESS_ROWS * slots
         for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
             geometry = table_to_geometry(batch)
-            out = evaluate(geometry, grid, settings.solver, threads=threads) if executor is None \
-                else executor.evaluate(geometry, grid, settings.solver)
+            parts = []
+            for lo in range(0, geometry.n, step):
+                part = geometry[lo:lo + step] if geometry.n > step else geometry
+                parts.append(evaluate(part, grid, settings.solver, threads=threads) if executor is None
+                             else executor.evaluate(part, grid, settings.solver))
+                advance(part.n)
+            out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
             table = results_to_table(
                 out, sample_run_id=sample_run_id, sample_index=batch.column("sample_index"),
                 serial=batch.column("serial"), solver=settings.solver, start_deg=settings.start_deg,
@@ -101,7 +117,6 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             counts["n_interfering"] += int(np.count_nonzero(out["is_interfering"]))
             for key, col in (("n_ke_failures", "is_ke_failure"), ("n_backlash_failures", "is_backlash_failure")):
                 counts[key] += int(pc.sum(table.column(col).cast("int64")).as_py() or 0)
-            advance(table.num_rows)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,
             "input_angles": int(grid.size), "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}

@@ -104,11 +104,21 @@ def prior_stages(lake: Lake) -> dict:
 class Nightly:
     """One nightly pass over a config; ``run()`` returns the stage records."""
 
-    def __init__(self, lake: Lake, cfg: Config, *, progress: bool = False, echo: Callable[[str], None] = print):
+    def __init__(self, lake: Lake, cfg: Config, *, progress: bool = False, echo: Callable[[str], None] = print,
+                 executor: Callable[[], object] | None = None):
+        """``executor``: a factory of the ``pipelines.executor.Executor`` of the evaluate, optimize and
+        verify stages (None: threads here), called only when a stage that needs it runs."""
         self.lake, self.cfg, self.progress, self.echo = lake, cfg, progress, echo
+        self._executor_factory, self._executor = executor, None
         self.base = Path(cfg.source).parent if cfg.source else Path.cwd()
         self.records: list[StageRecord] = []
         self.prior = prior_stages(lake)
+
+    def executor(self):
+        """The executor (opened on first use; it changes only speed, so it is in no stage key)."""
+        if self._executor is None and self._executor_factory is not None:
+            self._executor = self._executor_factory()
+        return self._executor
 
     # -- bookkeeping ------------------------------------------------------------------------------
     def _stage(self, stage: str, lot: str | None, key_fn: Callable[[], str], work: Callable[[], tuple[str | None, dict, str]],
@@ -182,7 +192,10 @@ class Nightly:
         settings = dataclasses.replace(EvaluationSettings.from_config(self.cfg), step_deg=self.cfg["nightly"].lot_step_deg)
 
         def work():
-            s = evaluate_run(self.lake, sample_run, settings, progress=self.progress)
+            ex = self.executor()
+            s = evaluate_run(self.lake, sample_run, settings, progress=self.progress, executor=ex)
+            if ex is not None:
+                s = {**s, "executor": ex.describe()}
             return s["run_id"], s, (f"{s['n_samples']} reducers: {s['n_ke_failures']} KE, "
                                     f"{s['n_backlash_failures']} backlash failures -> {s['run_id']}")
 
@@ -211,7 +224,7 @@ class Nightly:
             from .commands.optimize import optimize_progress
 
             with optimize_progress(self.progress, problem.evaluations, "optimize") as update:
-                result = optimize(problem, self.lake, on_progress=update)
+                result = optimize(problem, self.lake, on_progress=update, executor=self.executor())
             if result.best is None:
                 raise StageFailed("optimize", f"no feasible point in {problem.evaluations} evaluations "
                                   f"(run {result.run_id} is recorded); raise [optimize] evaluations", 3)
@@ -239,7 +252,7 @@ class Nightly:
 
         def work():
             s = verify(self.lake, optimize_run, samples=v.samples, step_deg=v.step_deg, seed=v.seed,
-                       threads=v.threads, progress=self.progress)
+                       threads=v.threads, progress=self.progress, executor=self.executor())
             summary = {k: s[k] for k in ("results_run_id", "sample_run_id", "seed", "samples", "step_deg",
                                          "n_ke_failures", "n_backlash_failures", "n_interfering")}
             return s["run_id"], summary, (f"{s['samples']} fresh samples: {s['n_ke_failures']} KE, "
@@ -291,9 +304,12 @@ class Nightly:
         return run.run_id
 
 
-def run_nightly(lake: Lake, cfg: Config, *, progress: bool = False, echo=print) -> dict:
-    """Run the chain and record it; raises :class:`StageFailed` (after recording) if a stage fails."""
-    n = Nightly(lake, cfg, progress=progress, echo=echo)
+def run_nightly(lake: Lake, cfg: Config, *, progress: bool = False, echo=print, executor=None) -> dict:
+    """Run the chain and record it; raises :class:`StageFailed` (after recording) if a stage fails.
+
+    ``executor``: see :class:`Nightly` (a factory, so a run that skips every stage opens no cluster).
+    """
+    n = Nightly(lake, cfg, progress=progress, echo=echo, executor=executor)
     t0 = time.perf_counter()
     failure = None
     try:

@@ -63,6 +63,8 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
     from .plots import plot_distribution
 
     results_run = resolve_results_run(lake, run_id)
+    if lake.run_info(results_run)["kind"] == "sensitivity":  # sweep points are no lot: no rates, no histograms
+        return _sensitivity_report(lake, results_run, Path(out_dir) / results_run)
     con = lake.connect()
     rel = run_query(lake, "reliability", {"run_id": results_run}, con=con).row(0, named=True)
     ver = run_query(lake, "verification", {"run_id": results_run}, con=con).row(0, named=True)
@@ -87,14 +89,50 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
 
     # sweep slopes and figures for a sensitivity run, the Pareto of error shares where one was computed
     extra_html, extra_pngs = sensitivity_report_section(lake, run_id, out_dir=out, embed=True)
-    page = _page(lake, results_run, info, rel, ver, design, figures, extra_html)
+    page = _page(lake, results_run, info, rel, ver, design, figures, extra_html, grid=_grid_text(con, results_run))
     _atomic_write(out / "report.html", page.encode("utf-8"))
     return {"run_id": results_run, "html": str(out / "report.html"),
             "figures": {**{k: str(v) for k, v in figures.items()}, **{Path(p).stem: str(p) for p in extra_pngs}}}
 
 
+def _grid_text(con, results_run: str) -> str:
+    """Input grid of the results as recorded row by row (sensitivity sweeps may differ per sweep)."""
+    grids = con.execute("SELECT DISTINCT start_deg, stop_deg, step_deg FROM results WHERE run_id = $r "
+                        "ORDER BY ALL", {"r": results_run}).fetchall()
+    return "; ".join(f"{a:g} .. {b:g} step {c:g}" for a, b, c in grids) or "—"
+
+
+def _sensitivity_report(lake: Lake, run_id: str, out: Path) -> dict:
+    """``report.html`` of a sensitivity run: the slopes table and one embedded figure per sweep."""
+    from .sensitivity.plots import sensitivity_report_section
+
+    out.mkdir(parents=True, exist_ok=True)
+    info = lake.run_info(run_id)
+    section, pngs = sensitivity_report_section(lake, run_id, out_dir=out, embed=True)
+    run_rows = [("sensitivity run", run_id), ("sweep points", lake.count("results", run_id)),
+                ("input grid (deg)", _grid_text(lake.connect(), run_id)),
+                ("created (UTC)", info["created_at_utc"]), ("code version", info["code_version"])]
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>cyclo sensitivity report {html.escape(run_id)}</title>
+<style>
+body {{ font-family: system-ui, sans-serif; margin: 2em auto; max-width: 70em; color: #222; }}
+table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; }}
+th, td {{ border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-variant-numeric: tabular-nums; }}
+th {{ background: #f4f4f4; font-weight: 600; }} img {{ max-width: 100%; }}
+pre {{ background: #f8f8f8; padding: 0.5em; overflow-x: auto; }}
+</style></head><body>
+<h1>Sensitivity run {html.escape(run_id)}</h1>
+<h2>Run</h2>{_table(run_rows)}
+{section}
+<h2>Parameters of the run</h2><pre>{html.escape(json.dumps(info["parameters"], indent=1, sort_keys=True))}</pre>
+</body></html>
+"""
+    _atomic_write(out / "report.html", page.encode("utf-8"))
+    return {"run_id": run_id, "html": str(out / "report.html"), "figures": {Path(p).stem: str(p) for p in pngs}}
+
+
 def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.DataFrame, figures: dict,
-          extra_html: str = "") -> str:
+          extra_html: str = "", grid: str | None = None) -> str:
     def interval(prefix):
         if rel[f"{prefix}_failure_rate"] is None:
             return None
@@ -126,7 +164,7 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
     seed = lake.run_info(rel["sample_run_id"])["seed"] if lake.has_run(rel["sample_run_id"]) else None
     run_rows = [("results run", run_id), ("samples run", rel["sample_run_id"]), ("seed of the samples", seed),
                 ("solver", rel["solver"]),
-                ("input grid (deg)", f"{params.get('start_deg')} .. {params.get('stop_deg')} step {params.get('step_deg')}"),
+                ("input grid (deg)", grid or f"{params.get('start_deg')} .. {params.get('stop_deg')} step {params.get('step_deg')}"),
                 ("created (UTC)", info["created_at_utc"]), ("code version", info["code_version"])]
     design_html = _table(list(design.drop("run_id").row(0, named=True).items())) if design.height else "<p>—</p>"
     imgs = "".join(

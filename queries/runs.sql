@@ -9,7 +9,9 @@ WITH params AS (
 SELECT
     m.run_id::VARCHAR AS run_id,
     m.kind::VARCHAR AS kind,
+    m.status::VARCHAR AS status,                                 -- committed (only committed runs are visible)
     m.created_at_utc::TIMESTAMPTZ AS created_at_utc,
+    m.committed_at_utc::TIMESTAMPTZ AS committed_at_utc,
     m.seed::BIGINT AS seed,                                      -- null if nothing random
     m.code_version::VARCHAR AS code_version,
     m.tables_json::VARCHAR AS tables_json,                       -- table -> rows written

@@ -77,3 +77,66 @@ def test_optimize__dask_passes_give_the_local_optimum(scheduler, tmp_path):
     assert {k: v for k, v in remote.items() if k not in drop} == {k: v for k, v in local.items() if k not in drop}
     rows = [Lake(tmp_path / d).read("optimize_evaluations").drop("run_id", "seconds", strict=False) for d in "ab"]
     assert rows[0].equals(rows[1])
+
+
+NIGHTLY = """
+[sampling]
+samples = 40
+seed = 3
+step_deg = 30.0
+[optimize]
+evaluations = 20
+[optimize_bounds]
+D_A = [0.01, 0.02]
+Fp = [0.01, 0.02]
+[verify]
+samples = 50
+step_deg = 10.0
+[nightly]
+inspection = [{lot}]
+report_dir = "{reports}"
+"""
+
+
+def _nightly_site(tmp_path, name):
+    import shutil
+    from pathlib import Path
+
+    site = tmp_path / name
+    shutil.copytree(Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection" / "csv", site / "lot")
+    (site / "n.toml").write_text(NIGHTLY.format(lot='"lot"', reports=site / "reports"))
+    return site
+
+
+def test_nightly__dask_stages_equal_local_and_unchanged_run_opens_no_cluster(scheduler, tmp_path):
+    local, remote = _nightly_site(tmp_path, "local"), _nightly_site(tmp_path, "dask")
+    a = cyclo_json("nightly", "--config", local / "n.toml", "--lake", local / "lake")
+    b = cyclo_json("nightly", "--config", remote / "n.toml", "--lake", remote / "lake", "--scheduler", scheduler)
+    assert [r["status"] for r in b["stages"]] == ["ran"] * 6
+    assert b["stages"][1]["summary"]["executor"] == {"executor": "dask", "scheduler": scheduler, "workers": 2,
+                                                     "slots": 2}
+    assert "executor" not in a["stages"][1]["summary"]
+    la, lb = Lake(local / "lake"), Lake(remote / "lake")
+    cols = ["sample_index", "serial", "max_ke_arcsec", "max_backlash_arcsec", "min_clearance_mm", "is_ke_failure"]
+    for table in ("results",):
+        ids = [[r["output_run_id"] for r in s["stages"] if r["stage"] == "evaluate"][0] for s in (a, b)]
+        assert la.read(table, ids[0]).select(cols).equals(lb.read(table, ids[1]).select(cols))
+    drop = ["run_id", "seconds"]
+    assert la.read("optimize_evaluations").drop(drop).equals(lb.read("optimize_evaluations").drop(drop))
+    va, vb = (s["stages"][4]["summary"] for s in (a, b))
+    assert (va["n_ke_failures"], va["n_backlash_failures"]) == (vb["n_ke_failures"], vb["n_backlash_failures"])
+    # second pass: every stage skipped, so an unreachable scheduler is never contacted
+    again = cyclo_json("nightly", "--config", remote / "n.toml", "--lake", remote / "lake",
+                       "--scheduler", "tcp://127.0.0.1:9")
+    assert [r["status"] for r in again["stages"]] == ["skipped"] * 6
+
+
+def test_nightly__unreachable_scheduler_fails_the_first_stage_needing_it(tmp_path):
+    site = _nightly_site(tmp_path, "site")
+    r = cyclo("nightly", "--config", site / "n.toml", "--lake", site / "lake", "--scheduler", "tcp://127.0.0.1:9",
+              code=2)
+    assert "stage evaluate (lot) failed" in r.stderr and "scheduler tcp://127.0.0.1:9" in r.stderr
+    assert sorted(Lake(site / "lake").runs()["kind"].to_list()) == ["ingest", "nightly"]  # ingest committed
+    r = cyclo("nightly", "--config", site / "n.toml", "--lake", site / "lake", "--executor", "local",
+              "--scheduler", "tcp://127.0.0.1:9", code=2)
+    assert "--executor local" in r.stderr

@@ -95,6 +95,22 @@ def test_dask__unreachable_scheduler_fails_fast_naming_the_address():
     assert time.perf_counter() - t < 15
 
 
+def test_dask__refused_port_fails_at_once_not_after_the_timeout():
+    """Nothing listening is known at once: no waiting out connect_timeout_s (Dask's connect would retry)."""
+    pytest.importorskip("distributed")
+    import socket
+    import time
+
+    with socket.socket() as s:  # a port that was just free: nothing listens on it now
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    t = time.perf_counter()
+    with pytest.raises(ExecutorSetupError, match=rf"scheduler {address}: .*connection refused"):
+        open_executor(ExecutorSection(kind="dask", scheduler=address, connect_timeout_s=30.0))
+    assert time.perf_counter() - t < 5  # well under the 30 s timeout
+
+
 def test_dask__missing_scheduler_file_is_named(tmp_path):
     pytest.importorskip("distributed")
     missing = str(tmp_path / "scheduler.json")

@@ -55,8 +55,12 @@ def test_optimize_json_then_verify_table(tmp_path):
     assert 0 <= t["ke_reliability_pct"] <= 100
     runs = Lake(lake).runs()
     assert set(runs["kind"]) == {"optimize", "sample", "evaluate", "verify"}
+    g = v["target"]  # Pc = 0.0001 of 60 fresh samples: no failure allowed
+    assert g["max_failure_rate"] == 0.0001 and g["allowed_failures"] == 0
+    assert (g["ke_met"], g["backlash_met"]) == (t["n_ke_failures"] == 0, t["n_backlash_failures"] == 0)
     text = cyclo("verify", s["run_id"], "--samples", 20, "--step-deg", 30, "--lake", lake).stdout
     assert "未達目標數量" in text and "可靠度" in text
+    assert "meets Pc = 0.01 % (<= 0 failed)" in text
     from pipelines.queries import run_query
 
     row = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]}).row(0, named=True)
@@ -68,6 +72,18 @@ def test_optimize_json_then_verify_table(tmp_path):
         history["best_feasible_objective_mm"].drop_nulls().to_list())
     replay = cyclo("optimize", "--replay", s["run_id"], "--lake", lake).stdout
     assert "identical" in replay
+
+
+def test_optimize_progress__fits_an_80_column_terminal(tmp_path):
+    """The display keeps evaluations done, best feasible objective, feasible count and rate at 80 columns."""
+    result = runner.invoke(app, ["optimize", *TINY, "--lake", str(tmp_path / "lake")], env={"COLUMNS": "80"})
+    assert result.exit_code == 0, result.stderr
+    line = next(x for x in result.stderr.splitlines() if "evals" in x)
+    assert len(line.rstrip()) <= 80
+    assert "optimize class 1 25/25 evals, best f " in line and " feasible, " in line and "/s" in line
+    summary = result.stdout.splitlines()
+    n_feasible = int(next(x for x in summary if "feasible points" in x).split()[2].rstrip(","))
+    assert f", {n_feasible} feasible, " in line
 
 
 def test_verify__unknown_run_is_exit_2(tmp_path):

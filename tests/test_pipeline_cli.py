@@ -52,6 +52,9 @@ def test_sample__writes_a_committed_run_with_its_seed_and_config(evaluated):
     assert info["parameters"]["config"]["sampling"]["samples"] == 240
     assert info["tables"] == {"designs": 1, "samples": 240}
     assert s["run_id"].startswith("sample-") and len(s["run_id"].split("-")) == 3
+    runs = json.loads(cyclo("query", "runs", "--lake", lake, "-p", "kind=sample", "-f", "json").stdout)
+    assert [(r["run_id"], r["status"], r["seed"]) for r in runs] == [(s["run_id"], "committed", 11)]
+    assert runs[0]["created_at_utc"] <= runs[0]["committed_at_utc"]
 
 
 def test_evaluate__results_match_single_reducer_analysis_row_by_row(evaluated):
@@ -181,3 +184,27 @@ def test_ctrl_c_during_cyclo_evaluate__exits_130_and_leaves_no_staging(tmp_path)
     code, stderr = _evaluate_then_signal(tmp_path, signal.SIGINT)
     assert code == 130 and "interrupted" in stderr
     assert list((tmp_path / "_staging").iterdir()) == []
+
+
+def test_evaluate__a_results_run_is_refused_naming_its_samples_run(evaluated):
+    lake, s, e = evaluated
+    r = cyclo("evaluate", e["run_id"], "--lake", lake, code=2)
+    assert "has no samples to evaluate" in r.stderr and "it is a results run" in r.stderr and s["run_id"] in r.stderr
+
+
+def test_evaluate__progress_steps_do_not_change_the_results(evaluated, monkeypatch):
+    """The progress bar advances every PROGRESS_ROWS reducers inside a batch; files stay identical."""
+    import pipelines.evaluate as ev
+
+    lake, s, e = evaluated
+    args = ("evaluate", s["run_id"], "--lake", lake, "--step-deg", 30, "--ke-limit-arcsec", 60,
+            "--backlash-limit-arcsec", 260)
+    monkeypatch.setattr(ev, "PROGRESS_ROWS", 7)  # one thread: 240 samples in 35 steps of 7 reducers
+    cyclo(*args, "--run-id", "steps-small", "--threads", 1, "--json")
+    monkeypatch.setattr(ev, "PROGRESS_ROWS", 10**9)
+    cyclo(*args, "--run-id", "steps-one", "--json")
+    files = {r: [p.read_bytes() for p in sorted((lake / "runs" / f"run_id={r}" / "results").glob("*.parquet"))]
+             for r in ("steps-small", "steps-one")}
+    assert files["steps-small"] == files["steps-one"] and files["steps-one"]
+    L = Lake(lake)  # the fixture's run streamed batches of 100 rows: other row groups, the same values
+    assert L.read("results", "steps-small").drop("run_id").equals(L.read("results", e["run_id"]).drop("run_id"))

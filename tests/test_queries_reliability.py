@@ -182,3 +182,38 @@ def test_convert_value__integers_accept_only_integer_text(text):
         assert "parameter bins" in str(exc)
     else:
         assert value is None or value == int(text)
+
+
+def test_every_query_runs_on_a_lake_without_its_runs_in_every_format(tmp_path):
+    """In a fresh `cyclo` process (only the CLI's imports): no missing-table errors, zero rows."""
+    import json
+    import subprocess
+    import sys
+
+    script = """
+import json, sys
+from typer.testing import CliRunner
+from pipelines.cli import app
+from pipelines.queries import list_queries
+out = {}
+for name, q in list_queries().items():
+    params = [a for p in q.params if p.required for a in ("-p", f"{p.name}=nothing")]
+    for fmt in ("table", "csv", "json"):
+        r = CliRunner().invoke(app, ["query", name, "--lake", sys.argv[1], "-f", fmt, *params])
+        out[f"{name} {fmt}"] = [r.exit_code, r.output]
+print(json.dumps(out))
+"""
+    r = subprocess.run([sys.executable, "-c", script, str(tmp_path / "lake")], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out) == 3 * len(list_queries())
+    for key, (code, text) in out.items():
+        assert code == 0, (key, text)
+        name, fmt = key.split()
+        if fmt == "json":
+            assert json.loads(text) == [], key
+        elif fmt == "table":
+            assert text.strip() == "(no rows)", key
+        else:  # csv: the header line only
+            assert text.count("\n") == 1 and "," in text, (key, text)

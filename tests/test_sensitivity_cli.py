@@ -84,3 +84,34 @@ def test_user_sweep_and_contribution_from_the_command_line(tmp_path):
     assert runner.invoke(app, ["sensitivity", "--run", "my-sweep", "--lake", str(lake_dir)]).exit_code == 0
     r = runner.invoke(app, ["sensitivity", "--run", "mc", "--lake", str(lake_dir)])
     assert r.exit_code == 2 and "--contribution mc" in r.output
+
+
+def test_cyclo_report_of_a_sensitivity_run_shows_sweeps_not_lot_reliability(all_run, tmp_path):
+    """Sweep points are no production lot: no failure rates or histograms, the grid actually used."""
+    lake, _, summary = all_run
+    run_id = summary["runs"][0]["run_id"]
+    out = json.loads(CliRunner().invoke(app, ["report", run_id, "--lake", str(lake.root), "--out", str(tmp_path),
+                                              "--json"]).stdout)
+    page = Path(out["html"]).read_text()
+    assert set(out["figures"]) == {f"sweep_{s.name}" for s in thesis_sweeps()}
+    assert page.count("data:image/png;base64,") == len(thesis_sweeps()) and 'src="sweep_' not in page
+    assert "Wilson" not in page and "max_ke_hist" not in page and not (tmp_path / run_id / "max_ke_hist.png").exists()
+    assert "0 .. 360 step 2" in page and "None" not in page  # --step-deg 2 of the fixture
+    assert f"<td>{lake.count('results', run_id)}</td>" in page
+
+
+def test_cyclo_report_of_the_evaluate_run_shows_its_contribution_pareto(tmp_path):
+    lake_dir = str(tmp_path / "lake")
+    runner = CliRunner()
+    assert runner.invoke(app, ["sample", "--samples", "80", "--seed", "3", "--lake", lake_dir, "--run-id", "mc",
+                               "--json"]).exit_code == 0
+    assert runner.invoke(app, ["evaluate", "mc", "--lake", lake_dir, "--step-deg", "20", "--run-id", "ev",
+                               "--json"]).exit_code == 0
+    assert runner.invoke(app, ["sensitivity", "--contribution", "mc", "--lake", lake_dir, "--json"]).exit_code == 0
+    for target in ("ev", "mc"):  # the results run (README: cyclo report EVALUATE_RUN) and its samples run
+        r = runner.invoke(app, ["report", target, "--lake", lake_dir, "--out", str(tmp_path / target), "--json"])
+        out = json.loads(r.stdout)
+        page = Path(out["html"]).read_text()
+        assert out["run_id"] == "ev" and "contribution_mc" in out["figures"], out
+        assert "Which error to machine more precisely" in page and page.count("data:image/png;base64,") == 3
+        assert "0 .. 360 step 20" in page

@@ -96,6 +96,7 @@ def test_every_example_file_parses_and_expands():
     ('name = "x"\n[base]\nerrors = { A_Rrp = [0.0, 0.0] }\n' + GOOD.split('name = "fp"')[1],
      "base.errors.A_Rrp", "11 entries"),
     ('name = "x y"\n' + GOOD.split('name = "fp"')[1], "name", "identifier"),
+    (GOOD.split('name = "fp"')[1], "name", "missing: a sweep needs a name"),
     ('name = "x"\n[[axis]]\nname = "a"\ncount = 3\nset = [{ parameter = "Fp", start = 0.0, step = 0.001, stop = 0.004 }]\n',
      "axis[1].set[1].stop", "gives 5 points but the axis has 3"),
 ])
@@ -161,3 +162,13 @@ def test_cli_list_names_every_sweep_and_parameter():
 def test_parse_sweep_accepts_a_dict_like_the_file():
     spec = parse_sweep({"name": "d", "axis": [{"parameter": "A_A", "start": 0.0, "stop": 0.002, "step": 0.001}]})
     assert spec.n_points == 3 and spec.base.modification.dRrp == 0.0 and spec.base.input["step_deg"] == 1.0
+
+
+def test_cli_table_counts_the_interfering_points_it_leaves_out(tmp_path):
+    """Pins larger than the nominal ones on an unmodified profile overlap the disk: every point but the base."""
+    path = _write(tmp_path, 'name = "big_pins"\n[[axis]]\nparameter = "pin_radius"\nstart = 3.0\nstop = 3.003\n'
+                            'step = 0.001\n')
+    result = CliRunner().invoke(app, ["sensitivity", "--sweep", str(path), "--step-deg", "30",
+                                      "--lake", str(tmp_path / "lake")])
+    assert result.exit_code == 0, result.output
+    assert "4 (3 interfering, left out)" in result.output

@@ -11,6 +11,7 @@ from ..config import ConfigError, load_config
 from .. import nightly as _nightly_section  # noqa: F401  registers [nightly]
 from ..optimize import config as _optimize_sections  # noqa: F401  registers [optimize*], [verify]
 from ..errors import fail
+from ..executor.cli import ExecutorOption, SchedulerOption
 from ..lake import Lake, LakeError
 
 
@@ -18,12 +19,17 @@ def nightly_command(
     config: Annotated[Path, typer.Option("--config", "-c", help="TOML file: the shared sections (design, modification, limits, sampling), optimize*, verify and nightly (inspection lots, report_dir). Example: data/examples/nightly.toml.")],
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set optimize.evaluations=50 (repeatable).")] = None,
     lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    executor: ExecutorOption = None,
+    scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress display.")] = False,
 ) -> None:
     """Run the nightly chain over the lake: ingest new inspection files, evaluate and rate each lot, re-optimise the tolerances, verify the optimum, write the reports.
 
-    A stage whose inputs (file contents, upstream runs, settings) are unchanged since the last committed nightly run is skipped and its output reused. Every stage is recorded (table nightly_stages of a `nightly` run). A failed stage stops the chain with a message naming it; runs committed by earlier stages stay. Exit codes: 0 ok, 2 bad input, 3 no feasible optimum, 1 other failure.
+    A stage whose inputs (file contents, upstream runs, settings) are unchanged since the last committed nightly run is skipped and its output reused. Every stage is recorded (table nightly_stages of a `nightly` run). A failed stage stops the chain with a message naming it; runs committed by earlier stages stay. --executor/--scheduler (or [executor]) run the evaluate, optimize and verify stages on Dask; the cluster is contacted only if one of them runs. Exit codes: 0 ok, 2 bad input, 3 no feasible optimum, 1 other failure.
     """
+    from contextlib import ExitStack
+
+    from ..executor.settings import open_executor, resolve
     from ..nightly import StageFailed, run_nightly
 
     try:
@@ -31,11 +37,18 @@ def nightly_command(
         from ..optimize.config import optimize_config
 
         optimize_config(cfg)  # every section checked before any stage runs
+        ex_settings = resolve(cfg.get("executor"), executor, scheduler)
     except (ConfigError, ValueError) as exc:
         fail(str(exc))
+    stack = ExitStack()
+
+    def open_dask():  # the evaluate / optimize / verify stages on Dask; connected only if one runs
+        return stack.enter_context(open_executor(ex_settings)) if ex_settings.kind == "dask" else None
+
     echo = (lambda msg: None) if as_json else (lambda msg: typer.echo(msg, err=True))
     try:
-        summary = run_nightly(Lake(lake), cfg, progress=not as_json, echo=echo)
+        with stack:
+            summary = run_nightly(Lake(lake), cfg, progress=not as_json, echo=echo, executor=open_dask)
     except StageFailed as exc:
         s = getattr(exc, "summary", {})
         done = [f"{r['stage']}{' ' + r['lot'] if r['lot'] else ''}" for r in s.get("stages", []) if r["status"] != "failed"]

@@ -23,19 +23,20 @@ def optimize_progress(enabled: bool, budget: int, label: str):
         yield None
         return
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("evals"),
-               TextColumn("{task.fields[status]}"), TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn())
+    # compact enough for an 80-column terminal: rich truncates (and drops the count) when it overflows
+    columns = (TextColumn("{task.description} {task.completed}/{task.total} evals,"), TextColumn("{task.fields[status]}"),
+               BarColumn(bar_width=None), TimeElapsedColumn())
     with Progress(*columns, console=Console(stderr=True), transient=False) as progress:
         task = progress.add_task(label, total=budget, status="")
 
         def update(p) -> None:
             best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
             rate = p.computed / p.elapsed_s if p.elapsed_s > 0 and p.computed else 0.0
-            hot = " (hot start)" if p.is_hot_start else ""
+            hot = " hot start" if p.is_hot_start else ""
             progress.update(task, completed=p.done,
-                            status=f"best feasible f {best} | feasible {p.n_feasible} | {rate:.1f} evals/s{hot}")
+                            status=f"best f {best}, {p.n_feasible} feasible, {rate:.1f}/s{hot}")
 
         yield update
 

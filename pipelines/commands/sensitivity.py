@@ -78,7 +78,8 @@ def _print_slopes(fits) -> None:
         per, unit = ("um", "″/µm") if r["unit"] == "mm" else ("deg", "″/°")
         t.add_row(r["sweep_name"], escape(r["target"]), r["side"],
                   f"{f(r['value_min'])}…{f(r['value_max'])} {r['unit']}",
-                  str(r["n_points"]), f"{f(r[f'slope_ke_arcsec_per_{per}'])} {unit}", f(r["r2_ke"], ".5f"),
+                  str(r["n_points"]) + (f" ({r['n_interfering']} interfering, left out)" if r["n_interfering"] else ""),
+                  f"{f(r[f'slope_ke_arcsec_per_{per}'])} {unit}", f(r["r2_ke"], ".5f"),
                   f"{f(r[f'slope_backlash_arcsec_per_{per}'])} {unit}", f(r["r2_backlash"], ".5f"))
     Console(width=160).print(t)
 

@@ -27,7 +27,8 @@ def _pct(v) -> str:
 
 def print_table(s: dict) -> None:
     t, r = s["table_4_10"], s["reliability"]
-    o = s["optimisation"]
+    o, g = s["optimisation"], s["target"]
+    target_label = f"meets Pc = {_pct(100 * g['max_failure_rate'])} (<= {g['allowed_failures']} failed)"
     lines = [
         f"{s['run_id']}: optimum of {s['optimize_run_id']} (f = {s['objective_mm']:.4f} mm) re-sampled with "
         f"{s['samples']} fresh samples (seed {s['seed']}, optimisation seed {s['optimize_seed']}) at "
@@ -42,11 +43,17 @@ def print_table(s: dict) -> None:
         f"  {_ljust('largest max value, arcsec', 36)}{_num(t['max_max_ke_arcsec']):>20}{_num(t['max_max_backlash_arcsec']):>20}",
         f"  {_ljust('failures in the optimisation', 36)}{o['n_ke_failures']:>20}{o['n_backlash_failures']:>20}"
         f"   ({o['samples']} samples, {o['step_deg']:g}° steps)",
+        f"  {_ljust(target_label, 36)}"
+        f"{_met(g['ke_met']):>20}{_met(g['backlash_met']):>20}",
         f"  interfering samples: {t['n_interfering']}",
         "",
         f"results: {s['results_run_id']}   (cyclo query verification --param run_id={s['results_run_id']})",
     ]
     typer.echo("\n".join(lines))
+
+
+def _met(ok: bool) -> str:
+    return "yes" if ok else "NO"
 
 
 def _interval(lo, hi) -> str:

@@ -66,6 +66,8 @@ def probe_scheduler(address: str, timeout_s: float) -> None:
     """
     from distributed.core import rpc
 
+    refused_fast(address, timeout_s)
+
     async def identity():
         async with rpc(address, timeout=timeout_s) as scheduler:
             return await asyncio.wait_for(scheduler.identity(), timeout_s)
@@ -74,7 +76,8 @@ def probe_scheduler(address: str, timeout_s: float) -> None:
         try:
             reply = thread.submit(asyncio.run, asyncio.wait_for(identity(), 2 * timeout_s)).result()
         except (OSError, TimeoutError) as exc:
-            raise ExecutorSetupError(f"scheduler {address}: cannot connect within {timeout_s:g} s ({exc}); "
+            raise ExecutorSetupError(f"scheduler {address}: cannot connect within {timeout_s:g} s "
+                                     f"({type(exc).__name__}{': ' if str(exc) else ''}{exc}); "
                                      f"is `dask scheduler` running there and reachable?") from None
         except (ValueError, TypeError) as exc:
             raise ExecutorSetupError(f"scheduler {address!r}: not a scheduler address ({exc}); "
@@ -85,6 +88,36 @@ def probe_scheduler(address: str, timeout_s: float) -> None:
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
         kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
         raise ExecutorSetupError(f"scheduler {address}: is a {kind}, not a Dask scheduler")
+
+
+def refused_fast(address: str, timeout_s: float) -> None:
+    """A plain TCP connect to a tcp:// (or scheme-less) address: a refused or unresolvable one fails at once.
+
+    Dask's own connect retries a refused port until the timeout; nothing listening is known at once.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    scheme, sep, _ = address.partition("://")
+    if sep and scheme not in ("tcp", "tls"):
+        return  # inproc://, ucx://, ...: leave them to Dask
+    try:
+        parts = urlsplit(address if sep else f"tcp://{address}")
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        return  # a malformed address: Dask's parser names it
+    if not host or port is None:
+        return
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except ConnectionRefusedError:
+        raise ExecutorSetupError(f"scheduler {address}: cannot connect within {timeout_s:g} s (connection refused: "
+                                 f"nothing listens on {host}:{port}); is `dask scheduler` running there?") from None
+    except socket.gaierror as exc:
+        raise ExecutorSetupError(f"scheduler {address}: cannot connect within {timeout_s:g} s (unknown host "
+                                 f"{host!r}: {exc})") from None
+    except OSError:
+        return  # timeout, unreachable network, ...: the Dask probe reports it within the timeout
 
 
 class DaskExecutor(Executor):

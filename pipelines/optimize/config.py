@@ -120,6 +120,8 @@ class OptimizeWeightsSection:
         for f in fields(self):
             if getattr(self, f.name) < 0:
                 raise ValueError(f"{f.name}: a cost weight must be >= 0, got {getattr(self, f.name)}")
+        if all(getattr(self, f.name) == 0 for f in fields(self)):
+            raise ValueError("every cost weight is 0: the objective would be constant; give at least one weight > 0")
 
 
 @register_section("verify")

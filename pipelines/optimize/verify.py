@@ -80,7 +80,11 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int = 2000, step_deg: f
     params = {"optimize_run_id": optimize_run_id, "samples": samples, "step_deg": step_deg, "seed": seed}
     with lake.run("verify", params, seed=seed) as run:
         run.write("optimize_verifications", pa.Table.from_pylist([row], schema=OPTIMIZE_VERIFICATIONS.remove(0)))
-    return {"run_id": run.run_id, **row, "table_4_10": table, "reliability": reliability,
+    # the optimisation's criterion N_f/Ns <= Pc (Eq. 4.1-4.2) applied to the fresh samples
+    allowed = int(np.floor(config.max_failure_rate * samples + 1e-9))
+    target = {"max_failure_rate": config.max_failure_rate, "allowed_failures": allowed,
+              "ke_met": row["n_ke_failures"] <= allowed, "backlash_met": row["n_backlash_failures"] <= allowed}
+    return {"run_id": run.run_id, **row, "table_4_10": table, "reliability": reliability, "target": target,
             "optimisation": {"samples": config.samples, "step_deg": config.input.step_deg,
                              "n_ke_failures": result["n_ke_failures"],
                              "n_backlash_failures": result["n_backlash_failures"]}}

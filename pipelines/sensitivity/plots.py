@@ -257,8 +257,11 @@ def sensitivity_report_section(lake: Lake, run_id: str, out_dir: str | Path | No
             parts.append(_img(path, caption, embed))
             pngs.append(path)
     else:
-        contrib = run_query(lake, "contribution", run_id=run_id) if kind == "contribution" else \
-            run_query(lake, "contribution", source_run_id=run_id)
+        if kind == "contribution":
+            contrib = run_query(lake, "contribution", run_id=run_id)
+        else:  # the samples run analysed, or the results run (evaluate) the shares were fitted on
+            contrib = run_query(lake, "contribution")
+            contrib = contrib.filter((pl.col("source_run_id") == run_id) | (pl.col("results_run_id") == run_id))
         if contrib.height:
             latest = contrib["run_id"].max()
             contrib = contrib.filter(pl.col("run_id") == latest)

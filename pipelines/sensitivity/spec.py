@@ -229,6 +229,8 @@ def parse_sweep(raw: dict, source: str = "<sweep>") -> SweepSpec:
     src = str(source)
     raw = _table(src, "", raw, TOP_KEYS)
     name = raw.get("name")
+    if name is None:
+        raise SweepError(src, "name", "missing: a sweep needs a name = \"...\" (letters, digits, _ or -, up to 64)")
     if not isinstance(name, str) or not _NAME.match(name):
         raise SweepError(src, "name", f"must be an identifier (letters, digits, _ or -, up to 64), got {name!r}")
     title = raw.get("title", name)
