@@ -156,7 +156,7 @@ def _evaluate_then_signal(tmp_path, sig):
     s = cyclo_json("sample", "--lake", tmp_path, "--samples", 3000, "--seed", 2)
     env = {**os.environ, "CYCLO_LAKE": str(tmp_path)}
     cmd = [sys.executable, "-c", "from pipelines.cli import main; main()", "evaluate", s["run_id"], "--json",
-           "--batch-rows", "50", "--step-deg", "5", "--run-id", "evaluate-killed"]
+           "--batch-rows", "50", "--step-deg", "1", "--run-id", "evaluate-killed"]  # ~1.5 s of writing to catch
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 60
     staged = []
