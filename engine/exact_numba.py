@@ -10,7 +10,9 @@ equations for the pins whose linear root estimate is near the smallest, giving a
 g(t) ≥ g(0) + g'(0)·t − ½·M·t², M ≥ |g''| from the rotation and the trochoid's largest curvature —
 is checked at t* and, if it is already touching there, its earlier root is bracketed in (0, t*).
 So a contact on a pin with no first-order approach (a valley pin, large errors) is not missed.
-Converged to 1e-13 rad.
+The check at t* assumes a pin's clearance does not dip below zero and recover inside (0, t*);
+TPDPM, which tests every pin at every 0.1″ candidate, found no such case in 2,100 random reducers
+with 2 µm errors (tests/test_engine_properties.py compares the two). Converged to 1e-13 rad.
 """
 import math
 
