@@ -11,9 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import ERRORS
 from .geometry import (
-    PER_PIN_ERRORS,
-    SCALAR_ERRORS,
     Design,
     GeometryError,
     Modification,
@@ -25,6 +24,12 @@ TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", 
 DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e"}
 INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
 DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
+#: the case-file field behind each physical-geometry field the engine's validation may name
+CASE_FIELDS = {
+    "pin_x_mm": "errors.A_Rp", "pin_y_mm": "errors.A_Rp", "pin_radius_mm": "errors.A_Rrp",
+    "profile_Rg_mm": "modification.dRp", "profile_rg_mm": "modification.dRrp", "profile_eg_mm": "errors.D_A",
+    "crank_eccentricity_mm": "errors.A_A", "tooth_angle_rad": "errors.Fp",
+}
 
 
 class CaseFileError(ValueError):
@@ -69,6 +74,28 @@ def _block(path, raw, key, allowed, required=()):
     return block
 
 
+def _errors(path, block: dict, np_: int) -> dict:
+    """The ``errors`` block as engine values: per-pin lists of np numbers (or None), scalars (0 if absent)."""
+    errors: dict = {}
+    for k, spec in ERRORS.items():
+        v = block.get(k)
+        if not spec.per_pin:
+            errors[k] = 0.0 if v is None else _number(path, f"errors.{k}", v)
+            continue
+        if v is None:
+            errors[k] = None
+            continue
+        if not isinstance(v, list):
+            raise CaseFileError(path, f"errors.{k}", f"must be a list of {np_} numbers or null")
+        if len(v) != np_:
+            raise CaseFileError(path, f"errors.{k}", f"needs {np_} entries (one per pin, np = nc + 1), got {len(v)}")
+        errors[k] = np.array([_number(path, f"errors.{k}[{i + 1}]", x) for i, x in enumerate(v)])
+        if spec.nonnegative and np.any(errors[k] < 0):
+            i = int(np.flatnonzero(errors[k] < 0)[0])
+            raise CaseFileError(path, f"errors.{k}[{i + 1}]", f"{spec.description.split(' (')[0]} must be >= 0")
+    return errors
+
+
 def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     """Validate a decoded case object and build its geometry."""
     path = Path(path)
@@ -88,24 +115,7 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     values = {k: _number(path, f"design.{k}", d[k]) for k in ("Rp", "Rrp", "e")}
     m = _block(path, raw, "modification", {"dRp", "dRrp"})
     mod = {k: _number(path, f"modification.{k}", m.get(k) or 0.0) for k in ("dRp", "dRrp")}
-    e = _block(path, raw, "errors", set(PER_PIN_ERRORS) | set(SCALAR_ERRORS))
-    errors: dict = {}
-    for k in PER_PIN_ERRORS:
-        v = e.get(k)
-        if v is None:
-            errors[k] = None
-            continue
-        if not isinstance(v, list):
-            raise CaseFileError(path, f"errors.{k}", f"must be a list of {nc + 1} numbers or null")
-        if len(v) != nc + 1:
-            raise CaseFileError(path, f"errors.{k}", f"needs {nc + 1} entries (one per pin, np = nc + 1), got {len(v)}")
-        errors[k] = np.array([_number(path, f"errors.{k}[{i + 1}]", x) for i, x in enumerate(v)])
-    for k in SCALAR_ERRORS:
-        v = e.get(k)
-        errors[k] = 0.0 if v is None else _number(path, f"errors.{k}", v)
-    if errors["Re"] is not None and np.any(errors["Re"] < 0):
-        i = int(np.flatnonzero(errors["Re"] < 0)[0])
-        raise CaseFileError(path, f"errors.Re[{i + 1}]", "pin-hole position degree must be >= 0")
+    errors = _errors(path, _block(path, raw, "errors", set(ERRORS)), nc + 1)
     inp = _block(path, raw, "input", INPUT_KEYS)
     grid = {k: _number(path, f"input.{k}", inp.get(k, DEFAULT_INPUT[k])) for k in INPUT_KEYS}
     if grid["step_deg"] <= 0:
@@ -117,13 +127,8 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         modification = Modification(**mod)
         geometry = geometry_from_errors(design, modification, **errors)
         geometry.validate()
-        if np.any(geometry.pin_radius_mm <= 0):
-            raise GeometryError("errors.A_Rrp", "makes a pin radius non-positive")
     except GeometryError as exc:
-        field = exc.field if "." in exc.field or exc.field in ("design", "modification") else f"errors/{exc.field}"
-        if exc.field == "pin_radius_mm":
-            field = "errors.A_Rrp"
-        raise CaseFileError(path, field, exc.message) from None
+        raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
     name = raw.get("name") or path.stem
     return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry)
 

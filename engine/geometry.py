@@ -6,9 +6,11 @@ so the same value feeds ``cyclo analyze`` (one reducer) and the batch pipelines 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+from .errors import ERRORS, Registry
 
 
 class GeometryError(ValueError):
@@ -54,10 +56,6 @@ class Modification:
             _check_finite(f"modification.{name}", getattr(self, name))
 
 
-PER_PIN_ERRORS = ("A_Rrp", "A_Rp", "Re", "Re_theta")
-SCALAR_ERRORS = ("D_A", "Fp", "A_A")
-
-
 @dataclass(frozen=True)
 class ReducerGeometry:
     """Physical part dimensions of ``n`` reducers, the input of every kernel.
@@ -84,7 +82,6 @@ class ReducerGeometry:
     profile_eg_mm: np.ndarray
     crank_eccentricity_mm: np.ndarray
     tooth_angle_rad: np.ndarray
-    labels: tuple = field(default=(), compare=False)
 
     @property
     def n(self) -> int:
@@ -156,82 +153,171 @@ def tooth_angles(nc: int, Fp, Rp: float, Rrp: float) -> np.ndarray:
     return theta_p[:, None] * multiple[None, :]
 
 
+def _count(errors: dict, registry: Registry) -> int:
+    """Number of reducers given by the error arrays (1 when every error is one reducer's)."""
+    n = 1
+    for name, v in errors.items():
+        if v is not None and name in registry and np.ndim(v) == (2 if registry[name].per_pin else 1):
+            n = np.shape(v)[0]
+    return n
+
+
+def _error_arrays(np_: int, n: int, errors: dict, registry: Registry) -> dict:
+    """Every registry error as an (n, np) or (n,) float array (None: zero); unknown names raise TypeError."""
+    unknown = set(errors) - set(registry)
+    if unknown:
+        raise TypeError(f"unknown error {sorted(unknown)[0]!r} (known: {', '.join(registry)})")
+    arrays = {}
+    for name, spec in registry.items():
+        v = errors.get(name)
+        field_name = "errors." + name
+        if spec.per_pin:
+            if v is None:
+                arrays[name] = np.zeros((n, np_))
+                continue
+            a = np.asarray(v, dtype=float)
+            if a.shape[-1] != np_:
+                raise GeometryError(field_name, f"needs {np_} entries (one per pin, np = nc + 1), got {a.shape[-1]}")
+            arrays[name] = np.broadcast_to(a, (n, np_))
+            _check_finite(field_name, a)
+        else:
+            a = np.asarray(0.0 if v is None else v, dtype=float)
+            _check_finite(field_name, a)
+            arrays[name] = np.broadcast_to(a, (n,))
+    return arrays
+
+
+@dataclass(frozen=True)
+class PinBasis:
+    """The x-independent trigonometry of the pin centres: cos/sin of the nominal pin angles ψ
+    (1, np) and of the position-degree shift directions ψ + π/2 + Re_theta (n, np).
+
+    Build it once for fixed draws of Re_theta and rescale the other errors many times
+    (:func:`build_geometry`): the optimiser does this at every design vector.
+    """
+
+    cos_psi: np.ndarray
+    sin_psi: np.ndarray
+    cos_shift: np.ndarray
+    sin_shift: np.ndarray
+
+    @classmethod
+    def of(cls, np_: int, Re_theta) -> "PinBasis":
+        """Basis of shift directions ``Re_theta`` (rad, (n, np))."""
+        psi = nominal_pin_angles(np_)[None, :]
+        shift_dir = psi + np.pi / 2 + Re_theta
+        return cls(np.cos(psi), np.sin(psi), np.cos(shift_dir), np.sin(shift_dir))
+
+    def rows(self, idx) -> "PinBasis":
+        """The basis of reducers ``idx`` (a slice or an index array)."""
+        return PinBasis(self.cos_psi, self.sin_psi, self.cos_shift[idx], self.sin_shift[idx])
+
+
+def build_geometry(design: Design, errors: dict, dRp, dRrp, basis: PinBasis) -> ReducerGeometry:
+    """Physical geometry from full error arrays (DESIGN.md §3, thesis §3.2): each error's term.
+
+    Parameters
+    ----------
+    design : Design
+    errors : dict
+        Every error of the registry as an (n, np) per-pin or (n,) array, mm (Re_theta enters
+        through ``basis``).
+    dRp, dRrp : float or array of n
+        Profile modification, mm.
+    basis : PinBasis
+        Trigonometry of the pin angles and shift directions (:meth:`PinBasis.of`).
+    """
+    n = errors["D_A"].shape[0]
+    centre_radius = design.Rp + errors["A_Rp"]
+    return ReducerGeometry(
+        nc=design.nc,
+        pin_x_mm=np.ascontiguousarray(centre_radius * basis.cos_psi + errors["Re"] * basis.cos_shift),
+        pin_y_mm=np.ascontiguousarray(centre_radius * basis.sin_psi + errors["Re"] * basis.sin_shift),
+        pin_radius_mm=np.ascontiguousarray(design.Rrp + errors["A_Rrp"]),
+        profile_Rg_mm=np.ascontiguousarray(np.broadcast_to(design.Rp + np.asarray(dRp, dtype=float), (n,))),
+        profile_rg_mm=np.ascontiguousarray(np.broadcast_to(design.Rrp + np.asarray(dRrp, dtype=float), (n,))),
+        profile_eg_mm=np.ascontiguousarray(design.e + errors["D_A"]),
+        crank_eccentricity_mm=np.ascontiguousarray(design.e + errors["A_A"]),
+        tooth_angle_rad=np.ascontiguousarray(tooth_angles(design.nc, errors["Fp"], design.Rp, design.Rrp)),
+    )
+
+
 def geometry_from_errors(
     design: Design,
     modification: Modification | None = None,
     *,
     dRp=None,
     dRrp=None,
-    A_Rrp=None,
-    A_Rp=None,
-    Re=None,
-    Re_theta=None,
-    D_A=0.0,
-    Fp=0.0,
-    A_A=0.0,
     n: int | None = None,
+    registry: Registry = ERRORS,
+    **errors,
 ) -> ReducerGeometry:
-    """Map nominal design + modification + the six error models to physical geometry.
+    """Map nominal design + modification + the manufacturing errors to physical geometry.
 
-    Every error may be given for one reducer (per-pin: shape (np,), scalar: float) or for
-    ``n`` reducers (per-pin: (n, np), scalar: (n,)); ``None`` is zero. ``dRp``/``dRrp`` (arrays
-    of n) override ``modification`` for per-reducer modifications (class-2 optimisation, sweeps).
-    Pins: centre radius Rp + A_Rp, shifted by Re towards ψ + π/2 + Re_theta; radius Rrp + A_Rrp.
+    Parameters
+    ----------
+    design : Design
+        Nominal design.
+    modification : Modification, optional
+        Profile modification (none by default).
+    dRp, dRrp : array of n, optional
+        Per-reducer modifications overriding ``modification`` (class-2 optimisation, sweeps).
+    n : int, optional
+        Number of reducers (inferred from the arrays by default).
+    registry : Registry
+        The errors accepted (:data:`engine.errors.ERRORS`).
+    **errors
+        Each error of the registry by name, for one reducer (per-pin: (np,), scalar: float) or
+        ``n`` reducers (per-pin: (n, np), scalar: (n,)); absent or None is zero.
+
+    Returns
+    -------
+    ReducerGeometry
+        Pins: centre radius Rp + A_Rp, shifted by Re towards ψ + π/2 + Re_theta; radius Rrp + A_Rrp.
+
+    Examples
+    --------
+    >>> g = geometry_from_errors(Design(nc=10, Rp=30.0, Rrp=3.0, e=1.1), A_A=0.002)
+    >>> g.n, g.pin_x_mm.shape, float(g.crank_eccentricity_mm[0])
+    (1, (1, 11), 1.102)
     """
-    np_ = design.np
     modification = modification or Modification()
-    scalars = {
-        "dRp": modification.dRp if dRp is None else dRp,
-        "dRrp": modification.dRrp if dRrp is None else dRrp,
-        "D_A": D_A,
-        "Fp": Fp,
-        "A_A": A_A,
-    }
-    per_pin = {"A_Rrp": A_Rrp, "A_Rp": A_Rp, "Re": Re, "Re_theta": Re_theta}
+    dRp = modification.dRp if dRp is None else dRp
+    dRrp = modification.dRrp if dRrp is None else dRrp
+    for name, v in (("dRp", dRp), ("dRrp", dRrp)):
+        _check_finite("modification." + name, v)
     if n is None:
-        n = 1
-        for name, v in per_pin.items():
-            if v is not None and np.ndim(v) == 2:
-                n = np.shape(v)[0]
-        for v in scalars.values():
+        n = _count(errors, registry)
+        for v in (dRp, dRrp):
             if np.ndim(v) == 1:
                 n = np.shape(v)[0]
-    arrays = {}
-    for name, v in per_pin.items():
-        prefix = "errors."
-        if v is None:
-            arrays[name] = np.zeros((n, np_))
-            continue
-        a = np.asarray(v, dtype=float)
-        if a.shape[-1] != np_:
-            raise GeometryError(prefix + name, f"needs {np_} entries (one per pin, np = nc + 1), got {a.shape[-1]}")
-        arrays[name] = np.broadcast_to(a, (n, np_))
-        _check_finite(prefix + name, a)
-    for name, v in scalars.items():
-        prefix = "modification." if name in ("dRp", "dRrp") else "errors."
-        a = np.asarray(v, dtype=float)
-        _check_finite(prefix + name, a)
-        arrays[name] = np.broadcast_to(a, (n,))
-    if np.any(arrays["Re"] < 0):
-        raise GeometryError("errors.Re", "pin-hole position degree must be >= 0")
+    arrays = _error_arrays(design.np, n, errors, registry)
+    for name, spec in registry.items():
+        if spec.nonnegative and np.any(arrays[name] < 0):
+            raise GeometryError("errors." + name, f"{spec.description.split(' (')[0]} must be >= 0")
+    return build_geometry(design, arrays, dRp, dRrp, PinBasis.of(design.np, arrays["Re_theta"]))
 
-    psi = nominal_pin_angles(np_)[None, :]
-    centre_radius = design.Rp + arrays["A_Rp"]
-    shift_dir = psi + np.pi / 2 + arrays["Re_theta"]
-    pin_x = centre_radius * np.cos(psi) + arrays["Re"] * np.cos(shift_dir)
-    pin_y = centre_radius * np.sin(psi) + arrays["Re"] * np.sin(shift_dir)
-    geometry = ReducerGeometry(
-        nc=design.nc,
-        pin_x_mm=np.ascontiguousarray(pin_x),
-        pin_y_mm=np.ascontiguousarray(pin_y),
-        pin_radius_mm=np.ascontiguousarray(design.Rrp + arrays["A_Rrp"]),
-        profile_Rg_mm=np.ascontiguousarray(design.Rp + arrays["dRp"]),
-        profile_rg_mm=np.ascontiguousarray(design.Rrp + arrays["dRrp"]),
-        profile_eg_mm=np.ascontiguousarray(design.e + arrays["D_A"]),
-        crank_eccentricity_mm=np.ascontiguousarray(design.e + arrays["A_A"]),
-        tooth_angle_rad=np.ascontiguousarray(tooth_angles(design.nc, arrays["Fp"], design.Rp, design.Rrp)),
-    )
-    return geometry
+
+def errors_from_geometry(g: ReducerGeometry, design: Design) -> dict[str, np.ndarray]:
+    """The inverse map: error values read back from physical geometry (measured parts).
+
+    A_Rrp = r − Rrp; the radial deviation of each pin centre stands for A_Rp (it holds the radial
+    part of Re too), the tangential deviation ``Re_t`` for Re (``Re_r`` is zero); D_A = eg − e,
+    A_A = ea − e, Fp from the tooth angles (Eq. 3.2).
+    """
+    psi = nominal_pin_angles(design.np)[None, :]
+    radial = g.pin_x_mm * np.cos(psi) + g.pin_y_mm * np.sin(psi) - design.Rp
+    tangential = -g.pin_x_mm * np.sin(psi) + g.pin_y_mm * np.cos(psi)
+    theta1 = g.tooth_angle_rad[:, 1] if design.nc > 1 else np.zeros(g.n)
+    return {
+        "A_Rrp": g.pin_radius_mm - design.Rrp,
+        "A_Rp": radial,
+        "Re_t": tangential,
+        "Re_r": np.zeros_like(radial),
+        "D_A": g.profile_eg_mm - design.e,
+        "Fp": theta1 * (design.nc / 2.0) * (design.Rp - design.Rrp),
+        "A_A": g.crank_eccentricity_mm - design.e,
+    }
 
 
 def geometry_from_measurements(

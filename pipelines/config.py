@@ -4,7 +4,7 @@ Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, T
 
     [design]        nc, Rp, Rrp, e                       (mm)
     [modification]  dRp, dRrp                            (mm)
-    [tolerances]    A_Rrp, A_Rp, Re, D_A, Fp, A_A        (zone widths, mm; σ = TZ/6)
+    [tolerances]    A_Rrp, A_Rp, Re, D_A, Fp, A_A        (zone widths, mm; σ = TZ/6; engine.errors)
     [limits]        ke_arcsec, backlash_arcsec
     [sampling]      samples, seed, start_deg, stop_deg, step_deg, solver
 
@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
+from engine.errors import ERRORS, Registry
 from engine.geometry import Design, Modification
 
 SECTIONS: dict[str, type] = {}
@@ -99,27 +100,33 @@ class ModificationSection:
         return Modification(self.dRp, self.dRrp)
 
 
-@register_section("tolerances")
-@dataclass(frozen=True)
-class TolerancesSection:
-    """Tolerance zone widths, mm (σ = TZ/6; thesis Table 4-3, class-1 set 1, Ns = 1000)."""
-
-    A_Rrp: float = _help("pin radius error zone, mm", default=0.0025)
-    A_Rp: float = _help("pin radial position error zone, mm", default=0.0015)
-    Re: float = _help("pin-hole position degree zone, mm", default=0.0015)
-    D_A: float = _help("profile-form error zone, mm", default=0.0122)
-    Fp: float = _help("max cumulative pitch error zone, mm", default=0.0167)
-    A_A: float = _help("crank eccentricity error zone, mm", default=0.0043)
-
+class _TolerancesBase:
     def __post_init__(self):
         for f in dataclasses.fields(self):
             if getattr(self, f.name) < 0:
                 raise ValueError(f"{f.name}: a tolerance zone must be >= 0 mm")
 
     def engine(self):
-        from .sampling import Tolerances
+        from .sampling import tolerances_class
 
-        return Tolerances(**dataclasses.asdict(self))
+        return tolerances_class(self.registry)(**dataclasses.asdict(self))
+
+
+def tolerances_section(registry: Registry = ERRORS) -> type:
+    """The ``[tolerances]`` section of ``registry``: one zone width (mm) per error with a zone."""
+    cls = dataclasses.make_dataclass(
+        "TolerancesSection",
+        [(k, float, _help(f"{registry[k].description} zone, mm", default=registry[k].default_zone_mm))
+         for k in registry.zone_names],
+        bases=(_TolerancesBase,), frozen=True,
+        namespace={"registry": registry,
+                   "__doc__": "Tolerance zone widths, mm (σ = TZ/6; thesis Table 4-3, class-1 set 1, Ns = 1000)."},
+    )
+    cls.__module__ = __name__
+    return cls
+
+
+TolerancesSection = register_section("tolerances")(tolerances_section())
 
 
 @register_section("limits")

@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, make_dataclass
 from pathlib import Path
 
+from engine.errors import ERRORS, Registry
 from engine.geometry import Design, Modification, min_convex_curvature_radius
 
 from ..config import Config, ConfigError, load_config, register_section
-from ..sampling import TOLERANCE_NAMES
 
 DRIVERS = ("scipy-direct", "scipy-direct-l", "nlopt-orig-direct")
 INFEASIBLE_MODES = ("penalty", "hidden")
@@ -78,20 +78,7 @@ def _bound(text: str, lo: float, hi: float):
     return _help(f"{text}, [lower, upper] mm", default_factory=lambda: [lo, hi])
 
 
-@register_section("optimize_bounds")
-@dataclass(frozen=True)
-class OptimizeBoundsSection:
-    """Box of the design variables, mm (Table 4-I; class-2 modification box chosen in module docs)."""
-
-    A_Rrp: list[float] = _bound("pin radius error zone", 0.001, 0.01)
-    A_Rp: list[float] = _bound("pin radial position error zone", 0.001, 0.01)
-    Re: list[float] = _bound("pin-hole position degree zone", 0.001, 0.01)
-    D_A: list[float] = _bound("profile-form error zone", 0.01, 0.05)
-    Fp: list[float] = _bound("max cumulative pitch error zone", 0.01, 0.05)
-    A_A: list[float] = _bound("crank eccentricity error zone", 0.001, 0.005)
-    dRp: list[float] = _bound("class 2: pin-circle radius modification", 0.0, 0.045)
-    dRrp_minus_dRp: list[float] = _bound("class 2: dRrp − dRp (Eq. 4.6)", 0.002, 0.03)
-
+class _BoundsBase:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
@@ -104,24 +91,47 @@ class OptimizeBoundsSection:
                 raise ValueError(f"{f.name}: must be >= 0 mm, got lower bound {lo}")
 
 
-@register_section("optimize_weights")
-@dataclass(frozen=True)
-class OptimizeWeightsSection:
-    """Cost weights w_i of the objective f = Σ w_i·TZ_i (thesis §4.4.2, 1 ≤ w ≤ 10)."""
-
-    A_Rrp: float = _help("pin radius", default=10.0)
-    A_Rp: float = _help("pin radial position", default=1.0)
-    Re: float = _help("pin-hole position degree", default=1.0)
-    D_A: float = _help("profile form", default=2.0)
-    Fp: float = _help("max cumulative pitch", default=2.0)
-    A_A: float = _help("crank eccentricity", default=3.0)
-
+class _WeightsBase:
     def __post_init__(self):
         for f in fields(self):
             if getattr(self, f.name) < 0:
                 raise ValueError(f"{f.name}: a cost weight must be >= 0, got {getattr(self, f.name)}")
         if all(getattr(self, f.name) == 0 for f in fields(self)):
             raise ValueError("every cost weight is 0: the objective would be constant; give at least one weight > 0")
+
+
+def _section(name: str, base: type, doc: str, entries: list) -> type:
+    cls = make_dataclass(name, entries, bases=(base,), frozen=True, namespace={"__doc__": doc})
+    cls.__module__ = __name__
+    return cls
+
+
+def bounds_section(registry: Registry = ERRORS) -> type:
+    """``[optimize_bounds]``: the box of every zone of ``registry`` (Table 4-I), then the class-2 modification."""
+    return _section("OptimizeBoundsSection", _BoundsBase,
+                    "Box of the design variables, mm (Table 4-I; class-2 modification box chosen in module docs).", [
+                        *((k, list[float], _bound(f"{registry[k].description} zone", *registry[k].bounds_mm))
+                          for k in registry.zone_names),
+                        ("dRp", list[float], _bound("class 2: pin-circle radius modification", 0.0, 0.045)),
+                        ("dRrp_minus_dRp", list[float], _bound("class 2: dRrp − dRp (Eq. 4.6)", 0.002, 0.03)),
+                    ])
+
+
+def weights_section(registry: Registry = ERRORS) -> type:
+    """``[optimize_weights]``: the cost weight of every zone of ``registry`` (§4.4.4)."""
+    return _section("OptimizeWeightsSection", _WeightsBase,
+                    "Cost weights w_i of the objective f = Σ w_i·TZ_i (thesis §4.4.2, 1 ≤ w ≤ 10).",
+                    [(k, float, _help(registry[k].description, default=registry[k].weight))
+                     for k in registry.zone_names])
+
+
+def design_variable_names(problem_class: int, registry: Registry = ERRORS) -> tuple[str, ...]:
+    """The optimisation vector: the zones of ``registry`` in its order, then (class 2) the modification."""
+    return registry.zone_names + (MODIFICATION_VARIABLES if problem_class == 2 else ())
+
+
+OptimizeBoundsSection = register_section("optimize_bounds")(bounds_section())
+OptimizeWeightsSection = register_section("optimize_weights")(weights_section())
 
 
 @register_section("verify")
@@ -177,7 +187,7 @@ class OptimizeConfig:
 
     @property
     def variable_names(self) -> tuple[str, ...]:
-        return TOLERANCE_NAMES + (MODIFICATION_VARIABLES if self.problem_class == 2 else ())
+        return design_variable_names(self.problem_class)
 
     def as_dict(self) -> dict:
         """Plain JSON-able parameters (recorded in the run manifest)."""

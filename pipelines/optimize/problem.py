@@ -8,8 +8,9 @@ interferes or its max KE exceeds the limit, on backlash likewise (DESIGN.md §5)
 Common random numbers: the standard draws are taken once per run from the run's seed
 (``pipelines.sampling.standard_draws``); every x only rescales them, so f and the constraints are
 deterministic functions of x and DIRECT is not misled by sampling noise (thesis §4.5.1).
-The x-independent part of the geometry (the trigonometry of the pin-hole shift directions) is
-computed once too; geometry built here is bit-identical to ``sampling.sample_geometry``.
+The x-independent part of the geometry (the trigonometry of the pin-hole shift directions,
+``engine.geometry.PinBasis``) is computed once too; the geometry comes from the one builder,
+``engine.geometry.build_geometry``, so it is that of ``sampling.sample_geometry``.
 
 Two sound shortcuts stop a pass before all Ns samples (``is_count_partial``; the counts are then
 those of the ``n_samples_evaluated`` samples computed, never presented as the full counts):
@@ -32,9 +33,10 @@ import numpy as np
 
 from engine.analysis import input_grid_deg
 from engine.batch import evaluate as evaluate_batch
-from engine.geometry import Modification, ReducerGeometry, nominal_pin_angles, tooth_angles
+from engine.errors import ERRORS, Registry, allowed_failures, is_failure
+from engine.geometry import Modification, PinBasis, ReducerGeometry, build_geometry
 
-from ..sampling import TOLERANCE_NAMES, Tolerances, errors_from_draws, standard_draws
+from ..sampling import Tolerances, errors_from_draws, standard_draws, tolerances_class
 from .config import OptimizeConfig, check_undercut
 
 #: chunk sizes of a pass that may stop early: small first, then doubling
@@ -75,12 +77,14 @@ class Evaluation:
                 self.estimated_backlash_failures / self.samples - max_failure_rate)
 
 
-def split_design_vector(config: OptimizeConfig, x) -> tuple[Tolerances, Modification]:
-    """Tolerance zones and modification of design vector x (class 2: x[6] = dRp, x[7] = dRrp − dRp)."""
+def split_design_vector(config: OptimizeConfig, x, registry: Registry = ERRORS) -> tuple[Tolerances, Modification]:
+    """Tolerance zones and modification of design vector x: the zones of ``registry`` in its order,
+    then for class 2 dRp and dRrp − dRp."""
     x = np.asarray(x, dtype=float)
-    tol = Tolerances.from_vector(x[:6])
+    k = len(registry.zone_names)
+    tol = (Tolerances if registry is ERRORS else tolerances_class(registry)).from_vector(x[:k])
     if config.problem_class == 2:
-        return tol, Modification(float(x[6]), float(x[6] + x[7]))
+        return tol, Modification(float(x[k]), float(x[k] + x[k + 1]))
     return tol, config.modification
 
 
@@ -95,15 +99,13 @@ class ToleranceProblem:
         self.names = config.variable_names
         self.lower = np.array([config.bounds_mm[k][0] for k in self.names])
         self.upper = np.array([config.bounds_mm[k][1] for k in self.names])
-        self.weights = np.array([config.weights[k] for k in TOLERANCE_NAMES])
+        self.zone_names = ERRORS.zone_names
+        self.weights = np.array([config.weights[k] for k in self.zone_names])
         self.grid_deg = input_grid_deg(config.input.start_deg, config.input.stop_deg, config.input.step_deg)
-        self.allowed_failures = int(math.floor(config.max_failure_rate * config.samples + 1e-9))
+        self.allowed_failures = allowed_failures(config.max_failure_rate, config.samples)
         d = config.design
         self.draws = standard_draws(config.seed, 0, config.samples, d.np)
-        psi = nominal_pin_angles(d.np)[None, :]
-        shift_dir = psi + np.pi / 2 + self.draws["Re_theta"] * (2.0 * np.pi)
-        self._cos_psi, self._sin_psi = np.cos(psi), np.sin(psi)
-        self._cos_shift, self._sin_shift = np.cos(shift_dir), np.sin(shift_dir)
+        self.basis = PinBasis.of(d.np, ERRORS["Re_theta"].scale(self.draws["Re_theta"], None))
         self.failure_history = np.zeros(config.samples, np.int64)
 
     # --- design vector ---------------------------------------------------------------------------
@@ -112,31 +114,15 @@ class ToleranceProblem:
 
     def objective_mm(self, x) -> float:
         """f = Σ w_i·TZ_i (Eq. 4.3, sign flipped: larger is cheaper)."""
-        return float(np.dot(self.weights, np.asarray(x, dtype=float)[:6]))
+        return float(np.dot(self.weights, np.asarray(x, dtype=float)[:len(self.zone_names)]))
 
     # --- Monte Carlo -----------------------------------------------------------------------------
     def geometry(self, x, idx: np.ndarray | None = None) -> ReducerGeometry:
-        """Geometry of samples ``idx`` (all by default) at x: the draws rescaled, no new random numbers.
-
-        Same arithmetic as ``engine.geometry.geometry_from_errors`` (bit-identical results).
-        """
+        """Geometry of samples ``idx`` (all by default) at x: the draws rescaled, no new random numbers."""
         tol, mod = self.split(x)
-        d = self.config.design
         sel = slice(None) if idx is None else idx
         e = errors_from_draws({k: v[sel] for k, v in self.draws.items()}, tol)
-        centre_radius = d.Rp + e["A_Rp"]
-        n = e["D_A"].shape[0]
-        return ReducerGeometry(
-            nc=d.nc,
-            pin_x_mm=np.ascontiguousarray(centre_radius * self._cos_psi + e["Re"] * self._cos_shift[sel]),
-            pin_y_mm=np.ascontiguousarray(centre_radius * self._sin_psi + e["Re"] * self._sin_shift[sel]),
-            pin_radius_mm=np.ascontiguousarray(d.Rrp + e["A_Rrp"]),
-            profile_Rg_mm=np.full(n, d.Rp + mod.dRp),
-            profile_rg_mm=np.full(n, d.Rrp + mod.dRrp),
-            profile_eg_mm=np.ascontiguousarray(d.e + e["D_A"]),
-            crank_eccentricity_mm=np.ascontiguousarray(d.e + e["A_A"]),
-            tooth_angle_rad=np.ascontiguousarray(tooth_angles(d.nc, e["Fp"], d.Rp, d.Rrp)),
-        )
+        return build_geometry(self.config.design, e, mod.dRp, mod.dRrp, self.basis.rows(sel))
 
     def excess_failures(self, n_ke: float, n_bl: float) -> float:
         """Failing samples beyond the allowance Pc·Ns, summed over the KE and backlash constraints."""
@@ -175,8 +161,8 @@ class ToleranceProblem:
                 r = evaluate_batch(self.geometry(x, idx), self.grid_deg, c.solver, threads=c.threads,
                                    chunk=max(1, -(-idx.size // c.threads)))
             interf = r["is_interfering"]
-            ke_fail = interf | (r["max_ke_arcsec"] > c.ke_limit_arcsec)
-            bl_fail = interf | (r["max_backlash_arcsec"] > c.backlash_limit_arcsec)
+            ke_fail = is_failure(interf, r["max_ke_arcsec"], c.ke_limit_arcsec)
+            bl_fail = is_failure(interf, r["max_backlash_arcsec"], c.backlash_limit_arcsec)
             n_ke += int(ke_fail.sum())
             n_bl += int(bl_fail.sum())
             n_int += int(interf.sum())

@@ -13,6 +13,8 @@ import time
 import numpy as np
 import pyarrow as pa
 
+from engine.errors import allowed_failures
+
 from ..config import load_config
 from ..evaluate import EvaluationSettings, evaluate_run
 from ..lake import Lake, register_table
@@ -81,7 +83,7 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int = 2000, step_deg: f
     with lake.run("verify", params, seed=seed) as run:
         run.write("optimize_verifications", pa.Table.from_pylist([row], schema=OPTIMIZE_VERIFICATIONS.remove(0)))
     # the optimisation's criterion N_f/Ns <= Pc (Eq. 4.1-4.2) applied to the fresh samples
-    allowed = int(np.floor(config.max_failure_rate * samples + 1e-9))
+    allowed = allowed_failures(config.max_failure_rate, samples)
     target = {"max_failure_rate": config.max_failure_rate, "allowed_failures": allowed,
               "ke_met": row["n_ke_failures"] <= allowed, "backlash_met": row["n_backlash_failures"] <= allowed}
     return {"run_id": run.run_id, **row, "table_4_10": table, "reliability": reliability, "target": target,

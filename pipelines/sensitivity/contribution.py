@@ -32,7 +32,9 @@ import numpy as np
 import polars as pl
 import pyarrow as pa
 
-from engine.geometry import Design, Modification, ReducerGeometry, geometry_from_errors, nominal_pin_angles
+from engine.errors import ERRORS as REGISTRY
+from engine.errors import Registry
+from engine.geometry import Design, Modification, ReducerGeometry, errors_from_geometry, geometry_from_errors
 from pipelines.lake import Lake, LakeError
 from pipelines.lake.convert import table_to_geometry
 from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
@@ -40,19 +42,15 @@ from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
 from . import schema as _schema  # noqa: F401  (registers the contributions table)
 
 RUN_KIND = "contribution"
-ERRORS = ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")
+ERRORS = REGISTRY.zone_names
 RESPONSES = ("max_ke_arcsec", "max_backlash_arcsec")
 INTERACTIONS = "interactions"
 METHOD = "first-order group Sobol indices, cross-fitted additive least squares (pipelines/sensitivity/contribution.py)"
 MIN_SAMPLES = 50
 DESCRIPTIONS = {
     "draws": {
-        "A_Rrp": "pin radius error (per pin)",
-        "A_Rp": "pin radial position error (per pin)",
+        **{k: REGISTRY[k].description + (" (per pin)" if REGISTRY[k].per_pin else "") for k in ERRORS},
         "Re": "pin-hole position degree (per pin, radius and direction)",
-        "D_A": "profile-form error",
-        "Fp": "max cumulative pitch error",
-        "A_A": "crank eccentricity error",
     },
     "geometry": {
         "A_Rrp": "pin radius deviation from Rrp (per pin)",
@@ -77,16 +75,15 @@ def scalar_basis(x: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.abs(x), x * x])
 
 
-def error_features(errors: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Basis columns of each error group from per-sample errors (A_Rrp, A_Rp, Re_t, Re_r, D_A, Fp, A_A)."""
-    return {
-        "A_Rrp": pin_statistics(errors["A_Rrp"]),
-        "A_Rp": pin_statistics(errors["A_Rp"]),
-        "Re": np.hstack([pin_statistics(errors["Re_t"]), pin_statistics(errors["Re_r"])]),
-        "D_A": scalar_basis(errors["D_A"]),
-        "Fp": scalar_basis(errors["Fp"]),
-        "A_A": scalar_basis(errors["A_A"]),
-    }
+def error_features(errors: dict[str, np.ndarray], registry: Registry = REGISTRY) -> dict[str, np.ndarray]:
+    """Basis columns of each error with a zone from per-sample errors; an error given as its
+    tangential and radial components (``Re_t``, ``Re_r``) gets the columns of both."""
+    out = {}
+    for name in registry.zone_names:
+        basis = pin_statistics if registry[name].per_pin else scalar_basis
+        parts = [errors[name]] if name in errors else [errors[name + "_t"], errors[name + "_r"]]
+        out[name] = basis(parts[0]) if len(parts) == 1 else np.hstack([basis(p) for p in parts])
+    return out
 
 
 def first_order_shares(features: dict[str, np.ndarray], y: np.ndarray, folds: int = 5) -> dict[str, float]:
@@ -121,23 +118,6 @@ def first_order_shares(features: dict[str, np.ndarray], y: np.ndarray, folds: in
     return {name: float(s) for name, s in zip(names, shares)}
 
 
-def errors_from_geometry(g: ReducerGeometry, design: Design) -> dict[str, np.ndarray]:
-    """Error values read back from physical geometry (see the module docstring)."""
-    psi = nominal_pin_angles(design.np)[None, :]
-    radial = g.pin_x_mm * np.cos(psi) + g.pin_y_mm * np.sin(psi) - design.Rp
-    tangential = -g.pin_x_mm * np.sin(psi) + g.pin_y_mm * np.cos(psi)
-    theta1 = g.tooth_angle_rad[:, 1] if design.nc > 1 else np.zeros(g.n)
-    return {
-        "A_Rrp": g.pin_radius_mm - design.Rrp,
-        "A_Rp": radial,
-        "Re_t": tangential,
-        "Re_r": np.zeros_like(radial),
-        "D_A": g.profile_eg_mm - design.e,
-        "Fp": theta1 * (design.nc / 2.0) * (design.Rp - design.Rrp),
-        "A_A": g.crank_eccentricity_mm - design.e,
-    }
-
-
 def errors_from_sample_run(info: dict, design_row: dict, sample_index: np.ndarray, g: ReducerGeometry,
                            design: Design, modification: Modification) -> dict[str, np.ndarray] | None:
     """The exact sampled errors of a ``sample`` run (regenerated draws), or None if they do not
@@ -148,14 +128,15 @@ def errors_from_sample_run(info: dict, design_row: dict, sample_index: np.ndarra
     lo, hi = int(sample_index.min()), int(sample_index.max())
     draws = standard_draws(int(info["seed"]), lo, hi - lo + 1, design.np)
     draws = {k: v[sample_index - lo] for k, v in draws.items()}
-    e = errors_from_draws(draws, Tolerances(*tz))
+    e = errors_from_draws(draws, Tolerances(**dict(zip(ERRORS, tz))))
     check = geometry_from_errors(design, modification, **e)
     if not all(np.allclose(getattr(check, f), getattr(g, f), rtol=0, atol=1e-9)
                for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm",
                          "tooth_angle_rad")):
         return None
-    return {"A_Rrp": e["A_Rrp"], "A_Rp": e["A_Rp"], "Re_t": e["Re"] * np.cos(e["Re_theta"]),
-            "Re_r": -e["Re"] * np.sin(e["Re_theta"]), "D_A": e["D_A"], "Fp": e["Fp"], "A_A": e["A_A"]}
+    out = {k: e[k] for k in ERRORS if k != "Re"}
+    out["Re_t"], out["Re_r"] = e["Re"] * np.cos(e["Re_theta"]), -e["Re"] * np.sin(e["Re_theta"])
+    return out
 
 
 def locate_runs(lake: Lake, run_id: str) -> tuple[str, str]:

@@ -1,6 +1,6 @@
 """What a sweep can vary: the swept parameters and how each one changes a reducer.
 
-A sweep point starts from its base case (design, modification, the six errors of thesis §3.2,
+A sweep point starts from its base case (design, modification, the errors of thesis §3.2 in ``engine.errors``,
 DESIGN.md §3) and *sets* (never adds) the swept parameters. Per-pin parameters act on the pins
 listed in the axis (all pins by default, pin 1 first as in the case file).
 
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from engine.errors import ERRORS, ErrorSpec
 from engine.geometry import Design
 
 
@@ -52,6 +53,13 @@ class Parameter:
         return value - self.nominal(design)
 
 
+def error_parameter(spec: ErrorSpec) -> Parameter:
+    """The parameter that sweeps one error itself (angles in degrees: ``Re_theta_deg``)."""
+    if spec.unit == "rad":
+        return Parameter(f"{spec.name}_deg", "deg", spec.name, spec.per_pin, None, spec.description)
+    return Parameter(spec.name, spec.unit, spec.name, spec.per_pin, None, f"{spec.description} ({spec.thesis})")
+
+
 PARAMETERS: dict[str, Parameter] = {
     p.name: p
     for p in (
@@ -62,21 +70,14 @@ PARAMETERS: dict[str, Parameter] = {
                   "generating eccentricity of the disk profile e + D_A (thesis Table 3-8)"),
         Parameter("crank_eccentricity", "mm", "A_A", False, "e",
                   "assembly (crank) eccentricity e + A_A (thesis Table 3-10)"),
-        Parameter("A_Rrp", "mm", "A_Rrp", True, None, "pin radius error"),
-        Parameter("A_Rp", "mm", "A_Rp", True, None, "pin radial position error"),
-        Parameter("Re", "mm", "Re", True, None, "pin-hole position degree: radius of the centre shift (>= 0)"),
-        Parameter("Re_theta_deg", "deg", "Re_theta", True, None,
-                  "direction of the position-degree shift, counter-clockwise from the tangential direction"),
-        Parameter("D_A", "mm", "D_A", False, None, "profile-form error (change of the generating eccentricity)"),
-        Parameter("Fp", "mm", "Fp", False, None, "max cumulative pitch error (thesis Table 3-9)"),
-        Parameter("A_A", "mm", "A_A", False, None, "crank eccentricity error"),
+        *(error_parameter(spec) for spec in ERRORS.values()),
         Parameter("dRp", "mm", "dRp", False, None, "pin-circle profile modification"),
         Parameter("dRrp", "mm", "dRrp", False, None, "equidistant profile modification"),
     )
 }
 
-PER_PIN_TARGETS = ("A_Rrp", "A_Rp", "Re", "Re_theta")
-SCALAR_TARGETS = ("D_A", "Fp", "A_A", "dRp", "dRrp")
+PER_PIN_TARGETS = ERRORS.per_pin_names
+SCALAR_TARGETS = (*ERRORS.scalar_names, "dRp", "dRrp")
 
 
 def parameter(name: str) -> Parameter:

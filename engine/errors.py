@@ -1,0 +1,194 @@
+"""The manufacturing errors of a cycloidal reducer: one record each (thesis §3.2, Table 4-I).
+
+Everything that lists the errors — case files, Monte Carlo sampling (stream ids, laws), config
+tolerance zones, optimisation vectors, contribution features, lake columns — reads this registry,
+so adding an error is one :class:`ErrorSpec` here plus its term in the geometry builder
+(:func:`engine.geometry.build_geometry`). Functions that iterate over errors take a ``registry`` argument defaulting
+to :data:`ERRORS`, so a different registry (a test's, a future disk-level one) flows through them.
+
+Also here: the engine-wide interference tolerance and the failure rule of a sampled reducer.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+#: a pin is interfering when its clearance is below −INTERFERENCE_TOL_MM (both solvers, mm)
+INTERFERENCE_TOL_MM = 1e-12
+
+SCOPES = ("pin", "reducer", "disk")
+LAWS = ("normal", "half_normal", "uniform_angle")
+
+
+@dataclass(frozen=True)
+class ErrorSpec:
+    """One manufacturing error.
+
+    Parameters
+    ----------
+    name : str
+        Key in case files, config sections, sample dicts and lake columns (``tz_<name>_mm``).
+    scope : str
+        ``"pin"`` (one value per pin), ``"reducer"`` (one value per reducer); ``"disk"`` reserved.
+    unit : str
+        Unit of the error value (``mm`` or ``rad``).
+    description : str
+        One line for help texts and reports.
+    thesis : str
+        Where the thesis defines it.
+    stream_id : int
+        Common-random-number stream of its standard draws (``pipelines.sampling``); never reuse one.
+    law : str
+        ``normal`` N(0, TZ/6), ``half_normal`` |N(0, TZ/6)|, ``uniform_angle`` U(0, 2π) (no zone).
+    geometry : str
+        How the error enters the physical geometry (implemented in :func:`engine.geometry.build_geometry`).
+    default_zone_mm, bounds_mm, weight : float, tuple of float, float or None
+        Config default tolerance zone (Table 4-3 set 1), optimisation box (Table 4-I) and cost
+        weight (§4.4.4); None for errors without a zone.
+    """
+
+    name: str
+    scope: str
+    unit: str
+    description: str
+    thesis: str
+    stream_id: int
+    law: str
+    geometry: str
+    default_zone_mm: float | None = None
+    bounds_mm: tuple[float, float] | None = None
+    weight: float | None = None
+
+    def __post_init__(self):
+        if self.scope not in SCOPES:
+            raise ValueError(f"error {self.name}: scope must be one of {SCOPES}, got {self.scope!r}")
+        if self.law not in LAWS:
+            raise ValueError(f"error {self.name}: law must be one of {LAWS}, got {self.law!r}")
+        if self.has_zone and (self.default_zone_mm is None or self.bounds_mm is None or self.weight is None):
+            raise ValueError(f"error {self.name}: an error with a zone needs default_zone_mm, bounds_mm and weight")
+
+    @property
+    def has_zone(self) -> bool:
+        """Whether the error has a tolerance zone (all but the direction Re_theta)."""
+        return self.law != "uniform_angle"
+
+    @property
+    def nonnegative(self) -> bool:
+        """Whether values must be >= 0 (a radius, such as the position degree Re)."""
+        return self.law == "half_normal"
+
+    @property
+    def per_pin(self) -> bool:
+        return self.scope == "pin"
+
+    def width(self, np_: int) -> int:
+        """Values per reducer: ``np_`` for per-pin errors, 1 otherwise."""
+        return np_ if self.per_pin else 1
+
+    def scale(self, draws: np.ndarray, zone_mm: float | None) -> np.ndarray:
+        """Error values from standard draws (standard normal, or uniform in (0, 1) for angles)."""
+        if self.law == "uniform_angle":
+            return draws * (2.0 * np.pi)
+        if self.law == "half_normal":
+            return np.abs(draws) * (zone_mm / 6.0)
+        return draws * (zone_mm / 6.0)
+
+
+class Registry(Mapping):
+    """Ordered, name-keyed collection of :class:`ErrorSpec` (a read-only mapping)."""
+
+    def __init__(self, specs):
+        self._specs = {s.name: s for s in specs}
+        if len(self._specs) != len(specs):
+            raise ValueError("error names must be unique")
+        ids = [s.stream_id for s in specs]
+        if len(set(ids)) != len(ids):
+            raise ValueError("error stream ids must be unique")
+
+    def __getitem__(self, name: str) -> ErrorSpec:
+        return self._specs[name]
+
+    def __iter__(self):
+        return iter(self._specs)
+
+    def __len__(self) -> int:
+        return len(self._specs)
+
+    def __repr__(self) -> str:
+        return f"Registry({', '.join(self._specs)})"
+
+    def extended(self, *specs: ErrorSpec) -> "Registry":
+        """A new registry with ``specs`` appended."""
+        return Registry([*self._specs.values(), *specs])
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self._specs)
+
+    @property
+    def zone_names(self) -> tuple[str, ...]:
+        """Errors with a tolerance zone, in registry order (the tolerance / design vector order)."""
+        return tuple(s.name for s in self._specs.values() if s.has_zone)
+
+    @property
+    def per_pin_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self._specs.values() if s.per_pin)
+
+    @property
+    def scalar_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self._specs.values() if not s.per_pin)
+
+
+ERRORS = Registry([
+    ErrorSpec("A_Rrp", "pin", "mm", "pin radius error", "§3.2.1, Table 4-I", 1, "normal",
+              "pin radius r = Rrp + A_Rrp", 0.0025, (0.001, 0.01), 10.0),
+    ErrorSpec("A_Rp", "pin", "mm", "pin radial position error", "§3.2.2, Table 4-I", 2, "normal",
+              "pin centre at radius Rp + A_Rp", 0.0015, (0.001, 0.01), 1.0),
+    ErrorSpec("Re", "pin", "mm", "pin-hole position degree (radius of the centre shift, >= 0)",
+              "§3.2.3, Table 4-I", 3, "half_normal",
+              "pin centre shifted by Re towards ψ + π/2 + Re_theta", 0.0015, (0.001, 0.01), 1.0),
+    ErrorSpec("Re_theta", "pin", "rad", "direction of the position-degree shift, from the tangential direction",
+              "§3.2.3", 4, "uniform_angle", "direction of the Re shift"),
+    ErrorSpec("D_A", "reducer", "mm", "profile-form error", "§3.2.4, Table 4-I", 5, "normal",
+              "profile generating eccentricity eg = e + D_A", 0.0122, (0.01, 0.05), 2.0),
+    ErrorSpec("Fp", "reducer", "mm", "max cumulative pitch error", "§3.2.5, Eq. 3.2, Table 4-I", 6, "normal",
+              "tooth k turned by its multiple of Fp/(nc/2)/(Rp − Rrp)", 0.0167, (0.01, 0.05), 2.0),
+    ErrorSpec("A_A", "reducer", "mm", "crank eccentricity error", "§3.2.6, Table 4-I", 7, "normal",
+              "assembly eccentricity ea = e + A_A", 0.0043, (0.001, 0.005), 3.0),
+])
+
+#: a Monte Carlo sample fails a constraint when it interferes or its maximum exceeds the limit
+FAILURE_RULE = "is_interfering OR max > limit"
+
+
+def is_failure(is_interfering, max_value, limit):
+    """The failure rule of a sampled reducer (thesis §4.4.1, DESIGN.md §5), elementwise.
+
+    Parameters
+    ----------
+    is_interfering : bool or array of bool
+        Whether the reducer interferes at any input angle.
+    max_value : float or array
+        Its max KE or max backlash, arcsec (NaN when every angle interferes).
+    limit : float
+        The limit of that response, arcsec.
+
+    Returns
+    -------
+    bool or array of bool
+
+    Examples
+    --------
+    >>> is_failure(np.array([False, False, True]), np.array([10.0, 200.0, np.nan]), 150.0)
+    array([False,  True,  True])
+    """
+    return np.asarray(is_interfering) | (np.asarray(max_value) > limit)
+
+
+def allowed_failures(max_failure_rate: float, samples: int) -> int:
+    """The allowed failure count ⌊Pc·Ns⌋ of a reliability constraint (Eq. 4.1–4.2)."""
+    import math
+
+    return int(math.floor(max_failure_rate * samples + 1e-9))
