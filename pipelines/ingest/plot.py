@@ -42,7 +42,7 @@ def plot_inspection(inspection: Inspection, tolerances, path: str | Path) -> Pat
     import matplotlib.pyplot as plt
 
     v = deviations_um(inspection)
-    tz = {k: getattr(tolerances, k) * 1e3 for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")}
+    tz = {k: getattr(tolerances, k) * 1e3 for k in tolerances.as_dict()}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), constrained_layout=True)
     ax = axes[0, 0]
     ax.scatter(v["hole"] - 0.12, v["hole_radial"], s=10, label="radial (centre radius − Rp)")

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from engine.errors import ERRORS
+
 from ..lake import register_table
 from .problem import Evaluation, split_design_vector
 
@@ -31,7 +33,7 @@ def _field(name: str, type_: pa.DataType, nullable: bool, doc: str) -> pa.Field:
     return pa.field(name, type_, nullable=nullable, metadata={"doc": doc})
 
 
-_TZ = [_field(f"tz_{k}_mm", _f64, False, f"tolerance zone of {k}") for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")]
+_TZ = [_field(f"tz_{k}_mm", _f64, False, f"tolerance zone of {k}") for k in ERRORS.zone_names]
 
 OPTIMIZE_EVALUATIONS = pa.schema([
     _field("run_id", pa.string(), False, "optimize run"),

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pyarrow as pa
 
-from engine.errors import allowed_failures
+from engine.errors import ERRORS, allowed_failures
 
 from ..config import load_config
 from ..evaluate import EvaluationSettings, evaluate_run
@@ -62,7 +62,7 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int = 2000, step_deg: f
     overrides = {
         "design.nc": d.nc, "design.Rp": d.Rp, "design.Rrp": d.Rrp, "design.e": d.e,
         "modification.dRp": result["dRp_mm"], "modification.dRrp": result["dRrp_mm"],
-        **{f"tolerances.{k}": result[f"tz_{k}_mm"] for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")},
+        **{f"tolerances.{k}": result[f"tz_{k}_mm"] for k in ERRORS.zone_names},
         "limits.ke_arcsec": config.ke_limit_arcsec, "limits.backlash_arcsec": config.backlash_limit_arcsec,
         "sampling.samples": samples, "sampling.seed": seed, "sampling.start_deg": inp.start_deg,
         "sampling.stop_deg": inp.stop_deg, "sampling.step_deg": step_deg, "sampling.solver": config.solver,
