@@ -89,13 +89,7 @@ def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact") -> Anal
     m = input_deg.shape[0]
     lag, lead, clearance = np.empty(m), np.empty(m), np.empty(m)
     pin_lag, pin_lead = np.empty(m, np.int64), np.empty(m, np.int64)
-    g = geometry
-    args = (
-        g.pin_x_mm[0], g.pin_y_mm[0], g.pin_radius_mm[0],
-        float(g.profile_Rg_mm[0]), float(g.profile_rg_mm[0]), float(g.profile_eg_mm[0]),
-        float(g.crank_eccentricity_mm[0]), g.tooth_angle_rad[0], int(g.nc), np.deg2rad(input_deg),
-        lag, lead, pin_lag, pin_lead, clearance,
-    )
+    args = (*geometry.kernel_args(0), np.deg2rad(input_deg), lag, lead, pin_lag, pin_lead, clearance)
     if solver == "exact":
         from .exact_numba import exact_curves
 

@@ -41,11 +41,7 @@ def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", thread
 
     def run(lo: int, hi: int) -> None:
         s = slice(lo, hi)
-        evaluate_batch(
-            g.pin_x_mm[s], g.pin_y_mm[s], g.pin_radius_mm[s], g.profile_Rg_mm[s], g.profile_rg_mm[s],
-            g.profile_eg_mm[s], g.crank_eccentricity_mm[s], g.tooth_angle_rad[s], int(g.nc), input_rad,
-            use_tpdpm, *(out[c][s] for c in SUMMARY_COLUMNS),
-        )
+        evaluate_batch(*g.batch_kernel_args(s), input_rad, use_tpdpm, *(out[c][s] for c in SUMMARY_COLUMNS))
 
     threads = default_threads() if threads is None else max(1, int(threads))
     bounds = [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]

@@ -19,16 +19,12 @@ import math
 import numpy as np
 
 from .accelerate import njit
+from .errors import INTERFERENCE_TOL_MM
 from .profile_numba import nominal_contact_parameter, pin_clearance, pin_in_disk_frame, tooth_of, trochoid
 
-INTERFERENCE_TOL_MM = 1e-12
 ROOT_TOL_RAD = 1e-13
 #: the joint Newton stops after a step smaller than this (the next error would be ~its square)
 NEWTON_STOP_RAD = 1e-9
-#: pins whose linear root estimate is within this factor (and margin) of the best are solved first;
-#: the bound-and-verify pass covers every other pin, so only the best one is needed
-CANDIDATE_FACTOR = 1.0
-CANDIDATE_MARGIN_RAD = 0.0
 #: |dg/dδ| (mm/rad) below which a pin has no first-order approach (e.g. a pin tangent to a tip at
 #: zero clearance: g grows both ways, so it is not a contact)
 SLOPE_TOL = 1e-9
@@ -76,7 +72,7 @@ def _pin_root(px, py, r, ocx, ocy, out0, side, t_est, hi, phi_guess, Rg, rg, eg,
     """|δ| of the first contact of one pin turning the disk in direction ``side`` (±1).
 
     Bracketed Newton on g(side·t) from ``t_est``; ``hi`` is a known touching |δ| (or inf).
-    Returns (t, φ); t is inf when there is no root within a quarter turn.
+    Returns t, inf when there is no root within a quarter turn.
     """
     lo = 0.0
     t = min(t_est, 0.5 * hi) if hi < math.inf else t_est
@@ -93,13 +89,13 @@ def _pin_root(px, py, r, ocx, ocy, out0, side, t_est, hi, phi_guess, Rg, rg, eg,
             if hi == math.inf:
                 t_new = 2.0 * t + 1e-6
                 if t_new > 0.5:
-                    return math.inf, phi
+                    return math.inf
             else:
                 t_new = 0.5 * (lo + hi)
         if abs(t_new - t) < ROOT_TOL_RAD:
-            return t_new, phi
+            return t_new
         t = t_new
-    return t, phi
+    return t
 
 
 @njit
@@ -113,6 +109,77 @@ def max_trochoid_curvature(Rg, eg, nc):
 
 
 @njit
+def _clearances_at_rest(pin_x, pin_y, pin_r, ocx, ocy, out0, Rg, rg, eg, nc, teeth, has_pitch, phi1, g0, dg0, phi0,
+                        warm):
+    """Fill each pin's clearance g, dg/dδ and foot φ at δ = 0 (feet from ``phi0`` when ``warm``); min g."""
+    gmin = math.inf
+    for j in range(pin_x.shape[0]):
+        guess = phi0[j] if warm else nominal_contact_parameter(pin_x[j], pin_y[j], phi1, nc)
+        g, phi, _, dg = pin_clearance(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, guess, Rg, rg, eg, nc, teeth, has_pitch)
+        g0[j], dg0[j], phi0[j] = g, dg, phi
+        gmin = min(gmin, g)
+    return gmin
+
+
+@njit
+def _first_root(pin_x, pin_y, pin_r, ocx, ocy, out0, side, Rg, rg, eg, nc, teeth, has_pitch, g0, dg0, phi0):
+    """Step (1): the root of the pin whose linear root estimate is the smallest (joint Newton,
+    bracketed 1-D search as fallback). Returns (|δ| or inf, pin index or −1)."""
+    npins = pin_x.shape[0]
+    limit = math.inf
+    for j in range(npins):
+        slope = side * dg0[j]
+        if slope < -SLOPE_TOL:
+            limit = min(limit, max(g0[j], 0.0) / -slope)
+    t_best = math.inf
+    j_best = -1
+    for j in range(npins):
+        slope = side * dg0[j]
+        if slope >= -SLOPE_TOL:  # no first-order approach: left to the bound-and-verify pass
+            continue
+        t_est = max(g0[j], 0.0) / -slope
+        if t_est > limit:
+            continue
+        # the bracketed 1-D search when Newton fails, lands behind δ = 0 or leaves the tooth
+        k = tooth_of(phi0[j], nc)
+        phi_start = phi0[j] - nc * side * t_est  # the facing point moves by −nc·δ
+        t, phi_c, ok = _contact_newton(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi_start,
+                                       Rg, rg, eg, nc, teeth[k])
+        if not ok or t < -ROOT_TOL_RAD or (has_pitch and tooth_of(phi_c, nc) != k):
+            t = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, math.inf, phi0[j],
+                             Rg, rg, eg, nc, teeth, has_pitch)
+        if t < t_best:
+            t_best, j_best = t, j
+    return t_best, j_best
+
+
+@njit
+def _verify_others(pin_x, pin_y, pin_r, ocx, ocy, out0, side, Rg, rg, eg, nc, teeth, has_pitch, kappa, g0, dg0,
+                   phi0, t_best, j_best):
+    """Step (2): any other pin that could touch before ``t_best`` by g(t) >= g0 + v·t − ½·M·t² is
+    checked at t_best and, if touching there, its earlier root is bracketed. Returns (|δ|, pin)."""
+    for j in range(pin_x.shape[0]):
+        if j == j_best:
+            continue
+        v = side * dg0[j]
+        radius = math.hypot(pin_x[j] - ocx, pin_y[j] - ocy)
+        M = radius + radius * radius * kappa / max(1.0 - kappa * LARGE_OFFSET_MM, 0.1)
+        t_lower = (v + math.sqrt(v * v + 2.0 * M * max(g0[j], 0.0))) / M
+        if t_lower >= t_best:
+            continue
+        if t_best < math.inf:
+            g_at, _, _, _ = pin_clearance(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0 + side * t_best,
+                                          phi0[j] - nc * side * t_best, Rg, rg, eg, nc, teeth, has_pitch)
+            if g_at >= 0.0:
+                continue
+        t = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, max(t_lower, 1e-9), t_best,
+                         phi0[j], Rg, rg, eg, nc, teeth, has_pitch)
+        if t < t_best:
+            t_best, j_best = t, j
+    return t_best, j_best
+
+
+@njit
 def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, kappa, g0, dg0, phi0, warm):
     """Lag, lead (rad), their contact pins (1-based) and the min clearance at one input angle.
 
@@ -120,15 +187,10 @@ def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1,
     length np; with ``warm`` the feet in ``phi0`` (of the previous input angle, already shifted)
     start the foot iterations. Interfering angles give NaN angles and pins 0.
     """
-    npins = pin_x.shape[0]
     ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
     out0 = phi1 / nc
-    gmin = math.inf
-    for j in range(npins):
-        guess = phi0[j] if warm else nominal_contact_parameter(pin_x[j], pin_y[j], phi1, nc)
-        g, phi, _, dg = pin_clearance(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, guess, Rg, rg, eg, nc, teeth, has_pitch)
-        g0[j], dg0[j], phi0[j] = g, dg, phi
-        gmin = min(gmin, g)
+    gmin = _clearances_at_rest(pin_x, pin_y, pin_r, ocx, ocy, out0, Rg, rg, eg, nc, teeth, has_pitch, phi1,
+                               g0, dg0, phi0, warm)
     if gmin < -INTERFERENCE_TOL_MM:
         return math.nan, math.nan, 0, 0, gmin
     lag = math.nan
@@ -136,51 +198,10 @@ def exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1,
     pin_lag = 0
     pin_lead = 0
     for side in (-1.0, 1.0):
-        # (1) joint Newton on the pins whose linear root estimate is near the smallest
-        t_best_est = math.inf
-        for j in range(npins):
-            slope = side * dg0[j]
-            if slope < -SLOPE_TOL:
-                t_best_est = min(t_best_est, max(g0[j], 0.0) / -slope)
-        limit = CANDIDATE_FACTOR * t_best_est + CANDIDATE_MARGIN_RAD
-        t_best = math.inf
-        j_best = -1
-        for j in range(npins):
-            slope = side * dg0[j]
-            if slope >= -SLOPE_TOL:  # no first-order approach: left to the bound-and-verify pass
-                continue
-            t_est = max(g0[j], 0.0) / -slope
-            if t_est > limit:
-                continue
-            # the bracketed 1-D search when Newton fails, lands behind δ = 0 or leaves the tooth
-            k = tooth_of(phi0[j], nc)
-            phi_start = phi0[j] - nc * side * t_est  # the facing point moves by −nc·δ
-            t, phi_c, ok = _contact_newton(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, phi_start,
-                                            Rg, rg, eg, nc, teeth[k])
-            if not ok or t < -ROOT_TOL_RAD or (has_pitch and tooth_of(phi_c, nc) != k):
-                t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, t_est, math.inf, phi0[j],
-                                 Rg, rg, eg, nc, teeth, has_pitch)
-            if t < t_best:
-                t_best, j_best = t, j
-        # (2) any other pin that could touch before t_best: g(t) >= g0 + v·t − ½·M·t²
-        for j in range(npins):
-            if j == j_best:
-                continue
-            v = side * dg0[j]
-            radius = math.hypot(pin_x[j] - ocx, pin_y[j] - ocy)
-            M = radius + radius * radius * kappa / max(1.0 - kappa * LARGE_OFFSET_MM, 0.1)
-            t_lower = (v + math.sqrt(v * v + 2.0 * M * max(g0[j], 0.0))) / M
-            if t_lower >= t_best:
-                continue
-            if t_best < math.inf:
-                g_at, _, _, _ = pin_clearance(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0 + side * t_best,
-                                              phi0[j] - nc * side * t_best, Rg, rg, eg, nc, teeth, has_pitch)
-                if g_at >= 0.0:
-                    continue
-            t, _ = _pin_root(pin_x[j], pin_y[j], pin_r[j], ocx, ocy, out0, side, max(t_lower, 1e-9), t_best,
-                             phi0[j], Rg, rg, eg, nc, teeth, has_pitch)
-            if t < t_best:
-                t_best, j_best = t, j
+        t_best, j_best = _first_root(pin_x, pin_y, pin_r, ocx, ocy, out0, side, Rg, rg, eg, nc, teeth, has_pitch,
+                                     g0, dg0, phi0)
+        t_best, j_best = _verify_others(pin_x, pin_y, pin_r, ocx, ocy, out0, side, Rg, rg, eg, nc, teeth, has_pitch,
+                                        kappa, g0, dg0, phi0, t_best, j_best)
         if t_best == math.inf:
             j_best = -1
             t_best = math.nan

@@ -28,15 +28,14 @@ import math
 import numpy as np
 
 from .accelerate import njit
+from .errors import INTERFERENCE_TOL_MM
 from .profile_numba import nominal_contact_parameter, profile_point, tooth_of
 
-ARCSEC = math.pi / 180.0 / 3600.0
 STAGE1_STEP_RAD = 0.2 * math.pi / 180.0 / 72.0  # 10″
 STAGE1_STEPS = 72
 STAGE1_MAX_WIDENINGS = 8
 STAGE2_STEP_RAD = STAGE1_STEP_RAD / 100.0  # 0.1″
 STAGE2_STEPS = 100
-INTERFERENCE_TOL_MM = 1e-12
 
 
 @njit

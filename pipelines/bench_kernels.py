@@ -37,10 +37,7 @@ def _median_ms(fn, repeat: int) -> float:
 
 def fsolve_tca(g: ReducerGeometry, input_deg) -> tuple[np.ndarray, np.ndarray]:
     """Lag and lead (rad) of reducer 0 by the classic TCA, one fsolve per pin, side and angle."""
-    nc = g.nc
-    px, py, pr = g.pin_x_mm[0], g.pin_y_mm[0], g.pin_radius_mm[0]
-    Rg, rg, eg, ea = (float(v[0]) for v in (g.profile_Rg_mm, g.profile_rg_mm, g.profile_eg_mm, g.crank_eccentricity_mm))
-    teeth = g.tooth_angle_rad[0]
+    px, py, pr, Rg, rg, eg, ea, teeth, nc = g.kernel_args(0)
     k_np = (nc + 1) / nc
 
     def profile(phi):  # point and outward normal, disk frame, with the tooth's pitch rotation
