@@ -6,6 +6,7 @@ so the same value feeds ``cyclo analyze`` (one reducer) and the batch pipelines 
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -384,6 +385,13 @@ def min_convex_curvature_radius(Rg, eg, nc: int) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=1024)
+def _profile_min_curvature_radius(Rg: float, eg: float, nc: int) -> float:
+    """:func:`min_convex_curvature_radius` of one profile, remembered: every case of one design
+    shares its profile, so a directory of cases checks the undercut once."""
+    return float(min_convex_curvature_radius(Rg, eg, nc)[0])
+
+
 def validate_geometry(g: ReducerGeometry) -> None:
     """Shapes, finiteness, positivity and the undercut condition; errors name the field."""
     np_ = g.nc + 1
@@ -406,7 +414,10 @@ def validate_geometry(g: ReducerGeometry) -> None:
         _check_finite(name, arr)
     for name in ("pin_radius_mm", "profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm"):
         _check_positive(name, getattr(g, name))
-    rho = min_convex_curvature_radius(g.profile_Rg_mm, g.profile_eg_mm, g.nc)
+    if n == 1:
+        rho = np.array([_profile_min_curvature_radius(float(g.profile_Rg_mm[0]), float(g.profile_eg_mm[0]), g.nc)])
+    else:
+        rho = min_convex_curvature_radius(g.profile_Rg_mm, g.profile_eg_mm, g.nc)
     bad = np.flatnonzero(rho < g.profile_rg_mm)
     if bad.size:
         i = bad[0]

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -12,14 +11,11 @@ from engine.analysis import Analysis, analyze, input_grid_deg
 from engine.casefile import CaseFileError, case_paths, load_case
 
 from ..errors import fail
+from ..jsonable import list_with_nulls, null_if_nan
 
 
 def analysis_record(name: str, a: Analysis) -> dict:
     """The ``--json`` object of one case (NaN written as null)."""
-
-    def clean(values):
-        return [None if (isinstance(v, float) and math.isnan(v)) else v for v in values]
-
     return {
         "case": name,
         "solver": a.solver,
@@ -27,12 +23,12 @@ def analysis_record(name: str, a: Analysis) -> dict:
         "max_backlash_arcsec": a.max_backlash_arcsec,
         "interference": a.interference,
         "n_interfering_angles": a.n_interfering_angles,
-        "min_clearance_mm": a.min_clearance_mm,
+        "min_clearance_mm": null_if_nan(a.min_clearance_mm),
         "input_deg": a.input_deg.tolist(),
-        "ke_arcsec": clean(a.ke_arcsec.tolist()),
-        "lag_arcsec": clean(a.lag_arcsec.tolist()),
-        "lead_arcsec": clean(a.lead_arcsec.tolist()),
-        "backlash_arcsec": clean(a.backlash_arcsec.tolist()),
+        "ke_arcsec": list_with_nulls(a.ke_arcsec),
+        "lag_arcsec": list_with_nulls(a.lag_arcsec),
+        "lead_arcsec": list_with_nulls(a.lead_arcsec),
+        "backlash_arcsec": list_with_nulls(a.backlash_arcsec),
         "contact_pin_lag": a.contact_pin_lag.tolist(),
         "contact_pin_lead": a.contact_pin_lead.tolist(),
     }
