@@ -152,20 +152,25 @@ def test_closed_form_minimum_backlash_of_pure_equidistant_modification():
         assert abs(a.backlash_arcsec.min() - expected) / expected < 1e-3
 
 
-@pytest.mark.parametrize("phi1_deg", [0.0, 13.0, 200.0])
-def test_kernels_match_naive_twin(phi1_deg):
-    """Pin clearances and lag/lead of both kernels against the dense-polygon scan in tests/naive.py."""
-    rng = np.random.default_rng(5)
-    design = Design(10, 30.0, 3.0, 1.1)
-    g = geometry_from_errors(design, Modification(0.01, 0.03), A_Rrp=rng.normal(0, 0.0005, 11),
-                             A_Rp=rng.normal(0, 0.0003, 11), Re=np.abs(rng.normal(0, 0.0003, 11)),
-                             Re_theta=rng.uniform(0, 2 * np.pi, 11), D_A=0.002, Fp=0.004, A_A=0.0007)
+@given(data=st.data(), design=designs(), phi1_deg=st.floats(0.0, 360.0))
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+def test_kernels_match_naive_twin(data, design, phi1_deg):
+    """Pin clearances and lag/lead of both kernels against the dense-polygon scan in tests/naive.py,
+    on random reducers (Table 4-3 errors, class-2 modifications) at random input angles."""
+    dRp = data.draw(st.floats(0.0, 0.02))
+    mod = Modification(dRp, dRp + data.draw(st.floats(0.004, 0.02)))
+    g = geometry_from_errors(design, mod, **table_4_3_errors(data.draw, design.np))
+    try:
+        g.validate()
+    except GeometryError:
+        assume(False)
     phi1 = np.deg2rad(phi1_deg)
+    clearances = naive.pin_clearances(g, phi1)
+    assume(clearances.min() > 1e-5)  # away from the interference boundary, where both sides may round
     exact = analyze(g, [phi1_deg], "exact")
     tpdpm = analyze(g, [phi1_deg], "tpdpm")
-    clearances = naive.pin_clearances(g, phi1)
     assert abs(exact.clearance_mm[0] - clearances.min()) < 1e-6
-    lag, lead = naive.lag_lead(g, phi1)
+    lag, lead = naive.lag_lead(g, phi1, step=4e-5, limit=0.05)
     arcsec = 180 / np.pi * 3600
     assert abs(exact.lag_arcsec[0] - lag * arcsec) < 0.01
     assert abs(exact.lead_arcsec[0] - lead * arcsec) < 0.01

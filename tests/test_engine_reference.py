@@ -22,7 +22,26 @@ def _reference(case_path):
 
 
 def test_reference_cases_are_present():
+    """Every case loads and has its result, whose curves are consistent with themselves and the case."""
     assert len(CASES) >= 20
+    assert sorted(p.name for p in (REFERENCE / "results").glob("*.json")) == [p.name for p in CASES]
+    for case_path in CASES:
+        case = load_case(case_path)
+        r, c = _reference(case_path)
+        assert r["case"] == case_path.stem
+        np.testing.assert_allclose(c["input_deg"], input_grid_deg(**case.input), atol=1e-9)
+        assert all(len(r[k]) == len(r["input_deg"]) for k in ("contact_pin_lag", "contact_pin_lead", "clearance_mm"))
+        bad = np.isnan(c["lag_arcsec"])
+        assert r["interference"] == bool(bad.any()) and r["n_interfering_angles"] == int(bad.sum())
+        assert all(np.array_equal(np.isnan(c[k]), bad) for k in ("ke_arcsec", "lead_arcsec", "backlash_arcsec"))
+        if bad.all():
+            assert r["max_ke_arcsec"] is None
+            continue
+        ok = ~bad
+        np.testing.assert_allclose(c["backlash_arcsec"][ok], c["lead_arcsec"][ok] - c["lag_arcsec"][ok], atol=1e-6)
+        np.testing.assert_allclose(r["max_ke_arcsec"], np.ptp(c["lag_arcsec"][ok]), atol=1e-6)
+        np.testing.assert_allclose(r["max_backlash_arcsec"], c["backlash_arcsec"][ok].max(), atol=1e-6)
+        assert r["max_ke_arcsec"] >= 0 and r["max_backlash_arcsec"] > 0
 
 
 @pytest.mark.parametrize("case_path", CASES, ids=lambda p: p.stem)
