@@ -15,7 +15,20 @@ SOLVERS = ("exact", "tpdpm")
 
 
 def input_grid_deg(start_deg: float, stop_deg: float, step_deg: float) -> np.ndarray:
-    """Inclusive input grid start, start+step, …, stop (DESIGN.md §2), degrees."""
+    """Inclusive input grid start, start+step, …, stop (DESIGN.md §2), degrees.
+
+    Parameters
+    ----------
+    start_deg, stop_deg : float
+        First and last input crank angle φ1, degrees (``stop_deg`` is included when on the grid).
+    step_deg : float
+        Grid step, degrees, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The input angles, degrees. Bad values raise ``ValueError`` naming ``input.<key>``.
+    """
     for name, v in (("start_deg", start_deg), ("stop_deg", stop_deg), ("step_deg", step_deg)):
         if not np.isfinite(v):
             raise ValueError(f"input.{name}: must be finite, got {v!r}")
@@ -80,7 +93,24 @@ class Analysis:
 
 
 def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact") -> Analysis:
-    """Lag/lead curves of the single reducer in ``geometry`` at ``input_deg`` (degrees)."""
+    """Lag/lead curves of the single reducer in ``geometry`` at ``input_deg`` (degrees).
+
+    Parameters
+    ----------
+    geometry : ReducerGeometry
+        Exactly one reducer (``geometry.n == 1``); use ``engine.batch.evaluate`` for many.
+    input_deg : array_like
+        Input crank angles φ1, degrees.
+    solver : {"exact", "tpdpm"}
+        ``exact``: clearance roots to 1e-13 rad (DESIGN.md §4); ``tpdpm``: the thesis's discrete
+        method (§2.6–2.7, 0.1″ steps).
+
+    Returns
+    -------
+    Analysis
+        Lag δ−, lead δ+ (arcsec), contact pins and min clearance at every angle; KE (Eq. 2.25),
+        backlash and their maxima as properties.
+    """
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     if geometry.n != 1:

@@ -347,7 +347,26 @@ def geometry_from_measurements(
     crank_eccentricity_mm,
     tooth_angle_rad=None,
 ) -> ReducerGeometry:
-    """Geometry straight from measured parts (CMM): pin centres and radii, profile, crank."""
+    """Geometry straight from measured parts (CMM): pin centres and radii, profile, crank.
+
+    Parameters
+    ----------
+    nc : int
+        Disk teeth.
+    pin_x_mm, pin_y_mm, pin_radius_mm : array_like, (np,) or (n, np)
+        Pin centres in the fixed frame and pin radii, mm, pin 1 first.
+    profile_Rg_mm, profile_rg_mm, profile_eg_mm : float or array of n
+        Generating pin-circle radius, pin radius and eccentricity of the disk profile, mm.
+    crank_eccentricity_mm : float or array of n
+        Assembly eccentricity ea, mm.
+    tooth_angle_rad : array_like, (nc,) or (n, nc), optional
+        Rotation of each tooth (pitch error), rad; zero by default.
+
+    Returns
+    -------
+    ReducerGeometry
+        Validated (:meth:`ReducerGeometry.validate`): bad input raises :class:`GeometryError`.
+    """
     pin_x = np.atleast_2d(np.asarray(pin_x_mm, dtype=float))
     n = pin_x.shape[0]
 

@@ -8,6 +8,7 @@ import pytest
 import engine
 import engine.errors
 import engine.geometry
+import pipelines.jsonable
 from engine.errors import ERRORS, ErrorSpec, Registry, allowed_failures, is_failure
 from engine.geometry import Design, Modification, geometry_from_errors
 from pipelines.config import tolerances_section
@@ -92,9 +93,7 @@ def test_failure_rule():
     assert allowed_failures(0.0001, 1000) == 0 and allowed_failures(0.01, 1000) == 10
 
 
-@pytest.mark.parametrize("module", [engine.errors, engine.geometry, engine])
+@pytest.mark.parametrize("module", [engine, engine.errors, engine.geometry, pipelines.jsonable])
 def test_docstring_examples_run(module):
     result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0
-    if module is not engine:
-        assert result.attempted > 0
+    assert result.failed == 0 and result.attempted > 0
