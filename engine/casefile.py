@@ -92,7 +92,7 @@ def _errors(path, block: dict, np_: int) -> dict:
         errors[k] = np.array([_number(path, f"errors.{k}[{i + 1}]", x) for i, x in enumerate(v)])
         if spec.nonnegative and np.any(errors[k] < 0):
             i = int(np.flatnonzero(errors[k] < 0)[0])
-            raise CaseFileError(path, f"errors.{k}[{i + 1}]", f"{spec.description.split(' (')[0]} must be >= 0")
+            raise CaseFileError(path, f"errors.{k}[{i + 1}]", f"{spec.label} must be >= 0")
     return errors
 
 

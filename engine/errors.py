@@ -75,6 +75,11 @@ class ErrorSpec:
         return self.law != "uniform_angle"
 
     @property
+    def label(self) -> str:
+        """The description without its parenthesis, for help texts and messages."""
+        return self.description.split(" (")[0]
+
+    @property
     def nonnegative(self) -> bool:
         """Whether values must be >= 0 (a radius, such as the position degree Re)."""
         return self.law == "half_normal"
@@ -142,20 +147,21 @@ class Registry(Mapping):
 
 
 ERRORS = Registry([
-    ErrorSpec("A_Rrp", "pin", "mm", "pin radius error", "§3.2.1, Table 4-I", 1, "normal",
+    ErrorSpec("A_Rrp", "pin", "mm", "pin radius error", "§3.2, Table 4-I", 1, "normal",
               "pin radius r = Rrp + A_Rrp", 0.0025, (0.001, 0.01), 10.0),
-    ErrorSpec("A_Rp", "pin", "mm", "pin radial position error", "§3.2.2, Table 4-I", 2, "normal",
+    ErrorSpec("A_Rp", "pin", "mm", "pin radial position error", "§3.2, Table 4-I", 2, "normal",
               "pin centre at radius Rp + A_Rp", 0.0015, (0.001, 0.01), 1.0),
     ErrorSpec("Re", "pin", "mm", "pin-hole position degree (radius of the centre shift, >= 0)",
-              "§3.2.3, Table 4-I", 3, "half_normal",
+              "§3.2, Table 4-I", 3, "half_normal",
               "pin centre shifted by Re towards ψ + π/2 + Re_theta", 0.0015, (0.001, 0.01), 1.0),
-    ErrorSpec("Re_theta", "pin", "rad", "direction of the position-degree shift, from the tangential direction",
-              "§3.2.3", 4, "uniform_angle", "direction of the Re shift"),
-    ErrorSpec("D_A", "reducer", "mm", "profile-form error", "§3.2.4, Table 4-I", 5, "normal",
+    ErrorSpec("Re_theta", "pin", "rad",
+              "direction of the position-degree shift, counter-clockwise from the tangential direction", "§3.2", 4,
+              "uniform_angle", "direction of the Re shift"),
+    ErrorSpec("D_A", "reducer", "mm", "profile-form error", "§3.2, Table 4-I", 5, "normal",
               "profile generating eccentricity eg = e + D_A", 0.0122, (0.01, 0.05), 2.0),
-    ErrorSpec("Fp", "reducer", "mm", "max cumulative pitch error", "§3.2.5, Eq. 3.2, Table 4-I", 6, "normal",
+    ErrorSpec("Fp", "reducer", "mm", "max cumulative pitch error", "§3.2, Eq. 3.2, Table 4-I", 6, "normal",
               "tooth k turned by its multiple of Fp/(nc/2)/(Rp − Rrp)", 0.0167, (0.01, 0.05), 2.0),
-    ErrorSpec("A_A", "reducer", "mm", "crank eccentricity error", "§3.2.6, Table 4-I", 7, "normal",
+    ErrorSpec("A_A", "reducer", "mm", "crank eccentricity error", "§3.2, Table 4-I", 7, "normal",
               "assembly eccentricity ea = e + A_A", 0.0043, (0.001, 0.005), 3.0),
 ])
 

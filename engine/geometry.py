@@ -310,7 +310,7 @@ def geometry_from_errors(
     arrays = _error_arrays(design.np, n, errors, registry)
     for name, spec in registry.items():
         if spec.nonnegative and np.any(arrays[name] < 0):
-            raise GeometryError("errors." + name, f"{spec.description.split(' (')[0]} must be >= 0")
+            raise GeometryError("errors." + name, f"{spec.label} must be >= 0")
     return build_geometry(design, arrays, dRp, dRrp, PinBasis.of(design.np, arrays["Re_theta"]))
 
 

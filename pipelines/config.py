@@ -116,7 +116,7 @@ def tolerances_section(registry: Registry = ERRORS) -> type:
     """The ``[tolerances]`` section of ``registry``: one zone width (mm) per error with a zone."""
     cls = dataclasses.make_dataclass(
         "TolerancesSection",
-        [(k, float, _help(f"{registry[k].description} zone, mm", default=registry[k].default_zone_mm))
+        [(k, float, _help(f"{registry[k].label} zone, mm", default=registry[k].default_zone_mm))
          for k in registry.zone_names],
         bases=(_TolerancesBase,), frozen=True,
         namespace={"registry": registry,

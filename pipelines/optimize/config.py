@@ -110,7 +110,7 @@ def bounds_section(registry: Registry = ERRORS) -> type:
     """``[optimize_bounds]``: the box of every zone of ``registry`` (Table 4-I), then the class-2 modification."""
     return _section("OptimizeBoundsSection", _BoundsBase,
                     "Box of the design variables, mm (Table 4-I; class-2 modification box chosen in module docs).", [
-                        *((k, list[float], _bound(f"{registry[k].description} zone", *registry[k].bounds_mm))
+                        *((k, list[float], _bound(f"{registry[k].label} zone", *registry[k].bounds_mm))
                           for k in registry.zone_names),
                         ("dRp", list[float], _bound("class 2: pin-circle radius modification", 0.0, 0.045)),
                         ("dRrp_minus_dRp", list[float], _bound("class 2: dRrp − dRp (Eq. 4.6)", 0.002, 0.03)),
@@ -121,7 +121,7 @@ def weights_section(registry: Registry = ERRORS) -> type:
     """``[optimize_weights]``: the cost weight of every zone of ``registry`` (§4.4.4)."""
     return _section("OptimizeWeightsSection", _WeightsBase,
                     "Cost weights w_i of the objective f = Σ w_i·TZ_i (thesis §4.4.2, 1 ≤ w ≤ 10).",
-                    [(k, float, _help(registry[k].description, default=registry[k].weight))
+                    [(k, float, _help(registry[k].label, default=registry[k].weight))
                      for k in registry.zone_names])
 
 
