@@ -97,3 +97,23 @@ def test_failure_rule():
 def test_docstring_examples_run(module):
     result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.failed == 0 and result.attempted > 0
+
+
+def _case(**errors):
+    return {"design": {"nc": 10, "Rp": 30.0, "Rrp": 3.0, "e": 1.1}, "modification": {"dRp": 0.01, "dRrp": 0.03},
+            "errors": errors}
+
+
+@pytest.mark.parametrize("errors, field", [
+    ({"Z_dummy": 0.1}, "errors.Z_dummy"),
+    ({"Re": [0.001] * 4 + [-0.001] + [0.0] * 6}, "errors.Re[5]"),
+    ({"A_Rrp": [-3.5] * 11}, "errors.A_Rrp"),
+    ({"A_A": -1.2}, "errors.A_A"),
+    ({"A_Rp": [0.0] * 10}, "errors.A_Rp"),
+])
+def test_case_file_errors_name_the_case_field(errors, field):
+    from engine.casefile import CaseFileError, parse_case
+
+    with pytest.raises(CaseFileError) as info:
+        parse_case(_case(**errors), "x.json")
+    assert info.value.field == field and info.value.path == "x.json"

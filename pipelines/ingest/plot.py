@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.errors import ERRORS
 from engine.geometry import nominal_pin_angles
 
 from .inspection import Inspection
@@ -42,7 +43,7 @@ def plot_inspection(inspection: Inspection, tolerances, path: str | Path) -> Pat
     import matplotlib.pyplot as plt
 
     v = deviations_um(inspection)
-    tz = {k: getattr(tolerances, k) * 1e3 for k in tolerances.as_dict()}
+    tz = {k: getattr(tolerances, k) * 1e3 for k in ERRORS.zone_names}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), constrained_layout=True)
     ax = axes[0, 0]
     ax.scatter(v["hole"] - 0.12, v["hole_radial"], s=10, label="radial (centre radius − Rp)")
