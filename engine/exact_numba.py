@@ -108,7 +108,7 @@ def max_trochoid_curvature(Rg, eg, nc):
     return kmax
 
 
-@njit
+@njit(inline="always")
 def _clearances_at_rest(pin_x, pin_y, pin_r, ocx, ocy, out0, Rg, rg, eg, nc, teeth, has_pitch, phi1, g0, dg0, phi0,
                         warm):
     """Fill each pin's clearance g, dg/dδ and foot φ at δ = 0 (feet from ``phi0`` when ``warm``); min g."""
@@ -121,7 +121,7 @@ def _clearances_at_rest(pin_x, pin_y, pin_r, ocx, ocy, out0, Rg, rg, eg, nc, tee
     return gmin
 
 
-@njit
+@njit(inline="always")
 def _first_root(pin_x, pin_y, pin_r, ocx, ocy, out0, side, Rg, rg, eg, nc, teeth, has_pitch, g0, dg0, phi0):
     """Step (1): the root of the pin whose linear root estimate is the smallest (joint Newton,
     bracketed 1-D search as fallback). Returns (|δ| or inf, pin index or −1)."""
@@ -153,7 +153,7 @@ def _first_root(pin_x, pin_y, pin_r, ocx, ocy, out0, side, Rg, rg, eg, nc, teeth
     return t_best, j_best
 
 
-@njit
+@njit(inline="always")
 def _verify_others(pin_x, pin_y, pin_r, ocx, ocy, out0, side, Rg, rg, eg, nc, teeth, has_pitch, kappa, g0, dg0,
                    phi0, t_best, j_best):
     """Step (2): any other pin that could touch before ``t_best`` by g(t) >= g0 + v·t − ½·M·t² is

@@ -136,7 +136,7 @@ ARRAY_FIELDS = (
 
 def _check_finite(name: str, value) -> None:
     arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         bad = np.flatnonzero(~np.isfinite(arr.ravel()))
         where = f" (entry {bad[0] + 1})" if arr.ndim else ""
         raise GeometryError(name, f"must be finite, got NaN or infinity{where}")
@@ -145,7 +145,7 @@ def _check_finite(name: str, value) -> None:
 def _check_positive(name: str, value) -> None:
     _check_finite(name, value)
     arr = np.asarray(value, dtype=float)
-    if np.any(arr <= 0):
+    if (arr <= 0).any():
         bad = np.flatnonzero(arr.ravel() <= 0)
         where = f" (entry {bad[0] + 1})" if arr.ndim else ""
         raise GeometryError(name, f"must be positive{where}, got {arr.ravel()[bad[0]]!r}")
