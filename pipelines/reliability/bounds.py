@@ -123,11 +123,11 @@ class RateClaim:
 
     def text(self) -> str:
         """One line, e.g. ``backlash: 8 of 2000 reducers failed (4.00e-03 = 4000 ppm); …: FAIL``."""
-        level = round(100 * (2 * self.confidence - 1))
+        level = f"{100 * (2 * self.confidence - 1):g}"
         sign = "≤" if self.passed else ">"
         return (f"{self.mode}: {self.failures} of {self.n} reducers failed ({_fmt_rate(self.estimate)} = "
                 f"{self.estimate * 1e6:.0f} ppm); {level} % interval {_fmt_rate(self.lower)}–{_fmt_rate(self.upper)}, "
-                f"{round(100 * self.confidence)} % upper bound {_fmt_rate(self.upper)} {sign} target "
+                f"{100 * self.confidence:g} % upper bound {_fmt_rate(self.upper)} {sign} target "
                 f"{_fmt_rate(self.target)}: {self.verdict}")
 
     def as_dict(self) -> dict:

@@ -169,12 +169,12 @@ class SubsetClaim:
         return self.verdict == "PASS"
 
     def text(self) -> str:
-        level = round(100 * (2 * self.confidence - 1))
+        level = f"{100 * (2 * self.confidence - 1):g}"
         sign = "≤" if self.passed else ">"
         runs = f" × {len(self.replicate_estimates)} runs" if len(self.replicate_estimates) > 1 else ""
         return (f"{self.mode}: subset simulation {self.estimate:.2e} ({self.estimate * 1e6:.3g} ppm, c.o.v. "
                 f"{self.coefficient_of_variation:.2f}, {self.evaluations} reducers, {self.levels} levels{runs}); "
-                f"{level} % interval {self.lower:.2e}–{self.upper:.2e}, {round(100 * self.confidence)} % upper "
+                f"{level} % interval {self.lower:.2e}–{self.upper:.2e}, {100 * self.confidence:g} % upper "
                 f"bound {self.upper:.2e} {sign} target {self.target:.2e}: {self.verdict}")
 
     def as_dict(self) -> dict:
