@@ -93,7 +93,7 @@ class ReducerLimitState:
         self.input_deg = np.asarray(self.input_deg, dtype=float)
         if self.clearance_scale_mm is None:
             zero = {k: np.zeros((1, self.design.np) if kind == "pin" else 1) for k, (_, kind) in VARIABLES.items()}
-            c = float(self._summaries(zero)["min_clearance_mm"][0])
+            c = float(self.summaries(zero)["min_clearance_mm"][0])
             self.clearance_scale_mm = c if c > 0 else FALLBACK_CLEARANCE_MM
             self.evaluations = 0
 
@@ -101,7 +101,8 @@ class ReducerLimitState:
     def dimension(self) -> int:
         return input_dimension(self.design.np)
 
-    def _summaries(self, draws: dict) -> dict:
+    def summaries(self, draws: dict) -> dict:
+        """``engine.batch.evaluate`` summaries of the drawn reducers (counted in ``evaluations``)."""
         geom = sample_geometry(self.design, self.modification, self.tolerances, seed=0, draws=draws)
         n = geom.n
         self.evaluations += n
@@ -111,7 +112,7 @@ class ReducerLimitState:
 
     def margins_from_draws(self, draws: dict) -> dict[str, np.ndarray]:
         """Relative margins "KE", "backlash", "clearance" (≤ 0: that term fails) of the drawn reducers."""
-        r = self._summaries(draws)
+        r = self.summaries(draws)
         with np.errstate(invalid="ignore"):
             ke = (self.ke_limit_arcsec - r["max_ke_arcsec"]) / self.ke_limit_arcsec
             bl = (self.backlash_limit_arcsec - r["max_backlash_arcsec"]) / self.backlash_limit_arcsec
