@@ -77,3 +77,23 @@ def test_subset_agrees_with_monte_carlo_at_1e3():
     assert mc_low <= sus.estimate <= mc_high
     assert sus.lower <= mc.estimate <= sus.upper
     assert sus.evaluations == ls.evaluations < 60_000
+
+
+def test_a_plateau_is_reported_not_converged():
+    """g never reaches 0 (a plateau at 0.5 above a ramp): the run stops at the minimum probability."""
+    claim = subset_failure_rate(lambda u: np.maximum(u[:, 0], -0.5) + 1.0, 3, target=1e-3, samples_per_level=500,
+                                seed=2, minimum_probability=1e-6)
+    assert not claim.is_converged
+    assert claim.upper == 1.0 and claim.verdict == "FAIL" and "NOT CONVERGED" in claim.text()
+
+
+def test_converged_on_a_reachable_event():
+    claim = subset_failure_rate(lambda u: 3.0 - u[:, 0], 2, target=1e-2, samples_per_level=1000, seed=3)
+    assert claim.is_converged and claim.levels >= 2
+    assert claim.lower < norm.sf(3.0) < claim.upper
+
+
+def test_an_estimate_below_the_minimum_probability_is_not_converged():
+    claim = subset_failure_rate(lambda u: 6.0 - u[:, 0], 1, target=1e-3, samples_per_level=500, seed=4,
+                                minimum_probability=1e-5)
+    assert not claim.is_converged and claim.verdict == "FAIL" and claim.upper == 1.0

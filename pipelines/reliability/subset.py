@@ -160,6 +160,7 @@ class SubsetClaim:
     confidence: float = 0.95
     reported_cov: float = math.nan
     replicate_estimates: tuple[float, ...] = ()
+    is_converged: bool = True  # every run reached g ≤ 0 (else the interval is [0, 1])
 
     @property
     def verdict(self) -> str:
@@ -173,6 +174,8 @@ class SubsetClaim:
         level = f"{100 * (2 * self.confidence - 1):g}"
         sign = "≤" if self.passed else ">"
         runs = f" × {len(self.replicate_estimates)} runs" if len(self.replicate_estimates) > 1 else ""
+        if not self.is_converged:
+            runs += ", NOT CONVERGED"
         return (f"{self.mode}: subset simulation {self.estimate:.2e} ({self.estimate * 1e6:.3g} ppm, c.o.v. "
                 f"{self.coefficient_of_variation:.2f}, {self.evaluations} reducers, {self.levels} levels{runs}); "
                 f"{level} % interval {self.lower:.2e}–{self.upper:.2e}, {100 * self.confidence:g} % upper "
@@ -198,15 +201,23 @@ def replicate_seed(seed: int, replicate: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(replicate)]).generate_state(1, np.uint32)[0])
 
 
+class _OverBudget(Exception):
+    """A run asked for more limit-state evaluations than its levels allow."""
+
+
 def _one_run(limit_state, dimension: int, samples_per_level: int, conditional_probability: float,
-             proposal_range: float | None, seed: int, block: int) -> tuple[float, float, float, int, int]:
-    """(estimate, summed per-level c.o.v., OpenTURNS c.o.v., evaluations, levels) of one run."""
+             proposal_range: float | None, seed: int, block: int, minimum_probability: float,
+             max_levels: int) -> tuple[float, float, float, int, int, bool]:
+    """(estimate, summed per-level c.o.v., OpenTURNS c.o.v., evaluations, levels, reached g ≤ 0) of one run."""
     import openturns as ot
 
     counter = {"n": 0}
+    budget = int(max_levels) * int(samples_per_level)
 
     def g_sample(x):
         u = np.asarray(x, dtype=float)
+        if counter["n"] + u.shape[0] > budget:
+            raise _OverBudget(f"more than {max_levels} levels")
         counter["n"] += u.shape[0]
         return np.asarray(limit_state(u), dtype=float).reshape(-1, 1)
 
@@ -218,22 +229,31 @@ def _one_run(limit_state, dimension: int, samples_per_level: int, conditional_pr
     algo.setConditionalProbability(float(conditional_probability))
     algo.setBlockSize(block)
     algo.setMaximumOuterSampling(int(samples_per_level) // block)
+    algo.setMinimumProbability(float(minimum_probability))
     if proposal_range is not None:
         algo.setProposalRange(float(proposal_range))
-    algo.run()
+    try:
+        algo.run()
+    except RuntimeError as exc:  # OpenTURNS wraps g_sample's exception; below its minimum it raises
+        if "more than" not in str(exc) and "Probability estimate too small" not in str(exc):
+            raise
+        return math.nan, math.inf, math.inf, counter["n"], int(max_levels), False
     result = algo.getResult()
     pf = float(result.getProbabilityEstimate())
-    if pf <= 0:
-        return 0.0, math.inf, math.inf, counter["n"], int(algo.getStepsNumber())
+    levels = int(algo.getStepsNumber())
+    thresholds = [float(t) for t in algo.getThresholdPerStep()]
+    converged = bool(thresholds) and thresholds[-1] <= 0.0
+    if pf <= 0 or not converged:
+        return pf, math.inf, math.inf, counter["n"], levels, converged
     per_level = [float(c) for c in algo.getCoefficientOfVariationPerStep()]
-    return (pf, float(sum(per_level)), float(result.getCoefficientOfVariation()), counter["n"],
-            int(algo.getStepsNumber()))
+    return pf, float(sum(per_level)), float(result.getCoefficientOfVariation()), counter["n"], levels, True
 
 
 def subset_failure_rate(limit_state: Callable[[np.ndarray], np.ndarray], dimension: int, *, target: float,
                         mode: str = "any", samples_per_level: int = 2000, conditional_probability: float = 0.1,
                         proposal_range: float | None = None, seed: int = 0, replicates: int = 1,
-                        confidence: float = 0.95, block_size: int | None = None) -> SubsetClaim:
+                        confidence: float = 0.95, block_size: int | None = None,
+                        minimum_probability: float = 1e-12, max_levels: int = 30) -> SubsetClaim:
     """P(g(U) ≤ 0), U ~ N(0, I_dimension), by subset simulation (OpenTURNS ``SubsetSampling``).
 
     Parameters
@@ -245,6 +265,10 @@ def subset_failure_rate(limit_state: Callable[[np.ndarray], np.ndarray], dimensi
     seed : sets OpenTURNS's generator seed of each run (:func:`replicate_seed`); deterministic.
     replicates : R independent runs; the estimate is their mean.
     block_size : points per call of ``limit_state`` (default: ``samples_per_level``).
+    minimum_probability, max_levels : a run stops when its estimate falls below
+        ``minimum_probability`` or it needs more than ``max_levels``·N evaluations without reaching
+        g ≤ 0 (Markov chains stuck on a plateau); the claim is then not converged: no estimate,
+        interval [0, 1], FAIL.
     """
     if samples_per_level < 10:
         raise ValueError(f"samples_per_level: must be >= 10, got {samples_per_level}")
@@ -256,7 +280,7 @@ def subset_failure_rate(limit_state: Callable[[np.ndarray], np.ndarray], dimensi
     if samples_per_level % block:
         raise ValueError(f"block_size: must divide samples_per_level ({samples_per_level}), got {block}")
     runs = [_one_run(limit_state, dimension, samples_per_level, conditional_probability, proposal_range,
-                     replicate_seed(seed, r), block) for r in range(int(replicates))]
+                     replicate_seed(seed, r), block, minimum_probability, max_levels) for r in range(int(replicates))]
     estimates = np.array([r[0] for r in runs])
     pf = float(estimates.mean())
     evaluations = sum(r[3] for r in runs)
@@ -265,13 +289,16 @@ def subset_failure_rate(limit_state: Callable[[np.ndarray], np.ndarray], dimensi
     cov = float(np.mean([r[1] for r in runs])) / math.sqrt(len(runs))
     if len(runs) > 1 and pf > 0:
         cov = max(cov, float(estimates.std(ddof=1)) / pf / math.sqrt(len(runs)))
-    if pf <= 0:
+    converged = all(r[5] for r in runs)
+    if not converged:
+        pf = math.nan
+    if not pf > 0:
         cov = reported = math.inf
     lower, upper = lognormal_interval(pf, cov, 2.0 * confidence - 1.0)
     return SubsetClaim(mode=mode, estimate=pf, coefficient_of_variation=cov, lower=lower, upper=upper,
                        target=float(target), evaluations=evaluations, levels=levels,
                        samples_per_level=int(samples_per_level), confidence=confidence, reported_cov=reported,
-                       replicate_estimates=tuple(float(e) for e in estimates))
+                       replicate_estimates=tuple(float(e) for e in estimates), is_converged=converged)
 
 
 def reducer_failure_rate(limit_state: ReducerLimitState, *, target: float, **options) -> SubsetClaim:
