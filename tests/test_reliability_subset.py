@@ -76,7 +76,7 @@ def test_subset_agrees_with_monte_carlo_at_1e3():
     sus = reducer_failure_rate(ls, target=1e-3, samples_per_level=2000, seed=1, replicates=4, confidence=0.975)
     assert mc_low <= sus.estimate <= mc_high
     assert sus.lower <= mc.estimate <= sus.upper
-    assert sus.evaluations == ls.evaluations < 60_000
+    assert sus.evaluations == ls.evaluations == sum(sus.replicate_evaluations) < 60_000
 
 
 def test_a_plateau_is_reported_not_converged():

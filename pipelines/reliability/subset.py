@@ -69,7 +69,11 @@ def normals_from_draws(draws: dict[str, np.ndarray]) -> np.ndarray:
 
 @dataclass
 class ReducerLimitState:
-    """g(u) of one tolerance design on the engine, and the failure flags of the Monte Carlo."""
+    """g(u) of one tolerance design, the maxima taken by ``engine.batch.evaluate`` on ``input_deg``.
+
+    ``clearance_scale_mm`` None: the error-free reducer's min clearance on that grid (c_ref).
+    ``evaluations`` counts the reducers evaluated.
+    """
 
     design: Design
     modification: Modification
@@ -161,6 +165,7 @@ class SubsetClaim:
     reported_cov: float = math.nan
     replicate_estimates: tuple[float, ...] = ()
     is_converged: bool = True  # every run reached g ≤ 0 (else the interval is [0, 1])
+    replicate_evaluations: tuple[int, ...] = ()
 
     @property
     def verdict(self) -> str:
@@ -298,7 +303,8 @@ def subset_failure_rate(limit_state: Callable[[np.ndarray], np.ndarray], dimensi
     return SubsetClaim(mode=mode, estimate=pf, coefficient_of_variation=cov, lower=lower, upper=upper,
                        target=float(target), evaluations=evaluations, levels=levels,
                        samples_per_level=int(samples_per_level), confidence=confidence, reported_cov=reported,
-                       replicate_estimates=tuple(float(e) for e in estimates), is_converged=converged)
+                       replicate_estimates=tuple(float(e) for e in estimates), is_converged=converged,
+                       replicate_evaluations=tuple(int(r[3]) for r in runs))
 
 
 def reducer_failure_rate(limit_state: ReducerLimitState, *, target: float, **options) -> SubsetClaim:
