@@ -13,6 +13,10 @@ error-free reducer's (the clearance the modification provides). ``mode`` keeps t
 clearance terms ("KE", interference counts as a KE failure), the backlash and clearance terms
 ("backlash"), or all three ("any"). Only g's sign defines failure, so the scaling changes the
 intermediate levels, not the rate.
+
+Max-type responses over 47 inputs have many failure regions: single runs spread far more than
+their c.o.v. says (some miss a region, some stall), so claims combine independent replicates and
+a run that stalls makes the claim not converged rather than optimistic.
 """
 from __future__ import annotations
 
