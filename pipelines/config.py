@@ -282,6 +282,9 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
             raise ConfigError(f"{source}: not valid TOML: {exc}") from None
         except UnicodeDecodeError as exc:
             raise ConfigError(f"{source}: not UTF-8 text: {exc}") from None
+        except OSError as exc:
+            what = "is a directory, not a TOML file" if source.is_dir() else f"cannot be read ({exc.strerror})"
+            raise ConfigError(f"{source}: config file {what}") from None
     for name, values in raw.items():
         if name not in SECTIONS:
             raise ConfigError(f"{_where(source, name)}: unknown section; known sections: {', '.join(SECTIONS)}")

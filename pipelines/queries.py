@@ -176,6 +176,10 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
     """Result of query ``name`` over ``lake`` (a :class:`~pipelines.lake.Lake`) as a polars frame."""
     query = load_query(name)
     bound = bind(query, values or {})
+    for key, value in bound.items():  # a mistyped run id is an error, not an empty answer
+        if (key == "run_id" or key.endswith("_run_id")) and value is not None and not lake.has_run(value):
+            raise QueryError(f"query {name} parameter {key}: run {value!r} is not in the lake at {lake.root} "
+                             "(see `cyclo query runs`)")
     if con is None:
         register_query_tables()
     con = con or lake.connect()

@@ -185,7 +185,8 @@ def test_convert_value__integers_accept_only_integer_text(text):
 
 
 def test_every_query_runs_on_a_lake_without_its_runs_in_every_format(tmp_path):
-    """In a fresh `cyclo` process (only the CLI's imports): no missing-table errors, zero rows."""
+    """In a fresh `cyclo` process (only the CLI's imports): no missing-table errors, zero rows; a
+    required run id that is not in the lake is an error naming it."""
     import json
     import subprocess
     import sys
@@ -203,14 +204,19 @@ for name, q in list_queries().items():
         out[f"{name} {fmt}"] = [r.exit_code, r.output]
 print(json.dumps(out))
 """
+    (tmp_path / "lake" / "runs").mkdir(parents=True)  # an empty lake
     r = subprocess.run([sys.executable, "-c", script, str(tmp_path / "lake")], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert len(out) == 3 * len(list_queries())
+    needs_run = {name for name, q in list_queries().items() if any(p.required for p in q.params)}
     for key, (code, text) in out.items():
-        assert code == 0, (key, text)
         name, fmt = key.split()
+        if name in needs_run:
+            assert code == 2 and "'nothing' is not in the lake" in text, (key, text)
+            continue
+        assert code == 0, (key, text)
         if fmt == "json":
             assert json.loads(text) == [], key
         elif fmt == "table":

@@ -29,7 +29,8 @@ def evaluate_command(
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     batch_rows: Annotated[int, typer.Option(min=1, help="Reducers per streamed batch (memory bound; results do not depend on it).")] = ROW_GROUP_ROWS,
-    run_id: Annotated[Optional[str], typer.Option(help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing evaluate run of that id that no run was derived from is replaced (never RUN itself).")] = None,
+    replace: Annotated[bool, typer.Option("--replace", help="Let --run-id replace a run of another kind, or one other runs were derived from (never RUN itself).")] = False,
     lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress bar.")] = False,
 ) -> None:
@@ -40,8 +41,12 @@ def evaluate_command(
     results go to a new `evaluate` run, committed only when every sample is done.
     """
     try:
-        the_lake = Lake(lake)
+        the_lake = Lake(lake, allow_replace=replace)
         if not the_lake.has_run(run):
+            try:
+                the_lake.require()
+            except LakeError as exc:
+                fail(f"RUN {run!r}: {exc}")
             fail(f"RUN {run!r}: no committed run of that id in the lake at {the_lake.root} (see `cyclo query runs`)")
         recorded = the_lake.run_info(run)["parameters"].get("config", {})
         overrides = {"sampling.solver": solver, "sampling.start_deg": start_deg, "sampling.stop_deg": stop_deg,

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -25,9 +26,10 @@ def ingest_command(
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override any config key, e.g. --set limits.ke_arcsec=120 (repeatable).")] = None,
     max_deviation_mm: Annotated[float, typer.Option(min=0.0, help="Plausibility window: a measured value further than this from its nominal (hole centres, radii, eccentricity; angles as arc at Rp) is an error — it catches wrong units, hole numbering and frames.")] = DEFAULT_MAX_DEVIATION_MM,
     check: Annotated[bool, typer.Option("--check", help="Only read and check the files (part files alone are fine: no assembly table needed); write nothing to the lake.")] = False,
-    force: Annotated[bool, typer.Option("--force", help="Ingest again even if these files (same contents, design and modification) were already ingested.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Ingest again even if these files (same normalised contents, design and modification) were already ingested, or their reducer serials are in the lake from other input.")] = False,
     plot: Annotated[Optional[Path], typer.Option(help="Write a PNG of the measured deviations against the \\[tolerances] zones.")] = None,
-    run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default ingest-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default ingest-<UTC time>-<hash>); an existing ingest run of that id that no run was derived from is replaced.")] = None,
+    replace: Annotated[bool, typer.Option("--replace", help="Let --run-id replace a run of another kind, or one other runs were derived from.")] = False,
     lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout.")] = False,
 ) -> None:
@@ -35,6 +37,8 @@ def ingest_command(
 
     Every bad value of every file is reported (file, line, field) in one message, and then nothing is written (exit 2). The same files ingested again (same contents, design and modification) are a no-op that names the earlier run. Evaluate the run like a Monte Carlo one: `cyclo evaluate RUN`. Layout and examples: docs/inspection-format.md, data/examples/inspection/.
     """
+    if not math.isfinite(max_deviation_mm):
+        fail(f"--max-deviation-mm: must be a finite number of mm, got {max_deviation_mm}")
     overrides = {"design.nc": nc, "design.Rp": Rp, "design.Rrp": Rrp, "design.e": e,
                  "modification.dRp": dRp, "modification.dRrp": dRrp}
     try:
@@ -61,19 +65,17 @@ def ingest_command(
 
         summary["plot"] = str(plot_inspection(inspection, cfg.tolerances, plot))
     if not check:
-        from ..ingest.lake_io import find_ingest, write_inspection
+        from ..ingest.lake_io import AlreadyIngested, write_inspection
 
         try:
-            the_lake = Lake(lake)
+            the_lake = Lake(lake, allow_replace=replace)
             summary["lake"] = str(the_lake.root)
-            earlier = None if force else find_ingest(the_lake, inspection.input_sha256)
-            if earlier is not None:
-                summary.update(status="already_ingested", run_id=earlier)
-            else:
-                limits = (cfg.limits.ke_arcsec, cfg.limits.backlash_arcsec)
-                summary["run_id"] = write_inspection(the_lake, inspection, cfg.as_dict(), max_deviation_mm,
-                                                     run_id=run_id, limits=limits)
-                summary["status"] = "ingested"
+            limits = (cfg.limits.ke_arcsec, cfg.limits.backlash_arcsec)
+            summary["run_id"] = write_inspection(the_lake, inspection, cfg.as_dict(), max_deviation_mm,
+                                                 run_id=run_id, limits=limits, force=force)
+            summary["status"] = "ingested"
+        except AlreadyIngested as exc:
+            summary.update(status="already_ingested", run_id=exc.existing)
         except LakeError as exc:
             fail(str(exc))
         except KeyboardInterrupt:

@@ -96,7 +96,7 @@ def query_command(
                     default = "required" if p.required else f"default {'NULL' if p.default is None else p.default}"
                     typer.echo(f"    --param {p.name}=<{p.type}>  ({default}) {p.help}")
             return
-        df = run_query(Lake(lake), name, _parse_params(param or []))
+        df = run_query(Lake(lake).require(), name, _parse_params(param or []))
     except (QueryError, LakeError) as exc:
         fail(str(exc))
     except Exception as exc:  # DuckDB errors (e.g. a type the SQL rejects) without a traceback

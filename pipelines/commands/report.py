@@ -26,7 +26,7 @@ def report_command(
     and report.html (reliability table, design, parameters, figures embedded: one file to mail).
     """
     try:
-        paths = build_report(Lake(lake), run, out, bins=bins)
+        paths = build_report(Lake(lake).require(), run, out, bins=bins)
     except (LakeError, QueryError) as exc:
         fail(str(exc))
     if as_json:

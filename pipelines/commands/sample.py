@@ -56,7 +56,8 @@ def sample_command(
     samples: Annotated[Optional[int], typer.Option(help="Number of Monte Carlo reducers (overrides \\[sampling] samples; default 1000).")] = None,
     seed: Annotated[Optional[int], typer.Option(help="Random seed (overrides \\[sampling] seed; default 0). Same seed, same draws; recorded in the run.")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override any config key, e.g. --set tolerances.A_Rrp=0.003 (repeatable; wins over the file).")] = None,
-    run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default <kind>-<UTC time>-<hash of config>); an existing run of that id is replaced.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default <kind>-<UTC time>-<hash of config>); an existing sample run of that id that no run was derived from is replaced.")] = None,
+    replace: Annotated[bool, typer.Option("--replace", help="Let --run-id replace a run of another kind, or one other runs were derived from.")] = False,
     lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
@@ -71,7 +72,7 @@ def sample_command(
     try:
         cfg = load_config(config, {"sampling.samples": samples, "sampling.seed": seed}, set_ or [])
         with cli_executor(cfg, executor, scheduler) as ex:
-            summary = write_samples(Lake(lake), cfg, run_id=run_id, progress=not as_json, executor=ex)
+            summary = write_samples(Lake(lake, allow_replace=replace), cfg, run_id=run_id, progress=not as_json, executor=ex)
             summary["executor"] = ex.describe()
     except (ConfigError, LakeError, GeometryError) as exc:
         fail(str(exc))

@@ -21,7 +21,7 @@ from .csv_reader import read_csv
 from .features import Measurement, nominal
 from .parts import PartSet, build_parts
 from .problems import IngestError, Loc, Problems
-from .source import ParsedFile
+from .source import AssemblyRow, ParsedFile
 
 #: a value further than this from its nominal is reported (wrong unit, numbering or frame)
 DEFAULT_MAX_DEVIATION_MM = 0.2
@@ -105,10 +105,32 @@ def read_source(src: Source) -> ParsedFile:
     return read_aqdef_file(blobs, digest)
 
 
-def input_sha256(files: list[ParsedFile], design: Design, modification: Modification) -> str:
-    """Identity of an ingest: the files' contents (not names or order), design and modification."""
+#: canonical values are compared to this many decimals of mm or deg (1 nm): a lot saved in inches
+#: with enough digits is the same lot as in mm
+IDENTITY_DECIMALS = 6
+
+
+def content_sha256(measurements: list[Measurement], rows: list[AssemblyRow]) -> str:
+    """Identity of a lot: what the readers make of its files, not how the files are written.
+
+    Canonical values rounded to ``IDENTITY_DECIMALS``, serials as trimmed, hole and tooth numbers
+    as integers, and the assembly rows, all sorted: line endings, a byte-order mark, ``01`` for
+    ``1``, spaces around cells, units, file names, row order and the split into files do not
+    change it.
+    """
+    values = sorted((m.part_kind, m.part_serial, m.feature, m.feature_index or 0,
+                     f"{round(m.value, IDENTITY_DECIMALS) + 0.0:.{IDENTITY_DECIMALS}f}", m.unit,
+                     m.measured_at.isoformat() if m.measured_at else "") for m in measurements)
+    reducers = sorted((r.reducer_serial, r.ring_serial, r.disk_serial, r.crank_serial, list(r.pin_serials))
+                      for r in rows)
+    text = json.dumps({"measurements": values, "assemblies": reducers}, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def input_sha256(content: str, design: Design, modification: Modification) -> str:
+    """Identity of an ingest: the lot's :func:`content_sha256`, the design and the modification."""
     ident = {
-        "files": sorted(f.sha256 for f in files),
+        "content_sha256": content,
         "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
         "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
     }
@@ -125,6 +147,7 @@ class Inspection:
     reducers: Reducers
     input_sha256: str
     ignored: tuple[str, ...] = field(default=())
+    content_sha256: str = ""
 
     @property
     def geometry(self):
@@ -219,5 +242,7 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
         problems.add(Loc("(no input)"), "no inspection files given")
     if problems:
         raise IngestError(problems)
+    content = content_sha256(measurements, rows)
     return Inspection(design, modification, tuple(files), tuple(measurements), parts, reducers,
-                      input_sha256(files, design, modification), tuple(i for f in files for i in f.ignored))
+                      input_sha256(content, design, modification), tuple(i for f in files for i in f.ignored),
+                      content)

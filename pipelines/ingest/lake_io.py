@@ -3,14 +3,17 @@
 The run holds ``designs`` (one row, no tolerance zones: the parts are measured), ``inspections``
 (every measured value, long), ``assemblies`` (which part is where) and ``samples`` (one row per
 reducer, ``serial`` = reducer serial), so ``cyclo evaluate RUN`` treats it like a Monte Carlo run.
-Its parameters carry ``input_sha256`` (file contents + design + modification): ingesting the same
-inputs again finds that run and writes nothing.
+Its parameters carry ``content_sha256`` (the normalised content) and ``input_sha256`` (that, the
+design and the modification): ingesting the same lot again, in whatever form, finds that run and
+writes nothing; a lot whose reducer serials are in an ingest run of other content is refused. Both checks run under the lake's lock together with
+the commit (:func:`ingest_guard`), so two concurrent ingests of one lot commit it once.
 """
 from __future__ import annotations
 
 import json
 
-from ..lake import Lake
+from ..lake import Lake, LakeError
+from ..lake.store import RunConflict
 from ..lake.convert import design_to_table, geometry_to_table
 from .inspection import Inspection
 
@@ -24,9 +27,54 @@ def find_ingest(lake: Lake, input_sha256: str) -> str | None:
     return None
 
 
+class AlreadyIngested(RunConflict):
+    """This lot is in the lake already (``existing``: its ingest run)."""
+
+
+def serials_in_lake(lake: Lake, serials: list[str], content_sha256: str | None = None) -> dict[str, str]:
+    """Of ``serials``, those that are reducers of a committed ingest run of other content: serial -> run id.
+
+    Runs of the same ``content_sha256`` (the same lot ingested with another design or
+    modification) do not count.
+    """
+    wanted, found = set(serials), {}
+    runs = lake.runs(kind="ingest")
+    for run_id, parameters in zip(runs["run_id"], runs["parameters_json"]):
+        if content_sha256 and json.loads(parameters).get("content_sha256") == content_sha256:
+            continue
+        for serial in lake.read("samples", run_id, columns=["serial"])["serial"]:
+            if serial in wanted:
+                found.setdefault(serial, run_id)
+    return found
+
+
+def ingest_guard(inspection: Inspection, force: bool = False):
+    """The check run under the lake's lock before the ingest run is staged and again at its commit.
+
+    Raises :class:`AlreadyIngested` (``existing`` = the earlier run) if this lot was ingested already,
+    and :class:`LakeError` if some of its reducer serials are in another ingest run; ``force``
+    skips both.
+    """
+    def guard(lake: Lake) -> None:
+        if force:
+            return
+        earlier = find_ingest(lake, inspection.input_sha256)
+        if earlier is not None:
+            raise AlreadyIngested(f"already ingested as run {earlier}", earlier)
+        clash = serials_in_lake(lake, inspection.serials, inspection.content_sha256)
+        if clash:
+            names = sorted(clash)
+            shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+            runs = ", ".join(sorted(set(clash.values())))
+            raise LakeError(f"reducer serial(s) {shown} are already in the lake, ingested by run(s) {runs} from other "
+                            "input: the same lot in another form, or reused serials? Use --force to ingest anyway")
+    return guard
+
+
 def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float) -> dict:
     return {
         "input_sha256": inspection.input_sha256,
+        "content_sha256": inspection.content_sha256,
         "config": config,
         "max_deviation_mm": max_deviation_mm,
         "files": [{"path": f.path, "sha256": f.sha256, "format": f.format, "table": f.table}
@@ -36,10 +84,14 @@ def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float
 
 
 def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_deviation_mm: float,
-                     run_id: str | None = None, limits: tuple[float | None, float | None] = (None, None)) -> str:
-    """Commit ``inspection`` as a new ``ingest`` run; returns its run id (nothing visible on error)."""
+                     run_id: str | None = None, limits: tuple[float | None, float | None] = (None, None),
+                     force: bool = False) -> str:
+    """Commit ``inspection`` as a new ``ingest`` run; returns its run id (nothing visible on error).
+
+    Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake.
+    """
     parameters = run_parameters(inspection, config, max_deviation_mm)
-    with lake.run("ingest", parameters, seed=None, run_id=run_id) as run:
+    with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force)) as run:
         run.write("designs", design_to_table(inspection.design, inspection.modification, None, *limits))
         run.write("inspections", inspection.inspections_frame())
         run.write("assemblies", inspection.assemblies_frame())

@@ -20,6 +20,7 @@ writer. Readers see ``runs/*`` only, so plain DuckDB and polars see committed ru
 """
 from __future__ import annotations
 
+import errno
 import fcntl
 import hashlib
 import json
@@ -28,13 +29,14 @@ import re
 import shutil
 import socket
 import subprocess
+import sys
 import time
 import uuid
 from contextlib import contextmanager
-from datetime import datetime, timezone
+from datetime import datetime, timedelta, timezone
 from functools import lru_cache
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import polars as pl
 import pyarrow as pa
@@ -52,6 +54,40 @@ _PART = "part-{:05d}.parquet"
 
 class LakeError(ValueError):
     """Bad use of the lake (unknown run or table, data not matching the declared schema)."""
+
+
+class RunConflict(LakeError):
+    """A run the lake refuses to commit: it would replace or duplicate ``existing`` (a run id)."""
+
+    def __init__(self, message: str, existing: str | None = None):
+        super().__init__(message)
+        self.existing = existing
+
+
+#: errors of a write that more space, a larger file-size limit or write access would fix
+_SPACE_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM}
+
+
+def _io_error(exc: OSError, path: Path, doing: str) -> LakeError:
+    """``exc`` (raised while ``doing`` at ``path``) as a one-line :class:`LakeError` saying what to do."""
+    reason = os.strerror(exc.errno) if exc.errno else str(exc)
+    hint = {errno.ENOSPC: "free disk space", errno.EDQUOT: "free disk space (quota exceeded)",
+            errno.EFBIG: "free disk space or raise the file-size limit (ulimit -f)",
+            errno.EROFS: "the file system is read-only: give --lake a writable directory",
+            errno.EACCES: "no write permission: give --lake a writable directory",
+            errno.EPERM: "no write permission: give --lake a writable directory"}.get(exc.errno, "check the disk")
+    return LakeError(f"{path}: {doing} failed ({reason}): {hint}; nothing was committed")
+
+
+def input_runs(parameters: dict) -> set[str]:
+    """Run ids a run is derived from: its top-level parameters ``*run_id`` (a string) and ``*run_ids`` (a list)."""
+    out = set()
+    for key, value in (parameters or {}).items():
+        if key.endswith("run_id") and isinstance(value, str):
+            out.add(value)
+        elif key.endswith("run_ids") and isinstance(value, (list, tuple)):
+            out |= {v for v in value if isinstance(v, str)}
+    return out
 
 
 def default_lake_root() -> Path:
@@ -185,6 +221,12 @@ class RunWriter:
         if table_name == "runs":
             raise LakeError("runs: the manifest is written by the lake on commit")
         table = conform(table_name, data, self.run_id)
+        try:
+            return self._write(table_name, table)
+        except OSError as exc:
+            raise _io_error(exc, self.path / table_name, f"writing table {table_name} of run {self.run_id}") from exc
+
+    def _write(self, table_name: str, table: pa.Table) -> int:
         if table_name not in self._writers:  # the file exists even if the table stays empty
             self._writers[table_name] = self._open(table_name, 0)
         offset = 0
@@ -209,9 +251,23 @@ class RunWriter:
         return writer, part, 0
 
     def _close(self) -> None:
-        for writer, _, _ in self._writers.values():
-            writer.close()
+        writers = list(self._writers.items())
+        self._writers.clear()  # closed at most once, even if a close fails
+        for name, (writer, _, _) in writers:
+            try:
+                writer.close()
+            except OSError as exc:
+                raise _io_error(exc, self.path / name, f"writing table {name} of run {self.run_id}") from exc
+
+    def _abort(self) -> None:
+        """Close every open file, ignoring errors (the staging directory is removed next)."""
+        writers = list(self._writers.values())
         self._writers.clear()
+        for writer, _, _ in writers:
+            try:
+                writer.close()
+            except Exception:  # noqa: BLE001  (the run is being discarded; the first error is raised)
+                pass
 
     def _manifest(self) -> pa.Table:
         row = {
@@ -228,29 +284,91 @@ class RunWriter:
 
 
 class Lake:
-    """A parquet lake rooted at ``root`` (argument > ``CYCLO_LAKE`` > ``data/lake``)."""
+    """A parquet lake rooted at ``root`` (argument > ``CYCLO_LAKE`` > ``data/lake``).
 
-    def __init__(self, root: str | Path | None = None):
+    ``allow_replace`` (a command's ``--replace``): an explicit run id may replace a run of another
+    kind or one other runs were derived from. Without it only a run of the same kind that no other
+    run was derived from is replaced; a run's own input is never replaced. ``on_damaged`` receives
+    one line per damaged run left out of the reads (default: a warning on stderr).
+    """
+
+    def __init__(self, root: str | Path | None = None, *, allow_replace: bool = False,
+                 on_damaged: Callable[[str], None] | None = None):
         self.root = Path(root) if root is not None else default_lake_root()
+        self.allow_replace = allow_replace
+        self.on_damaged = on_damaged
+        self._warned: set[str] = set()
 
     # -- layout ---------------------------------------------------------------------------------
     @property
     def runs_dir(self) -> Path:
         return self.root / "runs"
 
+    @property
+    def staging_dir(self) -> Path:
+        return self.root / "_staging"
+
     def run_dir(self, run_id: str) -> Path:
         return self.runs_dir / f"{PARTITION_COLUMN}={check_run_id(run_id)}"
 
-    def _run_dirs(self) -> list[Path]:
+    def _all_run_dirs(self) -> list[Path]:
         if not self.runs_dir.is_dir():
             return []
         return sorted(p for p in self.runs_dir.iterdir() if p.name.startswith(PARTITION_COLUMN + "=")
                       and (p / MANIFEST_FILE).is_file())
 
+    def _run_dirs(self) -> list[Path]:
+        """Committed runs whose files are readable; each damaged one is reported once and left out."""
+        healthy = []
+        for d in self._all_run_dirs():
+            problem = damage(d)
+            if problem is None:
+                healthy.append(d)
+            else:
+                self._warn(d.name.split("=", 1)[1], problem)
+        return healthy
+
+    def _warn(self, run_id: str, problem: str) -> None:
+        if run_id in self._warned:
+            return
+        self._warned.add(run_id)
+        line = (f"run {run_id} is damaged and left out of the lake's tables ({problem}); "
+                f"see `cyclo lake check --lake {self.root}`")
+        if self.on_damaged is not None:
+            self.on_damaged(line)
+        else:
+            print(f"warning: {line}", file=sys.stderr)
+
+    def require(self) -> "Lake":
+        """``self`` if ``root`` is an existing lake, else :class:`LakeError` saying what is wrong (never creates it)."""
+        where = f"lake {self.root}"
+        if not self.root.exists():
+            raise LakeError(f"{where}: no such directory (give --lake DIR or set CYCLO_LAKE; the default data/lake "
+                            "is relative to the working directory)")
+        if not self.root.is_dir():
+            raise LakeError(f"{where}: is a file, not a lake directory (give --lake the lake's directory)")
+        if not (self.runs_dir.is_dir() or (self.root / "_lock").exists() or self.staging_dir.is_dir()):
+            raise LakeError(f"{where}: not a cyclo lake (no runs/ directory); give --lake the lake's directory")
+        return self
+
+    def _writable_root(self) -> None:
+        if self.root.exists() and not self.root.is_dir():
+            raise LakeError(f"lake {self.root}: is a file, not a lake directory (give --lake a directory)")
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise _io_error(exc, self.root, "creating the lake directory") from exc
+
     @contextmanager
     def _lock(self):
-        self.root.mkdir(parents=True, exist_ok=True)
-        with open(self.root / "_lock", "a+") as fh:
+        self._writable_root()
+        path = self.root / "_lock"
+        try:
+            fh = open(path, "a+")
+        except OSError as exc:
+            raise LakeError(f"{path}: cannot open the lake's lock file for writing ({os.strerror(exc.errno or 0)}): "
+                            "the lake is read-only here; give --lake a writable lake") from exc
+        with fh:
             fcntl.flock(fh, fcntl.LOCK_EX)
             try:
                 yield
@@ -259,44 +377,119 @@ class Lake:
 
     # -- writing --------------------------------------------------------------------------------
     @contextmanager
-    def run(self, kind: str, parameters: dict, seed: int | None = None,
-            run_id: str | None = None) -> Iterator[RunWriter]:
-        """Stage a run; it becomes visible (atomically, replacing a run of the same id) on clean exit."""
+    def run(self, kind: str, parameters: dict, seed: int | None = None, run_id: str | None = None,
+            guard: Callable[["Lake"], None] | None = None) -> Iterator[RunWriter]:
+        """Stage a run; it becomes visible atomically on clean exit.
+
+        An explicit ``run_id`` of an existing run replaces it only as the class docstring says
+        (else :class:`RunConflict`); a generated id is unique even for two runs in one millisecond.
+        ``guard(lake)`` is called under the lake's lock before staging and again right before the
+        commit; it raises (e.g. :class:`RunConflict`) to refuse the run, so a check such as
+        "already ingested?" and the commit cannot interleave with another process.
+        """
         if not re.match(r"^[a-z][a-z0-9_]*$", kind or ""):
             raise LakeError(f"run kind {kind!r}: use lower-case letters, digits and '_'")
         canonical_json(parameters)  # fail early on NaN or unserialisable parameters
         created = datetime.now(timezone.utc)
-        run_id = check_run_id(run_id or make_run_id(kind, parameters, seed, created))
-        self.recover()
-        staging_root = self.root / "_staging"
-        staging_root.mkdir(parents=True, exist_ok=True)
+        explicit = run_id is not None
+        if explicit:
+            check_run_id(run_id)
+        inputs = input_runs(parameters)
         pid = os.getpid()
-        staging = staging_root / f"{run_id}.{pid}.{uuid.uuid4().hex[:8]}"
-        staging.mkdir()
-        info = {"run_id": run_id, "kind": kind, "pid": pid, "host": socket.gethostname(),
-                "start": _process_start(pid), "created_at_utc": created.isoformat()}
-        (staging / "_writer.json").write_text(json.dumps(info))
+        with self._lock():
+            self._recover_locked()
+            if guard is not None:
+                guard(self)
+            if explicit:
+                self._check_replace(run_id, kind, inputs)
+            else:
+                run_id = self._fresh_run_id(kind, parameters, seed, created)
+            staging = self.staging_dir / f"{run_id}.{pid}.{uuid.uuid4().hex[:8]}"
+            try:
+                staging.mkdir(parents=True)
+                info = {"run_id": run_id, "kind": kind, "pid": pid, "host": socket.gethostname(),
+                        "start": _process_start(pid), "created_at_utc": created.isoformat()}
+                (staging / "_writer.json").write_text(json.dumps(info))
+            except OSError as exc:
+                shutil.rmtree(staging, ignore_errors=True)
+                raise _io_error(exc, staging, f"staging run {run_id}") from exc
         writer = RunWriter(self, run_id, kind, parameters, seed, staging, created)
         try:
             yield writer
             writer._close()
-            self._commit(writer)
+            self._commit(writer, explicit, inputs, guard)
         except BaseException:
-            writer._close()
-            shutil.rmtree(staging, ignore_errors=True)
+            try:
+                writer._abort()
+            finally:
+                shutil.rmtree(staging, ignore_errors=True)
             raise
 
-    def _commit(self, w: RunWriter) -> None:
-        pq.write_table(w._manifest(), w.path / MANIFEST_FILE, compression="zstd")
-        for path in [*w._files, w.path / MANIFEST_FILE]:
-            _fsync(path)
-        for d in {p.parent for p in w._files} | {w.path}:
-            _fsync(d)
+    def _fresh_run_id(self, kind: str, parameters: dict, seed: int | None, created: datetime) -> str:
+        """The generated id, one millisecond later while a committed or staged run holds it (under the lock)."""
+        now = created
+        while True:
+            run_id = make_run_id(kind, parameters, seed, now)
+            if not self.run_dir(run_id).exists() and not any(self.staging_dir.glob(f"{run_id}.*")):
+                return run_id
+            now += timedelta(milliseconds=1)
+
+    def derived_from(self, run_id: str) -> list[str]:
+        """Committed runs whose parameters name ``run_id`` as an input."""
+        out = []
+        for d in self._all_run_dirs():
+            try:
+                row = pq.read_table(d / MANIFEST_FILE, columns=["parameters_json"]).column(0)[0].as_py()
+                if run_id in input_runs(json.loads(row)):
+                    out.append(d.name.split("=", 1)[1])
+            except (pa.ArrowException, OSError, ValueError):
+                continue  # a damaged manifest: `lake check` reports it
+        return out
+
+    def _check_replace(self, run_id: str, kind: str, inputs: set[str]) -> None:
+        if run_id in inputs:
+            raise RunConflict(f"run id {run_id!r}: this {kind} run reads run {run_id}; writing it under the "
+                              "same id would destroy its own input: choose another run id", run_id)
+        if not self.has_run(run_id) or self.allow_replace:
+            return
+        try:
+            old_kind = pq.read_table(self.run_dir(run_id) / MANIFEST_FILE, columns=["kind"]).column(0)[0].as_py()
+        except (pa.ArrowException, OSError, ValueError):
+            old_kind = "(damaged)"
+        if old_kind != kind:
+            raise RunConflict(f"run id {run_id!r}: run {run_id} (kind {old_kind}) is in the lake; this {kind} run "
+                              "would replace it: choose another run id, or pass --replace to replace it", run_id)
+        derived = [r for r in self.derived_from(run_id) if r != run_id]
+        if derived:
+            raise RunConflict(f"run id {run_id!r}: {kind} run {run_id} is the input of run(s) {', '.join(derived)}; "
+                              "replacing it would leave them without it: choose another run id, or pass --replace",
+                              run_id)
+
+    def _commit(self, w: RunWriter, explicit: bool, inputs: set[str], guard) -> None:
+        manifest = w.path / MANIFEST_FILE
+        try:
+            pq.write_table(w._manifest(), manifest, compression="zstd")
+            for path in [*w._files, manifest]:
+                _fsync(path)
+            for d in {p.parent for p in w._files} | {w.path}:
+                _fsync(d)
+        except OSError as exc:
+            raise _io_error(exc, w.path, f"writing run {w.run_id}") from exc
         journal = w.path.with_name(w.path.name + ".commit")
-        journal.write_text(w.run_id)
-        _fsync(journal)
-        _fsync(journal.parent)
         with self._lock():
+            if guard is not None:
+                guard(self)
+            if explicit:
+                self._check_replace(w.run_id, w.kind, inputs)
+            elif self.has_run(w.run_id):
+                raise RunConflict(f"run id {w.run_id!r} was taken by another run meanwhile", w.run_id)
+            try:
+                journal.write_text(w.run_id)
+                _fsync(journal)
+                _fsync(journal.parent)
+            except OSError as exc:
+                journal.unlink(missing_ok=True)
+                raise _io_error(exc, journal, f"committing run {w.run_id}") from exc
             self._roll_forward(journal)
 
     def _roll_forward(self, journal: Path) -> None:
@@ -321,24 +514,20 @@ class Lake:
 
     def recover(self) -> None:
         """Roll journaled commits forward and delete staging left by dead writers."""
-        staging_root = self.root / "_staging"
-        if not staging_root.is_dir():
+        if not self.staging_dir.is_dir():
             return
         with self._lock():
-            for journal in sorted(staging_root.glob("*.commit")):
-                self._roll_forward(journal)
-            for d in staging_root.iterdir():
-                if not d.is_dir():
-                    continue
-                try:
-                    info = json.loads((d / "_writer.json").read_text())
-                except (OSError, ValueError):  # not yet written, or torn by a crash: judge by age
-                    try:
-                        info = {} if time.time() - d.stat().st_mtime > 600 else None
-                    except FileNotFoundError:
-                        continue
-                if info is not None and (not info or not _process_alive(info)):
-                    shutil.rmtree(d, ignore_errors=True)
+            self._recover_locked()
+
+    def _recover_locked(self) -> None:
+        staging_root = self.staging_dir
+        if not staging_root.is_dir():
+            return
+        for journal in sorted(staging_root.glob("*.commit")):
+            self._roll_forward(journal)
+        for d in staging_root.iterdir():
+            if d.is_dir() and staging_is_dead(d):
+                shutil.rmtree(d, ignore_errors=True)
 
     # -- reading --------------------------------------------------------------------------------
     def has_run(self, run_id: str) -> bool:
@@ -364,7 +553,8 @@ class Lake:
         file_names = [n for n in names if n != PARTITION_COLUMN]
         parts = []
         for f in self.files(table_name, run_id):
-            t = pq.read_table(f, columns=file_names)
+            with _reading(f):
+                t = pq.read_table(f, columns=file_names)
             rid = f.parent.name if table_name == "runs" else f.parent.parent.name
             rid = rid.split("=", 1)[1]
             parts.append(t.append_column(PARTITION_COLUMN, pa.array([rid] * t.num_rows, pa.string())))
@@ -389,7 +579,11 @@ class Lake:
 
     def count(self, table_name: str, run_id: str) -> int:
         """Rows of ``table_name`` in ``run_id`` (from parquet metadata, reads no data)."""
-        return sum(pq.ParquetFile(f).metadata.num_rows for f in self.files(table_name, run_id))
+        total = 0
+        for f in self.files(table_name, run_id):
+            with _reading(f):
+                total += pq.read_metadata(f).num_rows
+        return total
 
     def iter_batches(self, table_name: str, run_id: str, batch_rows: int = ROW_GROUP_ROWS,
                      columns: list[str] | None = None) -> Iterator[pa.Table]:
@@ -398,9 +592,12 @@ class Lake:
             raise LakeError(f"run {run_id!r} is not in the lake at {self.root} (no committed run of that id)")
         for f in self.files(table_name, run_id):
             # One row group at a time (iter_batches' read-ahead holds far more than one batch).
-            with pq.ParquetFile(f, pre_buffer=False) as pf:
+            with _reading(f):
+                pf = pq.ParquetFile(f, pre_buffer=False)
+            with pf:
                 for i in range(pf.num_row_groups):
-                    group = pf.read_row_group(i, columns=columns, use_threads=False)
+                    with _reading(f):
+                        group = pf.read_row_group(i, columns=columns, use_threads=False)
                     for start in range(0, group.num_rows, batch_rows):
                         yield group.slice(start, batch_rows)
                     del group
@@ -430,6 +627,51 @@ class Lake:
                 cols = ", ".join(f"CAST(NULL AS {_duck_type(f.type)}) AS {_quote(f.name)}" for f in schema)
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {cols} LIMIT 0")
         return con
+
+
+@contextmanager
+def _reading(path: Path):
+    """Errors of reading one lake file as a one-line :class:`LakeError` naming it."""
+    try:
+        yield
+    except (pa.ArrowException, OSError) as exc:
+        run = next((q.name.split("=", 1)[1] for q in path.parents if q.name.startswith(PARTITION_COLUMN + "=")), "?")
+        raise LakeError(f"{path}: unreadable file of run {run} ({_one_line(exc)}); "
+                        "see `cyclo lake check`, and `cyclo lake repair` to quarantine the run") from exc
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def damage(run_dir: Path) -> str | None:
+    """What makes a committed run unreadable (cheap: the manifest row and every file's footer), or None."""
+    manifest = run_dir / MANIFEST_FILE
+    try:
+        t = pq.read_table(manifest)
+        if t.num_rows != 1:
+            return f"{manifest}: {t.num_rows} manifest rows, expected 1"
+    except (pa.ArrowException, OSError) as exc:
+        return f"{manifest}: {_one_line(exc)}"
+    for f in sorted(run_dir.glob("*/part-*.parquet")):
+        try:
+            pq.read_metadata(f)
+        except (pa.ArrowException, OSError) as exc:
+            return f"{f}: {_one_line(exc)}"
+    return None
+
+
+def staging_is_dead(d: Path) -> bool:
+    """True for a staging directory whose writer is gone (or, without a writer record, older than 10 min)."""
+    try:
+        info = json.loads((d / "_writer.json").read_text())
+    except (OSError, ValueError):  # not yet written, or torn by a crash: judge by age
+        try:
+            return time.time() - d.stat().st_mtime > 600
+        except FileNotFoundError:
+            return False
+    return not _process_alive(info)
 
 
 def _sql_string(s: str) -> str:
