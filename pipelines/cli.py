@@ -9,6 +9,7 @@ from .commands import analyze as _analyze
 from .commands import bench as _bench
 from .commands import evaluate as _evaluate
 from .commands import ingest as _ingest
+from .commands import lake as _lake
 from .commands import nightly as _nightly
 from .commands import optimize as _optimize
 from .commands import query as _query
@@ -37,6 +38,7 @@ app.command("verify")(_verify.verify_command)
 app.command("nightly")(_nightly.nightly_command)
 app.command("report")(_report.report_command)
 app.command("sensitivity")(_sensitivity.sensitivity_command)
+app.add_typer(_lake.app, name="lake")
 
 
 def main() -> None:

@@ -180,6 +180,9 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
         if (key == "run_id" or key.endswith("_run_id")) and value is not None and not lake.has_run(value):
             raise QueryError(f"query {name} parameter {key}: run {value!r} is not in the lake at {lake.root} "
                              "(see `cyclo query runs`)")
+        if (key == "run_id" or key.endswith("_run_id")) and value is not None and lake.damage(value):
+            raise QueryError(f"query {name} parameter {key}: run {value!r} is damaged ({lake.damage(value)}); "
+                             "see `cyclo lake check`")
     if con is None:
         register_query_tables()
     con = con or lake.connect()

@@ -533,6 +533,10 @@ class Lake:
     def has_run(self, run_id: str) -> bool:
         return (self.run_dir(run_id) / MANIFEST_FILE).is_file()
 
+    def damage(self, run_id: str) -> str | None:
+        """What makes committed run ``run_id`` unreadable (file and reason), or None (see :func:`damage`)."""
+        return damage(self.run_dir(run_id))
+
     def files(self, table_name: str, run_id: str | None = None) -> list[Path]:
         """Parquet files of ``table_name`` in committed runs (one run if ``run_id``)."""
         table_schema(table_name)

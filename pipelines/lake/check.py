@@ -1,0 +1,141 @@
+"""Integrity of a lake: find damaged or inconsistent runs and leftovers, and quarantine them.
+
+:func:`check_lake` reads every committed run (manifest, row counts against ``tables_json``, and,
+unless ``quick``, every row group of every file) and the ``_staging`` and ``_trash`` directories.
+:func:`repair_lake` moves what it found into ``<root>/_quarantine/<UTC time>/`` (same relative
+paths): nothing is deleted, and the lake's readers no longer see the moved runs.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .schema import PARTITION_COLUMN
+from .store import MANIFEST_FILE, Lake, _one_line, staging_is_dead
+
+QUARANTINE = "_quarantine"
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One problem: ``kind`` is damaged (unreadable), inconsistent (counts differ) or leftover."""
+
+    kind: str
+    path: Path
+    message: str
+    run_id: str | None = None
+
+    def __str__(self) -> str:
+        who = f"run {self.run_id}: " if self.run_id else ""
+        return f"{self.kind}: {who}{self.path}: {self.message}"
+
+
+def _rows(path: Path, quick: bool) -> int:
+    """Rows of one parquet file: from its footer, and (unless ``quick``) by decoding every row group."""
+    pf = pq.ParquetFile(path)
+    if not quick:
+        for i in range(pf.num_row_groups):
+            pf.read_row_group(i, use_threads=False)
+    return pf.metadata.num_rows
+
+
+def check_run(run_dir: Path, quick: bool = False) -> list[Finding]:
+    """Problems of one directory under ``runs/``."""
+    run_id = run_dir.name.split("=", 1)[1] if run_dir.name.startswith(PARTITION_COLUMN + "=") else None
+    manifest = run_dir / MANIFEST_FILE
+    if run_id is None or not manifest.is_file():
+        return [Finding("leftover", run_dir, "not a committed run (no run_id=<id> directory with a manifest)", run_id)]
+    try:
+        row = pq.read_table(manifest).to_pylist()
+        if len(row) != 1:
+            raise ValueError(f"{len(row)} manifest rows, expected 1")
+        declared = json.loads(row[0]["tables_json"])
+    except (pa.ArrowException, OSError, ValueError, KeyError, TypeError) as exc:
+        return [Finding("damaged", manifest, f"unreadable manifest ({_one_line(exc)})", run_id)]
+    out = []
+    found = {}
+    for table_dir in sorted(p for p in run_dir.iterdir() if p.is_dir()):
+        total = 0
+        for f in sorted(table_dir.glob("part-*.parquet")):
+            try:
+                total += _rows(f, quick)
+            except (pa.ArrowException, OSError, ValueError) as exc:
+                out.append(Finding("damaged", f, f"unreadable ({_one_line(exc)})", run_id))
+                total = None
+                break
+        found[table_dir.name] = total
+    if out:
+        return out
+    for table in sorted(set(declared) | set(found)):
+        want, have = declared.get(table), found.get(table)
+        if want is None:
+            out.append(Finding("inconsistent", run_dir / table, f"table {table} ({have} rows) is not in the manifest",
+                               run_id))
+        elif have is None:
+            out.append(Finding("inconsistent", run_dir / table,
+                               f"the manifest lists {want} rows of {table}, the run has no such table", run_id))
+        elif want != have:
+            out.append(Finding("inconsistent", run_dir / table,
+                               f"the manifest lists {want} rows of {table}, the files hold {have}", run_id))
+    return out
+
+
+def check_lake(lake: Lake, quick: bool = False) -> list[Finding]:
+    """Every problem of the lake (empty: all runs readable and consistent, nothing left over)."""
+    lake.require()
+    out = []
+    if lake.runs_dir.is_dir():
+        for d in sorted(lake.runs_dir.iterdir()):
+            out += check_run(d, quick) if d.is_dir() else [Finding("leftover", d, "a file among the runs")]
+    if lake.staging_dir.is_dir():
+        for p in sorted(lake.staging_dir.iterdir()):
+            if p.name.endswith(".commit"):
+                out.append(Finding("leftover", p, "unfinished commit (the next write rolls it forward)"))
+            elif not p.is_dir() or staging_is_dead(p):
+                out.append(Finding("leftover", p, "staging of a writer that is gone"))
+    trash = lake.root / "_trash"
+    if trash.is_dir():
+        out += [Finding("leftover", p, "replaced run not yet deleted") for p in sorted(trash.iterdir())]
+    return out
+
+
+def repair_lake(lake: Lake, quick: bool = False) -> list[tuple[Path, Path]]:
+    """Move every damaged, inconsistent or left-over path into the quarantine; returns (from, to) pairs.
+
+    Unfinished commits are rolled forward first (they are complete runs), after the replaced
+    runs they would delete are moved away. Runs that are being written are left alone.
+    """
+    lake.require()
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S%fZ")
+    target_root = lake.root / QUARANTINE / stamp
+    moves = []
+
+    def move(path: Path) -> None:
+        target = target_root / path.relative_to(lake.root)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.rename(path, target)
+        moves.append((path, target))
+
+    with lake._lock():
+        trash = lake.root / "_trash"
+        if trash.is_dir():
+            for p in sorted(trash.iterdir()):
+                move(p)
+        if lake.staging_dir.is_dir():
+            for journal in sorted(lake.staging_dir.glob("*.commit")):
+                lake._roll_forward(journal)
+        done = set()
+        for f in check_lake(lake, quick):
+            path = f.path
+            if f.run_id is not None or path.parent == lake.runs_dir:
+                path = lake.runs_dir / path.relative_to(lake.runs_dir).parts[0]
+            if path not in done and path.exists():
+                done.add(path)
+                move(path)
+    return moves
