@@ -13,10 +13,13 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from pipelines.cli import app
 from pipelines.lake import Lake, LakeError
+from pipelines.ingest.source import iter_physical_lines, physical_lines
 from pipelines.lake import store
 from test_ingest_sets import known_errors, replace_cell, write_set
 
@@ -359,3 +362,9 @@ def test_lake_check_lists_damaged_inconsistent_and_leftovers_and_repair_quaranti
     assert "every run readable" in r.stdout
     r = cyclo("query", "runs", "--lake", lake, "-f", "json")
     assert [row["run_id"] for row in json.loads(r.stdout)] == ["S"] and "warning" not in r.stderr
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(alphabet="ab \r\n\t#", max_size=40))
+def test_physical_lines__one_at_a_time_equals_the_list(text):
+    assert list(iter_physical_lines(text)) == physical_lines(text)

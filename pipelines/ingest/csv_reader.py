@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from typing import Iterator
 
 from .features import Measurement, feature
 from .problems import Loc
-from .source import (INTEGER, AssemblyRow, ParsedFile, number_problem, parse_number, parse_timestamp, physical_lines,
-                     serial_problem)
+from .source import (INTEGER, AssemblyRow, ParsedFile, iter_physical_lines, number_problem, parse_number,
+                     parse_timestamp, serial_problem)
 from .units import CANONICAL, check_unit, normalise_unit, to_canonical, unit_names
 
 
@@ -58,19 +59,17 @@ TEXT_COLUMNS = ("measured_at", "note")
 TABLE_NAMES = ("assemblies",) + tuple(PART_TABLES)
 
 
-def _lines(path: str, data: bytes, problems) -> list[tuple[int, str]]:
-    """(line number, text) of the non-comment, non-blank lines."""
+def _lines(path: str, data: bytes, problems) -> Iterator[tuple[int, str]]:
+    """(line number, text) of the non-comment, non-blank lines, one at a time."""
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         problems.add(Loc(path, line), f"not UTF-8 text (byte {exc.start}): save the file as UTF-8")
         text = data.decode("utf-8-sig", errors="replace")
-    out = []
-    for number, line in enumerate(physical_lines(text), start=1):
+    for number, line in enumerate(iter_physical_lines(text), start=1):
         if line.strip() and not line.lstrip().startswith("#"):
-            out.append((number, line))
-    return out
+            yield number, line
 
 
 def _cells(path: str, number: int, line: str, problems) -> list[str] | None:
@@ -110,11 +109,12 @@ def read_csv(path: str, data: bytes, sha256: str = "") -> ParsedFile:
     out = ParsedFile(path=path, sha256=sha256, format="csv")
     p = out.problems
     lines = _lines(path, data, p)
-    if not lines:
+    first = next(lines, None)
+    if first is None:
         p.add(Loc(path), "empty: no header line")
         out.incomplete = True
         return out
-    header_line, header_text = lines[0]
+    header_line, header_text = first
     written = _cells(path, header_line, header_text, p) or []
     columns = [c.lower() for c in written]
     if len(columns) == 1 and ";" in header_text:
@@ -134,9 +134,9 @@ def read_csv(path: str, data: bytes, sha256: str = "") -> ParsedFile:
         else:
             seen[c] = j
     if out.table == "assemblies":
-        _read_assemblies(out, lines[1:], header_line, columns, written)
+        _read_assemblies(out, lines, header_line, columns, written)
     else:
-        _read_parts(out, PART_TABLES[out.table], lines[1:], header_line, columns, written)
+        _read_parts(out, PART_TABLES[out.table], lines, header_line, columns, written)
     return out
 
 

@@ -63,7 +63,7 @@ def feature(name: str, indexed: bool = False) -> Feature:
     return FEATURES[name]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Measurement:
     """One measured number of one part, in the canonical unit (mm or deg)."""
 

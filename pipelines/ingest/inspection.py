@@ -113,18 +113,32 @@ IDENTITY_DECIMALS = 6
 def content_sha256(measurements: list[Measurement], rows: list[AssemblyRow]) -> str:
     """Identity of a lot: what the readers make of its files, not how the files are written.
 
-    Canonical values rounded to ``IDENTITY_DECIMALS``, serials as trimmed, hole and tooth numbers
-    as integers, and the assembly rows, all sorted: line endings, a byte-order mark, ``01`` for
-    ``1``, spaces around cells, units, file names, row order and the split into files do not
-    change it.
+    Canonical values rounded to ``IDENTITY_DECIMALS`` (as integers), serials as trimmed, hole and
+    tooth numbers as integers, and the assembly rows, all sorted: line endings, a byte-order mark,
+    ``01`` for ``1``, spaces around cells, units, file names, row order and the split into files
+    do not change it. Hashed in slices, so a large lot is never held as text.
     """
-    values = sorted((m.part_kind, m.part_serial, m.feature, m.feature_index or 0,
-                     f"{round(m.value, IDENTITY_DECIMALS) + 0.0:.{IDENTITY_DECIMALS}f}", m.unit,
-                     m.measured_at.isoformat() if m.measured_at else "") for m in measurements)
+    scale = 10 ** IDENTITY_DECIMALS
+    frame = pl.DataFrame({
+        "part_kind": [m.part_kind for m in measurements],
+        "part_serial": [m.part_serial for m in measurements],
+        "feature": [m.feature for m in measurements],
+        "feature_index": [m.feature_index or 0 for m in measurements],
+        "value": [m.value for m in measurements],
+        "unit": [m.unit for m in measurements],
+        "measured_at": [m.measured_at for m in measurements],
+    }, schema={"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int64,
+               "value": pl.Float64, "unit": pl.String, "measured_at": pl.Datetime("us", "UTC")})
+    frame = frame.with_columns((pl.col("value") * scale).round(0).cast(pl.Int64),
+                               pl.col("measured_at").dt.epoch("us").fill_null(-1)).sort(frame.columns)
+    digest = hashlib.sha256()
+    for chunk in frame.iter_slices(65_536):
+        digest.update(chunk.write_csv(include_header=False).encode())
+    del frame
     reducers = sorted((r.reducer_serial, r.ring_serial, r.disk_serial, r.crank_serial, list(r.pin_serials))
                       for r in rows)
-    text = json.dumps({"measurements": values, "assemblies": reducers}, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
+    digest.update(json.dumps(reducers, separators=(",", ":")).encode())
+    return digest.hexdigest()
 
 
 def input_sha256(content: str, design: Design, modification: Modification) -> str:

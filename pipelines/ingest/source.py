@@ -4,6 +4,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
+from typing import Iterator
 
 from .features import Measurement
 from .problems import Loc, Problems
@@ -11,6 +12,7 @@ from .problems import Loc, Problems
 #: a plain decimal number: no NaN, no infinity, no thousands separators, point as decimal mark
 NUMBER = re.compile(r"^[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
 INTEGER = re.compile(r"^\+?[0-9]+$")
+_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,16 @@ def physical_lines(text: str) -> list[str]:
     """Lines split at \\n, \\r\\n or \\r only (not at the Unicode separators str.splitlines knows)."""
     lines = re.split(r"\r\n|\r|\n", text)
     return lines[:-1] if lines and lines[-1] == "" else lines
+
+
+def iter_physical_lines(text: str) -> Iterator[str]:
+    """:func:`physical_lines` one at a time (a large file is never held as a list of lines)."""
+    start, n = 0, len(text)
+    for m in _LINE_END.finditer(text):
+        yield text[start:m.start()]
+        start = m.end()
+    if start < n:
+        yield text[start:]
 
 
 def parse_number(text: str) -> float | None:

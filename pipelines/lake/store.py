@@ -287,8 +287,9 @@ class Lake:
     """A parquet lake rooted at ``root`` (argument > ``CYCLO_LAKE`` > ``data/lake``).
 
     ``allow_replace`` (a command's ``--replace``): an explicit run id may replace a run of another
-    kind or one other runs were derived from. Without it only a run of the same kind that no other
-    run was derived from is replaced; a run's own input is never replaced. ``on_damaged`` receives
+    kind or one other runs were derived from. Without it only a run of the same kind is replaced,
+    and one that other runs were derived from only by a rerun of itself (same parameters and seed);
+    a run's own input is never replaced. ``on_damaged`` receives
     one line per damaged run left out of the reads (default: a warning on stderr).
     """
 
@@ -401,7 +402,7 @@ class Lake:
             if guard is not None:
                 guard(self)
             if explicit:
-                self._check_replace(run_id, kind, inputs)
+                self._check_replace(run_id, kind, inputs, (canonical_json(parameters), seed))
             else:
                 run_id = self._fresh_run_id(kind, parameters, seed, created)
             staging = self.staging_dir / f"{run_id}.{pid}.{uuid.uuid4().hex[:8]}"
@@ -446,21 +447,29 @@ class Lake:
                 continue  # a damaged manifest: `lake check` reports it
         return out
 
-    def _check_replace(self, run_id: str, kind: str, inputs: set[str]) -> None:
+    def _check_replace(self, run_id: str, kind: str, inputs: set[str], rerun: tuple[str, int | None]) -> None:
+        """Refuse (:class:`RunConflict`) to replace ``run_id`` unless the policy of :class:`Lake` allows it.
+
+        ``rerun`` (canonical parameters, seed) of the new run: a run others derive from may be
+        replaced by a rerun of itself (same kind, parameters and seed: the same rows), as a
+        deterministic pipeline does when it is run again.
+        """
         if run_id in inputs:
             raise RunConflict(f"run id {run_id!r}: this {kind} run reads run {run_id}; writing it under the "
                               "same id would destroy its own input: choose another run id", run_id)
         if not self.has_run(run_id) or self.allow_replace:
             return
         try:
-            old_kind = pq.read_table(self.run_dir(run_id) / MANIFEST_FILE, columns=["kind"]).column(0)[0].as_py()
-        except (pa.ArrowException, OSError, ValueError):
-            old_kind = "(damaged)"
+            old = pq.read_table(self.run_dir(run_id) / MANIFEST_FILE, columns=["kind", "parameters_json", "seed"])
+            old_kind = old.column("kind")[0].as_py()
+            old_rerun = (old.column("parameters_json")[0].as_py(), old.column("seed")[0].as_py())
+        except (pa.ArrowException, OSError, ValueError, KeyError, IndexError):
+            old_kind, old_rerun = "(damaged)", None
         if old_kind != kind:
             raise RunConflict(f"run id {run_id!r}: run {run_id} (kind {old_kind}) is in the lake; this {kind} run "
                               "would replace it: choose another run id, or pass --replace to replace it", run_id)
         derived = [r for r in self.derived_from(run_id) if r != run_id]
-        if derived:
+        if derived and old_rerun != rerun:
             raise RunConflict(f"run id {run_id!r}: {kind} run {run_id} is the input of run(s) {', '.join(derived)}; "
                               "replacing it would leave them without it: choose another run id, or pass --replace",
                               run_id)
@@ -480,7 +489,7 @@ class Lake:
             if guard is not None:
                 guard(self)
             if explicit:
-                self._check_replace(w.run_id, w.kind, inputs)
+                self._check_replace(w.run_id, w.kind, inputs, (canonical_json(w.parameters), w.seed))
             elif self.has_run(w.run_id):
                 raise RunConflict(f"run id {w.run_id!r} was taken by another run meanwhile", w.run_id)
             try:
