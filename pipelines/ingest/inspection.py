@@ -192,23 +192,27 @@ class Inspection:
         for f in self.files:
             for path, digest in zip(f.path.split(" + "), f.sha256.split("+")):
                 sha[path] = digest
-        rows = sorted(self.measurements, key=lambda m: (m.part_kind, m.part_serial, m.feature, m.feature_index or 0))
-        return pl.DataFrame({
-            "part_kind": [m.part_kind for m in rows],
-            "part_serial": [m.part_serial for m in rows],
-            "feature": [m.feature for m in rows],
-            "feature_index": [m.feature_index for m in rows],
-            "value": [m.value for m in rows],
-            "unit": [m.unit for m in rows],
-            "nominal": [nominal(self.design, m.feature, m.feature_index) for m in rows],
-            "measured_at_utc": [m.measured_at for m in rows],
-            "source_file": [m.loc.file for m in rows],
-            "source_line": [m.loc.line for m in rows],
-            "source_sha256": [sha[m.loc.file] for m in rows],
-        }, schema={"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int32,
-                   "value": pl.Float64, "unit": pl.String, "nominal": pl.Float64,
-                   "measured_at_utc": pl.Datetime("us", "UTC"), "source_file": pl.String, "source_line": pl.Int64,
-                   "source_sha256": pl.String})
+        ms, design = self.measurements, self.design
+        schema = {"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int32,
+                  "value": pl.Float64, "unit": pl.String, "nominal": pl.Float64,
+                  "measured_at_utc": pl.Datetime("us", "UTC"), "source_file": pl.String, "source_line": pl.Int64,
+                  "source_sha256": pl.String}
+        values = {  # one column at a time: a large lot never holds every column as Python lists at once
+            "part_kind": lambda: [m.part_kind for m in ms],
+            "part_serial": lambda: [m.part_serial for m in ms],
+            "feature": lambda: [m.feature for m in ms],
+            "feature_index": lambda: [m.feature_index for m in ms],
+            "value": lambda: [m.value for m in ms],
+            "unit": lambda: [m.unit for m in ms],
+            "nominal": lambda: [nominal(design, m.feature, m.feature_index) for m in ms],
+            "measured_at_utc": lambda: [m.measured_at for m in ms],
+            "source_file": lambda: [m.loc.file for m in ms],
+            "source_line": lambda: [m.loc.line for m in ms],
+            "source_sha256": lambda: [sha[m.loc.file] for m in ms],
+        }
+        frame = pl.DataFrame([pl.Series(name, values[name](), dtype=dtype) for name, dtype in schema.items()])
+        order = ["part_kind", "part_serial", "feature", pl.col("feature_index").fill_null(0)]
+        return frame.sort(order, maintain_order=True)
 
     def assemblies_frame(self) -> pl.DataFrame:
         """The ``assemblies`` rows: one per part of each reducer (pins with their hole number)."""

@@ -23,7 +23,7 @@ from .problems import Loc, Problems
 RING_FORMS = (("hole_x", "hole_y"), ("hole_radial_deviation", "hole_angular_deviation"))
 
 
-@dataclass
+@dataclass(slots=True)
 class Part:
     kind: str
     serial: str
@@ -102,10 +102,12 @@ def build_parts(measurements: list[Measurement], design: Design, max_deviation_m
     ``skip``: (kind, serial) of parts with rows in a broken file; their completeness is not
     checked (it would only repeat that file's problem).
     """
-    out = PartSet(seen=dict(seen or {}))
+    out = PartSet(seen=seen if seen is not None else {})  # the caller's dict, not a copy (one entry per part)
     good = check_values(measurements, design, max_deviation_mm, problems)
-    kept = {id(m) for m in good}
-    bad_parts = {m.key[:2] for m in measurements if id(m) not in kept} | set(skip)
+    bad_parts = set(skip)
+    if len(good) < len(measurements):
+        kept = {id(m) for m in good}
+        bad_parts |= {m.key[:2] for m in measurements if id(m) not in kept}
     for (kind, serial), part in group_parts(good, problems).items():
         out.seen.setdefault((kind, serial), part.loc)
         if (kind, serial) in bad_parts:
