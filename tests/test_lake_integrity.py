@@ -368,3 +368,14 @@ def test_lake_check_lists_damaged_inconsistent_and_leftovers_and_repair_quaranti
 @given(st.text(alphabet="ab \r\n\t#", max_size=40))
 def test_physical_lines__one_at_a_time_equals_the_list(text):
     assert list(iter_physical_lines(text)) == physical_lines(text)
+
+
+def test_ingest_too_large_for_the_memory__refused_before_reading(tmp_path, lot, monkeypatch):
+    from pipelines.ingest import budget
+
+    need = sum(p.stat().st_size for p in lot.glob("*.csv")) * budget.BYTES_PER_INPUT_BYTE
+    monkeypatch.setattr(budget, "available_bytes", lambda: need // 2)
+    r = cyclo("ingest", lot, "-c", lot / "cyclo.toml", "--lake", tmp_path / "lake", code=2)
+    assert "GiB of memory" in r.stderr and str(lot / "assemblies.csv") in r.stderr
+    monkeypatch.setattr(budget, "available_bytes", lambda: need * 2)
+    assert cyclo_json("ingest", lot, "-c", lot / "cyclo.toml", "--lake", tmp_path / "lake")["status"] == "ingested"

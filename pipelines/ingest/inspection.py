@@ -20,7 +20,8 @@ from .assemble import Reducers, assemble
 from .csv_reader import read_csv
 from .features import Measurement, nominal
 from .parts import PartSet, build_parts
-from .problems import IngestError, Loc, Problems
+from .budget import memory_problem
+from .problems import IngestError, Loc, Problem, Problems
 from .source import AssemblyRow, ParsedFile
 
 #: a value further than this from its nominal is reported (wrong unit, numbering or frame)
@@ -235,6 +236,9 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     """
     problems = Problems()
     sources = discover(paths, problems)
+    need = memory_problem([p for s in sources for p in s.paths])
+    if need:
+        raise IngestError([Problem(Loc(", ".join(str(s.paths[0]) for s in sources)), need)])
     files = [read_source(s) for s in sources]
     for f in files:
         problems.extend(f.problems)

@@ -1,0 +1,36 @@
+"""Memory needed to ingest a set of files, checked before any file is read.
+
+Ingest holds every measured value as Python objects until the run is written: about
+``BYTES_PER_INPUT_BYTE`` bytes of memory per byte of CSV (measured peak RSS of `cyclo ingest` on a
+generated 50 MB pins file). A set that would not fit in the memory available now is refused with
+the estimate, instead of running the machine out of memory.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+#: peak resident memory per input byte (measured: see the module docstring), rounded up
+BYTES_PER_INPUT_BYTE = 70
+
+
+def available_bytes() -> int | None:
+    """``MemAvailable`` of /proc/meminfo in bytes (None where the system does not say)."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def memory_problem(paths: list[Path]) -> str | None:
+    """What to tell the user if ingesting ``paths`` needs more memory than is available, else None."""
+    size = sum(p.stat().st_size for p in paths)
+    need, have = size * BYTES_PER_INPUT_BYTE, available_bytes()
+    if have is None or need <= have:
+        return None
+    gib = 2 ** 30
+    return (f"{size / 2 ** 20:.1f} MB of inspection files need about {need / gib:.1f} GiB of memory to ingest "
+            f"(about {BYTES_PER_INPUT_BYTE}x their size), {have / gib:.1f} GiB are available: ingest the lot in "
+            "parts or on a machine with more memory")
