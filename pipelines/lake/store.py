@@ -7,8 +7,10 @@ Layout (one directory per committed run, so a run appears or disappears with one
     <root>/_staging/<id>.<pid>.<nonce>/               a run being written (invisible)
     <root>/_staging/<id>.<pid>.<nonce>.commit         commit journal while it is renamed in
     <root>/_trash/                                    replaced runs, deleted after the commit
+    <root>/_quarantine/<UTC time>/                    damaged runs moved away by ``cyclo lake repair``
 
-Commit protocol: every table is written into the staging directory, files are fsynced, the
+Run ids are chosen, and replacements checked (see :class:`Lake`), under the lake's lock when a run
+starts and again at its commit. Commit protocol: every table is written into the staging directory, files are fsynced, the
 manifest row (status ``committed``) is written next to them, a journal file is written, the
 previous run of the same id (if any) is renamed into ``_trash`` and the staging directory is
 renamed to ``runs/run_id=<id>``. A crash before the journal leaves only staging (removed by the
@@ -62,10 +64,6 @@ class RunConflict(LakeError):
     def __init__(self, message: str, existing: str | None = None):
         super().__init__(message)
         self.existing = existing
-
-
-#: errors of a write that more space, a larger file-size limit or write access would fix
-_SPACE_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM}
 
 
 def _io_error(exc: OSError, path: Path, doing: str) -> LakeError:
