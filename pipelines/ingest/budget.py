@@ -1,15 +1,15 @@
 """Memory needed to ingest a set of files, checked before any file is read.
 
 Ingest holds every measured value as Python objects until the run is written: about
-``BYTES_PER_INPUT_BYTE`` bytes of memory per byte of CSV (measured peak RSS of `cyclo ingest` on a
-generated 50 MB pins file). A set that would not fit in the memory available now is refused with
+``BYTES_PER_INPUT_BYTE`` bytes of memory per byte of CSV (peak RSS of `cyclo ingest` of a generated
+50 MB pins file, 2.6 million pins: 2.9 GiB, 59x; 70 leaves a margin). A set that would not fit in the memory available now is refused with
 the estimate, instead of running the machine out of memory.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-#: peak resident memory per input byte (measured: see the module docstring), rounded up
+#: peak resident memory per input byte (measured, see the module docstring, with a margin)
 BYTES_PER_INPUT_BYTE = 70
 
 
