@@ -20,8 +20,9 @@ from .assemble import Reducers, assemble
 from .csv_reader import read_csv
 from .features import Measurement, nominal
 from .parts import PartSet, build_parts
-from .problems import IngestError, Loc, Problems
-from .source import ParsedFile
+from .budget import memory_problem
+from .problems import IngestError, Loc, Problem, Problems
+from .source import AssemblyRow, ParsedFile
 
 #: a value further than this from its nominal is reported (wrong unit, numbering or frame)
 DEFAULT_MAX_DEVIATION_MM = 0.2
@@ -105,10 +106,46 @@ def read_source(src: Source) -> ParsedFile:
     return read_aqdef_file(blobs, digest)
 
 
-def input_sha256(files: list[ParsedFile], design: Design, modification: Modification) -> str:
-    """Identity of an ingest: the files' contents (not names or order), design and modification."""
+#: canonical values are compared to this many decimals of mm or deg (1 nm): a lot saved in inches
+#: with enough digits is the same lot as in mm
+IDENTITY_DECIMALS = 6
+
+
+def content_sha256(measurements: list[Measurement], rows: list[AssemblyRow]) -> str:
+    """Identity of a lot: what the readers make of its files, not how the files are written.
+
+    Canonical values rounded to ``IDENTITY_DECIMALS`` (as integers), serials as trimmed, hole and
+    tooth numbers as integers, and the assembly rows, all sorted: line endings, a byte-order mark,
+    ``01`` for ``1``, spaces around cells, units, file names, row order and the split into files
+    do not change it. Hashed in slices, so a large lot is never held as text.
+    """
+    scale = 10 ** IDENTITY_DECIMALS
+    frame = pl.DataFrame({
+        "part_kind": [m.part_kind for m in measurements],
+        "part_serial": [m.part_serial for m in measurements],
+        "feature": [m.feature for m in measurements],
+        "feature_index": [m.feature_index or 0 for m in measurements],
+        "value": [m.value for m in measurements],
+        "unit": [m.unit for m in measurements],
+        "measured_at": [m.measured_at for m in measurements],
+    }, schema={"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int64,
+               "value": pl.Float64, "unit": pl.String, "measured_at": pl.Datetime("us", "UTC")})
+    frame = frame.with_columns((pl.col("value") * scale).round(0).cast(pl.Int64),
+                               pl.col("measured_at").dt.epoch("us").fill_null(-1)).sort(frame.columns)
+    digest = hashlib.sha256()
+    for chunk in frame.iter_slices(65_536):
+        digest.update(chunk.write_csv(include_header=False).encode())
+    del frame
+    reducers = sorted((r.reducer_serial, r.ring_serial, r.disk_serial, r.crank_serial, list(r.pin_serials))
+                      for r in rows)
+    digest.update(json.dumps(reducers, separators=(",", ":")).encode())
+    return digest.hexdigest()
+
+
+def input_sha256(content: str, design: Design, modification: Modification) -> str:
+    """Identity of an ingest: the lot's :func:`content_sha256`, the design and the modification."""
     ident = {
-        "files": sorted(f.sha256 for f in files),
+        "content_sha256": content,
         "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
         "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
     }
@@ -125,6 +162,7 @@ class Inspection:
     reducers: Reducers
     input_sha256: str
     ignored: tuple[str, ...] = field(default=())
+    content_sha256: str = ""
 
     @property
     def geometry(self):
@@ -155,23 +193,27 @@ class Inspection:
         for f in self.files:
             for path, digest in zip(f.path.split(" + "), f.sha256.split("+")):
                 sha[path] = digest
-        rows = sorted(self.measurements, key=lambda m: (m.part_kind, m.part_serial, m.feature, m.feature_index or 0))
-        return pl.DataFrame({
-            "part_kind": [m.part_kind for m in rows],
-            "part_serial": [m.part_serial for m in rows],
-            "feature": [m.feature for m in rows],
-            "feature_index": [m.feature_index for m in rows],
-            "value": [m.value for m in rows],
-            "unit": [m.unit for m in rows],
-            "nominal": [nominal(self.design, m.feature, m.feature_index) for m in rows],
-            "measured_at_utc": [m.measured_at for m in rows],
-            "source_file": [m.loc.file for m in rows],
-            "source_line": [m.loc.line for m in rows],
-            "source_sha256": [sha[m.loc.file] for m in rows],
-        }, schema={"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int32,
-                   "value": pl.Float64, "unit": pl.String, "nominal": pl.Float64,
-                   "measured_at_utc": pl.Datetime("us", "UTC"), "source_file": pl.String, "source_line": pl.Int64,
-                   "source_sha256": pl.String})
+        ms, design = self.measurements, self.design
+        schema = {"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int32,
+                  "value": pl.Float64, "unit": pl.String, "nominal": pl.Float64,
+                  "measured_at_utc": pl.Datetime("us", "UTC"), "source_file": pl.String, "source_line": pl.Int64,
+                  "source_sha256": pl.String}
+        values = {  # one column at a time: a large lot never holds every column as Python lists at once
+            "part_kind": lambda: [m.part_kind for m in ms],
+            "part_serial": lambda: [m.part_serial for m in ms],
+            "feature": lambda: [m.feature for m in ms],
+            "feature_index": lambda: [m.feature_index for m in ms],
+            "value": lambda: [m.value for m in ms],
+            "unit": lambda: [m.unit for m in ms],
+            "nominal": lambda: [nominal(design, m.feature, m.feature_index) for m in ms],
+            "measured_at_utc": lambda: [m.measured_at for m in ms],
+            "source_file": lambda: [m.loc.file for m in ms],
+            "source_line": lambda: [m.loc.line for m in ms],
+            "source_sha256": lambda: [sha[m.loc.file] for m in ms],
+        }
+        frame = pl.DataFrame([pl.Series(name, values[name](), dtype=dtype) for name, dtype in schema.items()])
+        order = ["part_kind", "part_serial", "feature", pl.col("feature_index").fill_null(0)]
+        return frame.sort(order, maintain_order=True)
 
     def assemblies_frame(self) -> pl.DataFrame:
         """The ``assemblies`` rows: one per part of each reducer (pins with their hole number)."""
@@ -194,6 +236,9 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     """
     problems = Problems()
     sources = discover(paths, problems)
+    need = memory_problem([p for s in sources for p in s.paths])
+    if need:
+        raise IngestError([Problem(Loc(", ".join(str(s.paths[0]) for s in sources)), need)])
     files = [read_source(s) for s in sources]
     for f in files:
         problems.extend(f.problems)
@@ -219,5 +264,7 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
         problems.add(Loc("(no input)"), "no inspection files given")
     if problems:
         raise IngestError(problems)
+    content = content_sha256(measurements, rows)
     return Inspection(design, modification, tuple(files), tuple(measurements), parts, reducers,
-                      input_sha256(files, design, modification), tuple(i for f in files for i in f.ignored))
+                      input_sha256(content, design, modification), tuple(i for f in files for i in f.ignored),
+                      content)
