@@ -16,7 +16,6 @@ from .commands import report as _report
 from .commands import sample as _sample
 from .commands import sensitivity as _sensitivity
 from .commands import verify as _verify
-from .executor import settings as _executor_settings  # noqa: F401  (registers the [executor] config section)
 
 app = typer.Typer(
     name="cyclo",

@@ -1,164 +1,23 @@
 """TOML configuration with the thesis's names; command-line values override the file.
 
-Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, Table 4-3)::
-
-    [design]        nc, Rp, Rrp, e                       (mm)
-    [modification]  dRp, dRrp                            (mm)
-    [tolerances]    A_Rrp, A_Rp, Re, D_A, Fp, A_A        (zone widths, mm; σ = TZ/6)
-    [limits]        ke_arcsec, backlash_arcsec
-    [sampling]      samples, seed, start_deg, stop_deg, step_deg, solver
-
-An unknown section or key, or a value of the wrong type, is a :class:`ConfigError` naming the
-file and ``[section] key``. Another module adds its own section with :func:`register_section`::
-
-    @register_section("optimisation")
-    @dataclass(frozen=True)
-    class OptimisationSection:
-        evaluations: int = 500
-        Pc: float = 0.0001
+The sections are declared in :mod:`pipelines.sections` (one module, imported here, so a config
+is valid or not whatever else was imported). An unknown section or key, or a value of the wrong
+type, is a :class:`ConfigError` naming the file and ``[section] key``.
 """
 from __future__ import annotations
 
 import dataclasses
 import tomllib
+import types
 import typing
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping
 
-from engine.geometry import Design, Modification
-
-SECTIONS: dict[str, type] = {}
+from .sections import SECTIONS, SettingError
 
 
 class ConfigError(ValueError):
     """A bad configuration value; the message names the file, section and key."""
-
-
-def register_section(name: str):
-    """Class decorator: make the frozen dataclass the ``[name]`` section of every config."""
-
-    def decorate(cls):
-        if not dataclasses.is_dataclass(cls):
-            raise TypeError(f"config section [{name}] must be a dataclass")
-        for f in dataclasses.fields(cls):
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise TypeError(f"config section [{name}] key {f.name} needs a default")
-        SECTIONS[name] = cls
-        return cls
-
-    return decorate
-
-
-def _engine_check(section) -> None:
-    """Run the engine's own validation; its field ``design.nc`` becomes key ``nc``."""
-    from engine.geometry import GeometryError
-
-    try:
-        section.engine()
-    except GeometryError as exc:
-        raise ValueError(f"{exc.field.split('.')[-1]}: {exc.message}") from None
-
-
-def _help(text: str, **kw):
-    return field(metadata={"help": text}, **kw)
-
-
-@register_section("design")
-@dataclass(frozen=True)
-class DesignSection:
-    """Nominal design (thesis Table 2-1)."""
-
-    nc: int = _help("disk teeth (np = nc + 1 pins)", default=10)
-    Rp: float = _help("pin-circle radius, mm", default=30.0)
-    Rrp: float = _help("pin radius, mm", default=3.0)
-    e: float = _help("crank eccentricity, mm", default=1.1)
-    np: Optional[int] = _help("pins; optional, must equal nc + 1 (as in case files)", default=None)
-
-    def __post_init__(self):
-        if self.np is not None and self.np != self.nc + 1:
-            raise ValueError(f"np: must equal nc + 1 = {self.nc + 1}, got {self.np}")
-        _engine_check(self)
-
-    def engine(self) -> Design:
-        return Design(self.nc, self.Rp, self.Rrp, self.e)
-
-
-@register_section("modification")
-@dataclass(frozen=True)
-class ModificationSection:
-    """Profile modification (thesis §2.3), mm."""
-
-    dRp: float = _help("pin-circle radius modification, mm", default=0.02)
-    dRrp: float = _help("equidistant (pin radius) modification, mm", default=0.03)
-
-    def __post_init__(self):
-        _engine_check(self)
-
-    def engine(self) -> Modification:
-        return Modification(self.dRp, self.dRrp)
-
-
-@register_section("tolerances")
-@dataclass(frozen=True)
-class TolerancesSection:
-    """Tolerance zone widths, mm (σ = TZ/6; thesis Table 4-3, class-1 set 1, Ns = 1000)."""
-
-    A_Rrp: float = _help("pin radius error zone, mm", default=0.0025)
-    A_Rp: float = _help("pin radial position error zone, mm", default=0.0015)
-    Re: float = _help("pin-hole position degree zone, mm", default=0.0015)
-    D_A: float = _help("profile-form error zone, mm", default=0.0122)
-    Fp: float = _help("max cumulative pitch error zone, mm", default=0.0167)
-    A_A: float = _help("crank eccentricity error zone, mm", default=0.0043)
-
-    def __post_init__(self):
-        for f in dataclasses.fields(self):
-            if getattr(self, f.name) < 0:
-                raise ValueError(f"{f.name}: a tolerance zone must be >= 0 mm")
-
-    def engine(self):
-        from .sampling import Tolerances
-
-        return Tolerances(**dataclasses.asdict(self))
-
-
-@register_section("limits")
-@dataclass(frozen=True)
-class LimitsSection:
-    """Failure limits (thesis §4.4.4)."""
-
-    ke_arcsec: float = _help("max kinematic error limit, arcsec", default=150.0)
-    backlash_arcsec: float = _help("max backlash limit, arcsec", default=500.0)
-
-    def __post_init__(self):
-        for f in dataclasses.fields(self):
-            if getattr(self, f.name) <= 0:
-                raise ValueError(f"{f.name}: a limit must be > 0 arcsec")
-
-
-@register_section("sampling")
-@dataclass(frozen=True)
-class SamplingSection:
-    """Monte Carlo sample count, seed, input grid and solver (thesis §4.4: 10° steps in optimisation)."""
-
-    samples: int = _help("Monte Carlo samples (reducers)", default=1000)
-    seed: int = _help("random seed (common random numbers: same seed, same standard draws)", default=0)
-    start_deg: float = _help("first input crank angle, deg", default=0.0)
-    stop_deg: float = _help("last input crank angle, deg (inclusive)", default=360.0)
-    step_deg: float = _help("input step, deg", default=10.0)
-    solver: str = _help("exact or tpdpm", default="exact")
-
-    def __post_init__(self):
-        if self.samples < 1:
-            raise ValueError("samples: must be >= 1")
-        if self.seed < 0:
-            raise ValueError("seed: must be >= 0")
-        if self.solver not in ("exact", "tpdpm"):
-            raise ValueError(f"solver: must be exact or tpdpm, got {self.solver!r}")
-        if self.step_deg <= 0:
-            raise ValueError("step_deg: must be > 0")
-        if self.stop_deg < self.start_deg:
-            raise ValueError("stop_deg: must be >= start_deg")
 
 
 class Config(Mapping):
@@ -199,7 +58,7 @@ def _coerce(value, hint, where: str):
     """Check ``value`` against the annotation ``hint`` (TOML already typed it)."""
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
-    if origin is typing.Union or origin is getattr(__import__("types"), "UnionType", None):
+    if origin is typing.Union or origin is types.UnionType:
         if value is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]
@@ -243,12 +102,10 @@ def _build(name: str, values: Mapping, source) -> Any:
     typed = {key: _coerce(v, hints[key], _where(source, name, key)) for key, v in values.items()}
     try:
         return cls(**typed)
+    except SettingError as exc:
+        raise ConfigError(f"{_where(source, name, exc.key)}: {exc.message}") from None
     except (ValueError, TypeError) as exc:
-        msg = str(exc)
-        head, _, rest = msg.partition(":")
-        key = head if rest and head in known else None
-        detail = rest.strip() if rest and (key or head == name) else msg
-        raise ConfigError(f"{_where(source, name, key)}: {detail}") from None
+        raise ConfigError(f"{_where(source, name)}: {exc}") from None
 
 
 def parse_assignment(text: str) -> tuple[str, str, Any]:

@@ -19,52 +19,19 @@ import hashlib
 import json
 import time
 import uuid
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
 import pyarrow as pa
 
-from .config import Config, register_section
-from .lake import Lake, make_run_id, register_table
+from .config import Config
+from .lake import Lake, make_run_id
+from .lake.schema import file_schema
 from .lake.store import canonical_json
 
 STAGES = ("ingest", "evaluate", "reliability", "optimize", "verify", "report")
 
-NIGHTLY_STAGES = pa.schema([
-    pa.field("run_id", pa.string(), False, metadata={"doc": "nightly run"}),
-    pa.field("stage_index", pa.int32(), False, metadata={"doc": "order of the stage in this nightly run"}),
-    pa.field("stage", pa.string(), False, metadata={"doc": "ingest | evaluate | reliability | optimize | verify | report"}),
-    pa.field("lot", pa.string(), True, metadata={"doc": "inspection lot (path as configured); null for design stages"}),
-    pa.field("status", pa.string(), False, metadata={"doc": "ran | skipped (inputs unchanged) | failed"}),
-    pa.field("input_key", pa.string(), True, metadata={"doc": "sha256 of the stage inputs (null if it failed before)"}),
-    pa.field("output_run_id", pa.string(), True, metadata={"doc": "lake run the stage wrote or reused"}),
-    pa.field("seconds", pa.float64(), False, metadata={"doc": "wall time of the stage"}),
-    pa.field("message", pa.string(), False, metadata={"doc": "what happened, or the error"}),
-    pa.field("summary_json", pa.string(), False, metadata={"doc": "stage summary (counts, rates, paths) as JSON"}),
-])
-register_table("nightly_stages", NIGHTLY_STAGES)
-
-
-@register_section("nightly")
-@dataclass(frozen=True)
-class NightlySection:
-    """The nightly pipeline (inspection lots to ingest, where reports go, which stages run)."""
-
-    inspection: list[str] = field(default_factory=lambda: ["inspection/csv"],
-                                  metadata={"help": "inspection lots: each a directory or file (relative to the config file)"})
-    report_dir: str = field(default="reports", metadata={"help": "directory of the HTML reports (relative to the working directory)"})
-    optimize: bool = field(default=True, metadata={"help": "run the optimise and verify stages"})
-    lot_step_deg: float = field(default=1.0, metadata={"help": "input step of the lot evaluation, deg ([sampling] "
-                                                         "step_deg is the optimisation's)"})
-
-    def __post_init__(self):
-        if not isinstance(self.inspection, list) or not all(isinstance(p, str) and p for p in self.inspection):
-            raise ValueError("inspection: must be a list of paths")
-        if not self.lot_step_deg > 0:
-            raise ValueError(f"lot_step_deg: must be > 0, got {self.lot_step_deg}")
-        if not self.report_dir:
-            raise ValueError("report_dir: must not be empty")
 
 
 class StageFailed(Exception):
@@ -300,7 +267,7 @@ class Nightly:
         # unique per pass: two passes in one second must not replace each other's record
         run_id = f"{make_run_id('nightly', params, None)}-{uuid.uuid4().hex[:6]}"
         with self.lake.run("nightly", params, run_id=run_id) as run:
-            run.write("nightly_stages", pa.Table.from_pylist(rows, schema=NIGHTLY_STAGES.remove(0)))
+            run.write("nightly_stages", pa.Table.from_pylist(rows, schema=file_schema("nightly_stages")))
         return run.run_id
 
 

@@ -164,19 +164,9 @@ def bind(query: Query, values: dict) -> dict:
     return bound
 
 
-def register_query_tables() -> None:
-    """Import the modules that register the tables the queries read, so that a lake without any
-    run of theirs still has (empty) views of them: ``cyclo query optimize_summary`` on a lake with
-    no optimize run gives no rows, not a missing-table error."""
-    from .optimize import recorder, verify  # noqa: F401  (optimize_evaluations, _results, _verifications)
-    from .sensitivity import schema  # noqa: F401  (sweep_points, contributions)
-
-
 def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataFrame:
     """Result of query ``name`` over ``lake`` (a :class:`~pipelines.lake.Lake`) as a polars frame."""
     query = load_query(name)
     bound = bind(query, values or {})
-    if con is None:
-        register_query_tables()
     con = con or lake.connect()
     return pl.from_arrow(con.sql(query.sql, params=bound).to_arrow_table())

@@ -1,5 +1,9 @@
-"""Worker deaths during a Dask evaluate: the run completes on the remaining workers with the local
-results, or fails with ExecutorError and leaves nothing in the lake (real LocalCluster, 2 processes)."""
+"""Worker deaths during a Dask evaluate: the run completes on the remaining (or restarted) workers
+with the local results, or fails with ExecutorError and leaves nothing in the lake (real
+LocalCluster, 2 processes).
+
+A killed worker is restarted by its nanny, which takes long on a loaded machine; a test waits
+only for what it needs, one live worker to run the tasks, never for every worker to be back."""
 import functools
 import os
 import sys
@@ -46,10 +50,15 @@ def cluster():
     c.close()
 
 
+def wait_for_a_worker(client, timeout_s: float = 60.0) -> None:
+    """Block until the scheduler has at least one live worker (the tasks then run there)."""
+    client.wait_for_workers(1, timeout=timeout_s)
+
+
 @pytest.fixture
 def dask_ex(cluster):
     with DaskExecutor.connect(cluster.scheduler_address, timeout_s=60, partition_rows=250) as ex:
-        ex.client.wait_for_workers(2, timeout=60)
+        wait_for_a_worker(ex.client)
         yield ex
 
 
@@ -87,7 +96,7 @@ def test_partition_lost_beyond_allowed_failures__clean_failure_nothing_in_lake(d
     assert not lake.has_run("faulty")
     assert not any((tmp_path / "lake" / "_staging").iterdir())
     # the cluster recovers (the nanny restarts the workers) and the next run is correct
-    dask_ex.client.wait_for_workers(2, timeout=60)
+    wait_for_a_worker(dask_ex.client)
     del dask_ex.evaluate_task
     np.testing.assert_array_equal(dask_ex.evaluate(g[:300], GRID)["max_ke_arcsec"],
                                   evaluate(g[:300], GRID)["max_ke_arcsec"])

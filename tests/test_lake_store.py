@@ -271,16 +271,37 @@ def test_table_to_geometry__wrong_pin_count_is_named(tmp_path):
         table_to_geometry(bad)
 
 
-def test_connect__shows_tables_that_no_module_registered(tmp_path):
-    from pipelines.lake.schema import register_table
-
+def test_connect__shows_tables_that_are_not_declared(tmp_path, monkeypatch):
     schema = pa.schema([pa.field("run_id", pa.string(), nullable=False), pa.field("value_mm", pa.float64())])
-    register_table("scratch_values", schema)
-    try:
+    with monkeypatch.context() as m:  # written by code that declared a table this code does not know
+        m.setitem(TABLES, "scratch_values", schema)
         lake = Lake(tmp_path)
         with lake.run("scratch", {}, run_id="x") as run:
             run.write("scratch_values", pa.table({"value_mm": [1.5, 2.5]}))
-    finally:
-        TABLES.pop("scratch_values")
+    assert "scratch_values" not in TABLES
     con = Lake(tmp_path).connect()  # a fresh process would not know the table: the view comes from the files
     assert con.execute("SELECT run_id, sum(value_mm) FROM scratch_values GROUP BY ALL").fetchall() == [("x", 4.0)]
+
+
+def test_connect_in_a_fresh_interpreter__has_a_view_of_every_declared_table(tmp_path):
+    code = ("import sys; from pipelines.lake import Lake; con = Lake(sys.argv[1]).connect(); "
+            "print(' '.join(r[0] for r in con.execute('SELECT view_name FROM duckdb_views() "
+            "WHERE NOT internal').fetchall()))")
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert out.returncode == 0, out.stderr
+    assert set(out.stdout.split()) == set(TABLES)
+    assert {"sweep_points", "contributions", "optimize_verifications", "nightly_stages"} <= set(TABLES)
+
+
+def test_every_column_is_declared_once_with_its_unit_suffix():
+    from pipelines.lake.schema import COLUMNS, TABLE_COLUMNS
+
+    for table, names in TABLE_COLUMNS.items():
+        assert names[0] == "run_id" and len(set(names)) == len(names), table
+        for n in names:
+            assert n.rstrip("?") in COLUMNS, f"{table}.{n}"
+    suffix = {"mm": "_mm", "deg": "_deg", "rad": "_rad", "arcsec": "_arcsec", "s": "seconds"}
+    for c in COLUMNS.values():
+        if c.unit:
+            assert c.name.endswith(suffix[c.unit]), c.name

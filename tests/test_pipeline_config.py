@@ -3,14 +3,16 @@ from __future__ import annotations
 
 import dataclasses
 import string
+import subprocess
+import sys
+import tomllib
 from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelines import config as cfgmod
-from pipelines.config import SECTIONS, ConfigError, load_config, parse_assignment, register_section
+from pipelines.config import SECTIONS, ConfigError, load_config, parse_assignment
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"
 
@@ -24,10 +26,33 @@ def test_thesis_class1_set1_example__holds_table_4_3_and_the_verification_settin
     assert (c.sampling.samples, c.sampling.step_deg) == (2000, 1.0)
 
 
-@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
-def test_every_example_config_loads(path):
+EXAMPLE_CONFIGS = sorted(EXAMPLES.glob("*.toml")) + sorted(EXAMPLES.glob("inspection/*/cyclo.toml"))
+
+
+def _as_toml(value):
+    return list(value) if isinstance(value, tuple) else value
+
+
+@pytest.mark.parametrize("path", EXAMPLE_CONFIGS, ids=lambda p: str(p.relative_to(EXAMPLES)))
+def test_every_example_config_loads_with_every_value_it_states(path):
+    raw = tomllib.loads(path.read_text(encoding="utf-8"))
     c = load_config(path)
-    c.design.engine(), c.modification.engine(), c.tolerances.engine()
+    assert raw, f"{path}: empty example"
+    for section, values in raw.items():
+        for key, value in values.items():
+            assert _as_toml(getattr(c[section], key)) == value, f"{path}: [{section}] {key}"
+    assert c.design.engine().nc == raw.get("design", {}).get("nc", 10)
+    assert c.tolerances.engine().as_dict() == dataclasses.asdict(c.tolerances)
+
+
+@pytest.mark.parametrize("path", [EXAMPLES / "nightly.toml", EXAMPLES / "optimize_class2.toml"], ids=lambda p: p.name)
+def test_load_config_in_a_fresh_interpreter__knows_every_section(path):
+    code = ("import sys; from pipelines.config import load_config; "
+            "c = load_config(sys.argv[1]); print(' '.join(c))")
+    out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert out.returncode == 0, out.stderr
+    assert set(out.stdout.split()) == set(SECTIONS) >= {"optimize", "verify", "nightly", "executor"}
 
 
 def test_precedence__defaults_base_file_set_options(tmp_path):
@@ -69,21 +94,12 @@ def test_command_line_errors_name_the_command_line():
         load_config("/nonexistent/x.toml")
 
 
-def test_register_section__adds_a_typed_section(tmp_path, monkeypatch):
-    monkeypatch.setattr(cfgmod, "SECTIONS", dict(SECTIONS))
-
-    @register_section("optimisation")
-    @dataclasses.dataclass(frozen=True)
-    class Opt:
-        evaluations: int = 500
-        weights: tuple[float, ...] = (10.0, 1.0)
-
+def test_list_values__are_typed_item_by_item(tmp_path):
     f = tmp_path / "c.toml"
-    f.write_text("[optimisation]\nevaluations = 20\nweights = [1, 2.5]\n")
-    c = load_config(f)
-    assert c["optimisation"] == Opt(20, (1.0, 2.5)) and c.as_dict()["optimisation"]["evaluations"] == 20
-    f.write_text("[optimisation]\nweights = [1, \"x\"]\n")
-    with pytest.raises(ConfigError, match=r"\[optimisation\] weights\[1\]: expected a number"):
+    f.write_text("[optimize_bounds]\nRe = [0.001, 0.002]\n")
+    assert load_config(f).optimize_bounds.Re == [0.001, 0.002]
+    f.write_text("[optimize_bounds]\nRe = [0.001, \"x\"]\n")
+    with pytest.raises(ConfigError, match=r"\[optimize_bounds\] Re\[1\]: expected a number"):
         load_config(f)
 
 

@@ -8,8 +8,6 @@ from typing import Annotated, Optional
 import typer
 
 from ..config import ConfigError, load_config
-from .. import nightly as _nightly_section  # noqa: F401  registers [nightly]
-from ..optimize import config as _optimize_sections  # noqa: F401  registers [optimize*], [verify]
 from ..errors import fail
 from ..executor.cli import ExecutorOption, SchedulerOption
 from ..lake import Lake, LakeError

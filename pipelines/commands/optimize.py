@@ -10,7 +10,6 @@ from typing import Annotated, Optional
 import typer
 
 from ..config import ConfigError
-from ..optimize import config as _optimize_sections  # noqa: F401  registers [optimize*], [verify]
 from ..errors import EXIT_TARGET_NOT_MET, fail
 from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
 from ..lake import Lake, LakeError

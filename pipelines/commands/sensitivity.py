@@ -13,7 +13,6 @@ import typer
 
 from ..errors import fail
 from ..lake import Lake, LakeError
-from ..sensitivity import schema as _schema  # noqa: F401  (registers the sensitivity tables on import)
 
 
 def _list_text() -> str:

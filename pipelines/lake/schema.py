@@ -1,150 +1,220 @@
-"""Explicit pyarrow schemas of every lake table, enforced on every write (PUDL-style).
+"""Every lake table, declared in one place (PUDL-style): each column once, tables by column name.
 
 Conventions
 -----------
-* Column names carry their unit (``_mm``, ``_deg``, ``_rad``, ``_arcsec``); booleans are ``is_``.
+* Column names carry their unit (``_mm``, ``_deg``, ``_rad``, ``_arcsec``, ``_s``); booleans are ``is_``.
 * Per-pin and per-tooth values are **list columns** in one row per reducer (``pin_x_mm[i]`` is
-  pin i + 1, pin 1 first; ``tooth_angle_rad[k]`` is tooth k). Only ``inspections`` is long
-  (one row per measured value), because measured parts have heterogeneous features.
+  pin i + 1, pin 1 first; ``tooth_angle_rad[k]`` is tooth k). Only ``inspections`` and
+  ``sweep_points`` are long, because their rows are heterogeneous.
 * Every table is hive partitioned on ``run_id``: the column is declared here but is *not* stored
   in the parquet files; it comes from the directory ``runs/run_id=<id>/`` (see ``store.py``).
+* A table lists its columns by name; a trailing ``?`` marks a nullable column of that table.
 
-Tables (``TABLES``)
--------------------
-``runs``         the manifest: one row per committed run.
-``designs``      one row per run: nominal design, modification, tolerance zones, limits.
-``samples``      one row per reducer: its physical part dimensions (engine ``ReducerGeometry``).
-``results``      one row per evaluated reducer: max KE, max backlash, interference, failures.
-``inspections``  long table of raw measured part features, as ingested (one row per value).
-``assemblies``   which measured parts make each reducer (one row per part in a reducer).
-
-Other modules may add tables with :func:`register_table` (without editing this file).
+Adding a table: add its columns to :data:`COLUMNS` (those not already there) and one entry to
+:data:`TABLE_COLUMNS`. Adding a column: one :class:`Column` and its name in the tables that hold it.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import pyarrow as pa
+
+from pipelines.sampling import TOLERANCE_NAMES
 
 PARTITION_COLUMN = "run_id"
 
-_f64 = pa.float64()
+_str, _f64, _i32, _i64, _bool = pa.string(), pa.float64(), pa.int32(), pa.int64(), pa.bool_()
 _list_f64 = pa.list_(pa.float64())
 _ts = pa.timestamp("us", tz="UTC")
 
 
-def _field(name: str, type_: pa.DataType, nullable: bool, doc: str) -> pa.Field:
-    return pa.field(name, type_, nullable=nullable, metadata={"doc": doc})
+@dataclass(frozen=True)
+class Column:
+    """One lake column: name, arrow type, unit ("" if none) and what it holds."""
+
+    name: str
+    type: pa.DataType
+    unit: str
+    doc: str
+
+    def field(self, nullable: bool) -> pa.Field:
+        return pa.field(self.name, self.type, nullable=nullable, metadata={"doc": self.doc})
 
 
-RUNS = pa.schema([
-    _field("run_id", pa.string(), False, "unique, readable run id: <kind>-<UTC yyyymmddTHHMMSS>-<hash>"),
-    _field("kind", pa.string(), False, "what produced the run: sample, evaluate, ingest, optimise, ..."),
-    _field("status", pa.string(), False, "committed (only committed runs are in the lake)"),
-    _field("created_at_utc", _ts, False, "when the run was started"),
-    _field("committed_at_utc", _ts, False, "when the run was committed (renamed into place)"),
-    _field("seed", pa.int64(), True, "random seed of the run; null if nothing random"),
-    _field("parameters_json", pa.string(), False, "every parameter of the run as canonical JSON"),
-    _field("code_version", pa.string(), False, "git describe of the code (else the package version)"),
-    _field("tables_json", pa.string(), False, "JSON object: table name -> rows written"),
-])
+_ZONE_DOCS = {n: f"tolerance zone of the {n} error (null where not known)" for n in TOLERANCE_NAMES}
+TZ_COLUMNS = tuple(f"tz_{n}_mm" for n in TOLERANCE_NAMES)
 
-DESIGNS = pa.schema([
-    _field("run_id", pa.string(), False, "run"),
-    _field("nc", pa.int32(), False, "disk teeth"),
-    _field("np", pa.int32(), False, "pins, nc + 1"),
-    _field("Rp_mm", _f64, False, "pin-circle radius"),
-    _field("Rrp_mm", _f64, False, "pin radius"),
-    _field("e_mm", _f64, False, "crank eccentricity"),
-    _field("dRp_mm", _f64, False, "pin-circle profile modification"),
-    _field("dRrp_mm", _f64, False, "equidistant profile modification"),
-    _field("tz_A_Rrp_mm", _f64, True, "tolerance zone of the pin radius error (null if measured)"),
-    _field("tz_A_Rp_mm", _f64, True, "tolerance zone of the pin radial position error"),
-    _field("tz_Re_mm", _f64, True, "tolerance zone of the pin-hole position degree"),
-    _field("tz_D_A_mm", _f64, True, "tolerance zone of the profile-form error"),
-    _field("tz_Fp_mm", _f64, True, "tolerance zone of the cumulative pitch error"),
-    _field("tz_A_A_mm", _f64, True, "tolerance zone of the crank eccentricity error"),
-    _field("ke_limit_arcsec", _f64, True, "max KE limit"),
-    _field("backlash_limit_arcsec", _f64, True, "max backlash limit"),
-])
-
-SAMPLES = pa.schema([
-    _field("run_id", pa.string(), False, "run that holds the samples"),
-    _field("sample_index", pa.int64(), False, "reducer index in the run, 0-based (Monte Carlo draw index)"),
-    _field("serial", pa.string(), True, "reducer serial number (inspected assemblies); null for Monte Carlo"),
-    _field("nc", pa.int32(), False, "disk teeth"),
-    _field("pin_x_mm", _list_f64, False, "pin centre x, fixed frame, np entries, pin 1 first"),
-    _field("pin_y_mm", _list_f64, False, "pin centre y, fixed frame, np entries"),
-    _field("pin_radius_mm", _list_f64, False, "pin radii, np entries"),
-    _field("profile_Rg_mm", _f64, False, "generating pin-circle radius of the profile, Rp + dRp"),
-    _field("profile_rg_mm", _f64, False, "generating pin radius of the profile, Rrp + dRrp"),
-    _field("profile_eg_mm", _f64, False, "generating eccentricity of the profile, e + D_A"),
-    _field("crank_eccentricity_mm", _f64, False, "assembly eccentricity, e + A_A"),
-    _field("tooth_angle_rad", _list_f64, False, "rigid rotation of each tooth, nc entries (pitch error)"),
-])
-
-RESULTS = pa.schema([
-    _field("run_id", pa.string(), False, "run that computed the results (an evaluate run)"),
-    _field("sample_run_id", pa.string(), False, "run that holds the evaluated samples"),
-    _field("sample_index", pa.int64(), False, "samples.sample_index of the reducer"),
-    _field("serial", pa.string(), True, "samples.serial of the reducer"),
-    _field("max_ke_arcsec", _f64, True, "peak-to-peak KE over non-interfering angles; null if all interfere"),
-    _field("max_backlash_arcsec", _f64, True, "largest backlash over non-interfering angles; null if all interfere"),
-    _field("is_interfering", pa.bool_(), False, "some input angle interferes (a failure, DESIGN.md §5)"),
-    _field("n_interfering_angles", pa.int32(), False, "interfering input angles"),
-    _field("min_clearance_mm", _f64, False, "smallest signed pin clearance over the grid (< 0: overlap)"),
-    _field("solver", pa.string(), False, "exact or tpdpm"),
-    _field("start_deg", _f64, False, "first input angle"),
-    _field("stop_deg", _f64, False, "last input angle (inclusive)"),
-    _field("step_deg", _f64, False, "input step"),
-    _field("ke_limit_arcsec", _f64, True, "KE limit used for is_ke_failure"),
-    _field("backlash_limit_arcsec", _f64, True, "backlash limit used for is_backlash_failure"),
-    _field("is_ke_failure", pa.bool_(), True, "is_interfering or max_ke_arcsec > ke_limit_arcsec; null if no limit"),
-    _field("is_backlash_failure", pa.bool_(), True, "is_interfering or max_backlash_arcsec > limit; null if no limit"),
-])
-
-INSPECTIONS = pa.schema([
-    _field("run_id", pa.string(), False, "ingest run"),
-    _field("part_kind", pa.string(), False, "ring | pin | disk | crank (or another part kind)"),
-    _field("part_serial", pa.string(), False, "serial number of the measured part"),
-    _field("feature", pa.string(), False, "measured feature, e.g. hole_x, hole_y, pin_diameter, "
+_COLUMNS = [
+    # identity and provenance
+    Column("run_id", _str, "", "run that holds the row (runs: <kind>-<UTC yyyymmddTHHMMSS>-<hash>)"),
+    Column("kind", _str, "", "what produced the run: sample, evaluate, ingest, optimize, ..."),
+    Column("status", _str, "", "runs: committed; nightly_stages: ran | skipped (inputs unchanged) | failed"),
+    Column("created_at_utc", _ts, "", "when the run was started"),
+    Column("committed_at_utc", _ts, "", "when the run was committed (renamed into place)"),
+    Column("seed", _i64, "", "random seed (of the run, or of the verification's fresh draws)"),
+    Column("parameters_json", _str, "", "every parameter of the run as canonical JSON"),
+    Column("code_version", _str, "", "git describe of the code (else the package version)"),
+    Column("tables_json", _str, "", "JSON object: table name -> rows written"),
+    Column("sample_run_id", _str, "", "run that holds the evaluated samples"),
+    Column("results_run_id", _str, "", "run holding the results of the samples"),
+    Column("source_run_id", _str, "", "Monte Carlo (or ingest) run whose samples were analysed"),
+    Column("optimize_run_id", _str, "", "optimize run whose optimum is verified"),
+    Column("output_run_id", _str, "", "lake run the stage wrote or reused"),
+    # design
+    Column("nc", _i32, "", "disk teeth"),
+    Column("np", _i32, "", "pins, nc + 1"),
+    Column("Rp_mm", _f64, "mm", "pin-circle radius"),
+    Column("Rrp_mm", _f64, "mm", "pin radius"),
+    Column("e_mm", _f64, "mm", "crank eccentricity"),
+    Column("dRp_mm", _f64, "mm", "pin-circle profile modification"),
+    Column("dRrp_mm", _f64, "mm", "equidistant profile modification"),
+    *[Column(c, _f64, "mm", _ZONE_DOCS[n]) for c, n in zip(TZ_COLUMNS, TOLERANCE_NAMES)],
+    Column("ke_limit_arcsec", _f64, "arcsec", "max KE limit (of is_ke_failure)"),
+    Column("backlash_limit_arcsec", _f64, "arcsec", "max backlash limit (of is_backlash_failure)"),
+    # samples
+    Column("sample_index", _i64, "", "reducer index in its samples run, 0-based (Monte Carlo draw index)"),
+    Column("serial", _str, "", "reducer serial number (inspected assemblies); null for Monte Carlo"),
+    Column("pin_x_mm", _list_f64, "mm", "pin centre x, fixed frame, np entries, pin 1 first"),
+    Column("pin_y_mm", _list_f64, "mm", "pin centre y, fixed frame, np entries"),
+    Column("pin_radius_mm", _list_f64, "mm", "pin radii, np entries"),
+    Column("profile_Rg_mm", _f64, "mm", "generating pin-circle radius of the profile, Rp + dRp"),
+    Column("profile_rg_mm", _f64, "mm", "generating pin radius of the profile, Rrp + dRrp"),
+    Column("profile_eg_mm", _f64, "mm", "generating eccentricity of the profile, e + D_A"),
+    Column("crank_eccentricity_mm", _f64, "mm", "assembly eccentricity, e + A_A"),
+    Column("tooth_angle_rad", _list_f64, "rad", "rigid rotation of each tooth, nc entries (pitch error)"),
+    # results
+    Column("max_ke_arcsec", _f64, "arcsec", "peak-to-peak KE over non-interfering angles; null if all interfere"),
+    Column("max_backlash_arcsec", _f64, "arcsec", "largest backlash over non-interfering angles; null if all interfere"),
+    Column("is_interfering", _bool, "", "some input angle interferes (a failure, DESIGN.md §5)"),
+    Column("n_interfering_angles", _i32, "", "interfering input angles"),
+    Column("min_clearance_mm", _f64, "mm", "smallest signed pin clearance over the grid (< 0: overlap)"),
+    Column("solver", _str, "", "exact or tpdpm"),
+    Column("start_deg", _f64, "deg", "first input angle"),
+    Column("stop_deg", _f64, "deg", "last input angle (inclusive)"),
+    Column("step_deg", _f64, "deg", "input step"),
+    Column("is_ke_failure", _bool, "", "is_interfering or max_ke_arcsec > ke_limit_arcsec; null if no limit"),
+    Column("is_backlash_failure", _bool, "", "is_interfering or max_backlash_arcsec > limit; null if no limit"),
+    # inspections and assemblies
+    Column("part_kind", _str, "", "ring | pin | disk | crank (or another part kind)"),
+    Column("part_serial", _str, "", "serial number of the measured part"),
+    Column("feature", _str, "", "measured feature, e.g. hole_x, hole_y, pin_diameter, "
            "profile_form_deviation, cumulative_pitch_deviation, eccentricity"),
-    _field("feature_index", pa.int32(), True, "1-based position of the feature on the part (hole/pin/tooth); null if one"),
-    _field("value", _f64, False, "measured value in the canonical unit of `unit`"),
-    _field("unit", pa.string(), False, "unit of value after conversion: mm or deg"),
-    _field("nominal", _f64, True, "nominal value, same unit, if the file states one"),
-    _field("measured_at_utc", _ts, True, "measurement time, if known"),
-    _field("source_file", pa.string(), False, "file the value was read from"),
-    _field("source_line", pa.int64(), True, "1-based line (or row) of the value in the file"),
-    _field("source_sha256", pa.string(), False, "sha256 of the source file (makes re-ingest a no-op)"),
-])
+    Column("feature_index", _i32, "", "1-based position of the feature on the part (hole/pin/tooth); null if one"),
+    Column("value", _f64, "", "measured or swept value, in the unit of `unit`"),
+    Column("unit", _str, "", "unit of value: mm or deg"),
+    Column("nominal", _f64, "", "nominal value, same unit, if the file states one"),
+    Column("measured_at_utc", _ts, "", "measurement time, if known"),
+    Column("source_file", _str, "", "file the value was read from"),
+    Column("source_line", _i64, "", "1-based line (or row) of the value in the file"),
+    Column("source_sha256", _str, "", "sha256 of the source file (makes re-ingest a no-op)"),
+    Column("position", _i32, "", "1-based slot of the part (pin number); null for single parts"),
+    # sensitivity
+    Column("sweep_name", _str, "", "sweep identifier, e.g. pin_radius, position_degree_1"),
+    Column("sweep_title", _str, "", "what the sweep varies, with its thesis table"),
+    Column("axis", _i32, "", "1 or 2: the sweep axis the target belongs to"),
+    Column("axis_name", _str, "", "axis label, e.g. 'angle step'"),
+    Column("step_index", _i32, "", "0-based position of the point along the axis"),
+    Column("parameter", _str, "", "swept parameter (pipelines/sensitivity/parameters.py)"),
+    Column("target", _str, "", "parameter with its pins, e.g. 'Re_theta_deg[pin 1]'"),
+    Column("pins", pa.list_(pa.int32()), "", "1-based pins the parameter was set on; null if per reducer"),
+    Column("base_value", _f64, "", "value of the parameter in the base case (null if it differs by pin)"),
+    Column("response", _str, "", "max_ke_arcsec or max_backlash_arcsec"),
+    Column("error", _str, "", "manufacturing error name, or 'interactions' (the rest)"),
+    Column("description", _str, "", "what the error is and how it was recovered"),
+    Column("share_of_variance", _f64, "", "fraction of Var(response) explained by the error alone"),
+    Column("n_samples", _i64, "", "non-interfering samples used"),
+    Column("n_interfering_excluded", _i64, "", "interfering samples left out (no max KE/BL)"),
+    Column("response_std_arcsec", _f64, "arcsec", "standard deviation of the response over the samples"),
+    Column("method", _str, "", "estimator (see pipelines/sensitivity/contribution.py)"),
+    # optimisation
+    Column("evaluation_index", _i64, "", "0-based order in which the driver asked for the point"),
+    Column("design_vector", _list_f64, "", "x exactly as the driver gave it (variable order in the manifest)"),
+    Column("objective_mm", _f64, "mm", "f = Σ w·TZ (maximised; the thesis prints −f)"),
+    Column("merit", _f64, "", "value returned to the driver (−f, penalised or replaced when infeasible)"),
+    Column("is_feasible", _bool, "", "N_fKE ≤ Pc·Ns and N_fBL ≤ Pc·Ns (exact even when counts are partial)"),
+    Column("n_samples_evaluated", _i64, "", "Monte Carlo samples computed (at this point, or over the run)"),
+    Column("is_count_partial", _bool, "", "the pass stopped early: n_* count only the evaluated samples"),
+    Column("n_ke_failures", _i64, "", "KE failures (interference or max KE > limit)"),
+    Column("n_backlash_failures", _i64, "", "backlash failures (interference or max backlash > limit)"),
+    Column("n_interfering", _i64, "", "interfering samples"),
+    Column("ke_failure_rate", _f64, "", "N_fKE/Ns (estimated as N/n when partial)"),
+    Column("backlash_failure_rate", _f64, "", "N_fBL/Ns (estimated as N/n when partial)"),
+    Column("ke_constraint", _f64, "", "g_KE = rate − Pc (≤ 0 feasible, Eq. 4.1)"),
+    Column("backlash_constraint", _f64, "", "g_BL = rate − Pc (≤ 0 feasible, Eq. 4.2)"),
+    Column("worst_max_ke_arcsec", _f64, "arcsec", "largest max KE among evaluated non-interfering samples"),
+    Column("worst_max_backlash_arcsec", _f64, "arcsec", "largest max backlash among evaluated non-interfering samples"),
+    Column("failed_sample_indices", pa.list_(pa.int64()), "", "sample indices of the failures found"),
+    Column("seconds", _f64, "s", "wall time (of the Monte Carlo pass, or of the stage)"),
+    Column("is_hot_start", _bool, "", "taken from the journal of an interrupted run, not recomputed now"),
+    Column("problem_class", _i32, "", "1: fixed modification, 2: modification optimised"),
+    Column("driver", _str, "", "DIRECT backend"),
+    Column("best_evaluation_index", _i64, "", "optimize_evaluations row of the optimum; null if none feasible"),
+    Column("samples", _i64, "", "Monte Carlo samples (Ns per evaluation, or of the verification)"),
+    Column("n_evaluations", _i64, "", "evaluations done"),
+    Column("n_feasible", _i64, "", "feasible evaluations"),
+    Column("n_hot_start", _i64, "", "evaluations taken from an interrupted run's journal"),
+    Column("compute_seconds", _f64, "s", "Σ seconds of all evaluations (including those of an interrupted process)"),
+    Column("wall_seconds", _f64, "s", "wall time of the run"),
+    Column("driver_message", _str, "", "why the driver stopped"),
+    Column("optimize_seed", _i64, "", "seed of the optimisation's draws"),
+    # nightly
+    Column("stage_index", _i32, "", "order of the stage in this nightly run"),
+    Column("stage", _str, "", "ingest | evaluate | reliability | optimize | verify | report"),
+    Column("lot", _str, "", "inspection lot (path as configured); null for design stages"),
+    Column("input_key", _str, "", "sha256 of the stage inputs (null if it failed before)"),
+    Column("message", _str, "", "what happened, or the error"),
+    Column("summary_json", _str, "", "stage summary (counts, rates, paths) as JSON"),
+]
 
-ASSEMBLIES = pa.schema([
-    _field("run_id", pa.string(), False, "ingest run"),
-    _field("serial", pa.string(), False, "reducer serial number (samples.serial)"),
-    _field("sample_index", pa.int64(), False, "samples.sample_index of the reducer in this run"),
-    _field("part_kind", pa.string(), False, "ring | pin | disk | crank"),
-    _field("part_serial", pa.string(), False, "inspections.part_serial"),
-    _field("position", pa.int32(), True, "1-based slot of the part (pin number); null for single parts"),
-])
+#: every column of the lake, by name (each defined once)
+COLUMNS: dict[str, Column] = {c.name: c for c in _COLUMNS}
+assert len(COLUMNS) == len(_COLUMNS), "a lake column is defined twice"
 
-TABLES: dict[str, pa.Schema] = {
-    "runs": RUNS,
-    "designs": DESIGNS,
-    "samples": SAMPLES,
-    "results": RESULTS,
-    "inspections": INSPECTIONS,
-    "assemblies": ASSEMBLIES,
+_TZ = list(TZ_COLUMNS)
+_TZ_NULL = [f"{c}?" for c in TZ_COLUMNS]
+
+#: table -> its columns in order (``name?``: nullable in that table)
+TABLE_COLUMNS: dict[str, list[str]] = {
+    "runs": ["run_id", "kind", "status", "created_at_utc", "committed_at_utc", "seed?", "parameters_json",
+             "code_version", "tables_json"],
+    "designs": ["run_id", "nc", "np", "Rp_mm", "Rrp_mm", "e_mm", "dRp_mm", "dRrp_mm", *_TZ_NULL,
+                "ke_limit_arcsec?", "backlash_limit_arcsec?"],
+    "samples": ["run_id", "sample_index", "serial?", "nc", "pin_x_mm", "pin_y_mm", "pin_radius_mm",
+                "profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm", "tooth_angle_rad"],
+    "results": ["run_id", "sample_run_id", "sample_index", "serial?", "max_ke_arcsec?", "max_backlash_arcsec?",
+                "is_interfering", "n_interfering_angles", "min_clearance_mm", "solver", "start_deg", "stop_deg",
+                "step_deg", "ke_limit_arcsec?", "backlash_limit_arcsec?", "is_ke_failure?", "is_backlash_failure?"],
+    "inspections": ["run_id", "part_kind", "part_serial", "feature", "feature_index?", "value", "unit", "nominal?",
+                    "measured_at_utc?", "source_file", "source_line?", "source_sha256"],
+    "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?"],
+    "sweep_points": ["run_id", "sample_index", "sweep_name", "sweep_title", "axis", "axis_name", "step_index",
+                     "parameter", "target", "pins?", "value", "unit", "base_value?"],
+    "contributions": ["run_id", "source_run_id", "results_run_id", "response", "error", "description",
+                      "share_of_variance", "n_samples", "n_interfering_excluded", "response_std_arcsec", "method"],
+    "optimize_evaluations": ["run_id", "evaluation_index", "design_vector", *_TZ, "dRp_mm", "dRrp_mm",
+                             "objective_mm", "merit", "is_feasible", "n_samples_evaluated", "is_count_partial",
+                             "n_ke_failures", "n_backlash_failures", "n_interfering", "ke_failure_rate",
+                             "backlash_failure_rate", "ke_constraint", "backlash_constraint",
+                             "worst_max_ke_arcsec?", "worst_max_backlash_arcsec?", "failed_sample_indices",
+                             "seconds", "is_hot_start"],
+    "optimize_results": ["run_id", "problem_class", "driver", "best_evaluation_index?", *_TZ_NULL, "dRp_mm?",
+                         "dRrp_mm?", "objective_mm?", "n_ke_failures?", "n_backlash_failures?", "samples",
+                         "n_evaluations", "n_feasible", "n_hot_start", "n_samples_evaluated", "compute_seconds",
+                         "wall_seconds", "driver_message"],
+    "optimize_verifications": ["run_id", "optimize_run_id", "sample_run_id", "results_run_id", "seed",
+                               "optimize_seed", "samples", "step_deg", "objective_mm", "n_ke_failures",
+                               "n_backlash_failures", "n_interfering", "wall_seconds"],
+    "nightly_stages": ["run_id", "stage_index", "stage", "lot?", "status", "input_key?", "output_run_id?",
+                       "seconds", "message", "summary_json"],
 }
 
 
-def register_table(name: str, schema: pa.Schema) -> None:
-    """Add a table (schema with a non-null ``run_id`` string first); re-registering must match."""
-    if not name.isidentifier():
-        raise ValueError(f"table name {name!r}: must be an identifier")
-    if schema.names[:1] != [PARTITION_COLUMN] or schema.field(PARTITION_COLUMN).type != pa.string():
-        raise ValueError(f"table {name}: the first column must be run_id (string)")
-    if name in TABLES and not TABLES[name].equals(schema):
-        raise ValueError(f"table {name}: already registered with another schema")
-    TABLES[name] = schema
+def _schema(names: list[str]) -> pa.Schema:
+    return pa.schema([COLUMNS[n.rstrip("?")].field(n.endswith("?")) for n in names])
+
+
+#: table -> declared pyarrow schema (``run_id`` first)
+TABLES: dict[str, pa.Schema] = {name: _schema(cols) for name, cols in TABLE_COLUMNS.items()}
 
 
 def table_schema(name: str) -> pa.Schema:

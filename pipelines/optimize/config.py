@@ -1,6 +1,6 @@
 """Config sections of the tolerance optimisation (thesis §4.4.4, DESIGN.md §6).
 
-Registered with ``pipelines.config`` (one TOML file for every command), next to its shared
+Declared in ``pipelines.sections`` (one TOML file for every command), next to the shared
 sections: ``[design]``, ``[modification]`` (class 1: the fixed dRp, dRrp), ``[limits]`` (150″ KE,
 500″ backlash) and ``[sampling]`` (Ns = ``samples`` 1000, ``seed``, 0–360° by ``step_deg`` 10°,
 ``solver``). Ours, every key with the thesis default::
@@ -27,122 +27,11 @@ from pathlib import Path
 
 from engine.geometry import Design, Modification, min_convex_curvature_radius
 
-from ..config import Config, ConfigError, load_config, register_section
+from ..config import Config, ConfigError, load_config
+from ..sections import OptimizeBoundsSection, OptimizeWeightsSection
 from ..sampling import TOLERANCE_NAMES
 
-DRIVERS = ("scipy-direct", "scipy-direct-l", "nlopt-orig-direct")
-INFEASIBLE_MODES = ("penalty", "hidden")
 MODIFICATION_VARIABLES = ("dRp", "dRrp_minus_dRp")
-
-
-def _help(text: str, **kw):
-    return field(metadata={"help": text}, **kw)
-
-
-@register_section("optimize")
-@dataclass(frozen=True)
-class OptimizeSection:
-    """Reliability-based tolerance optimisation (Eq. 4.3–4.6) and its DIRECT driver."""
-
-    problem_class: int = _help("1: fixed [modification]; 2: dRp and dRrp − dRp optimised too", default=1)
-    evaluations: int = _help("DIRECT budget, Monte Carlo passes (thesis: 500 class 1, 1000 class 2)", default=500)
-    max_failure_rate: float = _help("Pc: allowed N_f/Ns for KE and for backlash (Eq. 4.1–4.2)", default=0.0001)
-    driver: str = _help("scipy-direct | scipy-direct-l | nlopt-orig-direct", default="scipy-direct")
-    infeasible: str = _help("penalty (exact L1, graded) | hidden (no value where infeasible)", default="penalty")
-    penalty_mm_per_failure: float = _help("L1 penalty weight μ, mm per failing sample beyond Pc·Ns", default=1.0)
-    estimate_after_failures: int = _help("penalty: stop a pass once a constraint has this many failures and "
-                                         "estimate the rest, N·Ns/n (0: always count all Ns)", default=0)
-    threads: int = _help("engine threads", default=2)
-
-    def __post_init__(self):
-        if self.problem_class not in (1, 2):
-            raise ValueError(f"problem_class: must be 1 (fixed modification) or 2 (modification optimised), "
-                             f"got {self.problem_class}")
-        if self.evaluations < 1:
-            raise ValueError(f"evaluations: must be >= 1, got {self.evaluations}")
-        if not 0 <= self.max_failure_rate < 1:
-            raise ValueError(f"max_failure_rate: must be in [0, 1), got {self.max_failure_rate}")
-        if self.driver not in DRIVERS:
-            raise ValueError(f"driver: must be one of {', '.join(DRIVERS)}, got {self.driver!r}")
-        if self.infeasible not in INFEASIBLE_MODES:
-            raise ValueError(f"infeasible: must be one of {', '.join(INFEASIBLE_MODES)}, got {self.infeasible!r}")
-        if self.penalty_mm_per_failure <= 0:
-            raise ValueError(f"penalty_mm_per_failure: must be > 0, got {self.penalty_mm_per_failure}")
-        if self.estimate_after_failures < 0:
-            raise ValueError(f"estimate_after_failures: must be >= 0, got {self.estimate_after_failures}")
-        if self.threads < 1:
-            raise ValueError(f"threads: must be >= 1, got {self.threads}")
-
-
-def _bound(text: str, lo: float, hi: float):
-    return _help(f"{text}, [lower, upper] mm", default_factory=lambda: [lo, hi])
-
-
-@register_section("optimize_bounds")
-@dataclass(frozen=True)
-class OptimizeBoundsSection:
-    """Box of the design variables, mm (Table 4-I; class-2 modification box chosen in module docs)."""
-
-    A_Rrp: list[float] = _bound("pin radius error zone", 0.001, 0.01)
-    A_Rp: list[float] = _bound("pin radial position error zone", 0.001, 0.01)
-    Re: list[float] = _bound("pin-hole position degree zone", 0.001, 0.01)
-    D_A: list[float] = _bound("profile-form error zone", 0.01, 0.05)
-    Fp: list[float] = _bound("max cumulative pitch error zone", 0.01, 0.05)
-    A_A: list[float] = _bound("crank eccentricity error zone", 0.001, 0.005)
-    dRp: list[float] = _bound("class 2: pin-circle radius modification", 0.0, 0.045)
-    dRrp_minus_dRp: list[float] = _bound("class 2: dRrp − dRp (Eq. 4.6)", 0.002, 0.03)
-
-    def __post_init__(self):
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if len(v) != 2:
-                raise ValueError(f"{f.name}: must be [lower, upper] in mm, got {list(v)}")
-            lo, hi = v
-            if lo > hi:
-                raise ValueError(f"{f.name}: lower bound {lo} > upper bound {hi}")
-            if lo < 0 and f.name != "dRp":
-                raise ValueError(f"{f.name}: must be >= 0 mm, got lower bound {lo}")
-
-
-@register_section("optimize_weights")
-@dataclass(frozen=True)
-class OptimizeWeightsSection:
-    """Cost weights w_i of the objective f = Σ w_i·TZ_i (thesis §4.4.2, 1 ≤ w ≤ 10)."""
-
-    A_Rrp: float = _help("pin radius", default=10.0)
-    A_Rp: float = _help("pin radial position", default=1.0)
-    Re: float = _help("pin-hole position degree", default=1.0)
-    D_A: float = _help("profile form", default=2.0)
-    Fp: float = _help("max cumulative pitch", default=2.0)
-    A_A: float = _help("crank eccentricity", default=3.0)
-
-    def __post_init__(self):
-        for f in fields(self):
-            if getattr(self, f.name) < 0:
-                raise ValueError(f"{f.name}: a cost weight must be >= 0, got {getattr(self, f.name)}")
-        if all(getattr(self, f.name) == 0 for f in fields(self)):
-            raise ValueError("every cost weight is 0: the objective would be constant; give at least one weight > 0")
-
-
-@register_section("verify")
-@dataclass(frozen=True)
-class VerifySection:
-    """Re-sampling of an optimum with fresh draws (thesis §4.5.2, Tables 4-10–4-13)."""
-
-    samples: int = _help("verification samples", default=2000)
-    step_deg: float = _help("input step, deg", default=1.0)
-    seed: int | None = _help("seed of the fresh draws (default: derived from the optimisation seed)", default=None)
-    threads: int = _help("engine threads", default=2)
-
-    def __post_init__(self):
-        if self.samples < 1:
-            raise ValueError(f"samples: must be >= 1, got {self.samples}")
-        if self.step_deg <= 0:
-            raise ValueError(f"step_deg: must be > 0, got {self.step_deg}")
-        if self.seed is not None and self.seed < 0:
-            raise ValueError(f"seed: must be >= 0, got {self.seed}")
-        if self.threads < 1:
-            raise ValueError(f"threads: must be >= 1, got {self.threads}")
 
 
 @dataclass(frozen=True)

@@ -19,69 +19,11 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from ..lake import register_table
+from ..lake.schema import file_schema
 from .problem import Evaluation, split_design_vector
 
 JOURNAL_FORMAT = "cyclo-optimize-journal/1"
 
-_f64 = pa.float64()
-
-
-def _field(name: str, type_: pa.DataType, nullable: bool, doc: str) -> pa.Field:
-    return pa.field(name, type_, nullable=nullable, metadata={"doc": doc})
-
-
-_TZ = [_field(f"tz_{k}_mm", _f64, False, f"tolerance zone of {k}") for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")]
-
-OPTIMIZE_EVALUATIONS = pa.schema([
-    _field("run_id", pa.string(), False, "optimize run"),
-    _field("evaluation_index", pa.int64(), False, "0-based order in which the driver asked for the point"),
-    _field("design_vector", pa.list_(_f64), False, "x exactly as the driver gave it (variable order in the manifest)"),
-    *_TZ,
-    _field("dRp_mm", _f64, False, "pin-circle profile modification at this point"),
-    _field("dRrp_mm", _f64, False, "equidistant profile modification at this point"),
-    _field("objective_mm", _f64, False, "f = Σ w·TZ (maximised; the thesis prints −f)"),
-    _field("merit", _f64, False, "value returned to the driver (−f, penalised or replaced when infeasible)"),
-    _field("is_feasible", pa.bool_(), False, "N_fKE ≤ Pc·Ns and N_fBL ≤ Pc·Ns (exact even when counts are partial)"),
-    _field("n_samples_evaluated", pa.int64(), False, "Monte Carlo samples computed at this point"),
-    _field("is_count_partial", pa.bool_(), False, "the pass stopped early: n_* count only the evaluated samples"),
-    _field("n_ke_failures", pa.int64(), False, "KE failures (interference or max KE > limit) among the evaluated samples"),
-    _field("n_backlash_failures", pa.int64(), False, "backlash failures among the evaluated samples"),
-    _field("n_interfering", pa.int64(), False, "interfering samples among the evaluated samples"),
-    _field("ke_failure_rate", _f64, False, "N_fKE/Ns (estimated as N/n when partial)"),
-    _field("backlash_failure_rate", _f64, False, "N_fBL/Ns (estimated as N/n when partial)"),
-    _field("ke_constraint", _f64, False, "g_KE = rate − Pc (≤ 0 feasible, Eq. 4.1)"),
-    _field("backlash_constraint", _f64, False, "g_BL = rate − Pc (≤ 0 feasible, Eq. 4.2)"),
-    _field("worst_max_ke_arcsec", _f64, True, "largest max KE among evaluated non-interfering samples"),
-    _field("worst_max_backlash_arcsec", _f64, True, "largest max backlash among evaluated non-interfering samples"),
-    _field("failed_sample_indices", pa.list_(pa.int64()), False, "sample indices of the failures found"),
-    _field("seconds", _f64, False, "wall time of the Monte Carlo pass when it was computed"),
-    _field("is_hot_start", pa.bool_(), False, "taken from the journal of an interrupted run, not recomputed now"),
-])
-
-OPTIMIZE_RESULTS = pa.schema([
-    _field("run_id", pa.string(), False, "optimize run"),
-    _field("problem_class", pa.int32(), False, "1: fixed modification, 2: modification optimised"),
-    _field("driver", pa.string(), False, "DIRECT backend"),
-    _field("best_evaluation_index", pa.int64(), True, "optimize_evaluations row of the optimum; null if none feasible"),
-    *[pa.field(f.name, f.type, True, metadata=f.metadata) for f in _TZ],
-    _field("dRp_mm", _f64, True, "modification of the optimum"),
-    _field("dRrp_mm", _f64, True, "modification of the optimum"),
-    _field("objective_mm", _f64, True, "f = Σ w·TZ of the optimum"),
-    _field("n_ke_failures", pa.int64(), True, "KE failures of the optimum (all Ns samples)"),
-    _field("n_backlash_failures", pa.int64(), True, "backlash failures of the optimum (all Ns samples)"),
-    _field("samples", pa.int64(), False, "Ns per evaluation"),
-    _field("n_evaluations", pa.int64(), False, "evaluations done"),
-    _field("n_feasible", pa.int64(), False, "feasible evaluations"),
-    _field("n_hot_start", pa.int64(), False, "evaluations taken from an interrupted run's journal"),
-    _field("n_samples_evaluated", pa.int64(), False, "reducer evaluations over the run (Σ n_samples_evaluated)"),
-    _field("compute_seconds", _f64, False, "Σ seconds of all evaluations (including those of an interrupted process)"),
-    _field("wall_seconds", _f64, False, "wall time of this process's run"),
-    _field("driver_message", pa.string(), False, "why the driver stopped"),
-])
-
-register_table("optimize_evaluations", OPTIMIZE_EVALUATIONS)
-register_table("optimize_results", OPTIMIZE_RESULTS)
 
 
 def _nan_to_none(v: float):
@@ -193,7 +135,7 @@ class Journal:
 
 def evaluation_rows(c, records: list[tuple[Evaluation, float, bool]]) -> pa.Table:
     """The ``optimize_evaluations`` rows of (evaluation, merit, is_hot_start) records of config ``c``."""
-    cols: dict[str, list] = {f.name: [] for f in OPTIMIZE_EVALUATIONS if f.name != "run_id"}
+    cols: dict[str, list] = {f.name: [] for f in file_schema("optimize_evaluations")}
     for k, (e, merit, hot) in enumerate(records):
         tol, mod = split_design_vector(c, e.x)
         g_ke, g_bl = e.constraint_values(c.max_failure_rate)
@@ -213,7 +155,7 @@ def evaluation_rows(c, records: list[tuple[Evaluation, float, bool]]) -> pa.Tabl
         }
         for name, v in row.items():
             cols[name].append(v)
-    schema = OPTIMIZE_EVALUATIONS.remove(0)
+    schema = file_schema("optimize_evaluations")
     return pa.Table.from_pydict(cols, schema=schema)
 
 

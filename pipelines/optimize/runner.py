@@ -18,7 +18,8 @@ from ..lake import Lake, make_run_id
 from .config import OptimizeConfig
 from .driver import MeritRule, run_direct
 from .problem import Evaluation, ToleranceProblem, split_design_vector
-from .recorder import OPTIMIZE_RESULTS, Journal, evaluation_rows, evaluations_from_lake
+from ..lake.schema import file_schema
+from .recorder import Journal, evaluation_rows, evaluations_from_lake
 
 RUN_KIND = "optimize"
 
@@ -203,7 +204,7 @@ def result_row(result: OptimizeResult) -> pa.Table:
             "n_hot_start": result.n_hot_start, "n_samples_evaluated": sum(e.n_samples_evaluated for e, _, _ in records),
             "compute_seconds": math.fsum(e.seconds for e, _, _ in records), "wall_seconds": result.wall_seconds,
             "driver_message": result.driver_message}
-    schema = OPTIMIZE_RESULTS.remove(0)
+    schema = file_schema("optimize_results")
     return pa.Table.from_pylist([{f.name: row.get(f.name) for f in schema}], schema=schema)
 
 

@@ -15,29 +15,14 @@ import pyarrow as pa
 
 from ..config import load_config
 from ..evaluate import EvaluationSettings, evaluate_run
-from ..lake import Lake, register_table
+from ..lake import Lake
+from ..lake.schema import file_schema
 from ..queries import run_query
 from .runner import load_run
 
 #: SeedSequence spawn key of the verification stream (ASCII "verify")
 VERIFY_STREAM = 0x766572696679
 
-OPTIMIZE_VERIFICATIONS = pa.schema([
-    pa.field("run_id", pa.string(), False, metadata={"doc": "verify run"}),
-    pa.field("optimize_run_id", pa.string(), False, metadata={"doc": "optimize run whose optimum is verified"}),
-    pa.field("sample_run_id", pa.string(), False, metadata={"doc": "sample run of the fresh draws"}),
-    pa.field("results_run_id", pa.string(), False, metadata={"doc": "evaluate run of those samples"}),
-    pa.field("seed", pa.int64(), False, metadata={"doc": "seed of the fresh draws"}),
-    pa.field("optimize_seed", pa.int64(), False, metadata={"doc": "seed of the optimisation's draws"}),
-    pa.field("samples", pa.int64(), False, metadata={"doc": "verification samples"}),
-    pa.field("step_deg", pa.float64(), False, metadata={"doc": "input step of the verification, deg"}),
-    pa.field("objective_mm", pa.float64(), False, metadata={"doc": "f = Σ w·TZ of the verified optimum"}),
-    pa.field("n_ke_failures", pa.int64(), False, metadata={"doc": "KE failures in the verification"}),
-    pa.field("n_backlash_failures", pa.int64(), False, metadata={"doc": "backlash failures in the verification"}),
-    pa.field("n_interfering", pa.int64(), False, metadata={"doc": "interfering samples"}),
-    pa.field("wall_seconds", pa.float64(), False, metadata={"doc": "wall time of the verification"}),
-])
-register_table("optimize_verifications", OPTIMIZE_VERIFICATIONS)
 
 
 def verification_seed(optimize_seed: int) -> int:
@@ -79,7 +64,7 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int = 2000, step_deg: f
            "wall_seconds": wall}
     params = {"optimize_run_id": optimize_run_id, "samples": samples, "step_deg": step_deg, "seed": seed}
     with lake.run("verify", params, seed=seed) as run:
-        run.write("optimize_verifications", pa.Table.from_pylist([row], schema=OPTIMIZE_VERIFICATIONS.remove(0)))
+        run.write("optimize_verifications", pa.Table.from_pylist([row], schema=file_schema("optimize_verifications")))
     # the optimisation's criterion N_f/Ns <= Pc (Eq. 4.1-4.2) applied to the fresh samples
     allowed = int(np.floor(config.max_failure_rate * samples + 1e-9))
     target = {"max_failure_rate": config.max_failure_rate, "allowed_failures": allowed,

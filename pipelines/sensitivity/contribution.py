@@ -37,7 +37,7 @@ from pipelines.lake import Lake, LakeError
 from pipelines.lake.convert import table_to_geometry
 from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
 
-from . import schema as _schema  # noqa: F401  (registers the contributions table)
+from ..lake.schema import file_schema
 
 RUN_KIND = "contribution"
 ERRORS = ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")
@@ -216,7 +216,7 @@ def contribution_table(lake: Lake, run_id: str, folds: int = 5) -> pa.Table:
                 "share_of_variance": share, "n_samples": int(ok.sum()), "n_interfering_excluded": int((~ok).sum()),
                 "response_std_arcsec": float(y.std()), "method": f"{METHOD}; errors from {source}; {folds} folds",
             })
-    schema = pa.schema([f for f in _schema.CONTRIBUTIONS if f.name != "run_id"])
+    schema = file_schema("contributions")
     return pa.Table.from_pylist(rows, schema=schema)
 
 

@@ -13,7 +13,7 @@ import pyarrow as pa
 from engine.geometry import GeometryError, ReducerGeometry, geometry_from_errors
 
 from .parameters import PARAMETERS, PER_PIN_TARGETS, SCALAR_TARGETS
-from .schema import SWEEP_POINTS
+from ..lake.schema import file_schema
 from .spec import SweepError, SweepSpec
 
 
@@ -65,7 +65,7 @@ def expand(spec: SweepSpec, start_index: int = 0) -> SweepPoints:
     n = int(np.prod(counts))
     steps = np.stack([g.ravel() for g in np.indices(counts)], axis=1).astype(np.int32)  # (n, n_axes)
     arrays = _base_arrays(spec, n)
-    cols: dict[str, list] = {f.name: [] for f in SWEEP_POINTS if f.name != "run_id"}
+    cols: dict[str, list] = {f.name: [] for f in file_schema("sweep_points")}
     sample_index = np.arange(start_index, start_index + n, dtype=np.int64)
     for a, axis in enumerate(spec.axes):
         k = steps[:, a]
@@ -96,7 +96,7 @@ def expand(spec: SweepSpec, start_index: int = 0) -> SweepPoints:
     except GeometryError as exc:
         raise SweepError(spec.origin, "axis", f"a point is not a valid reducer: {exc}") from None
     _validate(spec, geometry, steps)
-    schema = pa.schema([f for f in SWEEP_POINTS if f.name != "run_id"])
+    schema = file_schema("sweep_points")
     data = {}
     for f in schema:
         parts = cols[f.name]

@@ -11,7 +11,6 @@ import polars as pl
 from pipelines.lake import Lake
 from pipelines.queries import run_query as _run_query
 
-from . import schema as _schema  # noqa: F401  (registers sweep_points and contributions)
 
 
 def run_query(lake: Lake, name: str, **params) -> pl.DataFrame:

@@ -1,0 +1,327 @@
+"""Every section of the TOML configuration, declared here and nowhere else.
+
+Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, Table 4-3)::
+
+    [design]            nc, Rp, Rrp, e                       (mm)
+    [modification]      dRp, dRrp                            (mm)
+    [tolerances]        one zone per error of TOLERANCE_NAMES (mm; σ = TZ/6)
+    [limits]            ke_arcsec, backlash_arcsec
+    [sampling]          samples, seed, start_deg, stop_deg, step_deg, solver
+    [optimize]          problem_class, evaluations, max_failure_rate (Pc), driver, ... (thesis §4.4.4)
+    [optimize_bounds]   [lower, upper] mm of each design variable (Table 4-I)
+    [optimize_weights]  cost weights w_i of f = Σ w_i·TZ_i (§4.4.2)
+    [verify]            re-sampling of an optimum (§4.5.2)
+    [executor]          where the work runs (not recorded in run parameters)
+    [nightly]           the nightly pipeline
+
+Each section is a frozen dataclass whose every key has a default and a ``help`` text. A bad value
+raises :class:`SettingError` with the key, which :func:`pipelines.config.load_config` turns into a
+``ConfigError`` naming the file and ``[section] key``. A new section: one dataclass here, decorated
+with ``@_section("name")``.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields
+from typing import Optional
+
+from engine.geometry import Design, Modification
+
+from .sampling import TOLERANCE_NAMES, Tolerances
+
+#: section name -> dataclass, in declaration order
+SECTIONS: dict[str, type] = {}
+
+DRIVERS = ("scipy-direct", "scipy-direct-l", "nlopt-orig-direct")
+INFEASIBLE_MODES = ("penalty", "hidden")
+EXECUTOR_KINDS = ("local", "dask")
+
+
+class SettingError(ValueError):
+    """A bad value of one key (``key`` None: of the section as a whole)."""
+
+    def __init__(self, key: str | None, message: str):
+        super().__init__(f"{key}: {message}" if key else message)
+        self.key, self.message = key, message
+
+
+def _section(name: str):
+    def declare(cls):
+        for f in dataclasses.fields(cls):
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise TypeError(f"config section [{name}] key {f.name} needs a default")
+        SECTIONS[name] = cls
+        return cls
+
+    return declare
+
+
+def _engine_check(section) -> None:
+    """Run the engine's own validation; its field ``design.nc`` becomes key ``nc``."""
+    from engine.geometry import GeometryError
+
+    try:
+        section.engine()
+    except GeometryError as exc:
+        key = exc.field.split(".")[-1]
+        raise SettingError(key if key in {f.name for f in fields(section)} else None, exc.message) from None
+
+
+def _help(text: str, **kw):
+    return field(metadata={"help": text}, **kw)
+
+
+@_section("design")
+@dataclass(frozen=True)
+class DesignSection:
+    """Nominal design (thesis Table 2-1)."""
+
+    nc: int = _help("disk teeth (np = nc + 1 pins)", default=10)
+    Rp: float = _help("pin-circle radius, mm", default=30.0)
+    Rrp: float = _help("pin radius, mm", default=3.0)
+    e: float = _help("crank eccentricity, mm", default=1.1)
+    np: Optional[int] = _help("pins; optional, must equal nc + 1 (as in case files)", default=None)
+
+    def __post_init__(self):
+        if self.np is not None and self.np != self.nc + 1:
+            raise SettingError("np", f"must equal nc + 1 = {self.nc + 1}, got {self.np}")
+        _engine_check(self)
+
+    def engine(self) -> Design:
+        return Design(self.nc, self.Rp, self.Rrp, self.e)
+
+
+@_section("modification")
+@dataclass(frozen=True)
+class ModificationSection:
+    """Profile modification (thesis §2.3), mm."""
+
+    dRp: float = _help("pin-circle radius modification, mm", default=0.02)
+    dRrp: float = _help("equidistant (pin radius) modification, mm", default=0.03)
+
+    def __post_init__(self):
+        _engine_check(self)
+
+    def engine(self) -> Modification:
+        return Modification(self.dRp, self.dRrp)
+
+
+#: default zone widths, mm: thesis Table 4-3, class-1 set 1 (Ns = 1000)
+ZONE_DEFAULTS_MM = {"A_Rrp": 0.0025, "A_Rp": 0.0015, "Re": 0.0015, "D_A": 0.0122, "Fp": 0.0167, "A_A": 0.0043}
+ZONE_HELP = {"A_Rrp": "pin radius error zone, mm", "A_Rp": "pin radial position error zone, mm",
+             "Re": "pin-hole position degree zone, mm", "D_A": "profile-form error zone, mm",
+             "Fp": "max cumulative pitch error zone, mm", "A_A": "crank eccentricity error zone, mm"}
+
+
+def _tolerances_check(self):
+    for f in dataclasses.fields(self):
+        if getattr(self, f.name) < 0:
+            raise SettingError(f.name, "a tolerance zone must be >= 0 mm")
+
+
+def _tolerances_engine(self) -> Tolerances:
+    return Tolerances(**dataclasses.asdict(self))
+
+
+#: ``[tolerances]``: one key per error of ``pipelines.sampling.TOLERANCE_NAMES``, zone widths in mm (σ = TZ/6)
+TolerancesSection = _section("tolerances")(dataclasses.make_dataclass(
+    "TolerancesSection",
+    [(n, float, _help(ZONE_HELP.get(n, f"{n} zone, mm"), default=ZONE_DEFAULTS_MM[n])) for n in TOLERANCE_NAMES],
+    namespace={"__post_init__": _tolerances_check, "engine": _tolerances_engine, "__module__": __name__,
+               "__doc__": "Tolerance zone widths, mm (σ = TZ/6; thesis Table 4-3, class-1 set 1, Ns = 1000)."},
+    frozen=True))
+
+
+@_section("limits")
+@dataclass(frozen=True)
+class LimitsSection:
+    """Failure limits (thesis §4.4.4)."""
+
+    ke_arcsec: float = _help("max kinematic error limit, arcsec", default=150.0)
+    backlash_arcsec: float = _help("max backlash limit, arcsec", default=500.0)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if getattr(self, f.name) <= 0:
+                raise SettingError(f.name, f"a limit must be > 0 arcsec")
+
+
+@_section("sampling")
+@dataclass(frozen=True)
+class SamplingSection:
+    """Monte Carlo sample count, seed, input grid and solver (thesis §4.4: 10° steps in optimisation)."""
+
+    samples: int = _help("Monte Carlo samples (reducers)", default=1000)
+    seed: int = _help("random seed (common random numbers: same seed, same standard draws)", default=0)
+    start_deg: float = _help("first input crank angle, deg", default=0.0)
+    stop_deg: float = _help("last input crank angle, deg (inclusive)", default=360.0)
+    step_deg: float = _help("input step, deg", default=10.0)
+    solver: str = _help("exact or tpdpm", default="exact")
+
+    def __post_init__(self):
+        if self.samples < 1:
+            raise SettingError("samples", "must be >= 1")
+        if self.seed < 0:
+            raise SettingError("seed", "must be >= 0")
+        if self.solver not in ("exact", "tpdpm"):
+            raise SettingError("solver", f"must be exact or tpdpm, got {self.solver!r}")
+        if self.step_deg <= 0:
+            raise SettingError("step_deg", "must be > 0")
+        if self.stop_deg < self.start_deg:
+            raise SettingError("stop_deg", "must be >= start_deg")
+
+
+@_section("optimize")
+@dataclass(frozen=True)
+class OptimizeSection:
+    """Reliability-based tolerance optimisation (Eq. 4.3–4.6) and its DIRECT driver."""
+
+    problem_class: int = _help("1: fixed [modification]; 2: dRp and dRrp − dRp optimised too", default=1)
+    evaluations: int = _help("DIRECT budget, Monte Carlo passes (thesis: 500 class 1, 1000 class 2)", default=500)
+    max_failure_rate: float = _help("Pc: allowed N_f/Ns for KE and for backlash (Eq. 4.1–4.2)", default=0.0001)
+    driver: str = _help("scipy-direct | scipy-direct-l | nlopt-orig-direct", default="scipy-direct")
+    infeasible: str = _help("penalty (exact L1, graded) | hidden (no value where infeasible)", default="penalty")
+    penalty_mm_per_failure: float = _help("L1 penalty weight μ, mm per failing sample beyond Pc·Ns", default=1.0)
+    estimate_after_failures: int = _help("penalty: stop a pass once a constraint has this many failures and "
+                                         "estimate the rest, N·Ns/n (0: always count all Ns)", default=0)
+    threads: int = _help("engine threads", default=2)
+
+    def __post_init__(self):
+        if self.problem_class not in (1, 2):
+            raise SettingError("problem_class", f"must be 1 (fixed modification) or 2 (modification optimised), "
+                             f"got {self.problem_class}")
+        if self.evaluations < 1:
+            raise SettingError("evaluations", f"must be >= 1, got {self.evaluations}")
+        if not 0 <= self.max_failure_rate < 1:
+            raise SettingError("max_failure_rate", f"must be in [0, 1), got {self.max_failure_rate}")
+        if self.driver not in DRIVERS:
+            raise SettingError("driver", f"must be one of {', '.join(DRIVERS)}, got {self.driver!r}")
+        if self.infeasible not in INFEASIBLE_MODES:
+            raise SettingError("infeasible", f"must be one of {', '.join(INFEASIBLE_MODES)}, got {self.infeasible!r}")
+        if self.penalty_mm_per_failure <= 0:
+            raise SettingError("penalty_mm_per_failure", f"must be > 0, got {self.penalty_mm_per_failure}")
+        if self.estimate_after_failures < 0:
+            raise SettingError("estimate_after_failures", f"must be >= 0, got {self.estimate_after_failures}")
+        if self.threads < 1:
+            raise SettingError("threads", f"must be >= 1, got {self.threads}")
+
+
+def _bound(text: str, lo: float, hi: float):
+    return _help(f"{text}, [lower, upper] mm", default_factory=lambda: [lo, hi])
+
+
+@_section("optimize_bounds")
+@dataclass(frozen=True)
+class OptimizeBoundsSection:
+    """Box of the design variables, mm (Table 4-I; class-2 modification box chosen in module docs)."""
+
+    A_Rrp: list[float] = _bound("pin radius error zone", 0.001, 0.01)
+    A_Rp: list[float] = _bound("pin radial position error zone", 0.001, 0.01)
+    Re: list[float] = _bound("pin-hole position degree zone", 0.001, 0.01)
+    D_A: list[float] = _bound("profile-form error zone", 0.01, 0.05)
+    Fp: list[float] = _bound("max cumulative pitch error zone", 0.01, 0.05)
+    A_A: list[float] = _bound("crank eccentricity error zone", 0.001, 0.005)
+    dRp: list[float] = _bound("class 2: pin-circle radius modification", 0.0, 0.045)
+    dRrp_minus_dRp: list[float] = _bound("class 2: dRrp − dRp (Eq. 4.6)", 0.002, 0.03)
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if len(v) != 2:
+                raise SettingError(f.name, f"must be [lower, upper] in mm, got {list(v)}")
+            lo, hi = v
+            if lo > hi:
+                raise SettingError(f.name, f"lower bound {lo} > upper bound {hi}")
+            if lo < 0 and f.name != "dRp":
+                raise SettingError(f.name, f"must be >= 0 mm, got lower bound {lo}")
+
+
+@_section("optimize_weights")
+@dataclass(frozen=True)
+class OptimizeWeightsSection:
+    """Cost weights w_i of the objective f = Σ w_i·TZ_i (thesis §4.4.2, 1 ≤ w ≤ 10)."""
+
+    A_Rrp: float = _help("pin radius", default=10.0)
+    A_Rp: float = _help("pin radial position", default=1.0)
+    Re: float = _help("pin-hole position degree", default=1.0)
+    D_A: float = _help("profile form", default=2.0)
+    Fp: float = _help("max cumulative pitch", default=2.0)
+    A_A: float = _help("crank eccentricity", default=3.0)
+
+    def __post_init__(self):
+        for f in fields(self):
+            if getattr(self, f.name) < 0:
+                raise SettingError(f.name, f"a cost weight must be >= 0, got {getattr(self, f.name)}")
+        if all(getattr(self, f.name) == 0 for f in fields(self)):
+            raise SettingError(None, "every cost weight is 0: the objective would be constant; give at least one weight > 0")
+
+
+@_section("verify")
+@dataclass(frozen=True)
+class VerifySection:
+    """Re-sampling of an optimum with fresh draws (thesis §4.5.2, Tables 4-10–4-13)."""
+
+    samples: int = _help("verification samples", default=2000)
+    step_deg: float = _help("input step, deg", default=1.0)
+    seed: int | None = _help("seed of the fresh draws (default: derived from the optimisation seed)", default=None)
+    threads: int = _help("engine threads", default=2)
+
+    def __post_init__(self):
+        if self.samples < 1:
+            raise SettingError("samples", f"must be >= 1, got {self.samples}")
+        if self.step_deg <= 0:
+            raise SettingError("step_deg", f"must be > 0, got {self.step_deg}")
+        if self.seed is not None and self.seed < 0:
+            raise SettingError("seed", f"must be >= 0, got {self.seed}")
+        if self.threads < 1:
+            raise SettingError("threads", f"must be >= 1, got {self.threads}")
+
+
+@_section("executor")
+@dataclass(frozen=True)
+class ExecutorSection:
+    """Where evaluate, sample and each optimisation pass run (docs/scale-out.md)."""
+
+    kind: str = _help("local (threads in this process) or dask (a dask.distributed cluster)", default="local")
+    scheduler: str = _help("dask scheduler address (tcp://host:8786) or scheduler JSON file; "
+                           "empty: kind = dask starts a local cluster", default="")
+    connect_timeout_s: float = _help("seconds to wait for the scheduler and its first worker", default=10.0)
+    retries: int = _help("re-runs of a partition whose task raised (worker deaths are re-run by Dask)",
+                         default=2)
+    partition_rows: int = _help("reducers per partition (0: about 4 per worker thread, 64..8192)", default=0)
+    workers: int = _help("worker processes of the local cluster started when scheduler is empty "
+                         "(0: one per core)", default=0)
+
+    record_in_runs = False  # not a key: pipelines.config leaves this section out of run parameters
+
+    def __post_init__(self):
+        if self.kind not in EXECUTOR_KINDS:
+            raise SettingError("kind", f"must be local or dask, got {self.kind!r}")
+        if not self.connect_timeout_s > 0:
+            raise SettingError("connect_timeout_s", f"must be > 0 s, got {self.connect_timeout_s}")
+        for name in ("retries", "partition_rows", "workers"):
+            if getattr(self, name) < 0:
+                raise SettingError(name, f"must be >= 0, got {getattr(self, name)}")
+
+
+@_section("nightly")
+@dataclass(frozen=True)
+class NightlySection:
+    """The nightly pipeline (inspection lots to ingest, where reports go, which stages run)."""
+
+    inspection: list[str] = field(default_factory=lambda: ["inspection/csv"],
+                                  metadata={"help": "inspection lots: each a directory or file (relative to the config file)"})
+    report_dir: str = field(default="reports", metadata={"help": "directory of the HTML reports (relative to the working directory)"})
+    optimize: bool = field(default=True, metadata={"help": "run the optimise and verify stages"})
+    lot_step_deg: float = field(default=1.0, metadata={"help": "input step of the lot evaluation, deg ([sampling] "
+                                                         "step_deg is the optimisation's)"})
+
+    def __post_init__(self):
+        if not isinstance(self.inspection, list) or not all(isinstance(p, str) and p for p in self.inspection):
+            raise SettingError("inspection", "must be a list of paths")
+        if not self.lot_step_deg > 0:
+            raise SettingError("lot_step_deg", f"must be > 0, got {self.lot_step_deg}")
+        if not self.report_dir:
+            raise SettingError("report_dir", "must not be empty")
+
+
