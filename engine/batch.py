@@ -1,8 +1,11 @@
-"""Evaluate many reducers at once: KE/backlash maxima per reducer, on threads (nogil kernels)."""
+"""Evaluate many reducers at once: KE/backlash maxima per reducer, on the calling thread.
+
+The kernels release the GIL; spreading calls over threads or processes is the job of
+``pipelines.executor`` (``LocalExecutor`` for threads here), never of this module.
+"""
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -16,13 +19,13 @@ def default_threads() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", threads: int | None = None,
-             chunk: int = 256) -> dict[str, np.ndarray]:
+def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk: int = 256) -> dict[str, np.ndarray]:
     """Per-reducer summaries of ``geometry`` over ``input_deg`` (degrees).
 
     Returns numpy arrays of length n: ``max_ke_arcsec`` and ``max_backlash_arcsec`` (NaN when every
     angle interferes), ``n_interfering_angles``, ``min_clearance_mm`` and ``is_interfering``
-    (any interfering angle). Work is split into chunks run on ``threads`` threads.
+    (any interfering angle). Runs on the calling thread, ``chunk`` reducers per kernel call; the
+    results do not depend on ``chunk``.
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
@@ -47,13 +50,8 @@ def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", thread
             use_tpdpm, *(out[c][s] for c in SUMMARY_COLUMNS),
         )
 
-    threads = default_threads() if threads is None else max(1, int(threads))
-    bounds = [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
-    if threads == 1 or len(bounds) <= 1:
-        for lo, hi in bounds:
-            run(lo, hi)
-    else:
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(lambda b: run(*b), bounds))
+    chunk = max(1, int(chunk))
+    for lo in range(0, n, chunk):
+        run(lo, min(lo + chunk, n))
     out["is_interfering"] = out["n_interfering_angles"] > 0
     return out

@@ -7,7 +7,6 @@ stays bounded by one batch whatever the run size. Failures follow DESIGN.md §5 
 from __future__ import annotations
 
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,28 +14,14 @@ import pyarrow.compute as pc
 
 from engine.analysis import SOLVERS, input_grid_deg
 
+from .executor import executor_or_local
 from .lake import Lake, LakeError
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
+from .progress import progress_bar
 
 #: reducers per executor slot (thread or Dask worker) evaluated between two progress-bar updates
 PROGRESS_ROWS = 4096
-
-
-@contextmanager
-def progress_bar(enabled: bool, description: str, total: int):
-    """A rich progress bar on stderr (``advance(n)``), or a no-op when ``enabled`` is false."""
-    if not enabled:
-        yield lambda n: None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("reducers"),
-               TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn())
-    with Progress(*columns, console=Console(stderr=True), transient=False) as progress:
-        task = progress.add_task(description, total=total)
-        yield lambda n: progress.advance(task, n)
 
 
 @dataclass(frozen=True)
@@ -70,11 +55,9 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
     """Evaluate every sample of ``sample_run_id``; returns a summary with the new ``run_id``.
 
     The results do not depend on ``threads``, ``batch_rows`` or ``executor`` (a
-    ``pipelines.executor.Executor``, e.g. Dask workers; None: ``threads`` threads here), so they are
-    not parameters of the run; re-running with the same ``run_id`` gives identical files.
+    ``pipelines.executor.Executor``, e.g. Dask workers; None: a local one of ``threads`` threads), so
+    they are not parameters of the run; re-running with the same ``run_id`` gives identical files.
     """
-    from engine.batch import evaluate
-
     if not lake.has_run(sample_run_id):
         raise LakeError(f"run {sample_run_id!r} is not in the lake at {lake.root}")
     total = lake.count("samples", sample_run_id)
@@ -89,22 +72,21 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
     designs = lake.read("designs", sample_run_id)
     started = time.perf_counter()
     counts = {"n_samples": 0, "n_interfering": 0, "n_ke_failures": 0, "n_backlash_failures": 0}
-    with lake.run("evaluate", parameters, seed=None, run_id=run_id) as run, \
+    with executor_or_local(executor, threads) as executor, \
+            lake.run("evaluate", parameters, seed=None, run_id=run_id) as run, \
             progress_bar(progress, f"evaluate {sample_run_id}", total) as advance:
         if designs.height:
             run.write("designs", designs.drop("run_id").with_columns(
                 ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec))
         # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
         # results are per reducer, so they do not depend on the step
-        slots = getattr(executor, "slots", None) or threads or 2
-        step = PROGRESS_ROWS * slots
+        step = PROGRESS_ROWS * executor.slots
         for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
             geometry = table_to_geometry(batch)
             parts = []
             for lo in range(0, geometry.n, step):
                 part = geometry[lo:lo + step] if geometry.n > step else geometry
-                parts.append(evaluate(part, grid, settings.solver, threads=threads) if executor is None
-                             else executor.evaluate(part, grid, settings.solver))
+                parts.append(executor.evaluate(part, grid, settings.solver))
                 advance(part.n)
             out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
             table = results_to_table(

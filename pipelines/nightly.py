@@ -188,7 +188,7 @@ class Nightly:
         problem = optimize_config(self.cfg)
 
         def work():
-            from .commands.optimize import optimize_progress
+            from .progress import optimize_progress
 
             with optimize_progress(self.progress, problem.evaluations, "optimize") as update:
                 result = optimize(problem, self.lake, on_progress=update, executor=self.executor())

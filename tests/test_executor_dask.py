@@ -88,7 +88,7 @@ def test_connect__scheduler_without_workers_is_an_error():
 
 
 def test_evaluate_run__lake_run_identical_to_local_path(dask_ex, tmp_path):
-    from pipelines.commands.sample import write_samples
+    from pipelines.sample import write_samples
     from pipelines.config import load_config
     from pipelines.evaluate import EvaluationSettings, evaluate_run
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pyarrow.parquet as pq
 import pytest
 
-from pipelines.commands.sample import write_samples
+from pipelines.sample import write_samples
 from pipelines.config import load_config
 from pipelines.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake

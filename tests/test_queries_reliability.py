@@ -14,7 +14,7 @@ from pipelines.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
 from pipelines.lake.convert import results_to_table
 from pipelines.queries import QueryError, bind, convert_value, list_queries, load_query, run_query
-from pipelines.commands.sample import write_samples
+from pipelines.sample import write_samples
 
 Z95 = 1.959963984540054
 

@@ -8,7 +8,7 @@ import pytest
 
 from engine.batch import evaluate
 from engine.geometry import Design, Modification, geometry_from_errors
-from pipelines.commands.sample import write_samples
+from pipelines.sample import write_samples
 from pipelines.config import load_config
 from pipelines.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake

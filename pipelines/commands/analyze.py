@@ -10,8 +10,8 @@ import typer
 
 from engine.analysis import Analysis, analyze, input_grid_deg
 from engine.casefile import CaseFileError, case_paths, load_case
+from .common import fail
 
-from ..errors import fail
 
 
 def analysis_record(name: str, a: Analysis) -> dict:

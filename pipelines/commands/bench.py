@@ -9,6 +9,8 @@ from typing import Annotated, Optional
 
 import typer
 
+from .common import fail
+
 #: name -> (module:function, keyword arguments for the full run, for the --quick run)
 BENCHMARKS = {
     "kernels": ("pipelines.bench_kernels:bench_kernels", {}, {}),
@@ -41,7 +43,6 @@ def bench_command(
     names = only or list(BENCHMARKS)
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
-        from ..errors import fail
 
         fail(f"--only: unknown benchmark {unknown[0]!r} (known: {', '.join(BENCHMARKS)})")
     figures: dict = {"quick": quick}

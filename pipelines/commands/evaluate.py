@@ -8,11 +8,10 @@ from typing import Annotated, Optional
 import typer
 
 from ..config import ConfigError, load_config
-from ..errors import fail
 from ..evaluate import EvaluationSettings, evaluate_run
-from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
 from ..lake import Lake, LakeError
 from ..lake.store import ROW_GROUP_ROWS
+from .common import ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
 def evaluate_command(
@@ -30,7 +29,7 @@ def evaluate_command(
     scheduler: SchedulerOption = None,
     batch_rows: Annotated[int, typer.Option(min=1, help="Reducers per streamed batch (memory bound; results do not depend on it).")] = ROW_GROUP_ROWS,
     run_id: Annotated[Optional[str], typer.Option(help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress bar.")] = False,
 ) -> None:
     """Evaluate max KE, max backlash and interference of every reducer of RUN (thesis §4.4.3).

@@ -8,9 +8,9 @@ from typing import Annotated, Optional
 import typer
 
 from ..config import ConfigError, load_config
-from ..errors import fail
 from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, load_inspection
 from ..lake import Lake, LakeError
+from .common import LakeOption, fail
 
 
 def ingest_command(
@@ -28,7 +28,7 @@ def ingest_command(
     force: Annotated[bool, typer.Option("--force", help="Ingest again even if these files (same contents, design and modification) were already ingested.")] = False,
     plot: Annotated[Optional[Path], typer.Option(help="Write a PNG of the measured deviations against the \\[tolerances] zones.")] = None,
     run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default ingest-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout.")] = False,
 ) -> None:
     """Ingest measured parts and the assembly table: each reducer becomes one sample.

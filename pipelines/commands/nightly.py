@@ -8,15 +8,14 @@ from typing import Annotated, Optional
 import typer
 
 from ..config import ConfigError, load_config
-from ..errors import fail
-from ..executor.cli import ExecutorOption, SchedulerOption
 from ..lake import Lake, LakeError
+from .common import ExecutorOption, LakeOption, SchedulerOption, fail
 
 
 def nightly_command(
     config: Annotated[Path, typer.Option("--config", "-c", help="TOML file: the shared sections (design, modification, limits, sampling), optimize*, verify and nightly (inspection lots, report_dir). Example: data/examples/nightly.toml.")],
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set optimize.evaluations=50 (repeatable).")] = None,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress display.")] = False,

@@ -3,41 +3,15 @@ from __future__ import annotations
 
 import json
 import math
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
 from ..config import ConfigError
-from ..errors import EXIT_TARGET_NOT_MET, fail
-from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
 from ..lake import Lake, LakeError
-
-
-@contextmanager
-def optimize_progress(enabled: bool, budget: int, label: str):
-    """Live display on stderr: evaluations, best feasible objective, feasible count, rate."""
-    if not enabled:
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    # compact enough for an 80-column terminal: rich truncates (and drops the count) when it overflows
-    columns = (TextColumn("{task.description} {task.completed}/{task.total} evals,"), TextColumn("{task.fields[status]}"),
-               BarColumn(bar_width=None), TimeElapsedColumn())
-    with Progress(*columns, console=Console(stderr=True), transient=False) as progress:
-        task = progress.add_task(label, total=budget, status="")
-
-        def update(p) -> None:
-            best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
-            rate = p.computed / p.elapsed_s if p.elapsed_s > 0 and p.computed else 0.0
-            hot = " hot start" if p.is_hot_start else ""
-            progress.update(task, completed=p.done,
-                            status=f"best f {best}, {p.n_feasible} feasible, {rate:.1f}/s{hot}")
-
-        yield update
+from ..progress import optimize_progress
+from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
 def result_summary(result) -> dict:
@@ -104,7 +78,7 @@ def optimize_command(
     fresh: Annotated[bool, typer.Option("--fresh", help="Ignore the journal of an interrupted run of this problem and start over (default: resume it without recomputing).")] = False,
     replay_run: Annotated[Optional[str], typer.Option("--replay", help="Re-run the driver over a committed run's recorded evaluations, computing nothing, and check the same optimum comes out.")] = None,
     run_id: Annotated[Optional[str], typer.Option(help="Id of the run to write (default optimize-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress display.")] = False,

@@ -3,15 +3,14 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 from typing import Annotated, Optional
 
 import polars as pl
 import typer
 
-from ..errors import fail
 from ..lake import Lake, LakeError
 from ..queries import QUERIES_DIR, QueryError, parse_query, run_query
+from .common import LakeOption, fail
 
 
 def _parse_params(items: list[str]) -> dict[str, str]:
@@ -74,7 +73,7 @@ def query_command(
     name: Annotated[Optional[str], typer.Argument(help="Query name: a file queries/NAME.sql (reliability, verification, distribution, runs, ...). Omit to list the queries.")] = None,
     param: Annotated[Optional[list[str]], typer.Option("--param", "-p", help="Query parameter key=value, bound by DuckDB (repeatable); see the list without NAME.")] = None,
     format_: Annotated[str, typer.Option("--format", "-f", help="table (readable), csv or json (an array of objects, nulls for NaN).")] = "table",
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
 ) -> None:
     """Run a SQL query of queries/ over the committed runs of the lake (DuckDB, in place).
 

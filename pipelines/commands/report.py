@@ -3,21 +3,21 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
-from ..errors import fail
 from ..lake import Lake, LakeError
 from ..queries import QueryError
 from ..report import build_report
+from .common import LakeOption, fail
 
 
 def report_command(
     run: Annotated[str, typer.Argument(help="A results run (from `cyclo evaluate`), or a samples run: then its newest evaluation is reported.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Directory for the report; files go to OUT/<results run>/.")] = Path("out/reports"),
     bins: Annotated[int, typer.Option(min=1, max=1000, help="Histogram bins per figure.")] = 30,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON object with the written paths.")] = False,
 ) -> None:
     """Reliability report of one evaluation (thesis §4.5.2, Table 4-10, Fig. 4-3 / 4-4).

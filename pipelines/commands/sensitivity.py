@@ -3,16 +3,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from ..errors import fail
 from ..lake import Lake, LakeError
+from .common import LakeOption, fail
 
 
 def _list_text() -> str:
@@ -97,31 +94,6 @@ def _print_contribution(contrib) -> None:
     Console(width=160).print(t)
 
 
-def write_report(lake: Lake, run_ids: list[str], report_dir: Path) -> Path:
-    """``sensitivity.html`` + PNGs for ``run_ids`` in ``report_dir``; files appear only when complete."""
-    from ..sensitivity.plots import sensitivity_report_section
-
-    report_dir.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".sensitivity-", dir=report_dir))
-    try:
-        fragments, pngs = [], []
-        for rid in run_ids:
-            fragment, paths = sensitivity_report_section(lake, rid, staging, embed=False)
-            fragments.append(f'<section id="{rid}"><p class="run">run <code>{rid}</code></p>{fragment}</section>')
-            pngs.extend(paths)
-        page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>cyclo sensitivity</title>"
-                "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}table{border-collapse:collapse}"
-                "td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}figure{margin:1em 0}</style></head>"
-                "<body><h1>cyclo sensitivity</h1>" + "\n".join(fragments) + "</body></html>")
-        (staging / "sensitivity.html").write_text(page)
-        for p in pngs:
-            os.replace(p, report_dir / p.name)
-        os.replace(staging / "sensitivity.html", report_dir / "sensitivity.html")
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    return report_dir / "sensitivity.html"
-
-
 def sensitivity_command(
     all_: Annotated[bool, typer.Option("--all", help="Run every sweep of thesis §3.3 (Tables 3-5 … 3-10, the four position-degree classes of Fig. 3-26) in one run.")] = False,
     thesis: Annotated[Optional[list[str]], typer.Option("--thesis", help="One built-in sweep by name (repeatable; see --list).")] = None,
@@ -135,7 +107,7 @@ def sensitivity_command(
     step_deg: Annotated[Optional[float], typer.Option(help="Input step, deg (default 1, the thesis's analysis step).")] = None,
     threads: Annotated[Optional[int], typer.Option(help="Evaluation threads (default: all cores).")] = None,
     run_id: Annotated[Optional[str], typer.Option(help="Id of the new sensitivity run (default <kind>-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in sweeps and the parameters a sweep file may vary, then exit.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print only one JSON object on stdout (run ids, slopes, contributions); no progress bar.")] = False,
 ) -> None:
@@ -153,6 +125,7 @@ def sensitivity_command(
     """
     from ..sensitivity.contribution import contribution_run
     from ..sensitivity.queries import run_query
+    from ..sensitivity.report import write_report
     from ..sensitivity.run import InputOverride, run_sweeps
     from ..sensitivity.spec import SweepError
 

@@ -2,15 +2,13 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
 from ..config import ConfigError
-from ..errors import EXIT_TARGET_NOT_MET, fail
-from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
 from ..lake import Lake, LakeError
+from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
 def _ljust(text: str, width: int) -> str:
@@ -71,7 +69,7 @@ def verify_command(
     seed: Annotated[Optional[int], typer.Option(min=0, help="Seed of the fresh draws (default: derived from the optimisation seed, a different stream). Recorded.")] = None,
     threads: Annotated[Optional[int], typer.Option(min=1, help="Worker threads (default: every core).")] = None,
     max_failures: Annotated[Optional[int], typer.Option(min=0, help="Exit 3 if KE or backlash failures exceed this (default: never).")] = None,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress bar.")] = False,

@@ -6,8 +6,8 @@ bit-identical to the local functions; the caller commits results through ``lake.
 """
 from .base import Executor, ExecutorError
 from .dask_executor import DaskExecutor, ExecutorSetupError
-from .local import LocalExecutor
+from .local import LocalExecutor, executor_or_local
 from .settings import ExecutorSection, open_executor, resolve
 
 __all__ = ["DaskExecutor", "Executor", "ExecutorError", "ExecutorSection", "ExecutorSetupError", "LocalExecutor",
-           "open_executor", "resolve"]
+           "executor_or_local", "open_executor", "resolve"]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 from engine.batch import default_threads
 
@@ -22,3 +23,16 @@ class LocalExecutor(Executor):
 
     def describe(self) -> dict:
         return {"executor": "local", "threads": self.threads}
+
+
+@contextmanager
+def executor_or_local(executor: Executor | None, threads: int | None = None):
+    """``executor`` as given, or for None a :class:`LocalExecutor` of ``threads`` threads, closed on exit.
+
+    Every library function that takes ``executor=None`` runs through this: None means local threads.
+    """
+    if executor is not None:
+        yield executor
+        return
+    with LocalExecutor(threads) as local:
+        yield local

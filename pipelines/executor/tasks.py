@@ -26,7 +26,7 @@ def evaluate_partition(geometry: ReducerGeometry, input_deg: np.ndarray, solver:
     from engine.batch import evaluate
 
     _one_numba_thread()
-    return evaluate(geometry, input_deg, solver, threads=1, chunk=max(1, geometry.n))
+    return evaluate(geometry, input_deg, solver, chunk=max(1, geometry.n))
 
 
 def sample_partition(design: Design, modification: Modification, tolerances, seed: int, start: int,

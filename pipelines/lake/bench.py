@@ -17,7 +17,7 @@ from pathlib import Path
 
 _RSS_SCRIPT = """
 import json, resource, sys, time
-from pipelines.commands.sample import write_samples
+from pipelines.sample import write_samples
 from pipelines.config import load_config
 from pipelines.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
@@ -47,7 +47,7 @@ def measure_peak_rss(samples: int, threads: int = 2, root: str | Path | None = N
 
 def bench_evaluate(reducers: int = 20_000, rss_samples: int = 1_000_000, threads: int = 2) -> dict:
     """Throughput on ``reducers`` reducers and peak RSS on ``rss_samples`` (set 0 to skip)."""
-    from ..commands.sample import write_samples
+    from ..sample import write_samples
     from ..config import load_config
     from ..evaluate import EvaluationSettings, evaluate_run
     from . import Lake

@@ -18,6 +18,7 @@ from ..evaluate import EvaluationSettings, evaluate_run
 from ..lake import Lake
 from ..lake.schema import file_schema
 from ..queries import run_query
+from ..sample import write_samples
 from .runner import load_run
 
 #: SeedSequence spawn key of the verification stream (ASCII "verify")
@@ -34,8 +35,6 @@ def verification_seed(optimize_seed: int) -> int:
 def verify(lake: Lake, optimize_run_id: str, *, samples: int = 2000, step_deg: float = 1.0,
            seed: int | None = None, threads: int | None = None, progress: bool = False, executor=None) -> dict:
     """Re-sample the optimum of ``optimize_run_id``; returns the Table 4-10 summary (and run ids)."""
-    from ..commands.sample import write_samples
-
     t0 = time.perf_counter()
     config, _, result = load_run(lake, optimize_run_id)
     if result["best_evaluation_index"] is None:
