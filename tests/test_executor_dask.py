@@ -49,7 +49,7 @@ def test_sample__bit_identical_to_local_for_the_same_seed(dask_ex):
 def test_evaluate__bit_identical_to_local(dask_ex, solver):
     n = N if solver == "exact" else 200
     g = sample_geometry(DESIGN, MOD, TOL, seed=5, start=0, count=n)
-    local = evaluate(g, GRID, solver, threads=2)
+    local = evaluate(g, GRID, solver)
     remote = dask_ex.evaluate(g, GRID, solver)
     assert set(remote) == set(local)
     for key in local:

@@ -68,7 +68,7 @@ def test_partitions__cover_the_range_in_order():
 
 def test_local_executor__bit_identical_to_engine_and_sampler():
     g = sample_geometry(DESIGN, MOD, TOL, seed=3, start=0, count=700)
-    expected = evaluate(g, GRID, "exact", threads=1)
+    expected = evaluate(g, GRID, "exact")
     with LocalExecutor(threads=2, partition_rows=97) as ex:
         got = ex.evaluate(g, GRID, "exact")
         assert same_geometry(ex.sample_geometry(DESIGN, MOD, TOL, 3, 0, 700), g)
@@ -134,3 +134,37 @@ def test_dask__a_non_dask_service_is_named_not_hung_on():
         with pytest.raises(ExecutorSetupError, match=f"scheduler {address}: does not answer as a Dask scheduler"):
             open_executor(ExecutorSection(kind="dask", scheduler=address, connect_timeout_s=2.0))
         server.shutdown()
+
+
+def test_engine_batch__runs_on_the_calling_thread_only(monkeypatch):
+    import threading
+
+    import engine.batch_numba as kernels
+
+    seen, real = set(), kernels.evaluate_batch
+
+    def spy(*args):
+        seen.add(threading.get_ident())
+        return real(*args)
+
+    monkeypatch.setattr(kernels, "evaluate_batch", spy)
+    g = sample_geometry(DESIGN, MOD, TOL, seed=3, start=0, count=40)
+    evaluate(g, GRID, "exact", chunk=8)
+    assert seen == {threading.get_ident()}
+
+
+def test_library_calls_without_an_executor__run_on_a_local_executor(tmp_path, monkeypatch):
+    from pipelines.config import load_config
+    from pipelines.evaluate import EvaluationSettings, evaluate_run
+    from pipelines.lake import Lake
+    from pipelines.sample import write_samples
+
+    calls = []
+    for name in ("evaluate", "sample_geometry"):
+        real = getattr(LocalExecutor, name)
+        monkeypatch.setattr(LocalExecutor, name, lambda self, *a, _real=real, _n=name, **k: (calls.append(_n), _real(self, *a, **k))[1])
+    lake = Lake(tmp_path)
+    write_samples(lake, load_config(assignments=["sampling.samples=20"]), run_id="s")
+    evaluate_run(lake, "s", EvaluationSettings(step_deg=30.0), run_id="r")
+    assert "sample_geometry" in calls and "evaluate" in calls
+    assert lake.count("results", "r") == 20

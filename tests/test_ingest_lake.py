@@ -117,7 +117,7 @@ def test_ingested_reducers_evaluate_like_monte_carlo_samples(tmp_path, lot):
     results = Lake(lake_root).read("results", summary["run_id"]).sort("sample_index")
     assert results["serial"].to_list() == [f"G-{i:03d}" for i in range(N)]
     assert results["step_deg"].to_list() == [30.0] * N  # the [sampling] of the ingest config
-    direct = evaluate(geometry_from_errors(DESIGN, MODIFICATION, **err), input_grid_deg(0, 360, 30), "exact", threads=1)
+    direct = evaluate(geometry_from_errors(DESIGN, MODIFICATION, **err), input_grid_deg(0, 360, 30), "exact")
     np.testing.assert_allclose(results["max_ke_arcsec"].to_numpy(), direct["max_ke_arcsec"], rtol=0, atol=1e-6)
     np.testing.assert_allclose(results["max_backlash_arcsec"].to_numpy(), direct["max_backlash_arcsec"], rtol=0, atol=1e-6)
 

@@ -13,12 +13,12 @@ from .common import fail
 
 #: name -> (module:function, keyword arguments for the full run, for the --quick run)
 BENCHMARKS = {
-    "kernels": ("pipelines.bench_kernels:bench_kernels", {}, {}),
-    "evaluate": ("pipelines.lake.bench:bench_evaluate",
+    "kernels": ("benchmarks.kernels:bench_kernels", {}, {}),
+    "evaluate": ("benchmarks.evaluate:bench_evaluate",
                  {"reducers": 20_000, "rss_samples": 1_000_000, "threads": 2},
                  {"reducers": 5_000, "rss_samples": 100_000, "threads": 2}),
-    "optimize": ("pipelines.optimize.bench:bench_optimize", {"quick": False}, {"quick": True}),
-    "dask": ("pipelines.executor.bench:bench_dask", {"quick": False}, {"quick": True}),
+    "optimize": ("benchmarks.optimize:bench_optimize", {"quick": False}, {"quick": True}),
+    "dask": ("benchmarks.dask_bench:bench_dask", {"quick": False}, {"quick": True}),
 }
 
 

@@ -8,6 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..jsonable import json_ready
 from ..config import ConfigError
 from ..lake import Lake, LakeError
 from ..progress import optimize_progress
@@ -34,14 +35,10 @@ def result_summary(result) -> dict:
             "evaluation_index": result.best_index, "objective_mm": best.objective_mm,
             "tolerance_zones_mm": tol.as_dict(), "dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp,
             "n_ke_failures": best.n_ke_failures, "n_backlash_failures": best.n_backlash_failures,
-            "worst_max_ke_arcsec": _finite(best.worst_ke_arcsec),
-            "worst_max_backlash_arcsec": _finite(best.worst_backlash_arcsec),
+            "worst_max_ke_arcsec": json_ready(best.worst_ke_arcsec),
+            "worst_max_backlash_arcsec": json_ready(best.worst_backlash_arcsec),
         }
     return out
-
-
-def _finite(v):
-    return None if v is None or math.isnan(v) else v
 
 
 def _arcsec(v) -> str:

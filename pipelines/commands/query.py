@@ -2,12 +2,12 @@
 from __future__ import annotations
 
 import json
-import math
 from typing import Annotated, Optional
 
 import polars as pl
 import typer
 
+from ..jsonable import json_ready
 from ..lake import Lake, LakeError
 from ..queries import QUERIES_DIR, QueryError, parse_query, run_query
 from .common import LakeOption, fail
@@ -21,14 +21,6 @@ def _parse_params(items: list[str]) -> dict[str, str]:
             fail(f"--param {item!r}: expected key=value, e.g. --param run_id=evaluate-20250101T000000-1a2b3c4d")
         values[key.strip()] = value
     return values
-
-
-def _jsonable(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if hasattr(v, "isoformat"):
-        return v.isoformat()
-    return v
 
 
 def _print_table(df: pl.DataFrame) -> None:
@@ -105,7 +97,7 @@ def query_command(
     if format_ == "csv":
         typer.echo(df.write_csv(), nl=False)
     elif format_ == "json":
-        rows = [{k: _jsonable(v) for k, v in row.items()} for row in df.iter_rows(named=True)]
+        rows = [{k: json_ready(v) for k, v in row.items()} for row in df.iter_rows(named=True)]
         typer.echo(json.dumps(rows, indent=1))
     else:
         _print_table(df)

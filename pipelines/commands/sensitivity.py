@@ -8,8 +8,9 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..jsonable import json_ready
 from ..lake import Lake, LakeError
-from .common import LakeOption, fail
+from .common import ExecutorOption, LakeOption, SchedulerOption, bad_input_exits, cli_executor, fail
 
 
 def _list_text() -> str:
@@ -94,6 +95,31 @@ def _print_contribution(contrib) -> None:
     Console(width=160).print(t)
 
 
+def _show_run(lake: Lake, rid: str, as_json: bool) -> dict:
+    """The summary entry of a sensitivity or contribution run (printed unless ``as_json``)."""
+    from ..sensitivity.queries import run_query
+
+    kind = lake.run_info(rid)["kind"]
+    entry = {"run_id": rid, "kind": kind}
+    if kind == "sensitivity":
+        fits = run_query(lake, "sensitivity", run_id=rid)
+        entry["slopes"] = fits.to_dicts()
+        if not as_json:
+            typer.echo(f"sensitivity run {rid}")
+            _print_slopes(fits)
+    elif kind == "contribution":
+        contrib = run_query(lake, "contribution", run_id=rid)
+        entry["contributions"] = contrib.to_dicts()
+        if not as_json:
+            typer.echo(f"contribution run {rid}")
+            _print_contribution(contrib)
+    else:
+        fail(f"--run: {rid!r} is a {kind} run; give a sensitivity or contribution run "
+             f"(for a Monte Carlo run use --contribution {rid})")
+    return entry
+
+
+@bad_input_exits(LakeError, ValueError, FileNotFoundError)
 def sensitivity_command(
     all_: Annotated[bool, typer.Option("--all", help="Run every sweep of thesis §3.3 (Tables 3-5 … 3-10, the four position-degree classes of Fig. 3-26) in one run.")] = False,
     thesis: Annotated[Optional[list[str]], typer.Option("--thesis", help="One built-in sweep by name (repeatable; see --list).")] = None,
@@ -106,6 +132,8 @@ def sensitivity_command(
     stop_deg: Annotated[Optional[float], typer.Option(help="Last input angle, deg, inclusive (default 360).")] = None,
     step_deg: Annotated[Optional[float], typer.Option(help="Input step, deg (default 1, the thesis's analysis step).")] = None,
     threads: Annotated[Optional[int], typer.Option(help="Evaluation threads (default: all cores).")] = None,
+    executor: ExecutorOption = None,
+    scheduler: SchedulerOption = None,
     run_id: Annotated[Optional[str], typer.Option(help="Id of the new sensitivity run (default <kind>-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
     lake: LakeOption = None,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in sweeps and the parameters a sweep file may vary, then exit.")] = False,
@@ -124,10 +152,8 @@ def sensitivity_command(
     Examples: cyclo sensitivity --all --report reports/sensitivity; cyclo sensitivity --sweep data/examples/sweeps/fp_vs_crank_eccentricity.toml; cyclo sensitivity --contribution RUN; cyclo query sensitivity.
     """
     from ..sensitivity.contribution import contribution_run
-    from ..sensitivity.queries import run_query
     from ..sensitivity.report import write_report
     from ..sensitivity.run import InputOverride, run_sweeps
-    from ..sensitivity.spec import SweepError
 
     if list_:
         typer.echo(_list_text())
@@ -141,58 +167,24 @@ def sensitivity_command(
         fail("nothing to do: give --all, --thesis NAME, --sweep FILE, --contribution RUN or --run RUN "
              "(see cyclo sensitivity --help and --list)")
     the_lake = Lake(lake)
-    summary: dict = {"lake": str(the_lake.root), "runs": []}
-    try:
-        specs = _specs(all_, thesis, sweep)
-        override = InputOverride(start_deg, stop_deg, step_deg, solver)
-        _check_override(specs, override)
-        for rid in run:
-            if not the_lake.has_run(rid):
-                fail(f"--run: run {rid!r} is not in the lake at {the_lake.root}")
-        new_runs = []
-        if specs:
+    specs = _specs(all_, thesis, sweep)
+    override = InputOverride(start_deg, stop_deg, step_deg, solver)
+    _check_override(specs, override)
+    for rid in run:
+        if not the_lake.has_run(rid):
+            fail(f"--run: run {rid!r} is not in the lake at {the_lake.root}")
+    new_runs = []
+    if specs:
+        with cli_executor(None, executor, scheduler, threads) as ex:
             new_runs.append(run_sweeps(the_lake, specs, run_id=run_id, override=override, threads=threads,
-                                       progress=not as_json))
-        for source in contribution:
-            new_runs.append(contribution_run(the_lake, source))
-        for rid in [*new_runs, *run]:
-            kind = the_lake.run_info(rid)["kind"]
-            entry = {"run_id": rid, "kind": kind}
-            if kind == "sensitivity":
-                fits = run_query(the_lake, "sensitivity", run_id=rid)
-                entry["slopes"] = fits.to_dicts()
-                if not as_json:
-                    typer.echo(f"sensitivity run {rid}")
-                    _print_slopes(fits)
-            elif kind == "contribution":
-                contrib = run_query(the_lake, "contribution", run_id=rid)
-                entry["contributions"] = contrib.to_dicts()
-                if not as_json:
-                    typer.echo(f"contribution run {rid}")
-                    _print_contribution(contrib)
-            else:
-                fail(f"--run: {rid!r} is a {kind} run; give a sensitivity or contribution run "
-                     f"(for a Monte Carlo run use --contribution {rid})")
-            summary["runs"].append(entry)
-        if report is not None:
-            page = write_report(the_lake, [e["run_id"] for e in summary["runs"]], report)
-            summary["report"] = str(page)
-            if not as_json:
-                typer.echo(f"report written to {page}")
-    except (SweepError, LakeError, ValueError, FileNotFoundError) as exc:
-        fail(str(exc))
-    except KeyboardInterrupt:
-        fail("interrupted: nothing was written to the lake", code=130)
+                                       progress=not as_json, executor=ex))
+    new_runs.extend(contribution_run(the_lake, source) for source in contribution)
+    summary: dict = {"lake": str(the_lake.root),
+                     "runs": [_show_run(the_lake, rid, as_json) for rid in [*new_runs, *run]]}
+    if report is not None:
+        page = write_report(the_lake, [e["run_id"] for e in summary["runs"]], report)
+        summary["report"] = str(page)
+        if not as_json:
+            typer.echo(f"report written to {page}")
     if as_json:
-        typer.echo(json.dumps(_clean(summary), default=str, allow_nan=False))
-
-
-def _clean(v):
-    """JSON-ready copy: NaN/inf become null."""
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_clean(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+        typer.echo(json.dumps(json_ready(summary), default=str, allow_nan=False))

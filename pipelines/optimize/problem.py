@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.analysis import input_grid_deg
-from engine.batch import evaluate as evaluate_batch
 from engine.geometry import Modification, ReducerGeometry, nominal_pin_angles, tooth_angles
 
+from ..executor.local import LocalExecutor
 from ..sampling import TOLERANCE_NAMES, Tolerances, errors_from_draws, standard_draws
 from .config import OptimizeConfig, check_undercut
 
@@ -88,10 +88,10 @@ class ToleranceProblem:
     """Design variables, bounds, objective and the Monte Carlo constraints of one config."""
 
     def __init__(self, config: OptimizeConfig, executor=None):
-        """``executor``: a ``pipelines.executor.Executor`` for the passes (None: ``config.threads`` here)."""
+        """``executor``: a ``pipelines.executor.Executor`` for the passes (None: ``config.threads`` local threads)."""
         check_undercut(config)
         self.config = config
-        self.executor = executor
+        self.executor = executor if executor is not None else LocalExecutor(config.threads)
         self.names = config.variable_names
         self.lower = np.array([config.bounds_mm[k][0] for k in self.names])
         self.upper = np.array([config.bounds_mm[k][1] for k in self.names])
@@ -169,11 +169,7 @@ class ToleranceProblem:
         chunk = FIRST_CHUNK if early else c.samples
         while done < c.samples:
             idx = order[done:done + chunk]
-            if self.executor is not None:
-                r = self.executor.evaluate(self.geometry(x, idx), self.grid_deg, c.solver)
-            else:
-                r = evaluate_batch(self.geometry(x, idx), self.grid_deg, c.solver, threads=c.threads,
-                                   chunk=max(1, -(-idx.size // c.threads)))
+            r = self.executor.evaluate(self.geometry(x, idx), self.grid_deg, c.solver)
             interf = r["is_interfering"]
             ke_fail = interf | (r["max_ke_arcsec"] > c.ke_limit_arcsec)
             bl_fail = interf | (r["max_backlash_arcsec"] > c.backlash_limit_arcsec)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from ..jsonable import json_ready
 from ..lake.schema import file_schema
 from .problem import Evaluation, split_design_vector
 
@@ -26,17 +27,13 @@ JOURNAL_FORMAT = "cyclo-optimize-journal/1"
 
 
 
-def _nan_to_none(v: float):
-    return None if v is None or (isinstance(v, float) and math.isnan(v)) else v
-
-
 def evaluation_to_json(e: Evaluation) -> dict:
     return {
         "x": list(e.x), "objective_mm": e.objective_mm, "is_feasible": e.is_feasible,
         "n_ke_failures": e.n_ke_failures, "n_backlash_failures": e.n_backlash_failures,
         "n_interfering": e.n_interfering, "n_samples_evaluated": e.n_samples_evaluated,
-        "is_count_partial": e.is_count_partial, "worst_ke_arcsec": _nan_to_none(e.worst_ke_arcsec),
-        "worst_backlash_arcsec": _nan_to_none(e.worst_backlash_arcsec), "failed_samples": list(e.failed_samples),
+        "is_count_partial": e.is_count_partial, "worst_ke_arcsec": json_ready(e.worst_ke_arcsec),
+        "worst_backlash_arcsec": json_ready(e.worst_backlash_arcsec), "failed_samples": list(e.failed_samples),
         "seconds": e.seconds, "samples": e.samples,
     }
 
@@ -149,8 +146,8 @@ def evaluation_rows(c, records: list[tuple[Evaluation, float, bool]]) -> pa.Tabl
             "ke_failure_rate": e.estimated_ke_failures / e.samples,
             "backlash_failure_rate": e.estimated_backlash_failures / e.samples,
             "ke_constraint": g_ke, "backlash_constraint": g_bl,
-            "worst_max_ke_arcsec": _nan_to_none(e.worst_ke_arcsec),
-            "worst_max_backlash_arcsec": _nan_to_none(e.worst_backlash_arcsec),
+            "worst_max_ke_arcsec": json_ready(e.worst_ke_arcsec),
+            "worst_max_backlash_arcsec": json_ready(e.worst_backlash_arcsec),
             "failed_sample_indices": list(e.failed_samples), "seconds": e.seconds, "is_hot_start": hot,
         }
         for name, v in row.items():

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.analysis import input_grid_deg
-from engine.batch import default_threads, evaluate
+from pipelines.executor import Executor, executor_or_local
 from pipelines.lake import Lake
 from pipelines.lake.convert import design_to_table, geometry_to_table, results_to_table
 
@@ -55,16 +55,14 @@ def input_grid(spec: SweepSpec, override: InputOverride) -> tuple[np.ndarray, di
     return angles, grid, solver
 
 
-def evaluate_points(points: SweepPoints, input_deg: np.ndarray, solver: str, threads: int | None = None,
+def evaluate_points(points: SweepPoints, input_deg: np.ndarray, solver: str, executor: Executor,
                     advance=None) -> dict[str, np.ndarray]:
-    """``engine.batch.evaluate`` over the points in blocks; ``advance(k)`` after each block of k."""
+    """``executor.evaluate`` over the points in blocks; ``advance(k)`` after each block of k."""
     g = points.geometry
-    threads = threads or default_threads()
     parts = []
     for lo in range(0, g.n, BLOCK):
         hi = min(lo + BLOCK, g.n)
-        parts.append(evaluate(g[lo:hi], input_deg, solver, threads=threads,
-                              chunk=max(1, -(-(hi - lo) // threads))))
+        parts.append(executor.evaluate(g[lo:hi], input_deg, solver))
         if advance is not None:
             advance(hi - lo)
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
@@ -87,8 +85,10 @@ def _progress(enabled: bool, total: int):
 
 def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
                override: InputOverride = InputOverride(), threads: int | None = None,
-               progress: bool = True) -> str:
+               progress: bool = True, executor: Executor | None = None) -> str:
     """Evaluate ``specs`` and commit them as one ``sensitivity`` run; returns its run id.
+
+    ``executor`` runs the points (None: a local one of ``threads`` threads); it changes only speed.
 
     Sweep names must be unique within the run. Every point is validated before anything is
     evaluated; nothing becomes visible in the lake unless the whole run succeeds.
@@ -107,12 +107,13 @@ def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
         prepared.append((spec, points, angles, grid, solver))
         start += points.geometry.n
     designs = {(s.base.design, s.base.modification) for s in specs}
-    with lake.run(RUN_KIND, run_parameters(specs, override), run_id=run_id) as run, \
+    with executor_or_local(executor, threads) as executor, \
+            lake.run(RUN_KIND, run_parameters(specs, override), run_id=run_id) as run, \
             _progress(progress, start) as bar:
         for spec, points, angles, grid, solver in prepared:
             task = bar.add_task(f"{spec.name} ({solver}, {angles.size} angles)", total=points.geometry.n) \
                 if bar is not None else None
-            out = evaluate_points(points, angles, solver, threads,
+            out = evaluate_points(points, angles, solver, executor,
                                   (lambda k, t=task: bar.advance(t, k)) if bar is not None else None)
             n = points.geometry.n
             run.write("samples", geometry_to_table(points.geometry, sample_index=points.sample_index))

@@ -1,4 +1,4 @@
-"""Benchmarks of the batch pipeline (wired into ``cyclo bench`` by the lead).
+"""Benchmarks of the batch pipeline (``cyclo bench --only evaluate``).
 
 ``bench_evaluate()`` returns
 * ``evaluate_reducers_per_s``: end-to-end ``evaluate_run`` throughput (parquet in, parquet out),
@@ -47,10 +47,10 @@ def measure_peak_rss(samples: int, threads: int = 2, root: str | Path | None = N
 
 def bench_evaluate(reducers: int = 20_000, rss_samples: int = 1_000_000, threads: int = 2) -> dict:
     """Throughput on ``reducers`` reducers and peak RSS on ``rss_samples`` (set 0 to skip)."""
-    from ..sample import write_samples
-    from ..config import load_config
-    from ..evaluate import EvaluationSettings, evaluate_run
-    from . import Lake
+    from pipelines.sample import write_samples
+    from pipelines.config import load_config
+    from pipelines.evaluate import EvaluationSettings, evaluate_run
+    from pipelines.lake import Lake
 
     settings = EvaluationSettings("exact", 0.0, 360.0, 10.0, 150.0, 500.0)
     with tempfile.TemporaryDirectory(prefix="cyclo-bench-") as tmp:

@@ -1,12 +1,13 @@
-"""Benchmark of the tolerance optimisation (issue 5: class 1 set 1, Ns 1000, 500 evaluations, 10°, 2 cores ≤ 60 s)."""
+"""Benchmark of the tolerance optimisation (class 1 set 1, Ns 1000, 500 evaluations, 10°, 2 cores ≤ 60 s)."""
 from __future__ import annotations
 
 import dataclasses
 import tempfile
 import time
 
-from .config import OptimizeConfig
-from .runner import optimize
+from pipelines.lake import Lake
+from pipelines.optimize.config import OptimizeConfig
+from pipelines.optimize.runner import optimize
 
 
 def bench_optimize(quick: bool) -> dict:
@@ -15,8 +16,6 @@ def bench_optimize(quick: bool) -> dict:
     Full: Ns = 1000, 500 evaluations, 10° steps (37 angles), 2 threads — the thesis took 69,821 s
     on 5 MATLAB workers (Table 4-2). ``quick``: Ns = 100, 100 evaluations (for CI).
     """
-    from ..lake import Lake
-
     config = OptimizeConfig(seed=2016, threads=2)  # thesis defaults: class 1 set 1
     if quick:
         config = dataclasses.replace(config, samples=100, evaluations=100)

@@ -18,9 +18,9 @@ def bench_dask(quick: bool = False, workers: int = 2, repeat: int = 2) -> dict:
     """``dask_evaluate_reducers_per_s`` and ``local_evaluate_reducers_per_s`` on the same samples."""
     from engine.geometry import Design, Modification
 
-    from ..sampling import Tolerances, sample_geometry
-    from .dask_executor import DaskExecutor
-    from .local import LocalExecutor
+    from pipelines.sampling import Tolerances, sample_geometry
+    from pipelines.executor import DaskExecutor
+    from pipelines.executor import LocalExecutor
 
     reducers = 3_000 if quick else 30_000
     grid = np.arange(0.0, 361.0, 10.0)
