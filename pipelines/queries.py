@@ -22,6 +22,8 @@ from pathlib import Path
 
 import polars as pl
 
+from .failure import FAILURE_MACRO_SQL
+
 QUERIES_DIR = Path(__file__).resolve().parents[1] / "queries"
 _PARAM = re.compile(r"^--\s+\$(\w+)\s+([A-Za-z]+)\s*(?:=\s*('[^']*'|\S+))?\s*(.*)$")
 _TYPES = {"VARCHAR": str, "DOUBLE": float, "INTEGER": int, "BIGINT": int, "BOOLEAN": bool}
@@ -169,4 +171,5 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
     query = load_query(name)
     bound = bind(query, values or {})
     con = con or lake.connect()
+    con.execute(FAILURE_MACRO_SQL)
     return pl.from_arrow(con.sql(query.sql, params=bound).to_arrow_table())

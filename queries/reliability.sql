@@ -37,11 +37,8 @@ judged AS (
 flagged AS (
     SELECT
         *,
-        CASE WHEN ke_limit_arcsec IS NULL THEN NULL
-             ELSE is_interfering OR COALESCE(max_ke_arcsec > ke_limit_arcsec, TRUE) END AS is_ke_failure,
-        CASE WHEN backlash_limit_arcsec IS NULL THEN NULL
-             ELSE is_interfering OR COALESCE(max_backlash_arcsec > backlash_limit_arcsec, TRUE) END
-            AS is_backlash_failure
+        cyclo_is_failure(is_interfering, max_ke_arcsec, ke_limit_arcsec) AS is_ke_failure,  -- pipelines/failure.py
+        cyclo_is_failure(is_interfering, max_backlash_arcsec, backlash_limit_arcsec) AS is_backlash_failure
     FROM judged
 ),
 counts AS (

@@ -7,6 +7,7 @@ import pyarrow.compute as pc
 
 from engine.geometry import Design, Modification, ReducerGeometry
 
+from ..failure import is_failure
 from .schema import file_schema
 from .store import LakeError
 
@@ -78,7 +79,7 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
                      ke_limit_arcsec: float | None, backlash_limit_arcsec: float | None) -> pa.Table:
     """Results rows (file schema) from ``engine.batch.evaluate`` output; NaN maxima become null.
 
-    Failure rule (DESIGN.md §5): KE failure = interfering or max KE > limit (likewise backlash).
+    Failure columns: :func:`pipelines.failure.is_failure` against each limit (null: no limit).
     """
     n = len(out["max_ke_arcsec"])
     interfering = np.asarray(out["is_interfering"], dtype=bool)
@@ -88,10 +89,7 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
         return pa.array(x, mask=np.isnan(x))
 
     def failure(values, limit):
-        if limit is None:
-            return pa.nulls(n, pa.bool_())
-        v = np.asarray(values, dtype=float)
-        return pa.array(interfering | (np.nan_to_num(v, nan=np.inf) > limit))
+        return pa.nulls(n, pa.bool_()) if limit is None else pa.array(is_failure(interfering, values, limit))
 
     def constant(v, type_):
         return pa.nulls(n, type_) if v is None else pa.array(np.full(n, v), type_)

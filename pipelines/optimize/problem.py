@@ -34,6 +34,7 @@ from engine.analysis import input_grid_deg
 from engine.geometry import Modification, ReducerGeometry, nominal_pin_angles, tooth_angles
 
 from ..executor.local import LocalExecutor
+from ..failure import allowed_failures, is_failure
 from ..sampling import TOLERANCE_NAMES, Tolerances, errors_from_draws, standard_draws
 from .config import OptimizeConfig, check_undercut
 
@@ -97,7 +98,7 @@ class ToleranceProblem:
         self.upper = np.array([config.bounds_mm[k][1] for k in self.names])
         self.weights = np.array([config.weights[k] for k in TOLERANCE_NAMES])
         self.grid_deg = input_grid_deg(config.input.start_deg, config.input.stop_deg, config.input.step_deg)
-        self.allowed_failures = int(math.floor(config.max_failure_rate * config.samples + 1e-9))
+        self.allowed_failures = allowed_failures(config.max_failure_rate, config.samples)
         d = config.design
         self.draws = standard_draws(config.seed, 0, config.samples, d.np)
         psi = nominal_pin_angles(d.np)[None, :]
@@ -171,8 +172,8 @@ class ToleranceProblem:
             idx = order[done:done + chunk]
             r = self.executor.evaluate(self.geometry(x, idx), self.grid_deg, c.solver)
             interf = r["is_interfering"]
-            ke_fail = interf | (r["max_ke_arcsec"] > c.ke_limit_arcsec)
-            bl_fail = interf | (r["max_backlash_arcsec"] > c.backlash_limit_arcsec)
+            ke_fail = is_failure(interf, r["max_ke_arcsec"], c.ke_limit_arcsec)
+            bl_fail = is_failure(interf, r["max_backlash_arcsec"], c.backlash_limit_arcsec)
             n_ke += int(ke_fail.sum())
             n_bl += int(bl_fail.sum())
             n_int += int(interf.sum())

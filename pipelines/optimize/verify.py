@@ -15,6 +15,7 @@ import pyarrow as pa
 
 from ..config import load_config
 from ..evaluate import EvaluationSettings, evaluate_run
+from ..failure import allowed_failures
 from ..lake import Lake
 from ..lake.schema import file_schema
 from ..queries import run_query
@@ -65,7 +66,7 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int = 2000, step_deg: f
     with lake.run("verify", params, seed=seed) as run:
         run.write("optimize_verifications", pa.Table.from_pylist([row], schema=file_schema("optimize_verifications")))
     # the optimisation's criterion N_f/Ns <= Pc (Eq. 4.1-4.2) applied to the fresh samples
-    allowed = int(np.floor(config.max_failure_rate * samples + 1e-9))
+    allowed = allowed_failures(config.max_failure_rate, samples)
     target = {"max_failure_rate": config.max_failure_rate, "allowed_failures": allowed,
               "ke_met": row["n_ke_failures"] <= allowed, "backlash_met": row["n_backlash_failures"] <= allowed}
     return {"run_id": run.run_id, **row, "table_4_10": table, "reliability": reliability, "target": target,
