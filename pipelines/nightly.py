@@ -27,6 +27,7 @@ import pyarrow as pa
 
 from .config import Config
 from .lake import Lake, make_run_id
+from .lake.find import runs_with
 from .lake.schema import file_schema
 from .lake.store import canonical_json
 
@@ -201,13 +202,11 @@ class Nightly:
 
         def committed(_key_value):
             """An optimize run of this exact problem committed outside the nightly (cyclo optimize)."""
-            runs = self.lake.runs(kind="optimize")
-            for run_id, params in zip(reversed(runs["run_id"].to_list()), reversed(runs["parameters_json"].to_list())):
-                if json.loads(params).get("fingerprint") == problem.fingerprint():
-                    row = self.lake.read("optimize_results", run_id).to_dicts()[0]
-                    if row["best_evaluation_index"] is not None:
-                        return run_id, {"objective_mm": row["objective_mm"], "evaluations": row["n_evaluations"],
-                                        "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"]}
+            for run_id in runs_with(self.lake, "optimize", fingerprint=problem.fingerprint()):
+                row = self.lake.read("optimize_results", run_id).to_dicts()[0]
+                if row["best_evaluation_index"] is not None:
+                    return run_id, {"objective_mm": row["objective_mm"], "evaluations": row["n_evaluations"],
+                                    "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"]}
             return None
 
         return self._stage("optimize", None, lambda: _key("optimize", problem.fingerprint()), work, reuse=committed)

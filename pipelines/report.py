@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import math
 import os
 from pathlib import Path
 
 import polars as pl
 
+from .html_page import render_page
 from .lake import Lake, LakeError
 from .queries import run_query
 
@@ -112,21 +112,8 @@ def _sensitivity_report(lake: Lake, run_id: str, out: Path) -> dict:
     run_rows = [("sensitivity run", run_id), ("sweep points", lake.count("results", run_id)),
                 ("input grid (deg)", _grid_text(lake.connect(), run_id)),
                 ("created (UTC)", info["created_at_utc"]), ("code version", info["code_version"])]
-    page = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>cyclo sensitivity report {html.escape(run_id)}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; margin: 2em auto; max-width: 70em; color: #222; }}
-table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; }}
-th, td {{ border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-variant-numeric: tabular-nums; }}
-th {{ background: #f4f4f4; font-weight: 600; }} img {{ max-width: 100%; }}
-pre {{ background: #f8f8f8; padding: 0.5em; overflow-x: auto; }}
-</style></head><body>
-<h1>Sensitivity run {html.escape(run_id)}</h1>
-<h2>Run</h2>{_table(run_rows)}
-{section}
-<h2>Parameters of the run</h2><pre>{html.escape(json.dumps(info["parameters"], indent=1, sort_keys=True))}</pre>
-</body></html>
-"""
+    page = render_page(f"cyclo sensitivity report {run_id}", f"Sensitivity run {run_id}",
+                       [f"<h2>Run</h2>{_table(run_rows)}", section], parameters=info["parameters"])
     _atomic_write(out / "report.html", page.encode("utf-8"))
     return {"run_id": run_id, "html": str(out / "report.html"), "figures": {Path(p).stem: str(p) for p in pngs}}
 
@@ -171,24 +158,11 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
         f'<figure><img alt="{html.escape(m)} histogram" src="data:image/png;base64,'
         f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(m)}</figcaption></figure>'
         for m, p in figures.items())
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>cyclo reliability report {html.escape(run_id)}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; margin: 2em auto; max-width: 70em; color: #222; }}
-table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; }}
-th, td {{ border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-variant-numeric: tabular-nums; }}
-th {{ background: #f4f4f4; font-weight: 600; }}
-figure {{ display: inline-block; margin: 0 1em 1em 0; }} img {{ max-width: 34em; }}
-.grid {{ display: flex; gap: 2em; flex-wrap: wrap; }} pre {{ background: #f8f8f8; padding: 0.5em; overflow-x: auto; }}
-</style></head><body>
-<h1>Reliability of {html.escape(run_id)}</h1>
-<p>A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash
-(thesis §4.4.3). Rates carry 95 % Wilson score intervals; Cpk = (limit − mean) / (3 σ) over the
-non-interfering samples.</p>
-<div class="grid"><div><h2>Reliability</h2>{reliability}</div>
-<div><h2>Run</h2>{_table(run_rows)}<h2>Design</h2>{design_html}</div></div>
-<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}
-{extra_html}
-<h2>Parameters of the evaluation</h2><pre>{html.escape(json.dumps(params, indent=1, sort_keys=True))}</pre>
-</body></html>
-"""
+    lead = ("A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash "
+            "(thesis §4.4.3). Rates carry 95 % Wilson score intervals; Cpk = (limit − mean) / (3 σ) over the "
+            "non-interfering samples.")
+    sections = [f'<div class="grid"><div><h2>Reliability</h2>{reliability}</div>'
+                f"<div><h2>Run</h2>{_table(run_rows)}<h2>Design</h2>{design_html}</div></div>",
+                f"<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}", extra_html]
+    return render_page(f"cyclo reliability report {run_id}", f"Reliability of {run_id}", sections, lead=lead,
+                       parameters=params, parameters_title="Parameters of the evaluation")

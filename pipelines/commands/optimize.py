@@ -65,6 +65,26 @@ def print_summary(s: dict, lake_opt: str) -> None:
     typer.echo("\n".join(lines))
 
 
+def _replay(the_lake: Lake, replay_run: str, as_json: bool) -> None:
+    """``--replay RUN``: re-drive over RUN's recorded evaluations; exit 1 unless the optimum is the same."""
+    from ..optimize.runner import HotStartMismatch, replay
+
+    try:
+        original = the_lake.read("optimize_results", replay_run).to_dicts()
+        if not original:
+            fail(f"--replay {replay_run}: no committed optimize run of that id in the lake at {the_lake.root}")
+        result = replay(the_lake, replay_run)
+    except (LakeError, ValueError, HotStartMismatch) as exc:
+        fail(f"--replay {replay_run}: {exc}")
+    same = result.best_index == original[0]["best_evaluation_index"]
+    s = result_summary(result) | {"replay_matches": same}
+    typer.echo(json.dumps(s) if as_json else
+               f"replayed {replay_run}: {len(result.records)} recorded evaluations, no computing; optimum "
+               f"{'identical' if same else 'DIFFERENT'} (evaluation {result.best_index})")
+    if not same:
+        raise typer.Exit(1)
+
+
 def optimize_command(
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file with sections design, modification, limits, sampling, optimize, optimize_bounds, optimize_weights (see data/examples/optimize_*.toml). Missing keys take the thesis values (class 1 set 1, Ns 1000, 10° steps, 500 evaluations).")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set optimize.evaluations=100 (repeatable; wins over the file).")] = None,
@@ -88,25 +108,12 @@ def optimize_command(
     """
     from ..optimize.config import load_optimize_config
     from ..optimize.recorder import JournalBusy
-    from ..optimize.runner import HotStartMismatch, optimize, replay
+    from ..optimize.runner import HotStartMismatch, optimize
 
     the_lake = Lake(lake)
     lake_opt = f" --lake {lake}" if lake else ""
     if replay_run is not None:
-        try:
-            original = the_lake.read("optimize_results", replay_run).to_dicts()
-            if not original:
-                fail(f"--replay {replay_run}: no committed optimize run of that id in the lake at {the_lake.root}")
-            result = replay(the_lake, replay_run)
-        except (LakeError, ValueError, HotStartMismatch) as exc:
-            fail(f"--replay {replay_run}: {exc}")
-        same = result.best_index == original[0]["best_evaluation_index"]
-        s = result_summary(result) | {"replay_matches": same}
-        typer.echo(json.dumps(s) if as_json else
-                   f"replayed {replay_run}: {len(result.records)} recorded evaluations, no computing; optimum "
-                   f"{'identical' if same else 'DIFFERENT'} (evaluation {result.best_index})")
-        if not same:
-            raise typer.Exit(1)
+        _replay(the_lake, replay_run, as_json)
         return
     overrides = [f"optimize.evaluations={evaluations}"] if evaluations is not None else []
     overrides += [f"sampling.samples={samples}"] if samples is not None else []

@@ -8,20 +8,16 @@ inputs again finds that run and writes nothing.
 """
 from __future__ import annotations
 
-import json
-
 from ..lake import Lake
+from ..lake.find import runs_with
 from ..lake.convert import design_to_table, geometry_to_table
 from .inspection import Inspection
 
 
 def find_ingest(lake: Lake, input_sha256: str) -> str | None:
     """Run id of the committed ingest run of these inputs, or None."""
-    runs = lake.runs(kind="ingest")
-    for run_id, parameters in zip(runs["run_id"], runs["parameters_json"]):
-        if json.loads(parameters).get("input_sha256") == input_sha256:
-            return run_id
-    return None
+    found = runs_with(lake, "ingest", input_sha256=input_sha256)
+    return found[0] if found else None
 
 
 def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float) -> dict:

@@ -26,7 +26,6 @@ deviation for Re, D_A = eg − e, A_A = ea − e, Fp from the tooth angles (Eq. 
 """
 from __future__ import annotations
 
-import json
 
 import numpy as np
 import polars as pl
@@ -37,6 +36,7 @@ from pipelines.lake import Lake, LakeError
 from pipelines.lake.convert import table_to_geometry
 from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
 
+from ..lake.find import runs_with
 from ..lake.schema import file_schema
 
 RUN_KIND = "contribution"
@@ -168,10 +168,10 @@ def locate_runs(lake: Lake, run_id: str) -> tuple[str, str]:
             raise LakeError(f"run {run_id!r} holds results of several sample runs ({', '.join(sorted(own))}); "
                             "give one of them")
         return own[0], run_id
+    for rid in runs_with(lake, sample_run_id=run_id):  # evaluate runs record the run they evaluated
+        if lake.count("results", rid):
+            return run_id, rid
     runs = lake.runs().sort("committed_at_utc", descending=True)
-    for row in runs.iter_rows(named=True):  # evaluate runs record the run they evaluated
-        if json.loads(row["parameters_json"]).get("sample_run_id") == run_id and lake.count("results", row["run_id"]):
-            return run_id, row["run_id"]
     for row in runs.iter_rows(named=True):  # otherwise look at the results themselves
         rid = row["run_id"]
         if rid != run_id and lake.count("results", rid) and run_id in set(

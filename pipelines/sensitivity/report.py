@@ -7,6 +7,7 @@ import tempfile
 from pathlib import Path
 
 from ..lake import Lake
+from ..html_page import render_page
 from .plots import sensitivity_report_section
 
 
@@ -20,10 +21,7 @@ def write_report(lake: Lake, run_ids: list[str], report_dir: Path) -> Path:
             fragment, paths = sensitivity_report_section(lake, rid, staging, embed=False)
             fragments.append(f'<section id="{rid}"><p class="run">run <code>{rid}</code></p>{fragment}</section>')
             pngs.extend(paths)
-        page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>cyclo sensitivity</title>"
-                "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}table{border-collapse:collapse}"
-                "td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}figure{margin:1em 0}</style></head>"
-                "<body><h1>cyclo sensitivity</h1>" + "\n".join(fragments) + "</body></html>")
+        page = render_page("cyclo sensitivity", "cyclo sensitivity", fragments)
         (staging / "sensitivity.html").write_text(page)
         for p in pngs:
             os.replace(p, report_dir / p.name)

@@ -1,0 +1,44 @@
+"""The one HTML template of every report page (reliability, sensitivity run, sensitivity sweeps).
+
+A page is a title, an optional lead paragraph, sections of ready HTML (tables and figures built by
+the report modules, already escaped) and optionally the run's parameters as JSON. Text given as
+plain strings is escaped by jinja2.
+"""
+from __future__ import annotations
+
+import json
+
+import jinja2
+from markupsafe import Markup
+
+_TEMPLATE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{{ title }}</title>
+<style>
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 70em; color: #222; }
+table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-variant-numeric: tabular-nums; }
+th { background: #f4f4f4; font-weight: 600; }
+figure { display: inline-block; margin: 0 1em 1em 0; } img { max-width: 100%; }
+.grid { display: flex; gap: 2em; flex-wrap: wrap; } pre { background: #f8f8f8; padding: 0.5em; overflow-x: auto; }
+</style></head><body>
+<h1>{{ heading }}</h1>
+{% if lead %}<p>{{ lead }}</p>
+{% endif %}{% for section in sections %}{{ section }}
+{% endfor %}{% if parameters is not none %}<h2>{{ parameters_title }}</h2><pre>{{ parameters }}</pre>
+{% endif %}</body></html>
+"""
+
+_ENV = jinja2.Environment(autoescape=True, keep_trailing_newline=True, undefined=jinja2.StrictUndefined)
+PAGE = _ENV.from_string(_TEMPLATE)
+
+
+def render_page(title: str, heading: str, sections: list[str], *, lead: str = "", parameters: dict | None = None,
+                parameters_title: str = "Parameters of the run") -> str:
+    """The page: ``sections`` are trusted HTML fragments, every other text is escaped.
+
+    >>> "<h1>a &amp; b</h1>" in render_page("t", "a & b", ["<p>x</p>"])
+    True
+    """
+    return PAGE.render(title=title, heading=heading, lead=lead, sections=[Markup(s) for s in sections],
+                       parameters=None if parameters is None else json.dumps(parameters, indent=1, sort_keys=True),
+                       parameters_title=parameters_title)
