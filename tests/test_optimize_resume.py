@@ -102,7 +102,7 @@ def test_optimum__constraints_hold_on_independent_re_evaluation(uninterrupted):
     ours = problem.geometry(result.best.x)
     for name in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm", "tooth_angle_rad"):
         np.testing.assert_array_equal(getattr(ours, name), getattr(g, name))
-    r = evaluate(g, problem.grid_deg, c.solver, threads=1)
+    r = evaluate(g, problem.grid_deg, c.solver)
     ke = int((r["is_interfering"] | (r["max_ke_arcsec"] > c.ke_limit_arcsec)).sum())
     bl = int((r["is_interfering"] | (r["max_backlash_arcsec"] > c.backlash_limit_arcsec)).sum())
     allowed = int(c.max_failure_rate * c.samples)
