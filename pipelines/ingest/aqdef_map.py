@@ -51,6 +51,28 @@ def read_aqdef_file(sources: list[tuple[str, bytes]], sha256: str = "") -> Parse
     out.problems.extend(aq.problems)
     p = out.problems
     first = aq.paths[0]
+    used, kinds = _characteristics(aq, out)
+    if not used:
+        p.add(Loc(first), "no characteristic follows the naming convention (docs/inspection-format.md)"
+              " — nothing to ingest")
+        out.incomplete = True
+        return out
+    if len(kinds) > 1:
+        listed = ", ".join(f"{k} (characteristic {i})" for k, i in kinds.items())
+        p.add(Loc(first), f"characteristics of several part kinds in one file: {listed}; one part kind per file")
+        out.incomplete = True
+        return out
+    kind = next(iter(kinds))
+    out.table = TABLE_OF_KIND[kind]
+    for r in aq.records:
+        _read_record(r, kind, used, out)
+    return out
+
+
+def _characteristics(aq: AqdefFile, out: ParsedFile) -> tuple[dict, dict]:
+    """Characteristics that follow the naming convention: index -> (kind, feature, index, unit, name),
+    and part kind -> first characteristic of it; the others are listed in ``out.ignored``."""
+    p, first = out.problems, aq.paths[0]
     used = {}  # char index -> (kind, feature, index, unit, name)
     kinds = {}
     for i, c in sorted(aq.characteristics.items()):
@@ -77,56 +99,48 @@ def read_aqdef_file(sources: list[tuple[str, bytes]], sha256: str = "") -> Parse
                 unit = None
         used[i] = (kind, f, index, unit, name)
         kinds.setdefault(kind, i)
-    if not used:
-        p.add(Loc(first), "no characteristic follows the naming convention (docs/inspection-format.md)"
-              " — nothing to ingest")
-        out.incomplete = True
-        return out
-    if len(kinds) > 1:
-        listed = ", ".join(f"{k} (characteristic {i})" for k, i in kinds.items())
-        p.add(Loc(first), f"characteristics of several part kinds in one file: {listed}; one part kind per file")
-        out.incomplete = True
-        return out
-    kind = next(iter(kinds))
-    out.table = TABLE_OF_KIND[kind]
-    for r in aq.records:
-        serials = {}
-        for i in used:
-            f = r.get("K0014", i)
-            if f is not None:
-                serials.setdefault(f.text, f)
-        if not serials:
-            p.add(r.loc, "value record without a part ident (K0014): every measured part needs its serial number")
+    return used, kinds
+
+
+def _read_record(r, kind: str, used: dict, out: ParsedFile) -> None:
+    """The measurements of one value record (one part) into ``out``; problems are collected."""
+    p = out.problems
+    serials = {}
+    for i in used:
+        f = r.get("K0014", i)
+        if f is not None:
+            serials.setdefault(f.text, f)
+    if not serials:
+        p.add(r.loc, "value record without a part ident (K0014): every measured part needs its serial number")
+        return
+    if len(serials) > 1:
+        p.add(r.loc, f"value record with several part idents (K0014): {', '.join(sorted(serials))}")
+        return
+    serial, sf = next(iter(serials.items()))
+    msg = serial_problem(serial)
+    if msg:
+        p.add(sf.loc, msg)
+        return
+    out.serials.append((kind, serial, r.loc))
+    for i, (kind_, f, index, unit, name) in used.items():
+        vf = r.get("K0001", i) if ("K0001", i) in r.fields else None
+        if vf is None:
+            continue  # not measured in this record: completeness is checked per part
+        value = parse_number(vf.text)
+        loc = Loc(vf.loc.file, vf.loc.line, f"{vf.loc.field} ({name})")
+        if value is None:
+            p.add(loc, number_problem(vf.text))
+            out.flawed.add((kind, serial))
             continue
-        if len(serials) > 1:
-            p.add(r.loc, f"value record with several part idents (K0014): {', '.join(sorted(serials))}")
-            continue
-        serial, sf = next(iter(serials.items()))
-        msg = serial_problem(serial)
-        if msg:
-            p.add(sf.loc, msg)
-            continue
-        out.serials.append((kind, serial, r.loc))
-        for i, (kind_, f, index, unit, name) in used.items():
-            vf = r.get("K0001", i) if ("K0001", i) in r.fields else None
-            if vf is None:
-                continue  # not measured in this record: completeness is checked per part
-            value = parse_number(vf.text)
-            loc = Loc(vf.loc.file, vf.loc.line, f"{vf.loc.field} ({name})")
-            if value is None:
-                p.add(loc, number_problem(vf.text))
+        measured_at = None
+        tf = r.get("K0004", i)
+        if tf is not None and tf.text:
+            measured_at = parse_timestamp(tf.text)
+            if measured_at is None:
+                p.add(tf.loc, f"must be a date and time (dd.mm.yyyy/hh:mm:ss or ISO 8601), got {tf.text!r}")
                 out.flawed.add((kind, serial))
-                continue
-            measured_at = None
-            tf = r.get("K0004", i)
-            if tf is not None and tf.text:
-                measured_at = parse_timestamp(tf.text)
-                if measured_at is None:
-                    p.add(tf.loc, f"must be a date and time (dd.mm.yyyy/hh:mm:ss or ISO 8601), got {tf.text!r}")
-                    out.flawed.add((kind, serial))
-            if unit is None:
-                continue
-            out.measurements.append(Measurement(
-                kind, serial, f.name, index, to_canonical(value, unit, f.dimension), CANONICAL[f.dimension], loc, measured_at,
-            ))
-    return out
+        if unit is None:
+            continue
+        out.measurements.append(Measurement(
+            kind, serial, f.name, index, to_canonical(value, unit, f.dimension), CANONICAL[f.dimension], loc, measured_at,
+        ))

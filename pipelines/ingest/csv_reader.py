@@ -146,7 +146,13 @@ def _header_problem(out: ParsedFile, line: int, column: str, message: str) -> No
 
 
 def _read_parts(out: ParsedFile, spec: TableSpec, rows, header_line, columns, written) -> None:
-    path, p = out.path, out.problems
+    """Measurements of a part table: its header checked, then row by row."""
+    value_cols = _value_columns(out, spec, header_line, columns, written)
+    _read_part_rows(out, spec, rows, header_line, columns, written, value_cols)
+
+
+def _value_columns(out: ParsedFile, spec: TableSpec, header_line, columns, written) -> dict:
+    """Column position -> (quantity, unit or None) of the value columns; header problems are collected."""
     fixed = {spec.serial, *([spec.index] if spec.index else []), *TEXT_COLUMNS}
     value_cols = {}  # column position -> (quantity, unit or None)
     for j, c in enumerate(columns):
@@ -185,6 +191,11 @@ def _read_parts(out: ParsedFile, spec: TableSpec, rows, header_line, columns, wr
             if q not in present and q not in spec.optional:
                 dim = feature(spec.quantities[q], indexed=spec.index == "tooth").dimension
                 _header_problem(out, header_line, f"{q}_<unit>", f"missing column (e.g. {q}_{CANONICAL[dim]})")
+    return value_cols
+
+
+def _read_part_rows(out: ParsedFile, spec: TableSpec, rows, header_line, columns, written, value_cols) -> None:
+    path, p = out.path, out.problems
     position = {c: j for j, c in reversed(list(enumerate(columns)))}
     for number, text in rows:
         cells = _cells(path, number, text, p)
