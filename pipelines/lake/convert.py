@@ -8,6 +8,7 @@ import pyarrow.compute as pc
 from engine.geometry import Design, Modification, ReducerGeometry
 
 from ..failure import is_failure
+from ..sampling import TOLERANCE_NAMES
 from .schema import file_schema
 from .store import LakeError
 
@@ -122,7 +123,7 @@ def design_to_table(design: Design, modification: Modification, tolerances=None,
     row = {
         "nc": [design.nc], "np": [design.np], "Rp_mm": [design.Rp], "Rrp_mm": [design.Rrp], "e_mm": [design.e],
         "dRp_mm": [modification.dRp], "dRrp_mm": [modification.dRrp],
-        **{f"tz_{k}_mm": [tz.get(k)] for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")},
+        **{f"tz_{k}_mm": [tz.get(k)] for k in TOLERANCE_NAMES},
         "ke_limit_arcsec": [ke_limit_arcsec], "backlash_limit_arcsec": [backlash_limit_arcsec],
     }
     return pa.Table.from_pydict(row, schema=file_schema("designs"))

@@ -20,6 +20,7 @@ from ..lake import Lake
 from ..lake.schema import file_schema
 from ..queries import run_query
 from ..sample import write_samples
+from ..sampling import TOLERANCE_NAMES
 from .runner import load_run
 
 #: SeedSequence spawn key of the verification stream (ASCII "verify")
@@ -45,7 +46,7 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int = 2000, step_deg: f
     overrides = {
         "design.nc": d.nc, "design.Rp": d.Rp, "design.Rrp": d.Rrp, "design.e": d.e,
         "modification.dRp": result["dRp_mm"], "modification.dRrp": result["dRrp_mm"],
-        **{f"tolerances.{k}": result[f"tz_{k}_mm"] for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")},
+        **{f"tolerances.{k}": result[f"tz_{k}_mm"] for k in TOLERANCE_NAMES},
         "limits.ke_arcsec": config.ke_limit_arcsec, "limits.backlash_arcsec": config.backlash_limit_arcsec,
         "sampling.samples": samples, "sampling.seed": seed, "sampling.start_deg": inp.start_deg,
         "sampling.stop_deg": inp.stop_deg, "sampling.step_deg": step_deg, "sampling.solver": config.solver,
