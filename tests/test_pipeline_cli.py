@@ -192,11 +192,15 @@ def test_evaluate__a_results_run_is_refused_naming_its_samples_run(evaluated):
     assert "has no samples to evaluate" in r.stderr and "it is a results run" in r.stderr and s["run_id"] in r.stderr
 
 
-def test_evaluate__progress_steps_do_not_change_the_results(evaluated, monkeypatch):
+def test_evaluate__progress_steps_do_not_change_the_results(evaluated, monkeypatch, tmp_path):
     """The progress bar advances every PROGRESS_ROWS reducers inside a batch; files stay identical."""
+    import shutil
+
     import pipelines.evaluate as ev
 
-    lake, s, e = evaluated
+    shared, s, e = evaluated
+    lake = tmp_path / "lake"  # a copy: the module's lake keeps one evaluation, whatever the test order
+    shutil.copytree(shared, lake)
     args = ("evaluate", s["run_id"], "--lake", lake, "--step-deg", 30, "--ke-limit-arcsec", 60,
             "--backlash-limit-arcsec", 260)
     monkeypatch.setattr(ev, "PROGRESS_ROWS", 7)  # one thread: 240 samples in 35 steps of 7 reducers
