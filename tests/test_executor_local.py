@@ -168,3 +168,22 @@ def test_library_calls_without_an_executor__run_on_a_local_executor(tmp_path, mo
     evaluate_run(lake, "s", EvaluationSettings(step_deg=30.0), run_id="r")
     assert "sample_geometry" in calls and "evaluate" in calls
     assert lake.count("results", "r") == 20
+
+
+def test_sensitivity_sweeps__run_on_the_given_executor(tmp_path):
+    from pipelines.lake import Lake
+    from pipelines.sensitivity.run import InputOverride, run_sweeps
+    from pipelines.sensitivity.thesis import thesis_sweeps
+
+    calls = []
+
+    class Spy(LocalExecutor):
+        def evaluate(self, geometry, input_deg, solver="exact"):
+            calls.append(geometry.n)
+            return super().evaluate(geometry, input_deg, solver)
+
+    lake = Lake(tmp_path)
+    with Spy(threads=1) as ex:
+        run_id = run_sweeps(lake, [thesis_sweeps()[0]], override=InputOverride(step_deg=30.0), progress=False,
+                            executor=ex)
+    assert calls and sum(calls) == lake.count("results", run_id)
