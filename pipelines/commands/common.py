@@ -31,8 +31,9 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
     raise typer.Exit(code)
 
 
-def bad_input_exits(*errors: type[BaseException]):
-    """Decorator of a command: any of ``errors`` becomes ``fail(str(exc))`` (exit 2), Ctrl-C exit 130."""
+def bad_input_exits(*errors: type[BaseException], interrupted: str = "interrupted: nothing was written to the lake"):
+    """Decorator of a command: any of ``errors`` becomes ``fail(str(exc))`` (exit 2); Ctrl-C prints
+    ``interrupted`` and exits 130."""
 
     def decorate(command):
         @functools.wraps(command)
@@ -42,7 +43,7 @@ def bad_input_exits(*errors: type[BaseException]):
             except errors as exc:
                 fail(str(exc))
             except KeyboardInterrupt:
-                fail("interrupted: nothing was written to the lake", code=130)
+                fail(interrupted, code=130)
 
         return wrapper
 

@@ -11,9 +11,10 @@ from ..config import ConfigError, load_config
 from ..evaluate import EvaluationSettings, evaluate_run
 from ..lake import Lake, LakeError
 from ..lake.store import ROW_GROUP_ROWS
-from .common import ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
+from .common import ExecutorOption, LakeOption, SchedulerOption, bad_input_exits, cli_executor, fail
 
 
+@bad_input_exits(ConfigError, LakeError, ValueError, interrupted="interrupted: no results were written to the lake")
 def evaluate_command(
     run: Annotated[str, typer.Argument(help="Id of the run holding the samples (a `cyclo sample` or `cyclo ingest` run).")],
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file whose \\[sampling] grid/solver and \\[limits] override those recorded with the samples.")] = None,
@@ -38,24 +39,19 @@ def evaluate_command(
     \\[sampling] and \\[limits]); --config, --set and the options override them, in that order. The
     results go to a new `evaluate` run, committed only when every sample is done.
     """
-    try:
-        the_lake = Lake(lake)
-        if not the_lake.has_run(run):
-            fail(f"RUN {run!r}: no committed run of that id in the lake at {the_lake.root} (see `cyclo query runs`)")
-        recorded = the_lake.run_info(run)["parameters"].get("config", {})
-        overrides = {"sampling.solver": solver, "sampling.start_deg": start_deg, "sampling.stop_deg": stop_deg,
-                     "sampling.step_deg": step_deg, "limits.ke_arcsec": ke_limit_arcsec,
-                     "limits.backlash_arcsec": backlash_limit_arcsec}
-        cfg = load_config(config, overrides, set_ or [], base=recorded)
-        settings = EvaluationSettings.from_config(cfg)
-        with cli_executor(cfg, executor, scheduler, threads) as ex:
-            summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
-                                   progress=not as_json, executor=ex)
-            summary["executor"] = ex.describe()
-    except (ConfigError, LakeError, ValueError) as exc:
-        fail(str(exc))
-    except KeyboardInterrupt:
-        fail("interrupted: no results were written to the lake", code=130)
+    the_lake = Lake(lake)
+    if not the_lake.has_run(run):
+        fail(f"RUN {run!r}: no committed run of that id in the lake at {the_lake.root} (see `cyclo query runs`)")
+    recorded = the_lake.run_info(run)["parameters"].get("config", {})
+    overrides = {"sampling.solver": solver, "sampling.start_deg": start_deg, "sampling.stop_deg": stop_deg,
+                 "sampling.step_deg": step_deg, "limits.ke_arcsec": ke_limit_arcsec,
+                 "limits.backlash_arcsec": backlash_limit_arcsec}
+    cfg = load_config(config, overrides, set_ or [], base=recorded)
+    settings = EvaluationSettings.from_config(cfg)
+    with cli_executor(cfg, executor, scheduler, threads) as ex:
+        summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
+                               progress=not as_json, executor=ex)
+        summary["executor"] = ex.describe()
     if as_json:
         typer.echo(json.dumps(summary))
         return
