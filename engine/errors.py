@@ -166,7 +166,7 @@ ERRORS = Registry([
 ])
 
 #: a Monte Carlo sample fails a constraint when it interferes or its maximum exceeds the limit
-FAILURE_RULE = "is_interfering OR max > limit"
+FAILURE_RULE = "is_interfering OR max > limit (a missing max counts as exceeding)"
 
 
 def is_failure(is_interfering, max_value, limit):
@@ -190,7 +190,8 @@ def is_failure(is_interfering, max_value, limit):
     >>> is_failure(np.array([False, False, True]), np.array([10.0, 200.0, np.nan]), 150.0)
     array([False,  True,  True])
     """
-    return np.asarray(is_interfering) | (np.asarray(max_value) > limit)
+    value = np.nan_to_num(np.asarray(max_value, dtype=float), nan=np.inf)  # no maximum: a failure
+    return np.asarray(is_interfering, dtype=bool) | (value > limit)
 
 
 def allowed_failures(max_failure_rate: float, samples: int) -> int:

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import polars as pl
 
+from .failure import FAILURE_MACRO_SQL
+
 QUERIES_DIR = Path(__file__).resolve().parents[1] / "queries"
 _PARAM = re.compile(r"^--\s+\$(\w+)\s+([A-Za-z]+)\s*(?:=\s*('[^']*'|\S+))?\s*(.*)$")
 _TYPES = {"VARCHAR": str, "DOUBLE": float, "INTEGER": int, "BIGINT": int, "BOOLEAN": bool}
@@ -164,14 +166,6 @@ def bind(query: Query, values: dict) -> dict:
     return bound
 
 
-def register_query_tables() -> None:
-    """Import the modules that register the tables the queries read, so that a lake without any
-    run of theirs still has (empty) views of them: ``cyclo query optimize_summary`` on a lake with
-    no optimize run gives no rows, not a missing-table error."""
-    from .optimize import recorder, verify  # noqa: F401  (optimize_evaluations, _results, _verifications)
-    from .sensitivity import schema  # noqa: F401  (sweep_points, contributions)
-
-
 def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataFrame:
     """Result of query ``name`` over ``lake`` (a :class:`~pipelines.lake.Lake`) as a polars frame."""
     query = load_query(name)
@@ -183,7 +177,6 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
         if (key == "run_id" or key.endswith("_run_id")) and value is not None and lake.damage(value):
             raise QueryError(f"query {name} parameter {key}: run {value!r} is damaged ({lake.damage(value)}); "
                              "see `cyclo lake check`")
-    if con is None:
-        register_query_tables()
     con = con or lake.connect()
+    con.execute(FAILURE_MACRO_SQL)
     return pl.from_arrow(con.sql(query.sql, params=bound).to_arrow_table())

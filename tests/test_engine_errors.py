@@ -11,8 +11,8 @@ import engine.geometry
 import pipelines.jsonable
 from engine.errors import ERRORS, ErrorSpec, Registry, allowed_failures, is_failure
 from engine.geometry import Design, Modification, geometry_from_errors
-from pipelines.config import tolerances_section
-from pipelines.optimize.config import OptimizeConfig, bounds_section, design_variable_names, weights_section
+from pipelines.optimize.config import OptimizeConfig, design_variable_names
+from pipelines.sections import bounds_section, tolerances_section, weights_section
 from pipelines.optimize.problem import split_design_vector
 from pipelines.sampling import (
     Tolerances,

@@ -9,8 +9,8 @@ import typer
 
 from engine.analysis import Analysis, analyze, input_grid_deg
 from engine.casefile import CaseFileError, case_paths, load_case
+from .common import fail
 
-from ..errors import fail
 from ..jsonable import list_with_nulls, null_if_nan
 
 

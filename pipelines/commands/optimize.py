@@ -3,42 +3,16 @@ from __future__ import annotations
 
 import json
 import math
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
+from ..jsonable import json_ready
 from ..config import ConfigError
-from ..optimize import config as _optimize_sections  # noqa: F401  registers [optimize*], [verify]
-from ..errors import EXIT_TARGET_NOT_MET, fail
-from ..executor.cli import ExecutorOption, SchedulerOption, cli_executor
 from ..lake import Lake, LakeError
-
-
-@contextmanager
-def optimize_progress(enabled: bool, budget: int, label: str):
-    """Live display on stderr: evaluations, best feasible objective, feasible count, rate."""
-    if not enabled:
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    # compact enough for an 80-column terminal: rich truncates (and drops the count) when it overflows
-    columns = (TextColumn("{task.description} {task.completed}/{task.total} evals,"), TextColumn("{task.fields[status]}"),
-               BarColumn(bar_width=None), TimeElapsedColumn())
-    with Progress(*columns, console=Console(stderr=True), transient=False) as progress:
-        task = progress.add_task(label, total=budget, status="")
-
-        def update(p) -> None:
-            best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
-            rate = p.computed / p.elapsed_s if p.elapsed_s > 0 and p.computed else 0.0
-            hot = " hot start" if p.is_hot_start else ""
-            progress.update(task, completed=p.done,
-                            status=f"best f {best}, {p.n_feasible} feasible, {rate:.1f}/s{hot}")
-
-        yield update
+from ..progress import optimize_progress
+from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
 def result_summary(result) -> dict:
@@ -61,14 +35,10 @@ def result_summary(result) -> dict:
             "evaluation_index": result.best_index, "objective_mm": best.objective_mm,
             "tolerance_zones_mm": tol.as_dict(), "dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp,
             "n_ke_failures": best.n_ke_failures, "n_backlash_failures": best.n_backlash_failures,
-            "worst_max_ke_arcsec": _finite(best.worst_ke_arcsec),
-            "worst_max_backlash_arcsec": _finite(best.worst_backlash_arcsec),
+            "worst_max_ke_arcsec": json_ready(best.worst_ke_arcsec),
+            "worst_max_backlash_arcsec": json_ready(best.worst_backlash_arcsec),
         }
     return out
-
-
-def _finite(v):
-    return None if v is None or math.isnan(v) else v
 
 
 def _arcsec(v) -> str:
@@ -95,6 +65,26 @@ def print_summary(s: dict, lake_opt: str) -> None:
     typer.echo("\n".join(lines))
 
 
+def _replay(the_lake: Lake, replay_run: str, as_json: bool) -> None:
+    """``--replay RUN``: re-drive over RUN's recorded evaluations; exit 1 unless the optimum is the same."""
+    from ..optimize.runner import HotStartMismatch, replay
+
+    try:
+        original = the_lake.read("optimize_results", replay_run).to_dicts()
+        if not original:
+            fail(f"--replay {replay_run}: no committed optimize run of that id in the lake at {the_lake.root}")
+        result = replay(the_lake, replay_run)
+    except (LakeError, ValueError, HotStartMismatch) as exc:
+        fail(f"--replay {replay_run}: {exc}")
+    same = result.best_index == original[0]["best_evaluation_index"]
+    s = result_summary(result) | {"replay_matches": same}
+    typer.echo(json.dumps(s) if as_json else
+               f"replayed {replay_run}: {len(result.records)} recorded evaluations, no computing; optimum "
+               f"{'identical' if same else 'DIFFERENT'} (evaluation {result.best_index})")
+    if not same:
+        raise typer.Exit(1)
+
+
 def optimize_command(
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file with sections design, modification, limits, sampling, optimize, optimize_bounds, optimize_weights (see data/examples/optimize_*.toml). Missing keys take the thesis values (class 1 set 1, Ns 1000, 10° steps, 500 evaluations).")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set optimize.evaluations=100 (repeatable; wins over the file).")] = None,
@@ -105,7 +95,7 @@ def optimize_command(
     fresh: Annotated[bool, typer.Option("--fresh", help="Ignore the journal of an interrupted run of this problem and start over (default: resume it without recomputing).")] = False,
     replay_run: Annotated[Optional[str], typer.Option("--replay", help="Re-run the driver over a committed run's recorded evaluations, computing nothing, and check the same optimum comes out.")] = None,
     run_id: Annotated[Optional[str], typer.Option(help="Id of the run to write (default optimize-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress display.")] = False,
@@ -118,25 +108,12 @@ def optimize_command(
     """
     from ..optimize.config import load_optimize_config
     from ..optimize.recorder import JournalBusy
-    from ..optimize.runner import HotStartMismatch, optimize, replay
+    from ..optimize.runner import HotStartMismatch, optimize
 
     the_lake = Lake(lake)
     lake_opt = f" --lake {lake}" if lake else ""
     if replay_run is not None:
-        try:
-            original = the_lake.read("optimize_results", replay_run).to_dicts()
-            if not original:
-                fail(f"--replay {replay_run}: no committed optimize run of that id in the lake at {the_lake.root}")
-            result = replay(the_lake, replay_run)
-        except (LakeError, ValueError, HotStartMismatch) as exc:
-            fail(f"--replay {replay_run}: {exc}")
-        same = result.best_index == original[0]["best_evaluation_index"]
-        s = result_summary(result) | {"replay_matches": same}
-        typer.echo(json.dumps(s) if as_json else
-                   f"replayed {replay_run}: {len(result.records)} recorded evaluations, no computing; optimum "
-                   f"{'identical' if same else 'DIFFERENT'} (evaluation {result.best_index})")
-        if not same:
-            raise typer.Exit(1)
+        _replay(the_lake, replay_run, as_json)
         return
     overrides = [f"optimize.evaluations={evaluations}"] if evaluations is not None else []
     overrides += [f"sampling.samples={samples}"] if samples is not None else []

@@ -2,16 +2,15 @@
 from __future__ import annotations
 
 import json
-import math
-from pathlib import Path
 from typing import Annotated, Optional
 
 import polars as pl
 import typer
 
-from ..errors import fail
+from ..jsonable import json_ready
 from ..lake import Lake, LakeError
 from ..queries import QUERIES_DIR, QueryError, parse_query, run_query
+from .common import LakeOption, fail
 
 
 def _parse_params(items: list[str]) -> dict[str, str]:
@@ -22,14 +21,6 @@ def _parse_params(items: list[str]) -> dict[str, str]:
             fail(f"--param {item!r}: expected key=value, e.g. --param run_id=evaluate-20250101T000000-1a2b3c4d")
         values[key.strip()] = value
     return values
-
-
-def _jsonable(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if hasattr(v, "isoformat"):
-        return v.isoformat()
-    return v
 
 
 def _print_table(df: pl.DataFrame) -> None:
@@ -74,7 +65,7 @@ def query_command(
     name: Annotated[Optional[str], typer.Argument(help="Query name: a file queries/NAME.sql (reliability, verification, distribution, runs, ...). Omit to list the queries.")] = None,
     param: Annotated[Optional[list[str]], typer.Option("--param", "-p", help="Query parameter key=value, bound by DuckDB (repeatable); see the list without NAME.")] = None,
     format_: Annotated[str, typer.Option("--format", "-f", help="table (readable), csv or json (an array of objects, nulls for NaN).")] = "table",
-    lake: Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")] = None,
+    lake: LakeOption = None,
 ) -> None:
     """Run a SQL query of queries/ over the committed runs of the lake (DuckDB, in place).
 
@@ -106,7 +97,7 @@ def query_command(
     if format_ == "csv":
         typer.echo(df.write_csv(), nl=False)
     elif format_ == "json":
-        rows = [{k: _jsonable(v) for k, v in row.items()} for row in df.iter_rows(named=True)]
+        rows = [{k: json_ready(v) for k, v in row.items()} for row in df.iter_rows(named=True)]
         typer.echo(json.dumps(rows, indent=1))
     else:
         _print_table(df)

@@ -7,6 +7,8 @@ import pyarrow.compute as pc
 
 from engine.geometry import Design, Modification, ReducerGeometry
 
+from ..failure import is_failure
+from ..sampling import TOLERANCE_NAMES
 from .schema import file_schema
 from .store import LakeError
 
@@ -78,7 +80,7 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
                      ke_limit_arcsec: float | None, backlash_limit_arcsec: float | None) -> pa.Table:
     """Results rows (file schema) from ``engine.batch.evaluate`` output; NaN maxima become null.
 
-    Failure rule (DESIGN.md §5): KE failure = interfering or max KE > limit (likewise backlash).
+    Failure columns: :func:`pipelines.failure.is_failure` against each limit (null: no limit).
     """
     n = len(out["max_ke_arcsec"])
     interfering = np.asarray(out["is_interfering"], dtype=bool)
@@ -88,10 +90,7 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
         return pa.array(x, mask=np.isnan(x))
 
     def failure(values, limit):
-        if limit is None:
-            return pa.nulls(n, pa.bool_())
-        v = np.asarray(values, dtype=float)
-        return pa.array(interfering | (np.nan_to_num(v, nan=np.inf) > limit))
+        return pa.nulls(n, pa.bool_()) if limit is None else pa.array(is_failure(interfering, values, limit))
 
     def constant(v, type_):
         return pa.nulls(n, type_) if v is None else pa.array(np.full(n, v), type_)
@@ -124,7 +123,7 @@ def design_to_table(design: Design, modification: Modification, tolerances=None,
     row = {
         "nc": [design.nc], "np": [design.np], "Rp_mm": [design.Rp], "Rrp_mm": [design.Rrp], "e_mm": [design.e],
         "dRp_mm": [modification.dRp], "dRrp_mm": [modification.dRrp],
-        **{f"tz_{k}_mm": [tz.get(k)] for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")},
+        **{f"tz_{k}_mm": [tz.get(k)] for k in TOLERANCE_NAMES},
         "ke_limit_arcsec": [ke_limit_arcsec], "backlash_limit_arcsec": [backlash_limit_arcsec],
     }
     return pa.Table.from_pydict(row, schema=file_schema("designs"))

@@ -26,7 +26,6 @@ deviation for Re, D_A = eg − e, A_A = ea − e, Fp from the tooth angles (Eq. 
 """
 from __future__ import annotations
 
-import json
 
 import numpy as np
 import polars as pl
@@ -39,7 +38,8 @@ from pipelines.lake import Lake, LakeError
 from pipelines.lake.convert import table_to_geometry
 from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
 
-from . import schema as _schema  # noqa: F401  (registers the contributions table)
+from ..lake.find import runs_with
+from ..lake.schema import file_schema
 
 RUN_KIND = "contribution"
 ERRORS = REGISTRY.zone_names
@@ -149,10 +149,10 @@ def locate_runs(lake: Lake, run_id: str) -> tuple[str, str]:
             raise LakeError(f"run {run_id!r} holds results of several sample runs ({', '.join(sorted(own))}); "
                             "give one of them")
         return own[0], run_id
+    for rid in runs_with(lake, sample_run_id=run_id):  # evaluate runs record the run they evaluated
+        if lake.count("results", rid):
+            return run_id, rid
     runs = lake.runs().sort("committed_at_utc", descending=True)
-    for row in runs.iter_rows(named=True):  # evaluate runs record the run they evaluated
-        if json.loads(row["parameters_json"]).get("sample_run_id") == run_id and lake.count("results", row["run_id"]):
-            return run_id, row["run_id"]
     for row in runs.iter_rows(named=True):  # otherwise look at the results themselves
         rid = row["run_id"]
         if rid != run_id and lake.count("results", rid) and run_id in set(
@@ -197,7 +197,7 @@ def contribution_table(lake: Lake, run_id: str, folds: int = 5) -> pa.Table:
                 "share_of_variance": share, "n_samples": int(ok.sum()), "n_interfering_excluded": int((~ok).sum()),
                 "response_std_arcsec": float(y.std()), "method": f"{METHOD}; errors from {source}; {folds} folds",
             })
-    schema = pa.schema([f for f in _schema.CONTRIBUTIONS if f.name != "run_id"])
+    schema = file_schema("contributions")
     return pa.Table.from_pylist(rows, schema=schema)
 
 
