@@ -20,9 +20,9 @@ GRID = input_grid_deg(0.0, 360.0, 30.0)
 
 def test_draws_evaluator_equals_one_batch_on_any_indices():
     tol = Tolerances(0.004, 0.004, 0.004, 0.02, 0.02, 0.002)
-    ls = ReducerLimitState(DESIGN, MOD, tol, 150.0, 500.0, GRID, threads=1)
+    ls = ReducerLimitState(DESIGN, MOD, tol, 150.0, 500.0, GRID)
     draws = standard_draws(4, 0, 600, DESIGN.np)
-    ke, bl = failure_flags(evaluate(sample_geometry(DESIGN, MOD, tol, 4, draws=draws), GRID, threads=1), 150.0, 500.0)
+    ke, bl = failure_flags(evaluate(sample_geometry(DESIGN, MOD, tol, 4, draws=draws), GRID), 150.0, 500.0)
     assert 0 < bl.sum() < 600
     ev = draws_evaluator(ls, seed=4)
     idx = np.flatnonzero(np.random.default_rng(0).random(600) < 0.3)
@@ -34,10 +34,10 @@ def test_draws_evaluator_equals_one_batch_on_any_indices():
 @pytest.mark.parametrize("scale", [0.5, 0.8, 1.0])
 def test_sequential_on_the_engine_decides_like_the_full_pass(scale):
     tol = Tolerances.from_vector(np.array([0.004, 0.004, 0.004, 0.02, 0.02, 0.002]) * scale)
-    ls = ReducerLimitState(DESIGN, MOD, tol, 150.0, 500.0, GRID, threads=1)
+    ls = ReducerLimitState(DESIGN, MOD, tol, 150.0, 500.0, GRID)
     n, pc = 3000, 3e-3
     draws = standard_draws(8, 0, n, DESIGN.np)
-    ke, bl = failure_flags(evaluate(sample_geometry(DESIGN, MOD, tol, 8, draws=draws), GRID, threads=1), 150.0, 500.0)
+    ke, bl = failure_flags(evaluate(sample_geometry(DESIGN, MOD, tol, 8, draws=draws), GRID), 150.0, 500.0)
     rec = run_sequential(draws_evaluator(ls, seed=8), n, pc)
     assert rec.decision == full_pass_decision(ke, bl, pc)
     if rec.is_complete:

@@ -37,7 +37,7 @@ def test_limit_state_sign_equals_the_failure_flags(mode):
     ls = ReducerLimitState(DESIGN, MOD, tol, 150.0, 500.0, GRID, mode=mode, threads=1)
     draws = standard_draws(9, 0, 3000, DESIGN.np)
     g = ls.g_from_draws(draws)
-    r = evaluate(sample_geometry(DESIGN, MOD, tol, 9, draws=draws), GRID, threads=1)
+    r = evaluate(sample_geometry(DESIGN, MOD, tol, 9, draws=draws), GRID)
     ke = r["is_interfering"] | (r["max_ke_arcsec"] > 150.0)
     bl = r["is_interfering"] | (r["max_backlash_arcsec"] > 500.0)
     flags = {"KE": ke, "backlash": bl, "any": ke | bl}[mode]

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..errors import fail
+from .common import fail
 from ..lake import Lake, LakeError
 from ..lake.check import check_lake, repair_lake
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.batch import evaluate as evaluate_batch
 
 from ..sampling import standard_draws
 from .sequential import EvaluateIndices
@@ -50,11 +49,7 @@ def problem_evaluator(problem, x) -> EvaluateIndices:
         if idx.size == 0:
             return np.zeros(0, bool), np.zeros(0, bool)
         geometry = problem.geometry(x, idx)
-        if problem.executor is not None:
-            r = problem.executor.evaluate(geometry, problem.grid_deg, c.solver)
-        else:
-            r = evaluate_batch(geometry, problem.grid_deg, c.solver, threads=c.threads,
-                               chunk=max(1, -(-idx.size // max(1, c.threads or 1))))
+        r = problem.executor.evaluate(geometry, problem.grid_deg, c.solver)
         return failure_flags(r, c.ke_limit_arcsec, c.backlash_limit_arcsec)
 
     return evaluate_indices

@@ -28,10 +28,10 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 from scipy.stats import norm
 
-from engine.batch import evaluate as evaluate_batch
-from engine.exact_numba import INTERFERENCE_TOL_MM
+from engine.errors import INTERFERENCE_TOL_MM
 from engine.geometry import Design, Modification
 
+from ..executor.local import LocalExecutor
 from ..sampling import VARIABLES, Tolerances, sample_geometry, standard_draws
 from .bounds import RateClaim, rate_claim
 
@@ -99,6 +99,7 @@ class ReducerLimitState:
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive limit, got {v!r}")
         self.input_deg = np.asarray(self.input_deg, dtype=float)
+        self._executor = LocalExecutor(self.threads)
         if self.clearance_scale_mm is None:
             zero = {k: np.zeros((1, self.design.np) if kind == "pin" else 1) for k, (_, kind) in VARIABLES.items()}
             c = float(self.summaries(zero)["min_clearance_mm"][0])
@@ -114,9 +115,7 @@ class ReducerLimitState:
         geom = sample_geometry(self.design, self.modification, self.tolerances, seed=0, draws=draws)
         n = geom.n
         self.evaluations += n
-        threads = self.threads
-        chunk = max(1, -(-n // (threads or 2)))
-        return evaluate_batch(geom, self.input_deg, self.solver, threads=threads, chunk=min(chunk, 1024))
+        return self._executor.evaluate(geom, self.input_deg, self.solver)
 
     def margins_from_draws(self, draws: dict) -> dict[str, np.ndarray]:
         """Relative margins "KE", "backlash", "clearance" (≤ 0: that term fails) of the drawn reducers."""
