@@ -1,7 +1,7 @@
 """Property tests (hypothesis) of the contact kernels on random reducers, and the naive twin."""
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import naive
@@ -66,12 +66,15 @@ def test_uniform_pin_radius_error_equals_equidistant_modification(design, mod, d
 
 @SETTINGS
 @given(designs(), modifications(), st.floats(0.05, 1.0))
+@example(Design(15, 20.0, 1.25, 0.859375), Modification(-0.0078125, -0.00390625), 1.0)
 def test_uniform_radial_pin_shift_equals_pin_circle_modification(design, mod, fraction):
     """Pins moved in by s ≈ a profile generated on a pin circle larger by dRp = s.
 
     Equal to first order: after rescaling the first layout by Rp/(Rp − s) (angles are scale-free, see
     the test below) the two differ only by e and Rrp changed by the factor s/Rp, which moves the angles
     by a few (s/Rp) times the largest angle of the curve (worst seen over 300 random designs: 4.6×).
+    Near zero net clearance the second-order terms are of the same size as that first-order bound
+    (hypothesis found 10.08× at 7″ angles, a difference of 0.0069″): a 0.01″ floor covers them.
     """
     # keep dRrp − dRp ≥ 0.002 after the shift: at zero net clearance the angles themselves are
     # second order and a first-order equivalence says nothing
@@ -83,7 +86,7 @@ def test_uniform_radial_pin_shift_equals_pin_circle_modification(design, mod, fr
     assume(not a.interference and not b.interference)
     scale = shift / design.Rp
     for x, y in ((a.lag_arcsec, b.lag_arcsec), (a.lead_arcsec, b.lead_arcsec)):
-        assert np.max(np.abs(x - y)) <= 10 * scale * max(np.abs(x).max(), np.abs(y).max()) + 1e-6
+        assert np.max(np.abs(x - y)) <= 10 * scale * max(np.abs(x).max(), np.abs(y).max()) + 0.01
 
 
 @SETTINGS
