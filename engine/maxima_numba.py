@@ -1,0 +1,269 @@
+"""Grid-free maxima: KE, backlash and min clearance as extrema over the continuous input angle.
+
+Four objectives are maximised over φ1 ∈ [start, stop] on the exact solver (``exact_angle``):
+lag δ− (for max KE = max δ− − min δ−, Eq. 2.25), −δ−, backlash δ+ − δ− (§2.5.2) and −g_min
+(the min clearance at the theoretical output, DESIGN.md §2). Method: a coarse inclusive grid of
+step h, then a branch-and-bound that bisects only intervals whose upper bound could exceed the best
+value found by more than ``tol``.
+
+The bound. Each curve is, locally, one *branch*: the root δ_i(φ1) of one pin's clearance against
+one tooth (or that pin's clearance itself for g_min). A branch is smooth wherever its contact is
+regular (∂g/∂δ ≠ 0), and its slope follows from the implicit function theorem with the envelope
+theorem's dg/dδ: dδ/dφ1 = −(∂g/∂φ1)/(∂g/∂δ); ∂g/∂φ1 at fixed δ is a central difference of the
+pin's clearance (step 1e-5 rad, error ~1e-8 of the slope). So at every evaluated angle we know F,
+F' and the branch id (pin, tooth). On [a, b] of width w, a branch with |F''| ≤ K lies below the
+Taylor parabolas T_a(x) = F(a) + F'(a)(x−a) + K(x−a)²/2 and T_b(x) = F(b) − F'(b)(b−x) + K(b−x)²/2.
+- −δ− = min_i t_i and δ+ − δ− = min_i t⁺_i + min_j t⁻_j are *minima* of branches (a concave cusp
+  where the contact changes pin): F ≤ branch_a ≤ T_a and F ≤ branch_b ≤ T_b everywhere, so
+  U = max over [a, b] of min(T_a, T_b) bounds F rigorously, given K, however many pins take over
+  inside (a third branch can only lower a minimum).
+- δ− = max_i(−t_i) and −g_min = max_i(−g_i) are *maxima* of branches (convex kinks): with one
+  branch at both ends the same two-sided bound is used; with two, U = max(max T_a, max T_b). Here a
+  third branch, active at neither end, could rise inside [a, b]; assumed not to happen above the
+  bound (a pin coming nearest for less than h without being nearest at a grid angle).
+K per objective is measured: SAFETY × the largest |ΔF'|/w over the grid intervals with one branch
+at both ends, plus a floor. Assumption: a branch's curvature varies little over h, so that factor
+covers it. Both assumptions are checked against dense 0.01° scans (benchmarks/maxima.py).
+Bisection stops at w < MIN_WIDTH_RAD; with K w²/8 < tol that never binds in practice.
+
+Early exit: after the grid, the bounds give an interval [lower, upper] for each quantity. Against
+limits (fail = value > limit, interference = min clearance < −1e-12 mm) a reducer is decided when
+a lower bound fails or every upper bound passes; it is then returned as bounded only.
+"""
+import math
+
+import numpy as np
+
+from .accelerate import njit
+from .exact_numba import INTERFERENCE_TOL_MM, exact_angle, max_trochoid_curvature
+from .profile_numba import nominal_contact_parameter, pin_clearance
+
+N_OBJ = 4  # 0: δ−, 1: −δ−, 2: δ+ − δ−, 3: −g_min
+#: objectives that are minima of branches (rigorous two-sided bound across a pin change)
+MIN_TYPE = (False, True, True, False)
+SAFETY = 3.0
+#: curvature floors, rad/rad² for the angle objectives, mm/rad² for the clearance
+K_FLOOR_RAD = 1e-4
+K_FLOOR_MM = 1e-6
+FD_STEP_RAD = 1e-5
+MIN_WIDTH_RAD = 1e-9
+#: evaluated points allowed beyond the grid per reducer; past it the result is bounded only
+MAX_REFINE_POINTS = 20000
+
+
+@njit
+def _clearance_at(px, py, r, ea, phi1, delta, Rg, rg, eg, nc, teeth, has_pitch):
+    """(g, ∂g/∂δ, tooth) of one pin at input φ1 and output φ1/nc + δ."""
+    ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
+    guess = nominal_contact_parameter(px, py, phi1, nc) - nc * delta
+    g, _, k, dg = pin_clearance(px, py, r, ocx, ocy, phi1 / nc + delta, guess, Rg, rg, eg, nc, teeth, has_pitch)
+    return g, dg, k
+
+
+@njit
+def _dg_dphi(px, py, r, ea, phi1, delta, Rg, rg, eg, nc, teeth, has_pitch):
+    """∂g/∂φ1 at fixed δ (central difference) and the tooth faced at φ1."""
+    gp, _, _ = _clearance_at(px, py, r, ea, phi1 + FD_STEP_RAD, delta, Rg, rg, eg, nc, teeth, has_pitch)
+    gm, _, _ = _clearance_at(px, py, r, ea, phi1 - FD_STEP_RAD, delta, Rg, rg, eg, nc, teeth, has_pitch)
+    _, dg, k = _clearance_at(px, py, r, ea, phi1, delta, Rg, rg, eg, nc, teeth, has_pitch)
+    return (gp - gm) / (2.0 * FD_STEP_RAD), dg, k
+
+
+@njit
+def evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, kappa, g0, dg0, phi0,
+                   val, der, branch):
+    """Objective values, slopes d/dφ1 and branch ids at one input angle (into val/der/branch[0:4]).
+
+    Interfering angles give −inf for the three angle objectives. Returns the min clearance (mm).
+    """
+    lag, lead, pin_lag, pin_lead, gmin = exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc,
+                                                     phi1, kappa, g0, dg0, phi0, False)
+    npins = pin_x.shape[0]
+    j = 0
+    for i in range(npins):
+        if g0[i] < g0[j]:
+            j = i
+    gphi, _, kj = _dg_dphi(pin_x[j], pin_y[j], pin_r[j], ea, phi1, 0.0, Rg, rg, eg, nc, teeth, has_pitch)
+    val[3], der[3], branch[3] = -gmin, -gphi, j * nc + kj
+    if math.isnan(lag) or math.isnan(lead):
+        for o in range(3):
+            val[o], der[o], branch[o] = -math.inf, 0.0, -1
+        return gmin
+    p = pin_lag - 1
+    gphi, gd, ka = _dg_dphi(pin_x[p], pin_y[p], pin_r[p], ea, phi1, lag, Rg, rg, eg, nc, teeth, has_pitch)
+    dlag = -gphi / gd
+    q = pin_lead - 1
+    gphi, gd, kb = _dg_dphi(pin_x[q], pin_y[q], pin_r[q], ea, phi1, lead, Rg, rg, eg, nc, teeth, has_pitch)
+    dlead = -gphi / gd
+    ba = p * nc + ka
+    bb = q * nc + kb
+    val[0], der[0], branch[0] = lag, dlag, ba
+    val[1], der[1], branch[1] = -lag, -dlag, ba
+    val[2], der[2], branch[2] = lead - lag, dlead - dlag, ba * npins * nc + bb
+    return gmin
+
+
+@njit
+def interval_bound(fa, da, fb, db, w, K, same_branch, min_type):
+    """Upper bound of F on an interval of width w from the ends' values and slopes (module docstring)."""
+    fa_ok = fa > -math.inf
+    fb_ok = fb > -math.inf
+    if not fa_ok and not fb_ok:
+        return -math.inf
+    half = 0.5 * K * w * w
+    ta_end = fa + da * w + half  # T_a at b
+    tb_end = fb - db * w + half  # T_b at a
+    if not fb_ok:
+        return max(fa, ta_end)
+    if not fa_ok:
+        return max(fb, tb_end)
+    if not (min_type or same_branch):
+        return max(fa, ta_end, fb, tb_end)
+    u = max(min(fa, tb_end), min(ta_end, fb))
+    # T_a − T_b is linear in t = x − a: D0 + D1·t
+    d0 = fa - fb + db * w - half
+    d1 = da - db + K * w
+    if d1 != 0.0:
+        t = -d0 / d1
+        if 0.0 < t < w:
+            u = max(u, fa + da * t + 0.5 * K * t * t)
+    return u
+
+
+@njit
+def _bounds_of(pt_x, pt_val, pt_der, pt_br, ia, ib, K, out):
+    w = pt_x[ib] - pt_x[ia]
+    for o in range(N_OBJ):
+        out[o] = interval_bound(pt_val[ia, o], pt_der[ia, o], pt_val[ib, o], pt_der[ib, o], w, K[o],
+                                pt_br[ia, o] == pt_br[ib, o] and pt_br[ia, o] >= 0, MIN_TYPE[o])
+
+
+@njit
+def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol_rad, tol_mm,
+                   use_limits, ke_limit_rad, bl_limit_rad, result):
+    """Maxima of one reducer; ``result`` (float64[16]) gets, in order:
+    best[0:4] (objective values), argmax angle[4:8] (rad), upper bound[8:12], n_interfering_grid,
+    bounded_only (0/1), evaluations, limit decision (−1 none, 0 pass, 1 fail).
+    """
+    npins = pin_x.shape[0]
+    g0, dg0, phi0 = np.empty(npins), np.empty(npins), np.empty(npins)
+    kappa = max_trochoid_curvature(Rg, eg, nc)
+    has_pitch = False
+    for k in range(teeth.shape[0]):
+        if teeth[k] != teeth[0]:
+            has_pitch = True
+    m = grid_rad.shape[0]
+    cap = m + MAX_REFINE_POINTS
+    pt_x = np.empty(cap)
+    pt_val = np.empty((cap, N_OBJ))
+    pt_der = np.empty((cap, N_OBJ))
+    pt_br = np.empty((cap, N_OBJ), np.int64)
+    best = np.full(N_OBJ, -math.inf)
+    arg = np.full(N_OBJ, math.nan)
+    n_bad = 0
+    for i in range(m):
+        pt_x[i] = grid_rad[i]
+        gmin = evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, grid_rad[i], kappa,
+                              g0, dg0, phi0, pt_val[i], pt_der[i], pt_br[i])
+        if gmin < -INTERFERENCE_TOL_MM:
+            n_bad += 1
+        for o in range(N_OBJ):
+            if pt_val[i, o] > best[o]:
+                best[o], arg[o] = pt_val[i, o], grid_rad[i]
+    tol = np.array([tol_rad, tol_rad, tol_rad, tol_mm])
+    # curvature bound per objective from the slope changes within one branch
+    K = np.array([K_FLOOR_RAD, K_FLOOR_RAD, K_FLOOR_RAD, K_FLOOR_MM])
+    for i in range(m - 1):
+        w = pt_x[i + 1] - pt_x[i]
+        if w <= 0.0:
+            continue
+        for o in range(N_OBJ):
+            if pt_br[i, o] >= 0 and pt_br[i, o] == pt_br[i + 1, o]:
+                K[o] = max(K[o], SAFETY * abs(pt_der[i + 1, o] - pt_der[i, o]) / w + K_FLOOR_RAD * (o < 3)
+                           + K_FLOOR_MM * (o == 3))
+    # stack of intervals (point indices) that may still hold a higher value
+    st_a = np.empty(m + 2 * MAX_REFINE_POINTS + 2, np.int64)
+    st_b = np.empty(m + 2 * MAX_REFINE_POINTS + 2, np.int64)
+    leftover = np.full(N_OBJ, -math.inf)
+    top = 0
+    upper = best.copy()
+    ub = np.empty(N_OBJ)
+    for i in range(m - 1):
+        if pt_x[i + 1] <= pt_x[i]:
+            continue
+        _bounds_of(pt_x, pt_val, pt_der, pt_br, i, i + 1, K, ub)
+        active = False
+        for o in range(N_OBJ):
+            upper[o] = max(upper[o], ub[o])
+            if ub[o] > best[o] + tol[o]:
+                active = True
+        if active:
+            st_a[top], st_b[top] = i, i + 1
+            top += 1
+    decision = -1.0
+    if use_limits:
+        interferes = best[3] > INTERFERENCE_TOL_MM
+        ke_lo, bl_lo = best[0] + best[1], best[2]
+        if interferes or ke_lo > ke_limit_rad or bl_lo > bl_limit_rad:
+            decision = 1.0
+        elif -upper[3] >= -INTERFERENCE_TOL_MM and upper[0] + upper[1] <= ke_limit_rad \
+                and upper[2] <= bl_limit_rad:
+            decision = 0.0
+    n_pts = m
+    bounded_only = decision >= 0.0
+    if not bounded_only:
+        while top > 0:
+            top -= 1
+            ia, ib = st_a[top], st_b[top]
+            _bounds_of(pt_x, pt_val, pt_der, pt_br, ia, ib, K, ub)
+            active = False
+            for o in range(N_OBJ):
+                if ub[o] > best[o] + tol[o]:
+                    active = True
+            if not active:
+                continue
+            if pt_x[ib] - pt_x[ia] < MIN_WIDTH_RAD:
+                for o in range(N_OBJ):
+                    leftover[o] = max(leftover[o], ub[o])
+                continue
+            if n_pts == cap:
+                bounded_only = True
+                break
+            c = n_pts
+            n_pts += 1
+            pt_x[c] = 0.5 * (pt_x[ia] + pt_x[ib])
+            gmin = evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, pt_x[c], kappa,
+                                  g0, dg0, phi0, pt_val[c], pt_der[c], pt_br[c])
+            for o in range(N_OBJ):
+                if pt_val[c, o] > best[o]:
+                    best[o], arg[o] = pt_val[c, o], pt_x[c]
+            st_a[top], st_b[top] = ia, c
+            st_a[top + 1], st_b[top + 1] = c, ib
+            top += 2
+        if bounded_only:
+            # what is left on the stack bounds the maxima
+            upper[:] = best
+            for s in range(top + 1):
+                _bounds_of(pt_x, pt_val, pt_der, pt_br, st_a[s], st_b[s], K, ub)
+                for o in range(N_OBJ):
+                    upper[o] = max(upper[o], ub[o])
+        else:
+            for o in range(N_OBJ):
+                upper[o] = max(best[o] + tol[o], leftover[o])
+    for o in range(N_OBJ):
+        result[o] = best[o]
+        result[4 + o] = arg[o]
+        result[8 + o] = upper[o]
+    result[12] = n_bad
+    result[13] = 1.0 if bounded_only else 0.0
+    result[14] = n_pts
+    result[15] = decision
+
+
+@njit
+def maxima_batch(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol_rad, tol_mm,
+                 use_limits, ke_limit_rad, bl_limit_rad, results):
+    """``reducer_maxima`` for reducers 0..n−1 (``results`` of shape (n, 16))."""
+    for r in range(pin_x.shape[0]):
+        reducer_maxima(pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, grid_rad,
+                       tol_rad, tol_mm, use_limits, ke_limit_rad, bl_limit_rad, results[r])
