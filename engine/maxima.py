@@ -14,8 +14,10 @@ from .analysis import RAD_TO_ARCSEC
 from .geometry import ReducerGeometry
 
 METHOD = "refined"
-#: coarse grid step chosen by measurement (benchmarks/maxima.py): cheapest total for the thesis zones
-DEFAULT_GRID_STEP_DEG = 3.0
+#: coarse grid steps chosen by measurement (benchmarks/maxima.py): 1°–10° gave the same maxima on the
+#: thesis zones and 3× wider; 5° costs about a 1° grid; with limits 10° screens at ~0.2–0.4 of it
+DEFAULT_GRID_STEP_DEG = 5.0
+DEFAULT_SCREEN_STEP_DEG = 10.0
 DEFAULT_TOL_ARCSEC = 1e-4
 DEFAULT_TOL_MM = 1e-7
 
@@ -38,7 +40,7 @@ def _grid_rad(start_deg: float, stop_deg: float, step_deg: float) -> np.ndarray:
 
 
 def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | None = None, *,
-           full_cycle: bool = False, grid_step_deg: float = DEFAULT_GRID_STEP_DEG,
+           full_cycle: bool = False, grid_step_deg: float | None = None,
            tol_arcsec: float = DEFAULT_TOL_ARCSEC, tol_mm: float = DEFAULT_TOL_MM,
            ke_limit_arcsec: float | None = None, backlash_limit_arcsec: float | None = None,
            threads: int | None = None, chunk: int = 64) -> dict:
@@ -46,6 +48,8 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
 
     ``stop_deg`` defaults to 360° (or 360·nc° with ``full_cycle``). With both limits given, a reducer
     whose grid bounds already decide pass/fail (fail: value > limit or interference) is not refined.
+    ``grid_step_deg`` is the coarse grid (default 5°, or 10° with limits); ``tol_*`` the refinement
+    tolerance on each extremum.
 
     Returns numpy arrays of length n:
     ``max_ke_arcsec``, ``max_backlash_arcsec``, ``min_clearance_mm`` — the refined extrema, within
@@ -66,8 +70,10 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
 
     if stop_deg is None:
         stop_deg = thesis_range_deg(int(geometry.nc), full_cycle)[1]
-    grid = _grid_rad(float(start_deg), float(stop_deg), float(grid_step_deg))
     use_limits = ke_limit_arcsec is not None and backlash_limit_arcsec is not None
+    if grid_step_deg is None:
+        grid_step_deg = DEFAULT_SCREEN_STEP_DEG if use_limits else DEFAULT_GRID_STEP_DEG
+    grid = _grid_rad(float(start_deg), float(stop_deg), float(grid_step_deg))
     ke_lim = float(ke_limit_arcsec) / RAD_TO_ARCSEC if use_limits else 0.0
     bl_lim = float(backlash_limit_arcsec) / RAD_TO_ARCSEC if use_limits else 0.0
     g = geometry

@@ -85,10 +85,13 @@ def test_early_exit_decides_like_the_full_computation(seed, scale):
     quick_fails = quick["is_interfering"] | (quick["max_ke_arcsec"] > ke_lim) | (quick["max_backlash_arcsec"] > bl_lim)
     assert np.array_equal(quick_fails[undecided], fails[undecided])
     assert np.array_equal(quick["is_bounded_only"], decided)
-    # generous limits: every reducer without interference passes on bounds alone
+    # generous limits: only interference fails; a reducer proven clear of it needs no refinement
     easy = maxima(g, threads=1, ke_limit_arcsec=1e4, backlash_limit_arcsec=1e4)
-    assert np.array_equal(easy["passes_limits"] == 1, ~full["is_interfering"])
-    assert easy["n_evaluations"].max() <= full["n_evaluations"].min()
+    assert np.all(easy["passes_limits"][full["is_interfering"]] != 1)
+    assert np.all(easy["passes_limits"][~full["is_interfering"]] != 0)
+    proven = easy["passes_limits"] == 1
+    assert np.all(easy["min_clearance_bound_mm"][proven] >= -1e-12)
+    assert np.all(easy["n_evaluations"][proven] < full["n_evaluations"][proven])
 
 
 def test_reducer_without_errors_gives_the_periodic_curves_maxima():
