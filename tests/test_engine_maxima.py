@@ -1,4 +1,10 @@
 """Grid-free maxima (engine.maxima) against grids, dense scans and the limit decision."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -126,3 +132,20 @@ def test_bad_range_is_refused():
         maxima(g, 10.0, 5.0)
     with pytest.raises(ValueError, match="grid_step_deg"):
         maxima(g, grid_step_deg=0.0)
+
+
+def test_plain_python_kernel_matches_compiled():
+    script = (
+        "import json, numba, sys; sys.path.insert(0, 'tests')\n"
+        "from test_engine_maxima import random_reducers\n"
+        "from engine.maxima import maxima\n"
+        "assert numba.config.DISABLE_JIT\n"
+        "r = maxima(random_reducers(3, 3.0, 1), 0.0, 40.0, threads=1)\n"
+        "print(json.dumps([float(r[k][0]) for k in ('max_ke_arcsec', 'max_backlash_arcsec', 'min_clearance_mm')]))\n"
+    )
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    r = maxima(random_reducers(3, 3.0, 1), 0.0, 40.0, threads=1)
+    compiled = [float(r[k][0]) for k in ("max_ke_arcsec", "max_backlash_arcsec", "min_clearance_mm")]
+    np.testing.assert_allclose(json.loads(out.stdout), compiled, atol=1e-9)
