@@ -55,8 +55,9 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
     ``max_ke_arcsec``, ``max_backlash_arcsec``, ``min_clearance_mm`` — the refined extrema, within
     ``tol`` of the supremum/infimum when refined; for a bounded-only reducer the best values found
     (lower bounds of max KE / backlash, an upper bound of the min clearance);
-    ``max_ke_bound_arcsec``, ``max_backlash_bound_arcsec``, ``min_clearance_bound_mm`` — proven bounds
-    on the other side (upper, upper, lower);
+    ``max_ke_bound_arcsec``, ``max_backlash_bound_arcsec``, ``min_clearance_bound_mm`` — bounds on
+    the other side (upper, upper, lower; +inf KE / backlash bounds for interfering reducers, whose
+    values are the extrema over the clear stretches found);
     ``is_bounded_only`` — True where the values are only bounds (early exit or refinement budget);
     ``passes_limits`` — 1 pass, 0 fail, −1 undecided by bounds alone (only with limits);
     ``n_interfering_angles`` — interfering angles of the coarse grid, at least 1 when the refined
@@ -108,6 +109,9 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
     n_bad = res[:, 12].astype(np.int64)
     refined_bad = (clearance < -INTERFERENCE_TOL_MM) & (n_bad == 0)
     n_bad[refined_bad] = 1
+    # between interfering angles δ± are unbounded: no proven upper bound for interfering reducers
+    ke_up[n_bad > 0] = np.inf
+    bl_up[n_bad > 0] = np.inf
     return {
         "max_ke_arcsec": ke,
         "max_backlash_arcsec": bl,

@@ -17,13 +17,20 @@ Taylor parabolas T_a(x) = F(a) + F'(a)(x−a) + K(x−a)²/2 and T_b(x) = F(b) �
   where the contact changes pin): F ≤ branch_a ≤ T_a and F ≤ branch_b ≤ T_b everywhere, so
   U = max over [a, b] of min(T_a, T_b) bounds F rigorously, given K, however many pins take over
   inside (a third branch can only lower a minimum).
-- δ− = max_i(−t_i) and −g_min = max_i(−g_i) are *maxima* of branches (convex kinks): with one
-  branch at both ends the same two-sided bound is used; with two, U = max(max T_a, max T_b). Here a
-  third branch, active at neither end, could rise inside [a, b]; assumed not to happen above the
-  bound (a pin coming nearest for less than h without being nearest at a grid angle).
-K per objective is measured: SAFETY × the largest |ΔF'|/w over the grid intervals with one branch
-at both ends, plus a floor. Assumption: a branch's curvature varies little over h, so that factor
-covers it. Both assumptions are checked against dense 0.01° scans (benchmarks/maxima.py).
+- −g_min = max_i(−g_i): every pin's clearance g_i and its slope (a forward difference) are kept at
+  every evaluated angle, and U is the largest per-pin two-sided bound (one-sided where the pin
+  faces another tooth at the other end): rigorous given K_i, a pin coming nearest between
+  evaluated angles included.
+- δ− = max_i(−t_i) is a *maximum* of branches (convex kinks, where δ− has its minima, not its
+  maxima): with one branch at both ends the two-sided bound is used; with two, U = max(max T_a,
+  max T_b). Assumption: no third pin, nearest at neither end, gives the nearest contact inside
+  [a, b] (only the two contact pins' roots are solved per angle).
+K per objective (K_i per pin for the clearance) is measured: SAFETY × the largest |ΔF'|/w over the
+grid intervals with one branch at both ends, plus a floor. Assumption: a branch's curvature varies
+little over h, so that factor covers it. Between two *interfering* evaluated angles δ± are
+undefined and unbounded (a clear island may lie there): for interfering reducers KE and backlash
+are the extrema over the clear stretches found, and their upper bounds are reported as +inf.
+The assumptions are checked against dense 0.01° scans (benchmarks/maxima.py).
 Bisection stops at w < MIN_WIDTH_RAD; with K w²/8 < tol that never binds in practice.
 
 Early exit: after the grid, the bounds give an interval [lower, upper] for each quantity. Against
@@ -36,7 +43,7 @@ import numpy as np
 
 from .accelerate import njit
 from .exact_numba import INTERFERENCE_TOL_MM, exact_angle, max_trochoid_curvature
-from .profile_numba import nominal_contact_parameter, pin_clearance
+from .profile_numba import nominal_contact_parameter, pin_clearance, tooth_of
 
 N_OBJ = 4  # 0: δ−, 1: −δ−, 2: δ+ − δ−, 3: −g_min
 #: objectives that are minima of branches (rigorous two-sided bound across a pin change)
@@ -48,7 +55,7 @@ K_FLOOR_MM = 1e-6
 FD_STEP_RAD = 1e-5
 MIN_WIDTH_RAD = 1e-9
 #: evaluated points allowed beyond the grid per reducer; past it the result is bounded only
-MAX_REFINE_POINTS = 20000
+MAX_REFINE_POINTS = 5000
 
 
 @njit
@@ -71,8 +78,9 @@ def _dg_dphi(px, py, r, ea, phi1, delta, Rg, rg, eg, nc, teeth, has_pitch):
 
 @njit
 def evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, kappa, g0, dg0, phi0,
-                   val, der, branch):
-    """Objective values, slopes d/dφ1 and branch ids at one input angle (into val/der/branch[0:4]).
+                   val, der, branch, pin_g, pin_dg, pin_k):
+    """Objective values, slopes d/dφ1 and branch ids at one input angle (into val/der/branch[0:4]),
+    and every pin's clearance, its slope d/dφ1 and the tooth it faces (into pin_g/pin_dg/pin_k).
 
     Interfering angles give −inf for the three angle objectives. Returns the min clearance (mm).
     """
@@ -80,11 +88,16 @@ def evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, ph
                                                      phi1, kappa, g0, dg0, phi0, False)
     npins = pin_x.shape[0]
     j = 0
+    # every pin's slope: a forward difference, its foot started from the one at φ1 (moved by −ε)
+    phi_f = phi1 + FD_STEP_RAD
+    ocx, ocy = ea * math.cos(phi_f), ea * math.sin(phi_f)
     for i in range(npins):
+        g1, _, _, _ = pin_clearance(pin_x[i], pin_y[i], pin_r[i], ocx, ocy, phi_f / nc, phi0[i] - FD_STEP_RAD,
+                                    Rg, rg, eg, nc, teeth, has_pitch)
+        pin_g[i], pin_dg[i], pin_k[i] = g0[i], (g1 - g0[i]) / FD_STEP_RAD, tooth_of(phi0[i], nc)
         if g0[i] < g0[j]:
             j = i
-    gphi, _, kj = _dg_dphi(pin_x[j], pin_y[j], pin_r[j], ea, phi1, 0.0, Rg, rg, eg, nc, teeth, has_pitch)
-    val[3], der[3], branch[3] = -gmin, -gphi, j * nc + kj
+    val[3], der[3], branch[3] = -gmin, -pin_dg[j], j * nc + pin_k[j]
     if math.isnan(lag) or math.isnan(lead):
         for o in range(3):
             val[o], der[o], branch[o] = -math.inf, 0.0, -1
@@ -131,11 +144,17 @@ def interval_bound(fa, da, fb, db, w, K, same_branch, min_type):
 
 
 @njit
-def _bounds_of(pt_x, pt_val, pt_der, pt_br, ia, ib, K, out):
+def _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, out):
     w = pt_x[ib] - pt_x[ia]
-    for o in range(N_OBJ):
+    for o in range(N_OBJ - 1):
         out[o] = interval_bound(pt_val[ia, o], pt_der[ia, o], pt_val[ib, o], pt_der[ib, o], w, K[o],
                                 pt_br[ia, o] == pt_br[ib, o] and pt_br[ia, o] >= 0, MIN_TYPE[o])
+    # −g_min = max over pins of −g_i: the largest of the per-pin bounds
+    u = -math.inf
+    for j in range(pt_g.shape[1]):
+        u = max(u, interval_bound(-pt_g[ia, j], -pt_dg[ia, j], -pt_g[ib, j], -pt_dg[ib, j], w, K_pin[j],
+                                  pt_k[ia, j] == pt_k[ib, j], False))
+    out[N_OBJ - 1] = u
 
 
 @njit
@@ -158,13 +177,16 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
     pt_val = np.empty((cap, N_OBJ))
     pt_der = np.empty((cap, N_OBJ))
     pt_br = np.empty((cap, N_OBJ), np.int64)
+    pt_g = np.empty((cap, npins))
+    pt_dg = np.empty((cap, npins))
+    pt_k = np.empty((cap, npins), np.int64)
     best = np.full(N_OBJ, -math.inf)
     arg = np.full(N_OBJ, math.nan)
     n_bad = 0
     for i in range(m):
         pt_x[i] = grid_rad[i]
         gmin = evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, grid_rad[i], kappa,
-                              g0, dg0, phi0, pt_val[i], pt_der[i], pt_br[i])
+                              g0, dg0, phi0, pt_val[i], pt_der[i], pt_br[i], pt_g[i], pt_dg[i], pt_k[i])
         if gmin < -INTERFERENCE_TOL_MM:
             n_bad += 1
         for o in range(N_OBJ):
@@ -173,14 +195,17 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
     tol = np.array([tol_rad, tol_rad, tol_rad, tol_mm])
     # curvature bound per objective from the slope changes within one branch
     K = np.array([K_FLOOR_RAD, K_FLOOR_RAD, K_FLOOR_RAD, K_FLOOR_MM])
+    K_pin = np.full(npins, K_FLOOR_MM)
     for i in range(m - 1):
         w = pt_x[i + 1] - pt_x[i]
         if w <= 0.0:
             continue
         for o in range(N_OBJ):
             if pt_br[i, o] >= 0 and pt_br[i, o] == pt_br[i + 1, o]:
-                K[o] = max(K[o], SAFETY * abs(pt_der[i + 1, o] - pt_der[i, o]) / w + K_FLOOR_RAD * (o < 3)
-                           + K_FLOOR_MM * (o == 3))
+                K[o] = max(K[o], SAFETY * abs(pt_der[i + 1, o] - pt_der[i, o]) / w + K_FLOOR_RAD)
+        for j in range(npins):
+            if pt_k[i, j] == pt_k[i + 1, j]:
+                K_pin[j] = max(K_pin[j], SAFETY * abs(pt_dg[i + 1, j] - pt_dg[i, j]) / w + K_FLOOR_MM)
     # stack of intervals (point indices) that may still hold a higher value
     st_a = np.empty(m + 2 * MAX_REFINE_POINTS + 2, np.int64)
     st_b = np.empty(m + 2 * MAX_REFINE_POINTS + 2, np.int64)
@@ -191,7 +216,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
     for i in range(m - 1):
         if pt_x[i + 1] <= pt_x[i]:
             continue
-        _bounds_of(pt_x, pt_val, pt_der, pt_br, i, i + 1, K, ub)
+        _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, i, i + 1, K, K_pin, ub)
         active = False
         for o in range(N_OBJ):
             upper[o] = max(upper[o], ub[o])
@@ -215,7 +240,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
         while top > 0:
             top -= 1
             ia, ib = st_a[top], st_b[top]
-            _bounds_of(pt_x, pt_val, pt_der, pt_br, ia, ib, K, ub)
+            _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, ub)
             active = False
             for o in range(N_OBJ):
                 if ub[o] > best[o] + tol[o]:
@@ -233,7 +258,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
             n_pts += 1
             pt_x[c] = 0.5 * (pt_x[ia] + pt_x[ib])
             gmin = evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, pt_x[c], kappa,
-                                  g0, dg0, phi0, pt_val[c], pt_der[c], pt_br[c])
+                                  g0, dg0, phi0, pt_val[c], pt_der[c], pt_br[c], pt_g[c], pt_dg[c], pt_k[c])
             for o in range(N_OBJ):
                 if pt_val[c, o] > best[o]:
                     best[o], arg[o] = pt_val[c, o], pt_x[c]
@@ -244,7 +269,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
             # what is left on the stack bounds the maxima
             upper[:] = best
             for s in range(top + 1):
-                _bounds_of(pt_x, pt_val, pt_der, pt_br, st_a[s], st_b[s], K, ub)
+                _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, st_a[s], st_b[s], K, K_pin, ub)
                 for o in range(N_OBJ):
                     upper[o] = max(upper[o], ub[o])
         else:
