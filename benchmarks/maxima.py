@@ -30,9 +30,32 @@ KEYS = ("max_ke_arcsec", "max_backlash_arcsec")
 
 
 def _timed(fn, n: int):
-    t = time.perf_counter()
+    """Result of fn() and its CPU seconds per reducer (process time: steadier than wall time on
+    shared cores; every run is single-threaded)."""
+    t = time.process_time()
     out = fn()
-    return out, (time.perf_counter() - t) / n
+    return out, (time.process_time() - t) / n
+
+
+def _interleaved(g, methods: dict, chunk: int = 50) -> dict:
+    """Run every method chunk by chunk, in turn, so that a change of machine load hits all alike.
+
+    Returns name -> (concatenated result, CPU seconds per reducer).
+    """
+    parts = {k: [] for k in methods}
+    cpu = dict.fromkeys(methods, 0.0)
+    for lo in range(0, g.n, chunk):
+        h = g[lo:lo + chunk]
+        for k, fn in methods.items():
+            r, t = _timed(lambda: fn(h), 1)
+            parts[k].append(r)
+            cpu[k] += t
+    out = {}
+    for k, rs in parts.items():
+        merged = {key: (np.concatenate([r[key] for r in rs]) if isinstance(rs[0][key], np.ndarray) else rs[0][key])
+                  for key in rs[0]}
+        out[k] = (merged, cpu[k] / g.n)
+    return out
 
 
 def _stats(x: np.ndarray) -> dict:
@@ -54,11 +77,16 @@ def zone_set(name: str, scale: float, n: int, n_dense: int, seed: int, steps) ->
     zones = Tolerances.from_vector(np.array(list(THESIS_ZONES.as_dict().values())) * scale)
     g = sample_geometry(DESIGN, MODIFICATION, zones, seed=seed, count=n)
     grid10, grid1 = input_grid_deg(0.0, 360.0, 10.0), input_grid_deg(0.0, 360.0, 1.0)
-    e10, t10 = _timed(lambda: evaluate(g, grid10, threads=1), n)
-    e1, t1 = _timed(lambda: evaluate(g, grid1, threads=1), n)
-    ref, tr = _timed(lambda: maxima(g, threads=1), n)
-    scr, ts = _timed(lambda: maxima(g, threads=1, ke_limit_arcsec=LIMITS_ARCSEC[0],
-                                    backlash_limit_arcsec=LIMITS_ARCSEC[1]), n)
+    lim = dict(ke_limit_arcsec=LIMITS_ARCSEC[0], backlash_limit_arcsec=LIMITS_ARCSEC[1])
+    runs = _interleaved(g, {
+        "grid_10deg": lambda h: evaluate(h, grid10, threads=1),
+        "grid_1deg": lambda h: evaluate(h, grid1, threads=1),
+        "refined": lambda h: maxima(h, threads=1),
+        "screened": lambda h: maxima(h, threads=1, **lim),
+        "screened_5deg": lambda h: maxima(h, threads=1, grid_step_deg=5.0, **lim),
+    })
+    (e10, t10), (e1, t1), (ref, tr), (scr, ts), (scr10, ts10) = (runs[k] for k in (
+        "grid_10deg", "grid_1deg", "refined", "screened", "screened_5deg"))
     gd = g[:n_dense]
     dense, td = _timed(lambda: evaluate(gd, input_grid_deg(0.0, 360.0, 0.01), threads=1), n_dense)
     clean = ~dense["is_interfering"]
@@ -86,8 +114,6 @@ def zone_set(name: str, scale: float, n: int, n_dense: int, seed: int, steps) ->
         ok = ~ref["is_interfering"]
         out[f"{short}_grid_underestimate"] = {"10deg": _stats(ref[key][ok] - e10[key][ok]),
                                              "1deg": _stats(ref[key][ok] - e1[key][ok])}
-    scr10, ts10 = _timed(lambda: maxima(g, threads=1, grid_step_deg=5.0, ke_limit_arcsec=LIMITS_ARCSEC[0],
-                                        backlash_limit_arcsec=LIMITS_ARCSEC[1]), n)
     out["screened_5deg_over_1deg"] = ts10 / t1
     out["screened_5deg_decided_by_bounds"] = float((scr10["passes_limits"] >= 0).mean())
     full_fail = ref["is_interfering"] | (ref["max_ke_arcsec"] > LIMITS_ARCSEC[0]) | (ref["max_backlash_arcsec"] > LIMITS_ARCSEC[1])
@@ -97,10 +123,13 @@ def zone_set(name: str, scale: float, n: int, n_dense: int, seed: int, steps) ->
         out[f"{name}_decision_mismatches"] = int((fail != full_fail).sum())
     out["failures_refined"] = int(full_fail.sum())
     out["grid_step_sweep"] = {}
+    sweep = _interleaved(gd, {"grid_1deg": lambda h: evaluate(h, grid1, threads=1),
+                              **{str(step): (lambda h, step=step: maxima(h, threads=1, grid_step_deg=step))
+                                 for step in steps}})
     for step in steps:
-        r, t = _timed(lambda: maxima(gd, threads=1, grid_step_deg=step), n_dense)
+        r, t = sweep[str(step)]
         err = max(float(np.abs(r[k][clean] - dense[k][clean]).max()) for k in KEYS)
-        out["grid_step_sweep"][str(step)] = {"cost_over_1deg": t / t1, "max_abs_vs_dense": err,
+        out["grid_step_sweep"][str(step)] = {"cost_over_1deg": t / sweep["grid_1deg"][1], "max_abs_vs_dense": err,
                                              "mean_evaluations": float(r["n_evaluations"].mean())}
     return out
 

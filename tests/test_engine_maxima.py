@@ -50,6 +50,7 @@ def test_refined_maxima_are_at_least_every_grid_value(seed, scale):
     # every interference a grid finds is found; the bounds bracket the values
     assert np.all(r["is_interfering"][e["is_interfering"]])
     assert np.all(r["max_ke_bound_arcsec"][ok] >= r["max_ke_arcsec"][ok])
+    assert np.all(np.isinf(r["max_backlash_bound_arcsec"][r["is_interfering"]]))
     assert np.all(r["min_clearance_bound_mm"] <= r["min_clearance_mm"])
 
 
