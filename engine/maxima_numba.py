@@ -26,8 +26,12 @@ Taylor parabolas T_a(x) = F(a) + F'(a)(x−a) + K(x−a)²/2 and T_b(x) = F(b) �
   max T_b). Assumption: no third pin, nearest at neither end, gives the nearest contact inside
   [a, b] (only the two contact pins' roots are solved per angle).
 K per objective (K_i per pin for the clearance) is measured: SAFETY × the largest |ΔF'|/w over the
-grid intervals with one branch at both ends, plus a floor. Assumption: a branch's curvature varies
-little over h, so that factor covers it. Between two *interfering* evaluated angles δ± are
+intervals with one branch at both ends (grid intervals, then every interval the bisection makes),
+plus a floor; on an interval where the branch changes, at least SAFETY × |ΔF'|/w of that interval
+(near a contact change the slope can grow several-fold within a few degrees). Assumption: a
+branch's curvature varies little enough over an interval that these cover it. Intervals are split
+where their bound peaks (for a cusp, near the intersection of the two branches' extrapolations),
+at least SPLIT_MARGIN of the width from either end. Between two *interfering* evaluated angles δ± are
 undefined and unbounded (a clear island may lie there): for interfering reducers KE and backlash
 are the extrema over the clear stretches found, and their upper bounds are reported as +inf.
 The assumptions are checked against dense 0.01° scans (benchmarks/maxima.py).
@@ -54,6 +58,8 @@ K_FLOOR_RAD = 1e-4
 K_FLOOR_MM = 1e-6
 FD_STEP_RAD = 1e-5
 MIN_WIDTH_RAD = 1e-9
+#: an interval is split where its bound peaks, but at least this fraction of its width from an end
+SPLIT_MARGIN = 0.1
 #: evaluated points allowed beyond the grid per reducer; past it the result is bounded only
 MAX_REFINE_POINTS = 5000
 
@@ -118,43 +124,62 @@ def evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, ph
 
 @njit
 def interval_bound(fa, da, fb, db, w, K, same_branch, min_type):
-    """Upper bound of F on an interval of width w from the ends' values and slopes (module docstring)."""
+    """Upper bound of F on an interval of width w from the ends' values and slopes (module docstring),
+    and the offset from the left end where the bound is reached."""
     fa_ok = fa > -math.inf
     fb_ok = fb > -math.inf
     if not fa_ok and not fb_ok:
-        return -math.inf
+        return -math.inf, 0.5 * w
     half = 0.5 * K * w * w
     ta_end = fa + da * w + half  # T_a at b
     tb_end = fb - db * w + half  # T_b at a
     if not fb_ok:
-        return max(fa, ta_end)
+        return (fa, 0.0) if fa >= ta_end else (ta_end, w)
     if not fa_ok:
-        return max(fb, tb_end)
+        return (fb, w) if fb >= tb_end else (tb_end, 0.0)
     if not (min_type or same_branch):
-        return max(fa, ta_end, fb, tb_end)
-    u = max(min(fa, tb_end), min(ta_end, fb))
+        u, t_at = fa, 0.0
+        if ta_end > u:
+            u, t_at = ta_end, w
+        if fb > u:
+            u, t_at = fb, w
+        if tb_end > u:
+            u, t_at = tb_end, 0.0
+        return u, t_at
+    u, t_at = min(fa, tb_end), 0.0
+    if min(ta_end, fb) > u:
+        u, t_at = min(ta_end, fb), w
     # T_a − T_b is linear in t = x − a: D0 + D1·t
     d0 = fa - fb + db * w - half
     d1 = da - db + K * w
     if d1 != 0.0:
         t = -d0 / d1
         if 0.0 < t < w:
-            u = max(u, fa + da * t + 0.5 * K * t * t)
-    return u
+            v = fa + da * t + 0.5 * K * t * t
+            if v > u:
+                u, t_at = v, t
+    return u, t_at
 
 
 @njit
-def _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, out):
+def _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, out, at):
+    """Per-objective upper bounds on [x_ia, x_ib] (into out) and where each is reached (into at)."""
     w = pt_x[ib] - pt_x[ia]
     for o in range(N_OBJ - 1):
-        out[o] = interval_bound(pt_val[ia, o], pt_der[ia, o], pt_val[ib, o], pt_der[ib, o], w, K[o],
-                                pt_br[ia, o] == pt_br[ib, o] and pt_br[ia, o] >= 0, MIN_TYPE[o])
+        same = pt_br[ia, o] == pt_br[ib, o] and pt_br[ia, o] >= 0
+        # across a change of branch, at least the curvature that the slope jump spread over w implies
+        k_o = K[o] if same else max(K[o], SAFETY * abs(pt_der[ib, o] - pt_der[ia, o]) / w)
+        out[o], at[o] = interval_bound(pt_val[ia, o], pt_der[ia, o], pt_val[ib, o], pt_der[ib, o], w, k_o,
+                                       same, MIN_TYPE[o])
     # −g_min = max over pins of −g_i: the largest of the per-pin bounds
-    u = -math.inf
+    u, t_u = -math.inf, 0.5 * w
     for j in range(pt_g.shape[1]):
-        u = max(u, interval_bound(-pt_g[ia, j], -pt_dg[ia, j], -pt_g[ib, j], -pt_dg[ib, j], w, K_pin[j],
-                                  pt_k[ia, j] == pt_k[ib, j], False))
-    out[N_OBJ - 1] = u
+        same = pt_k[ia, j] == pt_k[ib, j]
+        k_j = K_pin[j] if same else max(K_pin[j], SAFETY * abs(pt_dg[ib, j] - pt_dg[ia, j]) / w)
+        v, t_v = interval_bound(-pt_g[ia, j], -pt_dg[ia, j], -pt_g[ib, j], -pt_dg[ib, j], w, k_j, same, False)
+        if v > u:
+            u, t_u = v, t_v
+    out[N_OBJ - 1], at[N_OBJ - 1] = u, t_u
 
 
 @njit
@@ -213,10 +238,11 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
     top = 0
     upper = best.copy()
     ub = np.empty(N_OBJ)
+    at = np.empty(N_OBJ)
     for i in range(m - 1):
         if pt_x[i + 1] <= pt_x[i]:
             continue
-        _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, i, i + 1, K, K_pin, ub)
+        _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, i, i + 1, K, K_pin, ub, at)
         active = False
         for o in range(N_OBJ):
             upper[o] = max(upper[o], ub[o])
@@ -240,11 +266,15 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
         while top > 0:
             top -= 1
             ia, ib = st_a[top], st_b[top]
-            _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, ub)
+            _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, ub, at)
             active = False
+            worst, split = 0.0, 0.5
             for o in range(N_OBJ):
-                if ub[o] > best[o] + tol[o]:
+                excess = (ub[o] - best[o] - tol[o]) / tol[o]
+                if excess > 0.0:
                     active = True
+                    if excess > worst:
+                        worst, split = excess, at[o] / (pt_x[ib] - pt_x[ia])
             if not active:
                 continue
             if pt_x[ib] - pt_x[ia] < MIN_WIDTH_RAD:
@@ -256,12 +286,23 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
                 break
             c = n_pts
             n_pts += 1
-            pt_x[c] = 0.5 * (pt_x[ia] + pt_x[ib])
+            # split where the bound peaks (a cusp is found like a secant step), away from the ends
+            split = min(max(split, SPLIT_MARGIN), 1.0 - SPLIT_MARGIN)
+            pt_x[c] = pt_x[ia] + split * (pt_x[ib] - pt_x[ia])
             gmin = evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, pt_x[c], kappa,
                                   g0, dg0, phi0, pt_val[c], pt_der[c], pt_br[c], pt_g[c], pt_dg[c], pt_k[c])
             for o in range(N_OBJ):
                 if pt_val[c, o] > best[o]:
                     best[o], arg[o] = pt_val[c, o], pt_x[c]
+            # the curvature bounds learn from every new interval that keeps one branch
+            for lo, hi in ((ia, c), (c, ib)):
+                w = pt_x[hi] - pt_x[lo]
+                for o in range(N_OBJ):
+                    if pt_br[lo, o] >= 0 and pt_br[lo, o] == pt_br[hi, o]:
+                        K[o] = max(K[o], SAFETY * abs(pt_der[hi, o] - pt_der[lo, o]) / w + K_FLOOR_RAD)
+                for j in range(npins):
+                    if pt_k[lo, j] == pt_k[hi, j]:
+                        K_pin[j] = max(K_pin[j], SAFETY * abs(pt_dg[hi, j] - pt_dg[lo, j]) / w + K_FLOOR_MM)
             st_a[top], st_b[top] = ia, c
             st_a[top + 1], st_b[top + 1] = c, ib
             top += 2
@@ -269,7 +310,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
             # what is left on the stack bounds the maxima
             upper[:] = best
             for s in range(top + 1):
-                _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, st_a[s], st_b[s], K, K_pin, ub)
+                _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, st_a[s], st_b[s], K, K_pin, ub, at)
                 for o in range(N_OBJ):
                     upper[o] = max(upper[o], ub[o])
         else:

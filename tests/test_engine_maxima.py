@@ -75,14 +75,22 @@ def test_refined_maxima_equal_a_dense_scan(scale):
     assert bl_at == pytest.approx(r["max_backlash_arcsec"][0], abs=1e-9)
 
 
+def _between(values) -> float:
+    """A limit midway between the two middle values (none within tolerance of it)."""
+    v = np.sort(values[np.isfinite(values)])
+    if v.size < 2:
+        return float(v[0]) + 1.0 if v.size else 100.0
+    k = v.size // 2
+    return float(0.5 * (v[k - 1] + v[k])) if v[k] - v[k - 1] > 0.01 else float(v[k]) + 0.005
+
+
 @SETTINGS
 @given(seed=st.integers(0, 2**31), scale=st.sampled_from([1.0, 3.0]))
 def test_early_exit_decides_like_the_full_computation(seed, scale):
     g = random_reducers(seed, scale, 6)
     full = maxima(g, threads=1)
-    # limits near the values, so that some reducers are decided by bounds and some need refining
-    ke_lim = float(np.nanmedian(full["max_ke_arcsec"]))
-    bl_lim = float(np.nanmedian(full["max_backlash_arcsec"]))
+    # limits between the values, so that some reducers are decided by bounds and some need refining
+    ke_lim, bl_lim = _between(full["max_ke_arcsec"]), _between(full["max_backlash_arcsec"])
     quick = maxima(g, threads=1, ke_limit_arcsec=ke_lim, backlash_limit_arcsec=bl_lim)
     fails = full["is_interfering"] | (full["max_ke_arcsec"] > ke_lim) | (full["max_backlash_arcsec"] > bl_lim)
     decided = quick["passes_limits"] >= 0
