@@ -65,8 +65,8 @@ def _stats(x: np.ndarray) -> dict:
 
 def _local_truth(g, ref, i: int, half_deg: float = 0.02, points: int = 4001) -> dict:
     """KE and backlash of reducer i from a 1e-5° scan around the refined argmax angles."""
-    def scan(center):
-        return analyze(g[i], np.linspace(center - half_deg, center + half_deg, points))
+    def scan(center):  # inside the range 0–360°
+        return analyze(g[i], np.clip(np.linspace(center - half_deg, center + half_deg, points), 0.0, 360.0))
     lag_hi = np.nanmax(scan(ref["lag_max_deg"][i]).lag_arcsec)
     lag_lo = np.nanmin(scan(ref["lag_min_deg"][i]).lag_arcsec)
     return {"max_ke_arcsec": lag_hi - lag_lo,
