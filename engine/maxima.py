@@ -15,7 +15,7 @@ from .geometry import ReducerGeometry
 
 METHOD = "refined"
 #: coarse grid steps chosen by measurement (benchmarks/maxima.py): 1°–10° gave the same maxima on the
-#: thesis zones and 3× wider; 5° costs about a 1° grid; with limits 10° screens at ~0.2–0.4 of it
+#: thesis zones and 3× wider; 5° costs 1.1–1.6× a 1° grid, and with limits 10° screens at 0.3–0.6× it
 DEFAULT_GRID_STEP_DEG = 5.0
 DEFAULT_SCREEN_STEP_DEG = 10.0
 DEFAULT_TOL_ARCSEC = 1e-4
