@@ -92,7 +92,7 @@ class Analysis:
         return float(self.clearance_mm.min())
 
 
-def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact") -> Analysis:
+def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact", profile=None) -> Analysis:
     """Lag/lead curves of the single reducer in ``geometry`` at ``input_deg`` (degrees).
 
     Parameters
@@ -104,6 +104,9 @@ def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact") -> Anal
     solver : {"exact", "tpdpm"}
         ``exact``: clearance roots to 1e-13 rad (DESIGN.md §4); ``tpdpm``: the thesis's discrete
         method (§2.6–2.7, 0.1″ steps).
+    profile : engine.measured_profile.MeasuredProfile, optional
+        A measured disk profile used instead of the geometry's parametric one (its Rg, rg, eg and
+        tooth angles are then ignored; pins and crank still come from ``geometry``).
 
     Returns
     -------
@@ -119,15 +122,17 @@ def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact") -> Anal
     m = input_deg.shape[0]
     lag, lead, clearance = np.empty(m), np.empty(m), np.empty(m)
     pin_lag, pin_lead = np.empty(m, np.int64), np.empty(m, np.int64)
-    args = (*geometry.kernel_args(0), np.deg2rad(input_deg), lag, lead, pin_lag, pin_lead, clearance)
-    if solver == "exact":
+    out = (lag, lead, pin_lag, pin_lead, clearance)
+    if profile is not None:
+        _analyze_measured(geometry, profile, np.deg2rad(input_deg), solver, out)
+    elif solver == "exact":
         from .exact_numba import exact_curves
 
-        exact_curves(*args)
+        exact_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), *out)
     else:
         from .tpdpm_numba import tpdpm_curves
 
-        tpdpm_curves(*args)
+        tpdpm_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), *out)
     return Analysis(
         solver=solver,
         input_deg=input_deg,
@@ -137,3 +142,21 @@ def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact") -> Anal
         contact_pin_lead=pin_lead,
         clearance_mm=clearance,
     )
+
+
+def _analyze_measured(geometry: ReducerGeometry, profile, input_rad: np.ndarray, solver: str, out: tuple) -> None:
+    """Run the measured-profile kernel of ``solver`` (engine/measured_numba.py) into ``out``."""
+    if profile.nc != geometry.nc:
+        raise ValueError(f"profile.teeth: {profile.nc} teeth, the design has nc = {geometry.nc}")
+    pins = (geometry.pin_x_mm[0], geometry.pin_y_mm[0], geometry.pin_radius_mm[0],
+            float(geometry.crank_eccentricity_mm[0]))
+    if solver == "exact":
+        from .exact_numba import max_trochoid_curvature
+        from .measured_numba import measured_exact_curves
+
+        kappa = max_trochoid_curvature(float(geometry.profile_Rg_mm[0]), float(geometry.profile_eg_mm[0]), geometry.nc)
+        measured_exact_curves(*pins, *profile.kernel_args(), geometry.nc, kappa, input_rad, *out)
+    else:
+        from .measured_numba import measured_tpdpm_curves
+
+        measured_tpdpm_curves(*pins, *profile.kernel_args(), geometry.nc, input_rad, *out)

@@ -1,0 +1,171 @@
+"""Measured disk profiles: point traces per tooth as smooth curves the kernels can contact.
+
+A trace is nc lists of (x, y) points in the disk frame (DESIGN.md §8: origin on the bore centre,
+tooth 1 from the valley on +x, teeth along increasing φ, each tooth's points in order). Every point
+is given its trochoid parameter φ — the foot of its perpendicular on the *nominal* pin-centre
+trochoid (design + modification, Eq. 2.13–2.18), local to its tooth, u = φ − 2πk — and each tooth
+becomes a cubic spline (not-a-knot) of x(u) and y(u). The kernels (engine/measured_numba.py) contact
+that curve directly, so a measured form, pitch or equidistant deviation needs no model: it is in the
+points. The nominal profile is used only to parameterise and to check the points.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import Design, Modification, tooth_angles
+
+#: fewest points per tooth a trace may have
+MIN_POINTS_PER_TOOTH = 30
+#: a point farther than this from the nominal profile (normal distance) is refused, mm
+MAX_DEVIATION_MM = 0.2
+
+
+class ProfileError(ValueError):
+    """Bad measured profile; ``field`` names the tooth/point (``profile.teeth[k][i]``, 1-based)."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.message = message
+
+
+@dataclass(frozen=True)
+class MeasuredProfile:
+    """Per-tooth cubic splines of a measured disk profile.
+
+    Attributes (``nc`` teeth, ``m`` the most points of a tooth)
+    ----------
+    knots : (nc, m) local trochoid parameter u = φ − 2πk of each point, increasing (padded with the last).
+    count : (nc,) points of each tooth.
+    coef_x, coef_y : (nc, m − 1, 4) spline coefficients on each interval, highest power first,
+        in powers of (u − knots[k, i]).
+    deviation_mm : (nc, m) signed normal distance of each point from the nominal profile,
+        positive outside the disk (more material), NaN padding.
+    """
+
+    knots: np.ndarray
+    count: np.ndarray
+    coef_x: np.ndarray
+    coef_y: np.ndarray
+    deviation_mm: np.ndarray
+
+    @property
+    def nc(self) -> int:
+        return self.knots.shape[0]
+
+    def kernel_args(self) -> tuple:
+        """``(knots, count, coef_x, coef_y)``, the profile arguments of the measured kernels."""
+        return self.knots, self.count, self.coef_x, self.coef_y
+
+
+def _nominal(design: Design, modification: Modification | None):
+    modification = modification or Modification()
+    return design.Rp + modification.dRp, design.Rrp + modification.dRrp, design.e
+
+
+def foot_parameters(points_mm: np.ndarray, tooth: int, design: Design, modification=None):
+    """Local trochoid parameter u and normal deviation (mm, + outside the disk) of a tooth's points."""
+    from .profile_numba import trochoid_foot
+
+    Rg, rg, eg = _nominal(design, modification)
+    nc = design.nc
+    psi = np.arctan2(points_mm[:, 1], points_mm[:, 0])
+    guess = np.unwrap(-nc * psi, period=2.0 * np.pi)
+    centre = 2.0 * np.pi * tooth + np.pi
+    guess += 2.0 * np.pi * np.round((centre - np.median(guess)) / (2.0 * np.pi))
+    u = np.empty(len(points_mm))
+    dev = np.empty(len(points_mm))
+    for i, (x, y) in enumerate(points_mm):
+        phi, d, _, _, _ = trochoid_foot(float(x), float(y), float(guess[i]), Rg, eg, nc)
+        u[i] = phi - 2.0 * np.pi * tooth
+        dev[i] = d + rg
+    return u, dev
+
+
+def measured_profile(teeth, design: Design, modification: Modification | None = None,
+                     max_deviation_mm: float = MAX_DEVIATION_MM) -> MeasuredProfile:
+    """Splines of a measured trace, checked against the nominal profile.
+
+    Parameters
+    ----------
+    teeth : sequence of nc arrays (m_k, 2)
+        Points of each tooth in the disk frame, mm, tooth 1 first, each in order of increasing φ.
+    design, modification : the nominal profile the points are checked against and parameterised on.
+    max_deviation_mm : float
+        Largest normal distance of a point from the nominal profile.
+
+    Raises
+    ------
+    ProfileError
+        Wrong number of teeth, too few points, NaN, points out of order or too far from the profile.
+    """
+    nc = design.nc
+    if len(teeth) != nc:
+        raise ProfileError("profile.teeth", f"needs {nc} teeth (design.nc), got {len(teeth)}")
+    arrays = []
+    for k, pts in enumerate(teeth):
+        field = f"profile.teeth[{k + 1}]"
+        a = np.asarray(pts, dtype=float)
+        if a.ndim != 2 or a.shape[1] != 2:
+            raise ProfileError(field, "must be a list of [x_mm, y_mm] points")
+        if a.shape[0] < MIN_POINTS_PER_TOOTH:
+            raise ProfileError(field, f"needs at least {MIN_POINTS_PER_TOOTH} points, got {a.shape[0]}")
+        bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+        if bad.size:
+            raise ProfileError(f"{field}[{bad[0] + 1}]", "must be finite, got NaN or infinity")
+        arrays.append(a)
+    m = max(a.shape[0] for a in arrays)
+    knots = np.empty((nc, m))
+    count = np.empty(nc, np.int64)
+    coef_x = np.zeros((nc, m - 1, 4))
+    coef_y = np.zeros((nc, m - 1, 4))
+    deviation = np.full((nc, m), np.nan)
+    from scipy.interpolate import CubicSpline
+
+    for k, a in enumerate(arrays):
+        field = f"profile.teeth[{k + 1}]"
+        u, dev = foot_parameters(a, k, design, modification)
+        far = np.flatnonzero(np.abs(dev) > max_deviation_mm)
+        if far.size:
+            i = far[0]
+            raise ProfileError(f"{field}[{i + 1}]", f"{dev[i] * 1e3:.1f} µm from the nominal profile "
+                               f"(more than {max_deviation_mm * 1e3:.0f} µm: wrong tooth, frame or unit?)")
+        back = np.flatnonzero(np.diff(u) <= 0.0)
+        if back.size:
+            raise ProfileError(f"{field}[{back[0] + 2}]", "points out of order (each tooth's points must run "
+                               "along increasing φ, from the valley before the tooth to the one after)")
+        n = a.shape[0]
+        spline = CubicSpline(u, a, axis=0)
+        knots[k, :n], knots[k, n:] = u, u[-1]
+        count[k] = n
+        coef_x[k, : n - 1] = spline.c[:, :, 0].T
+        coef_y[k, : n - 1] = spline.c[:, :, 1].T
+        deviation[k, :n] = dev
+    return MeasuredProfile(knots, count, np.ascontiguousarray(coef_x), np.ascontiguousarray(coef_y), deviation)
+
+
+def synthetic_trace(design: Design, modification: Modification | None = None, *, D_A: float = 0.0,
+                    Fp: float = 0.0, tooth_angle_rad=None, points_per_tooth: int = 400,
+                    centre_mm=(0.0, 0.0), rotation_rad: float = 0.0) -> list[np.ndarray]:
+    """Points of a parametric disk profile (eg = e + D_A, teeth turned by Fp's Eq. 3.2 angles or by
+    ``tooth_angle_rad``), ``points_per_tooth`` per tooth equally spaced in φ over the whole tooth arc,
+    the disk then turned by ``rotation_rad`` and shifted by ``centre_mm``: a trace with known errors."""
+    from .profile_numba import profile_point
+
+    Rg, rg, _ = _nominal(design, modification)
+    eg = design.e + D_A
+    nc = design.nc
+    theta = (tooth_angles(nc, Fp, design.Rp, design.Rrp)[0] if tooth_angle_rad is None
+             else np.asarray(tooth_angle_rad, dtype=float))
+    teeth = []
+    for k in range(nc):
+        phi = 2.0 * np.pi * k + np.linspace(0.0, 2.0 * np.pi, points_per_tooth)
+        pts = np.array([profile_point(float(p), Rg, rg, eg, nc) for p in phi])
+        a = theta[k] + rotation_rad
+        ca, sa = math.cos(a), math.sin(a)
+        rot = np.column_stack([ca * pts[:, 0] - sa * pts[:, 1], sa * pts[:, 0] + ca * pts[:, 1]])
+        teeth.append(rot + np.asarray(centre_mm, dtype=float))
+    return teeth
