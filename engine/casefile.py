@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ERRORS
+from .measured_profile import MeasuredProfile, ProfileError, measured_profile
 from .geometry import (
     Design,
     GeometryError,
@@ -20,7 +21,7 @@ from .geometry import (
     geometry_from_errors,
 )
 
-TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source"}
+TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "profile"}
 DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e"}
 INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
 DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
@@ -47,6 +48,8 @@ class Case:
     errors: dict
     input: dict
     geometry: ReducerGeometry
+    #: the measured disk profile (``profile.teeth``), None for the parametric one
+    profile: MeasuredProfile | None = None
 
 
 def _number(path, field, value, integer=False):
@@ -129,8 +132,31 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         geometry.validate()
     except GeometryError as exc:
         raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
+    profile = _profile(path, raw, design, modification, errors) if raw.get("profile") is not None else None
     name = raw.get("name") or path.stem
-    return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry)
+    return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
+                profile)
+
+
+def _profile(path, raw: dict, design: Design, modification: Modification, errors: dict) -> MeasuredProfile:
+    """The ``profile`` block (DESIGN.md §8): ``{"teeth": [[[x_mm, y_mm], ...], ...]}``, nc lists."""
+    block = _block(path, raw, "profile", {"teeth"}, required=("teeth",))
+    for name in ("D_A", "Fp"):
+        if errors.get(name):
+            raise CaseFileError(path, f"errors.{name}", "must be 0 or absent with profile.teeth (the measured "
+                                "profile holds the form and pitch deviations)")
+    teeth = block["teeth"]
+    if not isinstance(teeth, list):
+        raise CaseFileError(path, "profile.teeth", f"must be a list of {design.nc} lists of [x_mm, y_mm] points")
+    for k, tooth in enumerate(teeth):
+        if not isinstance(tooth, list) or not all(
+                isinstance(p, list) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                            for v in p) for p in tooth):
+            raise CaseFileError(path, f"profile.teeth[{k + 1}]", "must be a list of [x_mm, y_mm] number pairs")
+    try:
+        return measured_profile(teeth, design, modification)
+    except ProfileError as exc:
+        raise CaseFileError(path, exc.field, exc.message) from None
 
 
 def load_case(path: str | Path) -> Case:

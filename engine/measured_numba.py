@@ -35,19 +35,18 @@ CURVATURE_MARGIN = 1.25
 def spline_point(k, u, knots, count, coef_x, coef_y):
     """S_k(u), S_k'(u), S_k''(u) (6 floats); beyond the ends the end intervals' cubics continue."""
     n = count[k]
-    lo, hi = 0, n - 2
-    if u <= knots[k, 0]:
+    u0, u1 = knots[k, 0], knots[k, n - 1]
+    if u <= u0:
         i = 0
-    elif u >= knots[k, n - 1]:
+    elif u >= u1:
         i = n - 2
     else:
-        while lo < hi:  # largest i with knots[i] <= u
-            mid = (lo + hi + 1) >> 1
-            if knots[k, mid] <= u:
-                lo = mid
-            else:
-                hi = mid - 1
-        i = lo
+        # start where equally spaced knots would put u, then walk (a step or two for real traces)
+        i = min(int((u - u0) / (u1 - u0) * (n - 1)), n - 2)
+        while knots[k, i] > u:
+            i -= 1
+        while knots[k, i + 1] <= u:
+            i += 1
     t = u - knots[k, i]
     a, b, c, d = coef_x[k, i, 0], coef_x[k, i, 1], coef_x[k, i, 2], coef_x[k, i, 3]
     x = ((a * t + b) * t + c) * t + d
@@ -245,22 +244,26 @@ def measured_exact_curves(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y,
 # --- TPDPM on the measured profile: engine/tpdpm_numba.py with its discrete points on the splines ---
 
 @njit
-def _distance(ux, uy, r, out_angle, phi, knots, count, coef_x, coef_y, nc):
-    """Distance (mm) from the pin (``u = P − O_c``) to the discrete profile point at φ, minus r."""
-    ca, sa = math.cos(out_angle), math.sin(out_angle)
+def _distance(cx, cy, r, phi, knots, count, coef_x, coef_y, nc):
+    """Distance (mm) from the pin centre c (disk frame) to the discrete profile point at φ, minus r."""
     qx, qy = measured_point(phi, knots, count, coef_x, coef_y, nc)
-    return math.hypot(ca * ux - sa * uy - qx, sa * ux + ca * uy - qy) - r
+    return math.hypot(cx - qx, cy - qy) - r
 
 
 @njit
 def _nearest_point(ux, uy, r, out_angle, base, h, m, knots, count, coef_x, coef_y, nc):
-    """Discrete descent from point index m to the locally nearest point; (index, distance − r)."""
-    f0 = _distance(ux, uy, r, out_angle, base + m * h, knots, count, coef_x, coef_y, nc)
-    fp = _distance(ux, uy, r, out_angle, base + (m + 1) * h, knots, count, coef_x, coef_y, nc)
+    """Discrete descent from point index m to the locally nearest point; (index, distance − r).
+
+    ``u = P − O_c``: the pin centre relative to the disk centre, fixed frame.
+    """
+    ca, sa = math.cos(out_angle), math.sin(out_angle)
+    cx, cy = ca * ux - sa * uy, sa * ux + ca * uy
+    f0 = _distance(cx, cy, r, base + m * h, knots, count, coef_x, coef_y, nc)
+    fp = _distance(cx, cy, r, base + (m + 1) * h, knots, count, coef_x, coef_y, nc)
     if fp < f0:
         direction, f1 = 1, fp
     else:
-        fm = _distance(ux, uy, r, out_angle, base + (m - 1) * h, knots, count, coef_x, coef_y, nc)
+        fm = _distance(cx, cy, r, base + (m - 1) * h, knots, count, coef_x, coef_y, nc)
         if fm >= f0:
             return m, f0
         direction, f1 = -1, fm
@@ -268,7 +271,7 @@ def _nearest_point(ux, uy, r, out_angle, base, h, m, knots, count, coef_x, coef_
     step = 2
     while True:
         cand = best + direction * step
-        fc = _distance(ux, uy, r, out_angle, base + cand * h, knots, count, coef_x, coef_y, nc)
+        fc = _distance(cx, cy, r, base + cand * h, knots, count, coef_x, coef_y, nc)
         if fc >= fbest:
             break
         best, fbest = cand, fc
@@ -276,7 +279,7 @@ def _nearest_point(ux, uy, r, out_angle, base, h, m, knots, count, coef_x, coef_
     step //= 2
     while step >= 1:
         for cand in (best - step, best + step):
-            fc = _distance(ux, uy, r, out_angle, base + cand * h, knots, count, coef_x, coef_y, nc)
+            fc = _distance(cx, cy, r, base + cand * h, knots, count, coef_x, coef_y, nc)
             if fc < fbest:
                 best, fbest = cand, fc
         step //= 2

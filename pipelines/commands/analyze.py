@@ -64,10 +64,13 @@ def analyze_command(
             angles = input_grid_deg(**grid)
         except ValueError as exc:
             fail(f"{c.path}: {exc}")
-        a = analyze(c.geometry, angles, solver)
+        a = analyze(c.geometry, angles, solver, profile=c.profile)
         results[c.name] = a
         if as_json:
-            typer.echo(json.dumps(analysis_record(c.name, a)))
+            record = analysis_record(c.name, a)
+            if c.profile is not None:
+                record["profile_model"] = "measured"
+            typer.echo(json.dumps(record))
         else:
             _print_summary(c.name, c.path, a)
     if plot is not None:
