@@ -31,22 +31,28 @@ END_FRACTION = 0.02
 CURVATURE_MARGIN = 1.25
 
 
-@njit
-def spline_point(k, u, knots, count, coef_x, coef_y):
-    """S_k(u), S_k'(u), S_k''(u) (6 floats); beyond the ends the end intervals' cubics continue."""
+@njit(inline="always")
+def _interval(k, u, knots, count):
+    """Index i of the spline interval of tooth k holding local u (the end intervals beyond the ends)."""
     n = count[k]
     u0, u1 = knots[k, 0], knots[k, n - 1]
     if u <= u0:
-        i = 0
-    elif u >= u1:
-        i = n - 2
-    else:
-        # start where equally spaced knots would put u, then walk (a step or two for real traces)
-        i = min(int((u - u0) / (u1 - u0) * (n - 1)), n - 2)
-        while knots[k, i] > u:
-            i -= 1
-        while knots[k, i + 1] <= u:
-            i += 1
+        return 0
+    if u >= u1:
+        return n - 2
+    # start where equally spaced knots would put u, then walk (a step or two for real traces)
+    i = min(int((u - u0) / (u1 - u0) * (n - 1)), n - 2)
+    while knots[k, i] > u:
+        i -= 1
+    while knots[k, i + 1] <= u:
+        i += 1
+    return i
+
+
+@njit
+def spline_point(k, u, knots, count, coef_x, coef_y):
+    """S_k(u), S_k'(u), S_k''(u) (6 floats); beyond the ends the end intervals' cubics continue."""
+    i = _interval(k, u, knots, count)
     t = u - knots[k, i]
     a, b, c, d = coef_x[k, i, 0], coef_x[k, i, 1], coef_x[k, i, 2], coef_x[k, i, 3]
     x = ((a * t + b) * t + c) * t + d
@@ -59,12 +65,16 @@ def spline_point(k, u, knots, count, coef_x, coef_y):
     return x, y, dx, dy, ddx, ddy
 
 
-@njit
+@njit(inline="always")
 def measured_point(phi, knots, count, coef_x, coef_y, nc):
-    """Point of the measured profile at trochoid parameter φ (the tooth holding φ)."""
-    k = tooth_of(phi, nc)
-    u = phi - TWO_PI * math.floor(phi / TWO_PI)
-    x, y, _, _, _, _ = spline_point(k, u, knots, count, coef_x, coef_y)
+    """Point of the measured profile at trochoid parameter φ (on the tooth holding φ)."""
+    q = math.floor(phi / TWO_PI)
+    k = int(q) % nc
+    u = phi - TWO_PI * q
+    i = _interval(k, u, knots, count)
+    t = u - knots[k, i]
+    x = ((coef_x[k, i, 0] * t + coef_x[k, i, 1]) * t + coef_x[k, i, 2]) * t + coef_x[k, i, 3]
+    y = ((coef_y[k, i, 0] * t + coef_y[k, i, 1]) * t + coef_y[k, i, 2]) * t + coef_y[k, i, 3]
     return x, y
 
 
@@ -243,7 +253,7 @@ def measured_exact_curves(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y,
 
 # --- TPDPM on the measured profile: engine/tpdpm_numba.py with its discrete points on the splines ---
 
-@njit
+@njit(inline="always")
 def _distance(cx, cy, r, phi, knots, count, coef_x, coef_y, nc):
     """Distance (mm) from the pin centre c (disk frame) to the discrete profile point at φ, minus r."""
     qx, qy = measured_point(phi, knots, count, coef_x, coef_y, nc)

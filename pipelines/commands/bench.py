@@ -19,6 +19,7 @@ BENCHMARKS = {
                  {"reducers": 5_000, "rss_samples": 100_000, "threads": 2}),
     "optimize": ("benchmarks.optimize:bench_optimize", {"quick": False}, {"quick": True}),
     "dask": ("benchmarks.dask_bench:bench_dask", {"quick": False}, {"quick": True}),
+    "measured": ("benchmarks.measured:bench_measured", {}, {"repeat": 5}),
 }
 
 
