@@ -82,7 +82,9 @@ def plot_accuracy(figures: dict, path: Path, points=POINTS_PER_TOOTH) -> Path:
         err = [max(figures[f"measured_{s}_{n}pt_max_diff_arcsec"], 1e-7) for n in points]
         line, = ax.loglog(points, err, "o-", label=f"{s} (vs parametric {s})")
         ax.axhline(tol, color=line.get_color(), ls=":", lw=1, label=f"{s} target {tol:g}″")
-    ax.set_xlabel("points per tooth")
+    ax.set_xticks(points, [str(n) for n in points])
+    ax.minorticks_off()
+    ax.set_xlabel("points per tooth (errors of 0 drawn at 1e-7)")
     ax.set_ylabel("largest |Δlag|, |Δlead| over 0–360°, arcsec")
     ax.set_title(f"Measured-profile kernels on synthetic traces ({figures['measured_case']})", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)

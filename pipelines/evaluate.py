@@ -18,6 +18,7 @@ from .executor import executor_or_local
 from .lake import Lake, LakeError
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
+from .measured_eval import evaluate_measured, measured_profiles, profile_models_frame
 from .progress import progress_bar
 
 #: reducers per executor slot (thread or Dask worker) evaluated between two progress-bar updates
@@ -70,6 +71,7 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
     grid = settings.grid_deg()
     parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
     designs = lake.read("designs", sample_run_id)
+    profiles = measured_profiles(lake, sample_run_id)  # reducers whose disk has a measured trace
     started = time.perf_counter()
     counts = {"n_samples": 0, "n_interfering": 0, "n_ke_failures": 0, "n_backlash_failures": 0}
     with executor_or_local(executor, threads) as executor, \
@@ -89,6 +91,9 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
                 parts.append(executor.evaluate(part, grid, settings.solver))
                 advance(part.n)
             out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+            if profiles:
+                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid, settings.solver)
+                run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
             table = results_to_table(
                 out, sample_run_id=sample_run_id, sample_index=batch.column("sample_index"),
                 serial=batch.column("serial"), solver=settings.solver, start_deg=settings.start_deg,

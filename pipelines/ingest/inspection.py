@@ -23,6 +23,7 @@ from .parts import PartSet, build_parts
 from .budget import memory_problem
 from .problems import IngestError, Loc, Problem, Problems
 from .source import AssemblyRow, ParsedFile
+from .traces import TraceSet, is_trace_file, read_trace_set
 
 #: a value further than this from its nominal is reported (wrong unit, numbering or frame)
 DEFAULT_MAX_DEVIATION_MM = 0.2
@@ -163,6 +164,8 @@ class Inspection:
     input_sha256: str
     ignored: tuple[str, ...] = field(default=())
     content_sha256: str = ""
+    #: the measured disk profile traces of the lot (docs/measured-profiles.md), None without trace files
+    traces: TraceSet | None = None
 
     @property
     def geometry(self):
@@ -193,6 +196,8 @@ class Inspection:
         for f in self.files:
             for path, digest in zip(f.path.split(" + "), f.sha256.split("+")):
                 sha[path] = digest
+        if self.traces is not None:  # disk values registered from a trace name the trace file
+            sha.update(self.traces.sha256)
         ms, design = self.measurements, self.design
         schema = {"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int32,
                   "value": pl.Float64, "unit": pl.String, "nominal": pl.Float64,
@@ -239,6 +244,8 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     need = memory_problem([p for s in sources for p in s.paths])
     if need:
         raise IngestError([Problem(Loc(", ".join(str(s.paths[0]) for s in sources)), need)])
+    trace_paths = [s.paths[0] for s in sources if s.format == "csv" and is_trace_file(s.paths[0])]
+    sources = [s for s in sources if not (s.format == "csv" and s.paths[0] in trace_paths)]
     files = [read_source(s) for s in sources]
     for f in files:
         problems.extend(f.problems)
@@ -247,6 +254,12 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     for f in files:
         for kind, serial, loc in f.serials:
             seen.setdefault((kind, serial), loc)
+    traces = read_trace_set(trace_paths, design, modification, problems,
+                            {m.part_serial for m in measurements if m.part_kind == "disk"}, max_deviation_mm)
+    if traces is not None:
+        measurements += traces.measurements
+        for serial, loc in traces.locs.items():
+            seen.setdefault(("disk", serial), loc)
     skip = {(kind, serial) for f in files if f.incomplete for kind, serial, _ in f.serials}
     skip |= {key for f in files for key in f.flawed}
     parts = build_parts(measurements, design, max_deviation_mm, problems, seen, skip)
@@ -265,6 +278,8 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     if problems:
         raise IngestError(problems)
     content = content_sha256(measurements, rows)
+    if traces is not None:
+        content = hashlib.sha256(f"{content}+traces:{traces.content_sha256()}".encode()).hexdigest()
     return Inspection(design, modification, tuple(files), tuple(measurements), parts, reducers,
                       input_sha256(content, design, modification), tuple(i for f in files for i in f.ignored),
-                      content)
+                      content, traces)

@@ -94,4 +94,6 @@ def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_devia
         run.write("inspections", inspection.inspections_frame())
         run.write("assemblies", inspection.assemblies_frame())
         run.write("samples", geometry_to_table(inspection.geometry, serials=inspection.serials))
+        if inspection.traces is not None:
+            run.write("disk_traces", inspection.traces.frame)
     return run.run_id

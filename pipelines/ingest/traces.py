@@ -6,6 +6,7 @@ with any problem is refused whole (:class:`IngestError`), so nothing is written.
 """
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -185,3 +186,68 @@ def write_trace_csv(path, teeth_by_serial: dict, unit: str = "mm") -> Path:
                 for x, y in pts:
                     f.write(f"{serial},{k},{x * scale:.6f},{y * scale:.6f}\n")
     return path
+
+
+def is_trace_file(path: Path) -> bool:
+    """True for a CSV file whose header (first line that is not blank or a comment) is a trace header."""
+    try:
+        with Path(path).open("r", encoding="utf-8-sig", errors="replace") as f:
+            for line in f:
+                if line.strip() and not line.lstrip().startswith("#"):
+                    return is_trace_header([c.strip() for c in line.split(",")])
+    except OSError:
+        return False
+    return False
+
+
+@dataclass(frozen=True)
+class TraceSet:
+    """The checked traces of an ingest: the long table, each disk's profile and the disk measurements
+    its registration gives (D_A and per-tooth pitch) for disks without a disks row."""
+
+    frame: pl.DataFrame
+    profiles: dict
+    measurements: list
+    locs: dict  # serial -> Loc of its first row
+    sha256: dict  # file path -> sha256 of its bytes
+
+    def content_sha256(self) -> str:
+        """Identity of the traces: serials, teeth, points and coordinates to 1 nm, sorted."""
+        f = self.frame.with_columns((pl.col("x_mm", "y_mm") * 1e6).round(0).cast(pl.Int64)).sort(
+            ["disk_serial", "tooth", "point"])
+        return hashlib.sha256(f.write_csv(include_header=False).encode()).hexdigest()
+
+
+def read_trace_set(paths, design: Design, modification: Modification | None, problems: Problems,
+                   measured_disks: set, max_deviation_mm: float = MAX_DEVIATION_MM) -> TraceSet | None:
+    """Read and check ``paths`` (problems added to ``problems``); None when no trace file is given.
+
+    A traced disk listed in ``measured_disks`` (it has a disks row) keeps that row's D_A and pitch
+    for the parametric model; any other gets them from the registration of its trace.
+    """
+    from engine.registration import register
+
+    from .features import Measurement
+
+    if not paths:
+        return None
+    traces = Traces()
+    local = Problems()
+    sha = {}
+    for p in paths:
+        data = Path(p).read_bytes()
+        sha[str(p)] = hashlib.sha256(data).hexdigest()
+        read_trace_csv(str(p), data, traces, local)
+    profiles = check_traces(traces, design, modification, local, max_deviation_mm) if not local else {}
+    problems.extend(local)
+    measurements = []
+    for serial in sorted(profiles):
+        if serial in measured_disks:
+            continue
+        teeth = [traces.points[serial][k] for k in range(1, design.nc + 1)]
+        fit = register(teeth, design, modification)
+        loc = traces.first_loc[serial]
+        measurements.append(Measurement("disk", serial, "profile_form_deviation", None, fit.D_A_mm, "mm", loc))
+        measurements += [Measurement("disk", serial, "cumulative_pitch_deviation", k, float(v), "mm", loc)
+                         for k, v in enumerate(fit.pitch_deviation_mm, start=1)]
+    return TraceSet(traces_frame(traces), profiles, measurements, dict(traces.first_loc), sha)

@@ -108,6 +108,14 @@ _COLUMNS = [
     Column("source_line", _i64, "", "1-based line (or row) of the value in the file"),
     Column("source_sha256", _str, "", "sha256 of the source file (makes re-ingest a no-op)"),
     Column("position", _i32, "", "1-based slot of the part (pin number); null for single parts"),
+    # measured disk profile traces (docs/measured-profiles.md)
+    Column("disk_serial", _str, "", "serial number of the measured disk"),
+    Column("tooth", _i32, "", "1-based tooth of the disk (tooth 1 from the valley on +x, along increasing φ)"),
+    Column("point", _i32, "", "1-based point of the tooth's trace, in order along increasing φ"),
+    Column("x_mm", _f64, "mm", "point of the trace in the disk frame (origin on the bore centre)"),
+    Column("y_mm", _f64, "mm", "point of the trace in the disk frame (origin on the bore centre)"),
+    Column("profile_model", _str, "", "disk profile a result was computed on: parametric (eg, tooth angles) "
+                                      "or measured (the disk's trace)"),
     # sensitivity
     Column("sweep_name", _str, "", "sweep identifier, e.g. pin_radius, position_degree_1"),
     Column("sweep_title", _str, "", "what the sweep varies, with its thesis table"),
@@ -187,6 +195,8 @@ TABLE_COLUMNS: dict[str, list[str]] = {
     "inspections": ["run_id", "part_kind", "part_serial", "feature", "feature_index?", "value", "unit", "nominal?",
                     "measured_at_utc?", "source_file", "source_line?", "source_sha256"],
     "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?"],
+    "disk_traces": ["run_id", "disk_serial", "tooth", "point", "x_mm", "y_mm"],
+    "result_profiles": ["run_id", "sample_index", "profile_model"],
     "sweep_points": ["run_id", "sample_index", "sweep_name", "sweep_title", "axis", "axis_name", "step_index",
                      "parameter", "target", "pins?", "value", "unit", "base_value?"],
     "contributions": ["run_id", "source_run_id", "results_run_id", "response", "error", "description",

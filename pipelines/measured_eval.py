@@ -1,0 +1,64 @@
+"""Evaluation of reducers whose disk has a measured profile trace (docs/measured-profiles.md).
+
+An ingest run with trace files holds ``disk_traces``; its reducers whose disk has a trace are
+evaluated on the trace (engine/measured_numba.py) instead of the parametric profile of the fitted
+D_A and pitch, and the evaluate run records, per sample, which profile model gave its result
+(``result_profiles``: ``measured`` or ``parametric``).
+"""
+from __future__ import annotations
+
+import numpy as np
+import polars as pl
+
+from engine.analysis import analyze
+from engine.geometry import Design, Modification
+from engine.measured_profile import measured_profile
+
+PROFILE_MODELS = ("parametric", "measured")
+
+
+def measured_profiles(lake, sample_run_id: str) -> dict:
+    """sample_index -> MeasuredProfile of the run's reducers whose disk has a trace ({} if none)."""
+    if not lake.count("disk_traces", sample_run_id):
+        return {}
+    d = lake.read("designs", sample_run_id).row(0, named=True)
+    design = Design(nc=int(d["nc"]), Rp=d["Rp_mm"], Rrp=d["Rrp_mm"], e=d["e_mm"])
+    modification = Modification(d["dRp_mm"], d["dRrp_mm"])
+    traces = lake.read("disk_traces", sample_run_id).sort(["disk_serial", "tooth", "point"])
+    disks = lake.read("assemblies", sample_run_id).filter(pl.col("part_kind") == "disk")
+    profiles, out = {}, {}
+    for (serial,), rows in traces.group_by(["disk_serial"], maintain_order=True):
+        teeth = [rows.filter(pl.col("tooth") == k).select("x_mm", "y_mm").to_numpy() for k in range(1, design.nc + 1)]
+        profiles[serial] = measured_profile(teeth, design, modification)
+    for index, serial in zip(disks["sample_index"], disks["part_serial"]):
+        if serial in profiles:
+            out[int(index)] = profiles[serial]
+    return out
+
+
+def evaluate_measured(out: dict, geometry, sample_index, profiles: dict, grid_deg, solver: str) -> np.ndarray:
+    """Replace, in the batch summaries ``out``, the rows of reducers with a measured profile by their
+    evaluation on it; returns each row's profile model (an array of PROFILE_MODELS names)."""
+    index = np.asarray(sample_index, dtype=np.int64)
+    models = np.full(index.size, "parametric", dtype=object)
+    if any(int(i) in profiles for i in index):
+        for key in ("max_ke_arcsec", "max_backlash_arcsec", "n_interfering_angles", "min_clearance_mm", "is_interfering"):
+            out[key] = np.array(out[key])  # writable copies
+    for row, i in enumerate(index):
+        profile = profiles.get(int(i))
+        if profile is None:
+            continue
+        a = analyze(geometry[row], grid_deg, solver, profile=profile)
+        out["max_ke_arcsec"][row] = np.nan if a.max_ke_arcsec is None else a.max_ke_arcsec
+        out["max_backlash_arcsec"][row] = np.nan if a.max_backlash_arcsec is None else a.max_backlash_arcsec
+        out["n_interfering_angles"][row] = a.n_interfering_angles
+        out["min_clearance_mm"][row] = a.min_clearance_mm
+        out["is_interfering"][row] = a.interference
+        models[row] = "measured"
+    return models
+
+
+def profile_models_frame(sample_index, models) -> pl.DataFrame:
+    """The ``result_profiles`` rows of one batch."""
+    return pl.DataFrame({"sample_index": np.asarray(sample_index, dtype=np.int64), "profile_model": list(models)},
+                        schema={"sample_index": pl.Int64, "profile_model": pl.String})
