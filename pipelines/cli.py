@@ -13,6 +13,7 @@ from .commands import lake as _lake
 from .commands import nightly as _nightly
 from .commands import optimize as _optimize
 from .commands import query as _query
+from .commands import register as _register
 from .commands import report as _report
 from .commands import sample as _sample
 from .commands import sensitivity as _sensitivity
@@ -32,6 +33,7 @@ app.command("sample")(_sample.sample_command)
 app.command("evaluate")(_evaluate.evaluate_command)
 app.command("ingest")(_ingest.ingest_command)
 app.command("query")(_query.query_command)
+app.command("register")(_register.register_command)
 app.command("optimize")(_optimize.optimize_command)
 app.command("verify")(_verify.verify_command)
 app.command("nightly")(_nightly.nightly_command)

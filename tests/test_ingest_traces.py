@@ -92,3 +92,23 @@ def test_wrong_scale_unit_shows_as_points_far_from_the_profile(tmp_path):
 def test_too_few_points(tmp_path):
     with pytest.raises(IngestError, match="at least 30 points"):
         load_traces([_write(tmp_path, points=20)], DESIGN, MOD)
+
+
+def test_cyclo_register_prints_the_fit_and_plots(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from pipelines.cli import app
+
+    path = _write(tmp_path, points=60)
+    cfg = tmp_path / "cyclo.toml"
+    cfg.write_text("[design]\nnc = 10\nRp = 30.0\nRrp = 3.0\ne = 1.1\n[modification]\ndRp = 0.01\ndRrp = 0.03\n")
+    result = CliRunner().invoke(app, ["register", str(path), "-c", str(cfg), "--json", "--plot", str(tmp_path / "p")])
+    assert result.exit_code == 0, result.output
+    records = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [r["disk_serial"] for r in records] == ["D-1", "D-2"]
+    assert abs(records[0]["D_A_mm"] - 0.008) < 1e-6 and abs(records[0]["Fp_mm"] - 0.01) < 1e-6
+    assert (tmp_path / "p" / "D-1.png").stat().st_size > 1000
+    bad = CliRunner().invoke(app, ["register", str(path), "-c", str(cfg), "--filter-cutoff-mm", "-1"])
+    assert bad.exit_code == 2

@@ -1,0 +1,58 @@
+"""``cyclo register TRACE...``: fit measured disk traces to the nominal profile (docs/measured-profiles.md)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..config import ConfigError, load_config
+from ..ingest import IngestError
+from ..ingest.traces import load_traces
+from .common import fail
+
+
+def register_command(
+    paths: Annotated[list[Path], typer.Argument(help="Trace CSV files (disk_serial, tooth, x_<len>, y_<len>; docs/inspection-format.md).", show_default=False)],
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file whose \\[design] and \\[modification] give the nominal profile.")] = None,
+    filter_cutoff_mm: Annotated[Optional[float], typer.Option(help="Low-pass each tooth's deviation with the Gaussian profile filter of this cutoff (mm of arc length; ISO 16610-21 weighting, cutoff per VDI/VDE 2612-1 / ISO 1328 as the drawing specifies). Off by default.")] = None,
+    plot: Annotated[Optional[Path], typer.Option(help="Directory for one PNG per disk: form deviation along every tooth, pitch deviation per tooth.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON object per disk per line on stdout, nothing else.")] = False,
+) -> None:
+    """Registration of measured disks: centre offset, rotation, D_A (eg − e) and per-tooth pitch by least
+    squares over all teeth, and each tooth's residual form deviation (peak-to-valley, RMS, µm)."""
+    from engine.registration import filter_trace, register
+
+    if filter_cutoff_mm is not None and not filter_cutoff_mm > 0:
+        fail(f"--filter-cutoff-mm: must be a positive number of mm, got {filter_cutoff_mm}")
+    try:
+        cfg = load_config(config, {}, [])
+        design, modification = cfg.design.engine(), cfg.modification.engine()
+        frame, _ = load_traces(paths, design, modification)
+    except (ConfigError, IngestError) as exc:
+        fail(str(exc))
+    for (serial,), rows in frame.group_by(["disk_serial"], maintain_order=True):
+        teeth = [rows.filter(rows["tooth"] == k).select("x_mm", "y_mm").to_numpy() for k in range(1, design.nc + 1)]
+        if filter_cutoff_mm is not None:
+            teeth = filter_trace(teeth, design, modification, filter_cutoff_mm)
+        fit = register(teeth, design, modification)
+        record = {
+            "disk_serial": serial, "D_A_mm": fit.D_A_mm, "Fp_mm": fit.Fp_mm,
+            "pitch_deviation_mm": fit.pitch_deviation_mm.tolist(), "tooth_angle_rad": fit.tooth_angle_rad.tolist(),
+            "centre_mm": list(fit.centre_mm), "rotation_rad": fit.rotation_rad,
+            "form_pv_um": fit.form_pv_um.tolist(), "form_rms_um": fit.form_rms_um.tolist(),
+            "filter_cutoff_mm": filter_cutoff_mm,
+        }
+        if plot is not None:
+            from ..measured_plots import plot_form_deviation
+
+            record["plot"] = str(plot_form_deviation(fit, Path(plot) / f"{serial}.png",
+                                                     f"{serial}: D_A = {fit.D_A_mm * 1e3:.2f} µm, "
+                                                     f"Fp = {fit.Fp_mm * 1e3:.2f} µm"))
+        if as_json:
+            typer.echo(json.dumps(record))
+        else:
+            typer.echo(f"{serial}: D_A {fit.D_A_mm * 1e3:+.3f} µm, Fp {fit.Fp_mm * 1e3:.3f} µm, form p-v "
+                       f"{fit.form_pv_um.max():.3f} µm (worst tooth {int(fit.form_pv_um.argmax()) + 1}), "
+                       f"centre ({fit.centre_mm[0] * 1e3:+.2f}, {fit.centre_mm[1] * 1e3:+.2f}) µm")
