@@ -7,6 +7,7 @@ import typer
 
 from .commands import analyze as _analyze
 from .commands import bench as _bench
+from .commands import eol as _eol
 from .commands import evaluate as _evaluate
 from .commands import ingest as _ingest
 from .commands import lake as _lake
@@ -32,6 +33,7 @@ app.command("bench")(_bench.bench_command)
 app.command("sample")(_sample.sample_command)
 app.command("evaluate")(_evaluate.evaluate_command)
 app.command("ingest")(_ingest.ingest_command)
+app.command("eol")(_eol.eol_command)
 app.command("query")(_query.query_command)
 app.command("register")(_register.register_command)
 app.command("optimize")(_optimize.optimize_command)

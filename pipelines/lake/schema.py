@@ -114,6 +114,11 @@ _COLUMNS = [
     Column("point", _i32, "", "1-based point of the tooth's trace, in order along increasing φ"),
     Column("x_mm", _f64, "mm", "point of the trace in the disk frame (origin on the bore centre)"),
     Column("y_mm", _f64, "mm", "point of the trace in the disk frame (origin on the bore centre)"),
+    # end-of-line tests of assembled reducers (pipelines/eol.py)
+    Column("measured_max_ke_arcsec", _f64, "arcsec", "transmission error peak-to-peak measured on the test rig"),
+    Column("measured_max_backlash_arcsec", _f64, "arcsec", "lost motion or backlash measured on the test rig"),
+    Column("test_rig", _str, "", "test rig that measured the reducer"),
+    Column("tested_at_utc", _ts, "", "when the reducer was tested"),
     Column("profile_model", _str, "", "disk profile a result was computed on: parametric (eg, tooth angles) "
                                       "or measured (the disk's trace)"),
     # sensitivity
@@ -197,6 +202,8 @@ TABLE_COLUMNS: dict[str, list[str]] = {
     "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?"],
     "disk_traces": ["run_id", "disk_serial", "tooth", "point", "x_mm", "y_mm"],
     "result_profiles": ["run_id", "sample_index", "profile_model"],
+    "eol_tests": ["run_id", "serial", "measured_max_ke_arcsec", "measured_max_backlash_arcsec", "test_rig",
+                  "tested_at_utc"],
     "sweep_points": ["run_id", "sample_index", "sweep_name", "sweep_title", "axis", "axis_name", "step_index",
                      "parameter", "target", "pins?", "value", "unit", "base_value?"],
     "contributions": ["run_id", "source_run_id", "results_run_id", "response", "error", "description",

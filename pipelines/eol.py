@@ -1,0 +1,170 @@
+"""End-of-line test results per reducer serial, and cyclo's prediction of the same serials.
+
+CSV layout (docs/measured-profiles.md): ``reducer_serial, max_ke_<ang>, max_backlash_<ang>,
+test_rig, tested_at`` — the rig's transmission error peak-to-peak (max KE) and lost motion or
+backlash, any angle unit in the column name (arcsec, arcmin, deg, rad). Stored as an ``eol`` run's
+``eol_tests`` table; ``queries/predicted_vs_measured.sql`` joins them with results by serial.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+
+from .ingest.csv_reader import _cells, _lines
+from .ingest.problems import IngestError, Loc, Problems
+from .ingest.source import number_problem, parse_number, parse_timestamp, serial_problem
+from .ingest.units import check_unit, normalise_unit, to_canonical
+
+QUANTITIES = ("max_ke", "max_backlash")
+TEXT = ("test_rig", "tested_at")
+SCHEMA = {"serial": pl.String, "measured_max_ke_arcsec": pl.Float64, "measured_max_backlash_arcsec": pl.Float64,
+          "test_rig": pl.String, "tested_at_utc": pl.Datetime("us", "UTC")}
+
+
+def read_eol_csv(paths) -> pl.DataFrame:
+    """Rows of end-of-line test files; :class:`IngestError` lists every problem (file, line, field)."""
+    problems = Problems()
+    rows = {k: [] for k in SCHEMA}
+    seen = {}
+    for p in paths:
+        path = str(p)
+        lines = _lines(path, Path(p).read_bytes(), problems)
+        first = next(lines, None)
+        if first is None:
+            problems.add(Loc(path), "empty: no header line")
+            continue
+        header_line, text = first
+        written = _cells(path, header_line, text, problems) or []
+        cols = [c.lower() for c in written]
+        units, ok = {}, True
+        for j, c in enumerate(cols):
+            if c in ("reducer_serial", *TEXT):
+                continue
+            q = next((q for q in QUANTITIES if c.startswith(q + "_") or c == q), None)
+            unit = normalise_unit(c[len(q) + 1:]) if q and len(c) > len(q) else ""
+            msg = None if q is None else (check_unit(unit, "angle") if unit else f"column {written[j]!r} states no unit: name it {q}_arcsec")
+            if q is None:
+                msg = f"unknown column {written[j]!r} (an end-of-line file has: reducer_serial, max_ke_<unit>, max_backlash_<unit>, test_rig, tested_at)"
+            if msg:
+                problems.add(Loc(path, header_line, written[j]), msg)
+                ok = False
+            else:
+                units[q] = (j, unit)
+        missing = [c for c in ("reducer_serial", *TEXT) if c not in cols] + [f"{q}_<unit>" for q in QUANTITIES if q not in units]
+        if missing:
+            problems.add(Loc(path, header_line), "missing column" + ("s " if len(missing) > 1 else " ") + ", ".join(missing))
+            ok = False
+        if not ok:
+            continue
+        pos = {c: j for j, c in enumerate(cols)}
+        for number, text in lines:
+            cells = _cells(path, number, text, problems)
+            if cells is None:
+                continue
+            if len(cells) != len(cols):
+                problems.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(cols)}")
+                continue
+            serial = cells[pos["reducer_serial"]]
+            msg = serial_problem(serial)
+            if msg:
+                problems.add(Loc(path, number, written[pos["reducer_serial"]]), msg)
+                continue
+            if serial in seen:
+                problems.add(Loc(path, number, written[pos["reducer_serial"]]), f"reducer {serial} tested twice (also {seen[serial]})")
+                continue
+            seen[serial] = Loc(path, number)
+            values = {}
+            for q, (j, unit) in units.items():
+                v = parse_number(cells[j])
+                if v is None:
+                    problems.add(Loc(path, number, written[j]), number_problem(cells[j]))
+                else:
+                    values[q] = to_canonical(v, unit, "angle") * 3600.0
+            when = parse_timestamp(cells[pos["tested_at"]])
+            if when is None:
+                problems.add(Loc(path, number, written[pos["tested_at"]]),
+                             f"must be a date and time (ISO 8601), got {cells[pos['tested_at']]!r}")
+            if len(values) < 2 or when is None:
+                continue
+            rows["serial"].append(serial)
+            rows["measured_max_ke_arcsec"].append(values["max_ke"])
+            rows["measured_max_backlash_arcsec"].append(values["max_backlash"])
+            rows["test_rig"].append(cells[pos["test_rig"]])
+            rows["tested_at_utc"].append(when)
+    if problems:
+        raise IngestError(list(problems))
+    return pl.DataFrame(rows, schema=SCHEMA).sort("serial")
+
+
+def write_eol(lake, frame: pl.DataFrame, files: list[str]) -> str:
+    """Commit the end-of-line results as an ``eol`` run; returns its run id."""
+    with lake.run("eol", {"files": sorted(files), "reducers": frame.height}, seed=None) as run:
+        run.write("eol_tests", frame)
+    return run.run_id
+
+
+def comparison_stats(frame: pl.DataFrame) -> dict:
+    """Bias (mean measured − predicted) and spread (its sample standard deviation), arcsec, per metric."""
+    out = {"n": frame.height}
+    for m in ("max_ke", "max_backlash"):
+        d = (frame[f"measured_{m}_arcsec"] - frame[f"predicted_{m}_arcsec"]).drop_nulls().to_numpy()
+        out[f"{m}_bias_arcsec"] = float(d.mean()) if d.size else None
+        out[f"{m}_spread_arcsec"] = float(d.std(ddof=1)) if d.size > 1 else None
+    return out
+
+
+def comparison_page(frame: pl.DataFrame, path, title: str = "Predicted vs measured") -> Path:
+    """HTML page: per metric a scatter of measured against predicted with the 1:1 line, bias, spread."""
+    import base64
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .html_page import render_page
+
+    stats = comparison_stats(frame)
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.6))
+    for ax, m, label in zip(axes, ("max_ke", "max_backlash"), ("max KE (transmission error p-p)", "max backlash (lost motion)")):
+        x, y = frame[f"predicted_{m}_arcsec"].to_numpy(), frame[f"measured_{m}_arcsec"].to_numpy()
+        ok = np.isfinite(x) & np.isfinite(y)
+        ax.scatter(x[ok], y[ok], s=14)
+        if ok.any():
+            lo, hi = min(x[ok].min(), y[ok].min()), max(x[ok].max(), y[ok].max())
+            ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="1:1")
+        bias, spread = stats[f"{m}_bias_arcsec"], stats[f"{m}_spread_arcsec"]
+        ax.set_title(f"{label}\nbias {bias:+.2f}″, spread {spread:.2f}″ (n = {int(ok.sum())})" if spread is not None
+                     else label, fontsize=9)
+        ax.set_xlabel("predicted by cyclo, arcsec")
+        ax.set_ylabel("measured on the rig, arcsec")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    png = base64.b64encode(buf.getvalue()).decode()
+    table = _html_table(frame)
+    sections = [f'<img alt="predicted vs measured" src="data:image/png;base64,{png}">',
+                "<p>bias = mean(measured − predicted); spread = standard deviation of measured − predicted.</p>",
+                table]
+    path = Path(path)
+    path.write_text(render_page(title, title, sections, parameters=stats, parameters_title="Statistics"))
+    return path
+
+
+def _html_table(frame: pl.DataFrame) -> str:
+    from html import escape
+
+    cols = ["serial", "predicted_max_ke_arcsec", "measured_max_ke_arcsec", "predicted_max_backlash_arcsec",
+            "measured_max_backlash_arcsec", "test_rig"]
+    head = "".join(f"<th>{escape(c)}</th>" for c in cols)
+    body = []
+    for row in frame.select(cols).iter_rows():
+        body.append("<tr>" + "".join(f"<td>{v:.2f}</td>" if isinstance(v, float) else f"<td>{escape(str(v))}</td>"
+                                     for v in row) + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
