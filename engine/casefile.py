@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ERRORS
-from .measured_profile import MeasuredProfile, ProfileError, measured_profile
 from .geometry import (
     Design,
     GeometryError,
@@ -20,6 +19,7 @@ from .geometry import (
     ReducerGeometry,
     geometry_from_errors,
 )
+from .measured_profile import MeasuredProfile, ProfileError, measured_profile
 
 TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "profile"}
 DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e"}
