@@ -120,3 +120,21 @@ def test_case_file_profile_errors_name_the_field():
     raw["profile"]["teeth"][2][3] = [1.0, 2.0]
     with pytest.raises(CaseFileError, match=r"profile.teeth\[3\]\[4\]"):
         parse_case(raw)
+
+
+def test_teeth_with_different_numbers_of_points_and_uneven_spacing():
+    design, mod = DESIGNS[10], Modification(0.01, 0.03)
+    teeth = synthetic_trace(design, mod, D_A=0.005, Fp=0.01, points_per_tooth=600)
+    rng = np.random.default_rng(5)
+    # every tooth keeps a random subset of its points (ends kept): 250..600 points, unevenly spaced
+    thinned = []
+    for t in teeth:
+        keep = np.sort(rng.choice(np.arange(1, 599), size=rng.integers(248, 598), replace=False))
+        thinned.append(t[np.concatenate([[0], keep, [599]])])
+    case = parse_case(_case(design, mod, thinned))
+    angles = input_grid_deg(0.0, 360.0, 5.0)
+    ref = analyze(geometry_from_errors(design, mod, D_A=0.005, Fp=0.01), angles)
+    got = analyze(case.geometry, angles, profile=case.profile)
+    assert len({len(t) for t in thinned}) > 1
+    assert np.abs(got.lag_arcsec - ref.lag_arcsec).max() < EXACT_TOL_ARCSEC
+    assert np.abs(got.lead_arcsec - ref.lead_arcsec).max() < EXACT_TOL_ARCSEC
