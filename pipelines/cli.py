@@ -7,12 +7,14 @@ import typer
 
 from .commands import analyze as _analyze
 from .commands import bench as _bench
+from .commands import eol as _eol
 from .commands import evaluate as _evaluate
 from .commands import ingest as _ingest
 from .commands import lake as _lake
 from .commands import nightly as _nightly
 from .commands import optimize as _optimize
 from .commands import query as _query
+from .commands import register as _register
 from .commands import report as _report
 from .commands import sample as _sample
 from .commands import sensitivity as _sensitivity
@@ -31,7 +33,9 @@ app.command("bench")(_bench.bench_command)
 app.command("sample")(_sample.sample_command)
 app.command("evaluate")(_evaluate.evaluate_command)
 app.command("ingest")(_ingest.ingest_command)
+app.command("eol")(_eol.eol_command)
 app.command("query")(_query.query_command)
+app.command("register")(_register.register_command)
 app.command("optimize")(_optimize.optimize_command)
 app.command("verify")(_verify.verify_command)
 app.command("nightly")(_nightly.nightly_command)
