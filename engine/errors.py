@@ -18,7 +18,9 @@ import numpy as np
 #: a pin is interfering when its clearance is below −INTERFERENCE_TOL_MM (both solvers, mm)
 INTERFERENCE_TOL_MM = 1e-12
 
-SCOPES = ("pin", "reducer", "disk")
+#: what one value of an error belongs to: a pin of the pin ring, the whole reducer, one disk (N values
+#: for N disks), one output pin of the flange (nw values) or one hole of one disk (N·nw values)
+SCOPES = ("pin", "reducer", "disk", "output_pin", "hole")
 LAWS = ("normal", "half_normal", "uniform_angle")
 
 
@@ -31,7 +33,9 @@ class ErrorSpec:
     name : str
         Key in case files, config sections, sample dicts and lake columns (``tz_<name>_mm``).
     scope : str
-        ``"pin"`` (one value per pin), ``"reducer"`` (one value per reducer); ``"disk"`` reserved.
+        ``"pin"`` (one value per pin of the ring), ``"reducer"`` (one per reducer), ``"disk"`` (one per
+        disk: one per reducer for a single disk), ``"output_pin"`` (one per output pin of the flange),
+        ``"hole"`` (one per hole of each disk); see :data:`SCOPES`.
     unit : str
         Unit of the error value (``mm`` or ``rad``).
     description : str
@@ -86,7 +90,18 @@ class ErrorSpec:
 
     @property
     def per_pin(self) -> bool:
+        """One value per pin of the pin ring."""
         return self.scope == "pin"
+
+    @property
+    def per_disk(self) -> bool:
+        """One value per disk (a single disk: one per reducer, like a ``"reducer"`` error)."""
+        return self.scope == "disk"
+
+    @property
+    def of_output(self) -> bool:
+        """Belongs to the output-pin mechanism (an output pin or a disk's hole)."""
+        return self.scope in ("output_pin", "hole")
 
     def width(self, np_: int) -> int:
         """Values per reducer: ``np_`` for per-pin errors, 1 otherwise."""
@@ -157,13 +172,40 @@ ERRORS = Registry([
     ErrorSpec("Re_theta", "pin", "rad",
               "direction of the position-degree shift, counter-clockwise from the tangential direction", "§3.2", 4,
               "uniform_angle", "direction of the Re shift"),
-    ErrorSpec("D_A", "reducer", "mm", "profile-form error", "§3.2, Table 4-I", 5, "normal",
+    ErrorSpec("D_A", "disk", "mm", "profile-form error", "§3.2, Table 4-I", 5, "normal",
               "profile generating eccentricity eg = e + D_A", 0.0122, (0.01, 0.05), 2.0),
-    ErrorSpec("Fp", "reducer", "mm", "max cumulative pitch error", "§3.2, Eq. 3.2, Table 4-I", 6, "normal",
+    ErrorSpec("Fp", "disk", "mm", "max cumulative pitch error", "§3.2, Eq. 3.2, Table 4-I", 6, "normal",
               "tooth k turned by its multiple of Fp/(nc/2)/(Rp − Rrp)", 0.0167, (0.01, 0.05), 2.0),
-    ErrorSpec("A_A", "reducer", "mm", "crank eccentricity error", "§3.2, Table 4-I", 7, "normal",
+    ErrorSpec("A_A", "disk", "mm", "crank eccentricity error", "§3.2, Table 4-I", 7, "normal",
               "assembly eccentricity ea = e + A_A", 0.0043, (0.001, 0.005), 3.0),
 ])
+
+#: the errors of an assembly of N disks with an output-pin mechanism (docs/assemblies.md): the
+#: single-disk errors of :data:`ERRORS` (D_A, Fp, A_A then per disk) and those below. Zones are in the
+#: error's unit. Kept apart from :data:`ERRORS` so that the single-disk pipelines (sampling streams,
+#: config keys, lake columns) are unchanged until they handle assemblies.
+ASSEMBLY_ERRORS = ERRORS.extended(
+    ErrorSpec("crank_phase_error_rad", "disk", "rad",
+              "eccentric phase error (angle of disk d's eccentric beyond 2π(d−1)/N, counter-clockwise)",
+              "beyond the thesis (§5.2 item 1)", 8, "normal",
+              "disk d analysed at crank φ + 2π(d−1)/N + ε_d, its interval shifted by ε_d/nc",
+              0.0017, (0.0005, 0.005), 1.0),
+    ErrorSpec("A_Rw", "output_pin", "mm", "output pin radial position error", "beyond the thesis", 9, "normal",
+              "output pin centre at radius Rw + A_Rw in the flange", 0.005, (0.002, 0.02), 1.0),
+    ErrorSpec("A_Tw", "output_pin", "mm",
+              "output pin tangential position error (counter-clockwise along the pin circle)", "beyond the thesis", 10,
+              "normal", "output pin centre shifted by A_Tw along the tangent, counter-clockwise", 0.005,
+              (0.002, 0.02), 1.0),
+    ErrorSpec("A_rw", "output_pin", "mm", "output pin radius error", "beyond the thesis", 11, "normal",
+              "output pin radius rw + A_rw", 0.004, (0.002, 0.02), 2.0),
+    ErrorSpec("A_Rh", "hole", "mm", "disk hole radial position error", "beyond the thesis", 12, "normal",
+              "hole centre at radius Rw + A_Rh in its disk", 0.008, (0.002, 0.02), 1.0),
+    ErrorSpec("A_Th", "hole", "mm", "disk hole tangential position error (counter-clockwise)",
+              "beyond the thesis", 13, "normal", "hole centre shifted by A_Th along the tangent, counter-clockwise",
+              0.008, (0.002, 0.02), 1.0),
+    ErrorSpec("A_rh", "hole", "mm", "disk hole radius error", "beyond the thesis", 14, "normal",
+              "hole radius rh + A_rh", 0.008, (0.002, 0.02), 2.0),
+)
 
 #: a Monte Carlo sample fails a constraint when it interferes or its maximum exceeds the limit
 FAILURE_RULE = "is_interfering OR max > limit (a missing max counts as exceeding)"

@@ -1,0 +1,385 @@
+"""Assemblies: N phased disks on one pin ring with an ideal or an output-pin output (docs/assemblies.md).
+
+Disk d = 1..N sits on an eccentric at crank angle φ + 2π(d−1)/N + ε_d (ε_d = ``crank_phase_error_rad``)
+and is the same part as disk 1, mounted so that with no error it meshes there; its profile-form,
+pitch and eccentricity errors (D_A, Fp, A_A) are its own, in its own frame, as for the single disk
+(DESIGN.md §2–3, §8). Every disk shares the pin ring. The output is either ideal (the disks rigid with
+it: lag = largest disk lag, lead = smallest disk lead) or the output-pin mechanism: ``nw`` pins of radius
+rw on radius Rw of the flange in holes of radius rh on radius Rw of each disk, output pin m = 1..nw at
+angle 2π·m/nw (pin nw on the flange's +x axis at output angle 0), hole m of every disk nominally
+centred on pin m's centre plus the disk's eccentricity vector.
+
+The single-disk, ideal-output reducer is ``engine.analyze`` (unchanged); :func:`analyze_assembly` gives
+the same curves bit for bit for it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .analysis import RAD_TO_ARCSEC, SOLVERS
+from .errors import ASSEMBLY_ERRORS
+from .geometry import Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive, geometry_from_errors
+
+DISK_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_disk)
+OUTPUT_PIN_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.scope == "output_pin")
+HOLE_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.scope == "hole")
+
+
+@dataclass(frozen=True)
+class OutputDesign:
+    """Nominal output-pin mechanism: ``nw`` output pins of radius ``rw`` on radius ``Rw`` of the flange,
+    holes of radius ``rh`` on radius ``Rw`` of each disk (mm); rh − rw ≥ e, the excess is the clearance."""
+
+    nw: int
+    Rw: float
+    rw: float
+    rh: float
+
+    def check(self, design: Design) -> "OutputDesign":
+        """Raise :class:`GeometryError` naming ``output.<key>`` for impossible dimensions."""
+        if isinstance(self.nw, bool) or int(self.nw) != self.nw or self.nw < 1:
+            raise GeometryError("output.nw", f"must be an integer >= 1, got {self.nw!r}")
+        for name in ("Rw", "rw", "rh"):
+            _check_positive(f"output.{name}", getattr(self, name))
+        if self.rh - self.rw < design.e - 1e-12:
+            raise GeometryError("output.rh", f"rh − rw must be >= e = {design.e} (the eccentricity), got {self.rh - self.rw!r}")
+        if self.rh >= self.Rw:
+            raise GeometryError("output.Rw", f"must exceed the hole radius rh = {self.rh}, got {self.Rw!r}")
+        return self
+
+    @property
+    def angles_rad(self) -> np.ndarray:
+        """Output pin angles 2π·m/nw, m = 1..nw."""
+        return 2.0 * np.pi * np.arange(1, self.nw + 1) / self.nw
+
+
+@dataclass(frozen=True)
+class AssemblyGeometry:
+    """Physical geometry of ``n`` assemblies of ``disks`` disks (leading reducer axis on every array).
+
+    Attributes
+    ----------
+    nc, disks : int
+    pin_x_mm, pin_y_mm, pin_radius_mm : (n, np) the shared pin ring.
+    profile_Rg_mm, profile_rg_mm, profile_eg_mm, crank_eccentricity_mm : (n, N) each disk's profile
+        and eccentric (as in :class:`engine.geometry.ReducerGeometry`).
+    tooth_angle_rad : (n, N, nc) each disk's tooth rotations (pitch error).
+    crank_offset_rad : (n, N) 2π(d−1)/N + ε_d, the eccentric of disk d ahead of the input crank.
+    output_shift_rad : (n, N) ε_d/nc, disk d's free interval in the output's coordinates.
+    output_pin_x_mm, output_pin_y_mm, output_pin_radius_mm : (n, nw) output pins (flange frame), or
+        None for the ideal output.
+    hole_x_mm, hole_y_mm, hole_radius_mm : (n, N, nw) each disk's holes (disk frame aligned with the
+        flange when the disk is at output coordinate 0), or None.
+    """
+
+    nc: int
+    disks: int
+    pin_x_mm: np.ndarray
+    pin_y_mm: np.ndarray
+    pin_radius_mm: np.ndarray
+    profile_Rg_mm: np.ndarray
+    profile_rg_mm: np.ndarray
+    profile_eg_mm: np.ndarray
+    crank_eccentricity_mm: np.ndarray
+    tooth_angle_rad: np.ndarray
+    crank_offset_rad: np.ndarray
+    output_shift_rad: np.ndarray
+    output_pin_x_mm: np.ndarray | None = None
+    output_pin_y_mm: np.ndarray | None = None
+    output_pin_radius_mm: np.ndarray | None = None
+    hole_x_mm: np.ndarray | None = None
+    hole_y_mm: np.ndarray | None = None
+    hole_radius_mm: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return self.pin_x_mm.shape[0]
+
+    @property
+    def has_output(self) -> bool:
+        return self.output_pin_x_mm is not None
+
+    @property
+    def nw(self) -> int:
+        return 0 if self.output_pin_x_mm is None else self.output_pin_x_mm.shape[1]
+
+    def disk(self, d: int, i: int = 0) -> ReducerGeometry:
+        """Disk ``d`` (0-based) of assembly ``i`` as a single-disk reducer on the shared pin ring."""
+        return ReducerGeometry(
+            self.nc, self.pin_x_mm[i:i + 1], self.pin_y_mm[i:i + 1], self.pin_radius_mm[i:i + 1],
+            self.profile_Rg_mm[i:i + 1, d], self.profile_rg_mm[i:i + 1, d], self.profile_eg_mm[i:i + 1, d],
+            self.crank_eccentricity_mm[i:i + 1, d], np.ascontiguousarray(self.tooth_angle_rad[i:i + 1, d]),
+        )
+
+    def kernel_args(self, i: int = 0) -> tuple:
+        """Geometry arguments of :func:`engine.assembly_numba.assembly_curves` for assembly ``i``."""
+        c = np.ascontiguousarray
+        if self.has_output:
+            out = (True, c(self.output_pin_x_mm[i]), c(self.output_pin_y_mm[i]), c(self.output_pin_radius_mm[i]),
+                   c(self.hole_x_mm[i]), c(self.hole_y_mm[i]), c(self.hole_radius_mm[i]))
+        else:
+            empty = np.zeros(1)
+            out = (False, empty, empty, empty, np.zeros((self.disks, 1)), np.zeros((self.disks, 1)),
+                   np.zeros((self.disks, 1)))
+        return (c(self.pin_x_mm[i]), c(self.pin_y_mm[i]), c(self.pin_radius_mm[i]), c(self.profile_Rg_mm[i]),
+                c(self.profile_rg_mm[i]), c(self.profile_eg_mm[i]), c(self.crank_eccentricity_mm[i]),
+                c(self.tooth_angle_rad[i]), int(self.nc), c(self.crank_offset_rad[i]), c(self.output_shift_rad[i]),
+                *out)
+
+    def validate(self) -> "AssemblyGeometry":
+        """Each disk's geometry (shapes, positivity, undercut) and the output's radii; errors name the field."""
+        for d in range(self.disks):
+            for i in range(self.n):
+                try:
+                    self.disk(d, i).validate()
+                except GeometryError as exc:
+                    raise GeometryError(exc.field, f"{exc.message} (disk {d + 1})") from None
+        if self.has_output:
+            _check_positive("output.rw", self.output_pin_radius_mm)
+            _check_positive("output.rh", self.hole_radius_mm)
+        return self
+
+
+def _per(values, count: int, field: str) -> np.ndarray:
+    """A list of ``count`` numbers (or None: zeros) as an array; a wrong length raises naming ``field``."""
+    if values is None:
+        return np.zeros(count)
+    a = np.asarray(values, dtype=float)
+    if a.shape != (count,):
+        raise GeometryError(field, f"needs {count} entries, got {a.shape[0] if a.ndim else 'a scalar'}")
+    _check_finite(field, a)
+    return a
+
+
+def assembly_from_errors(
+    design: Design,
+    modification: Modification | None = None,
+    *,
+    disks: int = 1,
+    disk_errors=None,
+    output: OutputDesign | None = None,
+    output_errors: dict | None = None,
+    **pin_errors,
+) -> AssemblyGeometry:
+    """One assembly's geometry from the nominal design and the errors of :data:`engine.errors.ASSEMBLY_ERRORS`.
+
+    Parameters
+    ----------
+    design, modification : the shared nominal design and profile modification (every disk the same part).
+    disks : int
+        N, the number of disks.
+    disk_errors : list of N dicts, optional
+        Disk d's ``D_A``, ``Fp``, ``A_A`` (mm) and ``crank_phase_error_rad`` (rad); absent keys are zero.
+    output : OutputDesign, optional
+        The output-pin mechanism; None is the ideal output.
+    output_errors : dict, optional
+        ``A_Rw``, ``A_Tw``, ``A_rw``: lists of nw (output pin m radial / counter-clockwise tangential
+        position and radius errors); ``A_Rh``, ``A_Th``, ``A_rh``: N lists of nw (hole m of disk d).
+    **pin_errors
+        The pin ring's errors (``A_Rrp``, ``A_Rp``, ``Re``, ``Re_theta``), as for
+        :func:`engine.geometry.geometry_from_errors`.
+    """
+    if isinstance(disks, bool) or int(disks) != disks or disks < 1:
+        raise GeometryError("design.disks", f"must be an integer >= 1, got {disks!r}")
+    disks = int(disks)
+    disk_errors = [{} for _ in range(disks)] if disk_errors is None else list(disk_errors)
+    if len(disk_errors) != disks:
+        raise GeometryError("errors.disk", f"needs {disks} entries (design.disks), got {len(disk_errors)}")
+    parts, offsets, shifts = [], [], []
+    for d, de in enumerate(disk_errors):
+        unknown = set(de) - set(DISK_ERROR_NAMES)
+        if unknown:
+            raise GeometryError(f"errors.disk[{d + 1}].{sorted(unknown)[0]}",
+                                f"unknown key (allowed: {', '.join(DISK_ERROR_NAMES)})")
+        eps = float(de.get("crank_phase_error_rad") or 0.0)
+        _check_finite(f"errors.disk[{d + 1}].crank_phase_error_rad", eps)
+        try:
+            g = geometry_from_errors(design, modification, D_A=de.get("D_A"), Fp=de.get("Fp"), A_A=de.get("A_A"),
+                                     **pin_errors)
+        except GeometryError as exc:
+            field = exc.field.replace("errors.", f"errors.disk[{d + 1}].") if exc.field.split(".")[-1] in DISK_ERROR_NAMES else exc.field
+            raise GeometryError(field, exc.message) from None
+        parts.append(g)
+        offsets.append(2.0 * np.pi * d / disks + eps)
+        shifts.append(eps / design.nc)
+    g0 = parts[0]
+
+    def stack(field):
+        return np.ascontiguousarray(np.stack([getattr(p, field)[0] for p in parts])[None])
+
+    out = {}
+    if output is not None:
+        output.check(design)
+        oe = dict(output_errors or {})
+        unknown = set(oe) - set(OUTPUT_PIN_ERROR_NAMES) - set(HOLE_ERROR_NAMES)
+        if unknown:
+            raise GeometryError(f"output.errors.{sorted(unknown)[0]}",
+                                f"unknown key (allowed: {', '.join(OUTPUT_PIN_ERROR_NAMES + HOLE_ERROR_NAMES)})")
+        nw = int(output.nw)
+        chi = output.angles_rad
+        radial, tangential = np.stack([np.cos(chi), np.sin(chi)], -1), np.stack([-np.sin(chi), np.cos(chi)], -1)
+        e_r = _per(oe.get("A_Rw"), nw, "output.errors.A_Rw")
+        e_t = _per(oe.get("A_Tw"), nw, "output.errors.A_Tw")
+        pins = (output.Rw + e_r)[:, None] * radial + e_t[:, None] * tangential
+        pin_r = output.rw + _per(oe.get("A_rw"), nw, "output.errors.A_rw")
+        holes = np.empty((disks, nw, 2))
+        hole_r = np.empty((disks, nw))
+        for name in HOLE_ERROR_NAMES:
+            v = oe.get(name)
+            if v is not None and (not isinstance(v, (list, tuple, np.ndarray)) or len(v) != disks):
+                raise GeometryError(f"output.errors.{name}", f"needs {disks} lists (one per disk) of {nw} numbers")
+        for d in range(disks):
+            h_r = _per(None if oe.get("A_Rh") is None else oe["A_Rh"][d], nw, f"output.errors.A_Rh[{d + 1}]")
+            h_t = _per(None if oe.get("A_Th") is None else oe["A_Th"][d], nw, f"output.errors.A_Th[{d + 1}]")
+            holes[d] = (output.Rw + h_r)[:, None] * radial + h_t[:, None] * tangential
+            hole_r[d] = output.rh + _per(None if oe.get("A_rh") is None else oe["A_rh"][d], nw,
+                                         f"output.errors.A_rh[{d + 1}]")
+        out = dict(output_pin_x_mm=pins[None, :, 0].copy(), output_pin_y_mm=pins[None, :, 1].copy(),
+                   output_pin_radius_mm=pin_r[None].copy(), hole_x_mm=np.ascontiguousarray(holes[None, :, :, 0]),
+                   hole_y_mm=np.ascontiguousarray(holes[None, :, :, 1]), hole_radius_mm=hole_r[None].copy())
+        if np.any(pin_r <= 0):
+            raise GeometryError("output.errors.A_rw", "output pin radius rw + A_rw must be positive")
+        if np.any(hole_r - pin_r[None] < 0):
+            raise GeometryError("output.errors.A_rh", "a hole is smaller than its output pin")
+    return AssemblyGeometry(
+        nc=design.nc, disks=disks, pin_x_mm=g0.pin_x_mm, pin_y_mm=g0.pin_y_mm, pin_radius_mm=g0.pin_radius_mm,
+        profile_Rg_mm=stack("profile_Rg_mm"), profile_rg_mm=stack("profile_rg_mm"),
+        profile_eg_mm=stack("profile_eg_mm"), crank_eccentricity_mm=stack("crank_eccentricity_mm"),
+        tooth_angle_rad=stack("tooth_angle_rad"), crank_offset_rad=np.array([offsets]),
+        output_shift_rad=np.array([shifts]), **out,
+    )
+
+
+@dataclass(frozen=True)
+class AssemblyAnalysis:
+    """KE and backlash of one assembly's output over an input grid, and each disk's curves.
+
+    Output angles in arcsec from the theoretical output φ1/nc; NaN where a disk interferes with the
+    pin ring, where a disk's holes cannot hold the output pins, or where the output binds (its lag
+    above its lead: the disks preload each other; the overlap is ``binding_overlap_arcsec``).
+    Disk curves (``disk_*``, (N, m)) are in each disk's own coordinates (from φ_d/nc, as the single disk).
+    """
+
+    solver: str
+    input_deg: np.ndarray
+    lag_arcsec: np.ndarray
+    lead_arcsec: np.ndarray
+    contact_pin_lag: np.ndarray
+    contact_pin_lead: np.ndarray
+    contact_disk_lag: np.ndarray
+    contact_disk_lead: np.ndarray
+    clearance_mm: np.ndarray
+    state: np.ndarray
+    binding_overlap_arcsec: np.ndarray
+    disk_lag_arcsec: np.ndarray
+    disk_lead_arcsec: np.ndarray
+    disk_contact_pin_lag: np.ndarray
+    disk_contact_pin_lead: np.ndarray
+    disk_clearance_mm: np.ndarray
+    hole_play_arcsec: np.ndarray
+
+    @property
+    def disks(self) -> int:
+        return self.disk_lag_arcsec.shape[0]
+
+    @property
+    def is_interfering_at(self) -> np.ndarray:
+        """A disk interferes with the pin ring or its holes cannot hold the output pins."""
+        return (self.state == 1) | (self.state == 2)
+
+    @property
+    def is_binding_at(self) -> np.ndarray:
+        return self.state == 3
+
+    @property
+    def interference(self) -> bool:
+        return bool(self.is_interfering_at.any())
+
+    @property
+    def is_binding(self) -> bool:
+        return bool(self.is_binding_at.any())
+
+    @property
+    def n_interfering_angles(self) -> int:
+        return int(self.is_interfering_at.sum())
+
+    @property
+    def n_hole_interfering_angles(self) -> int:
+        return int((self.state == 2).sum())
+
+    @property
+    def n_binding_angles(self) -> int:
+        return int(self.is_binding_at.sum())
+
+    @property
+    def max_binding_overlap_arcsec(self) -> float | None:
+        v = self.binding_overlap_arcsec[self.is_binding_at]
+        return float(v.max()) if v.size else None
+
+    @property
+    def ke_arcsec(self) -> np.ndarray:
+        """KE(φ1) = δ−(φ1) − δ−(φ1_0) of the output, φ1_0 its first free angle (Eq. 2.25)."""
+        ok = np.flatnonzero(~np.isnan(self.lag_arcsec))
+        if ok.size == 0:
+            return np.full_like(self.lag_arcsec, np.nan)
+        return self.lag_arcsec - self.lag_arcsec[ok[0]]
+
+    @property
+    def backlash_arcsec(self) -> np.ndarray:
+        return self.lead_arcsec - self.lag_arcsec
+
+    @property
+    def max_ke_arcsec(self) -> float | None:
+        lag = self.lag_arcsec[~np.isnan(self.lag_arcsec)]
+        return float(lag.max() - lag.min()) if lag.size else None
+
+    @property
+    def max_backlash_arcsec(self) -> float | None:
+        bl = self.backlash_arcsec[~np.isnan(self.lag_arcsec)]
+        return float(bl.max()) if bl.size else None
+
+    @property
+    def min_clearance_mm(self) -> float:
+        return float(self.clearance_mm.min())
+
+
+def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact") -> AssemblyAnalysis:
+    """Output and disk curves of the single assembly in ``geometry`` at ``input_deg`` (degrees).
+
+    Each disk is analysed by the single-disk kernel of ``solver`` (exact or TPDPM); the hole intervals
+    are closed-form circle geometry for both (engine/assembly_numba.py).
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
+    if geometry.n != 1:
+        raise ValueError(f"analyze_assembly takes one assembly, got {geometry.n}")
+    from .assembly_numba import BINDING, assembly_curves
+
+    input_deg = np.ascontiguousarray(np.asarray(input_deg, dtype=float))
+    m, N = input_deg.shape[0], geometry.disks
+    d_lag, d_lead, d_clear = np.empty((N, m)), np.empty((N, m)), np.empty((N, m))
+    d_pin_lag, d_pin_lead = np.empty((N, m), np.int64), np.empty((N, m), np.int64)
+    h_lo, h_hi = np.empty((N, m)), np.empty((N, m))
+    lag, lead = np.empty(m), np.empty(m)
+    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
+    assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
+                    d_lag, d_lead, d_pin_lag, d_pin_lead, d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
+    binding = state == BINDING
+    overlap = np.where(binding, (lag - lead) * RAD_TO_ARCSEC, np.nan)
+    lag_out = np.where(binding, np.nan, lag) * RAD_TO_ARCSEC
+    lead_out = np.where(binding, np.nan, lead) * RAD_TO_ARCSEC
+    cols = np.arange(m)
+    pin_lag = np.where(at_lag > 0, d_pin_lag[np.maximum(at_lag - 1, 0), cols], 0)
+    pin_lead = np.where(at_lead > 0, d_pin_lead[np.maximum(at_lead - 1, 0), cols], 0)
+    at_lag = np.where(binding, 0, at_lag)
+    at_lead = np.where(binding, 0, at_lead)
+    return AssemblyAnalysis(
+        solver=solver, input_deg=input_deg, lag_arcsec=lag_out, lead_arcsec=lead_out,
+        contact_pin_lag=np.where(binding, 0, pin_lag), contact_pin_lead=np.where(binding, 0, pin_lead),
+        contact_disk_lag=at_lag, contact_disk_lead=at_lead, clearance_mm=d_clear.min(axis=0), state=state,
+        binding_overlap_arcsec=overlap, disk_lag_arcsec=d_lag * RAD_TO_ARCSEC, disk_lead_arcsec=d_lead * RAD_TO_ARCSEC,
+        disk_contact_pin_lag=d_pin_lag, disk_contact_pin_lead=d_pin_lead, disk_clearance_mm=d_clear,
+        hole_play_arcsec=(h_hi - h_lo) * RAD_TO_ARCSEC,
+    )

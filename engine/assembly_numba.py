@@ -1,0 +1,163 @@
+"""Kernels of an assembly: N phased disks on one pin ring, an ideal or an output-pin output.
+
+Conventions (docs/assemblies.md, DESIGN.md §8). Disk d = 0..N−1 (disk d + 1 in case files) is analysed
+exactly like the single disk (``exact_curves`` / ``tpdpm_curves``, unchanged) at crank angle
+φ_d = φ1 + ``crank_offset[d]`` (= φ1 + 2πd/N + ε_d), with its own profile, pitch and eccentricity. Its
+free interval [δ−_d, δ+_d] is measured from φ_d/nc; in the output's coordinates (the output's rotation
+from φ1/nc, clockwise positive) it is [δ−_d, δ+_d] + ``output_shift[d]`` (= ε_d/nc): the mounting offset
+2πd/(N·nc) that makes disk d mesh at φ_d is part of the disk, not of the output.
+
+Ideal output: the disks are rigid with the output, lag = max_d, lead = min_d.
+
+Output-pin mechanism: output pin m of the flange has centre A_m (flange frame) and radius rw_m; hole m
+of disk d has centre H_dm, radius rh_dm, in the disk's frame aligned with the flange's when the disk's
+output coordinate is 0 (nominally H_dm = A_m). With the disk at output coordinate x and the output at
+y = x + u, pin m lies in its hole iff |Rot(−u)·A_m − B_dm(x)| ≤ rh_dm − rw_m, where
+B_dm(x) = H_dm + Rot(φ1/nc + x)·O_c,d and O_c,d = ea_d·(cos φ_d, sin φ_d) is the disk centre (fixed
+frame). For a pin this is cos(α_m − u) ≥ κ_m with α_m = arg A_m − arg B_dm: an arc of u, solved in
+closed form (no linearisation); the hole interval [u−, u+] is the intersection of the nw arcs. The
+output's interval for disk d is the exact projection {x + u : x ∈ [δ−_d, δ+_d] (output coordinates),
+u ∈ hole interval at x}; since |du±/dx| ≤ ea/(Rw − ea) < 1 it is [δ−_d + u−(δ−_d), δ+_d + u+(δ+_d)].
+The output's interval is the intersection over disks.
+
+Per angle a state: 0 free, 1 a disk interferes with the pin ring, 2 a disk's holes cannot all hold
+their pins (no common u at the disk's theoretical position), 3 binding (output lag > lead).
+"""
+import math
+
+import numpy as np
+
+from .accelerate import njit
+from .errors import INTERFERENCE_TOL_MM
+from .exact_numba import exact_curves
+from .tpdpm_numba import tpdpm_curves
+
+FREE, INTERFERING, HOLE_INTERFERING, BINDING = 0, 1, 2, 3
+#: the output binds when its lag exceeds its lead by more than this (rad, ~2e-8″)
+BINDING_TOL_RAD = 1e-13
+
+
+@njit
+def _pin_arc(ax, ay, bx, by, c):
+    """The arc of u with |Rot(−u)·A − B| ≤ c: (centre α, half-width); half-width −1 when empty, inf when all u."""
+    a = math.hypot(ax, ay)
+    b = math.hypot(bx, by)
+    diff = abs(a - b)
+    if diff > c:
+        return 0.0, -1.0
+    if c >= a + b:
+        return 0.0, math.inf
+    # cos(α − u) ≥ κ with 1 − κ = (c² − (a − b)²)/(2ab): half-width 2·asin(√((c−|a−b|)(c+|a−b|)/(4ab)))
+    half = 2.0 * math.asin(min(math.sqrt((c - diff) * (c + diff) / (4.0 * a * b)), 1.0))
+    alpha = math.atan2(ay, ax) - math.atan2(by, bx)
+    alpha -= 2.0 * math.pi * math.floor(alpha / (2.0 * math.pi) + 0.5)
+    return alpha, half
+
+
+@njit
+def hole_interval(wx, wy, wr, hx, hy, hr, vx, vy):
+    """Free relative rotation u = y − x (rad, output minus disk, clockwise positive) of one disk's holes.
+
+    ``wx, wy, wr``: output pin centres (flange frame) and radii; ``hx, hy, hr``: the disk's hole
+    centres and radii (disk frame aligned with the flange at u = 0); ``(vx, vy)`` = Rot(φ1/nc + x)·O_c.
+    Returns (u−, u+, ok). ok is False when no u keeps every pin within its hole's clearance
+    rh − rw + 1e-12 mm (the interference tolerance, in mm as for the pin ring); when only that
+    tolerance makes them fit (a pin tangent to its hole, as with zero clearance) the interval is the
+    single point midway between the arcs' ends.
+    """
+    lo, hi = -math.inf, math.inf
+    lo_t, hi_t = -math.inf, math.inf
+    for m in range(wx.shape[0]):
+        bx, by = hx[m] + vx, hy[m] + vy
+        c = hr[m] - wr[m]
+        alpha, half = _pin_arc(wx[m], wy[m], bx, by, c + INTERFERENCE_TOL_MM)
+        if half < 0.0:
+            return math.nan, math.nan, False
+        lo_t, hi_t = max(lo_t, alpha - half), min(hi_t, alpha + half)
+        alpha, half = _pin_arc(wx[m], wy[m], bx, by, c)
+        if half < 0.0:
+            half = 0.0
+        lo, hi = max(lo, alpha - half), min(hi, alpha + half)
+    if lo_t > hi_t:
+        return lo_t, hi_t, False
+    if lo > hi:
+        mid = 0.5 * (lo + hi)
+        return mid, mid, True
+    return lo, hi, True
+
+
+@njit
+def _eccentric_at(ea, phi_d, theta):
+    """Rot(θ)·O_c for the disk centre O_c = ea·(cos φ_d, sin φ_d)."""
+    return ea * math.cos(phi_d + theta), ea * math.sin(phi_d + theta)
+
+
+@njit
+def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift,
+                    has_output, wx, wy, wr, hx, hy, hr, input_rad, use_tpdpm,
+                    disk_lag, disk_lead, disk_pin_lag, disk_pin_lead, disk_clearance, hole_lo, hole_hi,
+                    lag, lead, disk_at_lag, disk_at_lead, state):
+    """Fill the disks' and the output's curves of one assembly at every input angle.
+
+    Disk arrays (``Rg, rg, eg, ea, crank_offset, output_shift``: (N,); ``teeth``: (N, nc)); output
+    mechanism ``wx, wy, wr`` (nw,) and ``hx, hy, hr`` (N, nw), ignored unless ``has_output``. Filled:
+    per disk (N, m) lag/lead in its own coordinates (rad, NaN interfering), contact pins, min clearance
+    (mm), the hole interval at its theoretical position (rad, NaN without output mechanism); per angle
+    the output's lag/lead (rad, output coordinates; NaN when interfering, lag > lead when binding), the
+    disks (1-based, 0 if none) that set them and the state (module docstring).
+    """
+    n_disks = Rg.shape[0]
+    m = input_rad.shape[0]
+    phi = np.empty(m)
+    for d in range(n_disks):
+        for i in range(m):
+            phi[i] = input_rad[i] + crank_offset[d]
+        if use_tpdpm:
+            tpdpm_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
+                         disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
+        else:
+            exact_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
+                         disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
+    for i in range(m):
+        theta = input_rad[i] / nc
+        lo, hi = -math.inf, math.inf
+        d_lo, d_hi = 0, 0
+        st = FREE
+        for d in range(n_disks):
+            hole_lo[d, i] = math.nan
+            hole_hi[d, i] = math.nan
+            a = disk_lag[d, i]
+            b = disk_lead[d, i]
+            if math.isnan(a) or math.isnan(b):
+                st = INTERFERING
+                continue
+            a += output_shift[d]
+            b += output_shift[d]
+            if has_output:
+                phi_d = input_rad[i] + crank_offset[d]
+                vx, vy = _eccentric_at(ea[d], phi_d, theta + output_shift[d])
+                u_lo, u_hi, ok = hole_interval(wx, wy, wr, hx[d], hy[d], hr[d], vx, vy)
+                hole_lo[d, i], hole_hi[d, i] = u_lo, u_hi
+                if not ok:
+                    if st == FREE:
+                        st = HOLE_INTERFERING
+                    continue
+                vx, vy = _eccentric_at(ea[d], phi_d, theta + a)
+                ua, _, ok_a = hole_interval(wx, wy, wr, hx[d], hy[d], hr[d], vx, vy)
+                vx, vy = _eccentric_at(ea[d], phi_d, theta + b)
+                _, ub, ok_b = hole_interval(wx, wy, wr, hx[d], hy[d], hr[d], vx, vy)
+                a += ua if ok_a else u_lo
+                b += ub if ok_b else u_hi
+            if a > lo:
+                lo, d_lo = a, d + 1
+            if b < hi:
+                hi, d_hi = b, d + 1
+        if st != FREE:
+            lag[i], lead[i] = math.nan, math.nan
+            disk_at_lag[i], disk_at_lead[i] = 0, 0
+        else:
+            lag[i], lead[i] = lo, hi
+            disk_at_lag[i], disk_at_lead[i] = d_lo, d_hi
+            if lo > hi + BINDING_TOL_RAD:
+                st = BINDING
+        state[i] = st
