@@ -20,8 +20,8 @@ from .geometry import (
     geometry_from_errors,
 )
 
-TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source"}
-DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e"}
+TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "output"}
+DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e", "disks"}
 INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
 DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
 #: the case-file field behind each physical-geometry field the engine's validation may name
@@ -47,6 +47,9 @@ class Case:
     errors: dict
     input: dict
     geometry: ReducerGeometry
+    #: the assembly (engine.assembly.AssemblyGeometry) when the case has ``design.disks`` > 1, an
+    #: ``errors.disk`` list or an ``output`` section; None for the single-disk, ideal-output reducer
+    assembly: object = None
 
 
 def _number(path, field, value, integer=False):
@@ -115,7 +118,8 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     values = {k: _number(path, f"design.{k}", d[k]) for k in ("Rp", "Rrp", "e")}
     m = _block(path, raw, "modification", {"dRp", "dRrp"})
     mod = {k: _number(path, f"modification.{k}", m.get(k) or 0.0) for k in ("dRp", "dRrp")}
-    errors = _errors(path, _block(path, raw, "errors", set(ERRORS)), nc + 1)
+    errors_block = _block(path, raw, "errors", set(ERRORS) | {"disk"})
+    errors = _errors(path, errors_block, nc + 1)
     inp = _block(path, raw, "input", INPUT_KEYS)
     grid = {k: _number(path, f"input.{k}", inp.get(k, DEFAULT_INPUT[k])) for k in INPUT_KEYS}
     if grid["step_deg"] <= 0:
@@ -129,8 +133,15 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         geometry.validate()
     except GeometryError as exc:
         raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
+    assembly = None
+    if d.get("disks", 1) != 1 or "disk" in errors_block or raw.get("output") is not None:
+        from .assembly_case import parse_assembly
+
+        assembly = parse_assembly(path, raw, d, errors_block, errors, design, modification)
+        geometry = assembly.disk(0)
     name = raw.get("name") or path.stem
-    return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry)
+    return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
+                assembly)
 
 
 def load_case(path: str | Path) -> Case:

@@ -5,9 +5,11 @@ import json
 from pathlib import Path
 from typing import Annotated, Optional
 
+import numpy as np
 import typer
 
 from engine.analysis import Analysis, analyze, input_grid_deg
+from engine.assembly import AssemblyAnalysis, analyze_assembly
 from engine.casefile import CaseFileError, case_paths, load_case
 from .common import fail
 
@@ -32,6 +34,34 @@ def analysis_record(name: str, a: Analysis) -> dict:
         "contact_pin_lag": a.contact_pin_lag.tolist(),
         "contact_pin_lead": a.contact_pin_lead.tolist(),
     }
+
+
+def assembly_record(name: str, a: AssemblyAnalysis) -> dict:
+    """The ``--json`` object of an assembly: today's keys for the output, then the assembly's own."""
+    record = analysis_record(name, a)
+    record.update({
+        "disks": a.disks,
+        "is_binding": a.is_binding,
+        "n_binding_angles": a.n_binding_angles,
+        "max_binding_overlap_arcsec": a.max_binding_overlap_arcsec,
+        "n_hole_interfering_angles": a.n_hole_interfering_angles,
+        "binding_overlap_arcsec": list_with_nulls(a.binding_overlap_arcsec),
+        "contact_disk_lag": a.contact_disk_lag.tolist(),
+        "contact_disk_lead": a.contact_disk_lead.tolist(),
+        "disk_curves": [
+            {
+                "disk": d + 1,
+                "lag_arcsec": list_with_nulls(a.disk_lag_arcsec[d]),
+                "lead_arcsec": list_with_nulls(a.disk_lead_arcsec[d]),
+                "contact_pin_lag": a.disk_contact_pin_lag[d].tolist(),
+                "contact_pin_lead": a.disk_contact_pin_lead[d].tolist(),
+                "min_clearance_mm": null_if_nan(float(a.disk_clearance_mm[d].min())),
+                "hole_play_arcsec": list_with_nulls(a.hole_play_arcsec[d]),
+            }
+            for d in range(a.disks)
+        ],
+    })
+    return record
 
 
 def analyze_command(
@@ -64,10 +94,14 @@ def analyze_command(
             angles = input_grid_deg(**grid)
         except ValueError as exc:
             fail(f"{c.path}: {exc}")
-        a = analyze(c.geometry, angles, solver)
+        if c.assembly is None:
+            a = analyze(c.geometry, angles, solver)
+        else:
+            a = analyze_assembly(c.assembly, angles, solver)
         results[c.name] = a
         if as_json:
-            typer.echo(json.dumps(analysis_record(c.name, a)))
+            record = analysis_record(c.name, a) if c.assembly is None else assembly_record(c.name, a)
+            typer.echo(json.dumps(record))
         else:
             _print_summary(c.name, c.path, a)
     if plot is not None:
@@ -89,4 +123,12 @@ def _print_summary(name: str, path: Path, a: Analysis) -> None:
         f"  min clearance       : {a.min_clearance_mm * 1000:.3f} µm",
         f"  interference        : {'YES at ' + str(a.n_interfering_angles) + ' angles' if a.interference else 'no'}",
     ]
+    if isinstance(a, AssemblyAnalysis):
+        play = a.hole_play_arcsec[~np.isnan(a.hole_play_arcsec)]
+        lines += [
+            f"  disks               : {a.disks}",
+            f"  binding             : {'YES at ' + str(a.n_binding_angles) + f' angles, overlap up to {a.max_binding_overlap_arcsec:.3f} arcsec' if a.is_binding else 'no'}",
+        ]
+        if play.size:
+            lines.append(f"  hole play           : {play.min():.3f}..{play.max():.3f} arcsec")
     typer.echo("\n".join(lines))

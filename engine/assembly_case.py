@@ -1,0 +1,114 @@
+"""The assembly parts of a case file: ``design.disks``, ``errors.disk`` and ``output`` (docs/assemblies.md).
+
+```
+"design": {"nc": 10, "Rp": 30, "Rrp": 3, "e": 1.1, "disks": 2},
+"errors": {"A_Rrp": [...], ..., "disk": [{"D_A": 0.004, "Fp": 0.005, "A_A": 0.001,
+                                          "crank_phase_error_rad": 0.0002}, {...}]},
+"output": {"nw": 8, "Rw": 18, "rw": 3, "rh": 4.12,
+           "errors": {"A_Rw": [nw], "A_Tw": [nw], "A_rw": [nw], "A_Rh": [[nw], [nw]], "A_Th": ..., "A_rh": ...}}
+```
+Top-level ``errors.D_A`` / ``Fp`` / ``A_A`` stay valid for one disk; with ``errors.disk`` they must be absent.
+"""
+from __future__ import annotations
+
+from .assembly import DISK_ERROR_NAMES, HOLE_ERROR_NAMES, OUTPUT_PIN_ERROR_NAMES, AssemblyGeometry, OutputDesign, assembly_from_errors
+from .errors import ERRORS
+from .geometry import GeometryError
+
+OUTPUT_KEYS = {"nw", "Rw", "rw", "rh", "errors"}
+
+
+def _fail(path, field, message):
+    from .casefile import CaseFileError
+
+    raise CaseFileError(path, field, message)
+
+
+def _numbers(path, field, value, count):
+    from .casefile import _number
+
+    if not isinstance(value, list):
+        _fail(path, field, f"must be a list of {count} numbers")
+    if len(value) != count:
+        _fail(path, field, f"needs {count} entries, got {len(value)}")
+    return [_number(path, f"{field}[{i + 1}]", x) for i, x in enumerate(value)]
+
+
+def _disk_errors(path, errors_block: dict, disks: int) -> list[dict]:
+    from .casefile import _number
+
+    top = [k for k in DISK_ERROR_NAMES if k in ERRORS and errors_block.get(k) is not None]
+    listed = errors_block.get("disk")
+    if listed is None:
+        if top and disks != 1:
+            _fail(path, f"errors.{top[0]}", f"with design.disks = {disks} give it per disk in errors.disk")
+        return [{k: errors_block.get(k) for k in top} for _ in range(disks)]
+    if top:
+        _fail(path, f"errors.{top[0]}", "give it in errors.disk (per disk), not at the top level as well")
+    if not isinstance(listed, list) or len(listed) != disks:
+        _fail(path, "errors.disk", f"must be a list of {disks} objects (design.disks), got "
+              f"{len(listed) if isinstance(listed, list) else type(listed).__name__}")
+    out = []
+    for d, entry in enumerate(listed):
+        field = f"errors.disk[{d + 1}]"
+        if not isinstance(entry, dict):
+            _fail(path, field, f"must be an object, got {type(entry).__name__}")
+        unknown = set(entry) - set(DISK_ERROR_NAMES)
+        if unknown:
+            _fail(path, f"{field}.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(DISK_ERROR_NAMES)})")
+        out.append({k: _number(path, f"{field}.{k}", v) for k, v in entry.items() if v is not None})
+    return out
+
+
+def _output(path, raw: dict, disks: int):
+    from .casefile import _number
+
+    block = raw.get("output")
+    if block is None:
+        return None, None
+    if not isinstance(block, dict):
+        _fail(path, "output", f"must be an object, got {type(block).__name__}")
+    unknown = set(block) - OUTPUT_KEYS
+    if unknown:
+        _fail(path, f"output.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(sorted(OUTPUT_KEYS))})")
+    for k in ("nw", "Rw", "rw", "rh"):
+        if k not in block:
+            _fail(path, f"output.{k}", "missing")
+    nw = _number(path, "output.nw", block["nw"], integer=True)
+    design = OutputDesign(nw, *(_number(path, f"output.{k}", block[k]) for k in ("Rw", "rw", "rh")))
+    errs = block.get("errors") or {}
+    if not isinstance(errs, dict):
+        _fail(path, "output.errors", f"must be an object, got {type(errs).__name__}")
+    allowed = OUTPUT_PIN_ERROR_NAMES + HOLE_ERROR_NAMES
+    unknown = set(errs) - set(allowed)
+    if unknown:
+        _fail(path, f"output.errors.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(allowed)})")
+    values = {}
+    for k in OUTPUT_PIN_ERROR_NAMES:
+        if errs.get(k) is not None:
+            values[k] = _numbers(path, f"output.errors.{k}", errs[k], nw)
+    for k in HOLE_ERROR_NAMES:
+        v = errs.get(k)
+        if v is None:
+            continue
+        if not isinstance(v, list) or len(v) != disks:
+            _fail(path, f"output.errors.{k}", f"must be a list of {disks} lists (one per disk) of {nw} numbers")
+        values[k] = [_numbers(path, f"output.errors.{k}[{d + 1}]", row, nw) for d, row in enumerate(v)]
+    return design, values
+
+
+def parse_assembly(path, raw: dict, design_block: dict, errors_block: dict, errors: dict, design, modification) -> AssemblyGeometry:
+    """The validated assembly of a case file; errors raise ``CaseFileError`` naming the field."""
+    from .casefile import CASE_FIELDS, _number
+
+    disks = _number(path, "design.disks", design_block.get("disks", 1), integer=True)
+    if disks < 1:
+        _fail(path, "design.disks", f"must be an integer >= 1, got {disks}")
+    disk_errors = _disk_errors(path, errors_block, disks)
+    output, output_errors = _output(path, raw, disks)
+    pin_errors = {k: v for k, v in errors.items() if ERRORS[k].per_pin}
+    try:
+        return assembly_from_errors(design, modification, disks=disks, disk_errors=disk_errors, output=output,
+                                    output_errors=output_errors, **pin_errors).validate()
+    except GeometryError as exc:
+        _fail(path, CASE_FIELDS.get(exc.field, exc.field), exc.message)
