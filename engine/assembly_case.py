@@ -60,7 +60,7 @@ def _disk_errors(path, errors_block: dict, disks: int) -> list[dict]:
     return out
 
 
-def _output(path, raw: dict, disks: int):
+def _output(path, raw: dict, disks: int, reducer):
     from .casefile import _number
 
     block = raw.get("output")
@@ -76,6 +76,10 @@ def _output(path, raw: dict, disks: int):
             _fail(path, f"output.{k}", "missing")
     nw = _number(path, "output.nw", block["nw"], integer=True)
     design = OutputDesign(nw, *(_number(path, f"output.{k}", block[k]) for k in ("Rw", "rw", "rh")))
+    try:
+        design.check(reducer)
+    except GeometryError as exc:
+        _fail(path, exc.field, exc.message)
     errs = block.get("errors") or {}
     if not isinstance(errs, dict):
         _fail(path, "output.errors", f"must be an object, got {type(errs).__name__}")
@@ -105,7 +109,7 @@ def parse_assembly(path, raw: dict, design_block: dict, errors_block: dict, erro
     if disks < 1:
         _fail(path, "design.disks", f"must be an integer >= 1, got {disks}")
     disk_errors = _disk_errors(path, errors_block, disks)
-    output, output_errors = _output(path, raw, disks)
+    output, output_errors = _output(path, raw, disks, design)
     pin_errors = {k: v for k, v in errors.items() if ERRORS[k].per_pin}
     try:
         return assembly_from_errors(design, modification, disks=disks, disk_errors=disk_errors, output=output,
