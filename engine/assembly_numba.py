@@ -38,10 +38,10 @@ BINDING_TOL_RAD = 1e-13
 
 
 @njit
-def _pin_arc(ax, ay, bx, by, c):
-    """The arc of u with |Rot(−u)·A − B| ≤ c: (centre α, half-width); half-width −1 when empty, inf when all u."""
-    a = math.hypot(ax, ay)
-    b = math.hypot(bx, by)
+def _pin_arc(a, arg_a, bx, by, c):
+    """The arc of u with |Rot(−u)·A − B| ≤ c, A of length ``a`` and angle ``arg_a``: (centre α,
+    half-width); half-width −1 when empty, inf when every u fits."""
+    b = math.sqrt(bx * bx + by * by)
     diff = abs(a - b)
     if diff > c:
         return 0.0, -1.0
@@ -49,35 +49,42 @@ def _pin_arc(ax, ay, bx, by, c):
         return 0.0, math.inf
     # cos(α − u) ≥ κ with 1 − κ = (c² − (a − b)²)/(2ab): half-width 2·asin(√((c−|a−b|)(c+|a−b|)/(4ab)))
     half = 2.0 * math.asin(min(math.sqrt((c - diff) * (c + diff) / (4.0 * a * b)), 1.0))
-    alpha = math.atan2(ay, ax) - math.atan2(by, bx)
-    alpha -= 2.0 * math.pi * math.floor(alpha / (2.0 * math.pi) + 0.5)
+    alpha = arg_a - math.atan2(by, bx)
+    if alpha > math.pi:
+        alpha -= 2.0 * math.pi
+    elif alpha <= -math.pi:
+        alpha += 2.0 * math.pi
     return alpha, half
 
 
 @njit
-def hole_interval(wx, wy, wr, hx, hy, hr, vx, vy):
+def hole_interval(w_len, w_arg, wr, hx, hy, hr, vx, vy):
     """Free relative rotation u = y − x (rad, output minus disk, clockwise positive) of one disk's holes.
 
-    ``wx, wy, wr``: output pin centres (flange frame) and radii; ``hx, hy, hr``: the disk's hole
-    centres and radii (disk frame aligned with the flange at u = 0); ``(vx, vy)`` = Rot(φ1/nc + x)·O_c.
-    Returns (u−, u+, ok). ok is False when no u keeps every pin within its hole's clearance
-    rh − rw + 1e-12 mm (the interference tolerance, in mm as for the pin ring); when only that
-    tolerance makes them fit (a pin tangent to its hole, as with zero clearance) the interval is the
-    single point midway between the arcs' ends.
+    ``w_len, w_arg, wr``: output pin centres (flange frame, polar: length and angle) and radii;
+    ``hx, hy, hr``: the disk's hole centres and radii (disk frame aligned with the flange at u = 0);
+    ``(vx, vy)`` = Rot(φ1/nc + x)·O_c. Returns (u−, u+, ok). ok is False when no u keeps every pin
+    within its hole's clearance rh − rw + 1e-12 mm (the interference tolerance, in mm as for the pin
+    ring); when only that tolerance makes them fit (a pin tangent to its hole, as with zero clearance)
+    the interval is the single point midway between the arcs' ends.
     """
     lo, hi = -math.inf, math.inf
+    tight = False
+    for m in range(w_len.shape[0]):
+        alpha, half = _pin_arc(w_len[m], w_arg[m], hx[m] + vx, hy[m] + vy, hr[m] - wr[m])
+        if half < 0.0:
+            tight = True
+            half = 0.0
+        lo, hi = max(lo, alpha - half), min(hi, alpha + half)
+    if not tight and lo <= hi:
+        return lo, hi, True
+    # within the tolerance? the same arcs with the clearance widened by it
     lo_t, hi_t = -math.inf, math.inf
-    for m in range(wx.shape[0]):
-        bx, by = hx[m] + vx, hy[m] + vy
-        c = hr[m] - wr[m]
-        alpha, half = _pin_arc(wx[m], wy[m], bx, by, c + INTERFERENCE_TOL_MM)
+    for m in range(w_len.shape[0]):
+        alpha, half = _pin_arc(w_len[m], w_arg[m], hx[m] + vx, hy[m] + vy, hr[m] - wr[m] + INTERFERENCE_TOL_MM)
         if half < 0.0:
             return math.nan, math.nan, False
         lo_t, hi_t = max(lo_t, alpha - half), min(hi_t, alpha + half)
-        alpha, half = _pin_arc(wx[m], wy[m], bx, by, c)
-        if half < 0.0:
-            half = 0.0
-        lo, hi = max(lo, alpha - half), min(hi, alpha + half)
     if lo_t > hi_t:
         return lo_t, hi_t, False
     if lo > hi:
@@ -109,6 +116,9 @@ def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset
     n_disks = Rg.shape[0]
     m = input_rad.shape[0]
     phi = np.empty(m)
+    w_len, w_arg = np.empty(wx.shape[0]), np.empty(wx.shape[0])
+    for k in range(wx.shape[0]):
+        w_len[k], w_arg[k] = math.hypot(wx[k], wy[k]), math.atan2(wy[k], wx[k])
     for d in range(n_disks):
         for i in range(m):
             phi[i] = input_rad[i] + crank_offset[d]
@@ -136,16 +146,16 @@ def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset
             if has_output:
                 phi_d = input_rad[i] + crank_offset[d]
                 vx, vy = _eccentric_at(ea[d], phi_d, theta + output_shift[d])
-                u_lo, u_hi, ok = hole_interval(wx, wy, wr, hx[d], hy[d], hr[d], vx, vy)
+                u_lo, u_hi, ok = hole_interval(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
                 hole_lo[d, i], hole_hi[d, i] = u_lo, u_hi
                 if not ok:
                     if st == FREE:
                         st = HOLE_INTERFERING
                     continue
                 vx, vy = _eccentric_at(ea[d], phi_d, theta + a)
-                ua, _, ok_a = hole_interval(wx, wy, wr, hx[d], hy[d], hr[d], vx, vy)
+                ua, _, ok_a = hole_interval(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
                 vx, vy = _eccentric_at(ea[d], phi_d, theta + b)
-                _, ub, ok_b = hole_interval(wx, wy, wr, hx[d], hy[d], hr[d], vx, vy)
+                _, ub, ok_b = hole_interval(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
                 a += ua if ok_a else u_lo
                 b += ub if ok_b else u_hi
             if a > lo:

@@ -14,6 +14,7 @@ from .common import fail
 #: name -> (module:function, keyword arguments for the full run, for the --quick run)
 BENCHMARKS = {
     "kernels": ("benchmarks.kernels:bench_kernels", {}, {}),
+    "assembly": ("benchmarks.assembly:bench_assembly", {}, {}),
     "evaluate": ("benchmarks.evaluate:bench_evaluate",
                  {"reducers": 20_000, "rss_samples": 1_000_000, "threads": 2},
                  {"reducers": 5_000, "rss_samples": 100_000, "threads": 2}),
