@@ -17,7 +17,9 @@ B_dm(x) = H_dm + Rot(φ1/nc + x)·O_c,d and O_c,d = ea_d·(cos φ_d, sin φ_d) i
 frame). For a pin this is cos(α_m − u) ≥ κ_m with α_m = arg A_m − arg B_dm: an arc of u, solved in
 closed form (no linearisation); the hole interval [u−, u+] is the intersection of the nw arcs. The
 output's interval for disk d is the exact projection {x + u : x ∈ [δ−_d, δ+_d] (output coordinates),
-u ∈ hole interval at x}; since |du±/dx| ≤ ea/(Rw − ea) < 1 it is [δ−_d + u−(δ−_d), δ+_d + u+(δ+_d)].
+u ∈ hole interval at x}; the hole interval moves with x only through the eccentricity vector turning with
+the disk (|du±/dx| < 1 but within a fraction of a µm of a pin's tangency to its hole), so it is
+[δ−_d + u−(δ−_d), δ+_d + u+(δ+_d)].
 The output's interval is the intersection over disks.
 
 Per angle a state: 0 free, 1 a disk interferes with the pin ring, 2 a disk's holes cannot all hold
