@@ -227,3 +227,34 @@ def test_a_hole_too_small_for_its_pin_is_hole_interference():
     assert not analyze_assembly(ok, GRID).interference
     r = analyze_assembly(tight, GRID)
     assert r.interference and r.n_hole_interfering_angles == r.n_interfering_angles > 0
+
+
+NOJIT_SCRIPT = """
+import json, numba
+from engine.assembly import analyze_assembly
+from engine.casefile import load_case
+assert numba.config.DISABLE_JIT
+a = load_case({path!r}).assembly
+print(json.dumps({{s: [x if x == x else None for x in analyze_assembly(a, [0.0, 30.0, 200.0], s).lag_arcsec.tolist()
+                   + analyze_assembly(a, [0.0, 30.0, 200.0], s).lead_arcsec.tolist()] for s in ("exact", "tpdpm")}}))
+"""
+
+
+def test_assembly_kernels_run_as_plain_python():
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "data" / "examples" / "cases" / "two_disk_output_pins.json"
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", NOJIT_SCRIPT.format(path=str(path))], env=env, capture_output=True,
+                         text=True, check=True)
+    plain = json.loads(out.stdout)
+    from engine.casefile import load_case
+
+    a = load_case(path).assembly
+    for solver in ("exact", "tpdpm"):
+        r = analyze_assembly(a, [0.0, 30.0, 200.0], solver)
+        np.testing.assert_allclose(plain[solver], r.lag_arcsec.tolist() + r.lead_arcsec.tolist(), atol=1e-9)
