@@ -60,7 +60,47 @@ def _pin_arc(a, arg_a, bx, by, c):
 
 
 @njit
-def hole_interval(w_len, w_arg, wr, hx, hy, hr, vx, vy):
+def _edge_tangents(ax, ay, a, bx, by, c):
+    """tan of the arc ends α ∓ half of :func:`_pin_arc`, without its atan2 and asin: the ends are
+    arg A − arg(Rot(±half)·B), their tangents cross/dot of A with the turned B (cos and sin of the
+    half-width from s = sin(half/2)). Returns (tan lower, tan upper, flag): flag 0 ok, 1 every u fits,
+    2 not decided here (an empty arc, or an end beyond ±π/2)."""
+    b = math.sqrt(bx * bx + by * by)
+    diff = abs(a - b)
+    if diff > c:
+        return 0.0, 0.0, 2
+    if c >= a + b:
+        return -math.inf, math.inf, 1
+    s2 = (c - diff) * (c + diff) / (4.0 * a * b)
+    ch = 1.0 - 2.0 * s2
+    sh = 2.0 * math.sqrt(max(s2 * (1.0 - s2), 0.0))
+    lx, ly = bx * ch - by * sh, bx * sh + by * ch  # Rot(+half)·B: the lower end
+    ux, uy = bx * ch + by * sh, -bx * sh + by * ch  # Rot(−half)·B: the upper end
+    dl = lx * ax + ly * ay
+    du = ux * ax + uy * ay
+    if dl <= 0.0 or du <= 0.0:
+        return 0.0, 0.0, 2
+    return (lx * ay - ly * ax) / dl, (ux * ay - uy * ax) / du, 0
+
+
+@njit
+def hole_interval(wx, wy, w_len, w_arg, wr, hx, hy, hr, vx, vy):
+    """:func:`hole_interval_arcs` (same arguments, with the output pins' Cartesian centres ``wx, wy``
+    first), fast path: the arcs' ends compared by their tangents (ends within ±π/2, monotone), one
+    arctangent per end. Empty, tangent or very wide arcs go to :func:`hole_interval_arcs`."""
+    lo, hi = -math.inf, math.inf
+    for m in range(w_len.shape[0]):
+        tl, tu, flag = _edge_tangents(wx[m], wy[m], w_len[m], hx[m] + vx, hy[m] + vy, hr[m] - wr[m])
+        if flag == 2:
+            return hole_interval_arcs(w_len, w_arg, wr, hx, hy, hr, vx, vy)
+        lo, hi = max(lo, tl), min(hi, tu)
+    if lo > hi:
+        return hole_interval_arcs(w_len, w_arg, wr, hx, hy, hr, vx, vy)
+    return (math.atan(lo) if lo > -math.inf else -math.inf), (math.atan(hi) if hi < math.inf else math.inf), True
+
+
+@njit
+def hole_interval_arcs(w_len, w_arg, wr, hx, hy, hr, vx, vy):
     """Free relative rotation u = y − x (rad, output minus disk, clockwise positive) of one disk's holes.
 
     ``w_len, w_arg, wr``: output pin centres (flange frame, polar: length and angle) and radii;
@@ -148,16 +188,16 @@ def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset
             if has_output:
                 phi_d = input_rad[i] + crank_offset[d]
                 vx, vy = _eccentric_at(ea[d], phi_d, theta + output_shift[d])
-                u_lo, u_hi, ok = hole_interval(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                u_lo, u_hi, ok = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
                 hole_lo[d, i], hole_hi[d, i] = u_lo, u_hi
                 if not ok:
                     if st == FREE:
                         st = HOLE_INTERFERING
                     continue
                 vx, vy = _eccentric_at(ea[d], phi_d, theta + a)
-                ua, _, ok_a = hole_interval(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                ua, _, ok_a = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
                 vx, vy = _eccentric_at(ea[d], phi_d, theta + b)
-                _, ub, ok_b = hole_interval(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                _, ub, ok_b = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
                 a += ua if ok_a else u_lo
                 b += ub if ok_b else u_hi
             if a > lo:

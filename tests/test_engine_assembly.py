@@ -258,3 +258,23 @@ def test_assembly_kernels_run_as_plain_python():
     for solver in ("exact", "tpdpm"):
         r = analyze_assembly(a, [0.0, 30.0, 200.0], solver)
         np.testing.assert_allclose(plain[solver], r.lag_arcsec.tolist() + r.lead_arcsec.tolist(), atol=1e-9)
+
+
+@given(st.integers(1, 12), st.floats(10.0, 30.0), st.floats(0.5, 2.0), st.sampled_from([0.0, 0.005, 0.05]),
+       st.floats(0.0, 2 * np.pi), st.integers(0, 2**32 - 1))
+@settings(max_examples=200, deadline=None)
+def test_fast_hole_interval_is_the_arc_intersection(nw, Rw, e, clearance, angle, seed):
+    """The tangent-compared fast path and the plain arc intersection give one interval (to rounding)."""
+    from engine.assembly_numba import hole_interval, hole_interval_arcs
+
+    rng = np.random.default_rng(seed)
+    chi = 2 * np.pi * np.arange(1, nw + 1) / nw
+    wx, wy = Rw * np.cos(chi) + rng.normal(0, 0.003, nw), Rw * np.sin(chi) + rng.normal(0, 0.003, nw)
+    hx, hy = Rw * np.cos(chi) + rng.normal(0, 0.003, nw), Rw * np.sin(chi) + rng.normal(0, 0.003, nw)
+    wr, hr = 3 + rng.normal(0, 0.002, nw), 3 + e + clearance + rng.normal(0, 0.002, nw)
+    ea = e + rng.normal(0, 0.002)
+    args = (np.hypot(wx, wy), np.arctan2(wy, wx), wr, hx, hy, hr, ea * np.cos(angle), ea * np.sin(angle))
+    fast, plain = hole_interval(wx, wy, *args), hole_interval_arcs(*args)
+    assert fast[2] == plain[2]
+    if fast[2]:
+        assert abs(fast[0] - plain[0]) < 1e-13 and abs(fast[1] - plain[1]) < 1e-13
