@@ -129,7 +129,7 @@ class Nightly:
     # -- stages -----------------------------------------------------------------------------------
     def ingest(self, lot: str) -> StageRecord:
         from .ingest import load_inspection
-        from .ingest.lake_io import find_ingest, write_inspection
+        from .ingest.lake_io import default_lot, find_ingest, write_inspection
 
         path = Path(lot) if Path(lot).is_absolute() else self.base / lot
         cfg = self.cfg
@@ -149,8 +149,11 @@ class Nightly:
             limits = (cfg["limits"].ke_arcsec, cfg["limits"].backlash_arcsec)
             from .ingest import DEFAULT_MAX_DEVIATION_MM
 
-            run_id = write_inspection(self.lake, insp, cfg.as_dict(), DEFAULT_MAX_DEVIATION_MM, limits=limits)
-            return run_id, {"reducers": len(insp.serials)}, f"{len(insp.serials)} reducers -> {run_id}"
+            name = default_lot([path])
+            run_id = write_inspection(self.lake, insp, cfg.as_dict(), DEFAULT_MAX_DEVIATION_MM, limits=limits,
+                                      lot=name)
+            return run_id, {"reducers": len(insp.serials), "lot": name}, \
+                f"lot {name}: {len(insp.serials)} reducers -> {run_id}"
 
         return self._stage("ingest", lot, key, work)
 

@@ -8,6 +8,7 @@ Each file holds one query and opens with a header of ``--`` comments::
     --   $run_id  VARCHAR = NULL  results run (NULL: every run)
     --   $bins    INTEGER = 30    number of bins
     -- description: free text, may continue on following "--   " lines
+    -- brief: run_id, kind   (optional: the columns a table shows without --full)
 
 Parameters are written ``$name`` in the SQL and bound by DuckDB (never formatted into the text).
 A parameter without ``= default`` defaults to NULL; ``= required`` makes it required. Values given
@@ -50,6 +51,7 @@ class Query:
     description: str
     params: tuple[QueryParam, ...]
     sql: str
+    brief: tuple[str, ...] = ()
 
 
 def _literal(text: str, type_: str, where: str):
@@ -109,7 +111,7 @@ def parse_query(path: Path) -> Query:
             continue
         body = line[2:].strip()
         key, sep, value = body.partition(":")
-        if sep and key in ("name", "grain", "description", "parameters"):
+        if sep and key in ("name", "grain", "description", "parameters", "brief"):
             meta[key] = value.strip()
             last = key
         elif last == "parameters" and params and body:
@@ -126,7 +128,8 @@ def parse_query(path: Path) -> Query:
     if used != declared:
         raise QueryError(f"{path}: parameters used {sorted(used)} differ from those declared "
                          f"under '-- parameters:' {sorted(declared)}")
-    return Query(meta["name"], path, meta["grain"], meta.get("description", ""), tuple(params), text)
+    brief = tuple(c.strip() for c in meta.get("brief", "").split(",") if c.strip())
+    return Query(meta["name"], path, meta["grain"], meta.get("description", ""), tuple(params), text, brief)
 
 
 def _strip_comments(sql: str) -> str:
@@ -179,4 +182,7 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
                              "see `cyclo lake check`")
     con = con or lake.connect()
     con.execute(FAILURE_MACRO_SQL)
-    return pl.from_arrow(con.sql(query.sql, params=bound).to_arrow_table())
+    from .query_extras import POSTPROCESS
+
+    frame = pl.from_arrow(con.sql(query.sql, params=bound).to_arrow_table())
+    return POSTPROCESS[name](frame) if name in POSTPROCESS else frame

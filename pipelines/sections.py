@@ -12,6 +12,7 @@ Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, T
     [optimize_weights]  cost weights w_i of f = Σ w_i·TZ_i (§4.4.2)
     [verify]            re-sampling of an optimum (§4.5.2)
     [executor]          where the work runs (not recorded in run parameters)
+    [ingest]            lot name of an inspection ingest (recorded as the run's ``lot`` parameter)
     [nightly]           the nightly pipeline
 
 Each section is a frozen dataclass whose every key has a default and a ``help`` text. A bad value
@@ -307,6 +308,20 @@ class ExecutorSection:
         for name in ("retries", "partition_rows", "workers"):
             if getattr(self, name) < 0:
                 raise SettingError(name, f"must be >= 0, got {getattr(self, name)}")
+
+
+@_section("ingest")
+@dataclass(frozen=True)
+class IngestSection:
+    """Inspection ingest (``cyclo ingest``): how the lot is named."""
+
+    lot: str = _help("lot name stored with the ingest run (empty: the name of the input folder)", default="")
+
+    record_in_runs = False  # not a key: the lot is recorded as the run's own ``lot`` parameter
+
+    def __post_init__(self):
+        if not isinstance(self.lot, str) or len(self.lot) > 64 or any(c in self.lot for c in ";\n\r\t"):
+            raise SettingError("lot", "must be text of at most 64 characters without ';' or control characters")
 
 
 @_section("nightly")

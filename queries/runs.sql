@@ -1,6 +1,9 @@
 -- name: runs
 -- grain: one row per committed run, oldest first
--- description: the lake's run manifest (what `cyclo evaluate RUN` and `cyclo report RUN` take).
+-- description: the lake's run manifest (what `cyclo evaluate RUN` and `cyclo report RUN` take), with
+--   the inspection lot of ingest runs and of the runs evaluating them. The table shows the brief
+--   columns; `cyclo query runs --full` (or --format csv/json) adds the rest, parameters included.
+-- brief: run_id, kind, lot, created_utc, seed
 -- parameters:
 --   $kind  VARCHAR = NULL  only runs of this kind: sample, evaluate, ingest, ... (NULL: all)
 WITH params AS (
@@ -9,14 +12,19 @@ WITH params AS (
 SELECT
     m.run_id::VARCHAR AS run_id,
     m.kind::VARCHAR AS kind,
+    COALESCE(json_extract_string(m.parameters_json, '$.lot'),
+             json_extract_string(s.parameters_json, '$.lot'))::VARCHAR AS lot,  -- ingest lot; null for Monte Carlo
+    strftime(m.created_at_utc::TIMESTAMPTZ AT TIME ZONE 'UTC', '%Y-%m-%d %H:%M') AS created_utc,
+    m.seed::BIGINT AS seed,                                      -- null if nothing random
+    json_extract_string(m.parameters_json, '$.sample_run_id')::VARCHAR AS sample_run_id,  -- evaluated run, if any
     m.status::VARCHAR AS status,                                 -- committed (only committed runs are visible)
     m.created_at_utc::TIMESTAMPTZ AS created_at_utc,
     m.committed_at_utc::TIMESTAMPTZ AS committed_at_utc,
-    m.seed::BIGINT AS seed,                                      -- null if nothing random
     m.code_version::VARCHAR AS code_version,
     m.tables_json::VARCHAR AS tables_json,                       -- table -> rows written
     m.parameters_json::VARCHAR AS parameters_json
 FROM runs AS m
 CROSS JOIN params AS p
+LEFT JOIN runs AS s ON s.run_id = json_extract_string(m.parameters_json, '$.sample_run_id')
 WHERE p.kind IS NULL OR m.kind = p.kind
 ORDER BY m.created_at_utc, m.run_id

@@ -38,7 +38,10 @@ def evaluate_command(
 
     Defaults for the input grid, solver and limits are those recorded with the samples (their
     \\[sampling] and \\[limits]); --config, --set and the options override them, in that order. The
-    results go to a new `evaluate` run, committed only when every sample is done.
+    results go to a new `evaluate` run, committed only when every sample is done. It ends with the
+    verdict and the failing and near-limit reducers (serial, maxima, interference, clearance) and,
+    for measured reducers, the parts outside their tolerance zones. Exit codes: 0 done (whatever
+    the verdict), 2 bad input (run, config, option), 1 unexpected failure, 130 interrupted.
     """
     the_lake = Lake(lake, allow_replace=replace)
     if not the_lake.has_run(run):
@@ -57,7 +60,13 @@ def evaluate_command(
         summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
                                progress=not as_json, executor=ex)
         summary["executor"] = ex.describe()
+    from ..diagnose import explain, summary_lines
+
+    explained = explain(the_lake, summary["run_id"])
     if as_json:
+        from ..jsonable import json_ready
+
+        summary["failing"] = [json_ready({k: v for k, v in i.items() if k != "sample_run_id"}) for i in explained]
         typer.echo(json.dumps(summary))
         return
     n = summary["n_samples"]
@@ -65,5 +74,6 @@ def evaluate_command(
                f"in {summary['elapsed_s']:.1f} s, {summary['reducers_per_s']:.0f} reducers/s")
     typer.echo(f"  KE failures {summary['n_ke_failures']}, backlash failures {summary['n_backlash_failures']}, "
                f"interfering {summary['n_interfering']}")
+    typer.echo("\n".join(summary_lines(explained, n, summary["run_id"])))
     typer.echo(f"next: cyclo query reliability --param run_id={summary['run_id']}   or   "
                f"cyclo report {summary['run_id']}")

@@ -28,6 +28,7 @@ def ingest_command(
     check: Annotated[bool, typer.Option("--check", help="Only read and check the files (part files alone are fine: no assembly table needed); write nothing to the lake.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Ingest again even if these files (same normalised contents, design and modification) were already ingested, or their reducer serials are in the lake from other input.")] = False,
     plot: Annotated[Optional[Path], typer.Option(help="Write a PNG of the measured deviations against the \\[tolerances] zones.")] = None,
+    lot: Annotated[Optional[str], typer.Option("--lot", help="Lot name stored with the run (shown by `cyclo query runs`, `cyclo query lots`, reports). Default: \\[ingest] lot, else the name of the input folder.")] = None,
     run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default ingest-<UTC time>-<hash>); an existing ingest run of that id that no run was derived from is replaced.")] = None,
     replace: ReplaceOption = False,
     lake: LakeOption = None,
@@ -39,7 +40,7 @@ def ingest_command(
     """
     if not math.isfinite(max_deviation_mm):
         fail(f"--max-deviation-mm: must be a finite number of mm, got {max_deviation_mm}")
-    overrides = {"design.nc": nc, "design.Rp": Rp, "design.Rrp": Rrp, "design.e": e,
+    overrides = {"ingest.lot": lot, "design.nc": nc, "design.Rp": Rp, "design.Rrp": Rrp, "design.e": e,
                  "modification.dRp": dRp, "modification.dRrp": dRrp}
     try:
         cfg = load_config(config, overrides, set_ or [])
@@ -60,6 +61,9 @@ def ingest_command(
         "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
         "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
     }
+    from ..ingest.lake_io import default_lot
+
+    summary["lot"] = cfg["ingest"].lot or default_lot(paths)
     if plot is not None:
         from ..ingest.plot import plot_inspection
 
@@ -72,7 +76,8 @@ def ingest_command(
             summary["lake"] = str(the_lake.root)
             limits = (cfg.limits.ke_arcsec, cfg.limits.backlash_arcsec)
             summary["run_id"] = write_inspection(the_lake, inspection, cfg.as_dict(), max_deviation_mm,
-                                                 run_id=run_id, limits=limits, force=force)
+                                                 run_id=run_id, limits=limits, force=force,
+                                                 lot=summary["lot"])
             summary["status"] = "ingested"
         except AlreadyIngested as exc:
             summary.update(status="already_ingested", run_id=exc.existing)
@@ -105,7 +110,8 @@ def _report(summary: dict, as_json: bool, lake) -> None:
         lines.append(f"already ingested as run {summary['run_id']} (same file contents, design and modification); "
                      "nothing written (use --force to ingest again)")
     else:
-        head = "checked, nothing written" if summary["status"] == "checked" else f"{summary['run_id']}: ingested"
+        head = ("checked, nothing written" if summary["status"] == "checked"
+                else f"{summary['run_id']}: ingested lot {summary['lot']}")
         n_files = len(summary["files"])
         lines.append(f"{head}: {summary['reducers']} reducers from {n_files} file{'s' if n_files != 1 else ''} ({parts}"
                      + (f"; {spare} measured parts in no reducer" if spare else "") + ")")

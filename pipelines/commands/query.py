@@ -9,7 +9,7 @@ import typer
 
 from ..jsonable import json_ready
 from ..lake import Lake, LakeError
-from ..queries import QUERIES_DIR, QueryError, parse_query, run_query
+from ..queries import QUERIES_DIR, QueryError, load_query, parse_query, run_query
 from .common import LakeOption, fail
 
 
@@ -65,11 +65,13 @@ def query_command(
     name: Annotated[Optional[str], typer.Argument(help="Query name: a file queries/NAME.sql (reliability, verification, distribution, runs, ...). Omit to list the queries.")] = None,
     param: Annotated[Optional[list[str]], typer.Option("--param", "-p", help="Query parameter key=value, bound by DuckDB (repeatable); see the list without NAME.")] = None,
     format_: Annotated[str, typer.Option("--format", "-f", help="table (readable), csv or json (an array of objects, nulls for NaN).")] = "table",
+    full: Annotated[bool, typer.Option("--full", help="Table format: every column (default: the query's brief columns, e.g. no parameters blob for runs).")] = False,
     lake: LakeOption = None,
 ) -> None:
     """Run a SQL query of queries/ over the committed runs of the lake (DuckDB, in place).
 
-    Without NAME, lists every query with its grain and parameters.
+    Without NAME, lists every query with its grain and parameters. Exit codes: 0 done, 2 bad
+    query name, parameter or lake.
     """
     if format_ not in ("table", "csv", "json"):
         fail(f"--format: must be table, csv or json, got {format_!r}")
@@ -88,6 +90,7 @@ def query_command(
                     typer.echo(f"    --param {p.name}=<{p.type}>  ({default}) {p.help}")
             return
         df = run_query(Lake(lake).require(), name, _parse_params(param or []))
+        brief = [c for c in load_query(name).brief if c in df.columns]
     except (QueryError, LakeError) as exc:
         fail(str(exc))
     except Exception as exc:  # DuckDB errors (e.g. a type the SQL rejects) without a traceback
@@ -100,4 +103,8 @@ def query_command(
         rows = [{k: json_ready(v) for k, v in row.items()} for row in df.iter_rows(named=True)]
         typer.echo(json.dumps(rows, indent=1))
     else:
-        _print_table(df)
+        if brief and not full and len(brief) < df.width and df.height:
+            _print_table(df.select(brief))
+            typer.echo(f"({df.width - len(brief)} more columns: --full, or --format csv/json)")
+        else:
+            _print_table(df)

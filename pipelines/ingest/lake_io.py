@@ -11,12 +11,21 @@ the commit (:func:`ingest_guard`), so two concurrent ingests of one lot commit i
 from __future__ import annotations
 
 import json
+from pathlib import Path
+
+import polars as pl
 
 from ..lake import Lake, LakeError
 from ..lake.find import runs_with
 from ..lake.store import RunConflict
 from ..lake.convert import design_to_table, geometry_to_table
 from .inspection import Inspection
+
+
+def default_lot(paths) -> str:
+    """The lot name of an ingest without ``--lot``: the input folder's name (a file's parent folder)."""
+    first = Path(paths[0]).resolve()
+    return (first if first.is_dir() else first.parent).name or str(first)
 
 
 def find_ingest(lake: Lake, input_sha256: str) -> str | None:
@@ -69,8 +78,9 @@ def ingest_guard(inspection: Inspection, force: bool = False):
     return guard
 
 
-def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float) -> dict:
+def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float, lot: str | None = None) -> dict:
     return {
+        "lot": lot,
         "input_sha256": inspection.input_sha256,
         "content_sha256": inspection.content_sha256,
         "config": config,
@@ -83,15 +93,16 @@ def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float
 
 def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_deviation_mm: float,
                      run_id: str | None = None, limits: tuple[float | None, float | None] = (None, None),
-                     force: bool = False) -> str:
+                     force: bool = False, lot: str | None = None) -> str:
     """Commit ``inspection`` as a new ``ingest`` run; returns its run id (nothing visible on error).
 
-    Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake.
+    ``lot`` names the lot (the run's ``lot`` parameter and the ``lot`` column of its assemblies).
+    Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake, whatever its name.
     """
-    parameters = run_parameters(inspection, config, max_deviation_mm)
+    parameters = run_parameters(inspection, config, max_deviation_mm, lot)
     with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force)) as run:
         run.write("designs", design_to_table(inspection.design, inspection.modification, None, *limits))
         run.write("inspections", inspection.inspections_frame())
-        run.write("assemblies", inspection.assemblies_frame())
+        run.write("assemblies", inspection.assemblies_frame().with_columns(lot=pl.lit(lot, pl.String)))
         run.write("samples", geometry_to_table(inspection.geometry, serials=inspection.serials))
     return run.run_id

@@ -160,7 +160,8 @@ _COLUMNS = [
     # nightly
     Column("stage_index", _i32, "", "order of the stage in this nightly run"),
     Column("stage", _str, "", "ingest | evaluate | reliability | optimize | verify | report"),
-    Column("lot", _str, "", "inspection lot (path as configured); null for design stages"),
+    Column("lot", _str, "", "inspection lot name (cyclo ingest --lot; nightly: the lot as configured); "
+           "null for design stages"),
     Column("input_key", _str, "", "sha256 of the stage inputs (null if it failed before)"),
     Column("message", _str, "", "what happened, or the error"),
     Column("summary_json", _str, "", "stage summary (counts, rates, paths) as JSON"),
@@ -186,7 +187,7 @@ TABLE_COLUMNS: dict[str, list[str]] = {
                 "step_deg", "ke_limit_arcsec?", "backlash_limit_arcsec?", "is_ke_failure?", "is_backlash_failure?"],
     "inspections": ["run_id", "part_kind", "part_serial", "feature", "feature_index?", "value", "unit", "nominal?",
                     "measured_at_utc?", "source_file", "source_line?", "source_sha256"],
-    "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?"],
+    "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?", "lot?"],
     "sweep_points": ["run_id", "sample_index", "sweep_name", "sweep_title", "axis", "axis_name", "step_index",
                      "parameter", "target", "pins?", "value", "unit", "base_value?"],
     "contributions": ["run_id", "source_run_id", "results_run_id", "response", "error", "description",

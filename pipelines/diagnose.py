@@ -1,0 +1,190 @@
+"""Which reducers fail and why: failing reducers of a results run and, for measured reducers, the
+parts whose deviation lies outside its tolerance zone.
+
+A measured reducer's parts are those of its ingest run's ``assemblies``; each part's deviations are
+recomputed from the reducer's stored geometry (``samples``, the same numbers the engine analysed),
+so CSV and AQDEF lots read alike:
+
+=======  ============================================  =====================
+part     deviation (µm)                                zone (±TZ/2 of)
+=======  ============================================  =====================
+pin      radius − Rrp                                  A_Rrp
+ring     hole i: centre radius − Rp                    A_Rp
+ring     hole i: tangential shift of the centre        Re (position degree)
+disk     generating eccentricity − e (D_A)             D_A
+disk     largest |cumulative pitch| at Rp − Rrp (Fp)   Fp
+crank    eccentricity − e (A_A)                        A_A
+=======  ============================================  =====================
+
+A value outside ±TZ/2 (3σ of the thesis's draws, σ = TZ/6) is *outside its zone*; the causes of a
+failing reducer are its parts outside their zones, largest |deviation| / (TZ/2) first.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import polars as pl
+
+from engine.geometry import nominal_pin_angles
+
+from .lake import Lake
+from .queries import run_query
+
+#: a passing reducer above this fraction of a limit is "near the limit"
+NEAR_FRACTION = 0.9
+
+DEVIATION_SCHEMA = {"sample_index": pl.Int64, "serial": pl.String, "part_kind": pl.String,
+                    "part_serial": pl.String, "position": pl.Int32, "quantity": pl.String, "error": pl.String,
+                    "deviation_um": pl.Float64, "zone_half_um": pl.Float64, "zone_ratio": pl.Float64,
+                    "is_outside_zone": pl.Boolean}
+
+
+@dataclass(frozen=True)
+class Nominal:
+    """Nominal design and tolerance zones (mm) that deviations are measured against."""
+
+    nc: int
+    Rp: float
+    Rrp: float
+    e: float
+    zones_mm: dict
+
+    @classmethod
+    def of_run(cls, lake: Lake, sample_run: str) -> "Nominal":
+        """The design row of ``sample_run`` and the zones of its recorded ``[tolerances]`` (else defaults)."""
+        from .config import load_config
+
+        d = lake.read("designs", sample_run).row(0, named=True)
+        recorded = lake.run_info(sample_run)["parameters"].get("config", {})
+        tol = load_config(None, {}, [], base={"tolerances": recorded.get("tolerances", {})}).tolerances
+        zones = {k: getattr(tol, k) for k in tol.__dataclass_fields__}
+        for k in zones:  # a Monte Carlo run's own zones win over the config's
+            if d.get(f"tz_{k}_mm") is not None:
+                zones[k] = d[f"tz_{k}_mm"]
+        return cls(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"], zones)
+
+
+def _rows_of(sample: dict, parts: dict, nom: Nominal) -> list[tuple]:
+    """(part_kind, part_serial, position, quantity, error, deviation_um) of one reducer."""
+    psi = nominal_pin_angles(nom.nc + 1)
+    x, y = np.asarray(sample["pin_x_mm"]), np.asarray(sample["pin_y_mm"])
+    radial = (np.hypot(x, y) - nom.Rp) * 1e3
+    tangential = (-x * np.sin(psi) + y * np.cos(psi)) * 1e3
+    radius = (np.asarray(sample["pin_radius_mm"]) - nom.Rrp) * 1e3
+    ring, disk, crank = parts.get(("ring", None)), parts.get(("disk", None)), parts.get(("crank", None))
+    rows = []
+    for i in range(nom.nc + 1):
+        rows.append(("pin", parts.get(("pin", i + 1)), i + 1, "radius − Rrp", "A_Rrp", radius[i]))
+        rows.append(("ring", ring, i + 1, f"hole {i + 1} radius − Rp", "A_Rp", radial[i]))
+        rows.append(("ring", ring, i + 1, f"hole {i + 1} tangential shift", "Re", tangential[i]))
+    teeth = np.asarray(sample["tooth_angle_rad"]) * (nom.Rp - nom.Rrp) * 1e3
+    k = int(np.argmax(np.abs(teeth))) if teeth.size else 0
+    rows.append(("disk", disk, None, "profile eccentricity − e (D_A)", "D_A", (sample["profile_eg_mm"] - nom.e) * 1e3))
+    rows.append(("disk", disk, None, f"cumulative pitch (tooth {k + 1})", "Fp", float(teeth[k]) if teeth.size else 0.0))
+    rows.append(("crank", crank, None, "eccentricity − e (A_A)", "A_A", (sample["crank_eccentricity_mm"] - nom.e) * 1e3))
+    return rows
+
+
+def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | None = None) -> pl.DataFrame:
+    """Every part deviation of the reducers ``sample_indices`` (None: all) of ``sample_run``.
+
+    Columns: :data:`DEVIATION_SCHEMA`. ``part_serial`` is null for Monte Carlo samples (no parts).
+    """
+    nom = Nominal.of_run(lake, sample_run)
+    cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm",
+            "crank_eccentricity_mm", "tooth_angle_rad"]
+    samples = lake.read("samples", sample_run, columns=cols)
+    if sample_indices is not None:
+        samples = samples.filter(pl.col("sample_index").is_in(list(sample_indices)))
+    assemblies = lake.read("assemblies", sample_run, columns=["sample_index", "part_kind", "part_serial", "position"]) \
+        if lake.count("assemblies", sample_run) else None
+    by_reducer: dict = {}
+    if assemblies is not None:
+        for a in assemblies.iter_rows(named=True):
+            by_reducer.setdefault(a["sample_index"], {})[(a["part_kind"], a["position"])] = a["part_serial"]
+    out = []
+    for s in samples.iter_rows(named=True):
+        for kind, serial, position, quantity, error, dev in _rows_of(s, by_reducer.get(s["sample_index"], {}), nom):
+            half = nom.zones_mm.get(error, math.nan) * 1e3 / 2
+            ratio = abs(dev) / half if half > 0 else math.inf
+            out.append((s["sample_index"], s["serial"], kind, serial, position, quantity, error, float(dev), half,
+                        ratio, ratio > 1.0))
+    return pl.DataFrame(out, schema=DEVIATION_SCHEMA, orient="row")
+
+
+def failing_reducers(lake: Lake, results_run: str, near: float = NEAR_FRACTION) -> pl.DataFrame:
+    """Failing and near-limit reducers of ``results_run``, worst first (``queries/failing.sql``)."""
+    return run_query(lake, "failing", {"run_id": results_run, "near": near})
+
+
+def explain(lake: Lake, results_run: str, near: float = NEAR_FRACTION, causes: int = 3) -> list[dict]:
+    """Each failing or near-limit reducer with its parts outside their zones (the causes).
+
+    Returns dicts: the ``failing`` query's columns plus ``causes`` (up to ``causes`` parts outside
+    their zones, largest zone ratio first, each a dict of :data:`DEVIATION_SCHEMA`), ``n_outside``
+    (all such parts) and ``largest`` (the part nearest its zone's edge, when none is outside).
+    """
+    failing = failing_reducers(lake, results_run, near)
+    if failing.height == 0:
+        return []
+    sample_run = failing["sample_run_id"][0]
+    devs = part_deviations(lake, sample_run, failing["sample_index"].to_list())
+    out = []
+    for row in failing.iter_rows(named=True):
+        mine = devs.filter(pl.col("sample_index") == row["sample_index"]).sort("zone_ratio", descending=True)
+        outside = mine.filter(pl.col("is_outside_zone"))
+        out.append({**row, "causes": outside.head(causes).to_dicts(), "n_outside": outside.height,
+                    "largest": mine.head(1).to_dicts()[0] if mine.height and outside.height == 0 else None})
+    return out
+
+
+def cause_text(part: dict) -> str:
+    """'pin P-C0007 (hole 7) radius − Rrp +15.0 µm, zone ±1.25 µm' — a part deviation in words."""
+    where = f" (hole {part['position']})" if part["part_kind"] == "pin" else ""
+    serial = part["part_serial"] or "(no serial)"
+    return (f"{part['part_kind']} {serial}{where} {part['quantity']} {part['deviation_um']:+.1f} µm, "
+            f"zone ±{part['zone_half_um']:.2f} µm")
+
+
+def causes_text(item: dict) -> str:
+    """The causes of one explained reducer in words ('' for a Monte Carlo sample without parts)."""
+    if item["causes"]:
+        more = item["n_outside"] - len(item["causes"])
+        return "; ".join(cause_text(c) for c in item["causes"]) + (f"; and {more} more outside" if more > 0 else "")
+    if item["largest"] is not None:
+        return "no part outside its zone; nearest: " + cause_text(item["largest"])
+    return ""
+
+
+def _num(v, fmt: str = ".1f") -> str:
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """'1 reducer', '2 reducers' (``many``: an irregular plural)."""
+    return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+def summary_lines(items: list[dict], n_reducers: int, run_id: str = "RUN", shown: int = 10,
+                  near_shown: int = 3) -> list[str]:
+    """evaluate's closing lines: the verdict, each failing reducer with its causes, the nearest to a limit."""
+    failing = [i for i in items if i["verdict"] == "FAIL"]
+    near = [i for i in items if i["verdict"] != "FAIL"]
+    lines = [f"verdict: {'FAIL' if failing else 'PASS'}: {len(failing)} of {plural(n_reducers, 'reducer')} fail"
+             + (f", {len(near)} within {100 * NEAR_FRACTION:.0f} % of a limit" if near else "")]
+    for item in failing[:shown] + near[:near_shown]:
+        name = item["serial"] or f"sample {item['sample_index']}"
+        modes = item["failure_modes"] or "near a limit"
+        interference = (f"interfering at {plural(item['n_interfering_angles'], 'angle')}"
+                        if item["is_interfering"] else "no interference")
+        lines.append(f"  {item['verdict']:4} {name}: {modes}; max KE {_num(item['max_ke_arcsec'])}″, "
+                     f"max backlash {_num(item['max_backlash_arcsec'])}″, {interference}, "
+                     f"min clearance {_num(1e3 * item['min_clearance_mm'])} µm")
+        if item["verdict"] == "FAIL" and causes_text(item):
+            lines.append(f"       cause: {causes_text(item)}" if item["causes"] else f"       {causes_text(item)}")
+    hidden = max(0, len(failing) - shown) + max(0, len(near) - near_shown)
+    if hidden:
+        lines.append(f"  and {hidden} more: cyclo query failing -p run_id={run_id}")
+    return lines

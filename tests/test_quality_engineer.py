@@ -1,0 +1,124 @@
+"""The quality engineer's path: a lot with three planted faults, ingested with a lot name; cyclo's own
+output (evaluate's summary, the lots and runs queries, the report, `cyclo show`) names each failing
+reducer and the part that causes it."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from fault_lot import BIG_PIN_REDUCER, PITCH_DISK, PITCH_REDUCER, SMALL_PINS_REDUCER, make_fault_lot
+from pipelines.cli import app
+from pipelines.lake import Lake
+
+runner = CliRunner()
+EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection"
+LOT = "C-2024-12"
+
+
+def cli(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory):
+    """(lake path, ingest run, results run, evaluate's text output, planted causes)."""
+    root = tmp_path_factory.mktemp("qe")
+    causes = make_fault_lot(root / "lot-c")
+    lake = root / "lake"
+    r = cli("ingest", root / "lot-c", "-c", root / "lot-c" / "cyclo.toml", "--lake", lake, "--lot", LOT, "--json")
+    assert r.exit_code == 0, r.output
+    ingest = json.loads(r.stdout)["run_id"]
+    r = cli("evaluate", ingest, "--lake", lake, "--run-id", "eval-c")
+    assert r.exit_code == 0, r.output
+    return lake, ingest, "eval-c", r.stdout, causes
+
+
+def test_fault_lot_plants_the_three_faults(tmp_path):
+    causes = make_fault_lot(tmp_path / "lot")
+    pins = (tmp_path / "lot" / "pins.csv").read_text()
+    original = (EXAMPLES / "csv" / "pins.csv").read_text()
+    assert pins != original and causes[PITCH_REDUCER] == PITCH_DISK
+    assert f"{PITCH_DISK}," in (tmp_path / "lot" / "disks.csv").read_text()
+
+
+def test_lot_name_is_stored_on_the_ingest_run_and_its_assemblies(faulty):
+    lake_path, ingest, _, _, _ = faulty
+    lake = Lake(lake_path)
+    assert lake.run_info(ingest)["parameters"]["lot"] == LOT
+    assert set(lake.read("assemblies", ingest)["lot"]) == {LOT}
+
+
+def test_lot_defaults_to_the_folder_name(tmp_path):
+    r = cli("ingest", EXAMPLES / "aqdef", "-c", EXAMPLES / "aqdef" / "cyclo.toml", "--lake", tmp_path / "lake",
+            "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["lot"] == "aqdef"
+
+
+def test_lot_from_the_ingest_section_of_the_config(tmp_path):
+    cfg = tmp_path / "cyclo.toml"
+    cfg.write_text((EXAMPLES / "aqdef" / "cyclo.toml").read_text() + '\n[ingest]\nlot = "B-from-config"\n')
+    r = cli("ingest", EXAMPLES / "aqdef", "-c", cfg, "--check", "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["lot"] == "B-from-config"
+
+
+def test_evaluate_names_each_failing_reducer_and_its_cause(faulty):
+    _, _, _, out, causes = faulty
+    assert "verdict: FAIL: 3 of 20 reducers fail" in out
+    lines = out.splitlines()
+    for reducer in (BIG_PIN_REDUCER, PITCH_REDUCER, SMALL_PINS_REDUCER):
+        i = next(k for k, line in enumerate(lines) if line.strip().startswith(f"FAIL {reducer}:"))
+        cause = lines[i + 1]
+        assert cause.strip().startswith("cause:"), cause
+        first = cause.split(":", 1)[1].split(";")[0]
+        if reducer == BIG_PIN_REDUCER:
+            assert f"pin {causes[reducer]} (hole 7)" in first and "+29.5 µm" in first
+            assert "interference" in lines[i]
+        elif reducer == PITCH_REDUCER:
+            assert f"disk {PITCH_DISK} cumulative pitch" in first and "+80.0 µm" in first
+        else:
+            assert first.strip().startswith("pin P-") and "-10." in first and "and 8 more outside" in cause
+            assert "backlash" in lines[i]
+
+
+def test_evaluate_json_lists_the_failing_reducers_with_causes(faulty):
+    lake, ingest, _, _, causes = faulty
+    r = cli("evaluate", ingest, "--lake", lake, "--run-id", "eval-c-json", "--json")
+    assert r.exit_code == 0, r.output
+    failing = [f for f in json.loads(r.stdout)["failing"] if f["verdict"] == "FAIL"]
+    assert {f["serial"] for f in failing} == {BIG_PIN_REDUCER, PITCH_REDUCER, SMALL_PINS_REDUCER}
+    big = next(f for f in failing if f["serial"] == BIG_PIN_REDUCER)
+    assert big["causes"][0]["part_serial"] == causes[BIG_PIN_REDUCER] and big["is_interfering"]
+    assert big["max_ke_arcsec"] is None and big["min_clearance_mm"] < 0
+
+
+def test_query_lots_counts_failures_per_mode_with_intervals(faulty):
+    lake, ingest, _, _, _ = faulty
+    r = cli("query", "lots", "--lake", lake, "-f", "json")
+    assert r.exit_code == 0, r.output
+    (row,) = [x for x in json.loads(r.stdout) if x["ingest_run_id"] == ingest]
+    assert row["lot"] == LOT and row["n_reducers"] == 20 and row["n_interfering"] == 2
+    assert row["n_failures"] == 3 and row["n_backlash_failures"] == 3
+    worst = row["worst_reducers"].split()  # interfering first (every angle, then some), then by limit ratio
+    assert worst == [BIG_PIN_REDUCER, PITCH_REDUCER, SMALL_PINS_REDUCER]
+    assert row["backlash_failure_rate_lower"] < 3 / 20 < row["backlash_failure_rate_upper"]
+    from pipelines.reliability.bounds import clopper_pearson_interval
+
+    assert (row["ke_failure_rate_lower"], row["ke_failure_rate_upper"]) == pytest.approx(
+        clopper_pearson_interval(row["n_ke_failures"], 20))
+
+
+def test_query_runs_shows_the_lot_and_fits_100_columns(faulty):
+    lake, ingest, results, _, _ = faulty
+    r = cli("query", "runs", "--lake", lake)
+    assert r.exit_code == 0, r.output
+    assert max(len(line) for line in r.stdout.splitlines()) <= 100, r.stdout
+    rows = [line for line in r.stdout.splitlines() if results in line or ingest in line]
+    assert rows and all(LOT in line for line in rows)
+    assert "parameters_json" not in r.stdout
+    full = cli("query", "runs", "--lake", lake, "--full")
+    assert "parameters_json" in full.stdout
