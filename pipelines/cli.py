@@ -16,6 +16,7 @@ from .commands import query as _query
 from .commands import report as _report
 from .commands import sample as _sample
 from .commands import sensitivity as _sensitivity
+from .commands import show as _show
 from .commands import verify as _verify
 
 app = typer.Typer(
@@ -37,6 +38,8 @@ app.command("verify")(_verify.verify_command)
 app.command("nightly")(_nightly.nightly_command)
 app.command("report")(_report.report_command)
 app.command("sensitivity")(_sensitivity.sensitivity_command)
+app.command("show")(_show.show_command)
+app.command("export-case")(_show.export_case_command)
 app.add_typer(_lake.app, name="lake")
 
 

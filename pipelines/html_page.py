@@ -19,6 +19,8 @@ table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-variant-numeric: tabular-nums; }
 th { background: #f4f4f4; font-weight: 600; }
 figure { display: inline-block; margin: 0 1em 1em 0; } img { max-width: 100%; }
+.verdict { font-size: 1.3em; padding: 0.4em 0.8em; border-radius: 4px; }
+.verdict.pass { background: #e6f4ea; } .verdict.fail { background: #fce8e6; }
 .grid { display: flex; gap: 2em; flex-wrap: wrap; } pre { background: #f8f8f8; padding: 0.5em; overflow-x: auto; }
 </style></head><body>
 <h1>{{ heading }}</h1>

@@ -161,8 +161,15 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
     lead = ("A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash "
             "(thesis §4.4.3). Rates carry 95 % Wilson score intervals; Cpk = (limit − mean) / (3 σ) over the "
             "non-interfering samples.")
-    sections = [f'<div class="grid"><div><h2>Reliability</h2>{reliability}</div>'
+    from .report_verdict import interfering_note, lot_of, verdict_section
+
+    lot = lot_of(lake, run_id)
+    if lot is not None:
+        run_rows.insert(0, ("lot", lot))
+    sections = [verdict_section(lake, run_id, rel),
+                f'<div class="grid"><div><h2>Reliability</h2>{reliability}</div>'
                 f"<div><h2>Run</h2>{_table(run_rows)}<h2>Design</h2>{design_html}</div></div>",
-                f"<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}", extra_html]
-    return render_page(f"cyclo reliability report {run_id}", f"Reliability of {run_id}", sections, lead=lead,
+                f"<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}{interfering_note(lake, run_id)}", extra_html]
+    what = f"lot {lot} ({run_id})" if lot else run_id
+    return render_page(f"cyclo reliability report, {what}", f"Reliability of {what}", sections, lead=lead,
                        parameters=params, parameters_title="Parameters of the evaluation")

@@ -122,3 +122,60 @@ def test_query_runs_shows_the_lot_and_fits_100_columns(faulty):
     assert "parameters_json" not in r.stdout
     full = cli("query", "runs", "--lake", lake, "--full")
     assert "parameters_json" in full.stdout
+
+
+def test_show_names_the_causing_part_and_recomputes_the_recorded_maxima(faulty, tmp_path):
+    lake, _, _, _, causes = faulty
+    r = cli("show", BIG_PIN_REDUCER, "--lake", lake, "--plot", tmp_path / "g.png")
+    assert r.exit_code == 0, r.output
+    assert f"lot {LOT}" in r.stdout and "FAIL in eval-c" in r.stdout
+    first = next(line for line in r.stdout.splitlines() if "OUTSIDE" in line)
+    assert f"pin   {causes[BIG_PIN_REDUCER]}" in first and "hole 7" in first
+    assert (tmp_path / "g.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = cli("show", PITCH_REDUCER, "--lake", lake, "--json")
+    s = json.loads(r.stdout)
+    assert s["recomputed"]["max_backlash_arcsec"] == pytest.approx(s["results"]["max_backlash_arcsec"], abs=1e-9)
+    assert s["deviations"][0]["part_serial"] == PITCH_DISK and s["deviations"][0]["error"] == "Fp"
+    assert len(s["recomputed"]["ke_arcsec"]) == 361
+
+
+def test_show_by_run_and_index_and_unknown_reducer(faulty):
+    lake, _, results, _, _ = faulty
+    r = cli("show", f"{results}:11", "--lake", lake)
+    assert r.exit_code == 0 and f"reducer {SMALL_PINS_REDUCER}" in r.stdout
+    r = cli("show", "G-NOPE", "--lake", lake)
+    assert r.exit_code == 2 and "G-NOPE" in r.output
+
+
+def test_export_case_is_read_by_analyze_with_the_same_maxima(faulty, tmp_path):
+    lake, _, _, _, _ = faulty
+    case = tmp_path / "case.json"
+    r = cli("export-case", SMALL_PINS_REDUCER, "--lake", lake, "-o", case)
+    assert r.exit_code == 0, r.output
+    r = cli("analyze", "--case", case, "--json")
+    assert r.exit_code == 0, r.output
+    got = json.loads(r.stdout)
+    shown = json.loads(cli("show", SMALL_PINS_REDUCER, "--lake", lake, "--json").stdout)["results"]
+    assert got["max_backlash_arcsec"] == pytest.approx(shown["max_backlash_arcsec"], abs=1e-8)
+    assert got["max_ke_arcsec"] == pytest.approx(shown["max_ke_arcsec"], abs=1e-8)
+
+
+def test_export_case_refuses_a_per_tooth_pitch_the_fp_model_cannot_hold(faulty, tmp_path):
+    lake, _, _, _, _ = faulty
+    r = cli("export-case", "G-A016", "--lake", lake, "-o", tmp_path / "c.json")  # D-A16 has per-tooth pitch
+    assert r.exit_code == 2 and "per-tooth pitch" in r.output and not (tmp_path / "c.json").exists()
+
+
+def test_report_opens_with_the_verdict_and_names_failing_reducers_and_causes(faulty, tmp_path):
+    lake, _, results, _, causes = faulty
+    r = cli("report", results, "--lake", lake, "-o", tmp_path / "rep", "--json")
+    assert r.exit_code == 0, r.output
+    page = Path(json.loads(r.stdout)["html"]).read_text()
+    assert f"Reliability of lot {LOT}" in page
+    body = page[page.index("<body>"):]
+    assert body.index('id="verdict"') < body.index("<h2>Reliability</h2>")
+    assert "<strong>FAIL</strong>: 3 of 20 reducers fail" in body
+    for reducer, part in causes.items():
+        row = next(x for x in body.split("<tr>") if f"<td>{reducer}</td>" in x)
+        assert part in row or reducer == SMALL_PINS_REDUCER and "pin P-" in row
+    assert "2 interfering reducers count as failures" in body and f"{BIG_PIN_REDUCER} (every angle)" in body

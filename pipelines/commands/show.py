@@ -1,0 +1,105 @@
+"""``cyclo show SERIAL`` and ``cyclo export-case SERIAL``: one reducer's parts, maxima and curves."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..jsonable import json_ready, list_with_nulls
+from ..lake import Lake, LakeError
+from .common import LakeOption, bad_input_exits, fail
+
+REF_HELP = "Reducer serial (the newest run holding it), or RUN:INDEX (sample index in a samples or results run)."
+
+
+def _num(v, fmt=".1f") -> str:
+    return "—" if v is None or v != v else format(v, fmt)
+
+
+@bad_input_exits(LakeError, ValueError)
+def show_command(
+    reducer: Annotated[str, typer.Argument(help=REF_HELP)],
+    plot: Annotated[Optional[Path], typer.Option(help="Write the recomputed KE and backlash curves to this PNG.")] = None,
+    step_deg: Annotated[Optional[float], typer.Option(help="Input step of the recomputed curves, deg (default: that of the newest evaluation, else 1).")] = None,
+    all_parts: Annotated[bool, typer.Option("--all", help="List every part deviation, not only those outside or nearest their zones.")] = False,
+    lake: LakeOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON object: identity, maxima, deviations and curves.")] = False,
+) -> None:
+    """One reducer's story: its parts and their deviations against the tolerance zones (±TZ/2),
+    its recorded maxima, and its KE / backlash curves recomputed from the stored part dimensions.
+
+    Exit codes: 0 shown, 2 unknown reducer or bad option.
+    """
+    from ..reducer_story import story
+
+    s = story(Lake(lake).require(), reducer, step_deg=step_deg)
+    a, devs = s["analysis"], s["deviations"]
+    if plot is not None:
+        from ..plots import plot_curves
+
+        plot_curves({s["serial"] or reducer: a}, plot)
+    if as_json:
+        out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg")}
+        out["results"] = json_ready(s["results"])
+        out["recomputed"] = {"max_ke_arcsec": a.max_ke_arcsec, "max_backlash_arcsec": a.max_backlash_arcsec,
+                             "interference": a.interference, "n_interfering_angles": a.n_interfering_angles,
+                             "min_clearance_mm": a.min_clearance_mm, "input_deg": a.input_deg.tolist(),
+                             "ke_arcsec": list_with_nulls(a.ke_arcsec),
+                             "backlash_arcsec": list_with_nulls(a.backlash_arcsec)}
+        out["deviations"] = json_ready(devs.drop("sample_index", "serial").to_dicts())
+        if plot is not None:
+            out["plot"] = str(plot)
+        typer.echo(json.dumps(json_ready(out)))
+        return
+    r = s["results"]
+    name = s["serial"] or reducer
+    lines = [f"reducer {name}" + (f", lot {s['lot']}" if s["lot"] else "")
+             + f" (sample {s['sample_index']} of {s['sample_run_id']})"]
+    if r:
+        verdict = "FAIL" if r["is_ke_failure"] or r["is_backlash_failure"] else "PASS"
+        lines.append(f"  {verdict} in {r['run_id']}: max KE {_num(r['max_ke_arcsec'])}″ (limit "
+                     f"{_num(r['ke_limit_arcsec'], 'g')}), max backlash {_num(r['max_backlash_arcsec'])}″ (limit "
+                     f"{_num(r['backlash_limit_arcsec'], 'g')}), "
+                     + (f"interfering at {r['n_interfering_angles']} angles" if r["is_interfering"] else "no interference")
+                     + f", min clearance {_num(1e3 * r['min_clearance_mm'])} µm")
+    else:
+        lines.append("  not evaluated yet (cyclo evaluate " + s["sample_run_id"] + ")")
+    g = s["grid_deg"]
+    lines.append(f"  recomputed ({s['solver']}, {g[0]:g}..{g[1]:g} step {g[2]:g}°): max KE {_num(a.max_ke_arcsec)}″, "
+                 f"max backlash {_num(a.max_backlash_arcsec)}″, min clearance {_num(1e3 * a.min_clearance_mm)} µm")
+    outside = devs.filter(devs["is_outside_zone"])
+    shown = devs if all_parts else (outside if outside.height else devs.head(3))
+    title = "every part deviation" if all_parts else (
+        f"{outside.height} part deviations outside their zones" if outside.height else
+        "no part deviation outside its zone; the nearest")
+    lines.append(f"  {title} (µm, zone ±TZ/2):")
+    for d in shown.iter_rows(named=True):
+        where = f" hole {d['position']}" if d["part_kind"] == "pin" else ""
+        mark = "OUTSIDE" if d["is_outside_zone"] else "inside"
+        lines.append(f"    {d['part_kind']:5} {d['part_serial'] or '—':10}{where:8} {d['quantity']:34} "
+                     f"{d['deviation_um']:+8.2f}  ±{d['zone_half_um']:.2f} ({d['error']})  {mark}")
+    if plot is not None:
+        lines.append(f"  curves written to {plot}")
+    typer.echo("\n".join(lines))
+
+
+@bad_input_exits(LakeError, ValueError)
+def export_case_command(
+    reducer: Annotated[str, typer.Argument(help=REF_HELP)],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Case file to write (JSON, README's case-file layout).")] = Path("case.json"),
+    lake: LakeOption = None,
+) -> None:
+    """Write one reducer as a case file that `cyclo analyze --case` reads (same geometry to 1e-9 mm).
+
+    Exit codes: 0 written, 2 unknown reducer, or a disk whose per-tooth pitch the case file's Fp
+    model cannot express.
+    """
+    from ..reducer_story import case_of
+
+    case, diff = case_of(Lake(lake).require(), reducer)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(case, indent=1) + "\n", encoding="utf-8")
+    typer.echo(f"{out}: case of reducer {case['name']} (geometry rebuilt to {diff:.1g} mm); "
+               f"next: cyclo analyze --case {out}")

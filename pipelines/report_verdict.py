@@ -1,0 +1,70 @@
+"""The opening of a reliability report: PASS/FAIL against the limits, the failing and near-limit
+reducers, and for measured reducers the parts outside their tolerance zones (pipelines/diagnose.py)."""
+from __future__ import annotations
+
+import html
+
+from .diagnose import NEAR_FRACTION, cause_text, explain, plural
+from .lake import Lake
+
+
+def lot_of(lake: Lake, results_run: str) -> str | None:
+    """The inspection lot evaluated by ``results_run`` (None for Monte Carlo samples)."""
+    sample_run = lake.run_info(results_run)["parameters"].get("sample_run_id")
+    if sample_run and lake.has_run(sample_run):
+        return lake.run_info(sample_run)["parameters"].get("lot")
+    return None
+
+
+def _num(v, scale: float = 1.0) -> str:
+    return "—" if v is None or v != v else f"{scale * v:.1f}"
+
+
+def verdict_section(lake: Lake, results_run: str, rel: dict, shown: int = 50) -> str:
+    """HTML: the verdict line, then a table of failing and near-limit reducers with their causes."""
+    items = explain(lake, results_run, causes=5)
+    failing = [i for i in items if i["verdict"] == "FAIL"]
+    n = rel["n_samples"]
+    verdict = "FAIL" if failing else "PASS"
+    limits = (f"limits: max KE {rel['ke_limit_arcsec']:g}″, max backlash {rel['backlash_limit_arcsec']:g}″"
+              if rel["ke_limit_arcsec"] is not None and rel["backlash_limit_arcsec"] is not None else "no limits")
+    head = (f'<p class="verdict {verdict.lower()}" id="verdict"><strong>{verdict}</strong>: '
+            f"{len(failing)} of {plural(n, 'reducer')} fail ({html.escape(limits)}; a reducer fails if it "
+            f"interferes or exceeds a limit)</p>")
+    if not items:
+        return head
+    rows = []
+    for item in items[:shown]:
+        why = "; ".join(html.escape(cause_text(c)) for c in item["causes"])
+        if item["n_outside"] > len(item["causes"]):
+            why += f"; and {item['n_outside'] - len(item['causes'])} more outside"
+        if not why and item["largest"] is not None:
+            why = "none outside its zone; nearest: " + html.escape(cause_text(item["largest"]))
+        name = item["serial"] or f"sample {item['sample_index']}"
+        rows.append(f"<tr><td>{item['verdict']}</td><td>{html.escape(name)}</td>"
+                    f"<td>{html.escape(item['failure_modes'] or 'near a limit')}</td>"
+                    f"<td>{_num(item['max_ke_arcsec'])}</td><td>{_num(item['max_backlash_arcsec'])}</td>"
+                    f"<td>{item['n_interfering_angles'] if item['is_interfering'] else 'no'}</td>"
+                    f"<td>{_num(item['min_clearance_mm'], 1e3)}</td><td>{why}</td></tr>")
+    more = f"<p>and {len(items) - shown} more (cyclo query failing -p run_id={html.escape(results_run)})</p>" \
+        if len(items) > shown else ""
+    return (f"{head}<h2>Failing and near-limit reducers</h2><p>Near: passing, above "
+            f"{100 * NEAR_FRACTION:.0f} % of a limit. Causes: the parts outside their tolerance zones "
+            "(±TZ/2), largest deviation relative to its zone first.</p>"
+            "<table><tr><th>verdict</th><th>reducer</th><th>fails on</th><th>max KE (″)</th>"
+            "<th>max backlash (″)</th><th>interfering angles</th><th>min clearance (µm)</th>"
+            f"<th>causes: parts outside their zones</th></tr>{''.join(rows)}</table>{more}")
+
+
+def interfering_note(lake: Lake, results_run: str, limit: int = 20) -> str:
+    """HTML naming the interfering reducers (no max KE / backlash where they interfere at every angle)."""
+    con = lake.connect()
+    rows = con.execute("SELECT coalesce(serial, 'sample ' || sample_index), max_ke_arcsec IS NULL FROM results "
+                       "WHERE run_id = $r AND is_interfering ORDER BY sample_index", {"r": results_run}).fetchall()
+    if not rows:
+        return ""
+    names = ", ".join(html.escape(r[0]) + (" (every angle)" if r[1] else "") for r in rows[:limit])
+    more = f" and {len(rows) - limit} more" if len(rows) > limit else ""
+    return (f"<p>{plural(len(rows), 'interfering reducer')} count as failures: {names}{more}. The histograms "
+            "show the maxima over the non-interfering angles; a reducer interfering at every angle has none "
+            "and is not in them.</p>")
