@@ -53,6 +53,12 @@ def _fmt(v) -> str:
     return html.escape(str(v))
 
 
+def _capability(rel: dict, mode: str) -> str:
+    """'1.52 / —' or '0.97 / — (below 1.33)': Ppk and Cpk of one mode."""
+    text = f"{_fmt(rel[f'ppk_{mode}'])} / {_fmt(rel[f'cpk_{mode}'])}"
+    return text + (" (below 1.33)" if rel[f"is_{mode}_capable"] is False else "")
+
+
 def _table(rows: list[tuple[str, object]]) -> str:
     body = "".join(f"<tr><th>{html.escape(k)}</th><td>{_fmt(v)}</td></tr>" for k, v in rows)
     return f"<table>{body}</table>"
@@ -144,8 +150,8 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
          f"{_fmt(rel['mean_max_backlash_arcsec'])} / {_fmt(rel['std_max_backlash_arcsec'])}"),
         ("largest max KE / max backlash (arcsec)",
          f"{_fmt(ver['max_max_ke_arcsec'])} / {_fmt(ver['max_max_backlash_arcsec'])}"),
-        ("Cp / Cpk of max KE", f"{_fmt(rel['cp_ke'])} / {_fmt(rel['cpk_ke'])}"),
-        ("Cp / Cpk of max backlash", f"{_fmt(rel['cp_backlash'])} / {_fmt(rel['cpk_backlash'])}"),
+        ("Ppk / Cpk of max KE (upper limit)", _capability(rel, "ke")),
+        ("Ppk / Cpk of max backlash (upper limit)", _capability(rel, "backlash")),
     ])
     params = info["parameters"]
     seed = lake.run_info(rel["sample_run_id"])["seed"] if lake.has_run(rel["sample_run_id"]) else None
@@ -159,8 +165,9 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
         f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(m)}</figcaption></figure>'
         for m, p in figures.items())
     lead = ("A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash "
-            "(thesis §4.4.3). Rates carry 95 % Wilson score intervals; Cpk = (limit − mean) / (3 σ) over the "
-            "non-interfering samples.")
+            "(thesis §4.4.3). Rates carry 95 % Wilson score intervals. Max KE and max backlash have an upper "
+            "limit only: Ppk = (limit − mean) / (3 σ overall), Cpk the same with σ within weeks of measurement "
+            "(— without two such subgroups), over the non-interfering samples; below 1.33 is flagged.")
     from .report_verdict import interfering_note, lot_of, verdict_section
 
     lot = lot_of(lake, run_id)

@@ -3,9 +3,12 @@
 -- description: reliability of a Monte Carlo or inspected lot against the KE and backlash limits
 --   (thesis §4.4, Eq. 4.1-4.2; DESIGN.md §5): failure counts, failure rates with Wilson score
 --   intervals, ppm, and one-sided capability of max KE and max backlash against their limits.
---   A sample fails on KE if it interferes or max KE > limit (likewise backlash). Means, standard
---   deviations and Cp/Cpk use the non-interfering samples; Cp = limit / (6 sd) (natural lower
---   bound 0), Cpk = (limit - mean) / (3 sd).
+--   A sample fails on KE if it interferes or max KE > limit (likewise backlash). Max KE and max
+--   backlash have an upper limit only, so there is no Cp: Ppk = PPU = (limit - mean) / (3 sd) with
+--   the overall sd; Cpk = (limit - mean) / (3 sd_within) with the pooled sd within rational
+--   subgroups (the ISO week of measurement of measured reducers), only where at least two
+--   subgroups have two reducers (else null). Both use the non-interfering samples; below 1.33 the
+--   is_*_capable flag is false.
 -- parameters:
 --   $run_id                 VARCHAR = NULL  results run to report (NULL: every run)
 --   $ke_limit_arcsec        DOUBLE  = NULL  KE limit, arcsec (NULL: the limit recorded with the results)
@@ -22,6 +25,7 @@ judged AS (
     SELECT
         r.run_id,
         r.sample_run_id,
+        r.sample_index,
         r.solver,
         r.step_deg,
         r.is_interfering,
@@ -34,12 +38,34 @@ judged AS (
     CROSS JOIN params AS p
     WHERE p.run_id IS NULL OR r.run_id = p.run_id
 ),
+measured AS (  -- week of measurement of each measured reducer (its parts' latest measurement)
+    SELECT a.run_id AS sample_run_id, a.sample_index, date_trunc('week', max(i.measured_at_utc)) AS week
+    FROM assemblies AS a
+    JOIN inspections AS i ON i.run_id = a.run_id AND i.part_kind = a.part_kind AND i.part_serial = a.part_serial
+    GROUP BY a.run_id, a.sample_index
+),
 flagged AS (
     SELECT
-        *,
+        j.*,
+        m.week,
         cyclo_is_failure(is_interfering, max_ke_arcsec, ke_limit_arcsec) AS is_ke_failure,  -- pipelines/failure.py
         cyclo_is_failure(is_interfering, max_backlash_arcsec, backlash_limit_arcsec) AS is_backlash_failure
-    FROM judged
+    FROM judged AS j
+    LEFT JOIN measured AS m USING (sample_run_id, sample_index)
+),
+subgroups AS (  -- per results run and week: size and variance of the non-interfering maxima
+    SELECT run_id, week, count(*) AS n_g, var_samp(max_ke_arcsec) AS ke_var, var_samp(max_backlash_arcsec) AS bl_var
+    FROM flagged
+    WHERE NOT is_interfering AND week IS NOT NULL
+    GROUP BY run_id, week
+),
+within AS (
+    SELECT run_id,
+           count_if(n_g >= 2) AS n_subgroups,
+           sqrt(sum((n_g - 1) * ke_var) FILTER (WHERE n_g >= 2) / sum(n_g - 1) FILTER (WHERE n_g >= 2)) AS ke_sd_within,
+           sqrt(sum((n_g - 1) * bl_var) FILTER (WHERE n_g >= 2) / sum(n_g - 1) FILTER (WHERE n_g >= 2)) AS bl_sd_within
+    FROM subgroups
+    GROUP BY run_id
 ),
 counts AS (
     SELECT
@@ -67,10 +93,15 @@ counts AS (
 rates AS (
     SELECT
         *,
+        (ke_limit - ke_mean) / (3 * nullif(ke_sd, 0)) AS ppk_ke_value,
+        (bl_limit - bl_mean) / (3 * nullif(bl_sd, 0)) AS ppk_bl_value,
+        CASE WHEN w.n_subgroups >= 2 THEN (ke_limit - ke_mean) / (3 * nullif(w.ke_sd_within, 0)) END AS cpk_ke_value,
+        CASE WHEN w.n_subgroups >= 2 THEN (bl_limit - bl_mean) / (3 * nullif(w.bl_sd_within, 0)) END AS cpk_bl_value,
         CASE WHEN has_ke_limit THEN k_ke / n END AS p_ke,
         CASE WHEN has_bl_limit THEN k_bl / n END AS p_bl,
         z * z / n AS z2n
-    FROM counts
+    FROM counts AS c
+    LEFT JOIN within AS w USING (run_id)
 )
 SELECT
     run_id::VARCHAR AS run_id,                                   -- results run
@@ -99,11 +130,13 @@ SELECT
     (k_int / n)::DOUBLE AS interference_rate,
     ke_mean::DOUBLE AS mean_max_ke_arcsec,                       -- over non-interfering samples
     ke_sd::DOUBLE AS std_max_ke_arcsec,
-    (ke_limit / (6 * nullif(ke_sd, 0)))::DOUBLE AS cp_ke,
-    ((ke_limit - ke_mean) / (3 * nullif(ke_sd, 0)))::DOUBLE AS cpk_ke,
+    ppk_ke_value::DOUBLE AS ppk_ke,                              -- PPU: (limit - mean) / (3 overall sd)
+    cpk_ke_value::DOUBLE AS cpk_ke,                              -- (limit - mean) / (3 sd within weeks); null: no subgroups
+    (coalesce(cpk_ke_value, ppk_ke_value) >= 1.33)::BOOLEAN AS is_ke_capable,  -- Cpk (else Ppk) >= 1.33
     bl_mean::DOUBLE AS mean_max_backlash_arcsec,
     bl_sd::DOUBLE AS std_max_backlash_arcsec,
-    (bl_limit / (6 * nullif(bl_sd, 0)))::DOUBLE AS cp_backlash,
-    ((bl_limit - bl_mean) / (3 * nullif(bl_sd, 0)))::DOUBLE AS cpk_backlash
+    ppk_bl_value::DOUBLE AS ppk_backlash,
+    cpk_bl_value::DOUBLE AS cpk_backlash,
+    (coalesce(cpk_bl_value, ppk_bl_value) >= 1.33)::BOOLEAN AS is_backlash_capable
 FROM rates
 ORDER BY run_id

@@ -71,13 +71,13 @@ def _polars_reliability(df: pl.DataFrame) -> dict:
             if lim is None:
                 row.update({f"n_{key}_failures": None, f"{key}_failure_rate": None, f"{key}_failure_ppm": None,
                             f"{key}_failure_rate_lower": None, f"{key}_failure_rate_upper": None,
-                            f"cp_{key}": None, f"cpk_{key}": None, f"mean_max_{key}_arcsec": mean})
+                            f"ppk_{key}": None, f"cpk_{key}": None, f"mean_max_{key}_arcsec": mean})
                 continue
             k = int((bad | g[col].fill_null(float("inf")).gt(lim)).sum())
             lo, hi = _wilson(k, n)
             row.update({f"n_{key}_failures": k, f"{key}_failure_rate": k / n, f"{key}_failure_ppm": 1e6 * k / n,
                         f"{key}_failure_rate_lower": lo, f"{key}_failure_rate_upper": hi,
-                        f"cp_{key}": lim / (6 * sd), f"cpk_{key}": (lim - mean) / (3 * sd),
+                        f"ppk_{key}": (lim - mean) / (3 * sd), f"cpk_{key}": None,  # no weeks of measurement
                         f"mean_max_{key}_arcsec": mean, f"std_max_{key}_arcsec": sd})
         out[run_id] = row
     return out
