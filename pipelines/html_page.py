@@ -1,4 +1,4 @@
-"""The one HTML template of every report page (reliability, sensitivity run, sensitivity sweeps).
+"""The one HTML template of every report page (reliability, sensitivity run, sensitivity sweeps, index).
 
 A page is a title, an optional lead paragraph, sections of ready HTML (tables and figures built by
 the report modules, already escaped) and optionally the run's parameters as JSON. Text given as
@@ -14,13 +14,14 @@ from markupsafe import Markup
 _TEMPLATE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{{ title }}</title>
 <style>
-body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 70em; color: #222; }
+body { font-family: system-ui, sans-serif; margin: 2em auto; padding: 0 1em; max-width: 70em; color: #222; }
 table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-variant-numeric: tabular-nums; }
 th { background: #f4f4f4; font-weight: 600; }
 figure { display: inline-block; margin: 0 1em 1em 0; } img { max-width: 100%; }
 .verdict { font-size: 1.3em; padding: 0.4em 0.8em; border-radius: 4px; }
-.verdict.pass { background: #e6f4ea; } .verdict.fail { background: #fce8e6; }
+.badge { padding: 0 0.4em; border-radius: 3px; font-weight: 600; margin-left: 0.5em; }
+.pass { background: #e6f4ea; } .fail { background: #fce8e6; }
 .grid { display: flex; gap: 2em; flex-wrap: wrap; } pre { background: #f8f8f8; padding: 0.5em; overflow-x: auto; }
 </style></head><body>
 <h1>{{ heading }}</h1>

@@ -52,7 +52,8 @@ def plot_distribution(bin_low, bin_high, counts, path: str | Path, *, quantity: 
         ax.bar(lo[over], n[over], width=(hi - lo)[over], align="edge", color="#c0392b", edgecolor="white", lw=0.5,
                label="above the limit")
     if limit_arcsec is not None:
-        failures = "" if n_within is None or not n_total else f" ({n_total - n_within} samples fail)"
+        k = None if n_within is None or not n_total else n_total - n_within
+        failures = "" if k is None else f" ({k} sample{'s' if k != 1 else ''} fail{'s' if k == 1 else ''})"
         ax.axvline(limit_arcsec, color="#c0392b", ls="--", lw=1.5, label=f"limit {limit_arcsec:g}″{failures}")
         right = max(float(hi.max()) if hi.size else limit_arcsec, limit_arcsec)
         ax.set_xlim(min(float(lo.min()) if lo.size else 0.0, limit_arcsec) - 0.02 * right, right * 1.04)
@@ -65,6 +66,9 @@ def plot_distribution(bin_low, bin_high, counts, path: str | Path, *, quantity: 
         ax.set_title(quantity)
     if note:
         ax.text(0.01, 0.98, note, transform=ax.transAxes, va="top", fontsize=8, color="#555")
+    from matplotlib.ticker import MaxNLocator
+
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of reducers
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
     path = Path(path)

@@ -74,7 +74,8 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
     con = lake.connect()
     rel = run_query(lake, "reliability", {"run_id": results_run}, con=con).row(0, named=True)
     ver = run_query(lake, "verification", {"run_id": results_run}, con=con).row(0, named=True)
-    dist = run_query(lake, "distribution", {"run_id": results_run, "bins": bins}, con=con)
+    n_rows = lake.count("results", results_run)  # a small lot gets wide enough bars: at most max(10, n) bins
+    dist = run_query(lake, "distribution", {"run_id": results_run, "bins": min(bins, max(10, n_rows))}, con=con)
     info = lake.run_info(results_run)
     design = lake.read("designs", results_run)
     out = Path(out_dir) / results_run
@@ -85,7 +86,9 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
         d = dist.filter(pl.col("metric") == metric)
         tmp = out / f".{filename}.{os.getpid()}.tmp.png"
         failures = rel[fail_key]
-        note = f"{rel['n_interfering']} interfering samples count as failures" if rel["n_interfering"] else ""
+        k_int = rel["n_interfering"]
+        note = "" if not k_int else ("1 interfering sample counts as a failure" if k_int == 1
+                                     else f"{k_int} interfering samples count as failures")
         plot_distribution(d["bin_low_arcsec"], d["bin_high_arcsec"], d["n_samples"], tmp, quantity=quantity,
                           limit_arcsec=rel[limit_key], n_within=None if failures is None else n - failures,
                           n_total=n, note=note)
@@ -97,7 +100,9 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
     extra_html, extra_pngs = sensitivity_report_section(lake, run_id, out_dir=out, embed=True)
     page = _page(lake, results_run, info, rel, ver, design, figures, extra_html, grid=_grid_text(con, results_run))
     _atomic_write(out / "report.html", page.encode("utf-8"))
-    return {"run_id": results_run, "html": str(out / "report.html"),
+    from .report_index import write_index
+
+    return {"run_id": results_run, "html": str(out / "report.html"), "index": str(write_index(out_dir)),
             "figures": {**{k: str(v) for k, v in figures.items()}, **{Path(p).stem: str(p) for p in extra_pngs}}}
 
 
@@ -121,7 +126,10 @@ def _sensitivity_report(lake: Lake, run_id: str, out: Path) -> dict:
     page = render_page(f"cyclo sensitivity report {run_id}", f"Sensitivity run {run_id}",
                        [f"<h2>Run</h2>{_table(run_rows)}", section], parameters=info["parameters"])
     _atomic_write(out / "report.html", page.encode("utf-8"))
-    return {"run_id": run_id, "html": str(out / "report.html"), "figures": {Path(p).stem: str(p) for p in pngs}}
+    from .report_index import write_index
+
+    return {"run_id": run_id, "html": str(out / "report.html"), "index": str(write_index(out.parent)),
+            "figures": {Path(p).stem: str(p) for p in pngs}}
 
 
 def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.DataFrame, figures: dict,

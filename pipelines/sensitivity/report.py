@@ -18,7 +18,7 @@ def write_report(lake: Lake, run_ids: list[str], report_dir: Path) -> Path:
     try:
         fragments, pngs = [], []
         for rid in run_ids:
-            fragment, paths = sensitivity_report_section(lake, rid, staging, embed=False)
+            fragment, paths = sensitivity_report_section(lake, rid, staging, embed=True)
             fragments.append(f'<section id="{rid}"><p class="run">run <code>{rid}</code></p>{fragment}</section>')
             pngs.extend(paths)
         page = render_page("cyclo sensitivity", "cyclo sensitivity", fragments)
@@ -28,4 +28,9 @@ def write_report(lake: Lake, run_ids: list[str], report_dir: Path) -> Path:
         os.replace(staging / "sensitivity.html", report_dir / "sensitivity.html")
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+    from ..report_index import write_index
+
+    write_index(report_dir)
+    if (report_dir.parent / "index.html").is_file():  # a sensitivity folder inside a report directory
+        write_index(report_dir.parent)
     return report_dir / "sensitivity.html"
