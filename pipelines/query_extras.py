@@ -1,7 +1,10 @@
-"""Columns a query file cannot compute in DuckDB, added in Python after the query.
+"""What a query file cannot do in DuckDB alone: tables registered before it runs (``PREPARE``) and
+columns added after it (``POSTPROCESS``).
 
-DuckDB has no beta quantile, so the Clopper–Pearson intervals of ``queries/lots.sql`` are
-computed here from its counts with :mod:`pipelines.reliability.bounds`.
+DuckDB has no beta quantile, so the Clopper–Pearson intervals of ``queries/lots.sql`` and
+``queries/failure_weeks.sql`` are computed here from their counts with
+:mod:`pipelines.reliability.bounds`; ``queries/columns.sql`` reads the ``lake_columns`` table built
+from :mod:`pipelines.lake.schema`.
 """
 from __future__ import annotations
 
@@ -28,4 +31,22 @@ def add_clopper_pearson(frame: pl.DataFrame, level: float = 0.95) -> pl.DataFram
 
 
 #: query name -> function of its result frame
-POSTPROCESS = {"lots": add_clopper_pearson}
+POSTPROCESS = {"lots": add_clopper_pearson, "failure_weeks": add_clopper_pearson}
+
+
+def register_columns(con) -> None:
+    """Register ``lake_columns``: every declared column of every lake table with its unit and doc."""
+    from .lake.schema import COLUMNS, TABLE_COLUMNS
+
+    rows = []
+    for t, (table, names) in enumerate(TABLE_COLUMNS.items()):
+        for c, name in enumerate(names):
+            col = COLUMNS[name.rstrip("?")]
+            rows.append({"table_order": t, "column_order": c, "table_name": table, "column_name": col.name,
+                         "type": str(col.type), "unit": col.unit, "is_nullable": name.endswith("?"),
+                         "doc": col.doc + (" (partition: the run's directory)" if col.name == "run_id" else "")})
+    con.register("lake_columns", pl.DataFrame(rows).to_arrow())
+
+
+#: query name -> function of the connection, run before the query
+PREPARE = {"columns": register_columns}

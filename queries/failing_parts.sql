@@ -1,0 +1,36 @@
+-- name: failing_parts
+-- grain: one row per part that is in a failing reducer (newest evaluation of each inspected lot)
+-- description: parts that appear in failing reducers, with the reducer, its failure modes and its
+--   lot. Which of them lie outside their tolerance zones: `cyclo show SERIAL` or `cyclo evaluate`'s
+--   summary (pipelines/diagnose.py).
+-- brief: lot, part_kind, part_serial, position, serial, failure_modes
+-- parameters:
+--   $lot  VARCHAR = NULL  only this lot (NULL: every lot)
+WITH params AS (
+    SELECT CAST($lot AS VARCHAR) AS lot
+),
+evaluations AS (
+    SELECT run_id, json_extract_string(parameters_json, '$.sample_run_id') AS sample_run_id,
+           row_number() OVER (PARTITION BY json_extract_string(parameters_json, '$.sample_run_id')
+                              ORDER BY committed_at_utc DESC, run_id DESC) AS k
+    FROM runs WHERE kind = 'evaluate'
+)
+SELECT
+    a.lot::VARCHAR AS lot,
+    a.part_kind::VARCHAR AS part_kind,
+    a.part_serial::VARCHAR AS part_serial,
+    a.position::INTEGER AS position,                             -- hole of a pin
+    a.serial::VARCHAR AS serial,                                 -- the failing reducer
+    concat_ws(', ', CASE WHEN r.is_interfering THEN 'interference' END,
+              CASE WHEN r.max_ke_arcsec > r.ke_limit_arcsec THEN 'KE' END,
+              CASE WHEN r.max_backlash_arcsec > r.backlash_limit_arcsec THEN 'backlash' END)::VARCHAR AS failure_modes,
+    r.max_ke_arcsec::DOUBLE AS max_ke_arcsec,
+    r.max_backlash_arcsec::DOUBLE AS max_backlash_arcsec,
+    e.run_id::VARCHAR AS results_run_id
+FROM evaluations AS e
+JOIN results AS r ON r.run_id = e.run_id
+JOIN assemblies AS a ON a.run_id = e.sample_run_id AND a.sample_index = r.sample_index
+CROSS JOIN params AS p
+WHERE e.k = 1 AND (r.is_ke_failure OR r.is_backlash_failure) AND (p.lot IS NULL OR a.lot = p.lot)
+ORDER BY a.lot, a.serial, CASE a.part_kind WHEN 'ring' THEN 0 WHEN 'pin' THEN 1 WHEN 'disk' THEN 2 ELSE 3 END,
+         a.position
