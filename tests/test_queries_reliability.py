@@ -217,6 +217,9 @@ print(json.dumps(out))
             assert code == 2 and "'nothing' is not in the lake" in text, (key, text)
             continue
         assert code == 0, (key, text)
+        if name == "columns":  # the schema's docs, not data of runs
+            assert "min_clearance_mm" in text, key
+            continue
         if fmt == "json":
             assert json.loads(text) == [], key
         elif fmt == "table":
