@@ -1,8 +1,10 @@
 """The ``cyclo`` command line: one typer app, one module per command under ``pipelines/commands``.
 
 Conventions (frictionless-style): ``--json`` prints only JSON on stdout; progress and logs go to
-stderr. Exit codes: 0 ok, 1 unexpected, 2 bad input, 3 a reliability target not met.
+stderr. Exit codes: 0 ok, 1 unexpected, 2 bad input, 3 a reliability target not met, 130 interrupted.
 """
+from typing import Annotated
+
 import typer
 
 from .commands import analyze as _analyze
@@ -21,11 +23,41 @@ from .commands import verify as _verify
 
 app = typer.Typer(
     name="cyclo",
-    help="Kinematic error, backlash, reliability and tolerance design of cycloidal speed reducers.",
+    help="Kinematic error, backlash, reliability and tolerance design of cycloidal speed reducers.\n\n"
+         "Exit codes: 0 ok, 1 unexpected failure, 2 bad input (one line on stderr naming the file or field), "
+         "3 a reliability target not met, 130 interrupted. Help on a command: cyclo COMMAND -h.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("cyclo")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"cyclo {_version()}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option("--version", callback=_print_version, is_eager=True, help="Print the version and exit.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display on stderr.")] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Progress lines every second when stderr is not a terminal (default: every 10 s).")] = False,
+) -> None:
+    """Options of every command: the version, and how much progress goes to stderr."""
+    from .progress import set_verbosity
+
+    set_verbosity(0 if quiet else 2 if verbose else 1)
 
 app.command("analyze")(_analyze.analyze_command)
 app.command("bench")(_bench.bench_command)

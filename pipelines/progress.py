@@ -1,7 +1,70 @@
-"""Progress on stderr (rich), or nothing: one place builds every live display of the pipelines."""
+"""Progress on stderr, or nothing: one place builds every live display of the pipelines.
+
+On a terminal, a rich bar; when stderr is not a terminal (cron, the nightly's log, a pipe), one
+plain line every :data:`LINE_INTERVAL_S` seconds and one at the end, so a long run shows it is
+alive in its log. ``cyclo --quiet`` turns progress off everywhere (:func:`set_verbosity`).
+"""
 from __future__ import annotations
 
+import sys
+import time
 from contextlib import contextmanager
+
+#: seconds between two progress lines when stderr is not a terminal
+LINE_INTERVAL_S = 10.0
+#: 0 quiet (no progress), 1 normal, 2 verbose (progress lines every second off a terminal)
+_VERBOSITY = 1
+
+
+def set_verbosity(level: int) -> None:
+    """0: no progress anywhere; 1: the default; 2: progress lines every second when not on a terminal."""
+    global _VERBOSITY
+    _VERBOSITY = level
+
+
+def _interval_s() -> float:
+    return 1.0 if _VERBOSITY >= 2 else LINE_INTERVAL_S
+
+
+def _fmt_s(seconds: float) -> str:
+    m, s = divmod(int(seconds), 60)
+    return f"{m}:{s:02d}"
+
+
+class LineProgress:
+    """Plain progress lines on ``stream`` at most every ``interval_s`` (and at :meth:`close`)."""
+
+    def __init__(self, description: str, total: int, unit: str, stream=None, interval_s: float | None = None,
+                 clock=time.monotonic):
+        self.description, self.total, self.unit = description, total, unit
+        self.stream = stream or sys.stderr
+        self.interval_s = _interval_s() if interval_s is None else interval_s
+        self.clock = clock
+        self.started = self.last = clock()
+        self.done, self.status = 0, ""
+
+    def line(self) -> str:
+        elapsed = self.clock() - self.started
+        eta = ""
+        if 0 < self.done < self.total:
+            eta = f", eta {_fmt_s(elapsed * (self.total - self.done) / self.done)}"
+        status = f", {self.status}" if self.status else ""
+        return f"{self.description}: {self.done}/{self.total} {self.unit}{status}, {_fmt_s(elapsed)} elapsed{eta}"
+
+    def update(self, done: int | None = None, advance: int = 0, status: str | None = None) -> None:
+        self.done = done if done is not None else self.done + advance
+        if status is not None:
+            self.status = status
+        if self.clock() - self.last >= self.interval_s:
+            self.last = self.clock()
+            print(self.line(), file=self.stream, flush=True)
+
+    def close(self) -> None:
+        print(self.line(), file=self.stream, flush=True)
+
+
+def _lines_wanted() -> bool:
+    return not sys.stderr.isatty()
 
 
 @contextmanager
@@ -16,9 +79,17 @@ def _rich_progress(columns, description: str, total: int, **fields):
 
 @contextmanager
 def progress_bar(enabled: bool, description: str, total: int):
-    """A rich progress bar on stderr (``advance(n)``), or a no-op when ``enabled`` is false."""
-    if not enabled:
+    """A rich progress bar on stderr (``advance(n)``), progress lines off a terminal, or a no-op when
+    ``enabled`` is false (or ``--quiet``)."""
+    if not enabled or _VERBOSITY == 0:
         yield lambda n: None
+        return
+    if _lines_wanted():
+        lines = LineProgress(description, total, "reducers")
+        try:
+            yield lambda n: lines.update(advance=n)
+        finally:
+            lines.close()
         return
     from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -30,9 +101,22 @@ def progress_bar(enabled: bool, description: str, total: int):
 
 @contextmanager
 def optimize_progress(enabled: bool, budget: int, label: str):
-    """Live display on stderr: evaluations, best feasible objective, feasible count, rate."""
-    if not enabled:
+    """Live display on stderr: evaluations, best feasible objective, feasible count, rate (progress
+    lines off a terminal; nothing when ``enabled`` is false or ``--quiet``)."""
+    if not enabled or _VERBOSITY == 0:
         yield None
+        return
+    if _lines_wanted():
+        lines = LineProgress(label, budget, "evaluations")
+
+        def update_line(p) -> None:
+            best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
+            lines.update(done=p.done, status=f"best f {best}, {p.n_feasible} feasible")
+
+        try:
+            yield update_line
+        finally:
+            lines.close()
         return
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 

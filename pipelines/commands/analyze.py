@@ -35,7 +35,7 @@ def analysis_record(name: str, a: Analysis) -> dict:
 
 
 def analyze_command(
-    case: Annotated[list[Path], typer.Option("--case", help="Case file (DESIGN.md §7 JSON) or a directory of them; repeatable.")],
+    case: Annotated[list[Path], typer.Option("--case", help="Case file (JSON, the layout in README, 'Analyse one reducer') or a directory of them; repeatable.")],
     solver: Annotated[str, typer.Option(help="exact (clearance roots, 1e-13 rad) or tpdpm (thesis discrete method, 0.1″ steps).")] = "exact",
     start_deg: Annotated[Optional[float], typer.Option(help="First input crank angle, deg (default: the case's input block).")] = None,
     stop_deg: Annotated[Optional[float], typer.Option(help="Last input angle, deg, inclusive.")] = None,
@@ -47,6 +47,8 @@ def analyze_command(
 
     Max KE is the peak-to-peak lag over the input range, max backlash the largest lead − lag, both
     in arcsec; any interfering angle flags the reducer.
+
+    Exit codes: 0 analysed, 2 bad case file or option (the file and field named).
     """
     if solver not in ("exact", "tpdpm"):
         fail(f"--solver: must be exact or tpdpm, got {solver!r}")

@@ -38,6 +38,8 @@ def bench_command(
     (appendix 1, set 1), single thread, after JIT warm-up. Evaluation: reducers/s at 10° steps on
     2 threads and the peak RSS of 10^6 samples (about 3 minutes; --quick: 10^5). The full run takes
     several minutes on 2 cores; ratios are only comparable within one run.
+
+    Exit codes: 0 done, 2 bad option.
     """
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     names = only or list(BENCHMARKS)

@@ -37,6 +37,8 @@ def ingest_command(
     """Ingest measured parts and the assembly table: each reducer becomes one sample.
 
     Every bad value of every file is reported (file, line, field) in one message, and then nothing is written (exit 2). The same files ingested again (same contents, design and modification) are a no-op that names the earlier run. Evaluate the run like a Monte Carlo one: `cyclo evaluate RUN`. Layout and examples: docs/inspection-format.md, data/examples/inspection/.
+
+    Exit codes: 0 ingested, checked or already ingested, 2 bad file, value or config (every problem listed), 130 interrupted (nothing written).
     """
     if not math.isfinite(max_deviation_mm):
         fail(f"--max-deviation-mm: must be a finite number of mm, got {max_deviation_mm}")

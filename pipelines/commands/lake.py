@@ -24,7 +24,10 @@ def check_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON array of the problems.")] = False,
 ) -> None:
     """List damaged runs (unreadable files), inconsistent ones (manifest vs row counts) and leftovers in
-    _staging and _trash; exit 1 if there is any (then `cyclo lake repair` quarantines them)."""
+    _staging and _trash; exit 1 if there is any (then `cyclo lake repair` quarantines them).
+
+    Exit codes: 0 all well, 1 something listed, 2 no lake there.
+    """
     try:
         findings = check_lake(Lake(lake), quick=quick)
     except LakeError as exc:
@@ -50,7 +53,10 @@ def repair_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON array of the moves.")] = False,
 ) -> None:
     """Move every run and leftover that `cyclo lake check` lists into <lake>/_quarantine/<UTC time>/
-    (moved, never deleted; the lake's tables no longer show them)."""
+    (moved, never deleted; the lake's tables no longer show them).
+
+    Exit codes: 0 done (or nothing to do), 2 no lake there.
+    """
     try:
         moves = repair_lake(Lake(lake), quick=quick)
     except LakeError as exc:

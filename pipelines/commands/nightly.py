@@ -22,7 +22,7 @@ def nightly_command(
 ) -> None:
     """Run the nightly chain over the lake: ingest new inspection files, evaluate and rate each lot, re-optimise the tolerances, verify the optimum, write the reports.
 
-    A stage whose inputs (file contents, upstream runs, settings) are unchanged since the last committed nightly run is skipped and its output reused. Every stage is recorded (table nightly_stages of a `nightly` run). A failed stage stops the chain with a message naming it; runs committed by earlier stages stay. --executor/--scheduler (or [executor]) run the evaluate, optimize and verify stages on Dask; the cluster is contacted only if one of them runs. Exit codes: 0 ok, 2 bad input, 3 no feasible optimum, 1 other failure.
+    A stage whose inputs (file contents, upstream runs, settings) are unchanged since the last committed nightly run is skipped and its output reused. Every stage is recorded (table nightly_stages of a `nightly` run). A failed stage stops the chain with a message naming it; runs committed by earlier stages stay. --executor/--scheduler (or the config's \\[executor] section) run the evaluate, optimize and verify stages on Dask; the cluster is contacted only if one of them runs. Exit codes: 0 ok, 2 bad input, 3 no feasible optimum, 1 other failure.
     """
     from contextlib import ExitStack
 

@@ -24,6 +24,8 @@ def report_command(
 
     Writes max_ke_hist.png and max_backlash_hist.png (limits marked, bins above the limit in red)
     and report.html (reliability table, design, parameters, figures embedded: one file to mail).
+
+    Exit codes: 0 written, 2 unknown run or a run without results.
     """
     try:
         paths = build_report(Lake(lake).require(), run, out, bins=bins)

@@ -31,6 +31,8 @@ def sample_command(
     Every error is Normal(0, TZ/6) (Re half-normal, its direction uniform), with common random
     numbers: the draws depend only on (seed, sample index, variable) and the tolerances only scale
     them. Writes a new `sample` run (tables designs, samples); prints its run id for `cyclo evaluate`.
+
+    Exit codes: 0 written, 2 bad config or option, 1 unexpected failure, 130 interrupted (nothing written).
     """
     try:
         cfg = load_config(config, {"sampling.samples": samples, "sampling.seed": seed}, set_ or [])

@@ -150,6 +150,8 @@ def sensitivity_command(
     --contribution RUN ranks the errors of a Monte Carlo run by their share of the variance (queries/contribution.sql).
 
     Examples: cyclo sensitivity --all --report reports/sensitivity; cyclo sensitivity --sweep data/examples/sweeps/fp_vs_crank_eccentricity.toml; cyclo sensitivity --contribution RUN; cyclo query sensitivity.
+
+    Exit codes: 0 done, 2 bad sweep, config or option, 130 interrupted.
     """
     from ..sensitivity.contribution import contribution_run
     from ..sensitivity.report import write_report

@@ -7,7 +7,7 @@ File layout (examples in ``data/examples/sweeps/``)::
     source = "thesis Table 3-9"               # optional
     solver = "exact"                          # optional: exact | tpdpm
 
-    [base]                                    # optional; a case file's blocks (DESIGN.md §7)
+    [base]                                    # optional; a case file's blocks (README, case files)
     design = { nc = 10, Rp = 30.0, Rrp = 3.0, e = 1.1 }      # default: thesis Table 2-1
     modification = { dRp = 0.01, dRrp = 0.03 }
     errors = { A_A = 0.002 }                  # fixed at every point; swept values replace them
