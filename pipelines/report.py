@@ -98,6 +98,12 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
 
     # sweep slopes and figures for a sensitivity run, the Pareto of error shares where one was computed
     extra_html, extra_pngs = sensitivity_report_section(lake, run_id, out_dir=out, embed=True)
+    if lake.run_info(results_run)["kind"] == "evaluate":
+        from .report_verdict import control_chart_section
+
+        chart_html, chart_png = control_chart_section(lake, results_run, rel, out)
+        extra_html = chart_html + extra_html
+        extra_pngs = [*extra_pngs, *([chart_png] if chart_png else [])]
     page = _page(lake, results_run, info, rel, ver, design, figures, extra_html, grid=_grid_text(con, results_run))
     _atomic_write(out / "report.html", page.encode("utf-8"))
     from .report_index import write_index

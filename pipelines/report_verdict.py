@@ -68,3 +68,27 @@ def interfering_note(lake: Lake, results_run: str, limit: int = 20) -> str:
     return (f"<p>{plural(len(rows), 'interfering reducer')} count as failures: {names}{more}. The histograms "
             "show the maxima over the non-interfering angles; a reducer interfering at every angle has none "
             "and is not in them.</p>")
+
+
+def control_chart_section(lake: Lake, results_run: str, rel: dict, out_dir) -> tuple[str, str | None]:
+    """HTML with the embedded I-MR chart of max KE and max backlash (and the PNG path), or ('', None)."""
+    import base64
+    import os
+    from pathlib import Path
+
+    from .control_chart import chart_data, plot_imr
+
+    labels, ke, bl, timed = chart_data(lake, results_run)
+    if len(labels) < 2:
+        return "", None
+    path = Path(out_dir) / "imr_chart.png"
+    tmp = path.with_name(f".imr_chart.{os.getpid()}.tmp.png")
+    plot_imr(labels, {"max KE": ke, "max backlash": bl}, tmp, timed,
+             {"max KE": rel["ke_limit_arcsec"], "max backlash": rel["backlash_limit_arcsec"]})
+    os.replace(tmp, path)
+    data = base64.b64encode(path.read_bytes()).decode()
+    return ("<h2>Control charts (I-MR)</h2><p>Individuals and moving range of each reducer's maxima "
+            + ("in order of measurement" if timed else "in sample order") + "; limits x̄ ± 2.66·MR̄ and "
+            "3.267·MR̄ (reducers interfering at every angle have no maxima and are left out).</p>"
+            f'<figure><img alt="I-MR chart" src="data:image/png;base64,{data}"><figcaption>I-MR chart</figcaption>'
+            "</figure>"), str(path)

@@ -61,3 +61,26 @@ def test_cpk_is_null_without_two_subgroups(tmp_path):
     assert cli("evaluate", ingest, "--lake", tmp_path / "lake", "--step-deg", "5").exit_code == 0
     row = json.loads(cli("query", "reliability", "--lake", tmp_path / "lake", "-f", "json").stdout)[0]
     assert row["cpk_ke"] is None and row["ppk_ke"] is not None
+
+
+def test_imr_limits_are_the_standard_ones():
+    from pipelines.control_chart import imr_limits
+
+    x = np.array([10.0, 12.0, 11.0, 15.0, 9.0])
+    lim = imr_limits(x)
+    mr_bar = (2 + 1 + 4 + 6) / 4
+    assert lim.centre == pytest.approx(11.4) and lim.mr_centre == pytest.approx(mr_bar)
+    assert lim.upper == pytest.approx(11.4 + 3 * mr_bar / 1.128) and lim.lower == pytest.approx(11.4 - 2.6596 * mr_bar, rel=1e-4)
+    assert lim.mr_upper == pytest.approx(3.267 * mr_bar)
+    assert list(lim.out_of_control(np.array([11.0, 11.4 + 3 * mr_bar]))) == [1]
+    with pytest.raises(ValueError):
+        imr_limits([1.0])
+
+
+def test_report_of_a_lot_embeds_the_imr_chart(two_weeks, tmp_path):
+    lake, _ = two_weeks
+    r = cli("report", "ev", "--lake", lake.root, "-o", tmp_path, "--json")
+    assert r.exit_code == 0, r.output
+    page = Path(json.loads(r.stdout)["html"]).read_text()
+    assert "Control charts (I-MR)" in page and 'alt="I-MR chart" src="data:image/png;base64,' in page
+    assert "in order of measurement" in page
