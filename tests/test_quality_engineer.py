@@ -179,3 +179,30 @@ def test_report_opens_with_the_verdict_and_names_failing_reducers_and_causes(fau
         row = next(x for x in body.split("<tr>") if f"<td>{reducer}</td>" in x)
         assert part in row or reducer == SMALL_PINS_REDUCER and "pin P-" in row
     assert "2 interfering reducers count as failures" in body and f"{BIG_PIN_REDUCER} (every angle)" in body
+
+
+def test_nightly_names_each_lot_on_its_ingest_run_and_report(tmp_path, monkeypatch):
+    cfg = tmp_path / "nightly.toml"
+    cfg.write_text(f"""
+[design]
+nc = 10
+Rp = 30.0
+Rrp = 3.0
+e = 1.1
+[modification]
+dRp = 0.02
+dRrp = 0.03
+[nightly]
+inspection = ["{EXAMPLES / 'aqdef'}"]
+report_dir = "{tmp_path / 'reports'}"
+optimize = false
+lot_step_deg = 10.0
+""")
+    r = cli("nightly", "-c", cfg, "--lake", tmp_path / "lake")
+    assert r.exit_code == 0, r.output
+    assert "lot aqdef: 5 reducers" in r.stdout
+    lake = Lake(tmp_path / "lake")
+    (ingest,) = lake.runs(kind="ingest")["run_id"].to_list()
+    assert lake.run_info(ingest)["parameters"]["lot"] == "aqdef"
+    index = (tmp_path / "reports" / "index.html").read_text()
+    assert "lot aqdef" in index and "PASS" in index
