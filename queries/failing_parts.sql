@@ -16,7 +16,7 @@ evaluations AS (
     FROM runs WHERE kind = 'evaluate'
 )
 SELECT
-    a.lot::VARCHAR AS lot,
+    l.lot::VARCHAR AS lot,
     a.part_kind::VARCHAR AS part_kind,
     a.part_serial::VARCHAR AS part_serial,
     a.position::INTEGER AS position,                             -- hole of a pin
@@ -30,7 +30,8 @@ SELECT
 FROM evaluations AS e
 JOIN results AS r ON r.run_id = e.run_id
 JOIN assemblies AS a ON a.run_id = e.sample_run_id AND a.sample_index = r.sample_index
+LEFT JOIN lots AS l ON l.run_id = a.run_id
 CROSS JOIN params AS p
-WHERE e.k = 1 AND (r.is_ke_failure OR r.is_backlash_failure) AND (p.lot IS NULL OR a.lot = p.lot)
-ORDER BY a.lot, a.serial, CASE a.part_kind WHEN 'ring' THEN 0 WHEN 'pin' THEN 1 WHEN 'disk' THEN 2 ELSE 3 END,
+WHERE e.k = 1 AND (r.is_ke_failure OR r.is_backlash_failure) AND (p.lot IS NULL OR l.lot = p.lot)
+ORDER BY l.lot, a.serial, CASE a.part_kind WHEN 'ring' THEN 0 WHEN 'pin' THEN 1 WHEN 'disk' THEN 2 ELSE 3 END,
          a.position

@@ -16,7 +16,7 @@ measured AS (
     GROUP BY run_id, part_kind, part_serial
 )
 SELECT
-    a.lot::VARCHAR AS lot,                                       -- cyclo ingest --lot
+    l.lot::VARCHAR AS lot,                                       -- cyclo ingest --lot
     a.serial::VARCHAR AS serial,                                 -- reducer serial
     a.part_kind::VARCHAR AS part_kind,                           -- ring | pin | disk | crank
     a.position::INTEGER AS position,                             -- hole of a pin; null otherwise
@@ -27,8 +27,9 @@ SELECT
     a.sample_index::BIGINT AS sample_index
 FROM assemblies AS a
 JOIN runs AS r ON r.run_id = a.run_id
+LEFT JOIN lots AS l ON l.run_id = a.run_id
 LEFT JOIN measured AS m ON m.run_id = a.run_id AND m.part_kind = a.part_kind AND m.part_serial = a.part_serial
 CROSS JOIN params AS p
-WHERE (p.serial IS NULL OR a.serial = p.serial) AND (p.lot IS NULL OR a.lot = p.lot)
+WHERE (p.serial IS NULL OR a.serial = p.serial) AND (p.lot IS NULL OR l.lot = p.lot)
 ORDER BY r.committed_at_utc DESC, a.run_id, a.serial,
          CASE a.part_kind WHEN 'ring' THEN 0 WHEN 'pin' THEN 1 WHEN 'disk' THEN 2 ELSE 3 END, a.position

@@ -44,11 +44,11 @@ def test_fault_lot_plants_the_three_faults(tmp_path):
     assert f"{PITCH_DISK}," in (tmp_path / "lot" / "disks.csv").read_text()
 
 
-def test_lot_name_is_stored_on_the_ingest_run_and_its_assemblies(faulty):
+def test_lot_name_is_stored_on_the_ingest_run_and_its_lots_table(faulty):
     lake_path, ingest, _, _, _ = faulty
     lake = Lake(lake_path)
     assert lake.run_info(ingest)["parameters"]["lot"] == LOT
-    assert set(lake.read("assemblies", ingest)["lot"]) == {LOT}
+    assert lake.read("lots", ingest)["lot"].to_list() == [LOT]
 
 
 def test_lot_defaults_to_the_folder_name(tmp_path):

@@ -1,7 +1,8 @@
 """Writing an :class:`Inspection` into the lake as one ``ingest`` run, once per input set.
 
 The run holds ``designs`` (one row, no tolerance zones: the parts are measured), ``inspections``
-(every measured value, long), ``assemblies`` (which part is where) and ``samples`` (one row per
+(every measured value, long), ``assemblies`` (which part is where), ``lots`` (the lot's name, one
+row; a table of its own, so that lakes of older ingest runs read unchanged) and ``samples`` (one row per
 reducer, ``serial`` = reducer serial), so ``cyclo evaluate RUN`` treats it like a Monte Carlo run.
 Its parameters carry ``content_sha256`` (the normalised content) and ``input_sha256`` (that, the
 design and the modification): ingesting the same lot again, in whatever form, finds that run and
@@ -96,13 +97,15 @@ def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_devia
                      force: bool = False, lot: str | None = None) -> str:
     """Commit ``inspection`` as a new ``ingest`` run; returns its run id (nothing visible on error).
 
-    ``lot`` names the lot (the run's ``lot`` parameter and the ``lot`` column of its assemblies).
+    ``lot`` names the lot (the run's ``lot`` parameter and its one row of the ``lots`` table).
     Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake, whatever its name.
     """
     parameters = run_parameters(inspection, config, max_deviation_mm, lot)
     with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force)) as run:
         run.write("designs", design_to_table(inspection.design, inspection.modification, None, *limits))
         run.write("inspections", inspection.inspections_frame())
-        run.write("assemblies", inspection.assemblies_frame().with_columns(lot=pl.lit(lot, pl.String)))
+        run.write("assemblies", inspection.assemblies_frame())
+        if lot is not None:
+            run.write("lots", pl.DataFrame({"lot": [lot]}, schema={"lot": pl.String}))
         run.write("samples", geometry_to_table(inspection.geometry, serials=inspection.serials))
     return run.run_id
