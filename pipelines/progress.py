@@ -32,7 +32,8 @@ def _fmt_s(seconds: float) -> str:
 
 
 class LineProgress:
-    """Plain progress lines on ``stream`` at most every ``interval_s`` (and at :meth:`close`)."""
+    """Plain progress lines on ``stream`` at most every ``interval_s`` (and at :meth:`close`):
+    ``evaluate R 20/100 reducers, 0:10, eta 0:40`` (elapsed m:ss, then the estimated rest)."""
 
     def __init__(self, description: str, total: int, unit: str, stream=None, interval_s: float | None = None,
                  clock=time.monotonic):
@@ -49,7 +50,7 @@ class LineProgress:
         if 0 < self.done < self.total:
             eta = f", eta {_fmt_s(elapsed * (self.total - self.done) / self.done)}"
         status = f", {self.status}" if self.status else ""
-        return f"{self.description}: {self.done}/{self.total} {self.unit}{status}, {_fmt_s(elapsed)} elapsed{eta}"
+        return f"{self.description} {self.done}/{self.total} {self.unit}{status}, {_fmt_s(elapsed)}{eta}"
 
     def update(self, done: int | None = None, advance: int = 0, status: str | None = None) -> None:
         self.done = done if done is not None else self.done + advance
@@ -107,11 +108,13 @@ def optimize_progress(enabled: bool, budget: int, label: str):
         yield None
         return
     if _lines_wanted():
-        lines = LineProgress(label, budget, "evaluations")
+        lines = LineProgress(label, budget, "evals")
 
         def update_line(p) -> None:
             best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
-            lines.update(done=p.done, status=f"best f {best}, {p.n_feasible} feasible")
+            rate = p.computed / p.elapsed_s if p.elapsed_s > 0 and p.computed else 0.0
+            hot = " hot start" if p.is_hot_start else ""
+            lines.update(done=p.done, status=f"best f {best}, {p.n_feasible} feasible, {rate:.1f}/s{hot}")
 
         try:
             yield update_line

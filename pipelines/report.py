@@ -98,7 +98,8 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
 
     # sweep slopes and figures for a sensitivity run, the Pareto of error shares where one was computed
     extra_html, extra_pngs = sensitivity_report_section(lake, run_id, out_dir=out, embed=True)
-    if lake.run_info(results_run)["kind"] == "evaluate":
+    sample_run = rel["sample_run_id"]
+    if lake.has_run(sample_run) and lake.run_info(sample_run)["kind"] == "ingest":  # a measured lot
         from .report_verdict import control_chart_section
 
         chart_html, chart_png = control_chart_section(lake, results_run, rel, out)

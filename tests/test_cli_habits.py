@@ -40,8 +40,8 @@ def test_progress_lines_come_every_interval_and_at_the_end():
     p.close()
     lines = out.getvalue().splitlines()
     assert len(lines) == 3
-    assert lines[0].startswith("evaluate R: 20/100 reducers, 0:10 elapsed, eta 0:40")
-    assert lines[-1].startswith("evaluate R: 58/100 reducers, 0:29 elapsed")
+    assert lines[0].startswith("evaluate R 20/100 reducers, 0:10, eta 0:40")
+    assert lines[-1].startswith("evaluate R 58/100 reducers, 0:29")
 
 
 def test_quiet_turns_progress_off(capsys):
@@ -58,4 +58,4 @@ def test_progress_off_a_terminal_is_lines_not_a_bar(capsys):
     with progress_bar(True, "evaluate Q", 10) as advance:  # pytest's stderr is not a terminal
         advance(10)
     err = capsys.readouterr().err
-    assert err.strip() == "evaluate Q: 10/10 reducers, 0:00 elapsed"
+    assert err.strip() == "evaluate Q 10/10 reducers, 0:00"

@@ -45,7 +45,8 @@ def test_report_has_every_figure_and_the_slopes_table(all_run):
     assert {p.stem for p in pngs} == {f"sweep_{s.name}" for s in thesis_sweeps()}
     for p in pngs:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert f'src="{p.name}"' in page
+    assert page.count('src="data:image/png;base64,') == len(pngs)  # one self-contained file to mail
+    assert "index.html" in {p.name for p in report.iterdir()}
     assert "Table 3-5" in page and "″/µm" in page
     assert not list(report.glob(".sensitivity-*"))  # no staging left behind
 
