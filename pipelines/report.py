@@ -53,6 +53,12 @@ def _fmt(v) -> str:
     return html.escape(str(v))
 
 
+def _capability(rel: dict, mode: str) -> str:
+    """'1.52 / —' or '0.97 / — (below 1.33)': Ppk and Cpk of one mode."""
+    text = f"{_fmt(rel[f'ppk_{mode}'])} / {_fmt(rel[f'cpk_{mode}'])}"
+    return text + (" (below 1.33)" if rel[f"is_{mode}_capable"] is False else "")
+
+
 def _table(rows: list[tuple[str, object]]) -> str:
     body = "".join(f"<tr><th>{html.escape(k)}</th><td>{_fmt(v)}</td></tr>" for k, v in rows)
     return f"<table>{body}</table>"
@@ -68,7 +74,8 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
     con = lake.connect()
     rel = run_query(lake, "reliability", {"run_id": results_run}, con=con).row(0, named=True)
     ver = run_query(lake, "verification", {"run_id": results_run}, con=con).row(0, named=True)
-    dist = run_query(lake, "distribution", {"run_id": results_run, "bins": bins}, con=con)
+    n_rows = lake.count("results", results_run)  # a small lot gets wide enough bars: at most max(10, n) bins
+    dist = run_query(lake, "distribution", {"run_id": results_run, "bins": min(bins, max(10, n_rows))}, con=con)
     info = lake.run_info(results_run)
     design = lake.read("designs", results_run)
     out = Path(out_dir) / results_run
@@ -79,7 +86,9 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
         d = dist.filter(pl.col("metric") == metric)
         tmp = out / f".{filename}.{os.getpid()}.tmp.png"
         failures = rel[fail_key]
-        note = f"{rel['n_interfering']} interfering samples count as failures" if rel["n_interfering"] else ""
+        k_int = rel["n_interfering"]
+        note = "" if not k_int else ("1 interfering sample counts as a failure" if k_int == 1
+                                     else f"{k_int} interfering samples count as failures")
         plot_distribution(d["bin_low_arcsec"], d["bin_high_arcsec"], d["n_samples"], tmp, quantity=quantity,
                           limit_arcsec=rel[limit_key], n_within=None if failures is None else n - failures,
                           n_total=n, note=note)
@@ -89,9 +98,18 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
 
     # sweep slopes and figures for a sensitivity run, the Pareto of error shares where one was computed
     extra_html, extra_pngs = sensitivity_report_section(lake, run_id, out_dir=out, embed=True)
+    sample_run = rel["sample_run_id"]
+    if lake.has_run(sample_run) and lake.run_info(sample_run)["kind"] == "ingest":  # a measured lot
+        from .report_verdict import control_chart_section
+
+        chart_html, chart_png = control_chart_section(lake, results_run, rel, out)
+        extra_html = chart_html + extra_html
+        extra_pngs = [*extra_pngs, *([chart_png] if chart_png else [])]
     page = _page(lake, results_run, info, rel, ver, design, figures, extra_html, grid=_grid_text(con, results_run))
     _atomic_write(out / "report.html", page.encode("utf-8"))
-    return {"run_id": results_run, "html": str(out / "report.html"),
+    from .report_index import write_index
+
+    return {"run_id": results_run, "html": str(out / "report.html"), "index": str(write_index(out_dir)),
             "figures": {**{k: str(v) for k, v in figures.items()}, **{Path(p).stem: str(p) for p in extra_pngs}}}
 
 
@@ -115,7 +133,10 @@ def _sensitivity_report(lake: Lake, run_id: str, out: Path) -> dict:
     page = render_page(f"cyclo sensitivity report {run_id}", f"Sensitivity run {run_id}",
                        [f"<h2>Run</h2>{_table(run_rows)}", section], parameters=info["parameters"])
     _atomic_write(out / "report.html", page.encode("utf-8"))
-    return {"run_id": run_id, "html": str(out / "report.html"), "figures": {Path(p).stem: str(p) for p in pngs}}
+    from .report_index import write_index
+
+    return {"run_id": run_id, "html": str(out / "report.html"), "index": str(write_index(out.parent)),
+            "figures": {Path(p).stem: str(p) for p in pngs}}
 
 
 def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.DataFrame, figures: dict,
@@ -144,8 +165,8 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
          f"{_fmt(rel['mean_max_backlash_arcsec'])} / {_fmt(rel['std_max_backlash_arcsec'])}"),
         ("largest max KE / max backlash (arcsec)",
          f"{_fmt(ver['max_max_ke_arcsec'])} / {_fmt(ver['max_max_backlash_arcsec'])}"),
-        ("Cp / Cpk of max KE", f"{_fmt(rel['cp_ke'])} / {_fmt(rel['cpk_ke'])}"),
-        ("Cp / Cpk of max backlash", f"{_fmt(rel['cp_backlash'])} / {_fmt(rel['cpk_backlash'])}"),
+        ("Ppk / Cpk of max KE (upper limit)", _capability(rel, "ke")),
+        ("Ppk / Cpk of max backlash (upper limit)", _capability(rel, "backlash")),
     ])
     params = info["parameters"]
     seed = lake.run_info(rel["sample_run_id"])["seed"] if lake.has_run(rel["sample_run_id"]) else None
@@ -159,10 +180,18 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
         f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(m)}</figcaption></figure>'
         for m, p in figures.items())
     lead = ("A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash "
-            "(thesis §4.4.3). Rates carry 95 % Wilson score intervals; Cpk = (limit − mean) / (3 σ) over the "
-            "non-interfering samples.")
-    sections = [f'<div class="grid"><div><h2>Reliability</h2>{reliability}</div>'
+            "(thesis §4.4.3). Rates carry 95 % Wilson score intervals. Max KE and max backlash have an upper "
+            "limit only: Ppk = (limit − mean) / (3 σ overall), Cpk the same with σ within weeks of measurement "
+            "(— without two such subgroups), over the non-interfering samples; below 1.33 is flagged.")
+    from .report_verdict import interfering_note, lot_of, verdict_section
+
+    lot = lot_of(lake, run_id)
+    if lot is not None:
+        run_rows.insert(0, ("lot", lot))
+    sections = [verdict_section(lake, run_id, rel),
+                f'<div class="grid"><div><h2>Reliability</h2>{reliability}</div>'
                 f"<div><h2>Run</h2>{_table(run_rows)}<h2>Design</h2>{design_html}</div></div>",
-                f"<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}", extra_html]
-    return render_page(f"cyclo reliability report {run_id}", f"Reliability of {run_id}", sections, lead=lead,
+                f"<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}{interfering_note(lake, run_id)}", extra_html]
+    what = f"lot {lot} ({run_id})" if lot else run_id
+    return render_page(f"cyclo reliability report, {what}", f"Reliability of {what}", sections, lead=lead,
                        parameters=params, parameters_title="Parameters of the evaluation")

@@ -1,7 +1,8 @@
 """Writing an :class:`Inspection` into the lake as one ``ingest`` run, once per input set.
 
 The run holds ``designs`` (one row, no tolerance zones: the parts are measured), ``inspections``
-(every measured value, long), ``assemblies`` (which part is where) and ``samples`` (one row per
+(every measured value, long), ``assemblies`` (which part is where), ``lots`` (the lot's name, one
+row; a table of its own, so that lakes of older ingest runs read unchanged) and ``samples`` (one row per
 reducer, ``serial`` = reducer serial), so ``cyclo evaluate RUN`` treats it like a Monte Carlo run.
 Its parameters carry ``content_sha256`` (the normalised content) and ``input_sha256`` (that, the
 design and the modification): ingesting the same lot again, in whatever form, finds that run and
@@ -11,12 +12,21 @@ the commit (:func:`ingest_guard`), so two concurrent ingests of one lot commit i
 from __future__ import annotations
 
 import json
+from pathlib import Path
+
+import polars as pl
 
 from ..lake import Lake, LakeError
 from ..lake.find import runs_with
 from ..lake.store import RunConflict
 from ..lake.convert import design_to_table, geometry_to_table
 from .inspection import Inspection
+
+
+def default_lot(paths) -> str:
+    """The lot name of an ingest without ``--lot``: the input folder's name (a file's parent folder)."""
+    first = Path(paths[0]).resolve()
+    return (first if first.is_dir() else first.parent).name or str(first)
 
 
 def find_ingest(lake: Lake, input_sha256: str) -> str | None:
@@ -69,8 +79,9 @@ def ingest_guard(inspection: Inspection, force: bool = False):
     return guard
 
 
-def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float) -> dict:
+def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float, lot: str | None = None) -> dict:
     return {
+        "lot": lot,
         "input_sha256": inspection.input_sha256,
         "content_sha256": inspection.content_sha256,
         "config": config,
@@ -83,16 +94,19 @@ def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float
 
 def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_deviation_mm: float,
                      run_id: str | None = None, limits: tuple[float | None, float | None] = (None, None),
-                     force: bool = False) -> str:
+                     force: bool = False, lot: str | None = None) -> str:
     """Commit ``inspection`` as a new ``ingest`` run; returns its run id (nothing visible on error).
 
-    Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake.
+    ``lot`` names the lot (the run's ``lot`` parameter and its one row of the ``lots`` table).
+    Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake, whatever its name.
     """
-    parameters = run_parameters(inspection, config, max_deviation_mm)
+    parameters = run_parameters(inspection, config, max_deviation_mm, lot)
     with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force)) as run:
         run.write("designs", design_to_table(inspection.design, inspection.modification, None, *limits))
         run.write("inspections", inspection.inspections_frame())
         run.write("assemblies", inspection.assemblies_frame())
+        if lot is not None:
+            run.write("lots", pl.DataFrame({"lot": [lot]}, schema={"lot": pl.String}))
         run.write("samples", geometry_to_table(inspection.geometry, serials=inspection.serials))
         if inspection.traces is not None:
             run.write("disk_traces", inspection.traces.frame)

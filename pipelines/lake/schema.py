@@ -173,7 +173,8 @@ _COLUMNS = [
     # nightly
     Column("stage_index", _i32, "", "order of the stage in this nightly run"),
     Column("stage", _str, "", "ingest | evaluate | reliability | optimize | verify | report"),
-    Column("lot", _str, "", "inspection lot (path as configured); null for design stages"),
+    Column("lot", _str, "", "inspection lot name (cyclo ingest --lot; nightly: the lot as configured); "
+           "null for design stages"),
     Column("input_key", _str, "", "sha256 of the stage inputs (null if it failed before)"),
     Column("message", _str, "", "what happened, or the error"),
     Column("summary_json", _str, "", "stage summary (counts, rates, paths) as JSON"),
@@ -204,6 +205,7 @@ TABLE_COLUMNS: dict[str, list[str]] = {
     "result_profiles": ["run_id", "sample_index", "profile_model"],
     "eol_tests": ["run_id", "serial", "measured_max_ke_arcsec", "measured_max_backlash_arcsec", "test_rig",
                   "tested_at_utc"],
+    "lots": ["run_id", "lot"],
     "sweep_points": ["run_id", "sample_index", "sweep_name", "sweep_title", "axis", "axis_name", "step_index",
                      "parameter", "target", "pins?", "value", "unit", "base_value?"],
     "contributions": ["run_id", "source_run_id", "results_run_id", "response", "error", "description",
