@@ -41,7 +41,7 @@ def random_reducers(seed: int, scale: float, n: int):
 def test_refined_maxima_are_at_least_every_grid_value(seed, scale):
     g = random_reducers(seed, scale, 3)
     r = maxima(g, threads=1)
-    e = evaluate(g, input_grid_deg(0.0, 360.0, 1.0), threads=1)
+    e = evaluate(g, input_grid_deg(0.0, 360.0, 1.0))
     assert not r["is_bounded_only"].any()
     ok = ~e["is_interfering"]
     assert np.all(r["max_ke_arcsec"][ok] >= e["max_ke_arcsec"][ok] - TOL_ARCSEC)
@@ -59,7 +59,7 @@ def test_refined_maxima_equal_a_dense_scan(scale):
     start, stop = 10.0, 60.0  # spans a contact change of both lag and lead pins
     g = random_reducers(11 + int(scale), scale, 4)
     r = maxima(g, start, stop, threads=1)
-    e = evaluate(g, input_grid_deg(start, stop, 0.01), threads=1)
+    e = evaluate(g, input_grid_deg(start, stop, 0.01))
     for key in ("max_ke_arcsec", "max_backlash_arcsec"):
         ok = np.isfinite(e[key])
         diff = r[key][ok] - e[key][ok]
@@ -71,7 +71,7 @@ def test_refined_maxima_equal_a_dense_scan(scale):
     assert np.allclose(r["min_clearance_mm"], e["min_clearance_mm"], atol=1e-6)
     assert np.array_equal(r["is_interfering"], e["is_interfering"])
     # the argmax angles reproduce the maxima
-    bl_at = evaluate(g[0], [r["backlash_argmax_deg"][0]], threads=1)["max_backlash_arcsec"][0]
+    bl_at = evaluate(g[0], [r["backlash_argmax_deg"][0]])["max_backlash_arcsec"][0]
     assert bl_at == pytest.approx(r["max_backlash_arcsec"][0], abs=1e-9)
 
 
@@ -114,7 +114,7 @@ def test_reducer_without_errors_gives_the_periodic_curves_maxima():
     period_deg = 360.0 / DESIGN.np
     whole = maxima(g, threads=1)
     one_period = maxima(g, 7.0, 7.0 + period_deg, threads=1, grid_step_deg=0.5)
-    dense = evaluate(g, input_grid_deg(7.0, 7.0 + period_deg, 0.001), threads=1)
+    dense = evaluate(g, input_grid_deg(7.0, 7.0 + period_deg, 0.001))
     for key in ("max_ke_arcsec", "max_backlash_arcsec"):
         assert whole[key][0] == pytest.approx(one_period[key][0], abs=2 * TOL_ARCSEC), key
         assert 0.0 <= whole[key][0] - dense[key][0] <= 1e-3, key
