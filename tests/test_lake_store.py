@@ -80,8 +80,8 @@ def test_write__rejects_missing_extra_and_mistyped_columns_by_name(tmp_path):
     with pytest.raises(LakeError, match="unknown column.*bogus"):
         with lake.run("sample", {}) as run:
             run.write("samples", good.append_column("bogus", pa.array([1] * 5)))
-    bad = good.set_column(good.schema.get_field_index("profile_Rg_mm"), "profile_Rg_mm", pa.array(["a"] * 5))
-    with pytest.raises(LakeError, match=r"samples\.profile_Rg_mm"):
+    bad = good.set_column(good.schema.get_field_index("profile_generating_radius_mm"), "profile_generating_radius_mm", pa.array(["a"] * 5))
+    with pytest.raises(LakeError, match=r"samples\.profile_generating_radius_mm"):
         with lake.run("sample", {}) as run:
             run.write("samples", bad)
     nulls = good.set_column(good.schema.get_field_index("nc"), "nc", pa.array([10, None, 10, 10, 10], pa.int32()))

@@ -37,6 +37,9 @@ def check_command(
             typer.echo(str(f))
         typer.echo(f"{len(findings)} problem(s); `cyclo lake repair` moves them into the quarantine "
                    "(nothing is deleted)")
+        if any(f.kind == "old-schema" for f in findings):
+            typer.echo("old-schema runs are left in place: read them with the SQL of docs/ARCHITECTURE.md "
+                       "(\"Lakes written before a column rename\"), or re-run the command that wrote them")
     else:
         typer.echo(f"lake {Lake(lake).root}: every run readable and consistent, no leftovers")
     if findings:

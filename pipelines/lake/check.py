@@ -16,7 +16,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .schema import PARTITION_COLUMN
+from .schema import LEGACY_COLUMNS, PARTITION_COLUMN
 from .store import MANIFEST_FILE, Lake, _one_line, staging_is_dead
 
 QUARANTINE = "_quarantine"
@@ -24,7 +24,9 @@ QUARANTINE = "_quarantine"
 
 @dataclass(frozen=True)
 class Finding:
-    """One problem: ``kind`` is damaged (unreadable), inconsistent (counts differ) or leftover."""
+    """One problem: ``kind`` is damaged (unreadable), inconsistent (counts differ), leftover, or
+    old-schema (written before a column rename: readable with the SQL of docs/ARCHITECTURE.md, not
+    quarantined by :func:`repair_lake`)."""
 
     kind: str
     path: Path
@@ -45,6 +47,12 @@ def _rows(path: Path, quick: bool) -> int:
     return pf.metadata.num_rows
 
 
+def _legacy_columns(table: str, path: Path) -> list[str]:
+    """Column names of ``path`` that ``table`` had before a rename."""
+    old = LEGACY_COLUMNS.get(table, {})
+    return [n for n in pq.read_schema(path).names if n in old] if old else []
+
+
 def check_run(run_dir: Path, quick: bool = False) -> list[Finding]:
     """Problems of one directory under ``runs/``."""
     run_id = run_dir.name.split("=", 1)[1] if run_dir.name.startswith(PARTITION_COLUMN + "=") else None
@@ -58,20 +66,26 @@ def check_run(run_dir: Path, quick: bool = False) -> list[Finding]:
         declared = json.loads(row[0]["tables_json"])
     except (pa.ArrowException, OSError, ValueError, KeyError, TypeError) as exc:
         return [Finding("damaged", manifest, f"unreadable manifest ({_one_line(exc)})", run_id)]
-    out = []
+    out, old = [], []
     found = {}
     for table_dir in sorted(p for p in run_dir.iterdir() if p.is_dir()):
         total = 0
         for f in sorted(table_dir.glob("part-*.parquet")):
             try:
                 total += _rows(f, quick)
+                legacy = _legacy_columns(table_dir.name, f)
             except (pa.ArrowException, OSError, ValueError) as exc:
                 out.append(Finding("damaged", f, f"unreadable ({_one_line(exc)})", run_id))
                 total = None
                 break
+            if legacy:
+                renames = LEGACY_COLUMNS[table_dir.name]
+                old.append(Finding("old-schema", f, "written before the column rename: "
+                                   + ", ".join(f"{n} is now {renames[n]}" for n in legacy), run_id))
         found[table_dir.name] = total
     if out:
         return out
+    out = old
     for table in sorted(set(declared) | set(found)):
         want, have = declared.get(table), found.get(table)
         if want is None:
@@ -132,6 +146,8 @@ def repair_lake(lake: Lake, quick: bool = False) -> list[tuple[Path, Path]]:
                 lake._roll_forward(journal)
         done = set()
         for f in check_lake(lake, quick):
+            if f.kind == "old-schema":
+                continue  # readable, only under older names: never quarantined
             path = f.path
             if f.run_id is not None or path.parent == lake.runs_dir:
                 path = lake.runs_dir / path.relative_to(lake.runs_dir).parts[0]

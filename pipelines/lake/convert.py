@@ -9,12 +9,16 @@ from engine.geometry import Design, Modification, ReducerGeometry
 
 from ..failure import is_failure
 from ..sampling import TOLERANCE_NAMES
-from .schema import file_schema
+from .schema import GEOMETRY_COLUMNS, file_schema
 from .store import LakeError
 
-PER_PIN_COLUMNS = ("pin_x_mm", "pin_y_mm", "pin_radius_mm")
-PER_REDUCER_COLUMNS = ("profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm")
-SAMPLE_COLUMNS = ("sample_index", "serial", "nc", *PER_PIN_COLUMNS, *PER_REDUCER_COLUMNS, "tooth_angle_rad")
+#: ReducerGeometry fields stored as list columns (one entry per pin) and as one value per reducer
+PER_PIN_FIELDS = ("pin_x_mm", "pin_y_mm", "pin_radius_mm")
+PER_REDUCER_FIELDS = ("profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm")
+PER_PIN_COLUMNS = tuple(GEOMETRY_COLUMNS[f] for f in PER_PIN_FIELDS)
+PER_REDUCER_COLUMNS = tuple(GEOMETRY_COLUMNS[f] for f in PER_REDUCER_FIELDS)
+SAMPLE_COLUMNS = ("sample_index", "serial", "nc", *PER_PIN_COLUMNS, *PER_REDUCER_COLUMNS,
+                  GEOMETRY_COLUMNS["tooth_angle_rad"])
 
 
 def _list_column(values: np.ndarray) -> pa.ListArray:
@@ -38,10 +42,10 @@ def geometry_to_table(geometry: ReducerGeometry, start_index: int = 0, sample_in
         "serial": pa.nulls(n, pa.string()) if serials is None else pa.array(list(serials), pa.string()),
         "nc": pa.array(np.full(n, g.nc, dtype=np.int32)),
     }
-    for name in PER_PIN_COLUMNS:
-        cols[name] = _list_column(getattr(g, name))
-    for name in PER_REDUCER_COLUMNS:
-        cols[name] = pa.array(np.asarray(getattr(g, name), dtype=float))
+    for name in PER_PIN_FIELDS:
+        cols[GEOMETRY_COLUMNS[name]] = _list_column(getattr(g, name))
+    for name in PER_REDUCER_FIELDS:
+        cols[GEOMETRY_COLUMNS[name]] = pa.array(np.asarray(getattr(g, name), dtype=float))
     cols["tooth_angle_rad"] = _list_column(g.tooth_angle_rad)
     return pa.Table.from_pydict(cols, schema=file_schema("samples"))
 
@@ -68,9 +72,10 @@ def table_to_geometry(table) -> ReducerGeometry:
     if len(nc_values) != 1:
         raise LakeError(f"samples.nc: one design per batch expected, got nc values {sorted(nc_values)}")
     nc = int(nc_values[0])
-    arrays = {name: _matrix(table, name, nc + 1, "one per pin, np = nc + 1") for name in PER_PIN_COLUMNS}
-    for name in PER_REDUCER_COLUMNS:
-        arrays[name] = np.ascontiguousarray(table.column(name).to_numpy(), dtype=float)
+    arrays = {name: _matrix(table, GEOMETRY_COLUMNS[name], nc + 1, "one per pin, np = nc + 1")
+              for name in PER_PIN_FIELDS}
+    for name in PER_REDUCER_FIELDS:
+        arrays[name] = np.ascontiguousarray(table.column(GEOMETRY_COLUMNS[name]).to_numpy(), dtype=float)
     arrays["tooth_angle_rad"] = _matrix(table, "tooth_angle_rad", nc, "one per tooth")
     return ReducerGeometry(nc=nc, **arrays)
 

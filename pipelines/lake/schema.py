@@ -77,9 +77,12 @@ _COLUMNS = [
     Column("pin_x_mm", _list_f64, "mm", "pin centre x, fixed frame, np entries, pin 1 first"),
     Column("pin_y_mm", _list_f64, "mm", "pin centre y, fixed frame, np entries"),
     Column("pin_radius_mm", _list_f64, "mm", "pin radii, np entries"),
-    Column("profile_Rg_mm", _f64, "mm", "generating pin-circle radius of the profile, Rp + dRp"),
-    Column("profile_rg_mm", _f64, "mm", "generating pin radius of the profile, Rrp + dRrp"),
-    Column("profile_eg_mm", _f64, "mm", "generating eccentricity of the profile, e + D_A"),
+    Column("profile_generating_radius_mm", _f64, "mm", "pin-circle radius the disk profile was generated with, "
+           "Rg = Rp + dRp"),
+    Column("profile_generating_pin_radius_mm", _f64, "mm", "pin radius the disk profile was generated with, "
+           "rg = Rrp + dRrp"),
+    Column("profile_generating_eccentricity_mm", _f64, "mm", "eccentricity the disk profile was generated with, "
+           "eg = e + D_A"),
     Column("crank_eccentricity_mm", _f64, "mm", "assembly eccentricity, e + A_A"),
     Column("tooth_angle_rad", _list_f64, "rad", "rigid rotation of each tooth, nc entries (pitch error)"),
     # results
@@ -170,6 +173,24 @@ _COLUMNS = [
 COLUMNS: dict[str, Column] = {c.name: c for c in _COLUMNS}
 assert len(COLUMNS) == len(_COLUMNS), "a lake column is defined twice"
 
+#: ReducerGeometry field -> samples column (the engine keeps the thesis symbols Rg, rg, eg; SQL
+#: folds case, so ``profile_Rg_mm`` and ``profile_rg_mm`` would be one column there)
+GEOMETRY_COLUMNS: dict[str, str] = {
+    "pin_x_mm": "pin_x_mm",
+    "pin_y_mm": "pin_y_mm",
+    "pin_radius_mm": "pin_radius_mm",
+    "profile_Rg_mm": "profile_generating_radius_mm",
+    "profile_rg_mm": "profile_generating_pin_radius_mm",
+    "profile_eg_mm": "profile_generating_eccentricity_mm",
+    "crank_eccentricity_mm": "crank_eccentricity_mm",
+    "tooth_angle_rad": "tooth_angle_rad",
+}
+
+#: table -> {column name in lakes written before the rename: its name now} (see docs/ARCHITECTURE.md)
+LEGACY_COLUMNS: dict[str, dict[str, str]] = {
+    "samples": {k: v for k, v in GEOMETRY_COLUMNS.items() if k != v},
+}
+
 _TZ = list(TZ_COLUMNS)
 _TZ_NULL = [f"{c}?" for c in TZ_COLUMNS]
 
@@ -180,7 +201,8 @@ TABLE_COLUMNS: dict[str, list[str]] = {
     "designs": ["run_id", "nc", "np", "Rp_mm", "Rrp_mm", "e_mm", "dRp_mm", "dRrp_mm", *_TZ_NULL,
                 "ke_limit_arcsec?", "backlash_limit_arcsec?"],
     "samples": ["run_id", "sample_index", "serial?", "nc", "pin_x_mm", "pin_y_mm", "pin_radius_mm",
-                "profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm", "tooth_angle_rad"],
+                "profile_generating_radius_mm", "profile_generating_pin_radius_mm",
+                "profile_generating_eccentricity_mm", "crank_eccentricity_mm", "tooth_angle_rad"],
     "results": ["run_id", "sample_run_id", "sample_index", "serial?", "max_ke_arcsec?", "max_backlash_arcsec?",
                 "is_interfering", "n_interfering_angles", "min_clearance_mm", "solver", "start_deg", "stop_deg",
                 "step_deg", "ke_limit_arcsec?", "backlash_limit_arcsec?", "is_ke_failure?", "is_backlash_failure?"],
