@@ -17,6 +17,7 @@ from .geometry import (
     GeometryError,
     Modification,
     ReducerGeometry,
+    check_design_space,
     geometry_from_errors,
 )
 
@@ -125,6 +126,7 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     try:
         design = Design(nc=nc, **values)
         modification = Modification(**mod)
+        check_design_space(design, modification)
         geometry = geometry_from_errors(design, modification, **errors)
         geometry.validate()
     except GeometryError as exc:

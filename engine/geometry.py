@@ -23,6 +23,10 @@ class GeometryError(ValueError):
         self.message = message
 
 
+#: most disk teeth accepted (the thesis example has 10; arrays are allocated per tooth and pin)
+MAX_TEETH = 1000
+
+
 @dataclass(frozen=True)
 class Design:
     """Nominal design (thesis Table 2-1): ``nc`` disk teeth, ``nc + 1`` pins, mm."""
@@ -37,8 +41,12 @@ class Design:
         return self.nc + 1
 
     def __post_init__(self):
-        if int(self.nc) != self.nc or self.nc < 2:
-            raise GeometryError("design.nc", f"must be an integer >= 2, got {self.nc!r}")
+        try:
+            ok = not isinstance(self.nc, bool) and int(self.nc) == self.nc and 2 <= self.nc <= MAX_TEETH
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:
+            raise GeometryError("design.nc", f"must be an integer >= 2 (and at most {MAX_TEETH}), got {self.nc!r}")
         for name in ("Rp", "Rrp", "e"):
             _check_positive(f"design.{name}", getattr(self, name))
         if self.Rrp >= self.Rp or self.e >= self.Rp:
@@ -148,7 +156,7 @@ def _check_positive(name: str, value) -> None:
     if (arr <= 0).any():
         bad = np.flatnonzero(arr.ravel() <= 0)
         where = f" (entry {bad[0] + 1})" if arr.ndim else ""
-        raise GeometryError(name, f"must be positive{where}, got {arr.ravel()[bad[0]]!r}")
+        raise GeometryError(name, f"must be positive{where}, got {float(arr.ravel()[bad[0]])!r}")
 
 
 def nominal_pin_angles(np_: int) -> np.ndarray:
@@ -411,8 +419,83 @@ def _profile_min_curvature_radius(Rg: float, eg: float, nc: int) -> float:
     return float(min_convex_curvature_radius(Rg, eg, nc)[0])
 
 
+@dataclass(frozen=True)
+class ProfileViolation:
+    """The first design-space condition a profile breaks (:func:`profile_violation`)."""
+
+    index: int
+    condition: str  # "curtate", "material" or "undercut"
+    message: str
+    curvature_radius_mm: float = float("nan")
+
+
+def profile_violation(Rg, rg, eg, nc: int) -> ProfileViolation | None:
+    """The first reducer whose disk profile is impossible, and why (None: every one is possible).
+
+    A disk profile is the inward parallel curve at distance ``rg`` of the pin-centre epitrochoid of
+    pin-circle radius ``Rg``, eccentricity ``eg`` and ``nc + 1`` pins (thesis §2.1–2.3). It is a
+    real, single disk when, in this order:
+
+    1. curtate: K1 = eg·np/Rg < 1 (the short-width coefficient of the undercut literature, thesis
+       refs. [9]–[11]); at K1 >= 1 the trochoid has cusps or loops, the tooth crosses itself;
+    2. material: Rg − eg − rg > 0, the profile's smallest radius about the disk centre;
+    3. no undercut: rg <= ρ_min, the smallest radius of curvature of the trochoid where it is convex
+       (:func:`min_convex_curvature_radius`).
+
+    Each condition only gets harder as eg, rg or nc grows, so the valid set is monotone in them.
+    """
+    Rg, rg, eg = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (Rg, rg, eg))
+    Rg, rg, eg = np.broadcast_arrays(Rg, rg, eg)
+    np_ = int(nc) + 1
+    k1 = eg * np_ / Rg
+    bad = np.flatnonzero(~(k1 < 1.0))
+    if bad.size:
+        i = int(bad[0])
+        return ProfileViolation(i, "curtate", (
+            f"K1 = eg·np/Rg = {eg[i]:g}·{np_}/{Rg[i]:g} = {k1[i]:.4f} >= 1 (np = nc + 1 = {np_}): the pin-centre "
+            f"trochoid loops "
+            f"(a cycloid disk needs the curtate condition K1 < 1, e < Rg/np = {Rg[i] / np_:.4f} mm)"))
+    root = Rg - eg - rg
+    bad = np.flatnonzero(~(root > 0.0))
+    if bad.size:
+        i = int(bad[0])
+        return ProfileViolation(i, "material", (
+            f"no disk material: Rg − eg − rg = {Rg[i]:g} − {eg[i]:g} − {rg[i]:g} = {root[i]:.4f} mm <= 0"))
+    if Rg.size == 1:
+        rho = np.array([_profile_min_curvature_radius(float(Rg[0]), float(eg[0]), int(nc))])
+    else:
+        rho = min_convex_curvature_radius(Rg, eg, int(nc))
+    bad = np.flatnonzero(rho < rg)
+    if bad.size:
+        i = int(bad[0])
+        return ProfileViolation(i, "undercut", (
+            f"the profile is undercut: pin-centre trochoid curvature radius {rho[i]:.4f} mm "
+            f"< rg = Rrp + dRrp = {rg[i]:.4f} mm"), float(rho[i]))
+    return None
+
+
+def check_design_space(design: Design, modification: Modification | None = None) -> None:
+    """Raise :class:`GeometryError` naming ``design.e``, ``design.Rrp`` or ``modification.dRrp`` when
+    the nominal profile (Rg = Rp + dRp, rg = Rrp + dRrp, eg = e) is impossible (:func:`profile_violation`).
+
+    The one design-space check of analyze, sample, evaluate, optimize and the config.
+    """
+    m = modification or Modification()
+    rg = design.Rrp + m.dRrp
+    v = profile_violation(design.Rp + m.dRp, rg, design.e, design.nc)
+    if v is None:
+        return
+    if v.condition == "curtate":
+        field = "design.e"
+    elif v.condition == "material":
+        field = "modification.dRrp" if design.Rp + m.dRp - design.e - design.Rrp > 0 else "design.Rrp"
+    else:  # undercut: by the pin radius itself, or only once the modification is added
+        field = "modification.dRrp" if v.curvature_radius_mm >= design.Rrp else "design.Rrp"
+    raise GeometryError(field, v.message)
+
+
 def validate_geometry(g: ReducerGeometry) -> None:
-    """Shapes, finiteness, positivity and the undercut condition; errors name the field."""
+    """Shapes, finiteness, positivity and the design space (:func:`profile_violation`); errors name the field."""
     np_ = g.nc + 1
     n = g.pin_x_mm.shape[0]
     shapes = {
@@ -433,15 +516,7 @@ def validate_geometry(g: ReducerGeometry) -> None:
         _check_finite(name, arr)
     for name in ("pin_radius_mm", "profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm"):
         _check_positive(name, getattr(g, name))
-    if n == 1:
-        rho = np.array([_profile_min_curvature_radius(float(g.profile_Rg_mm[0]), float(g.profile_eg_mm[0]), g.nc)])
-    else:
-        rho = min_convex_curvature_radius(g.profile_Rg_mm, g.profile_eg_mm, g.nc)
-    bad = np.flatnonzero(rho < g.profile_rg_mm)
-    if bad.size:
-        i = bad[0]
-        raise GeometryError(
-            "modification",
-            f"the profile is undercut: pin-centre trochoid curvature radius {rho[i]:.4f} mm "
-            f"< rg = Rrp + dRrp = {g.profile_rg_mm[i]:.4f} mm (reducer {i + 1})",
-        )
+    v = profile_violation(g.profile_Rg_mm, g.profile_rg_mm, g.profile_eg_mm, g.nc)
+    if v is not None:
+        field = "profile_eg_mm" if v.condition == "curtate" else "profile_rg_mm"
+        raise GeometryError(field, f"{v.message} (reducer {v.index + 1})")

@@ -166,4 +166,16 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
             raise ConfigError(f"{where}: unknown key; known keys: {', '.join(sorted(hints))}")
         merged[section][key] = _coerce(value, hints[key], where)
     sections = {name: _build(name, merged[name], source) for name in SECTIONS}
+    _check_design_space(sections, source)
     return Config(sections, source)
+
+
+def _check_design_space(sections: dict, source) -> None:
+    """[design] with [modification] must give a possible disk profile (engine.geometry.check_design_space)."""
+    from engine.geometry import GeometryError, check_design_space
+
+    try:
+        check_design_space(sections["design"].engine(), sections["modification"].engine())
+    except GeometryError as exc:
+        section, key = exc.field.split(".", 1)
+        raise ConfigError(f"{_where(source, section, key)}: {exc.message}") from None

@@ -80,5 +80,5 @@ def test_undercut_profile_is_rejected():
     assert rho > 3.03  # the thesis design is fine
     with pytest.raises(GeometryError, match="undercut") as exc:
         geometry_from_errors(D, Modification(0.0, rho - 3.0 + 0.01)).validate()
-    assert exc.value.field == "modification"
+    assert exc.value.field == "profile_rg_mm"
     geometry_from_errors(D, Modification(0.0, rho - 3.0 - 0.01)).validate()
