@@ -14,6 +14,32 @@ RAD_TO_ARCSEC = 180.0 / np.pi * 3600.0
 SOLVERS = ("exact", "tpdpm")
 
 
+#: most input angles per reducer (1° steps over a turn are 361; 10^6 is a 0.00036° step over a turn,
+#: 56 MB of kernel work arrays per worker): a larger grid is refused naming input.step_deg
+MAX_INPUT_ANGLES = 1_000_000
+
+
+def input_angle_count(start_deg: float, stop_deg: float, step_deg: float) -> int:
+    """Number of angles of :func:`input_grid_deg`, checked: finite, ordered, at most MAX_INPUT_ANGLES.
+
+    Bad values raise ``ValueError`` naming ``input.<key>`` before anything is allocated.
+    """
+    for name, v in (("start_deg", start_deg), ("stop_deg", stop_deg), ("step_deg", step_deg)):
+        if not np.isfinite(v):
+            raise ValueError(f"input.{name}: must be finite, got {float(v)!r}")
+    if step_deg <= 0:
+        raise ValueError(f"input.step_deg: must be positive, got {float(step_deg)!r}")
+    if stop_deg < start_deg:
+        raise ValueError(f"input.stop_deg: must be >= start_deg ({float(start_deg)}), got {float(stop_deg)!r}")
+    span = float(stop_deg) - float(start_deg)
+    steps = span / float(step_deg) if np.isfinite(span) else np.inf
+    if not steps < MAX_INPUT_ANGLES:
+        raise ValueError(f"input.step_deg: {float(start_deg):g} to {float(stop_deg):g} deg in steps of "
+                         f"{float(step_deg):g} deg is {steps + 1:.3g} angles, more than the {MAX_INPUT_ANGLES:,} "
+                         "allowed per reducer: use a larger step_deg or a shorter range")
+    return int(np.floor(steps + 1e-9)) + 1
+
+
 def input_grid_deg(start_deg: float, stop_deg: float, step_deg: float) -> np.ndarray:
     """Inclusive input grid start, start+step, …, stop (DESIGN.md §2), degrees.
 
@@ -27,16 +53,10 @@ def input_grid_deg(start_deg: float, stop_deg: float, step_deg: float) -> np.nda
     Returns
     -------
     numpy.ndarray
-        The input angles, degrees. Bad values raise ``ValueError`` naming ``input.<key>``.
+        The input angles, degrees; at most :data:`MAX_INPUT_ANGLES`. Bad values raise ``ValueError``
+        naming ``input.<key>`` (:func:`input_angle_count`).
     """
-    for name, v in (("start_deg", start_deg), ("stop_deg", stop_deg), ("step_deg", step_deg)):
-        if not np.isfinite(v):
-            raise ValueError(f"input.{name}: must be finite, got {v!r}")
-    if step_deg <= 0:
-        raise ValueError(f"input.step_deg: must be positive, got {step_deg!r}")
-    if stop_deg < start_deg:
-        raise ValueError(f"input.stop_deg: must be >= start_deg ({start_deg}), got {stop_deg!r}")
-    count = int(np.floor((stop_deg - start_deg) / step_deg + 1e-9)) + 1
+    count = input_angle_count(start_deg, stop_deg, step_deg)
     return start_deg + step_deg * np.arange(count)
 
 

@@ -6,6 +6,7 @@ stays bounded by one batch whatever the run size. Failures follow DESIGN.md §5 
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -15,6 +16,7 @@ import pyarrow.compute as pc
 from engine.analysis import SOLVERS, input_grid_deg
 
 from .executor import executor_or_local
+from .guards import check_fits, evaluate_need
 from .lake import Lake, LakeError
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
@@ -70,6 +72,9 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
     grid = settings.grid_deg()
     parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
     designs = lake.read("designs", sample_run_id)
+    slots = executor.slots if executor is not None else (threads or os.cpu_count() or 1)
+    nc = int((designs if designs.height else lake.read("samples", sample_run_id, columns=["nc"]))["nc"][0])
+    check_fits(evaluate_need(total, nc, int(grid.size), batch_rows, slots), lake.root)  # before any writing
     started = time.perf_counter()
     counts = {"n_samples": 0, "n_interfering": 0, "n_ke_failures": 0, "n_backlash_failures": 0}
     with executor_or_local(executor, threads) as executor, \

@@ -7,6 +7,7 @@ from engine.geometry import geometry_from_errors
 
 from .config import Config
 from .executor import executor_or_local
+from .guards import check_fits, sample_need
 from .lake import Lake
 from .lake.convert import design_to_table, geometry_to_table
 from .lake.store import ROW_GROUP_ROWS
@@ -29,6 +30,7 @@ def write_samples(lake: Lake, config: Config, *, run_id: str | None = None, chun
     tolerances = config.tolerances.engine()
     geometry_from_errors(design, modification).validate()  # undercut nominal profile: fail before work
     s = config.sampling
+    check_fits(sample_need(s.samples, design.nc, chunk_rows), lake.root)  # before any writing
     parameters = {"config": config.as_dict(), "generator": GENERATOR}
     started = time.perf_counter()
     with executor_or_local(executor) as executor, \

@@ -173,6 +173,13 @@ class SamplingSection:
             raise SettingError("step_deg", "must be > 0")
         if self.stop_deg < self.start_deg:
             raise SettingError("stop_deg", "must be >= start_deg")
+        from engine.analysis import input_angle_count
+
+        try:  # at most MAX_INPUT_ANGLES angles per reducer, and no overflow of the range
+            input_angle_count(self.start_deg, self.stop_deg, self.step_deg)
+        except ValueError as exc:
+            key, _, message = str(exc).partition(": ")
+            raise SettingError(key.split(".")[-1], message) from None
 
 
 @_section("optimize")

@@ -9,19 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..guards import available_bytes  # noqa: F401  (tests replace budget.available_bytes)
+
 #: peak resident memory per input byte (measured, see the module docstring, with a margin)
 BYTES_PER_INPUT_BYTE = 70
-
-
-def available_bytes() -> int | None:
-    """``MemAvailable`` of /proc/meminfo in bytes (None where the system does not say)."""
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
 
 
 def memory_problem(paths: list[Path]) -> str | None:

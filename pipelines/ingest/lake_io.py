@@ -11,7 +11,9 @@ the commit (:func:`ingest_guard`), so two concurrent ingests of one lot commit i
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+from ..guards import Need, check_fits, sample_row_bytes
 from ..lake import Lake, LakeError
 from ..lake.find import runs_with
 from ..lake.store import RunConflict
@@ -81,6 +83,14 @@ def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float
     }
 
 
+def ingest_need(inspection: Inspection) -> Need:
+    """Disk of an ingest run: the inspections rows hold each value with its file and line (about twice
+    the input's bytes) and one samples row per reducer."""
+    size = sum(Path(f.path).stat().st_size for f in inspection.files if Path(f.path).is_file())
+    g = inspection.geometry
+    return Need(f"ingest of {len(inspection.serials):,} reducers", 2 * size + g.n * sample_row_bytes(g.nc))
+
+
 def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_deviation_mm: float,
                      run_id: str | None = None, limits: tuple[float | None, float | None] = (None, None),
                      force: bool = False) -> str:
@@ -89,6 +99,7 @@ def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_devia
     Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake.
     """
     parameters = run_parameters(inspection, config, max_deviation_mm)
+    check_fits(ingest_need(inspection), lake.root)  # before any writing
     with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force)) as run:
         run.write("designs", design_to_table(inspection.design, inspection.modification, None, *limits))
         run.write("inspections", inspection.inspections_frame())
