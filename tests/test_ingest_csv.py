@@ -117,7 +117,8 @@ def test_table_is_told_by_the_serial_column_and_unknown_tables_are_named():
                           ("disk_serial,tooth,cumulative_pitch_deviation_um", "disk_teeth"),
                           ("crank_serial,eccentricity_mm", "cranks")):
         parsed, msgs = problems_of(f"# comment\n{header}\n")
-        assert parsed.table == table and msgs == []
+        assert parsed.table == table and len(msgs) == 1 and msgs[0].startswith(
+            f"x.csv, line 2: has a header ({table} table) and no rows")
     parsed, msgs = problems_of("serial,diameter_mm\nP1,6\n")
     assert parsed.table is None and parsed.incomplete
     assert msgs[0].startswith("x.csv, line 1: cannot tell which table this is")

@@ -150,13 +150,13 @@ def test_unknown_part_reference_and_a_part_in_two_reducers(tmp_path):
     assert_nothing_written(tmp_path / "lake")
 
 
-def test_the_engine_rejects_an_undercut_profile_naming_the_reducer(tmp_path):
+def test_the_engine_rejects_an_undercut_profile_naming_the_key(tmp_path):
     d = tmp_path / "lot"
     write_set(d, known_errors(1))
-    result = ingest(d, tmp_path / "lake", "--e", "6", "--max-deviation-mm", "10")
+    result = ingest(d, tmp_path / "lake", "--e", "2.7", "--max-deviation-mm", "10")
     assert result.exit_code == 2
-    assert re.search(r"assemblies\.csv, line 3, field reducer_serial: reducer G-000: modification: the profile is "
-                     r"undercut: .* < rg = Rrp \+ dRrp = 3\.0300 mm$", result.output, re.M), result.output
+    assert re.search(r"\[design\] Rrp: the profile is undercut: .* < rg = Rrp \+ dRrp = 3\.0300 mm$",
+                     result.output, re.M), result.output
     assert_nothing_written(tmp_path / "lake")
 
 

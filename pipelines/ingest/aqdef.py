@@ -158,11 +158,13 @@ def _check(out: AqdefFile) -> None:
             for key, f in shared.fields.items():
                 c.fields.setdefault(key, f)
     defined = set(out.characteristics)
-    if out.count is not None:
-        if not re.fullmatch(r"[0-9]+", out.count.text):
-            out.problems.add(out.count.loc, f"number of characteristics must be an integer, got {out.count.text!r}")
-        elif int(out.count.text) != len(defined):
-            out.problems.add(out.count.loc, f"says {int(out.count.text)} characteristics, the file defines {len(defined)}")
+    if out.count is None:
+        out.problems.add(Loc(out.paths[0], None, "K0100"),
+                         f"no K0100 (number of characteristics; the file defines {len(defined)}): add 'K0100 {len(defined)}'")
+    elif not re.fullmatch(r"[0-9]+", out.count.text):
+        out.problems.add(out.count.loc, f"number of characteristics must be an integer, got {out.count.text!r}")
+    elif int(out.count.text) != len(defined):
+        out.problems.add(out.count.loc, f"says {int(out.count.text)} characteristics, the file defines {len(defined)}")
     reported = set()
     for r in out.records:
         for (key, i), f in r.fields.items():

@@ -8,6 +8,7 @@ Every bad cell is added to the file's problems with its physical line and column
 from __future__ import annotations
 
 import csv
+import itertools
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -133,6 +134,13 @@ def read_csv(path: str, data: bytes, sha256: str = "") -> ParsedFile:
             p.add(Loc(path, header_line, written[j]), f"duplicated column (also column {seen[c] + 1})")
         else:
             seen[c] = j
+    second = next(lines, None)
+    if second is None:
+        p.add(Loc(path, header_line), f"has a header ({out.table} table) and no rows: add one row per "
+              + ("reducer" if out.table == "assemblies" else "measured part") + ", or leave the file out")
+        out.incomplete = True
+        return out
+    lines = itertools.chain([second], lines)
     if out.table == "assemblies":
         _read_assemblies(out, lines, header_line, columns, written)
     else:

@@ -22,7 +22,7 @@ from .features import Measurement, nominal
 from .parts import PartSet, build_parts
 from .budget import memory_problem
 from .problems import IngestError, Loc, Problem, Problems
-from .source import AssemblyRow, ParsedFile
+from .source import AssemblyRow, ParsedFile, utf16_problem
 
 #: a value further than this from its nominal is reported (wrong unit, numbering or frame)
 DEFAULT_MAX_DEVIATION_MM = 0.2
@@ -101,6 +101,12 @@ def discover(paths: list[str | Path], problems: Problems) -> list[Source]:
 def read_source(src: Source) -> ParsedFile:
     blobs = [(str(p), p.read_bytes()) for p in src.paths]
     digest = "+".join(hashlib.sha256(b).hexdigest() for _, b in blobs)
+    for path, data in blobs:
+        encoding = utf16_problem(data)
+        if encoding:  # one problem, not what its bytes would look like as UTF-8 lines
+            out = ParsedFile(path=blobs[0][0], sha256=digest, format=src.format, incomplete=True)
+            out.problems.add(Loc(path), encoding)
+            return out
     if src.format == "csv":
         return read_csv(blobs[0][0], blobs[0][1], digest)
     return read_aqdef_file(blobs, digest)
@@ -256,7 +262,8 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
         problems.add(Loc(", ".join(map(str, paths))),
                      "no assembly table among these files: add a CSV with reducer_serial, ring_serial, disk_serial, "
                      "crank_serial, pin_serials saying which parts make each reducer")
-    check_references = all(f.table is not None for f in files)
+    # a file that could not be read names its own problem; its parts would only be "in no file"
+    check_references = all(f.table is not None and not f.incomplete for f in files)
     reducers = assemble(rows, parts, design, modification, problems, check_references)
     if assembly_files and not rows and not any(f.problems for f in assembly_files):
         problems.add(Loc(assembly_files[0].path), "the assembly table lists no reducer")

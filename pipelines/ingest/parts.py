@@ -81,6 +81,35 @@ def check_values(measurements: list[Measurement], design: Design, max_deviation_
     return good
 
 
+def numbering_problems(measurements: list[Measurement], design: Design, problems: Problems) -> set:
+    """(ring, serial) of rings whose holes are renumbered: a hole on two rows (and so another missing).
+
+    One problem per ring, at the second row of the first doubled hole, e.g. "hole 2 twice (lines 5 and 6),
+    hole 3 missing", instead of the deviations the shifted numbering would give.
+    """
+    rows: dict = {}
+    for m in measurements:
+        if m.part_kind == "ring" and m.feature_index is not None and 1 <= m.feature_index <= design.np:
+            lines = rows.setdefault(m.part_serial, {}).setdefault(m.feature_index, {})
+            lines.setdefault((m.loc.file, m.loc.line), m)
+    bad = set()
+    for serial, holes in rows.items():
+        doubled = {i: list(at.values()) for i, at in sorted(holes.items()) if len(at) > 1}
+        if not doubled:
+            continue
+        missing = [i for i in range(1, design.np + 1) if i not in holes]
+        i, ms = next(iter(doubled.items()))
+        where = " and ".join(f"line {m.loc.line}" if m.loc.file == ms[0].loc.file else f"{m.loc.file} line {m.loc.line}"
+                             for m in ms)
+        said = ", ".join(f"hole {j} {'twice' if len(v) == 2 else f'{len(v)} times'}" for j, v in doubled.items())
+        if missing:
+            said += ", hole" + ("s " if len(missing) > 1 else " ") + ", ".join(map(str, missing)) + " missing"
+        problems.add(Loc(ms[1].loc.file, ms[1].loc.line, ms[1].index_field or "hole"),
+                     f"ring {serial}: {said} (hole {i} at {where}): check the hole numbering")
+        bad.add(("ring", serial))
+    return bad
+
+
 def group_parts(measurements: list[Measurement], problems: Problems) -> dict:
     """(kind, serial) -> :class:`Part`; a value given twice is a problem at its second place."""
     parts: dict = {}
@@ -103,8 +132,13 @@ def build_parts(measurements: list[Measurement], design: Design, max_deviation_m
     checked (it would only repeat that file's problem).
     """
     out = PartSet(seen=seen if seen is not None else {})  # the caller's dict, not a copy (one entry per part)
+    renumbered = numbering_problems(measurements, design, problems)
+    for m in measurements:
+        if m.key[:2] in renumbered:
+            out.seen.setdefault(m.key[:2], m.loc)
+    measurements = [m for m in measurements if m.key[:2] not in renumbered]
     good = check_values(measurements, design, max_deviation_mm, problems)
-    bad_parts = set(skip)
+    bad_parts = set(skip) | renumbered
     if len(good) < len(measurements):
         kept = {id(m) for m in good}
         bad_parts |= {m.key[:2] for m in measurements if id(m) not in kept}

@@ -112,3 +112,20 @@ def serial_problem(text: str) -> str | None:
     if len(text) > 64:
         return f"serial is {len(text)} characters long, at most 64"
     return None
+
+
+def utf16_problem(data: bytes) -> str | None:
+    """What to say of a UTF-16 or UTF-32 file (a byte-order mark, or NUL bytes between ASCII ones), else None.
+
+    Such files decode as neither UTF-8 nor ISO 8859-1 text that means anything; spreadsheet programs
+    write them as "Unicode text".
+    """
+    boms = ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
+            (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16"))
+    head = data[:64]
+    found = next((name for bom, name in boms if head.startswith(bom)), None)
+    if found is None and len(head) >= 4 and head.count(0) * 3 >= len(head):
+        found = "UTF-16"
+    if found is None:
+        return None
+    return f"the file is {found} text, not UTF-8: save it as UTF-8 (CSV UTF-8 in a spreadsheet program)"
