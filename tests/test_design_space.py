@@ -125,10 +125,11 @@ _base = st.tuples(st.integers(3, 40), st.floats(10.0, 80.0), st.floats(0.01, 0.3
 
 
 @settings(max_examples=150, deadline=None)
-@given(_base, st.floats(1.0, 3.0))
-def test_monotone_in_e(base, grow):
-    nc, Rp, rrp, ef, dRp, dRrp = base
-    e1 = ef * Rp / (nc + 1)
+@given(_base, st.floats(0.05, 1.5), st.floats(1.0, 3.0))
+def test_monotone_in_e(base, k1, grow):
+    """Along e through undercut, K1 = 1 and beyond (the old check let e > Rg/np through again)."""
+    nc, Rp, rrp, _, dRp, dRrp = base
+    e1 = k1 * Rp / (nc + 1)
     if not _valid(nc, Rp, rrp * Rp, e1, dRp, dRrp):
         assert not _valid(nc, Rp, rrp * Rp, min(e1 * grow, 0.999 * Rp), dRp, dRrp)
 
