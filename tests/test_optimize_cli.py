@@ -29,7 +29,7 @@ def cyclo(*args, code=0):
     ("[optimize]\ndriver = \"nelder-mead\"\n", ["[optimize] driver"]),
     ("[optimise]\nevaluations = 5\n", ["[optimise]", "unknown section"]),
     ("[optimize]\nevaluations = \"many\"\n", ["[optimize] evaluations", "integer"]),
-    ("[design]\ne = 2.9\n", ["[modification]", "undercut"]),
+    ("[design]\ne = 2.9\n", ["[design] e", "K1 = ", "curtate"]),
 ])
 def test_bad_config__exit_2_naming_file_and_key_before_computing(tmp_path, toml, words):
     path = tmp_path / "bad.toml"
