@@ -30,6 +30,7 @@ import polars as pl
 from engine.geometry import nominal_pin_angles
 
 from .lake import Lake
+from .lake.schema import GEOMETRY_COLUMNS
 from .queries import run_query
 
 #: a passing reducer above this fraction of a limit is "near the limit"
@@ -81,7 +82,7 @@ def _rows_of(sample: dict, parts: dict, nom: Nominal) -> list[tuple]:
         rows.append(("ring", ring, i + 1, f"hole {i + 1} tangential shift", "Re", tangential[i]))
     teeth = np.asarray(sample["tooth_angle_rad"]) * (nom.Rp - nom.Rrp) * 1e3
     k = int(np.argmax(np.abs(teeth))) if teeth.size else 0
-    rows.append(("disk", disk, None, "profile eccentricity − e (D_A)", "D_A", (sample["profile_eg_mm"] - nom.e) * 1e3))
+    rows.append(("disk", disk, None, "profile eccentricity − e (D_A)", "D_A", (sample[GEOMETRY_COLUMNS["profile_eg_mm"]] - nom.e) * 1e3))
     rows.append(("disk", disk, None, f"cumulative pitch (tooth {k + 1})", "Fp", float(teeth[k]) if teeth.size else 0.0))
     rows.append(("crank", crank, None, "eccentricity − e (A_A)", "A_A", (sample["crank_eccentricity_mm"] - nom.e) * 1e3))
     return rows
@@ -93,7 +94,7 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
     Columns: :data:`DEVIATION_SCHEMA`. ``part_serial`` is null for Monte Carlo samples (no parts).
     """
     nom = Nominal.of_run(lake, sample_run)
-    cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm",
+    cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", GEOMETRY_COLUMNS["profile_eg_mm"],
             "crank_eccentricity_mm", "tooth_angle_rad"]
     samples = lake.read("samples", sample_run, columns=cols)
     if sample_indices is not None:

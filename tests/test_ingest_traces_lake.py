@@ -53,7 +53,7 @@ def test_traced_disks_are_stored_registered_and_evaluated_on_their_trace(tmp_pat
     disks = lake.read("assemblies", ingest_run).filter(pl.col("part_kind") == "disk").sort("sample_index")
     row = disks["part_serial"].to_list().index("D-A02")
     # the trace-only disk's D_A and pitch are its registration's
-    assert abs(samples["profile_eg_mm"][row] - (1.1 + 0.0010)) < 1e-6
+    assert abs(samples["profile_generating_eccentricity_mm"][row] - (1.1 + 0.0010)) < 1e-6
     np.testing.assert_allclose(samples["tooth_angle_rad"][row].to_numpy(),
                                tooth_angles(10, 0.0007, 30.0, 3.0)[0], atol=1e-7 / 27.0)
     models = lake.read("result_profiles", eval_run).sort("sample_index")
