@@ -16,6 +16,9 @@ TWO_PI = 2.0 * math.pi
 #: Newton step (rad of φ) below which the foot is converged: the remaining distance error is
 #: second order, ~|T'|²·step² < 1e-13 mm
 FOOT_TOL = 1e-7
+#: longest step (rad of φ) of the foot iteration, a fifth of a tooth's arc: a pin's foot moves
+#: far less between input angles, and a longer Newton step comes from a near-zero curvature term
+MAX_FOOT_STEP_RAD = 0.2
 
 
 @njit
@@ -54,25 +57,47 @@ def pin_in_disk_frame(px, py, ocx, ocy, angle):
 
 @njit
 def trochoid_foot(cx, cy, phi, Rg, eg, nc):
-    """Foot of the perpendicular from c onto T, by Newton from ``phi``.
+    """Foot of the perpendicular from c onto T, by safeguarded Newton from ``phi``.
 
     Stops once the Newton step is below FOOT_TOL and returns the values at that iterate: the
     distance is stationary at the foot, so its error is second order in the remaining step.
+    Near a strongly curved valley (K1 = e·np/Rp close to 1) |T'| is small and the distance's
+    second derivative may vanish; a step longer than MAX_FOOT_STEP_RAD, or one that is not a
+    Newton step towards a minimum, is cut to that length and halved until the distance falls,
+    so the iteration stays on the local foot instead of jumping to another tooth.
     Returns (φ_foot, signed distance, outward normal x, outward normal y, converged).
     """
     converged = False
-    for _ in range(40):
+    guarded = False
+    d2_prev = math.inf
+    phi_prev = phi
+    step = 0.0
+    for _ in range(60):
         tx, ty, dx, dy, ddx, ddy = trochoid(phi, Rg, eg, nc)
         rx, ry = cx - tx, cy - ty
+        if guarded:
+            d2 = rx * rx + ry * ry
+            if d2 > d2_prev:  # the cut step overshot: halve it
+                step *= 0.5
+                phi = phi_prev + step
+                continue
+            guarded = False
         f = rx * dx + ry * dy
         df = -(dx * dx + dy * dy) + rx * ddx + ry * ddy
         if df >= 0.0:  # not a distance minimum: fall back to a gradient step
             step = f / (dx * dx + dy * dy)
+            guarded = True
         else:
             step = -f / df
+        if abs(step) > MAX_FOOT_STEP_RAD:
+            step = math.copysign(MAX_FOOT_STEP_RAD, step)
+            guarded = True
         if abs(step) < FOOT_TOL:
             converged = True
             break
+        if guarded:
+            d2_prev = rx * rx + ry * ry
+            phi_prev = phi
         phi += step
     inv = 1.0 / math.hypot(dx, dy)
     nx, ny = -dy * inv, dx * inv
@@ -100,8 +125,10 @@ def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, 
     """Clearance (mm) of one pin at one disk angle, with the tooth that faces it.
 
     Returns (clearance, φ_foot, tooth k, dclearance/dδ). The derivative uses the envelope
-    theorem: dg/dδ = (perp c)·n_out at the foot. Near a valley with pitch error the pin may face
-    two differently turned teeth; the clearance is then the smaller of the two arc distances.
+    theorem: dg/dδ = (perp c)·n_out at the foot. With pitch error the clearance is the distance to
+    the arc of the tooth holding the foot; near a valley the pin may also face the neighbouring,
+    differently turned tooth, and when each tooth's foot lies beyond its own arc (the pin faces the
+    gap between two turned teeth) the clearance is the smaller of the two arc distances.
     """
     k = tooth_of(phi_guess, nc)
     theta = tooth_angle[k]
@@ -113,6 +140,16 @@ def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, 
         theta = tooth_angle[k]
         cx, cy = pin_in_disk_frame(px, py, ocx, ocy, output_angle - theta)
         phi, d, nx, ny, _ = trochoid_foot(cx, cy, phi, Rg, eg, nc)
+        if tooth_of(phi, nc) != k:
+            # the foot of each tooth lies beyond its own arc: the pin faces the valley between them
+            valley = TWO_PI * math.floor(phi / TWO_PI + 0.5)
+            ka = tooth_of(valley - 0.5 * math.pi, nc)
+            kb = tooth_of(valley + 0.5 * math.pi, nc)
+            g, dg = arc_clearance(px, py, r, ocx, ocy, output_angle - tooth_angle[ka], valley, ka, Rg, rg, eg, nc)
+            gb, dgb = arc_clearance(px, py, r, ocx, ocy, output_angle - tooth_angle[kb], valley, kb, Rg, rg, eg, nc)
+            if gb < g:
+                return gb, valley, kb, dgb
+            return g, valley, ka, dg
     g = d + rg - r
     dg = -cy * nx + cx * ny
     if has_pitch:

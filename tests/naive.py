@@ -2,10 +2,13 @@
 
 The disk is a dense polygon of profile points (Eq. 2.12–2.13 with atan2), each tooth turned by its
 pitch angle; a pin's clearance is the distance from its centre to the nearest polygon point minus its
-radius, negative when the centre lies inside the disk (behind the polygon edge there). Lag and lead
-come from scanning the disk rotation, then bisection.
+radius, negative when the centre lies inside the disk (a point-in-polygon test, not the side of the
+nearest edge: on a profile whose parallel curve loops, near the tips of a strongly curved trochoid, the
+nearest point may lie on a reversed stretch). Lag and lead come from scanning the disk rotation, then
+bisection.
 """
 import numpy as np
+from matplotlib.path import Path
 from scipy.spatial import cKDTree
 
 from engine.geometry import ReducerGeometry
@@ -33,14 +36,11 @@ class Disk:
     def __init__(self, g: ReducerGeometry, i: int = 0):
         self.points = profile_polygon(g, i)
         self.tree = cKDTree(self.points)
+        self.outline = Path(self.points)
 
     def signed_distance(self, centres: np.ndarray) -> np.ndarray:
-        dist, idx = self.tree.query(centres)
-        p = self.points
-        tangent = p[(idx + 1) % len(p)] - p[idx - 1]  # polygon runs clockwise round the disk
-        outward = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-        side = np.einsum("ij,ij->i", centres - p[idx], outward)
-        return np.where(side < 0, -dist, dist)
+        dist, _ = self.tree.query(centres)
+        return np.where(self.outline.contains_points(centres), -dist, dist)
 
 
 def pin_clearances(g: ReducerGeometry, phi1: float, delta: float = 0.0, i: int = 0, disk=None) -> np.ndarray:
