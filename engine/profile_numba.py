@@ -150,6 +150,14 @@ def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, 
             if gb < g:
                 return gb, valley, kb, dgb
             return g, valley, ka, dg
+    if d > 0.0:
+        phi_m = _mirror_foot_start(phi, d, Rg, eg, nc)
+        if phi_m == phi_m:
+            km = tooth_of(phi_m, nc) if has_pitch else k
+            cmx, cmy = pin_in_disk_frame(px, py, ocx, ocy, output_angle - tooth_angle[km])
+            phi_m, dm, nmx, nmy, _ = trochoid_foot(cmx, cmy, phi_m, Rg, eg, nc)
+            if dm < d and (not has_pitch or tooth_of(phi_m, nc) == km):
+                phi, d, nx, ny, cx, cy, k = phi_m, dm, nmx, nmy, cmx, cmy, km
     g = d + rg - r
     dg = -cy * nx + cx * ny
     if has_pitch:
@@ -162,6 +170,29 @@ def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, 
             if gb < g:
                 g, dg = gb, dgb
     return g, phi, k, dg
+
+
+@njit
+def _mirror_foot_start(phi, d, Rg, eg, nc):
+    """Start for a second foot across the valley, or NaN when there can be none.
+
+    A valley of T is concave with radius ρ_v = (Rg/nc − eg·k)² / (eg·k² − Rg/nc²), k = np/nc, which
+    is small when K1 = eg·np/Rg nears 1 (ρ_v → 0: the epicycloid's cusp). A pin centre outside T
+    farther than about ρ_v from it (pins larger than rg) sees the valley bottom as a distance maximum,
+    with one foot on each side; a foot within a quarter tooth of a valley, at a distance over ρ_v / 2,
+    is checked against the foot found from its mirror image across the valley.
+    """
+    kk = (nc + 1.0) / nc
+    den = eg * kk * kk - Rg / (nc * nc)
+    if den <= 0.0:
+        return math.nan
+    rho_valley = (Rg / nc - eg * kk) ** 2 / den
+    if d <= 0.5 * rho_valley:
+        return math.nan
+    valley = TWO_PI * math.floor(phi / TWO_PI + 0.5)
+    if abs(phi - valley) > 0.25 * TWO_PI:
+        return math.nan
+    return 2.0 * valley - phi
 
 
 @njit
