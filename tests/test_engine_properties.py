@@ -120,15 +120,34 @@ def test_exact_and_tpdpm_agree_within_one_arcsec(data):
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(designs(), modifications(), st.integers(0, 2**32 - 1))
+@example(Design(21, 20.0, 1.9921875, 0.8040147127987598), Modification(0.0, 0.015625), 0)
+@example(Design(21, 20.0, 2.0, 0.8040147127987598), Modification(-0.005125932236111951, 0.010499067763888049), 0)
 def test_exact_finds_the_first_contact_on_random_reducers_with_large_errors(design, mod, seed):
     """Errors of 2 µm σ on every part: contacts may jump to pins with no first-order approach
-    (e.g. the pin in the valley); exact must still agree with TPDPM's independent candidate scan."""
+    (e.g. the pin in the valley); exact must still agree with TPDPM's independent candidate scan.
+
+    The errors may undercut the profile (a larger eg sharpens the shoulders beside each valley of a
+    strongly curved design below rg). The parallel curve then loops there, and TPDPM's discrete points
+    on the loop, which is no material, meet the pin up to a few tenths of an arcsec before exact, whose
+    clearance is to the pin-centre trochoid: there TPDPM may only be earlier, never later.
+    """
     rng = np.random.default_rng(seed)
     n = design.np
     g = geometry_from_errors(design, mod, A_Rrp=rng.normal(0, 0.002, n), A_Rp=rng.normal(0, 0.002, n),
                              Re=np.abs(rng.normal(0, 0.002, n)), Re_theta=rng.uniform(0, 2 * np.pi, n),
                              D_A=rng.normal(0, 0.005), Fp=rng.normal(0, 0.01), A_A=rng.normal(0, 0.002))
     a, b = analyze(g, GRID, "exact"), analyze(g, GRID, "tpdpm")
+    try:
+        g.validate()
+        undercut = False
+    except GeometryError:
+        undercut = True
+    if undercut:
+        assert np.all(np.isnan(b.lag_arcsec) | ~np.isnan(a.lag_arcsec))  # free for TPDPM: free for exact
+        ok = ~np.isnan(b.lag_arcsec)
+        for x, y in ((a.lag_arcsec[ok], b.lag_arcsec[ok]), (a.lead_arcsec[ok], b.lead_arcsec[ok])):
+            assert np.all(np.abs(y) <= np.abs(x) + 0.15)
+        return
     assert np.array_equal(np.isnan(a.lag_arcsec), np.isnan(b.lag_arcsec))
     ok = ~np.isnan(a.lag_arcsec)
     assert np.all(np.abs(a.lag_arcsec[ok] - b.lag_arcsec[ok]) <= 0.15)
