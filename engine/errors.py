@@ -208,10 +208,10 @@ ASSEMBLY_ERRORS = ERRORS.extended(
 )
 
 #: a Monte Carlo sample fails a constraint when it interferes or its maximum exceeds the limit
-FAILURE_RULE = "is_interfering OR max > limit (a missing max counts as exceeding)"
+FAILURE_RULE = "is_interfering OR is_binding OR max > limit (a missing max counts as exceeding)"
 
 
-def is_failure(is_interfering, max_value, limit):
+def is_failure(is_interfering, max_value, limit, is_binding=False):
     """The failure rule of a sampled reducer (thesis §4.4.1, DESIGN.md §5), elementwise.
 
     Parameters
@@ -222,6 +222,9 @@ def is_failure(is_interfering, max_value, limit):
         Its max KE or max backlash, arcsec (NaN when every angle interferes).
     limit : float
         The limit of that response, arcsec.
+    is_binding : bool or array of bool, default False
+        Whether the disks of an assembly preload each other at some angle (docs/assemblies.md): a
+        failure of both limits, like interference.
 
     Returns
     -------
@@ -233,7 +236,7 @@ def is_failure(is_interfering, max_value, limit):
     array([False,  True,  True])
     """
     value = np.nan_to_num(np.asarray(max_value, dtype=float), nan=np.inf)  # no maximum: a failure
-    return np.asarray(is_interfering, dtype=bool) | (value > limit)
+    return np.asarray(is_interfering, dtype=bool) | np.asarray(is_binding, dtype=bool) | (value > limit)
 
 
 def allowed_failures(max_failure_rate: float, samples: int) -> int:

@@ -179,3 +179,9 @@ def _check_design_space(sections: dict, source) -> None:
     except GeometryError as exc:
         section, key = exc.field.split(".", 1)
         raise ConfigError(f"{_where(source, section, key)}: {exc.message}") from None
+    output = sections["assembly"].output()
+    if output is not None:
+        try:
+            output.check(sections["design"].engine())
+        except GeometryError as exc:
+            raise ConfigError(f"{_where(source, 'assembly', exc.field.split('.')[-1])}: {exc.message}") from None

@@ -14,10 +14,12 @@ import numpy as np
 import pyarrow.compute as pc
 
 from engine.analysis import SOLVERS, input_grid_deg
+from engine.assembly_batch import evaluate_assemblies
 
 from .executor import executor_or_local
 from .guards import check_fits, evaluate_need
 from .lake import Lake, LakeError
+from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
 from .measured_eval import evaluate_measured, measured_profiles, profile_models_frame
@@ -72,6 +74,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         raise LakeError(f"run {sample_run_id!r} has no samples to evaluate{hint}")
     grid = settings.grid_deg()
     parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
+    if "assembly" in lake.run_info(sample_run_id)["parameters"].get("config", {}):
+        parameters["maxima_method"] = f"grid {settings.step_deg:g}°"  # assemblies: maxima on the grid
     designs = lake.read("designs", sample_run_id)
     slots = executor.slots if executor is not None else (threads or os.cpu_count() or 1)
     nc = int((designs if designs.height else lake.read("samples", sample_run_id, columns=["nc"]))["nc"][0])
@@ -88,17 +92,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
         # results are per reducer, so they do not depend on the step
         step = PROGRESS_ROWS * executor.slots
-        for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
-            geometry = table_to_geometry(batch)
-            parts = []
-            for lo in range(0, geometry.n, step):
-                part = geometry[lo:lo + step] if geometry.n > step else geometry
-                parts.append(executor.evaluate(part, grid, settings.solver))
-                advance(part.n)
-            out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-            if profiles:
-                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid, settings.solver)
-                run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
+
+        def write_results(out, batch):
             table = results_to_table(
                 out, sample_run_id=sample_run_id, sample_index=batch.column("sample_index"),
                 serial=batch.column("serial"), solver=settings.solver, start_deg=settings.start_deg,
@@ -109,6 +104,23 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             counts["n_interfering"] += int(np.count_nonzero(out["is_interfering"]))
             for key, col in (("n_ke_failures", "is_ke_failure"), ("n_backlash_failures", "is_backlash_failure")):
                 counts[key] += int(pc.sum(table.column(col).cast("int64")).as_py() or 0)
+        for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
+            if is_assembly_table(batch):  # grid maxima of the output (engine.assembly_batch)
+                out = evaluate_assemblies(table_to_assembly(batch), grid, settings.solver)
+                advance(batch.num_rows)
+                write_results(out, batch)
+                continue
+            geometry = table_to_geometry(batch)
+            parts = []
+            for lo in range(0, geometry.n, step):
+                part = geometry[lo:lo + step] if geometry.n > step else geometry
+                parts.append(executor.evaluate(part, grid, settings.solver))
+                advance(part.n)
+            out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+            if profiles:
+                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid, settings.solver)
+                run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
+            write_results(out, batch)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,
             "input_angles": int(grid.size), "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}

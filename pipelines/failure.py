@@ -8,6 +8,7 @@ meets the target failure rate Pc if each constraint has at most ``floor(Pc·Ns)`
 The rule itself lives in :mod:`engine.errors` (``is_failure``, ``allowed_failures``). Python computes the ``is_ke_failure`` / ``is_backlash_failure`` columns of ``results`` with
 :func:`is_failure`; SQL reads those columns, or, where a query judges against a limit given at
 query time (``reliability``), calls the macro ``cyclo_is_failure(interfering, value, limit)``
+(``is_binding := b`` for assemblies: binding fails both limits; NULL, a single disk, does not)
 that :data:`FAILURE_MACRO_SQL` defines on every connection of ``pipelines.queries.run_query``.
 """
 from __future__ import annotations
@@ -18,7 +19,7 @@ __all__ = ["FAILURE_MACRO_SQL", "allowed_failures", "is_failure"]
 
 #: the rule as a DuckDB macro: same verdict as :func:`is_failure`, NULL where the limit is NULL
 FAILURE_MACRO_SQL = """
-CREATE OR REPLACE TEMP MACRO cyclo_is_failure(interfering, value_arcsec, limit_arcsec) AS
+CREATE OR REPLACE TEMP MACRO cyclo_is_failure(interfering, value_arcsec, limit_arcsec, is_binding := FALSE) AS
     CASE WHEN limit_arcsec IS NULL THEN NULL
-         ELSE interfering OR COALESCE(value_arcsec > limit_arcsec, TRUE) END
+         ELSE interfering OR COALESCE(is_binding, FALSE) OR COALESCE(value_arcsec > limit_arcsec, TRUE) END
 """

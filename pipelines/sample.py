@@ -9,6 +9,7 @@ from .config import Config
 from .executor import executor_or_local
 from .guards import check_fits, sample_need
 from .lake import Lake
+from .lake.assembly_convert import assembly_to_table
 from .lake.convert import design_to_table, geometry_to_table
 from .lake.store import ROW_GROUP_ROWS
 from .progress import progress_bar
@@ -40,8 +41,21 @@ def write_samples(lake: Lake, config: Config, *, run_id: str | None = None, chun
                                              config.limits.ke_arcsec, config.limits.backlash_arcsec))
         for start in range(0, s.samples, chunk_rows):
             count = min(chunk_rows, s.samples - start)
-            g = executor.sample_geometry(design, modification, tolerances, s.seed, start, count)
-            run.write("samples", geometry_to_table(g, start_index=start))
+            if config.assembly.is_assembly:
+                run.write("samples", assembly_to_table(_sample_assemblies(config, start, count), start_index=start))
+            else:
+                g = executor.sample_geometry(design, modification, tolerances, s.seed, start, count)
+                run.write("samples", geometry_to_table(g, start_index=start))
             advance(count)
     return {"run_id": run.run_id, "samples": s.samples, "seed": s.seed, "lake": str(lake.root),
             "elapsed_s": time.perf_counter() - started}
+
+
+def _sample_assemblies(config: Config, start: int, count: int):
+    """Assemblies start..start+count−1 of ``config`` (``[assembly]``; disk 1 as the single-disk sampler)."""
+    from .assembly_sampling import sample_assemblies
+
+    a = config.assembly
+    zones = {**config.tolerances.engine().as_dict(), **a.zones()}
+    return sample_assemblies(config.design.engine(), config.modification.engine(), a.disks, a.output(), zones,
+                             config.sampling.seed, start, count)

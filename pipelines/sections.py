@@ -7,6 +7,7 @@ Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, T
     [tolerances]        one zone per error of the registry engine.errors (mm; σ = TZ/6)
     [limits]            ke_arcsec, backlash_arcsec
     [sampling]          samples, seed, start_deg, stop_deg, step_deg, solver
+    [assembly]          disks, output pins (nw, Rw, rw, rh) and the zones of ASSEMBLY_ERRORS beyond [tolerances]
     [optimize]          problem_class, evaluations, max_failure_rate (Pc), driver, ... (thesis §4.4.4)
     [optimize_bounds]   [lower, upper] mm of each design variable (Table 4-I)
     [optimize_weights]  cost weights w_i of f = Σ w_i·TZ_i (§4.4.2)
@@ -26,7 +27,7 @@ import dataclasses
 from dataclasses import dataclass, field, fields
 from typing import Optional
 
-from engine.errors import ERRORS, Registry
+from engine.errors import ASSEMBLY_ERRORS, ERRORS, Registry
 from engine.geometry import Design, Modification
 
 from .sampling import Tolerances, tolerances_class
@@ -181,6 +182,66 @@ class SamplingSection:
         except ValueError as exc:
             key, _, message = str(exc).partition(": ")
             raise SettingError(key.split(".")[-1], message) from None
+
+
+class _AssemblyBase:
+    """Keys of ``[assembly]`` beyond the zones: how many disks, and the output-pin mechanism."""
+
+    def __post_init__(self):
+        if self.disks < 1:
+            raise SettingError("disks", f"must be >= 1, got {self.disks}")
+        if self.nw < 0:
+            raise SettingError("nw", f"must be >= 0 (0: ideal output), got {self.nw}")
+        if self.nw:
+            for key in ("Rw", "rw", "rh"):
+                if not getattr(self, key) > 0:
+                    raise SettingError(key, f"must be > 0 mm with nw = {self.nw} output pins")
+        for name in self.zone_names:
+            if getattr(self, name) < 0:
+                raise SettingError(name, "a tolerance zone must be >= 0")
+
+    @property
+    def zone_names(self) -> tuple[str, ...]:
+        return tuple(k for k in self.registry.zone_names if k not in ERRORS.zone_names)
+
+    @property
+    def is_assembly(self) -> bool:
+        """More than one disk or an output mechanism: evaluated by ``engine.assembly_batch``."""
+        return self.disks > 1 or self.nw > 0
+
+    @property
+    def record_in_runs(self) -> bool:
+        """A single disk with the ideal output is today's reducer: its runs' parameters are unchanged."""
+        return self.is_assembly
+
+    def output(self):
+        """``engine.assembly.OutputDesign`` of the section, or None (ideal output)."""
+        from engine.assembly import OutputDesign
+
+        return OutputDesign(self.nw, self.Rw, self.rw, self.rh) if self.nw else None
+
+    def zones(self) -> dict[str, float]:
+        """Zone of each error of ``[assembly]`` (in the error's unit)."""
+        return {k: getattr(self, k) for k in self.zone_names}
+
+
+def assembly_section(registry: Registry = ASSEMBLY_ERRORS) -> type:
+    """``[assembly]``: disks, output mechanism and a zone per error of ``registry`` not in ``[tolerances]``."""
+    own = [k for k in registry.zone_names if k not in ERRORS.zone_names]
+    return _registry_section(
+        "AssemblySection", _AssemblyBase,
+        "Phased disks and the output-pin mechanism (docs/assemblies.md); zones σ = TZ/6, in each error's unit.", [
+            ("disks", int, _help("disks on eccentrics 2π/N apart (1: the thesis reducer)", default=1)),
+            ("nw", int, _help("output pins (0: ideal output, no output-pin mechanism)", default=0)),
+            ("Rw", float, _help("output pin (and disk hole) circle radius, mm", default=0.0)),
+            ("rw", float, _help("output pin radius, mm", default=0.0)),
+            ("rh", float, _help("disk hole radius, mm (rh − rw >= e)", default=0.0)),
+            *((k, float, _help(f"{registry[k].label} zone, {registry[k].unit}", default=registry[k].default_zone_mm))
+              for k in own),
+        ], registry)
+
+
+AssemblySection = _section("assembly")(assembly_section())
 
 
 @_section("optimize")

@@ -3,7 +3,8 @@
 -- description: reliability of a Monte Carlo or inspected lot against the KE and backlash limits
 --   (thesis §4.4, Eq. 4.1-4.2; DESIGN.md §5): failure counts, failure rates with Wilson score
 --   intervals, ppm, and one-sided capability of max KE and max backlash against their limits.
---   A sample fails on KE if it interferes or max KE > limit (likewise backlash). Max KE and max
+--   A sample fails on KE if it interferes, its disks bind (assemblies, docs/assemblies.md) or
+--   max KE > limit (likewise backlash). Max KE and max
 --   backlash have an upper limit only, so there is no Cp: Ppk = PPU = (limit - mean) / (3 sd) with
 --   the overall sd; Cpk = (limit - mean) / (3 sd_within) with the pooled sd within rational
 --   subgroups (the ISO week of measurement of measured reducers), only where at least two
@@ -29,6 +30,7 @@ judged AS (
         r.solver,
         r.step_deg,
         r.is_interfering,
+        r.is_binding,
         r.max_ke_arcsec,
         r.max_backlash_arcsec,
         COALESCE(p.ke_limit_arcsec, r.ke_limit_arcsec) AS ke_limit_arcsec,
@@ -48,8 +50,10 @@ flagged AS (
     SELECT
         j.*,
         m.week,
-        cyclo_is_failure(is_interfering, max_ke_arcsec, ke_limit_arcsec) AS is_ke_failure,  -- pipelines/failure.py
-        cyclo_is_failure(is_interfering, max_backlash_arcsec, backlash_limit_arcsec) AS is_backlash_failure
+        cyclo_is_failure(is_interfering, max_ke_arcsec, ke_limit_arcsec,
+                         is_binding := is_binding) AS is_ke_failure,  -- pipelines/failure.py
+        cyclo_is_failure(is_interfering, max_backlash_arcsec, backlash_limit_arcsec,
+                         is_binding := is_binding) AS is_backlash_failure
     FROM judged AS j
     LEFT JOIN measured AS m USING (sample_run_id, sample_index)
 ),
@@ -78,6 +82,7 @@ counts AS (
         count_if(is_backlash_failure) AS k_bl,
         count_if(is_ke_failure OR is_backlash_failure) AS k_any,
         count_if(is_interfering) AS k_int,
+        count_if(COALESCE(is_binding, FALSE)) AS k_bind,
         bool_and(is_ke_failure IS NOT NULL) AS has_ke_limit,
         bool_and(is_backlash_failure IS NOT NULL) AS has_bl_limit,
         max(ke_limit_arcsec) AS ke_limit,
@@ -113,6 +118,7 @@ SELECT
     CASE WHEN has_bl_limit THEN k_bl END::BIGINT AS n_backlash_failures,       -- interfering or max BL > limit
     CASE WHEN has_ke_limit AND has_bl_limit THEN k_any END::BIGINT AS n_failures, -- fails on KE or backlash
     k_int::BIGINT AS n_interfering,                              -- reducers with an interfering angle
+    k_bind::BIGINT AS n_binding,                                 -- assemblies whose disks bind (0: single disks)
     ke_limit::DOUBLE AS ke_limit_arcsec,
     bl_limit::DOUBLE AS backlash_limit_arcsec,
     p_ke::DOUBLE AS ke_failure_rate,                             -- fraction of samples, 0..1

@@ -21,6 +21,12 @@ SAMPLE_COLUMNS = ("sample_index", "serial", "nc", *PER_PIN_COLUMNS, *PER_REDUCER
                   GEOMETRY_COLUMNS["tooth_angle_rad"])
 
 
+def null_assembly_columns(n: int) -> dict:
+    from .assembly_convert import null_assembly_columns as nulls
+
+    return nulls(n)
+
+
 def _list_column(values: np.ndarray) -> pa.ListArray:
     n, width = values.shape
     offsets = pa.array(np.arange(0, n * width + 1, width, dtype=np.int32))
@@ -47,6 +53,7 @@ def geometry_to_table(geometry: ReducerGeometry, start_index: int = 0, sample_in
     for name in PER_REDUCER_FIELDS:
         cols[GEOMETRY_COLUMNS[name]] = pa.array(np.asarray(getattr(g, name), dtype=float))
     cols["tooth_angle_rad"] = _list_column(g.tooth_angle_rad)
+    cols.update(null_assembly_columns(n))
     return pa.Table.from_pydict(cols, schema=file_schema("samples"))
 
 
@@ -89,13 +96,16 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
     """
     n = len(out["max_ke_arcsec"])
     interfering = np.asarray(out["is_interfering"], dtype=bool)
+    binding = out.get("is_binding")  # assemblies only (engine.assembly_batch); None: one disk
 
     def maybe_null(x):
         x = np.asarray(x, dtype=float)
         return pa.array(x, mask=np.isnan(x))
 
     def failure(values, limit):
-        return pa.nulls(n, pa.bool_()) if limit is None else pa.array(is_failure(interfering, values, limit))
+        if limit is None:
+            return pa.nulls(n, pa.bool_())
+        return pa.array(is_failure(interfering, values, limit, is_binding=False if binding is None else binding))
 
     def constant(v, type_):
         return pa.nulls(n, type_) if v is None else pa.array(np.full(n, v), type_)
@@ -117,6 +127,8 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
         "backlash_limit_arcsec": constant(backlash_limit_arcsec, pa.float64()),
         "is_ke_failure": failure(out["max_ke_arcsec"], ke_limit_arcsec),
         "is_backlash_failure": failure(out["max_backlash_arcsec"], backlash_limit_arcsec),
+        "is_binding": pa.nulls(n, pa.bool_()) if binding is None else pa.array(np.asarray(binding, dtype=bool)),
+        "max_binding_overlap_arcsec": maybe_null(out.get("max_binding_overlap_arcsec", np.full(n, np.nan))),
     }
     return pa.Table.from_pydict(cols, schema=file_schema("results"))
 

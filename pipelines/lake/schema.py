@@ -25,6 +25,7 @@ PARTITION_COLUMN = "run_id"
 
 _str, _f64, _i32, _i64, _bool = pa.string(), pa.float64(), pa.int32(), pa.int64(), pa.bool_()
 _list_f64 = pa.list_(pa.float64())
+_list2_f64 = pa.list_(_list_f64)
 _ts = pa.timestamp("us", tz="UTC")
 
 
@@ -85,6 +86,22 @@ _COLUMNS = [
            "eg = e + D_A"),
     Column("crank_eccentricity_mm", _f64, "mm", "assembly eccentricity, e + A_A"),
     Column("tooth_angle_rad", _list_f64, "rad", "rigid rotation of each tooth, nc entries (pitch error)"),
+    # samples of assemblies (docs/assemblies.md): null for one disk with the ideal output
+    Column("disks", _i32, "", "disks of the assembly (null: one disk, ideal output; the scalar profile "
+           "and crank columns are disk 1's)"),
+    Column("disk_profile_generating_radius_mm", _list_f64, "mm", "Rg of each disk, N entries, disk 1 first"),
+    Column("disk_profile_generating_pin_radius_mm", _list_f64, "mm", "rg of each disk, N entries"),
+    Column("disk_profile_generating_eccentricity_mm", _list_f64, "mm", "eg = e + D_A of each disk, N entries"),
+    Column("disk_crank_eccentricity_mm", _list_f64, "mm", "ea = e + A_A of each disk's eccentric, N entries"),
+    Column("disk_tooth_angle_rad", _list2_f64, "rad", "tooth rotations of each disk, N lists of nc"),
+    Column("disk_crank_offset_rad", _list_f64, "rad", "eccentric of disk d ahead of the crank, 2π(d−1)/N + ε_d"),
+    Column("disk_output_shift_rad", _list_f64, "rad", "disk d's interval in output coordinates, ε_d/nc"),
+    Column("output_pin_x_mm", _list_f64, "mm", "output pin centre x, flange frame, nw entries (null: ideal output)"),
+    Column("output_pin_y_mm", _list_f64, "mm", "output pin centre y, flange frame, nw entries"),
+    Column("output_pin_radius_mm", _list_f64, "mm", "output pin radii, nw entries"),
+    Column("hole_x_mm", _list2_f64, "mm", "hole centre x of each disk (disk frame), N lists of nw"),
+    Column("hole_y_mm", _list2_f64, "mm", "hole centre y of each disk (disk frame), N lists of nw"),
+    Column("hole_radius_mm", _list2_f64, "mm", "hole radii of each disk, N lists of nw"),
     # results
     Column("max_ke_arcsec", _f64, "arcsec", "peak-to-peak KE over non-interfering angles; null if all interfere"),
     Column("max_backlash_arcsec", _f64, "arcsec", "largest backlash over non-interfering angles; null if all interfere"),
@@ -95,8 +112,13 @@ _COLUMNS = [
     Column("start_deg", _f64, "deg", "first input angle"),
     Column("stop_deg", _f64, "deg", "last input angle (inclusive)"),
     Column("step_deg", _f64, "deg", "input step"),
-    Column("is_ke_failure", _bool, "", "is_interfering or max_ke_arcsec > ke_limit_arcsec; null if no limit"),
-    Column("is_backlash_failure", _bool, "", "is_interfering or max_backlash_arcsec > limit; null if no limit"),
+    Column("is_ke_failure", _bool, "", "is_interfering or is_binding or max_ke_arcsec > ke_limit_arcsec; "
+           "null if no limit"),
+    Column("is_backlash_failure", _bool, "", "is_interfering or is_binding or max_backlash_arcsec > limit; "
+           "null if no limit"),
+    Column("is_binding", _bool, "", "the disks preload each other at some angle (a failure of both limits); "
+           "null for one disk"),
+    Column("max_binding_overlap_arcsec", _f64, "arcsec", "largest lag − lead where the disks bind; null if none"),
     # inspections and assemblies
     Column("part_kind", _str, "", "ring | pin | disk | crank (or another part kind)"),
     Column("part_serial", _str, "", "serial number of the measured part"),
@@ -205,6 +227,24 @@ LEGACY_COLUMNS: dict[str, dict[str, str]] = {
     "samples": {k: v for k, v in GEOMETRY_COLUMNS.items() if k != v},
 }
 
+#: AssemblyGeometry field -> samples column (per disk, output pin or hole; all nullable)
+ASSEMBLY_COLUMNS: dict[str, str] = {
+    "profile_Rg_mm": "disk_profile_generating_radius_mm",
+    "profile_rg_mm": "disk_profile_generating_pin_radius_mm",
+    "profile_eg_mm": "disk_profile_generating_eccentricity_mm",
+    "crank_eccentricity_mm": "disk_crank_eccentricity_mm",
+    "tooth_angle_rad": "disk_tooth_angle_rad",
+    "crank_offset_rad": "disk_crank_offset_rad",
+    "output_shift_rad": "disk_output_shift_rad",
+    "output_pin_x_mm": "output_pin_x_mm",
+    "output_pin_y_mm": "output_pin_y_mm",
+    "output_pin_radius_mm": "output_pin_radius_mm",
+    "hole_x_mm": "hole_x_mm",
+    "hole_y_mm": "hole_y_mm",
+    "hole_radius_mm": "hole_radius_mm",
+}
+_ASSEMBLY_NULL = ["disks?", *(f"{c}?" for c in ASSEMBLY_COLUMNS.values())]
+
 _TZ = list(TZ_COLUMNS)
 _TZ_NULL = [f"{c}?" for c in TZ_COLUMNS]
 
@@ -216,10 +256,11 @@ TABLE_COLUMNS: dict[str, list[str]] = {
                 "ke_limit_arcsec?", "backlash_limit_arcsec?"],
     "samples": ["run_id", "sample_index", "serial?", "nc", "pin_x_mm", "pin_y_mm", "pin_radius_mm",
                 "profile_generating_radius_mm", "profile_generating_pin_radius_mm",
-                "profile_generating_eccentricity_mm", "crank_eccentricity_mm", "tooth_angle_rad"],
+                "profile_generating_eccentricity_mm", "crank_eccentricity_mm", "tooth_angle_rad", *_ASSEMBLY_NULL],
     "results": ["run_id", "sample_run_id", "sample_index", "serial?", "max_ke_arcsec?", "max_backlash_arcsec?",
                 "is_interfering", "n_interfering_angles", "min_clearance_mm", "solver", "start_deg", "stop_deg",
-                "step_deg", "ke_limit_arcsec?", "backlash_limit_arcsec?", "is_ke_failure?", "is_backlash_failure?"],
+                "step_deg", "ke_limit_arcsec?", "backlash_limit_arcsec?", "is_ke_failure?", "is_backlash_failure?",
+                "is_binding?", "max_binding_overlap_arcsec?"],
     "inspections": ["run_id", "part_kind", "part_serial", "feature", "feature_index?", "value", "unit", "nominal?",
                     "measured_at_utc?", "source_file", "source_line?", "source_sha256"],
     "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?"],

@@ -565,7 +565,11 @@ class Lake:
         parts = []
         for f in self.files(table_name, run_id):
             with _reading(f):
-                t = pq.read_table(f, columns=file_names)
+                present = set(pq.read_schema(f).names)
+                t = pq.read_table(f, columns=[n for n in file_names if n in present])
+            for name in file_names:  # a nullable column declared after the file was written (assemblies)
+                if name not in present and schema.field(name).nullable:
+                    t = t.append_column(schema.field(name), pa.nulls(t.num_rows, schema.field(name).type))
             rid = f.parent.name if table_name == "runs" else f.parent.parent.name
             rid = rid.split("=", 1)[1]
             parts.append(t.append_column(PARTITION_COLUMN, pa.array([rid] * t.num_rows, pa.string())))
@@ -631,13 +635,23 @@ class Lake:
                 listing = ", ".join(_sql_string(str(f.resolve())) for f in files)
                 source = (f"read_parquet([{listing}], hive_partitioning = true, "
                           f"hive_types = {{'run_id': VARCHAR}}, union_by_name = true)")
-                select = ", ".join(_quote(n) for n in schema.names) if schema is not None \
+                select = _select_declared(schema, files) if schema is not None \
                     else "run_id, * EXCLUDE (run_id)"  # a table no module registered: as stored
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {select} FROM {source}")
             elif schema is not None:
                 cols = ", ".join(f"CAST(NULL AS {_duck_type(f.type)}) AS {_quote(f.name)}" for f in schema)
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {cols} LIMIT 0")
         return con
+
+
+def _select_declared(schema: pa.Schema, files: list[Path]) -> str:
+    """The declared columns; a nullable one no file holds (declared after they were written) as NULL."""
+    present = {PARTITION_COLUMN}
+    for f in files:
+        with _reading(f):
+            present.update(pq.read_schema(f).names)
+    return ", ".join(_quote(f.name) if f.name in present or not f.nullable
+                     else f"CAST(NULL AS {_duck_type(f.type)}) AS {_quote(f.name)}" for f in schema)
 
 
 @contextmanager
