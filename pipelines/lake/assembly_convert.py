@@ -14,6 +14,7 @@ import pyarrow.compute as pc
 from engine.assembly import AssemblyGeometry
 from engine.geometry import ReducerGeometry
 
+from .convert import geometry_to_table, table_to_geometry
 from .schema import ASSEMBLY_COLUMNS, file_schema
 from .store import LakeError
 
@@ -35,16 +36,8 @@ def _lists(values: np.ndarray) -> pa.ListArray:
     return pa.ListArray.from_arrays(pa.array(np.arange(0, n * w + 1, w, dtype=np.int32)), pa.array(values.ravel()))
 
 
-def null_assembly_columns(n: int) -> dict[str, pa.Array]:
-    """The assembly columns of ``n`` single-disk, ideal-output rows (all null)."""
-    schema = file_schema("samples")
-    return {c: pa.nulls(n, schema.field(c).type) for c in ("disks", *ASSEMBLY_COLUMNS.values())}
-
-
 def assembly_to_table(geometry: AssemblyGeometry, start_index: int = 0) -> pa.Table:
     """Samples rows (file schema) of ``geometry``: pin ring and disk 1 in the single-disk columns."""
-    from .convert import geometry_to_table
-
     g = geometry
     table = geometry_to_table(_disk(g, 0), start_index)
     n = g.n
@@ -84,8 +77,6 @@ def is_assembly_table(table: pa.Table) -> bool:
 
 def table_to_assembly(table) -> AssemblyGeometry:
     """AssemblyGeometry of the samples rows of an assembly run (one design per batch)."""
-    from .convert import table_to_geometry
-
     if not isinstance(table, pa.Table):
         table = table.to_arrow()
     ring = table_to_geometry(table)

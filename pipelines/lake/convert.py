@@ -9,7 +9,7 @@ from engine.geometry import Design, Modification, ReducerGeometry
 
 from ..failure import is_failure
 from ..sampling import TOLERANCE_NAMES
-from .schema import GEOMETRY_COLUMNS, file_schema
+from .schema import ASSEMBLY_COLUMNS, GEOMETRY_COLUMNS, file_schema
 from .store import LakeError
 
 #: ReducerGeometry fields stored as list columns (one entry per pin) and as one value per reducer
@@ -21,10 +21,10 @@ SAMPLE_COLUMNS = ("sample_index", "serial", "nc", *PER_PIN_COLUMNS, *PER_REDUCER
                   GEOMETRY_COLUMNS["tooth_angle_rad"])
 
 
-def null_assembly_columns(n: int) -> dict:
-    from .assembly_convert import null_assembly_columns as nulls
-
-    return nulls(n)
+def null_assembly_columns(n: int) -> dict[str, pa.Array]:
+    """The assembly columns of ``n`` single-disk, ideal-output samples rows (all null)."""
+    schema = file_schema("samples")
+    return {c: pa.nulls(n, schema.field(c).type) for c in ("disks", *ASSEMBLY_COLUMNS.values())}
 
 
 def _list_column(values: np.ndarray) -> pa.ListArray:
