@@ -10,6 +10,7 @@ from engine.errors import is_failure
 from pipelines.assembly_sampling import sample_assemblies
 from pipelines.config import ConfigError, load_config
 from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.optimize.config import load_optimize_config
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
 from pipelines.lake.schema import ASSEMBLY_COLUMNS
@@ -122,3 +123,10 @@ def test_lakes_written_before_the_assembly_columns_stay_readable(tmp_path):
     assert a.equals(b)
     row = run_query(lake, "reliability", {"run_id": first}).to_dicts()[0]
     assert row["n_binding"] == 0 and row["n_samples"] == 24
+
+
+def test_optimising_an_assembly_is_refused_not_silently_single_disk(tmp_path):
+    cfg = tmp_path / "two.toml"
+    cfg.write_text("[assembly]\ndisks = 2\n")
+    with pytest.raises(ConfigError, match=r"\[assembly\]"):
+        load_optimize_config(cfg)

@@ -101,6 +101,10 @@ class OptimizeConfig:
 
 def optimize_config(cfg: Config) -> OptimizeConfig:
     """Resolve the sections of a loaded config into the optimisation problem (checks the undercut)."""
+    if "assembly" in cfg and cfg["assembly"].is_assembly:
+        loc = f"{cfg.source}: " if cfg.source else ""
+        raise ConfigError(f"{loc}[assembly]: tolerance optimisation covers the single-disk reducer with an ideal "
+                          "output only; remove [assembly] (disks > 1 or output pins) to optimise")
     o, s = cfg["optimize"], cfg["sampling"]
     c = OptimizeConfig(
         problem_class=o.problem_class, design=cfg["design"].engine(), modification=cfg["modification"].engine(),
