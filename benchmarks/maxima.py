@@ -79,16 +79,16 @@ def zone_set(name: str, scale: float, n: int, n_dense: int, seed: int, steps) ->
     grid10, grid1 = input_grid_deg(0.0, 360.0, 10.0), input_grid_deg(0.0, 360.0, 1.0)
     lim = dict(ke_limit_arcsec=LIMITS_ARCSEC[0], backlash_limit_arcsec=LIMITS_ARCSEC[1])
     runs = _interleaved(g, {
-        "grid_10deg": lambda h: evaluate(h, grid10, threads=1),
-        "grid_1deg": lambda h: evaluate(h, grid1, threads=1),
-        "refined": lambda h: maxima(h, threads=1),
-        "screened": lambda h: maxima(h, threads=1, **lim),
-        "screened_5deg": lambda h: maxima(h, threads=1, grid_step_deg=5.0, **lim),
+        "grid_10deg": lambda h: evaluate(h, grid10),
+        "grid_1deg": lambda h: evaluate(h, grid1),
+        "refined": lambda h: maxima(h),
+        "screened": lambda h: maxima(h, **lim),
+        "screened_5deg": lambda h: maxima(h, grid_step_deg=5.0, **lim),
     })
     (e10, t10), (e1, t1), (ref, tr), (scr, ts), (scr10, ts10) = (runs[k] for k in (
         "grid_10deg", "grid_1deg", "refined", "screened", "screened_5deg"))
     gd = g[:n_dense]
-    dense, td = _timed(lambda: evaluate(gd, input_grid_deg(0.0, 360.0, 0.01), threads=1), n_dense)
+    dense, td = _timed(lambda: evaluate(gd, input_grid_deg(0.0, 360.0, 0.01)), n_dense)
     clean = ~dense["is_interfering"]
     out = {"zones": name, "reducers": n, "dense_reducers": n_dense, "dense_clean": int(clean.sum()),
            "cost_s_per_reducer": {"grid_10deg": t10, "grid_1deg": t1, "refined": tr, "screened": ts, "dense_0.01deg": td},
@@ -123,8 +123,8 @@ def zone_set(name: str, scale: float, n: int, n_dense: int, seed: int, steps) ->
         out[f"{name}_decision_mismatches"] = int((fail != full_fail).sum())
     out["failures_refined"] = int(full_fail.sum())
     out["grid_step_sweep"] = {}
-    sweep = _interleaved(gd, {"grid_1deg": lambda h: evaluate(h, grid1, threads=1),
-                              **{str(step): (lambda h, step=step: maxima(h, threads=1, grid_step_deg=step))
+    sweep = _interleaved(gd, {"grid_1deg": lambda h: evaluate(h, grid1),
+                              **{str(step): (lambda h, step=step: maxima(h, grid_step_deg=step))
                                  for step in steps}})
     for step in steps:
         r, t = sweep[str(step)]
@@ -144,8 +144,8 @@ def main(argv=None) -> dict:
     a = p.parse_args(argv)
     n = 200 if a.quick else a.n
     n_dense = a.n_dense if a.n_dense is not None else (40 if a.quick else n)
-    maxima(sample_geometry(DESIGN, MODIFICATION, THESIS_ZONES, seed=a.seed, count=2), threads=1)  # compile
-    evaluate(sample_geometry(DESIGN, MODIFICATION, THESIS_ZONES, seed=a.seed, count=2), [0.0, 1.0], threads=1)
+    maxima(sample_geometry(DESIGN, MODIFICATION, THESIS_ZONES, seed=a.seed, count=2))  # compile
+    evaluate(sample_geometry(DESIGN, MODIFICATION, THESIS_ZONES, seed=a.seed, count=2), [0.0, 1.0])
     steps = (1.0, 2.0, 3.0, 5.0, 10.0)
     result = {"sets": [zone_set("thesis", 1.0, n, min(n_dense, n), a.seed, steps),
                        zone_set("thesis x3", 3.0, n, min(n_dense, n), a.seed + 1, steps)]}

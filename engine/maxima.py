@@ -6,8 +6,6 @@ exact solver (the bound and its assumptions: :mod:`engine.maxima_numba`).
 """
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from .analysis import RAD_TO_ARCSEC
@@ -43,13 +41,14 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
            full_cycle: bool = False, grid_step_deg: float | None = None,
            tol_arcsec: float = DEFAULT_TOL_ARCSEC, tol_mm: float = DEFAULT_TOL_MM,
            ke_limit_arcsec: float | None = None, backlash_limit_arcsec: float | None = None,
-           threads: int | None = None, chunk: int = 64) -> dict:
+           chunk: int = 64) -> dict:
     """Extrema of KE, backlash and clearance of every reducer over φ1 ∈ [start_deg, stop_deg].
 
     ``stop_deg`` defaults to 360° (or 360·nc° with ``full_cycle``). With both limits given, a reducer
     whose grid bounds already decide pass/fail (fail: value > limit or interference) is not refined.
     ``grid_step_deg`` is the coarse grid (default 5°, or 10° with limits); ``tol_*`` the refinement
-    tolerance on each extremum.
+    tolerance on each extremum. Runs on the calling thread, ``chunk`` reducers per kernel call
+    (spreading work over cores is the executor's job: ``pipelines.executor.Executor.maxima``).
 
     Returns numpy arrays of length n:
     ``max_ke_arcsec``, ``max_backlash_arcsec``, ``min_clearance_mm`` — the refined extrema, within
@@ -65,7 +64,6 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
     ``clearance_argmin_deg`` — where the extrema lie; ``n_evaluations`` — exact solves per reducer;
     and ``method`` (a str, ``"refined"``). KE and backlash are NaN when every evaluated angle interferes.
     """
-    from .batch import default_threads
     from .exact_numba import INTERFERENCE_TOL_MM
     from .maxima_numba import maxima_batch
 
@@ -80,21 +78,9 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
     g = geometry
     n = g.n
     res = np.empty((n, 16))
-
-    def run(lo: int, hi: int) -> None:
-        s = slice(lo, hi)
-        maxima_batch(g.pin_x_mm[s], g.pin_y_mm[s], g.pin_radius_mm[s], g.profile_Rg_mm[s], g.profile_rg_mm[s],
-                     g.profile_eg_mm[s], g.crank_eccentricity_mm[s], g.tooth_angle_rad[s], int(g.nc), grid,
-                     float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm), use_limits, ke_lim, bl_lim, res[s])
-
-    threads = default_threads() if threads is None else max(1, int(threads))
-    bounds = [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
-    if threads == 1 or len(bounds) <= 1:
-        for b in bounds:
-            run(*b)
-    else:
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(lambda b: run(*b), bounds))
+    for lo in range(0, n, max(1, int(chunk))):
+        s = slice(lo, min(lo + max(1, int(chunk)), n))
+        maxima_batch(*g.batch_kernel_args(s), grid, float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm), use_limits, ke_lim, bl_lim, res[s])
 
     best, arg, upper = res[:, 0:4], res[:, 4:8], res[:, 8:12]
     with np.errstate(invalid="ignore"):

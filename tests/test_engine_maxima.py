@@ -40,8 +40,8 @@ def random_reducers(seed: int, scale: float, n: int):
 @given(seed=st.integers(0, 2**31), scale=st.sampled_from([1.0, 3.0]))
 def test_refined_maxima_are_at_least_every_grid_value(seed, scale):
     g = random_reducers(seed, scale, 3)
-    r = maxima(g, threads=1)
-    e = evaluate(g, input_grid_deg(0.0, 360.0, 1.0), threads=1)
+    r = maxima(g)
+    e = evaluate(g, input_grid_deg(0.0, 360.0, 1.0))
     assert not r["is_bounded_only"].any()
     ok = ~e["is_interfering"]
     assert np.all(r["max_ke_arcsec"][ok] >= e["max_ke_arcsec"][ok] - TOL_ARCSEC)
@@ -58,8 +58,8 @@ def test_refined_maxima_are_at_least_every_grid_value(seed, scale):
 def test_refined_maxima_equal_a_dense_scan(scale):
     start, stop = 10.0, 60.0  # spans a contact change of both lag and lead pins
     g = random_reducers(11 + int(scale), scale, 4)
-    r = maxima(g, start, stop, threads=1)
-    e = evaluate(g, input_grid_deg(start, stop, 0.01), threads=1)
+    r = maxima(g, start, stop)
+    e = evaluate(g, input_grid_deg(start, stop, 0.01))
     for key in ("max_ke_arcsec", "max_backlash_arcsec"):
         ok = np.isfinite(e[key])
         diff = r[key][ok] - e[key][ok]
@@ -71,7 +71,7 @@ def test_refined_maxima_equal_a_dense_scan(scale):
     assert np.allclose(r["min_clearance_mm"], e["min_clearance_mm"], atol=1e-6)
     assert np.array_equal(r["is_interfering"], e["is_interfering"])
     # the argmax angles reproduce the maxima
-    bl_at = evaluate(g[0], [r["backlash_argmax_deg"][0]], threads=1)["max_backlash_arcsec"][0]
+    bl_at = evaluate(g[0], [r["backlash_argmax_deg"][0]])["max_backlash_arcsec"][0]
     assert bl_at == pytest.approx(r["max_backlash_arcsec"][0], abs=1e-9)
 
 
@@ -88,10 +88,10 @@ def _between(values) -> float:
 @given(seed=st.integers(0, 2**31), scale=st.sampled_from([1.0, 3.0]))
 def test_early_exit_decides_like_the_full_computation(seed, scale):
     g = random_reducers(seed, scale, 6)
-    full = maxima(g, threads=1)
+    full = maxima(g)
     # limits between the values, so that some reducers are decided by bounds and some need refining
     ke_lim, bl_lim = _between(full["max_ke_arcsec"]), _between(full["max_backlash_arcsec"])
-    quick = maxima(g, threads=1, ke_limit_arcsec=ke_lim, backlash_limit_arcsec=bl_lim)
+    quick = maxima(g, ke_limit_arcsec=ke_lim, backlash_limit_arcsec=bl_lim)
     fails = full["is_interfering"] | (full["max_ke_arcsec"] > ke_lim) | (full["max_backlash_arcsec"] > bl_lim)
     decided = quick["passes_limits"] >= 0
     assert np.array_equal(quick["passes_limits"][decided] == 0, fails[decided])
@@ -101,7 +101,7 @@ def test_early_exit_decides_like_the_full_computation(seed, scale):
     assert np.array_equal(quick_fails[undecided], fails[undecided])
     assert np.array_equal(quick["is_bounded_only"], decided)
     # generous limits: only interference fails; a reducer proven clear of it needs no refinement
-    easy = maxima(g, threads=1, ke_limit_arcsec=1e4, backlash_limit_arcsec=1e4)
+    easy = maxima(g, ke_limit_arcsec=1e4, backlash_limit_arcsec=1e4)
     assert np.all(easy["passes_limits"][full["is_interfering"]] != 1)
     assert np.all(easy["passes_limits"][~full["is_interfering"]] != 0)
     proven = easy["passes_limits"] == 1
@@ -112,9 +112,9 @@ def test_early_exit_decides_like_the_full_computation(seed, scale):
 def test_reducer_without_errors_gives_the_periodic_curves_maxima():
     g = geometry_from_errors(DESIGN, MODIFICATION)
     period_deg = 360.0 / DESIGN.np
-    whole = maxima(g, threads=1)
-    one_period = maxima(g, 7.0, 7.0 + period_deg, threads=1, grid_step_deg=0.5)
-    dense = evaluate(g, input_grid_deg(7.0, 7.0 + period_deg, 0.001), threads=1)
+    whole = maxima(g)
+    one_period = maxima(g, 7.0, 7.0 + period_deg, grid_step_deg=0.5)
+    dense = evaluate(g, input_grid_deg(7.0, 7.0 + period_deg, 0.001))
     for key in ("max_ke_arcsec", "max_backlash_arcsec"):
         assert whole[key][0] == pytest.approx(one_period[key][0], abs=2 * TOL_ARCSEC), key
         assert 0.0 <= whole[key][0] - dense[key][0] <= 1e-3, key
@@ -127,8 +127,8 @@ def test_reducer_without_errors_gives_the_periodic_curves_maxima():
 
 def test_full_cycle_covers_the_thesis_range():
     g = random_reducers(5, 1.0, 2)
-    thesis = maxima(g, threads=1)
-    full = maxima(g, threads=1, full_cycle=True)
+    thesis = maxima(g)
+    full = maxima(g, full_cycle=True)
     assert np.all(full["max_ke_arcsec"] >= thesis["max_ke_arcsec"] - TOL_ARCSEC)
     assert np.all(full["max_backlash_arcsec"] >= thesis["max_backlash_arcsec"] - TOL_ARCSEC)
     assert np.all(full["lag_max_deg"] <= 360.0 * DESIGN.nc)
@@ -149,12 +149,12 @@ def test_plain_python_kernel_matches_compiled():
         "from test_engine_maxima import random_reducers\n"
         "from engine.maxima import maxima\n"
         "assert numba.config.DISABLE_JIT\n"
-        "r = maxima(random_reducers(3, 3.0, 1), 0.0, 40.0, threads=1)\n"
+        "r = maxima(random_reducers(3, 3.0, 1), 0.0, 40.0)\n"
         "print(json.dumps([float(r[k][0]) for k in ('max_ke_arcsec', 'max_backlash_arcsec', 'min_clearance_mm')]))\n"
     )
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[1])
-    r = maxima(random_reducers(3, 3.0, 1), 0.0, 40.0, threads=1)
+    r = maxima(random_reducers(3, 3.0, 1), 0.0, 40.0)
     compiled = [float(r[k][0]) for k in ("max_ke_arcsec", "max_backlash_arcsec", "min_clearance_mm")]
     np.testing.assert_allclose(json.loads(out.stdout), compiled, atol=1e-9)

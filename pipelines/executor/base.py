@@ -33,6 +33,7 @@ class Executor:
     #: task functions (instance attributes may replace them, e.g. for fault-injection tests)
     evaluate_task: Callable = staticmethod(tasks.evaluate_partition)
     sample_task: Callable = staticmethod(tasks.sample_partition)
+    maxima_task: Callable = staticmethod(tasks.maxima_partition)
 
     def __init__(self, pool: FuturesExecutor, slots: int, partition_rows: int = 0):
         self.pool = pool
@@ -70,6 +71,21 @@ class Executor:
         rows = self._rows_for(n)
         parts = ((geometry[lo:lo + count], grid, solver) for lo, count in ranges(0, n, rows))
         return concat_summaries(list(self.map(self.evaluate_task, parts)))
+
+    def maxima(self, geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | None = None,
+               **options) -> dict:
+        """Same output as ``engine.maxima.maxima(geometry, start_deg, stop_deg, **options)``, bit for bit.
+
+        Each reducer is refined independently, so partitions change only speed.
+        """
+        from engine.maxima import METHOD
+
+        n = geometry.n
+        if n == 0:
+            return tasks.maxima_partition(geometry, start_deg, stop_deg, options) | {"method": METHOD}
+        rows = self._rows_for(n)
+        parts = ((geometry[lo:lo + count], start_deg, stop_deg, options) for lo, count in ranges(0, n, rows))
+        return concat_summaries(list(self.map(self.maxima_task, parts))) | {"method": METHOD}
 
     def sample_geometry(self, design: Design, modification: Modification, tolerances, seed: int,
                         start: int = 0, count: int = 1000) -> ReducerGeometry:

@@ -29,6 +29,16 @@ def evaluate_partition(geometry: ReducerGeometry, input_deg: np.ndarray, solver:
     return evaluate(geometry, input_deg, solver, chunk=max(1, geometry.n))
 
 
+def maxima_partition(geometry: ReducerGeometry, start_deg: float, stop_deg: float | None,
+                     options: dict) -> dict[str, np.ndarray]:
+    """``engine.maxima.maxima`` of one partition on the calling thread (without its ``method`` string)."""
+    from engine.maxima import maxima
+
+    out = maxima(geometry, start_deg, stop_deg, **options)
+    out.pop("method")
+    return out
+
+
 def sample_partition(design: Design, modification: Modification, tolerances, seed: int, start: int,
                      count: int) -> ReducerGeometry:
     """Monte Carlo geometry of samples start..start+count−1 (partition-independent draws)."""
