@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field, fields
-from typing import Optional
+from typing import Any, Optional
 
 from engine.errors import ERRORS, Registry
 from engine.geometry import Design, Modification
@@ -36,6 +36,15 @@ SECTIONS: dict[str, type] = {}
 DRIVERS = ("scipy-direct", "scipy-direct-l", "nlopt-orig-direct")
 INFEASIBLE_MODES = ("penalty", "hidden")
 EXECUTOR_KINDS = ("local", "dask")
+#: how each reducer's maxima are obtained (pipelines.reliability.screened)
+MAXIMA_METHODS = ("refined", "grid")
+
+
+def samples_needed(pc: float, confidence: float) -> int:
+    """Fewest reducers whose Clopper–Pearson bound with no failure is <= ``pc`` (29 956 for 1e-4 at 0.95)."""
+    from .reliability.bounds import samples_to_demonstrate
+
+    return samples_to_demonstrate(pc, 0, confidence)
 
 
 class SettingError(ValueError):
@@ -159,8 +168,11 @@ class SamplingSection:
     seed: int = _help("random seed (common random numbers: same seed, same standard draws)", default=0)
     start_deg: float = _help("first input crank angle, deg", default=0.0)
     stop_deg: float = _help("last input crank angle, deg (inclusive)", default=360.0)
-    step_deg: float = _help("input step, deg", default=10.0)
+    step_deg: float = _help("input step of the grid, deg (the grid method, and the curves of analyze)",
+                            default=10.0)
     solver: str = _help("exact or tpdpm", default="exact")
+    maxima: str = _help("refined: max KE / backlash / min clearance over the continuous input angle; grid: "
+                        "over the grid of step_deg (the thesis)", default="refined")
 
     def __post_init__(self):
         if self.samples < 1:
@@ -173,6 +185,8 @@ class SamplingSection:
             raise SettingError("step_deg", "must be > 0")
         if self.stop_deg < self.start_deg:
             raise SettingError("stop_deg", "must be >= start_deg")
+        if self.maxima not in MAXIMA_METHODS:
+            raise SettingError("maxima", f"must be one of {', '.join(MAXIMA_METHODS)}, got {self.maxima!r}")
 
 
 @_section("optimize")
@@ -186,8 +200,15 @@ class OptimizeSection:
     driver: str = _help("scipy-direct | scipy-direct-l | nlopt-orig-direct", default="scipy-direct")
     infeasible: str = _help("penalty (exact L1, graded) | hidden (no value where infeasible)", default="penalty")
     penalty_mm_per_failure: float = _help("L1 penalty weight μ, mm per failing sample beyond Pc·Ns", default=1.0)
-    estimate_after_failures: int = _help("penalty: stop a pass once a constraint has this many failures and "
-                                         "estimate the rest, N·Ns/n (0: always count all Ns)", default=0)
+    samples: Any = _help("N, common-random-number reducers per point: \"auto\" = the fewest that can "
+                         "demonstrate Pc at `confidence` with no failure (29 956 for Pc = 1e-4), or a number "
+                         ">= that", default="auto")
+    confidence: float = _help("one-sided confidence of the Clopper–Pearson bound that must be <= Pc", default=0.95)
+    zone_step_mm: float = _help("recommended zones are rounded down to this manufacturable step, mm", default=0.001)
+    verify: bool = _help("verify the recommendation on fresh reducers and repair it until it passes", default=True)
+    repair_factor: float = _help("repair: scale the zones toward their lower bounds by this factor per step",
+                                 default=0.9)
+    max_repairs: int = _help("repair: back-off steps at most before giving up", default=12)
     threads: int = _help("engine threads", default=2)
 
     def __post_init__(self):
@@ -204,8 +225,27 @@ class OptimizeSection:
             raise SettingError("infeasible", f"must be one of {', '.join(INFEASIBLE_MODES)}, got {self.infeasible!r}")
         if self.penalty_mm_per_failure <= 0:
             raise SettingError("penalty_mm_per_failure", f"must be > 0, got {self.penalty_mm_per_failure}")
-        if self.estimate_after_failures < 0:
-            raise SettingError("estimate_after_failures", f"must be >= 0, got {self.estimate_after_failures}")
+        if not 0 < self.max_failure_rate < 1:
+            raise SettingError("max_failure_rate", f"must be in (0, 1), got {self.max_failure_rate}")
+        if not 0.5 <= self.confidence < 1:
+            raise SettingError("confidence", f"must be in [0.5, 1), got {self.confidence}")
+        needed = samples_needed(self.max_failure_rate, self.confidence)
+        if self.samples != "auto" and (isinstance(self.samples, bool) or not isinstance(self.samples, int)
+                                       or self.samples < needed):
+            raise SettingError("samples", f"must be \"auto\" or an integer >= {needed} (the fewest that can "
+                               f"demonstrate Pc = {self.max_failure_rate:g} at {self.confidence:g}), "
+                               f"got {self.samples!r}")
+        if not self.zone_step_mm > 0:
+            raise SettingError("zone_step_mm", f"must be > 0, got {self.zone_step_mm}")
+        if not 0 < self.repair_factor < 1:
+            raise SettingError("repair_factor", f"must be in (0, 1), got {self.repair_factor}")
+        if self.max_repairs < 0:
+            raise SettingError("max_repairs", f"must be >= 0, got {self.max_repairs}")
+
+    @property
+    def resolved_samples(self) -> int:
+        """N: ``samples``, or for \"auto\" the fewest reducers that can demonstrate Pc."""
+        return samples_needed(self.max_failure_rate, self.confidence) if self.samples == "auto" else self.samples
         if self.threads < 1:
             raise SettingError("threads", f"must be >= 1, got {self.threads}")
 
@@ -266,16 +306,22 @@ OptimizeWeightsSection = _section("optimize_weights")(weights_section())
 class VerifySection:
     """Re-sampling of an optimum with fresh draws (thesis §4.5.2, Tables 4-10–4-13)."""
 
-    samples: int = _help("verification samples", default=2000)
-    step_deg: float = _help("input step, deg", default=1.0)
+    samples: Any = _help("fresh reducers: \"auto\" = the fewest that can demonstrate Pc (29 956 for 1e-4) "
+                         "or a number", default="auto")
+    step_deg: float = _help("input step of the grid method, deg (refined maxima need none)", default=1.0)
+    maxima: str = _help("refined (the supremum over the input angle) | grid (the thesis's grid of step_deg)",
+                        default="refined")
     seed: int | None = _help("seed of the fresh draws (default: derived from the optimisation seed)", default=None)
     threads: int = _help("engine threads", default=2)
 
     def __post_init__(self):
-        if self.samples < 1:
-            raise SettingError("samples", f"must be >= 1, got {self.samples}")
+        if self.samples != "auto" and (isinstance(self.samples, bool) or not isinstance(self.samples, int)
+                                       or self.samples < 1):
+            raise SettingError("samples", f"must be \"auto\" or an integer >= 1, got {self.samples!r}")
         if self.step_deg <= 0:
             raise SettingError("step_deg", f"must be > 0, got {self.step_deg}")
+        if self.maxima not in MAXIMA_METHODS:
+            raise SettingError("maxima", f"must be one of {', '.join(MAXIMA_METHODS)}, got {self.maxima!r}")
         if self.seed is not None and self.seed < 0:
             raise SettingError("seed", f"must be >= 0, got {self.seed}")
         if self.threads < 1:

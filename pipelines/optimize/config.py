@@ -6,11 +6,16 @@ sections: ``[design]``, ``[modification]`` (class 1: the fixed dRp, dRrp), ``[li
 ``solver``). Ours, every key with the thesis default::
 
     [optimize]          problem_class, evaluations, max_failure_rate (Pc), driver, infeasible,
-                        penalty_mm_per_failure, estimate_after_failures, threads
+                        penalty_mm_per_failure, samples ("auto": N to demonstrate Pc),
+                        confidence, zone_step_mm, verify, repair_factor, max_repairs, threads
     [optimize_bounds]   A_Rrp, A_Rp, Re, D_A, Fp, A_A = [lower, upper] mm (Table 4-I);
                         class 2 also dRp and dRrp_minus_dRp
     [optimize_weights]  A_Rrp 10, A_Rp 1, Re 1, D_A 2, Fp 2, A_A 3 (§4.4.4)
-    [verify]            samples 2000, step_deg 1, seed (default: derived, another stream), solver
+    [verify]            samples "auto", maxima "refined", step_deg 1 (grid), seed (default: derived)
+
+``[sampling] maxima`` ("refined" by default, or "grid" of ``step_deg``) says how each reducer's
+maxima are obtained during the optimisation; ``[sampling] samples`` is not used here (N comes from
+``[optimize] samples``).
 
 Class 2 (Eq. 4.5–4.6) makes the modification a design variable. Instead of the constraint
 0.002 ≤ dRrp − dRp ≤ 0.03 the problem is parametrised by ``dRp`` and ``dRrp_minus_dRp`` whose box
@@ -30,7 +35,7 @@ from engine.geometry import Design, Modification, min_convex_curvature_radius
 from engine.errors import ERRORS, Registry
 
 from ..config import Config, ConfigError, load_config
-from ..sections import OptimizeBoundsSection, OptimizeWeightsSection
+from ..sections import OptimizeBoundsSection, OptimizeWeightsSection, samples_needed
 
 MODIFICATION_VARIABLES = ("dRp", "dRrp_minus_dRp")
 
@@ -67,7 +72,15 @@ class OptimizeConfig:
     driver: str = "scipy-direct"
     infeasible: str = "penalty"
     penalty_mm_per_failure: float = 1.0
-    estimate_after_failures: int = 0
+    maxima: str = "refined"
+    confidence: float = 0.95
+    zone_step_mm: float = 0.001
+    verify: bool = True
+    verify_samples: int = 29956
+    verify_maxima: str = "refined"
+    verify_step_deg: float = 1.0
+    repair_factor: float = 0.9
+    max_repairs: int = 12
     threads: int = 2
 
     @property
@@ -96,21 +109,24 @@ class OptimizeConfig:
         d["modification"] = Modification(**d.get("modification") or {"dRp": 0.0, "dRrp": 0.0})
         d["bounds_mm"] = {k: tuple(v) for k, v in d["bounds_mm"].items()}
         d["input"] = InputRange(**d["input"])
-        return cls(**d)
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in known})
 
 
 def optimize_config(cfg: Config) -> OptimizeConfig:
     """Resolve the sections of a loaded config into the optimisation problem (checks the undercut)."""
-    o, s = cfg["optimize"], cfg["sampling"]
+    o, s, v = cfg["optimize"], cfg["sampling"], cfg["verify"]
     c = OptimizeConfig(
         problem_class=o.problem_class, design=cfg["design"].engine(), modification=cfg["modification"].engine(),
         bounds_mm={f.name: tuple(getattr(cfg["optimize_bounds"], f.name)) for f in fields(OptimizeBoundsSection)},
         weights=asdict(cfg["optimize_weights"]), ke_limit_arcsec=cfg["limits"].ke_arcsec,
         backlash_limit_arcsec=cfg["limits"].backlash_arcsec, max_failure_rate=o.max_failure_rate,
-        samples=s.samples, seed=s.seed, evaluations=o.evaluations,
+        samples=o.resolved_samples, seed=s.seed, evaluations=o.evaluations,
         input=InputRange(s.start_deg, s.stop_deg, s.step_deg), solver=s.solver, driver=o.driver,
         infeasible=o.infeasible, penalty_mm_per_failure=o.penalty_mm_per_failure,
-        estimate_after_failures=o.estimate_after_failures, threads=o.threads,
+        maxima=s.maxima, confidence=o.confidence, zone_step_mm=o.zone_step_mm, verify=o.verify,
+        verify_samples=samples_needed(o.max_failure_rate, o.confidence) if v.samples == "auto" else v.samples, verify_maxima=v.maxima,
+        verify_step_deg=v.step_deg, repair_factor=o.repair_factor, max_repairs=o.max_repairs, threads=o.threads,
     )
     c = OptimizeConfig(**{**c.__dict__, "bounds_mm": {k: c.bounds_mm[k] for k in c.variable_names}})
     check_undercut(c, cfg.source)

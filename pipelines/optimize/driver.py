@@ -7,7 +7,7 @@ knows nothing about Monte Carlo or the lake. Backends:
   infeasible points return +inf (hidden constraint) and DIRECT's own undefined-point rule applies.
 - ``scipy-direct-l``: the same with ``locally_biased=True`` (Gablonsky's DIRECT-L).
 - ``nlopt-orig-direct``: NLopt ``GN_ORIG_DIRECT`` with the two reliability constraints passed as
-  inequality constraints g = N_f − Pc·Ns − ½ ≤ 0 (optional extra: ``pip install cyclo[nlopt]``).
+  inequality constraints (≤ 0 exactly when the point is feasible) (optional extra: ``pip install cyclo[nlopt]``).
 
 The budget is exact: the call that would exceed it raises :class:`BudgetExhausted`, which ends the
 driver; the best point is then taken from the recorded evaluations (the recorder is the truth).
@@ -97,38 +97,30 @@ def run_direct(backend: str, merit: Callable[[np.ndarray], float], lower, upper,
 
 
 class MeritRule:
-    """How an evaluation becomes the number DIRECT minimises (the P_fail > Pc handling).
+    """How an evaluation becomes the number DIRECT minimises (the infeasible-point handling).
 
-    - ``penalty`` (default): exact L1 penalty −f + μ·E, E = Σ_c max(0, N̂_fc − Pc·Ns) the failing
-      samples beyond the allowance, μ = ``penalty_mm_per_failure`` (1 mm: more than the whole
-      objective range, so every infeasible point ranks below every feasible one). E grades how
-      far from feasible a point is, which is what lets DIRECT find the small feasible corner of
-      the box. Far from feasible the Monte Carlo pass stops once a constraint has
-      ``estimate_after`` failures and N̂ = N·Ns/n (inverse sampling); below that, counts are exact.
+    - ``penalty`` (default): L1 penalty −f + μ·E, E = Σ_c max(0, N̂_fc − K) the failing reducers
+      beyond the allowance K = ``max_allowed_failures(N, Pc)``, N̂_fc = n_fc·N/n the count the pass
+      found in the n reducers it evaluated before it was decided, scaled to N (inverse sampling;
+      exact for a complete pass). μ = ``penalty_mm_per_failure`` (1 mm: more than the whole objective
+      range, so every infeasible point ranks below every feasible one). E grades how far from
+      feasible a point is (a point failing at its 25th reducer scores worse than one failing at its
+      10 000th), which is what lets DIRECT find the small feasible corner of the box.
     - ``hidden``: −f where feasible; where infeasible, the largest merit of the feasible points
       seen so far (0 before the first: −f ≤ 0 always) — Gablonsky's rule for undefined points
       (DIRECT 2.0, NLopt's ORIG_DIRECT; scipy's wrapper lacks it and would take +inf as a plain
-      value). The pass stops at the first violation.
+      value).
 
     The rule only steers the search: the reported optimum is always the best *feasible* recorded
-    evaluation. Its state is rebuilt by replaying recorded evaluations, so a resumed run sees
-    exactly the values an uninterrupted one saw.
+    evaluation, and the decision itself is exact. Its state is rebuilt by replaying recorded
+    evaluations, so a resumed run sees exactly the values an uninterrupted one saw.
     """
 
-    def __init__(self, mode: str, allowed_failures: int, penalty_mm_per_failure: float = 1.0,
-                 estimate_after: int | None = 20):
+    def __init__(self, mode: str, allowed_failures: int, penalty_mm_per_failure: float = 1.0):
         self.mode = mode
         self.allowed = allowed_failures
         self.mu = penalty_mm_per_failure
-        self.estimate_after = max(estimate_after, allowed_failures + 1) if estimate_after else None
         self.worst_feasible = None
-
-    @property
-    def pass_options(self) -> dict:
-        """Keyword arguments of ``ToleranceProblem.evaluate`` (when a pass may stop early)."""
-        if self.mode == "hidden":
-            return {"stop_after_excess": 1}
-        return {"estimate_after": self.estimate_after}
 
     def __call__(self, evaluation) -> float:
         if evaluation.is_feasible:
@@ -139,9 +131,11 @@ class MeritRule:
             return 0.0 if self.worst_feasible is None else self.worst_feasible
         excess = (max(0.0, evaluation.estimated_ke_failures - self.allowed)
                   + max(0.0, evaluation.estimated_backlash_failures - self.allowed))
-        return -evaluation.objective_mm + self.mu * excess
+        return -evaluation.objective_mm + self.mu * max(excess, 1.0)
 
     def constraints(self, evaluation) -> tuple[float, float]:
-        """NLopt inequality values g = N̂_f − Pc·Ns − ½ (≤ 0 exactly when feasible)."""
-        return (evaluation.estimated_ke_failures - self.allowed - 0.5,
-                evaluation.estimated_backlash_failures - self.allowed - 0.5)
+        """NLopt inequality values: −½ for a feasible point, N̂_f − K − ½ (> 0 somewhere) otherwise."""
+        if evaluation.is_feasible:
+            return (-0.5, -0.5)
+        return (max(0.5, evaluation.estimated_ke_failures - self.allowed - 0.5),
+                max(0.5, evaluation.estimated_backlash_failures - self.allowed - 0.5))

@@ -1,27 +1,25 @@
 """The reliability-based tolerance problem (thesis §4.4, Eq. 4.1–4.6) as one object.
 
-One evaluation at design vector x is one Monte Carlo pass over Ns reducers: the objective
-f(x) = Σ w_i·TZ_i (mm; the thesis minimises −f), the failure counts N_fKE, N_fBL and the flag
-``is_feasible`` (N_fKE ≤ Pc·Ns and N_fBL ≤ Pc·Ns, Eq. 4.1–4.2). A sample fails on KE if it
-interferes or its max KE exceeds the limit, on backlash likewise (DESIGN.md §5).
+One evaluation at design vector x decides whether x meets Pc on N common-random-number reducers:
+the objective f(x) = Σ w_i·TZ_i (mm; the thesis minimises −f) and the decision FEASIBLE only when
+the one-sided Clopper–Pearson upper bound of each failure rate (KE counting interference;
+backlash) over the N reducers is ≤ Pc (DESIGN.md §8), i.e. each mode has at most
+K = ``max_allowed_failures(N, Pc)`` failures. N defaults to ``samples_to_demonstrate(Pc)``
+(29 956 for Pc = 1e-4 at 95 %: K = 0). A sample fails on KE if it interferes or its max KE exceeds
+the limit, on backlash likewise (DESIGN.md §5).
+
+Cost. The reducers are fed to ``pipelines.reliability.sequential.SequentialPass`` in index order
+in doubling chunks; the pass stops as soon as it is decided (INFEASIBLE at K + 1 failures of a
+mode; FEASIBLE only once all N are accounted for), so its decision is the full pass's. With
+refined maxima the limits go to the refinement (``pipelines.reliability.screened``): a reducer
+whose proven bounds decide both modes is not refined. ``n_samples_evaluated`` counts the reducers
+accounted for, ``n_refined`` those refined on the exact solver.
 
 Common random numbers: the standard draws are taken once per run from the run's seed
-(``pipelines.sampling.standard_draws``); every x only rescales them, so f and the constraints are
+(``pipelines.sampling.standard_draws``); every x only rescales them, so f and the decision are
 deterministic functions of x and DIRECT is not misled by sampling noise (thesis §4.5.1).
-The x-independent part of the geometry (the trigonometry of the pin-hole shift directions,
-``engine.geometry.PinBasis``) is computed once too; the geometry comes from the one builder,
-``engine.geometry.build_geometry``, so it is that of ``sampling.sample_geometry``.
-
-Two sound shortcuts stop a pass before all Ns samples (``is_count_partial``; the counts are then
-those of the ``n_samples_evaluated`` samples computed, never presented as the full counts):
-
-- ``estimate_after`` K (penalty mode): samples in index order (already a random order), stop
-  once a constraint has K failures; the feasibility decision is exact (K > Pc·Ns) and the full
-  counts are estimated as N̂ = N·Ns/n (inverse binomial sampling). Points with fewer than K
-  failures are counted exactly.
-- ``stop_after_excess`` (hidden mode): the samples that failed most often at earlier points
-  first, stop at the first violation. The failure history that sets this order is rebuilt from
-  recorded evaluations on a hot start, so a resumed run evaluates in the same order.
+The x-independent part of the geometry (``engine.geometry.PinBasis``) is computed once too; the
+geometry comes from the one builder, ``engine.geometry.build_geometry``.
 """
 from __future__ import annotations
 
@@ -31,48 +29,59 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.analysis import input_grid_deg
-from engine.errors import ERRORS, Registry, allowed_failures, is_failure
+from engine.errors import ERRORS, Registry
 from engine.geometry import Modification, PinBasis, ReducerGeometry, build_geometry
 
 from ..executor.local import LocalExecutor
+from ..reliability.bounds import max_allowed_failures
+from ..reliability.screened import MaximaMethod, ModeFlags, mode_flags
+from ..reliability.sequential import FIRST_CHUNK, MAX_CHUNK, UNDECIDED, SequentialPass, chunk_schedule
 from ..sampling import Tolerances, errors_from_draws, standard_draws, tolerances_class
 from .config import OptimizeConfig, check_undercut
 
-#: chunk sizes of a pass that may stop early: small first, then doubling
-FIRST_CHUNK = 32
-MAX_CHUNK = 512
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """One Monte Carlo pass at one design vector (a recorder row)."""
+    """One decided point (a recorder row).
+
+    ``n_*_failures`` count the ``n_samples_evaluated`` reducers accounted for (all N when the pass
+    is complete); ``*_bound`` is the Clopper–Pearson upper bound of those counts over N (the full
+    pass's bound when complete, a value it cannot fall below when the pass stopped early).
+    """
 
     x: tuple[float, ...]
     objective_mm: float  # Σ w·TZ (maximised)
     is_feasible: bool
-    n_ke_failures: int  # among the n_samples_evaluated samples
+    n_ke_failures: int
     n_backlash_failures: int
     n_interfering: int
     n_samples_evaluated: int
     is_count_partial: bool
-    worst_ke_arcsec: float  # largest max KE among evaluated non-interfering samples (NaN if none)
+    worst_ke_arcsec: float  # largest max KE found among non-interfering samples (NaN if none)
     worst_backlash_arcsec: float
     failed_samples: tuple[int, ...]  # indices of the failures found
     seconds: float
-    samples: int  # Ns
+    samples: int  # N
+    n_refined: int = 0
+    ke_bound: float = math.nan
+    backlash_bound: float = math.nan
+
+    @property
+    def decision(self) -> str:
+        return "FEASIBLE" if self.is_feasible else "INFEASIBLE"
 
     @property
     def estimated_ke_failures(self) -> float:
-        """N_fKE over all Ns samples: exact when complete, N·Ns/n when the pass stopped early."""
-        return self.n_ke_failures * self.samples / self.n_samples_evaluated
+        """N_fKE over all N reducers: exact when complete, N·n_f/n when the pass stopped early."""
+        return self.n_ke_failures * self.samples / max(1, self.n_samples_evaluated)
 
     @property
     def estimated_backlash_failures(self) -> float:
-        return self.n_backlash_failures * self.samples / self.n_samples_evaluated
+        return self.n_backlash_failures * self.samples / max(1, self.n_samples_evaluated)
 
     def constraint_values(self, max_failure_rate: float) -> tuple[float, float]:
-        """g_KE, g_BL = N̂_f/Ns − Pc (≤ 0 feasible; Eq. 4.1–4.2)."""
+        """g_KE, g_BL = N̂_f/N − Pc (a steering value; the decision is ``is_feasible``)."""
         return (self.estimated_ke_failures / self.samples - max_failure_rate,
                 self.estimated_backlash_failures / self.samples - max_failure_rate)
 
@@ -88,8 +97,14 @@ def split_design_vector(config: OptimizeConfig, x, registry: Registry = ERRORS) 
     return tol, config.modification
 
 
+def maxima_method(config: OptimizeConfig) -> MaximaMethod:
+    """How the optimisation obtains each reducer's maxima (``[sampling] maxima``)."""
+    i = config.input
+    return MaximaMethod(config.maxima, i.start_deg, i.stop_deg, i.step_deg, config.solver)
+
+
 class ToleranceProblem:
-    """Design variables, bounds, objective and the Monte Carlo constraints of one config."""
+    """Design variables, bounds, objective and the Clopper–Pearson constraints of one config."""
 
     def __init__(self, config: OptimizeConfig, executor=None):
         """``executor``: a ``pipelines.executor.Executor`` for the passes (None: ``config.threads`` local threads)."""
@@ -101,12 +116,11 @@ class ToleranceProblem:
         self.upper = np.array([config.bounds_mm[k][1] for k in self.names])
         self.zone_names = ERRORS.zone_names
         self.weights = np.array([config.weights[k] for k in self.zone_names])
-        self.grid_deg = input_grid_deg(config.input.start_deg, config.input.stop_deg, config.input.step_deg)
-        self.allowed_failures = allowed_failures(config.max_failure_rate, config.samples)
+        self.how = maxima_method(config)
+        self.allowed_failures = max_allowed_failures(config.samples, config.max_failure_rate, config.confidence)
         d = config.design
         self.draws = standard_draws(config.seed, 0, config.samples, d.np)
         self.basis = PinBasis.of(d.np, ERRORS["Re_theta"].scale(self.draws["Re_theta"], None))
-        self.failure_history = np.zeros(config.samples, np.int64)
 
     # --- design vector ---------------------------------------------------------------------------
     def split(self, x) -> tuple[Tolerances, Modification]:
@@ -124,62 +138,43 @@ class ToleranceProblem:
         e = errors_from_draws({k: v[sel] for k, v in self.draws.items()}, tol)
         return build_geometry(self.config.design, e, mod.dRp, mod.dRrp, self.basis.rows(sel))
 
+    def flags(self, x, idx: np.ndarray) -> ModeFlags:
+        """Per-mode failure flags of reducers ``idx`` at x."""
+        c = self.config
+        return mode_flags(self.executor, self.geometry(x, idx), self.how, c.ke_limit_arcsec, c.backlash_limit_arcsec)
+
     def excess_failures(self, n_ke: float, n_bl: float) -> float:
-        """Failing samples beyond the allowance Pc·Ns, summed over the KE and backlash constraints."""
+        """Failing samples beyond the allowance K, summed over the KE and backlash constraints."""
         return max(0.0, n_ke - self.allowed_failures) + max(0.0, n_bl - self.allowed_failures)
 
-    def observe(self, evaluation: Evaluation) -> None:
-        """Update the failure history (the hidden-mode sample order) with a computed or replayed evaluation."""
-        if evaluation.failed_samples:
-            self.failure_history[np.asarray(evaluation.failed_samples, dtype=np.int64)] += 1
-
-    def evaluate(self, x, *, estimate_after: int | None = None, stop_after_excess: int | None = None) -> Evaluation:
-        """One Monte Carlo pass at x; without arguments all Ns samples are counted.
-
-        ``estimate_after`` K: index order, stop once a constraint has K (> Pc·Ns) failures.
-        ``stop_after_excess`` E: most-often-failed samples first, stop at E excess failures.
-        """
+    def evaluate(self, x, *, first_chunk: int = FIRST_CHUNK, max_chunk: int = MAX_CHUNK,
+                 sequential: bool = True) -> Evaluation:
+        """Decide x: the sequential pass (stops once decided), or with ``sequential=False`` all N."""
         c = self.config
         t0 = time.perf_counter()
         x = tuple(float(v) for v in x)
-        if estimate_after is not None and estimate_after <= self.allowed_failures:
-            raise ValueError(f"estimate_after: must exceed the allowed failures Pc·Ns = {self.allowed_failures}")
-        early = estimate_after is not None or stop_after_excess is not None
-        if stop_after_excess is not None:
-            order = np.argsort(-self.failure_history, kind="stable")
-        else:
-            order = np.arange(c.samples)
-        n_ke = n_bl = n_int = done = 0
+        state = SequentialPass(c.samples, c.max_failure_rate, c.confidence)
+        n_int = n_refined = 0
         worst_ke = worst_bl = -math.inf
-        failed: list[np.ndarray] = []
-        chunk = FIRST_CHUNK if early else c.samples
-        while done < c.samples:
-            idx = order[done:done + chunk]
-            r = self.executor.evaluate(self.geometry(x, idx), self.grid_deg, c.solver)
-            interf = r["is_interfering"]
-            ke_fail = is_failure(interf, r["max_ke_arcsec"], c.ke_limit_arcsec)
-            bl_fail = is_failure(interf, r["max_backlash_arcsec"], c.backlash_limit_arcsec)
-            n_ke += int(ke_fail.sum())
-            n_bl += int(bl_fail.sum())
-            n_int += int(interf.sum())
-            ok = ~interf
-            if ok.any():
-                worst_ke = max(worst_ke, float(r["max_ke_arcsec"][ok].max()))
-                worst_bl = max(worst_bl, float(r["max_backlash_arcsec"][ok].max()))
-            failed.append(idx[ke_fail | bl_fail])
-            done += idx.size
-            if estimate_after is not None and max(n_ke, n_bl) >= estimate_after:
+        for start, stop in chunk_schedule(c.samples, first_chunk, max_chunk):
+            if sequential and state.decision != UNDECIDED:
                 break
-            if stop_after_excess is not None and self.excess_failures(n_ke, n_bl) >= stop_after_excess:
-                break
-            chunk = min(2 * chunk, MAX_CHUNK)
-        feasible = n_ke <= self.allowed_failures and n_bl <= self.allowed_failures
+            idx = np.arange(start, stop, dtype=np.int64)
+            f = self.flags(x, idx)
+            state.feed(f.ke, f.backlash, indices=idx)
+            n_int += int(f.interfering.sum())
+            n_refined += f.n_refined
+            if not math.isnan(f.worst_ke_arcsec):
+                worst_ke = max(worst_ke, f.worst_ke_arcsec)
+            if not math.isnan(f.worst_backlash_arcsec):
+                worst_bl = max(worst_bl, f.worst_backlash_arcsec)
+        rec = state.record()
         return Evaluation(
-            x=x, objective_mm=self.objective_mm(x), is_feasible=bool(feasible), n_ke_failures=n_ke,
-            n_backlash_failures=n_bl, n_interfering=n_int, n_samples_evaluated=done,
-            is_count_partial=done < c.samples,
+            x=x, objective_mm=self.objective_mm(x), is_feasible=rec.is_feasible, n_ke_failures=rec.ke_failures,
+            n_backlash_failures=rec.backlash_failures, n_interfering=n_int, n_samples_evaluated=rec.n_seen,
+            is_count_partial=rec.n_seen < c.samples,
             worst_ke_arcsec=worst_ke if worst_ke > -math.inf else math.nan,
             worst_backlash_arcsec=worst_bl if worst_bl > -math.inf else math.nan,
-            failed_samples=tuple(int(i) for i in np.sort(np.concatenate(failed))),
-            seconds=time.perf_counter() - t0, samples=c.samples,
+            failed_samples=rec.failed_indices, seconds=time.perf_counter() - t0, samples=c.samples,
+            n_refined=n_refined, ke_bound=rec.ke_bound, backlash_bound=rec.backlash_bound,
         )

@@ -36,7 +36,8 @@ def evaluation_to_json(e: Evaluation) -> dict:
         "n_interfering": e.n_interfering, "n_samples_evaluated": e.n_samples_evaluated,
         "is_count_partial": e.is_count_partial, "worst_ke_arcsec": json_ready(e.worst_ke_arcsec),
         "worst_backlash_arcsec": json_ready(e.worst_backlash_arcsec), "failed_samples": list(e.failed_samples),
-        "seconds": e.seconds, "samples": e.samples,
+        "seconds": e.seconds, "samples": e.samples, "n_refined": e.n_refined,
+        "ke_bound": json_ready(e.ke_bound), "backlash_bound": json_ready(e.backlash_bound),
     }
 
 
@@ -49,7 +50,12 @@ def evaluation_from_json(d: dict) -> Evaluation:
         worst_ke_arcsec=math.nan if d["worst_ke_arcsec"] is None else d["worst_ke_arcsec"],
         worst_backlash_arcsec=math.nan if d["worst_backlash_arcsec"] is None else d["worst_backlash_arcsec"],
         failed_samples=tuple(d["failed_samples"]), seconds=d["seconds"], samples=d["samples"],
+        n_refined=d["n_refined"], ke_bound=_nan(d["ke_bound"]), backlash_bound=_nan(d["backlash_bound"]),
     )
+
+
+def _nan(v) -> float:
+    return math.nan if v is None else float(v)
 
 
 class JournalBusy(RuntimeError):
@@ -151,6 +157,8 @@ def evaluation_rows(c, records: list[tuple[Evaluation, float, bool]]) -> pa.Tabl
             "worst_max_ke_arcsec": json_ready(e.worst_ke_arcsec),
             "worst_max_backlash_arcsec": json_ready(e.worst_backlash_arcsec),
             "failed_sample_indices": list(e.failed_samples), "seconds": e.seconds, "is_hot_start": hot,
+            "decision": e.decision, "n_refined": e.n_refined, "ke_failure_bound": json_ready(e.ke_bound),
+            "backlash_failure_bound": json_ready(e.backlash_bound),
         }
         for name, v in row.items():
             cols[name].append(v)
@@ -170,5 +178,7 @@ def evaluations_from_lake(table, samples: int) -> list[tuple[Evaluation, float]]
             worst_ke_arcsec=math.nan if r["worst_max_ke_arcsec"] is None else r["worst_max_ke_arcsec"],
             worst_backlash_arcsec=math.nan if r["worst_max_backlash_arcsec"] is None else r["worst_max_backlash_arcsec"],
             failed_samples=tuple(r["failed_sample_indices"]), seconds=r["seconds"], samples=samples,
+            n_refined=r.get("n_refined") or 0, ke_bound=_nan(r.get("ke_failure_bound")),
+            backlash_bound=_nan(r.get("backlash_failure_bound")),
         ), r["merit"]))
     return out

@@ -1,7 +1,9 @@
 """One optimisation run: problem + driver + recorder, hot start, commit to the lake.
 
-``optimize(config, lake)`` is what ``cyclo optimize`` and the nightly pipeline call. The reported
-optimum is the best feasible recorded evaluation (largest f = Σ w·TZ; ties: the earliest).
+``optimize(config, lake)`` is what ``cyclo optimize`` and the nightly pipeline call. The driver's
+optimum is the best feasible recorded evaluation (largest f = Σ w·TZ; ties: the earliest); the
+run's recommendation (its ``optimize_results`` row) is that optimum rounded down, verified on fresh
+reducers and backed off until it passes (:mod:`pipelines.optimize.repair`).
 """
 from __future__ import annotations
 
@@ -17,7 +19,8 @@ import pyarrow as pa
 from ..lake import Lake, make_run_id
 from .config import OptimizeConfig
 from .driver import MeritRule, run_direct
-from .problem import Evaluation, ToleranceProblem, split_design_vector
+from .problem import Evaluation, ToleranceProblem, maxima_method, split_design_vector
+from .repair import Recommendation, recommend
 from ..lake.schema import file_schema
 from .recorder import Journal, evaluation_rows, evaluations_from_lake
 
@@ -53,6 +56,7 @@ class OptimizeResult:
     wall_seconds: float
     driver_message: str
     committed: bool
+    recommendation: Recommendation | None = None
 
     @property
     def n_feasible(self) -> int:
@@ -91,11 +95,10 @@ class _Session:
                 raise HotStartMismatch(f"evaluation {k}: the driver asked for x = {x}, the record has {e.x}")
             hot = True
         elif self.compute:
-            e = self.problem.evaluate(x, **self.rule.pass_options)
+            e = self.problem.evaluate(x)
             hot = False
         else:
             raise HotStartMismatch(f"evaluation {k}: not in the record (replay computes nothing)")
-        self.problem.observe(e)
         merit = self.rule(e)
         if not hot and self.journal is not None:
             self.journal.append(e, merit)
@@ -135,8 +138,7 @@ def _drive(problem: ToleranceProblem, session: _Session) -> str:
 
 def make_rule(problem: ToleranceProblem) -> MeritRule:
     c = problem.config
-    return MeritRule(c.infeasible, problem.allowed_failures, c.penalty_mm_per_failure,
-                     c.estimate_after_failures or None)
+    return MeritRule(c.infeasible, problem.allowed_failures, c.penalty_mm_per_failure)
 
 
 def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=None, fresh: bool = False,
@@ -171,8 +173,9 @@ def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=No
         if journal is not None and not ok:
             journal.close()
     best_i, best = best_feasible(session.records)
+    recommendation = recommend(problem, best.x) if best is not None else None
     result = OptimizeResult(run_id, config, best, best_i, session.records, len(recorded), time.perf_counter() - t0,
-                            message, committed=False)
+                            message, committed=False, recommendation=recommendation)
     if lake is not None:
         try:
             if commit:
@@ -193,12 +196,25 @@ def write_run(lake: Lake, result: OptimizeResult) -> None:
 
 def result_row(result: OptimizeResult) -> pa.Table:
     c, best = result.config, result.best
-    row = {"problem_class": c.problem_class, "driver": c.driver, "best_evaluation_index": result.best_index}
+    row = {"problem_class": c.problem_class, "driver": c.driver, "best_evaluation_index": result.best_index,
+           "maxima_method": maxima_method(c).label, "confidence": c.confidence,
+           "max_failure_rate": c.max_failure_rate}
+    rec = result.recommendation
     if best is not None:
         tol, mod = split_design_vector(c, best.x)
+        objective = best.objective_mm
+        if rec is not None:
+            tol, mod, objective = rec.tolerances, rec.modification, rec.objective_mm
         row |= {f"tz_{k}_mm": v for k, v in tol.as_dict().items()}
-        row |= {"dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp, "objective_mm": best.objective_mm,
-                "n_ke_failures": best.n_ke_failures, "n_backlash_failures": best.n_backlash_failures}
+        row |= {"dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp, "objective_mm": objective,
+                "optimum_objective_mm": best.objective_mm, "n_ke_failures": best.n_ke_failures,
+                "n_backlash_failures": best.n_backlash_failures}
+    if rec is not None and rec.verification is not None:
+        v = rec.verification
+        row |= {"repair_steps": rec.steps, "verify_seed": v.seed, "verify_samples": v.n,
+                "verify_ke_failures": v.ke.failures, "verify_backlash_failures": v.backlash.failures,
+                "ke_failure_bound": v.ke.upper, "backlash_failure_bound": v.backlash.upper,
+                "verify_verdict": v.verdict}
     records = result.records
     row |= {"samples": c.samples, "n_evaluations": len(records), "n_feasible": result.n_feasible,
             "n_hot_start": result.n_hot_start, "n_samples_evaluated": sum(e.n_samples_evaluated for e, _, _ in records),

@@ -1,0 +1,64 @@
+"""From the driver's optimum to a recommendation that passed a fresh verification.
+
+The optimum was selected as the best of many points on the same N draws, so it can fail fresh
+ones (DESIGN.md §8). ``recommend``: round the zones down to the manufacturable step
+(``[optimize] zone_step_mm``), verify on fresh stream attempt 0; while it fails, back off —
+every zone moves toward its lower bound, TZ ← TZ_lo + r·(TZ − TZ_lo) with r = ``repair_factor``
+(f falls along its gradient, the weights, since every zone shrinks), rounded down again and
+verified on the next fresh stream (attempt 1, 2, ...) — at most ``max_repairs`` times. The
+modification (class 2) is kept. What is returned is what passed (or the last that failed).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from engine.errors import ERRORS
+from engine.geometry import Modification
+
+from ..reliability.rounding import round_tolerances_down
+from ..sampling import Tolerances
+from .fresh import Verification, fresh_verification
+
+
+@dataclass
+class Recommendation:
+    """The recommended zones and modification and the verifications that led to them."""
+
+    tolerances: Tolerances
+    modification: Modification
+    objective_mm: float
+    steps: int  # back-off steps taken
+    verifications: list[Verification] = field(default_factory=list)
+
+    @property
+    def verification(self) -> Verification | None:
+        return self.verifications[-1] if self.verifications else None
+
+    @property
+    def verdict(self) -> str | None:
+        return None if self.verification is None else self.verification.verdict
+
+
+def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
+    """Round, verify and (while it fails) back off from design vector ``x`` of ``problem``."""
+    c = problem.config
+    k = len(ERRORS.zone_names)
+    x = np.asarray(x, dtype=float).copy()
+    lo = problem.lower[:k]
+    verify = c.verify if verify is None else verify
+    weights = problem.weights
+    verifications: list[Verification] = []
+    for step in range(c.max_repairs + 1):
+        tol0, mod = problem.split(x)
+        tol = round_tolerances_down(tol0, c.zone_step_mm)
+        objective = float(np.dot(weights, list(tol.as_dict().values())))
+        if not verify:
+            return Recommendation(tol, mod, objective, 0)
+        v = fresh_verification(c, tol, mod, attempt=step, executor=problem.executor)
+        verifications.append(v)
+        if v.passed or step == c.max_repairs:
+            break
+        x[:k] = lo + c.repair_factor * (x[:k] - lo)
+    return Recommendation(tol, mod, objective, len(verifications) - 1, verifications)
