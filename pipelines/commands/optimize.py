@@ -17,7 +17,8 @@ from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOp
 
 def result_summary(result) -> dict:
     """The JSON summary of a run (also what the text summary prints)."""
-    from ..optimize.problem import split_design_vector
+    from ..optimize.problem import maxima_method, split_design_vector
+    from ..reliability.bounds import max_allowed_failures
 
     c, best = result.config, result.best
     out = {
@@ -28,6 +29,9 @@ def result_summary(result) -> dict:
         "wall_seconds": result.wall_seconds,
         "compute_seconds": math.fsum(e.seconds for e, _, _ in result.records),
         "driver_message": result.driver_message, "committed": result.committed, "optimum": None,
+        "maxima_method": maxima_method(c).label, "max_failure_rate": c.max_failure_rate,
+        "confidence": c.confidence, "allowed_failures": max_allowed_failures(c.samples, c.max_failure_rate, c.confidence),
+        "n_refined": sum(e.n_refined for e, _, _ in result.records), "recommendation": None,
     }
     if best is not None:
         tol, mod = split_design_vector(c, best.x)
@@ -38,7 +42,25 @@ def result_summary(result) -> dict:
             "worst_max_ke_arcsec": json_ready(best.worst_ke_arcsec),
             "worst_max_backlash_arcsec": json_ready(best.worst_backlash_arcsec),
         }
+    rec = result.recommendation
+    if rec is not None:
+        v = rec.verification
+        out["recommendation"] = {
+            "objective_mm": rec.objective_mm, "tolerance_zones_mm": rec.tolerances.as_dict(),
+            "dRp_mm": rec.modification.dRp, "dRrp_mm": rec.modification.dRrp, "zone_step_mm": c.zone_step_mm,
+            "it_grades": it_grades(c, rec.tolerances), "repair_steps": rec.steps,
+            "verdict": rec.verdict, "verifications": [w.as_dict() for w in rec.verifications],
+            "claims": [] if v is None else [v.ke.text(), v.backlash.text()],
+        }
     return out
+
+
+def it_grades(c, tol) -> dict:
+    """ISO 286-1 grade of the size-type zones: the diameter tolerance 2·TZ at the nominal diameter 2·R."""
+    from ..reliability.rounding import it_grade_of
+
+    nominal = {"A_Rrp": 2 * c.design.Rrp, "A_Rp": 2 * c.design.Rp}
+    return {k: it_grade_of(2 * getattr(tol, k), d) for k, d in nominal.items()}
 
 
 def _arcsec(v) -> str:
@@ -47,21 +69,34 @@ def _arcsec(v) -> str:
 
 def print_summary(s: dict, lake_opt: str) -> None:
     lines = [f"{s['run_id']}: class {s['problem_class']}, {s['driver']}, {s['evaluations']} evaluations "
-             f"x {s['samples']} samples ({s['step_deg']:g}° steps, seed {s['seed']}) in {s['wall_seconds']:.1f} s"
+             f"x N = {s['samples']} reducers ({s['maxima_method']} maxima, seed {s['seed']}) in {s['wall_seconds']:.1f} s"
              + (f" ({s['n_hot_start']} from the journal of an interrupted run)" if s["n_hot_start"] else "")]
-    lines.append(f"  feasible points {s['n_feasible']}, reducer evaluations {s['n_samples_evaluated']}")
+    lines.append(f"  feasible = each mode's {100 * s['confidence']:g} % Clopper–Pearson bound ≤ Pc = "
+                 f"{s['max_failure_rate']:g} (≤ {s['allowed_failures']} failures of {s['samples']})")
+    lines.append(f"  feasible points {s['n_feasible']}, reducers evaluated {s['n_samples_evaluated']} "
+                 f"(of {s['evaluations'] * s['samples']} in full passes), refined {s['n_refined']}")
     o = s["optimum"]
     if o is None:
         lines.append("  no feasible point found: widen the budget (optimize.evaluations) or the bounds")
     else:
-        lines.append(f"  optimum (evaluation {o['evaluation_index']}): objective f = Σ w·TZ = {o['objective_mm']:.4f} mm "
+        lines.append(f"  driver's optimum (evaluation {o['evaluation_index']}): f = Σ w·TZ = {o['objective_mm']:.4f} mm "
                      f"(thesis prints −f)")
-        lines.append("  tolerance zones, mm: " + ", ".join(f"{k} {v:.4f}" for k, v in o["tolerance_zones_mm"].items()))
-        lines.append(f"  modification: dRp {o['dRp_mm']:.4f} mm, dRrp {o['dRrp_mm']:.4f} mm")
-        lines.append(f"  failures at the optimum: KE {o['n_ke_failures']}, backlash {o['n_backlash_failures']} "
-                     f"of {s['samples']}; worst max KE {_arcsec(o['worst_max_ke_arcsec'])}, "
-                     f"worst max backlash {_arcsec(o['worst_max_backlash_arcsec'])}")
-        lines.append(f"next: cyclo verify {s['run_id']} --samples 2000 --step-deg 1{lake_opt}")
+    r = s["recommendation"]
+    if r is not None:
+        lines.append(f"  recommendation (rounded down to {r['zone_step_mm']:g} mm, {r['repair_steps']} repair steps): "
+                     f"f = {r['objective_mm']:.4f} mm")
+        lines.append("  tolerance zones, mm: " + ", ".join(f"{k} {v:.4f}" for k, v in r["tolerance_zones_mm"].items()))
+        lines.append("  ISO 286 grade of the diameter tolerance 2·TZ: "
+                     + ", ".join(f"{k} IT{g}" if g else f"{k} < IT1" for k, g in r["it_grades"].items()))
+        lines.append(f"  modification: dRp {r['dRp_mm']:.4f} mm, dRrp {r['dRrp_mm']:.4f} mm")
+        for v in r["verifications"]:
+            lines.append(f"  fresh verification {v['attempt']} (n {v['n']}, seed {v['seed']}): KE {v['ke']['failures']}, "
+                         f"backlash {v['backlash']['failures']} failures: {v['verdict']}")
+        lines += [f"    {c}" for c in r["claims"]]
+        if r["verdict"] is not None:
+            lines.append(f"verdict: {r['verdict']} — the recommendation "
+                         + ("passed" if r["verdict"] == "PASS" else "did NOT pass") + " fresh verification at Pc")
+        lines.append(f"next: cyclo verify {s['run_id']}{lake_opt}   (another fresh stream)")
     typer.echo("\n".join(lines))
 
 
@@ -89,7 +124,8 @@ def optimize_command(
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file with sections design, modification, limits, sampling, optimize, optimize_bounds, optimize_weights (see data/examples/optimize_*.toml). Missing keys take the thesis values (class 1 set 1, Ns 1000, 10° steps, 500 evaluations).")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set optimize.evaluations=100 (repeatable; wins over the file).")] = None,
     evaluations: Annotated[Optional[int], typer.Option(min=1, help="DIRECT budget: Monte Carlo passes (overrides optimize.evaluations).")] = None,
-    samples: Annotated[Optional[int], typer.Option(min=1, help="Ns, samples per pass (overrides sampling.samples).")] = None,
+    samples: Annotated[Optional[int], typer.Option(min=1, help="N, reducers per point (overrides optimize.samples; must be able to demonstrate Pc).")] = None,
+    maxima: Annotated[Optional[str], typer.Option(help="refined (default) or grid (the thesis's, of sampling.step_deg) (overrides sampling.maxima).")] = None,
     seed: Annotated[Optional[int], typer.Option(min=0, help="Seed of the common random numbers (overrides sampling.seed). Same config + seed = same optimum.")] = None,
     driver: Annotated[Optional[str], typer.Option(help="scipy-direct (default), scipy-direct-l or nlopt-orig-direct.")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="Ignore the journal of an interrupted run of this problem and start over (default: resume it without recomputing).")] = False,
@@ -104,7 +140,11 @@ def optimize_command(
 
     Maximises f = Σ w·TZ (thesis Eq. 4.3/4.5) subject to N_fKE/Ns ≤ Pc and N_fBL/Ns ≤ Pc (Eq. 4.1–4.2) with DIRECT. Every Monte Carlo pass reuses the same standard draws (common random numbers), so the constraints are deterministic.
 
-    Each evaluation is journalled as it completes: after a crash or Ctrl-C, the same command resumes without recomputing. The run (one row per evaluation, and the optimum) is committed to the lake at the end. Exit code 3 when no feasible point was found.
+    A point is feasible only when the one-sided Clopper–Pearson upper bound of each failure rate (KE counting interference; backlash) over N common-random-number reducers is ≤ Pc ([optimize] samples = "auto": N = 29 956 for Pc = 1e-4); the pass stops as soon as a point is decided. The optimum is rounded down to [optimize] zone_step_mm, verified on fresh reducers and backed off until it passes; the run's optimize_results row is that recommendation (`cyclo verify RUN` checks it again).
+
+    Each evaluation is journalled as it completes: after a crash or Ctrl-C, the same command resumes without recomputing. The run is committed to the lake at the end; --json prints its run id.
+
+    Exit codes: 0 recommendation passed; 3 no feasible point, or no recommendation passed fresh verification; 2 bad input; 130 interrupted.
     """
     from ..optimize.config import load_optimize_config
     from ..optimize.recorder import JournalBusy
@@ -116,7 +156,8 @@ def optimize_command(
         _replay(the_lake, replay_run, as_json)
         return
     overrides = [f"optimize.evaluations={evaluations}"] if evaluations is not None else []
-    overrides += [f"sampling.samples={samples}"] if samples is not None else []
+    overrides += [f"optimize.samples={samples}"] if samples is not None else []
+    overrides += [f'sampling.maxima="{maxima}"'] if maxima is not None else []
     overrides += [f"sampling.seed={seed}"] if seed is not None else []
     overrides += [f'optimize.driver="{driver}"'] if driver is not None else []
     try:
@@ -142,5 +183,6 @@ def optimize_command(
         typer.echo(json.dumps(s))
     else:
         print_summary(s, lake_opt)
-    if result.best is None:
+    rec = result.recommendation
+    if result.best is None or (rec is not None and rec.verdict == "FAIL"):
         raise typer.Exit(EXIT_TARGET_NOT_MET)
