@@ -196,17 +196,25 @@ class Nightly:
             if result.best is None:
                 raise StageFailed("optimize", f"no feasible point in {problem.evaluations} evaluations "
                                   f"(run {result.run_id} is recorded); raise [optimize] evaluations", 3)
-            s = {"objective_mm": result.best.objective_mm, "evaluations": len(result.records),
-                 "n_feasible": result.n_feasible, "wall_seconds": result.wall_seconds}
-            return result.run_id, s, f"f = {result.best.objective_mm:.4f} mm, {result.n_feasible} feasible -> {result.run_id}"
+            rec = result.recommendation
+            s = {"objective_mm": rec.objective_mm, "optimum_objective_mm": result.best.objective_mm,
+                 "evaluations": len(result.records), "n_feasible": result.n_feasible,
+                 "wall_seconds": result.wall_seconds, "repair_steps": rec.steps, "verdict": rec.verdict}
+            if rec.verdict == "FAIL":
+                raise StageFailed("optimize", f"no recommendation passed fresh verification in {rec.steps} repair "
+                                  f"steps (run {result.run_id} is recorded)", 3)
+            return result.run_id, s, (f"recommendation f = {rec.objective_mm:.4f} mm (optimum "
+                                      f"{result.best.objective_mm:.4f}, {rec.steps} repair steps), fresh "
+                                      f"verification {rec.verdict} -> {result.run_id}")
 
         def committed(_key_value):
             """An optimize run of this exact problem committed outside the nightly (cyclo optimize)."""
             for run_id in runs_with(self.lake, "optimize", fingerprint=problem.fingerprint()):
                 row = self.lake.read("optimize_results", run_id).to_dicts()[0]
-                if row["best_evaluation_index"] is not None:
+                if row["best_evaluation_index"] is not None and row.get("verify_verdict") != "FAIL":
                     return run_id, {"objective_mm": row["objective_mm"], "evaluations": row["n_evaluations"],
-                                    "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"]}
+                                    "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"],
+                                    "verdict": row.get("verify_verdict")}
             return None
 
         return self._stage("optimize", None, lambda: _key("optimize", problem.fingerprint()), work, reuse=committed)
@@ -217,12 +225,17 @@ class Nightly:
         v = self.cfg["verify"]
 
         def work():
-            s = verify(self.lake, optimize_run, samples=v.samples, step_deg=v.step_deg, seed=v.seed,
-                       threads=v.threads, progress=self.progress, executor=self.executor())
-            summary = {k: s[k] for k in ("results_run_id", "sample_run_id", "seed", "samples", "step_deg",
-                                         "n_ke_failures", "n_backlash_failures", "n_interfering")}
-            return s["run_id"], summary, (f"{s['samples']} fresh samples: {s['n_ke_failures']} KE, "
-                                          f"{s['n_backlash_failures']} backlash failures -> {s['run_id']}")
+            s = verify(self.lake, optimize_run, samples=None if v.samples == "auto" else v.samples,
+                       maxima=v.maxima, step_deg=v.step_deg, seed=v.seed, threads=v.threads,
+                       progress=self.progress, executor=self.executor())
+            summary = {k: s[k] for k in ("seed", "samples", "maxima_method", "n_ke_failures", "n_backlash_failures",
+                                         "n_interfering", "ke_failure_bound", "backlash_failure_bound", "verdict")}
+            text = (f"{s['samples']} fresh reducers: {s['n_ke_failures']} KE, {s['n_backlash_failures']} backlash "
+                    f"failures, 95 % upper bounds {s['ke_failure_bound']:.2e} / {s['backlash_failure_bound']:.2e} vs "
+                    f"Pc {s['max_failure_rate']:g}: {s['verdict']} -> {s['run_id']}")
+            if s["verdict"] != "PASS":
+                raise StageFailed("verify", f"the recommendation of {optimize_run} FAILED fresh verification: {text}", 3)
+            return s["run_id"], summary, text
 
         settings = {k: val for k, val in asdict(v).items() if k != "threads"}  # threads change only speed
         return self._stage("verify", None, lambda: _key("verify", optimize_run, settings), work)
@@ -251,8 +264,7 @@ class Nightly:
             results_runs.append(results_run)
         if self.cfg["nightly"].optimize:
             opt = self.optimize()
-            ver = self.verify(opt.output_run_id)
-            results_runs.append(ver.summary["results_run_id"])
+            self.verify(opt.output_run_id)
         self.report(results_runs)
         return self.records
 
