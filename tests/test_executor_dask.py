@@ -118,9 +118,10 @@ def test_optimize_pass__dask_evaluation_equals_local(dask_ex):
     from pipelines.optimize.config import load_optimize_config
     from pipelines.optimize.problem import ToleranceProblem
 
-    _, config = load_optimize_config(assignments=["sampling.samples=400", "sampling.seed=3"])
+    _, config = load_optimize_config(assignments=["optimize.max_failure_rate=0.01", "optimize.samples=400",
+                                                  "sampling.seed=3"])
     local, remote = ToleranceProblem(config), ToleranceProblem(config, executor=dask_ex)
     x = (local.lower + local.upper) / 2
-    for kwargs in ({}, {"estimate_after": local.allowed_failures + 2}):
+    for kwargs in ({}, {"sequential": False}):
         a, b = local.evaluate(x, **kwargs), remote.evaluate(x, **kwargs)
         assert {**a.__dict__, "seconds": 0} == {**b.__dict__, "seconds": 0}

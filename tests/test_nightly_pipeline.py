@@ -15,17 +15,16 @@ runner = CliRunner()
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"
 CONFIG = """
 [sampling]
-samples = 40
 seed = 3
-step_deg = 30.0
 [optimize]
 evaluations = 30
+max_failure_rate = 0.1
+samples = 40
 [optimize_bounds]
 D_A = [0.01, 0.02]
 Fp = [0.01, 0.02]
 [verify]
 samples = 50
-step_deg = 10.0
 [nightly]
 inspection = {lots}
 report_dir = "{reports}"

@@ -10,7 +10,7 @@ from pipelines.cli import app
 from pipelines.lake import Lake
 
 runner = CliRunner()
-TINY = ["--set", "sampling.samples=30", "--set", "sampling.step_deg=30", "--evaluations", "25",
+TINY = ["--set", "optimize.max_failure_rate=0.1", "--evaluations", "25",
         "--set", "optimize_bounds.D_A=[0.01,0.02]", "--set", "optimize_bounds.Fp=[0.01,0.02]",
         "--set", "optimize_bounds.A_Rrp=[0.001,0.004]"]
 
@@ -42,36 +42,44 @@ def test_bad_config__exit_2_naming_file_and_key_before_computing(tmp_path, toml,
     assert not lake.exists()  # no journal, no run: nothing was computed
 
 
-def test_optimize_json_then_verify_table(tmp_path):
+def test_optimize_json_then_verify_gate(tmp_path):
     lake = tmp_path / "lake"
-    out = cyclo("optimize", *TINY, "--lake", lake, "--json")
-    s = json.loads(out.stdout)  # stdout is only JSON
-    assert s["evaluations"] == 25 and s["committed"]
-    assert s["optimum"]["n_ke_failures"] == 0
-    v = json.loads(cyclo("verify", s["run_id"], "--samples", 60, "--step-deg", 10, "--lake", lake, "--json").stdout)
-    t = v["table_4_10"]
-    assert t["n_samples"] == 60 and t["step_deg"] == 10
-    assert v["seed"] != s["seed"]  # fresh draws: another stream, recorded
-    assert 0 <= t["ke_reliability_pct"] <= 100
-    runs = Lake(lake).runs()
-    assert set(runs["kind"]) == {"optimize", "sample", "evaluate", "verify"}
-    g = v["target"]  # Pc = 0.0001 of 60 fresh samples: no failure allowed
-    assert g["max_failure_rate"] == 0.0001 and g["allowed_failures"] == 0
-    assert (g["ke_met"], g["backlash_met"]) == (t["n_ke_failures"] == 0, t["n_backlash_failures"] == 0)
-    text = cyclo("verify", s["run_id"], "--samples", 20, "--step-deg", 30, "--lake", lake).stdout
-    assert "未達目標數量" in text and "可靠度" in text
-    assert "meets Pc = 0.01 % (<= 0 failed)" in text
+    s = json.loads(cyclo("optimize", *TINY, "--lake", lake, "--json").stdout)  # stdout is only JSON
+    assert s["evaluations"] == 25 and s["committed"] and s["run_id"].startswith("optimize-")
+    assert s["samples"] == 29 and s["maxima_method"] == "refined"  # N to demonstrate Pc = 0.1
+    r = s["recommendation"]
+    assert r["verdict"] == "PASS" and r["verifications"][-1]["verdict"] == "PASS"
+    assert r["objective_mm"] <= s["optimum"]["objective_mm"]
+    for v in r["tolerance_zones_mm"].values():  # rounded down to 1 µm
+        assert abs(v / 0.001 - round(v / 0.001)) < 1e-9
+    row = Lake(lake).read("optimize_results", s["run_id"]).row(0, named=True)
+    assert {k: row[f"tz_{k}_mm"] for k in r["tolerance_zones_mm"]} == r["tolerance_zones_mm"]
+    assert row["verify_verdict"] == "PASS" and row["maxima_method"] == "refined"
+    result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"])
+    v = json.loads(result.stdout)
+    assert result.exit_code == (0 if v["verdict"] == "PASS" else 3)
+    assert v["samples"] == 29 and v["maxima_method"] == "refined"
+    assert v["seed"] not in {s["seed"], *(w["seed"] for w in r["verifications"])}  # a fresh stream
+    again = json.loads(runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"]).stdout)
+    assert again["seed"] != v["seed"]  # every verification draws a new stream
+    # 5 reducers cannot demonstrate Pc = 0.1 (upper bound 0.45 with no failure): FAIL, exit 3
+    text = cyclo("verify", s["run_id"], "--samples", 5, "--maxima", "grid", "--step-deg", 30, "--lake", lake,
+                 code=3).stdout
+    assert "未達目標數量" in text and "verdict: FAIL" in text and "95 % upper bound" in text
     from pipelines.queries import run_query
 
-    row = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]}).row(0, named=True)
-    assert row["objective_mm"] == s["optimum"]["objective_mm"]
-    assert row["verification_samples"] == 20  # the latest verification
+    q = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]}).row(0, named=True)
+    assert q["objective_mm"] == r["objective_mm"]
+    assert q["verification_samples"] == 5  # the latest verification
     history = run_query(Lake(lake), "optimize_history", {"run_id": s["run_id"]})
     assert history.height == 25
-    assert history["best_feasible_objective_mm"].drop_nulls().to_list() == sorted(
-        history["best_feasible_objective_mm"].drop_nulls().to_list())
     replay = cyclo("optimize", "--replay", s["run_id"], "--lake", lake).stdout
     assert "identical" in replay
+
+
+def test_verify_help__documents_the_exit_codes():
+    text = cyclo("verify", "--help").stdout
+    assert "Exit codes" in text and "3 FAIL" in text
 
 
 def test_optimize_progress__fits_an_80_column_terminal(tmp_path):

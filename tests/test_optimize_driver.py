@@ -14,7 +14,7 @@ FIXED = {"A_Rp": 0.001, "Re": 0.001, "D_A": 0.01, "Fp": 0.01, "A_A": 0.001}
 
 def one_dimensional(driver="scipy-direct", evaluations=40, infeasible="penalty") -> OptimizeConfig:
     """Only the pin-radius zone is free; the others are fixed by lower == upper."""
-    sets = ["sampling.samples=30", "sampling.step_deg=30", "optimize_bounds.A_Rrp=[0.001,0.04]",
+    sets = ["optimize.max_failure_rate=0.1", "optimize_bounds.A_Rrp=[0.001,0.04]",
             f"optimize.evaluations={evaluations}", f'optimize.driver="{driver}"', f'optimize.infeasible="{infeasible}"']
     sets += [f"optimize_bounds.{k}=[{v},{v}]" for k, v in FIXED.items()]
     return load_optimize_config(None, sets)[1]
@@ -71,30 +71,22 @@ def test_penalty__every_infeasible_merit_is_worse_than_every_feasible():
     assert max(feasible) < min(infeasible)
 
 
-def test_hidden__stops_at_the_first_violation_and_marks_counts_partial():
-    c = dataclasses.replace(one_dimensional(infeasible="hidden"), samples=200)
+@pytest.mark.parametrize("infeasible", ["penalty", "hidden"])
+def test_sequential_pass__stops_early_only_on_infeasible_points_and_decides_like_the_full_pass(infeasible):
+    c = dataclasses.replace(one_dimensional(infeasible=infeasible), samples=200)
     p = ToleranceProblem(c)
-    rule = MeritRule("hidden", p.allowed_failures)
-    x = p.upper.copy()
-    e = p.evaluate(x, **rule.pass_options)
-    full = p.evaluate(x)
-    assert not e.is_feasible and not full.is_feasible
-    assert e.is_count_partial and e.n_samples_evaluated < c.samples
-    assert e.n_ke_failures <= full.n_ke_failures and e.n_backlash_failures <= full.n_backlash_failures
-    assert not full.is_count_partial and full.n_samples_evaluated == c.samples
-
-
-def test_estimate__exact_below_the_threshold_and_scaled_above():
-    c = dataclasses.replace(one_dimensional(), samples=200)
-    p = ToleranceProblem(c)
-    x = p.upper.copy()
-    full = p.evaluate(x)
-    k = max(full.n_ke_failures, full.n_backlash_failures)
-    small = p.evaluate(x, estimate_after=k + 1)  # never reached: counted exactly
-    assert not small.is_count_partial and small.n_ke_failures == full.n_ke_failures
-    early = p.evaluate(x, estimate_after=2)
-    assert early.is_count_partial and max(early.n_ke_failures, early.n_backlash_failures) >= 2
-    assert early.estimated_ke_failures == pytest.approx(early.n_ke_failures * c.samples / early.n_samples_evaluated)
+    for t in np.linspace(p.lower[0], p.upper[0], 5):
+        x = p.lower.copy()
+        x[0] = t
+        e, full = p.evaluate(x), p.evaluate(x, sequential=False)
+        assert e.is_feasible == full.is_feasible
+        assert not full.is_count_partial and full.n_samples_evaluated == c.samples
+        if e.is_feasible:
+            assert not e.is_count_partial and (e.n_ke_failures, e.n_backlash_failures) == (
+                full.n_ke_failures, full.n_backlash_failures)
+        else:
+            assert max(e.n_ke_failures, e.n_backlash_failures) > p.allowed_failures  # decided by the counts seen
+            assert e.n_ke_failures <= full.n_ke_failures and e.n_backlash_failures <= full.n_backlash_failures
 
 
 def test_scipy_direct__prefix_of_a_longer_run_is_the_shorter_run():

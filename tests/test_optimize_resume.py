@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from engine.batch import evaluate
+from engine.maxima import maxima
+from pipelines.reliability.bounds import max_allowed_failures
 from pipelines.lake import Lake
 from pipelines.optimize.config import load_optimize_config
 from pipelines.optimize.problem import ToleranceProblem
@@ -16,8 +17,8 @@ from pipelines.sampling import sample_geometry
 
 @pytest.fixture(scope="module")
 def config():
-    """A small 6-D class-1 problem (40 samples, 30° steps, 45 evaluations)."""
-    sets = ["sampling.samples=40", "sampling.step_deg=30", "sampling.seed=7", "optimize.evaluations=45"]
+    """A small 6-D class-1 problem (Pc 0.1, 40 reducers, 45 evaluations)."""
+    sets = ["optimize.max_failure_rate=0.1", "optimize.samples=40", "sampling.seed=7", "optimize.evaluations=45"]
     return load_optimize_config(None, sets)[1]
 
 
@@ -84,7 +85,8 @@ def test_committed_run__rows_match_the_records(uninterrupted):
     assert config == result.config
     assert [e.x for e, _ in records] == [e.x for e, _, _ in result.records]
     assert row["best_evaluation_index"] == result.best_index
-    assert row["objective_mm"] == result.best.objective_mm
+    assert row["optimum_objective_mm"] == result.best.objective_mm
+    assert row["objective_mm"] == result.recommendation.objective_mm
     info = lake.run_info(result.run_id)
     assert info["seed"] == config.seed and info["kind"] == "optimize"
     df = lake.read("optimize_evaluations", result.run_id)
@@ -102,10 +104,10 @@ def test_optimum__constraints_hold_on_independent_re_evaluation(uninterrupted):
     ours = problem.geometry(result.best.x)
     for name in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm", "tooth_angle_rad"):
         np.testing.assert_array_equal(getattr(ours, name), getattr(g, name))
-    r = evaluate(g, problem.grid_deg, c.solver)
+    r = maxima(g)  # refined in full, no screening
     ke = int((r["is_interfering"] | (r["max_ke_arcsec"] > c.ke_limit_arcsec)).sum())
     bl = int((r["is_interfering"] | (r["max_backlash_arcsec"] > c.backlash_limit_arcsec)).sum())
-    allowed = int(c.max_failure_rate * c.samples)
+    allowed = max_allowed_failures(c.samples, c.max_failure_rate, c.confidence)
     assert ke <= allowed and bl <= allowed
     assert (ke, bl) == (result.best.n_ke_failures, result.best.n_backlash_failures)
 

@@ -45,11 +45,11 @@ def test_sequential_on_the_engine_decides_like_the_full_pass(scale):
 
 
 def test_problem_evaluator_counts_like_problem_evaluate():
-    sets = ["sampling.samples=400", "sampling.step_deg=30"]
+    sets = ["optimize.max_failure_rate=0.02", "optimize.samples=400"]
     config = load_optimize_config(None, sets)[1]
     problem = ToleranceProblem(config)
     x = 0.5 * (problem.lower + problem.upper)
-    full = problem.evaluate(x)
+    full = problem.evaluate(x, sequential=False)
     rec = run_sequential(problem_evaluator(problem, x), config.samples, 0.02, first_chunk=400)
     assert rec.is_complete  # one chunk holds every reducer
     assert (rec.ke_failures, rec.backlash_failures) == (full.n_ke_failures, full.n_backlash_failures)

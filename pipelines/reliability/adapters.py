@@ -42,14 +42,11 @@ def draws_evaluator(limit_state: ReducerLimitState, seed: int) -> EvaluateIndice
 
 def problem_evaluator(problem, x) -> EvaluateIndices:
     """Flags of reducers idx of a ``pipelines.optimize.problem.ToleranceProblem`` at design vector x."""
-    c = problem.config
-
     def evaluate_indices(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         idx = np.asarray(idx, dtype=np.int64)
         if idx.size == 0:
             return np.zeros(0, bool), np.zeros(0, bool)
-        geometry = problem.geometry(x, idx)
-        r = problem.executor.evaluate(geometry, problem.grid_deg, c.solver)
-        return failure_flags(r, c.ke_limit_arcsec, c.backlash_limit_arcsec)
+        f = problem.flags(x, idx)
+        return f.ke, f.backlash
 
     return evaluate_indices
