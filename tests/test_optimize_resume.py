@@ -18,7 +18,8 @@ from pipelines.sampling import sample_geometry
 @pytest.fixture(scope="module")
 def config():
     """A small 6-D class-1 problem (Pc 0.1, 40 reducers, 45 evaluations)."""
-    sets = ["optimize.max_failure_rate=0.1", "optimize.samples=40", "sampling.seed=7", "optimize.evaluations=45"]
+    sets = ["optimize.max_failure_rate=0.1", "optimize.samples=40", "sampling.seed=7", "optimize.evaluations=45",
+            "optimize_bounds.D_A=[0.01,0.02]", "optimize_bounds.Fp=[0.01,0.02]", "optimize_bounds.A_Rrp=[0.001,0.004]"]
     return load_optimize_config(None, sets)[1]
 
 
