@@ -24,7 +24,7 @@ samples = 40
 D_A = [0.01, 0.02]
 Fp = [0.01, 0.02]
 [verify]
-samples = 50
+samples = "auto"
 [nightly]
 inspection = {lots}
 report_dir = "{reports}"
