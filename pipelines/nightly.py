@@ -193,25 +193,26 @@ class Nightly:
 
             with optimize_progress(self.progress, problem.evaluations, "optimize") as update:
                 result = optimize(problem, self.lake, on_progress=update, executor=self.executor())
-            if result.best is None:
+            if result.recommendation is None or (result.best is None and result.recommendation.verdict is None):
                 raise StageFailed("optimize", f"no feasible point in {problem.evaluations} evaluations "
                                   f"(run {result.run_id} is recorded); raise [optimize] evaluations", 3)
             rec = result.recommendation
-            s = {"objective_mm": rec.objective_mm, "optimum_objective_mm": result.best.objective_mm,
+            optimum = result.best.objective_mm if result.best is not None else float("nan")
+            s = {"objective_mm": rec.objective_mm, "optimum_objective_mm": optimum,
                  "evaluations": len(result.records), "n_feasible": result.n_feasible,
                  "wall_seconds": result.wall_seconds, "repair_steps": rec.steps, "verdict": rec.verdict}
             if rec.verdict == "FAIL":
                 raise StageFailed("optimize", f"no recommendation passed fresh verification in {rec.steps} repair "
                                   f"steps (run {result.run_id} is recorded)", 3)
             return result.run_id, s, (f"recommendation f = {rec.objective_mm:.4f} mm (optimum "
-                                      f"{result.best.objective_mm:.4f}, {rec.steps} repair steps), fresh "
+                                      f"{optimum:.4f}, {rec.steps} repair steps), fresh "
                                       f"verification {rec.verdict} -> {result.run_id}")
 
         def committed(_key_value):
             """An optimize run of this exact problem committed outside the nightly (cyclo optimize)."""
             for run_id in runs_with(self.lake, "optimize", fingerprint=problem.fingerprint()):
                 row = self.lake.read("optimize_results", run_id).to_dicts()[0]
-                if row["best_evaluation_index"] is not None and row.get("verify_verdict") != "FAIL":
+                if row["objective_mm"] is not None and row.get("verify_verdict") != "FAIL":
                     return run_id, {"objective_mm": row["objective_mm"], "evaluations": row["n_evaluations"],
                                     "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"],
                                     "verdict": row.get("verify_verdict")}

@@ -208,7 +208,7 @@ class OptimizeSection:
     verify: bool = _help("verify the recommendation on fresh reducers and repair it until it passes", default=True)
     repair_factor: float = _help("repair: scale the zones toward their lower bounds by this factor per step",
                                  default=0.9)
-    max_repairs: int = _help("repair: back-off steps at most before giving up", default=12)
+    max_repairs: int = _help("repair: back-off steps at most before giving up", default=30)
     threads: int = _help("engine threads", default=2)
 
     def __post_init__(self):

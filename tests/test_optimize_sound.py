@@ -44,7 +44,7 @@ def test_repair__backs_off_a_failing_candidate_until_a_fresh_verification_passes
     first, last = rec.verifications[0], rec.verifications[-1]
     assert first.verdict == "FAIL" and last.verdict == "PASS" and rec.steps == len(rec.verifications) - 1 >= 1
     assert len({v.seed for v in rec.verifications}) == len(rec.verifications)  # a fresh stream each time
-    assert all(v.n == 120 for v in rec.verifications)
+    assert last.n == 120 and all(v.n <= 120 for v in rec.verifications)  # a FAIL stops once certain
     zones = rec.tolerances.as_dict()
     assert all(abs(z / 0.001 - round(z / 0.001)) < 1e-9 for z in zones.values())  # rounded down to 1 µm
     assert all(z <= u for z, u in zip(zones.values(), problem.upper))

@@ -77,7 +77,7 @@ def print_summary(s: dict, lake_opt: str) -> None:
                  f"(of {s['evaluations'] * s['samples']} in full passes), refined {s['n_refined']}")
     o = s["optimum"]
     if o is None:
-        lines.append("  no feasible point found: widen the budget (optimize.evaluations) or the bounds")
+        lines.append("  no feasible point found on the N reducers: the repair starts from the least infeasible point")
     else:
         lines.append(f"  driver's optimum (evaluation {o['evaluation_index']}): f = Σ w·TZ = {o['objective_mm']:.4f} mm "
                      f"(thesis prints −f)")
@@ -184,5 +184,5 @@ def optimize_command(
     else:
         print_summary(s, lake_opt)
     rec = result.recommendation
-    if result.best is None or (rec is not None and rec.verdict == "FAIL"):
+    if rec is None or rec.verdict == "FAIL" or (rec.verdict is None and result.best is None):
         raise typer.Exit(EXIT_TARGET_NOT_MET)

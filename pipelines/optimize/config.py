@@ -80,7 +80,7 @@ class OptimizeConfig:
     verify_maxima: str = "refined"
     verify_step_deg: float = 1.0
     repair_factor: float = 0.9
-    max_repairs: int = 12
+    max_repairs: int = 30
     threads: int = 2
 
     @property

@@ -19,7 +19,8 @@ import numpy as np
 from engine.geometry import Modification
 
 from ..executor import executor_or_local
-from ..reliability.bounds import RateClaim, rate_claim
+from ..reliability.bounds import RateClaim, max_allowed_failures, rate_claim
+from ..reliability.sequential import FIRST_CHUNK, chunk_schedule
 from ..reliability.screened import MaximaMethod, mode_flags
 from ..sampling import Tolerances
 from .config import OptimizeConfig
@@ -74,17 +75,26 @@ def verification_method(config: OptimizeConfig, maxima: str | None = None, step_
 
 def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modification, *, attempt: int,
                        samples: int | None = None, how: MaximaMethod | None = None, seed: int | None = None,
-                       executor=None) -> Verification:
-    """Count failures of ``samples`` (default ``config.verify_samples``) fresh reducers of (tol, mod)."""
+                       executor=None, stop_on_fail: bool = False) -> Verification:
+    """Count failures of ``samples`` (default ``config.verify_samples``) fresh reducers of (tol, mod).
+
+    ``stop_on_fail``: stop after the chunk where a mode exceeds the failures n allows (the verdict is
+    FAIL whatever the rest hold); the claims are then those of the reducers evaluated (their upper
+    bound exceeds the full n's, so they FAIL too).
+    """
     t0 = time.perf_counter()
     n = int(config.verify_samples if samples is None else samples)
     how = how or verification_method(config)
     seed = verification_seed(config.seed, attempt) if seed is None else int(seed)
-    n_ke = n_bl = n_int = 0
+    allowed = max_allowed_failures(n, config.max_failure_rate, config.confidence)
+    n_ke = n_bl = n_int = done = 0
     worst_ke = worst_bl = float("nan")
     with executor_or_local(executor, config.threads) as ex:
-        for start in range(0, n, CHUNK):
-            g = ex.sample_geometry(config.design, mod, tol, seed, start, min(CHUNK, n - start))
+        for start, stop in chunk_schedule(n, FIRST_CHUNK if stop_on_fail else CHUNK, CHUNK):
+            if stop_on_fail and max(n_ke, n_bl) > allowed:
+                break
+            g = ex.sample_geometry(config.design, mod, tol, seed, start, stop - start)
+            done = stop
             f = mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
             n_ke += int(f.ke.sum())
             n_bl += int(f.backlash.sum())
@@ -93,8 +103,8 @@ def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modificatio
             worst_bl = (np.nanmax([worst_bl, f.worst_backlash_arcsec]) if not np.isnan(f.worst_backlash_arcsec)
                         else worst_bl)
     pc, conf = config.max_failure_rate, config.confidence
-    return Verification(seed, attempt, n, n_int, rate_claim("KE", n_ke, n, pc, conf),
-                        rate_claim("backlash", n_bl, n, pc, conf), how.label, time.perf_counter() - t0,
+    return Verification(seed, attempt, done, n_int, rate_claim("KE", n_ke, done, pc, conf),
+                        rate_claim("backlash", n_bl, done, pc, conf), how.label, time.perf_counter() - t0,
                         float(worst_ke), float(worst_bl))
 
 

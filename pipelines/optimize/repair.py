@@ -5,8 +5,10 @@ ones (DESIGN.md §8). ``recommend``: round the zones down to the manufacturable 
 (``[optimize] zone_step_mm``), verify on fresh stream attempt 0; while it fails, back off —
 every zone moves toward its lower bound, TZ ← TZ_lo + r·(TZ − TZ_lo) with r = ``repair_factor``
 (f falls along its gradient, the weights, since every zone shrinks), rounded down again and
-verified on the next fresh stream (attempt 1, 2, ...) — at most ``max_repairs`` times. The
-modification (class 2) is kept. What is returned is what passed (or the last that failed).
+verified on the next fresh stream (attempt 1, 2, ...) — at most ``max_repairs`` times. A failing
+verification stops as soon as its FAIL is certain. The modification (class 2) is kept. What is
+returned is what passed (or the last that failed). Without any feasible point the search starts
+from the point of best merit (the least infeasible): the fresh verification is the gate either way.
 """
 from __future__ import annotations
 
@@ -56,7 +58,7 @@ def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
         objective = float(np.dot(weights, list(tol.as_dict().values())))
         if not verify:
             return Recommendation(tol, mod, objective, 0)
-        v = fresh_verification(c, tol, mod, attempt=step, executor=problem.executor)
+        v = fresh_verification(c, tol, mod, attempt=step, executor=problem.executor, stop_on_fail=True)
         verifications.append(v)
         if v.passed or step == c.max_repairs:
             break

@@ -71,6 +71,15 @@ def best_feasible(records) -> tuple[int | None, Evaluation | None]:
     return best_i, best
 
 
+def least_infeasible(records) -> Evaluation | None:
+    """The evaluation of smallest merit (first of equals), the repair's start when none is feasible."""
+    best = None
+    for e, merit, *_ in records:
+        if best is None or merit < best[1]:
+            best = (e, merit)
+    return None if best is None else best[0]
+
+
 class _Session:
     """The merit function DIRECT calls: hot start from recorded rows, else compute and record."""
 
@@ -173,7 +182,8 @@ def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=No
         if journal is not None and not ok:
             journal.close()
     best_i, best = best_feasible(session.records)
-    recommendation = recommend(problem, best.x) if best is not None else None
+    start = best if best is not None else least_infeasible(session.records)
+    recommendation = recommend(problem, start.x) if start is not None else None
     result = OptimizeResult(run_id, config, best, best_i, session.records, len(recorded), time.perf_counter() - t0,
                             message, committed=False, recommendation=recommendation)
     if lake is not None:
@@ -200,14 +210,16 @@ def result_row(result: OptimizeResult) -> pa.Table:
            "maxima_method": maxima_method(c).label, "confidence": c.confidence,
            "max_failure_rate": c.max_failure_rate}
     rec = result.recommendation
-    if best is not None:
-        tol, mod = split_design_vector(c, best.x)
-        objective = best.objective_mm
+    if best is not None or rec is not None:
         if rec is not None:
             tol, mod, objective = rec.tolerances, rec.modification, rec.objective_mm
+        else:
+            tol, mod = split_design_vector(c, best.x)
+            objective = best.objective_mm
         row |= {f"tz_{k}_mm": v for k, v in tol.as_dict().items()}
-        row |= {"dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp, "objective_mm": objective,
-                "optimum_objective_mm": best.objective_mm, "n_ke_failures": best.n_ke_failures,
+        row |= {"dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp, "objective_mm": objective}
+    if best is not None:
+        row |= {"optimum_objective_mm": best.objective_mm, "n_ke_failures": best.n_ke_failures,
                 "n_backlash_failures": best.n_backlash_failures}
     if rec is not None and rec.verification is not None:
         v = rec.verification
