@@ -34,8 +34,14 @@ class EvaluationSettings:
     step_deg: float = 10.0
     ke_limit_arcsec: float | None = 150.0
     backlash_limit_arcsec: float | None = 500.0
+    #: "grid": maxima over the grid of step_deg (the thesis; the library default, so explicit grids
+    #: keep their meaning); "refined": over the continuous input angle (``engine.maxima``, the
+    #: default of ``[sampling] maxima`` and so of ``cyclo evaluate``)
+    maxima: str = "grid"
 
     def __post_init__(self):
+        if self.maxima not in ("grid", "refined"):
+            raise ValueError(f"maxima: must be grid or refined, got {self.maxima!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)  # raises naming the field
@@ -43,7 +49,12 @@ class EvaluationSettings:
     @classmethod
     def from_config(cls, config) -> "EvaluationSettings":
         s, lim = config.sampling, config.limits
-        return cls(s.solver, s.start_deg, s.stop_deg, s.step_deg, lim.ke_arcsec, lim.backlash_arcsec)
+        return cls(s.solver, s.start_deg, s.stop_deg, s.step_deg, lim.ke_arcsec, lim.backlash_arcsec, s.maxima)
+
+    @property
+    def maxima_method(self) -> str:
+        """What ``results.maxima_method`` records: ``refined`` or e.g. ``grid 10°``."""
+        return "refined" if self.maxima == "refined" else f"grid {self.step_deg:g}°"
 
     def grid_deg(self) -> np.ndarray:
         return input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)
@@ -86,14 +97,19 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             parts = []
             for lo in range(0, geometry.n, step):
                 part = geometry[lo:lo + step] if geometry.n > step else geometry
-                parts.append(executor.evaluate(part, grid, settings.solver))
+                if settings.maxima == "refined":
+                    parts.append(executor.maxima(part, settings.start_deg, settings.stop_deg))
+                else:
+                    parts.append(executor.evaluate(part, grid, settings.solver))
                 advance(part.n)
-            out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+            keys = [k for k in parts[0] if k != "method"]
+            out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
             table = results_to_table(
                 out, sample_run_id=sample_run_id, sample_index=batch.column("sample_index"),
                 serial=batch.column("serial"), solver=settings.solver, start_deg=settings.start_deg,
                 stop_deg=settings.stop_deg, step_deg=settings.step_deg,
-                ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec)
+                ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec,
+                maxima_method=settings.maxima_method)
             run.write("results", table)
             counts["n_samples"] += table.num_rows
             counts["n_interfering"] += int(np.count_nonzero(out["is_interfering"]))
@@ -101,4 +117,4 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
                 counts[key] += int(pc.sum(table.column(col).cast("int64")).as_py() or 0)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,
-            "input_angles": int(grid.size), "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}
+            "input_angles": int(grid.size), "maxima_method": settings.maxima_method, "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}

@@ -40,8 +40,26 @@ def evaluated(tmp_path_factory):
     lake = tmp_path_factory.mktemp("lake")
     s = cyclo_json("sample", "--lake", lake, "--samples", 240, "--seed", 11, *MIXED)
     e = cyclo_json("evaluate", s["run_id"], "--lake", lake, "--step-deg", 30, "--ke-limit-arcsec", 60,
-                   "--backlash-limit-arcsec", 260, "--batch-rows", 100)
+                   "--backlash-limit-arcsec", 260, "--batch-rows", 100, "--maxima", "grid")
     return lake, s, e
+
+
+def test_evaluate__refined_by_default_and_never_below_the_grid(tmp_path):
+    lake = tmp_path / "lake"
+    s = cyclo_json("sample", "--lake", lake, "--samples", 40, "--seed", 5, *MIXED)
+    e = cyclo_json("evaluate", s["run_id"], "--lake", lake, "--step-deg", 30, "--ke-limit-arcsec", 60,
+                   "--backlash-limit-arcsec", 260, "--maxima", "grid")
+    assert e["maxima_method"] == "grid 30°"
+    r = cyclo_json("evaluate", s["run_id"], "--lake", lake, "--ke-limit-arcsec", 60, "--backlash-limit-arcsec", 260)
+    assert r["maxima_method"] == "refined"
+    L = Lake(lake)
+    grid = L.read("results", e["run_id"]).sort("sample_index")
+    refined = L.read("results", r["run_id"]).sort("sample_index")
+    assert set(refined["maxima_method"]) == {"refined"} and set(grid["maxima_method"]) == {"grid 30°"}
+    ok = ~(grid["is_interfering"] | refined["is_interfering"]).to_numpy()
+    for col in ("max_ke_arcsec", "max_backlash_arcsec"):
+        assert (refined[col].to_numpy()[ok] >= grid[col].to_numpy()[ok] - 1e-9).all()
+    assert refined["is_ke_failure"].sum() >= grid["is_ke_failure"].sum()
 
 
 def test_sample__writes_a_committed_run_with_its_seed_and_config(evaluated):
@@ -202,7 +220,7 @@ def test_evaluate__progress_steps_do_not_change_the_results(evaluated, monkeypat
     lake = tmp_path / "lake"  # a copy: the module's lake keeps one evaluation, whatever the test order
     shutil.copytree(shared, lake)
     args = ("evaluate", s["run_id"], "--lake", lake, "--step-deg", 30, "--ke-limit-arcsec", 60,
-            "--backlash-limit-arcsec", 260)
+            "--backlash-limit-arcsec", 260, "--maxima", "grid")
     monkeypatch.setattr(ev, "PROGRESS_ROWS", 7)  # one thread: 240 samples in 35 steps of 7 reducers
     cyclo(*args, "--run-id", "steps-small", "--threads", 1, "--json")
     monkeypatch.setattr(ev, "PROGRESS_ROWS", 10**9)

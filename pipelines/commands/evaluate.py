@@ -21,7 +21,8 @@ def evaluate_command(
     solver: Annotated[Optional[str], typer.Option(help="exact (clearance roots) or tpdpm (thesis discrete method).")] = None,
     start_deg: Annotated[Optional[float], typer.Option(help="First input crank angle, deg.")] = None,
     stop_deg: Annotated[Optional[float], typer.Option(help="Last input angle, deg (inclusive).")] = None,
-    step_deg: Annotated[Optional[float], typer.Option(help="Input step, deg (thesis: 10 in optimisation, 1 in verification).")] = None,
+    step_deg: Annotated[Optional[float], typer.Option(help="Input step of the grid, deg (thesis: 10 in optimisation, 1 in verification).")] = None,
+    maxima: Annotated[Optional[str], typer.Option(help="refined (default: max KE / backlash / min clearance over the continuous input angle) or grid (over the grid of --step-deg, the thesis's). Recorded in results.maxima_method.")] = None,
     ke_limit_arcsec: Annotated[Optional[float], typer.Option(help="Max KE limit, arcsec (a sample fails if it interferes or exceeds it).")] = None,
     backlash_limit_arcsec: Annotated[Optional[float], typer.Option(help="Max backlash limit, arcsec.")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set sampling.step_deg=1 (repeatable).")] = None,
@@ -50,7 +51,7 @@ def evaluate_command(
     recorded = the_lake.run_info(run)["parameters"].get("config", {})
     overrides = {"sampling.solver": solver, "sampling.start_deg": start_deg, "sampling.stop_deg": stop_deg,
                  "sampling.step_deg": step_deg, "limits.ke_arcsec": ke_limit_arcsec,
-                 "limits.backlash_arcsec": backlash_limit_arcsec}
+                 "limits.backlash_arcsec": backlash_limit_arcsec, "sampling.maxima": maxima}
     cfg = load_config(config, overrides, set_ or [], base=recorded)
     settings = EvaluationSettings.from_config(cfg)
     with cli_executor(cfg, executor, scheduler, threads) as ex:
@@ -61,7 +62,7 @@ def evaluate_command(
         typer.echo(json.dumps(summary))
         return
     n = summary["n_samples"]
-    typer.echo(f"{summary['run_id']}: {n} reducers of {run} ({summary['solver']}, {summary['input_angles']} angles) "
+    typer.echo(f"{summary['run_id']}: {n} reducers of {run} ({summary['solver']}, {summary['maxima_method']} maxima) "
                f"in {summary['elapsed_s']:.1f} s, {summary['reducers_per_s']:.0f} reducers/s")
     typer.echo(f"  KE failures {summary['n_ke_failures']}, backlash failures {summary['n_backlash_failures']}, "
                f"interfering {summary['n_interfering']}")

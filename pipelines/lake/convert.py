@@ -77,7 +77,8 @@ def table_to_geometry(table) -> ReducerGeometry:
 
 def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, solver: str,
                      start_deg: float, stop_deg: float, step_deg: float,
-                     ke_limit_arcsec: float | None, backlash_limit_arcsec: float | None) -> pa.Table:
+                     ke_limit_arcsec: float | None, backlash_limit_arcsec: float | None,
+                     maxima_method: str | None = None) -> pa.Table:
     """Results rows (file schema) from ``engine.batch.evaluate`` output; NaN maxima become null.
 
     Failure columns: :func:`pipelines.failure.is_failure` against each limit (null: no limit).
@@ -112,6 +113,7 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
         "backlash_limit_arcsec": constant(backlash_limit_arcsec, pa.float64()),
         "is_ke_failure": failure(out["max_ke_arcsec"], ke_limit_arcsec),
         "is_backlash_failure": failure(out["max_backlash_arcsec"], backlash_limit_arcsec),
+        "maxima_method": constant(maxima_method, pa.string()),
     }
     return pa.Table.from_pydict(cols, schema=file_schema("results"))
 
