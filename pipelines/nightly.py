@@ -221,25 +221,33 @@ class Nightly:
         return self._stage("optimize", None, lambda: _key("optimize", problem.fingerprint()), work, reuse=committed)
 
     def verify(self, optimize_run: str) -> StageRecord:
-        from .optimize.verify import verify
+        """The verdict of the recommendation: its fresh verification, recorded in the optimize run.
 
-        v = self.cfg["verify"]
-
+        The optimize stage verified (and repaired) the recommendation on fresh reducers; this stage
+        prints and records that verdict and fails (exit 3) unless it is PASS. Drawing yet another
+        minimal-N stream would test the demonstration's power, not the recommendation: a design just
+        inside Pc passes a second zero-failure demonstration with probability (1 − p)^N only
+        (``cyclo verify RUN`` does that on request).
+        """
         def work():
-            s = verify(self.lake, optimize_run, samples=None if v.samples == "auto" else v.samples,
-                       maxima=v.maxima, step_deg=v.step_deg, seed=v.seed, threads=v.threads,
-                       progress=self.progress, executor=self.executor())
-            summary = {k: s[k] for k in ("seed", "samples", "maxima_method", "n_ke_failures", "n_backlash_failures",
-                                         "n_interfering", "ke_failure_bound", "backlash_failure_bound", "verdict")}
-            text = (f"{s['samples']} fresh reducers: {s['n_ke_failures']} KE, {s['n_backlash_failures']} backlash "
-                    f"failures, 95 % upper bounds {s['ke_failure_bound']:.2e} / {s['backlash_failure_bound']:.2e} vs "
-                    f"Pc {s['max_failure_rate']:g}: {s['verdict']} -> {s['run_id']}")
-            if s["verdict"] != "PASS":
-                raise StageFailed("verify", f"the recommendation of {optimize_run} FAILED fresh verification: {text}", 3)
-            return s["run_id"], summary, text
+            row = self.lake.read("optimize_results", optimize_run).to_dicts()[0]
+            keys = ("verify_samples", "verify_seed", "verify_ke_failures", "verify_backlash_failures",
+                    "ke_failure_bound", "backlash_failure_bound", "max_failure_rate", "verify_verdict",
+                    "objective_mm", "repair_steps")
+            summary = {k: row.get(k) for k in keys}
+            verdict = row.get("verify_verdict")
+            if verdict is None:
+                raise StageFailed("verify", f"the recommendation of {optimize_run} was not verified "
+                                  "([optimize] verify = false)", 3)
+            text = (f"recommendation f = {row['objective_mm']:.4f} mm on {row['verify_samples']} fresh reducers "
+                    f"(seed {row['verify_seed']}): {row['verify_ke_failures']} KE, {row['verify_backlash_failures']} "
+                    f"backlash failures, 95 % upper bounds {row['ke_failure_bound']:.2e} / "
+                    f"{row['backlash_failure_bound']:.2e} vs Pc {row['max_failure_rate']:g}: {verdict}")
+            if verdict != "PASS":
+                raise StageFailed("verify", f"no recommendation passed fresh verification: {text}", 3)
+            return optimize_run, summary, text
 
-        settings = {k: val for k, val in asdict(v).items() if k != "threads"}  # threads change only speed
-        return self._stage("verify", None, lambda: _key("verify", optimize_run, settings), work)
+        return self._stage("verify", None, lambda: _key("verify", optimize_run), work)
 
     def report(self, results_runs: list[str]) -> StageRecord:
         from .report import build_report
