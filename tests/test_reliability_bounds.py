@@ -85,3 +85,11 @@ def test_rate_claim_verdict_and_text():
 def test_bad_counts_refused(k, n):
     with pytest.raises(ValueError):
         upper_bound(k, n)
+
+
+@pytest.mark.parametrize("pc", [1e-4, 1.3e-3, 1e-3, 0.05, 0.1, 0.3])
+@pytest.mark.parametrize("confidence", [0.9, 0.95, 0.99])
+def test_samples_needed_of_the_config__equals_samples_to_demonstrate(pc, confidence):
+    from pipelines.sections import samples_needed
+
+    assert samples_needed(pc, confidence) == samples_to_demonstrate(pc, 0, confidence)

@@ -75,6 +75,8 @@ def verify_command(
 
     Checks exactly RUN's optimize_results row (the recommendation after repair and rounding) on a stream disjoint from the optimisation's (a new one at every call) and records a `verify` run. PASS: each mode's one-sided upper bound (KE counting interference; backlash) ≤ Pc.
 
+    A zero-failure demonstration is strict: a design whose true rate p is just inside Pc passes another one only with probability (1 − p)^N, so a FAIL on a new stream after the optimisation's PASS says the recommendation has little margin.
+
     Exit codes: 0 PASS; 3 FAIL (the target is not demonstrated); 2 bad input; 130 interrupted.
     """
     from ..optimize.verify import verify
