@@ -39,7 +39,12 @@ SELECT
     (100 * (1 - v.n_ke_failures / v.samples))::DOUBLE AS verification_ke_reliability_pct,
     (100 * (1 - v.n_backlash_failures / v.samples))::DOUBLE AS verification_backlash_reliability_pct,
     v.wall_seconds::DOUBLE AS verification_wall_seconds,
-    v.results_run_id::VARCHAR AS verification_results_run_id
+    v.results_run_id::VARCHAR AS verification_results_run_id,
+    o.verify_verdict::VARCHAR AS recommendation_verdict,          -- the optimisation's own fresh verification
+    o.repair_steps::BIGINT AS repair_steps,
+    v.ke_failure_bound::DOUBLE AS verification_ke_failure_bound,   -- one-sided Clopper-Pearson upper bound
+    v.backlash_failure_bound::DOUBLE AS verification_backlash_failure_bound,
+    v.verdict::VARCHAR AS verification_verdict                    -- PASS: both bounds <= Pc
 FROM optimize_results AS o
 CROSS JOIN params AS p
 LEFT JOIN latest_verification AS v ON v.optimize_run_id = o.run_id AND v.k = 1
