@@ -30,6 +30,9 @@ def cyclo(*args, code=0):
     ("[optimise]\nevaluations = 5\n", ["[optimise]", "unknown section"]),
     ("[optimize]\nevaluations = \"many\"\n", ["[optimize] evaluations", "integer"]),
     ("[design]\ne = 2.9\n", ["[modification]", "undercut"]),
+    ("[optimize]\nsamples = 100\n", ["[optimize] samples", "demonstrate Pc"]),
+    ("[verify]\nsamples = 2000\n", ["[verify] samples", "cannot demonstrate"]),
+    ("[sampling]\nmaxima = \"dense\"\n", ["[sampling] maxima", "refined"]),
 ])
 def test_bad_config__exit_2_naming_file_and_key_before_computing(tmp_path, toml, words):
     path = tmp_path / "bad.toml"

@@ -129,6 +129,11 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
         verify_step_deg=v.step_deg, repair_factor=o.repair_factor, max_repairs=o.max_repairs, threads=o.threads,
     )
     c = OptimizeConfig(**{**c.__dict__, "bounds_mm": {k: c.bounds_mm[k] for k in c.variable_names}})
+    needed = samples_needed(o.max_failure_rate, o.confidence)
+    if c.verify and c.verify_samples < needed:
+        loc = f"{cfg.source}: " if cfg.source else ""
+        raise ConfigError(f"{loc}[verify] samples: {c.verify_samples} fresh reducers cannot demonstrate Pc = "
+                          f"{o.max_failure_rate:g} at {o.confidence:g} (needs >= {needed}); use \"auto\"")
     check_undercut(c, cfg.source)
     return c
 
