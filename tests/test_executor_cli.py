@@ -74,6 +74,9 @@ def test_optimize__dask_passes_give_the_local_optimum(scheduler, tmp_path):
     remote = cyclo_json(*args, "--lake", tmp_path / "b", "--scheduler", scheduler)
     drop = {"run_id", "wall_seconds", "compute_seconds", "seconds", "elapsed_s"}
     assert local["optimum"] is not None
+    for summary in (local, remote):
+        for v in summary["recommendation"]["verifications"]:
+            v.pop("seconds")
     assert {k: v for k, v in remote.items() if k not in drop} == {k: v for k, v in local.items() if k not in drop}
     rows = [Lake(tmp_path / d).read("optimize_evaluations").drop("run_id", "seconds", strict=False) for d in "ab"]
     assert rows[0].equals(rows[1])
