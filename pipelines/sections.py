@@ -6,7 +6,7 @@ Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, T
     [modification]      dRp, dRrp                            (mm)
     [tolerances]        one zone per error of the registry engine.errors (mm; σ = TZ/6)
     [limits]            ke_arcsec, backlash_arcsec
-    [sampling]          samples, seed, start_deg, stop_deg, step_deg, solver
+    [sampling]          samples, seed, start_deg, stop_deg, step_deg, solver, maxima
     [optimize]          problem_class, evaluations, max_failure_rate (Pc), driver, ... (thesis §4.4.4)
     [optimize_bounds]   [lower, upper] mm of each design variable (Table 4-I)
     [optimize_weights]  cost weights w_i of f = Σ w_i·TZ_i (§4.4.2)

@@ -1,30 +1,18 @@
 """Reliability-based tolerance optimisation (thesis Ch. 4): Problem, Driver, Recorder.
 
 - ``config``: the ``[optimize]``, ``[optimize_bounds]``, ``[optimize_weights]``, ``[verify]`` sections.
-- ``problem``: one Monte Carlo pass per design vector, common random numbers (Eq. 4.1–4.6).
-- ``driver``: DIRECT backends and the merit rule (how P_fail > Pc reaches DIRECT).
+- ``problem``: one decided point per design vector: feasible iff each mode's one-sided 95 %
+  Clopper–Pearson bound over N common-random-number reducers is ≤ Pc (sequential, screened).
+- ``driver``: DIRECT backends and the merit rule (how infeasible points reach DIRECT).
 - ``recorder``: journal while running (hot start after a crash), lake tables at the end.
-- ``runner``: ``optimize()``, ``replay()``; ``verify``: fresh-draw verification (§4.5.2).
+- ``runner``: ``optimize()``, ``replay()``; ``fresh``: verification on a fresh stream;
+  ``repair``: rounding, verification and back-off to the recommendation; ``verify``: ``cyclo
+  verify``; ``rare``: subset simulation of a recommendation.
 
-Measured on class 1 set 1 (Ns 1000, 10° steps, 500 evaluations; f = Σ w·TZ of the best feasible
-point, feasible points in brackets; thesis 0.0988; 2 cores):
-
-=============================  ==================  ================  =========
-merit rule                     backend             best f (feasible)  wall
-=============================  ==================  ================  =========
-hidden (no value if P > Pc)    scipy-direct,       none found (0)     2 s
-                               scipy-direct-l,
-                               nlopt-orig-direct
-L1 penalty, full counts        scipy-direct        0.1134 (78)       51 s
-L1 penalty, full counts        nlopt-orig-direct   0.1135 (80)       57 s
-L1 penalty, full counts        scipy-direct-l      0.1116 (202)      70 s
-L1 penalty, estimate K = 20    scipy-direct        0.0966 (68)       (-28 % reducers)
-=============================  ==================  ================  =========
-
-The feasible set is a small corner of the Table 4-I box (the box centre fails 19 % of samples),
-so a rule that gives DIRECT no gradient of infeasibility never reaches it: the graded exact L1
-penalty (failures beyond Pc·Ns, 1 mm each) with full counts is the default. Jones's original
-DIRECT converges best here; scipy's and NLopt's implementations are equal, so scipy's (no extra
-dependency) is the default backend. The K = 20 estimate gave the same optimum as full counts on
-three smaller problems (Ns 300) but a worse one here, for 20–30 % fewer reducer evaluations.
-"""
+Measured on class 1 set 1 (Pc = 1e-4, N = 29 956, refined maxima, 500 evaluations, scipy-direct,
+2 shared cores): DIRECT found no point feasible on the N reducers (the Pc-feasible set is a corner
+near the lower bounds of the Table 4-I box); the repair from the least infeasible point reached,
+in 5 back-off steps, f = 0.0700 mm, which passed 29 956 fresh reducers with no failure; 160 064
+reducers evaluated in all (93.6× fewer than full passes), 164 s. The thesis's optimum (f 0.0988)
+fails the same verification (backlash 2.1e-3). Earlier measurements of the grid constraint
+N_f ≤ Pc·Ns with Ns = 1000 (f ≈ 0.113) are obsolete: that constraint showed only a rate below 3e-3.
