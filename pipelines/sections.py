@@ -221,6 +221,9 @@ class OptimizeSection:
     repair_factor: float = _help("repair: scale the zones toward their lower bounds by this factor per step",
                                  default=0.9)
     max_repairs: int = _help("repair: back-off steps at most before giving up", default=30)
+    it_grade: int = _help("0: the [optimize_bounds] box as given; 1..18: the upper bounds of the size-type zones "
+                          "A_Rrp, A_Rp at most half the ISO 286 IT grade's diameter tolerance (thesis §5.2 item 4)",
+                          default=0)
     threads: int = _help("engine threads", default=2)
 
     def __post_init__(self):
@@ -251,6 +254,8 @@ class OptimizeSection:
             raise SettingError("zone_step_mm", f"must be > 0, got {self.zone_step_mm}")
         if not 0 < self.repair_factor < 1:
             raise SettingError("repair_factor", f"must be in (0, 1), got {self.repair_factor}")
+        if not 0 <= self.it_grade <= 18:
+            raise SettingError("it_grade", f"must be 0 (off) or an ISO 286 grade 1..18, got {self.it_grade}")
         if self.max_repairs < 0:
             raise SettingError("max_repairs", f"must be >= 0, got {self.max_repairs}")
 

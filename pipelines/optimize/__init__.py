@@ -16,3 +16,4 @@ in 5 back-off steps, f = 0.0700 mm, which passed 29 956 fresh reducers with no f
 reducers evaluated in all (93.6× fewer than full passes), 164 s. The thesis's optimum (f 0.0988)
 fails the same verification (backlash 2.1e-3). Earlier measurements of the grid constraint
 N_f ≤ Pc·Ns with Ns = 1000 (f ≈ 0.113) are obsolete: that constraint showed only a rate below 3e-3.
+"""

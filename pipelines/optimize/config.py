@@ -128,7 +128,10 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
         verify_samples=samples_needed(o.max_failure_rate, o.confidence) if v.samples == "auto" else v.samples, verify_maxima=v.maxima,
         verify_step_deg=v.step_deg, repair_factor=o.repair_factor, max_repairs=o.max_repairs, threads=o.threads,
     )
-    c = OptimizeConfig(**{**c.__dict__, "bounds_mm": {k: c.bounds_mm[k] for k in c.variable_names}})
+    bounds = {k: c.bounds_mm[k] for k in c.variable_names}
+    if o.it_grade:
+        bounds = it_grade_bounds(bounds, c.design, o.it_grade, cfg.source)
+    c = OptimizeConfig(**{**c.__dict__, "bounds_mm": bounds})
     needed = samples_needed(o.max_failure_rate, o.confidence)
     if c.verify and c.verify_samples < needed:
         loc = f"{cfg.source}: " if cfg.source else ""
@@ -136,6 +139,26 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
                           f"{o.max_failure_rate:g} at {o.confidence:g} (needs >= {needed}); use \"auto\"")
     check_undercut(c, cfg.source)
     return c
+
+
+#: size-type zones (a radius) and their nominal diameter for ISO 286: zone ≤ IT(grade, 2R) / 2
+SIZE_ZONES = {"A_Rrp": lambda d: 2 * d.Rrp, "A_Rp": lambda d: 2 * d.Rp}
+
+
+def it_grade_bounds(bounds: dict, design: Design, grade: int, source=None) -> dict:
+    """``bounds`` with the upper bound of each size-type zone capped at half the IT ``grade`` tolerance."""
+    from ..reliability.rounding import it_tolerance_mm
+
+    out = dict(bounds)
+    for name, nominal in SIZE_ZONES.items():
+        lo, hi = out[name]
+        cap = it_tolerance_mm(grade, nominal(design)) / 2
+        if cap < lo:
+            loc = f"{source}: " if source else ""
+            raise ConfigError(f"{loc}[optimize] it_grade: IT{grade} gives {name} at most {cap:g} mm, below its "
+                              f"lower bound {lo:g} mm ([optimize_bounds] {name})")
+        out[name] = (lo, min(hi, cap))
+    return out
 
 
 def check_undercut(c: OptimizeConfig, source=None) -> None:
