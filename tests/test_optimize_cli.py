@@ -107,3 +107,12 @@ def test_optimize_help__explains_every_option():
     for option in ("--config", "--set", "--evaluations", "--samples", "--seed", "--driver", "--fresh", "--replay",
                    "--lake", "--json"):
         assert option in text
+
+
+def test_it_grade__caps_the_size_type_zones_and_the_output_names_the_grades():
+    from pipelines.optimize.config import load_optimize_config
+
+    c = load_optimize_config(None, ["optimize.it_grade=6"])[1]
+    assert c.bounds_mm["A_Rrp"] == (0.001, 0.004)  # IT6 at 6 mm: 8 µm on the diameter
+    assert c.bounds_mm["A_Rp"] == (0.001, 0.0095)  # IT6 at 60 mm: 19 µm
+    assert c.bounds_mm["Re"] == (0.001, 0.01)  # not a size
