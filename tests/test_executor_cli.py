@@ -89,12 +89,13 @@ seed = 3
 step_deg = 30.0
 [optimize]
 evaluations = 20
+max_failure_rate = 0.1
+samples = 40
 [optimize_bounds]
 D_A = [0.01, 0.02]
 Fp = [0.01, 0.02]
 [verify]
-samples = 50
-step_deg = 10.0
+samples = "auto"
 [nightly]
 inspection = [{lot}]
 report_dir = "{reports}"
@@ -127,7 +128,8 @@ def test_nightly__dask_stages_equal_local_and_unchanged_run_opens_no_cluster(sch
     drop = ["run_id", "seconds"]
     assert la.read("optimize_evaluations").drop(drop).equals(lb.read("optimize_evaluations").drop(drop))
     va, vb = (s["stages"][4]["summary"] for s in (a, b))
-    assert (va["n_ke_failures"], va["n_backlash_failures"]) == (vb["n_ke_failures"], vb["n_backlash_failures"])
+    keys = ("verify_ke_failures", "verify_backlash_failures", "verify_seed", "verify_verdict")
+    assert [va[k] for k in keys] == [vb[k] for k in keys] and va["verify_verdict"] == "PASS"
     # second pass: every stage skipped, so an unreachable scheduler is never contacted
     again = cyclo_json("nightly", "--config", remote / "n.toml", "--lake", remote / "lake",
                        "--scheduler", "tcp://127.0.0.1:9")

@@ -111,7 +111,7 @@ def test_ingested_reducers_evaluate_like_monte_carlo_samples(tmp_path, lot):
     d, err = lot
     lake_root = tmp_path / "lake"
     run_id = json.loads(cli("ingest", d, "-c", d / "cyclo.toml", "--lake", lake_root, "--json").stdout)["run_id"]
-    result = cli("evaluate", run_id, "--lake", lake_root, "--json")
+    result = cli("evaluate", run_id, "--lake", lake_root, "--json", "--maxima", "grid")
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     results = Lake(lake_root).read("results", summary["run_id"]).sort("sample_index")
