@@ -81,9 +81,9 @@ def zone_set(name: str, scale: float, n: int, n_dense: int, seed: int, steps) ->
     runs = _interleaved(g, {
         "grid_10deg": lambda h: evaluate(h, grid10),
         "grid_1deg": lambda h: evaluate(h, grid1),
-        "refined": lambda h: maxima(h, threads=1),
-        "screened": lambda h: maxima(h, threads=1, **lim),
-        "screened_5deg": lambda h: maxima(h, threads=1, grid_step_deg=5.0, **lim),
+        "refined": lambda h: maxima(h),
+        "screened": lambda h: maxima(h, **lim),
+        "screened_5deg": lambda h: maxima(h, grid_step_deg=5.0, **lim),
     })
     (e10, t10), (e1, t1), (ref, tr), (scr, ts), (scr10, ts10) = (runs[k] for k in (
         "grid_10deg", "grid_1deg", "refined", "screened", "screened_5deg"))
@@ -124,7 +124,7 @@ def zone_set(name: str, scale: float, n: int, n_dense: int, seed: int, steps) ->
     out["failures_refined"] = int(full_fail.sum())
     out["grid_step_sweep"] = {}
     sweep = _interleaved(gd, {"grid_1deg": lambda h: evaluate(h, grid1),
-                              **{str(step): (lambda h, step=step: maxima(h, threads=1, grid_step_deg=step))
+                              **{str(step): (lambda h, step=step: maxima(h, grid_step_deg=step))
                                  for step in steps}})
     for step in steps:
         r, t = sweep[str(step)]
@@ -144,7 +144,7 @@ def main(argv=None) -> dict:
     a = p.parse_args(argv)
     n = 200 if a.quick else a.n
     n_dense = a.n_dense if a.n_dense is not None else (40 if a.quick else n)
-    maxima(sample_geometry(DESIGN, MODIFICATION, THESIS_ZONES, seed=a.seed, count=2), threads=1)  # compile
+    maxima(sample_geometry(DESIGN, MODIFICATION, THESIS_ZONES, seed=a.seed, count=2))  # compile
     evaluate(sample_geometry(DESIGN, MODIFICATION, THESIS_ZONES, seed=a.seed, count=2), [0.0, 1.0])
     steps = (1.0, 2.0, 3.0, 5.0, 10.0)
     result = {"sets": [zone_set("thesis", 1.0, n, min(n_dense, n), a.seed, steps),

@@ -39,8 +39,14 @@ class EvaluationSettings:
     step_deg: float = 10.0
     ke_limit_arcsec: float | None = 150.0
     backlash_limit_arcsec: float | None = 500.0
+    #: "grid": maxima over the grid of step_deg (the thesis; the library default, so explicit grids
+    #: keep their meaning); "refined": over the continuous input angle (``engine.maxima``, the
+    #: default of ``[sampling] maxima`` and so of ``cyclo evaluate``)
+    maxima: str = "grid"
 
     def __post_init__(self):
+        if self.maxima not in ("grid", "refined"):
+            raise ValueError(f"maxima: must be grid or refined, got {self.maxima!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)  # raises naming the field
@@ -48,7 +54,12 @@ class EvaluationSettings:
     @classmethod
     def from_config(cls, config) -> "EvaluationSettings":
         s, lim = config.sampling, config.limits
-        return cls(s.solver, s.start_deg, s.stop_deg, s.step_deg, lim.ke_arcsec, lim.backlash_arcsec)
+        return cls(s.solver, s.start_deg, s.stop_deg, s.step_deg, lim.ke_arcsec, lim.backlash_arcsec, s.maxima)
+
+    @property
+    def maxima_method(self) -> str:
+        """What ``results.maxima_method`` records: ``refined`` or e.g. ``grid 10°``."""
+        return "refined" if self.maxima == "refined" else f"grid {self.step_deg:g}°"
 
     def grid_deg(self) -> np.ndarray:
         return input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)
@@ -93,12 +104,15 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         # results are per reducer, so they do not depend on the step
         step = PROGRESS_ROWS * executor.slots
 
-        def write_results(out, batch):
+        grid_method = f"grid {settings.step_deg:g}°"
+
+        def write_results(out, batch, method):
             table = results_to_table(
                 out, sample_run_id=sample_run_id, sample_index=batch.column("sample_index"),
                 serial=batch.column("serial"), solver=settings.solver, start_deg=settings.start_deg,
                 stop_deg=settings.stop_deg, step_deg=settings.step_deg,
-                ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec)
+                ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec,
+                maxima_method=method)
             run.write("results", table)
             counts["n_samples"] += table.num_rows
             counts["n_interfering"] += int(np.count_nonzero(out["is_interfering"]))
@@ -108,19 +122,25 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             if is_assembly_table(batch):  # grid maxima of the output (engine.assembly_batch)
                 out = evaluate_assemblies(table_to_assembly(batch), grid, settings.solver)
                 advance(batch.num_rows)
-                write_results(out, batch)
+                write_results(out, batch, grid_method)
                 continue
             geometry = table_to_geometry(batch)
             parts = []
             for lo in range(0, geometry.n, step):
                 part = geometry[lo:lo + step] if geometry.n > step else geometry
-                parts.append(executor.evaluate(part, grid, settings.solver))
+                if settings.maxima == "refined":
+                    parts.append(executor.maxima(part, settings.start_deg, settings.stop_deg))
+                else:
+                    parts.append(executor.evaluate(part, grid, settings.solver))
                 advance(part.n)
-            out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-            if profiles:
+            keys = [k for k in parts[0] if k != "method"]
+            out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
+            method = settings.maxima_method
+            if profiles:  # measured profiles are evaluated on the grid
                 models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid, settings.solver)
                 run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
-            write_results(out, batch)
+                method = np.where(models == "measured", grid_method, method)
+            write_results(out, batch, method)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,
-            "input_angles": int(grid.size), "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}
+            "input_angles": int(grid.size), "maxima_method": settings.maxima_method, "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}

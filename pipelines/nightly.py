@@ -196,39 +196,61 @@ class Nightly:
 
             with optimize_progress(self.progress, problem.evaluations, "optimize") as update:
                 result = optimize(problem, self.lake, on_progress=update, executor=self.executor())
-            if result.best is None:
+            if result.recommendation is None or (result.best is None and result.recommendation.verdict is None):
                 raise StageFailed("optimize", f"no feasible point in {problem.evaluations} evaluations "
                                   f"(run {result.run_id} is recorded); raise [optimize] evaluations", 3)
-            s = {"objective_mm": result.best.objective_mm, "evaluations": len(result.records),
-                 "n_feasible": result.n_feasible, "wall_seconds": result.wall_seconds}
-            return result.run_id, s, f"f = {result.best.objective_mm:.4f} mm, {result.n_feasible} feasible -> {result.run_id}"
+            rec = result.recommendation
+            optimum = result.best.objective_mm if result.best is not None else float("nan")
+            s = {"objective_mm": rec.objective_mm, "optimum_objective_mm": optimum,
+                 "evaluations": len(result.records), "n_feasible": result.n_feasible,
+                 "wall_seconds": result.wall_seconds, "repair_steps": rec.steps, "verdict": rec.verdict}
+            if rec.verdict == "FAIL":
+                raise StageFailed("optimize", f"no recommendation passed fresh verification in {rec.steps} repair "
+                                  f"steps (run {result.run_id} is recorded)", 3)
+            return result.run_id, s, (f"recommendation f = {rec.objective_mm:.4f} mm (optimum "
+                                      f"{optimum:.4f}, {rec.steps} repair steps), fresh "
+                                      f"verification {rec.verdict} -> {result.run_id}")
 
         def committed(_key_value):
             """An optimize run of this exact problem committed outside the nightly (cyclo optimize)."""
             for run_id in runs_with(self.lake, "optimize", fingerprint=problem.fingerprint()):
                 row = self.lake.read("optimize_results", run_id).to_dicts()[0]
-                if row["best_evaluation_index"] is not None:
+                if row["objective_mm"] is not None and row.get("verify_verdict") != "FAIL":
                     return run_id, {"objective_mm": row["objective_mm"], "evaluations": row["n_evaluations"],
-                                    "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"]}
+                                    "n_feasible": row["n_feasible"], "wall_seconds": row["wall_seconds"],
+                                    "verdict": row.get("verify_verdict")}
             return None
 
         return self._stage("optimize", None, lambda: _key("optimize", problem.fingerprint()), work, reuse=committed)
 
     def verify(self, optimize_run: str) -> StageRecord:
-        from .optimize.verify import verify
+        """The verdict of the recommendation: its fresh verification, recorded in the optimize run.
 
-        v = self.cfg["verify"]
-
+        The optimize stage verified (and repaired) the recommendation on fresh reducers; this stage
+        prints and records that verdict and fails (exit 3) unless it is PASS. Drawing yet another
+        minimal-N stream would test the demonstration's power, not the recommendation: a design just
+        inside Pc passes a second zero-failure demonstration with probability (1 − p)^N only
+        (``cyclo verify RUN`` does that on request).
+        """
         def work():
-            s = verify(self.lake, optimize_run, samples=v.samples, step_deg=v.step_deg, seed=v.seed,
-                       threads=v.threads, progress=self.progress, executor=self.executor())
-            summary = {k: s[k] for k in ("results_run_id", "sample_run_id", "seed", "samples", "step_deg",
-                                         "n_ke_failures", "n_backlash_failures", "n_interfering")}
-            return s["run_id"], summary, (f"{s['samples']} fresh samples: {s['n_ke_failures']} KE, "
-                                          f"{s['n_backlash_failures']} backlash failures -> {s['run_id']}")
+            row = self.lake.read("optimize_results", optimize_run).to_dicts()[0]
+            keys = ("verify_samples", "verify_seed", "verify_ke_failures", "verify_backlash_failures",
+                    "ke_failure_bound", "backlash_failure_bound", "max_failure_rate", "verify_verdict",
+                    "objective_mm", "repair_steps")
+            summary = {k: row.get(k) for k in keys}
+            verdict = row.get("verify_verdict")
+            if verdict is None:
+                raise StageFailed("verify", f"the recommendation of {optimize_run} was not verified "
+                                  "([optimize] verify = false)", 3)
+            text = (f"recommendation f = {row['objective_mm']:.4f} mm on {row['verify_samples']} fresh reducers "
+                    f"(seed {row['verify_seed']}): {row['verify_ke_failures']} KE, {row['verify_backlash_failures']} "
+                    f"backlash failures, 95 % upper bounds {row['ke_failure_bound']:.2e} / "
+                    f"{row['backlash_failure_bound']:.2e} vs Pc {row['max_failure_rate']:g}: {verdict}")
+            if verdict != "PASS":
+                raise StageFailed("verify", f"no recommendation passed fresh verification: {text}", 3)
+            return optimize_run, summary, text
 
-        settings = {k: val for k, val in asdict(v).items() if k != "threads"}  # threads change only speed
-        return self._stage("verify", None, lambda: _key("verify", optimize_run, settings), work)
+        return self._stage("verify", None, lambda: _key("verify", optimize_run), work)
 
     def report(self, results_runs: list[str]) -> StageRecord:
         from .report import build_report
@@ -254,8 +276,7 @@ class Nightly:
             results_runs.append(results_run)
         if self.cfg["nightly"].optimize:
             opt = self.optimize()
-            ver = self.verify(opt.output_run_id)
-            results_runs.append(ver.summary["results_run_id"])
+            self.verify(opt.output_run_id)
         self.report(results_runs)
         return self.records
 

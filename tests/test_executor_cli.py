@@ -74,6 +74,9 @@ def test_optimize__dask_passes_give_the_local_optimum(scheduler, tmp_path):
     remote = cyclo_json(*args, "--lake", tmp_path / "b", "--scheduler", scheduler)
     drop = {"run_id", "wall_seconds", "compute_seconds", "seconds", "elapsed_s"}
     assert local["optimum"] is not None
+    for summary in (local, remote):
+        for v in summary["recommendation"]["verifications"]:
+            v.pop("seconds")
     assert {k: v for k, v in remote.items() if k not in drop} == {k: v for k, v in local.items() if k not in drop}
     rows = [Lake(tmp_path / d).read("optimize_evaluations").drop("run_id", "seconds", strict=False) for d in "ab"]
     assert rows[0].equals(rows[1])
@@ -86,12 +89,13 @@ seed = 3
 step_deg = 30.0
 [optimize]
 evaluations = 20
+max_failure_rate = 0.1
+samples = 40
 [optimize_bounds]
 D_A = [0.01, 0.02]
 Fp = [0.01, 0.02]
 [verify]
-samples = 50
-step_deg = 10.0
+samples = "auto"
 [nightly]
 inspection = [{lot}]
 report_dir = "{reports}"
@@ -124,7 +128,8 @@ def test_nightly__dask_stages_equal_local_and_unchanged_run_opens_no_cluster(sch
     drop = ["run_id", "seconds"]
     assert la.read("optimize_evaluations").drop(drop).equals(lb.read("optimize_evaluations").drop(drop))
     va, vb = (s["stages"][4]["summary"] for s in (a, b))
-    assert (va["n_ke_failures"], va["n_backlash_failures"]) == (vb["n_ke_failures"], vb["n_backlash_failures"])
+    keys = ("verify_ke_failures", "verify_backlash_failures", "verify_seed", "verify_verdict")
+    assert [va[k] for k in keys] == [vb[k] for k in keys] and va["verify_verdict"] == "PASS"
     # second pass: every stage skipped, so an unreachable scheduler is never contacted
     again = cyclo_json("nightly", "--config", remote / "n.toml", "--lake", remote / "lake",
                        "--scheduler", "tcp://127.0.0.1:9")

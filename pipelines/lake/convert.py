@@ -89,7 +89,8 @@ def table_to_geometry(table) -> ReducerGeometry:
 
 def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, solver: str,
                      start_deg: float, stop_deg: float, step_deg: float,
-                     ke_limit_arcsec: float | None, backlash_limit_arcsec: float | None) -> pa.Table:
+                     ke_limit_arcsec: float | None, backlash_limit_arcsec: float | None,
+                     maxima_method: str | None = None) -> pa.Table:
     """Results rows (file schema) from ``engine.batch.evaluate`` output; NaN maxima become null.
 
     Failure columns: :func:`pipelines.failure.is_failure` against each limit (null: no limit).
@@ -129,6 +130,8 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
         "is_backlash_failure": failure(out["max_backlash_arcsec"], backlash_limit_arcsec),
         "is_binding": pa.nulls(n, pa.bool_()) if binding is None else pa.array(np.asarray(binding, dtype=bool)),
         "max_binding_overlap_arcsec": maybe_null(out.get("max_binding_overlap_arcsec", np.full(n, np.nan))),
+        "maxima_method": (pa.array(list(maxima_method), pa.string()) if isinstance(maxima_method, (list, np.ndarray))
+                          else constant(maxima_method, pa.string())),
     }
     return pa.Table.from_pydict(cols, schema=file_schema("results"))
 
