@@ -15,7 +15,9 @@ Points the thesis leaves open, and how they are resolved here:
   point paired with the i-th output). Stage-2 points are anchored at the stage-1 nearest point.
 - *Interference on every candidate.* The thesis tests only the paired point, which is why its error
   grows beyond 1″ with large KE (§3.4). Here each candidate tests, for every pin, the discrete point
-  nearest that pin, found by a discrete descent that starts at the paired point. A pin whose distance
+  nearest that pin, found by a discrete descent that starts at the paired point; near a valley a
+  second descent searches the tooth across it (the two flanks are turned by different pitch angles,
+  so a pin in the valley may see one local minimum on each). A pin whose distance
   margin D exceeds what |c|·h_out per step can consume is provably clear for the next D/(|c|·h_out)
   candidates (the pin centre moves |c|·h_out per step) and is not re-measured until then.
 - *Teeth with pitch error.* Each discrete point belongs to the tooth holding its parameter and is
@@ -29,13 +31,15 @@ import numpy as np
 
 from .accelerate import njit
 from .errors import INTERFERENCE_TOL_MM
-from .profile_numba import nominal_contact_parameter, profile_point, tooth_of
+from .profile_numba import TWO_PI, nominal_contact_parameter, profile_point, tooth_of
 
 STAGE1_STEP_RAD = 0.2 * math.pi / 180.0 / 72.0  # 10″
 STAGE1_STEPS = 72
 STAGE1_MAX_WIDENINGS = 8
 STAGE2_STEP_RAD = STAGE1_STEP_RAD / 100.0  # 0.1″
 STAGE2_STEPS = 100
+#: a descent ending this close (rad of φ) to a valley also searches the tooth across it
+VALLEY_SEARCH_RAD = 0.1
 
 
 @njit
@@ -56,11 +60,38 @@ def _distance(ux, uy, r, out_angle, phi, Rg, rg, eg, nc, teeth, state):
 
 @njit
 def _nearest_point(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
+    """Discrete descent from point index m to the nearest point, on both sides of a near valley.
+
+    The two flanks of a valley belong to two teeth, each turned by its own pitch angle: a pin in
+    the valley may see one local minimum of the distance on each tooth. When the descent ends
+    within VALLEY_SEARCH_RAD of a valley, a second descent starts at the first point across it,
+    moving away from the valley, and the nearer of the two is kept. Returns (index, distance − r).
+    """
+    state[0] = -1.0
+    best, fbest = _descend(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state)
+    phi = base + best * h
+    valley = TWO_PI * math.floor(phi / TWO_PI + 0.5)
+    if abs(phi - valley) < VALLEY_SEARCH_RAD:
+        across = int(math.ceil((valley - base) / h))  # first point on the upper tooth
+        if phi >= valley:
+            across -= 1  # last point on the lower tooth
+        away = 1 if phi < valley else -1
+        m2 = across
+        f2 = _distance(ux, uy, r, out_angle, base + m2 * h, Rg, rg, eg, nc, teeth, state)
+        fa = _distance(ux, uy, r, out_angle, base + (m2 + away) * h, Rg, rg, eg, nc, teeth, state)
+        if fa < f2:  # descend on the tooth across, leaving the valley
+            m2, f2 = _descend(ux, uy, r, out_angle, base, h, m2 + away, Rg, rg, eg, nc, teeth, state)
+        if f2 < fbest:
+            return m2, f2
+    return best, fbest
+
+
+@njit
+def _descend(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
     """Discrete descent from point index m to the locally nearest point (galloping, then halving).
 
     Returns (index, distance − r).
     """
-    state[0] = -1.0
     f0 = _distance(ux, uy, r, out_angle, base + m * h, Rg, rg, eg, nc, teeth, state)
     fp = _distance(ux, uy, r, out_angle, base + (m + 1) * h, Rg, rg, eg, nc, teeth, state)
     if fp < f0:

@@ -122,6 +122,8 @@ def test_exact_and_tpdpm_agree_within_one_arcsec(data):
 @given(designs(), modifications(), st.integers(0, 2**32 - 1))
 @example(Design(21, 20.0, 1.9921875, 0.8040147127987598), Modification(0.0, 0.015625), 0)
 @example(Design(21, 20.0, 2.0, 0.8040147127987598), Modification(-0.005125932236111951, 0.010499067763888049), 0)
+@example(Design(15, 20.0, 1.2109375, 0.546875), Modification(0.0, 0.014885488607631506), 15)
+@example(Design(15, 20.0, 1.2, 0.546875), Modification(0.0, 0.0132), 15)
 def test_exact_finds_the_first_contact_on_random_reducers_with_large_errors(design, mod, seed):
     """Errors of 2 µm σ on every part: contacts may jump to pins with no first-order approach
     (e.g. the pin in the valley); exact must still agree with TPDPM's independent candidate scan.
