@@ -44,7 +44,7 @@ def test_traced_disks_are_stored_registered_and_evaluated_on_their_trace(tmp_pat
     for name, d in (("plain", plain), ("traced", traced)):
         lake = tmp_path / f"lake-{name}"
         ingest = _cli("ingest", d, "-c", d / "cyclo.toml", "--lake", lake, "--json")
-        evaluated = _cli("evaluate", ingest["run_id"], "--lake", lake, "--step-deg", "10", "--json")
+        evaluated = _cli("evaluate", ingest["run_id"], "--lake", lake, "--step-deg", "10", "--maxima", "grid", "--json")
         runs[name] = (Lake(lake), ingest["run_id"], evaluated["run_id"])
     lake, ingest_run, eval_run = runs["traced"]
     traces = lake.read("disk_traces", ingest_run)
@@ -65,3 +65,16 @@ def test_traced_disks_are_stored_registered_and_evaluated_on_their_trace(tmp_pat
     ref = plain_lake.read("results", plain_eval).sort("sample_index")
     for column in ("max_ke_arcsec", "max_backlash_arcsec"):
         np.testing.assert_allclose(got[column].to_numpy(), ref[column].to_numpy(), rtol=0, atol=0.05)
+
+
+def test_results_say_how_each_maximum_was_obtained(tmp_path):
+    """Refined maxima by default; a reducer evaluated on its measured trace records the grid it used."""
+    lake, d = tmp_path / "lake", _lot(tmp_path, True)
+    ingest = _cli("ingest", d, "-c", d / "cyclo.toml", "--lake", lake, "--json")
+    evaluated = _cli("evaluate", ingest["run_id"], "--lake", lake, "--step-deg", "10", "--json")
+    got = Lake(lake).read("results", evaluated["run_id"]).sort("sample_index")
+    models = Lake(lake).read("result_profiles", evaluated["run_id"]).sort("sample_index")
+    measured = models["profile_model"].to_numpy() == "measured"
+    assert measured.any() and not measured.all()
+    methods = got["maxima_method"].to_numpy()
+    assert set(methods[measured]) == {"grid 10°"} and set(methods[~measured]) == {"refined"}
