@@ -13,6 +13,7 @@ import numpy as np
 import polars as pl
 
 from engine.analysis import analyze, input_grid_deg
+from engine.maxima import maxima
 from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
 
 from .diagnose import part_deviations
@@ -68,7 +69,8 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     """Everything ``cyclo show`` prints: identity, maxima, part deviations, recomputed curves.
 
     The curves use the grid and solver of the newest evaluation (1° steps if there is none),
-    ``step_deg`` / ``solver`` override them.
+    ``step_deg`` / ``solver`` override them. The maxima are recomputed the way the evaluation
+    obtained them (``maxima_method``): over the continuous input angle when it was ``refined``.
     """
     sample_run, index, serial = locate(lake, ref)
     result = newest_results(lake, sample_run, index)
@@ -76,11 +78,15 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     if step_deg is not None:
         grid = (grid[0], grid[1], step_deg)
     solver = solver or (result["solver"] if result else "exact")
-    analysis = analyze(reducer_geometry(lake, sample_run, index), input_grid_deg(*grid), solver)
+    geometry = reducer_geometry(lake, sample_run, index)
+    analysis = analyze(geometry, input_grid_deg(*grid), solver)
+    method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
+    refined = maxima(geometry, grid[0], grid[1]) if method == "refined" else None
     params = lake.run_info(sample_run)["parameters"]
     deviations = part_deviations(lake, sample_run, [index]).sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
             "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
+            "maxima_method": method, "refined": refined,
             "deviations": deviations}
 
 

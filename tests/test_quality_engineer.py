@@ -155,9 +155,9 @@ def test_export_case_is_read_by_analyze_with_the_same_maxima(faulty, tmp_path):
     r = cli("analyze", "--case", case, "--json")
     assert r.exit_code == 0, r.output
     got = json.loads(r.stdout)
-    shown = json.loads(cli("show", SMALL_PINS_REDUCER, "--lake", lake, "--json").stdout)["results"]
-    assert got["max_backlash_arcsec"] == pytest.approx(shown["max_backlash_arcsec"], abs=1e-8)
-    assert got["max_ke_arcsec"] == pytest.approx(shown["max_ke_arcsec"], abs=1e-8)
+    shown = json.loads(cli("show", SMALL_PINS_REDUCER, "--lake", lake, "--json").stdout)["recomputed"]
+    assert got["max_backlash_arcsec"] == pytest.approx(shown["grid_max_backlash_arcsec"], abs=1e-8)
+    assert got["max_ke_arcsec"] == pytest.approx(shown["grid_max_ke_arcsec"], abs=1e-8)
 
 
 def test_export_case_refuses_a_per_tooth_pitch_the_fp_model_cannot_hold(faulty, tmp_path):

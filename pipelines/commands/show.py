@@ -43,7 +43,12 @@ def show_command(
     if as_json:
         out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg")}
         out["results"] = json_ready(s["results"])
-        out["recomputed"] = {"max_ke_arcsec": a.max_ke_arcsec, "max_backlash_arcsec": a.max_backlash_arcsec,
+        ref = s["refined"]
+        out["recomputed"] = {"maxima_method": s["maxima_method"],
+                             "max_ke_arcsec": a.max_ke_arcsec if ref is None else float(ref["max_ke_arcsec"][0]),
+                             "max_backlash_arcsec": a.max_backlash_arcsec if ref is None
+                             else float(ref["max_backlash_arcsec"][0]),
+                             "grid_max_ke_arcsec": a.max_ke_arcsec, "grid_max_backlash_arcsec": a.max_backlash_arcsec,
                              "interference": a.interference, "n_interfering_angles": a.n_interfering_angles,
                              "min_clearance_mm": a.min_clearance_mm, "input_deg": a.input_deg.tolist(),
                              "ke_arcsec": list_with_nulls(a.ke_arcsec),
@@ -69,6 +74,11 @@ def show_command(
     g = s["grid_deg"]
     lines.append(f"  recomputed ({s['solver']}, {g[0]:g}..{g[1]:g} step {g[2]:g}°): max KE {_num(a.max_ke_arcsec)}″, "
                  f"max backlash {_num(a.max_backlash_arcsec)}″, min clearance {_num(1e3 * a.min_clearance_mm)} µm")
+    if s["refined"] is not None:
+        ref = s["refined"]
+        lines.append(f"  over the continuous input angle (refined): max KE {_num(float(ref['max_ke_arcsec'][0]))}″, "
+                     f"max backlash {_num(float(ref['max_backlash_arcsec'][0]))}″, "
+                     f"min clearance {_num(1e3 * float(ref['min_clearance_mm'][0]))} µm")
     outside = devs.filter(devs["is_outside_zone"])
     shown = devs if all_parts else (outside if outside.height else devs.head(3))
     title = "every part deviation" if all_parts else (
