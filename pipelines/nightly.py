@@ -180,7 +180,7 @@ class Nightly:
             msg = (f"KE failure rate {100 * row['ke_failure_rate']:.2f} % "
                    f"[{100 * row['ke_failure_rate_lower']:.2f}, {100 * row['ke_failure_rate_upper']:.2f}], backlash "
                    f"{100 * row['backlash_failure_rate']:.2f} % [{100 * row['backlash_failure_rate_lower']:.2f}, "
-                   f"{100 * row['backlash_failure_rate_upper']:.2f}] (95 % Wilson)")
+                   f"{100 * row['backlash_failure_rate_upper']:.2f}] (95 % Clopper–Pearson)")
             return None, row, msg
 
         return self._stage("reliability", lot, lambda: _key("reliability", results_run), work)

@@ -182,9 +182,11 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
                              "see `cyclo lake check`")
     con = con or lake.connect()
     con.execute(FAILURE_MACRO_SQL)
-    from .query_extras import POSTPROCESS, PREPARE
+    from .query_extras import POSTPROCESS, POSTPROCESS_WITH_PARAMS, PREPARE
 
     if name in PREPARE:
         PREPARE[name](con)
     frame = pl.from_arrow(con.sql(query.sql, params=bound).to_arrow_table())
+    if name in POSTPROCESS_WITH_PARAMS:
+        return POSTPROCESS[name](frame, bound)
     return POSTPROCESS[name](frame) if name in POSTPROCESS else frame

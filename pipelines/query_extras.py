@@ -1,8 +1,9 @@
 """What a query file cannot do in DuckDB alone: tables registered before it runs (``PREPARE``) and
 columns added after it (``POSTPROCESS``).
 
-DuckDB has no beta quantile, so the Clopper–Pearson intervals of ``queries/lots.sql`` and
-``queries/failure_weeks.sql`` are computed here from their counts with
+DuckDB has no beta quantile, so the Clopper–Pearson intervals of ``queries/lots.sql``,
+``queries/failure_weeks.sql`` and ``queries/reliability.sql`` (whose SQL gives Wilson score bounds to
+plain-SQL users) are computed here from their counts with
 :mod:`pipelines.reliability.bounds`; ``queries/columns.sql`` reads the ``lake_columns`` table built
 from :mod:`pipelines.lake.schema`.
 """
@@ -30,8 +31,31 @@ def add_clopper_pearson(frame: pl.DataFrame, level: float = 0.95) -> pl.DataFram
     return frame.with_columns(columns)
 
 
-#: query name -> function of its result frame
-POSTPROCESS = {"lots": add_clopper_pearson, "failure_weeks": add_clopper_pearson}
+def reliability_clopper_pearson(frame: pl.DataFrame, params: dict | None = None) -> pl.DataFrame:
+    """Replace the SQL's Wilson score bounds of ``queries/reliability.sql`` by exact two-sided
+    Clopper–Pearson bounds at the level of its ``$z`` (95 % by default), from the counts."""
+    from scipy.stats import norm
+
+    from .reliability.bounds import clopper_pearson_interval
+
+    z = float((params or {}).get("z") or 1.959963984540054)
+    level = 2.0 * norm.cdf(z) - 1.0
+    n = frame["n_samples"].to_list()
+    columns = []
+    for mode in ("ke", "backlash"):
+        k = frame[f"n_{mode}_failures"].to_list()
+        bounds = [(None, None) if ki is None or not ni else clopper_pearson_interval(int(ki), int(ni), level)
+                  for ki, ni in zip(k, n)]
+        columns += [pl.Series(f"{mode}_failure_rate_lower", [b[0] for b in bounds], pl.Float64),
+                    pl.Series(f"{mode}_failure_rate_upper", [b[1] for b in bounds], pl.Float64)]
+    return frame.with_columns(columns)
+
+
+#: query name -> function of its result frame (and, where it takes them, the query's parameters)
+POSTPROCESS = {"lots": add_clopper_pearson, "failure_weeks": add_clopper_pearson,
+               "reliability": reliability_clopper_pearson}
+#: postprocessors that also read the query's bound parameters
+POSTPROCESS_WITH_PARAMS = {"reliability"}
 
 
 def register_columns(con) -> None:

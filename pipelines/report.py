@@ -154,8 +154,8 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
         ("KE failures", rel["n_ke_failures"]),
         ("backlash failures", rel["n_backlash_failures"]),
         ("interfering samples", rel["n_interfering"]),
-        ("KE failure rate [95 % Wilson]", interval("ke")),
-        ("backlash failure rate [95 % Wilson]", interval("backlash")),
+        ("KE failure rate [95 % Clopper–Pearson]", interval("ke")),
+        ("backlash failure rate [95 % Clopper–Pearson]", interval("backlash")),
         ("KE failures (ppm)", rel["ke_failure_ppm"]),
         ("backlash failures (ppm)", rel["backlash_failure_ppm"]),
         ("KE reliability (%)", ver["ke_reliability_pct"]),
@@ -180,7 +180,7 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
         f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(m)}</figcaption></figure>'
         for m, p in figures.items())
     lead = ("A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash "
-            "(thesis §4.4.3). Rates carry 95 % Wilson score intervals. Max KE and max backlash have an upper "
+            "(thesis §4.4.3). Rates carry exact 95 % Clopper–Pearson intervals. Max KE and max backlash have an upper "
             "limit only: Ppk = (limit − mean) / (3 σ overall), Cpk the same with σ within weeks of measurement "
             "(— without two such subgroups), over the non-interfering samples; below 1.33 is flagged.")
     from .report_verdict import interfering_note, lot_of, verdict_section

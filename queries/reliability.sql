@@ -1,8 +1,9 @@
 -- name: reliability
 -- grain: one row per results run (results.run_id)
 -- description: reliability of a Monte Carlo or inspected lot against the KE and backlash limits
---   (thesis §4.4, Eq. 4.1-4.2; DESIGN.md §5): failure counts, failure rates with Wilson score
---   intervals, ppm, and one-sided capability of max KE and max backlash against their limits.
+--   (thesis §4.4, Eq. 4.1-4.2; DESIGN.md §5): failure counts, failure rates with two-sided
+--   intervals (here Wilson score bounds, as DuckDB has no beta quantile; `cyclo query` and every
+--   cyclo page replace them by exact Clopper-Pearson bounds, pipelines/query_extras.py), ppm, and one-sided capability of max KE and max backlash against their limits.
 --   A sample fails on KE if it interferes, its disks bind (assemblies, docs/assemblies.md) or
 --   max KE > limit (likewise backlash). Max KE and max
 --   backlash have an upper limit only, so there is no Cp: Ppk = PPU = (limit - mean) / (3 sd) with
@@ -123,9 +124,9 @@ SELECT
     bl_limit::DOUBLE AS backlash_limit_arcsec,
     p_ke::DOUBLE AS ke_failure_rate,                             -- fraction of samples, 0..1
     CASE WHEN p_ke IS NULL THEN NULL WHEN p_ke = 0 THEN 0.0 ELSE greatest(0.0, (p_ke + z2n / 2 - z * sqrt(p_ke * (1 - p_ke) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
-        AS ke_failure_rate_lower,                                -- Wilson score lower bound
+        AS ke_failure_rate_lower,                                -- Wilson score lower bound (cyclo: Clopper-Pearson)
     CASE WHEN p_ke IS NULL THEN NULL WHEN p_ke = 1 THEN 1.0 ELSE least(1.0, (p_ke + z2n / 2 + z * sqrt(p_ke * (1 - p_ke) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
-        AS ke_failure_rate_upper,                                -- Wilson score upper bound
+        AS ke_failure_rate_upper,                                -- Wilson score upper bound (cyclo: Clopper-Pearson)
     (p_ke * 1e6)::DOUBLE AS ke_failure_ppm,                      -- parts per million
     p_bl::DOUBLE AS backlash_failure_rate,
     CASE WHEN p_bl IS NULL THEN NULL WHEN p_bl = 0 THEN 0.0 ELSE greatest(0.0, (p_bl + z2n / 2 - z * sqrt(p_bl * (1 - p_bl) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE

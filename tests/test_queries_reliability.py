@@ -1,11 +1,11 @@
 """queries/*.sql on real DuckDB over a real parquet lake, checked against polars / numpy."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import polars as pl
 import pytest
+import scipy.stats
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -16,7 +16,6 @@ from pipelines.lake.convert import results_to_table
 from pipelines.queries import QueryError, bind, convert_value, list_queries, load_query, run_query
 from pipelines.sample import write_samples
 
-Z95 = 1.959963984540054
 
 
 def _synthetic(run, n, rng, ke_limit, bl_limit, interfering_fraction=0.1, all_bad=0):
@@ -49,11 +48,10 @@ def lake(tmp_path_factory):
     return lake
 
 
-def _wilson(k, n, z=Z95):
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+def _clopper_pearson(k, n, level=0.95):
+    """Exact two-sided interval, independently of pipelines.reliability (scipy's binomtest)."""
+    ci = scipy.stats.binomtest(k, n).proportion_ci(confidence_level=level, method="exact")
+    return ci.low, ci.high
 
 
 def _polars_reliability(df: pl.DataFrame) -> dict:
@@ -74,7 +72,7 @@ def _polars_reliability(df: pl.DataFrame) -> dict:
                             f"ppk_{key}": None, f"cpk_{key}": None, f"mean_max_{key}_arcsec": mean})
                 continue
             k = int((bad | g[col].fill_null(float("inf")).gt(lim)).sum())
-            lo, hi = _wilson(k, n)
+            lo, hi = _clopper_pearson(k, n)
             row.update({f"n_{key}_failures": k, f"{key}_failure_rate": k / n, f"{key}_failure_ppm": 1e6 * k / n,
                         f"{key}_failure_rate_lower": lo, f"{key}_failure_rate_upper": hi,
                         f"ppk_{key}": (lim - mean) / (3 * sd), f"cpk_{key}": None,  # no weeks of measurement
@@ -95,16 +93,17 @@ def test_reliability__sql_rates_equal_a_polars_computation(lake):
             elif isinstance(value, int):
                 assert row[key] == value, (row["run_id"], key)
             else:
-                assert row[key] == pytest.approx(value, rel=1e-12, abs=1e-15), (row["run_id"], key)
+                rel = 1e-9 if key.endswith(("_lower", "_upper")) else 1e-12  # two root finders for the bounds
+                assert row[key] == pytest.approx(value, rel=rel, abs=1e-15), (row["run_id"], key)
     mixed = sql.filter(pl.col("run_id") == "syn-mixed").row(0, named=True)
     assert 0 < mixed["n_ke_failures"] < 1500 and mixed["n_interfering"] > 7
 
 
-def test_reliability__wilson_bound_for_zero_failures_is_the_closed_form(lake):
+def test_reliability__clopper_pearson_bound_for_zero_failures_is_the_closed_form(lake):
     row = run_query(lake, "reliability", {"run_id": "syn-clean"}).row(0, named=True)
     assert row["n_ke_failures"] == 0 and row["ke_failure_rate_lower"] == 0.0
     n = 1000
-    assert row["ke_failure_rate_upper"] == pytest.approx(Z95**2 / (n + Z95**2), rel=1e-12)  # ≈ 0.38 %
+    assert row["ke_failure_rate_upper"] == pytest.approx(1 - 0.025 ** (1 / n), rel=1e-9)  # ≈ 0.37 %
 
 
 def test_reliability__limit_parameters_override_the_recorded_limits(lake):
