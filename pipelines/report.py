@@ -34,9 +34,24 @@ def resolve_results_run(lake: Lake, run_id: str) -> str:
     rows = con.execute("SELECT run_id FROM results WHERE sample_run_id = $r GROUP BY run_id "
                        "ORDER BY run_id DESC", {"r": run_id}).fetchall()
     if not rows:
-        raise LakeError(f"RUN {run_id!r} has no results; run `cyclo evaluate {run_id}` first")
+        raise LakeError(f"RUN {run_id!r} has no results; {_advice(lake, run_id)}")
     runs = lake.runs().filter(pl.col("run_id").is_in([r[0] for r in rows])).sort("committed_at_utc")
     return runs["run_id"][-1]
+
+
+def _advice(lake: Lake, run_id: str) -> str:
+    """What to do with a run that has no results, by its kind."""
+    kind = lake.run_info(run_id)["kind"]
+    if kind in ("sample", "ingest"):
+        return f"run `cyclo evaluate {run_id}` first"
+    if kind == "verify":
+        verified = lake.read("optimize_verifications", run_id)["optimize_run_id"][0]
+        return (f"it is a verify run of {verified}: its verdict is in `cyclo query optimize_summary -p "
+                f"run_id={verified}`, or verify again with `cyclo verify {verified}`")
+    if kind == "optimize":
+        return (f"it is an optimize run: its recommendation and verdict are in `cyclo query optimize_summary -p "
+                f"run_id={run_id}`, its convergence in `cyclo query optimize_history -p run_id={run_id}`")
+    return f"it is a {kind} run; `cyclo query runs` lists the runs, `cyclo report` takes sample, ingest or evaluate runs"
 
 
 def _atomic_write(path: Path, data: bytes) -> None:

@@ -78,6 +78,13 @@ def test_optimize_json_then_verify_gate(tmp_path):
     assert history.height == 25
     replay = cyclo("optimize", "--replay", s["run_id"], "--lake", lake).stdout
     assert "identical" in replay
+    # `cyclo report` of a verify or optimize run says what works instead (and that advice runs)
+    verify_run = v["run_id"]
+    advice = cyclo("report", verify_run, "--lake", lake, "-o", tmp_path / "rep", code=2).output
+    assert f"verify run of {s['run_id']}" in advice and "cyclo query optimize_summary" in advice
+    advice = cyclo("report", s["run_id"], "--lake", lake, "-o", tmp_path / "rep", code=2).output
+    assert "optimize run" in advice and "cyclo evaluate" not in advice
+    assert s["run_id"] in cyclo("query", "optimize_summary", "-p", f"run_id={s['run_id']}", "--lake", lake).stdout
 
 
 def test_verify_help__documents_the_exit_codes():
