@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from .ingest.csv_reader import _cells, _lines
+from .ingest.csv_reader import _cells, _lines, _rows, _serial
 from .ingest.problems import IngestError, Loc, Problems
-from .ingest.source import number_problem, parse_number, parse_timestamp, serial_problem
+from .ingest.source import number_problem, parse_number, parse_timestamp
 from .ingest.units import check_unit, normalise_unit, to_canonical
 
 QUANTITIES = ("max_ke", "max_backlash")
@@ -59,17 +59,9 @@ def read_eol_csv(paths) -> pl.DataFrame:
         if not ok:
             continue
         pos = {c: j for j, c in enumerate(cols)}
-        for number, text in lines:
-            cells = _cells(path, number, text, problems)
-            if cells is None:
-                continue
-            if len(cells) != len(cols):
-                problems.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(cols)}")
-                continue
-            serial = cells[pos["reducer_serial"]]
-            msg = serial_problem(serial)
-            if msg:
-                problems.add(Loc(path, number, written[pos["reducer_serial"]]), msg)
+        for number, cells in _rows(path, lines, header_line, cols, problems):
+            serial = _serial(path, number, cells, written, pos["reducer_serial"], problems)
+            if serial is None:
                 continue
             if serial in seen:
                 problems.add(Loc(path, number, written[pos["reducer_serial"]]), f"reducer {serial} tested twice (also {seen[serial]})")

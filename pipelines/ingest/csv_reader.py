@@ -73,6 +73,27 @@ def _lines(path: str, data: bytes, problems) -> Iterator[tuple[int, str]]:
             yield number, line
 
 
+def _rows(path: str, lines, header_line: int, columns: list, problems):
+    """(line number, cells) of each data line that splits into as many fields as the header."""
+    for number, text in lines:
+        cells = _cells(path, number, text, problems)
+        if cells is None:
+            continue
+        if len(cells) != len(columns):
+            problems.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(columns)}")
+            continue
+        yield number, cells
+
+
+def _serial(path: str, number: int, cells: list, written: list, j: int, problems) -> str | None:
+    """The serial in field ``j``, or None (reported) when it is not a valid serial."""
+    msg = serial_problem(cells[j])
+    if msg:
+        problems.add(Loc(path, number, written[j]), msg)
+        return None
+    return cells[j]
+
+
 def _cells(path: str, number: int, line: str, problems) -> list[str] | None:
     try:
         rows = list(csv.reader([line], strict=True))
@@ -205,17 +226,9 @@ def _value_columns(out: ParsedFile, spec: TableSpec, header_line, columns, writt
 def _read_part_rows(out: ParsedFile, spec: TableSpec, rows, header_line, columns, written, value_cols) -> None:
     path, p = out.path, out.problems
     position = {c: j for j, c in reversed(list(enumerate(columns)))}
-    for number, text in rows:
-        cells = _cells(path, number, text, p)
-        if cells is None:
-            continue
-        if len(cells) != len(columns):
-            p.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(columns)}")
-            continue
-        serial = cells[position[spec.serial]]
-        msg = serial_problem(serial)
-        if msg:
-            p.add(Loc(path, number, written[position[spec.serial]]), msg)
+    for number, cells in _rows(path, rows, header_line, columns, p):
+        serial = _serial(path, number, cells, written, position[spec.serial], p)
+        if serial is None:
             continue
         out.serials.append((spec.part_kind, serial, Loc(path, number)))
         index = None

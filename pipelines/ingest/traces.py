@@ -16,9 +16,9 @@ import polars as pl
 from engine.geometry import Design, Modification
 from engine.measured_profile import MAX_DEVIATION_MM, MeasuredProfile, ProfileError, measured_profile
 
-from .csv_reader import _cells, _lines
+from .csv_reader import _cells, _lines, _rows, _serial
 from .problems import IngestError, Loc, Problems
-from .source import INTEGER, number_problem, parse_number, serial_problem
+from .source import INTEGER, number_problem, parse_number
 from .units import check_unit, normalise_unit, to_canonical
 
 TRACE_COLUMNS = ("disk_serial", "tooth")
@@ -79,17 +79,9 @@ def read_trace_csv(path: str, data: bytes, traces: Traces, problems: Problems) -
     pos = {c: j for j, c in enumerate(columns)}
     xj = next(j for j, c in enumerate(columns) if c.startswith("x_"))
     yj = next(j for j, c in enumerate(columns) if c.startswith("y_"))
-    for number, text in lines:
-        cells = _cells(path, number, text, problems)
-        if cells is None:
-            continue
-        if len(cells) != len(columns):
-            problems.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(columns)}")
-            continue
-        serial = cells[pos["disk_serial"]]
-        msg = serial_problem(serial)
-        if msg:
-            problems.add(Loc(path, number, written[pos["disk_serial"]]), msg)
+    for number, cells in _rows(path, lines, header_line, columns, problems):
+        serial = _serial(path, number, cells, written, pos["disk_serial"], problems)
+        if serial is None:
             continue
         raw_tooth = cells[pos["tooth"]]
         if not INTEGER.match(raw_tooth):
