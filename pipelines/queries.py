@@ -63,6 +63,9 @@ def _literal(text: str, type_: str, where: str):
     return convert_value(text, type_, where)
 
 
+_BLANKS = " \t\r\n"  # str.strip() would also drop control characters (e.g. \x1f) that int() refuses
+
+
 def convert_value(text, type_: str, where: str):
     """``text`` (str or already typed) as a Python value of the SQL type ``type_``."""
     if text is None:
@@ -79,7 +82,7 @@ def convert_value(text, type_: str, where: str):
             if low not in ("true", "false", "1", "0"):
                 raise ValueError
             return low in ("true", "1")
-        value = _TYPES[type_](text.strip())
+        value = _TYPES[type_](text.strip(_BLANKS))
         if type_ == "DOUBLE" and value != value:
             raise ValueError
         return value

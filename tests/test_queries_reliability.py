@@ -172,6 +172,12 @@ def test_convert_value__doubles_round_trip_through_text(x):
     assert convert_value(repr(x), "DOUBLE", "p") == x
 
 
+@pytest.mark.parametrize("text", ["1\x1f", "\x1c2", "3\x00"])
+def test_convert_value__control_characters_are_not_blanks(text):
+    with pytest.raises(QueryError, match="expected an integer"):
+        convert_value(text, "INTEGER", "query q parameter bins")
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.text(max_size=12))
 def test_convert_value__integers_accept_only_integer_text(text):
