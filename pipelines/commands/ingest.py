@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..config import ConfigError, load_config
-from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, load_inspection
+from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, Layout, load_inspection
 from ..lake import Lake, LakeError
 from .common import LakeOption, ReplaceOption, fail
 
@@ -47,8 +47,9 @@ def ingest_command(
     try:
         cfg = load_config(config, overrides, set_ or [])
         design, modification = cfg.design.engine(), cfg.modification.engine()
+        layout = Layout(cfg.assembly.disks, cfg.assembly.output())
         inspection = _load(paths, design, modification, max_deviation_mm, progress=not as_json,
-                           require_assemblies=not check)
+                           require_assemblies=not check, layout=layout)
     except ConfigError as exc:
         fail(str(exc))
     except IngestError as exc:
@@ -90,8 +91,8 @@ def ingest_command(
     _report(summary, as_json, lake)
 
 
-def _load(paths, design, modification, max_deviation_mm, progress: bool, require_assemblies: bool):
-    args = (paths, design, modification, max_deviation_mm, require_assemblies)
+def _load(paths, design, modification, max_deviation_mm, progress: bool, require_assemblies: bool, layout):
+    args = (paths, design, modification, max_deviation_mm, require_assemblies, layout)
     if not progress:
         return load_inspection(*args)
     from rich.console import Console

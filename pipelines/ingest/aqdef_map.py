@@ -27,8 +27,14 @@ PATTERNS = (
     (re.compile(r"tooth_0*([0-9]+)_cumulative_pitch_deviation"), "disk", "cumulative_pitch_deviation"),
     (re.compile(r"(?:crank_)?eccentricity"), "crank", "eccentricity"),
     (re.compile(r"(?:crank_)?eccentricity_deviation"), "crank", "eccentricity_deviation"),
+    (re.compile(r"(?:crank_)?eccentric_0*([0-9]+)_eccentricity"), "crank", "eccentricity"),
+    (re.compile(r"(?:crank_)?eccentric_0*([0-9]+)_eccentricity_deviation"), "crank", "eccentricity_deviation"),
+    *((re.compile(rf"(?:output_)?pin_0*([0-9]+)_{q}"), "flange", f"output_pin_{q}")
+      for q in ("x", "y", "radial_deviation", "tangential_deviation", "diameter")),
+    *((re.compile(rf"disk_hole_0*([0-9]+)_{q}"), "disk", f"disk_hole_{q}")
+      for q in ("x", "y", "radial_deviation", "tangential_deviation", "diameter")),
 )
-TABLE_OF_KIND = {"ring": "rings", "pin": "pins", "disk": "disks", "crank": "cranks"}
+TABLE_OF_KIND = {"ring": "rings", "pin": "pins", "disk": "disks", "crank": "cranks", "flange": "flange_pins"}
 
 
 def characteristic_name(text: str | None) -> str:

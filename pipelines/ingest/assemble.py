@@ -1,7 +1,8 @@
-"""Assemblies → reducers: which measured ring, pins, disk and crank make each reducer.
+"""Assemblies → reducers: which measured ring, pins, disk(s), crank and flange make each reducer.
 
 Checks: reducer serials are unique; every referenced part was measured; each reducer lists
-np pins; no physical part is in two reducers (or twice in one). The reducers come out sorted
+np pins (and, for assemblies, ``[assembly]`` disks N disks, N phases, a flange: see
+:mod:`.assembly_geometry`); no physical part is in two reducers (or twice in one). The reducers come out sorted
 by serial (``sample_index`` 0, 1, … in that order), so the order of files and rows does not
 change the samples. Geometry: engine.geometry.geometry_from_measurements with the profile's
 Rg = Rp + dRp, rg = Rrp + dRrp (the modification) and eg = e + D_A (DESIGN.md §2–3).
@@ -16,6 +17,10 @@ import numpy as np
 from engine.geometry import (ARRAY_FIELDS, Design, GeometryError, Modification, ReducerGeometry,
                              geometry_from_measurements)
 
+from engine.assembly import AssemblyGeometry
+
+from .assembly_geometry import check_layout, complete, crank_eccentricity_mm, to_assembly
+from .features import Layout
 from .parts import PartSet
 from .problems import Problems
 from .source import AssemblyRow
@@ -30,7 +35,7 @@ BLAME = {
 @dataclass(frozen=True)
 class Reducers:
     rows: tuple[AssemblyRow, ...]  # sorted by reducer serial
-    geometry: ReducerGeometry | None  # None when there were problems
+    geometry: ReducerGeometry | AssemblyGeometry | None  # None when there were problems
 
     @property
     def serials(self) -> list[str]:
@@ -38,7 +43,8 @@ class Reducers:
 
 
 def check_assemblies(rows: list[AssemblyRow], parts: PartSet, design: Design, problems: Problems,
-                     check_references: bool = True) -> list[AssemblyRow]:
+                     check_references: bool = True, layout: Layout = Layout(),
+                     max_deviation_mm: float = 0.2) -> list[AssemblyRow]:
     """The assembly rows in serial order; every bad reference or count becomes a problem."""
     by_serial: dict = {}
     used: dict = {}  # (kind, serial) -> (reducer serial, row loc)
@@ -52,9 +58,11 @@ def check_assemblies(rows: list[AssemblyRow], parts: PartSet, design: Design, pr
         if len(row.pin_serials) != design.np:
             problems.add(row.at("pin_serials"),
                          f"lists {len(row.pin_serials)} pin serials, expected np = nc + 1 = {design.np} (hole 1 first)")
-        refs = [("ring", row.ring_serial, "ring_serial"), ("disk", row.disk_serial, "disk_serial"),
-                ("crank", row.crank_serial, "crank_serial")]
+        refs = [("ring", row.ring_serial, "ring_serial")] + [("disk", s, "disk_serial") for s in row.disk_serials]
+        refs += [("crank", row.crank_serial, "crank_serial")]
         refs += [("pin", s, "pin_serials") for s in row.pin_serials]
+        if row.flange_serial is not None:
+            refs.append(("flange", row.flange_serial, "flange_serial"))
         for kind, serial, role in refs:
             if check_references and (kind, serial) not in parts.seen:
                 problems.add(row.at(role), f"{kind} {serial!r} is in no {kind}s file")
@@ -66,7 +74,10 @@ def check_assemblies(rows: list[AssemblyRow], parts: PartSet, design: Design, pr
                 problems.add(row.at(role), f"{kind} {serial!r} is {where}: a part can be in one reducer only")
             else:
                 used[key] = (row.reducer_serial, row.loc)
-    return [by_serial[s] for s in sorted(by_serial)]
+    ordered = [by_serial[s] for s in sorted(by_serial)]
+    if layout.is_assembly or any(r.is_assembly for r in ordered):
+        check_layout(ordered, parts, design, layout, max_deviation_mm, problems)
+    return ordered
 
 
 #: reducers checked by the engine at a time (its undercut check holds n × 4001 doubles per temporary)
@@ -74,11 +85,12 @@ CHUNK = 256
 
 
 def reducer_geometry(rows: list[AssemblyRow], parts: PartSet, design: Design, modification: Modification,
-                     problems: Problems) -> ReducerGeometry | None:
-    """Geometry of the reducers (rows in order); None (and problems) if the engine rejects one."""
+                     problems: Problems, disk: int = 0) -> ReducerGeometry | None:
+    """Geometry of the reducers (rows in order) with their disk ``disk`` (0-based); None (and problems) if
+    the engine rejects one."""
     if not rows:
         return None
-    chunks = [_chunk_geometry(rows[i:i + CHUNK], parts, design, modification, problems)
+    chunks = [_chunk_geometry(rows[i:i + CHUNK], parts, design, modification, problems, disk)
               for i in range(0, len(rows), CHUNK)]
     if any(c is None for c in chunks):
         return None
@@ -86,9 +98,9 @@ def reducer_geometry(rows: list[AssemblyRow], parts: PartSet, design: Design, mo
                                         for f in ARRAY_FIELDS))
 
 
-def _arrays(rows: list[AssemblyRow], parts: PartSet, design: Design, modification: Modification) -> dict:
+def _arrays(rows: list[AssemblyRow], parts: PartSet, design: Design, modification: Modification, disk: int = 0) -> dict:
     rings = [parts.rings[r.ring_serial] for r in rows]
-    disks = [parts.disks[r.disk_serial] for r in rows]
+    disks = [parts.disks[r.disk_serials[disk]] for r in rows]
     n = len(rows)
     return dict(
         pin_x_mm=np.stack([g.pin_x_mm for g in rings]),
@@ -97,13 +109,13 @@ def _arrays(rows: list[AssemblyRow], parts: PartSet, design: Design, modificatio
         profile_Rg_mm=np.full(n, design.Rp + modification.dRp),
         profile_rg_mm=np.full(n, design.Rrp + modification.dRrp),
         profile_eg_mm=np.array([design.e + d.profile_form_deviation_mm for d in disks]),
-        crank_eccentricity_mm=np.array([parts.crank_eccentricity_mm[r.crank_serial] for r in rows]),
+        crank_eccentricity_mm=np.array([crank_eccentricity_mm(parts, r.crank_serial, disk) for r in rows]),
         tooth_angle_rad=np.stack([d.tooth_angle_rad for d in disks]),
     )
 
 
-def _chunk_geometry(rows, parts, design, modification, problems) -> ReducerGeometry | None:
-    arrays = _arrays(rows, parts, design, modification)
+def _chunk_geometry(rows, parts, design, modification, problems, disk: int = 0) -> ReducerGeometry | None:
+    arrays = _arrays(rows, parts, design, modification, disk)
     try:
         return geometry_from_measurements(design.nc, **arrays)
     except GeometryError:
@@ -113,19 +125,24 @@ def _chunk_geometry(rows, parts, design, modification, problems) -> ReducerGeome
             geometry_from_measurements(design.nc, **{k: v[i:i + 1] for k, v in arrays.items()})
         except GeometryError as exc:
             message = re.sub(r" \(reducer 1\)$", "", str(exc))  # the engine counts within the one checked
-            problems.add(row.at(BLAME.get(exc.field, "reducer_serial")), f"reducer {row.reducer_serial}: {message}")
+            which = f" disk {disk + 1}" if len(row.disk_serials) > 1 else ""
+            problems.add(row.at(BLAME.get(exc.field, "reducer_serial")), f"reducer {row.reducer_serial}{which}: {message}")
     return None
 
 
 def assemble(rows: list[AssemblyRow], parts: PartSet, design: Design, modification: Modification,
-             problems: Problems, check_references: bool = True) -> Reducers:
-    """Checked, sorted assemblies and (when nothing is wrong) their geometry."""
-    ordered = check_assemblies(rows, parts, design, problems, check_references)
+             problems: Problems, check_references: bool = True, layout: Layout = Layout(),
+             max_deviation_mm: float = 0.2) -> Reducers:
+    """Checked, sorted assemblies and (when nothing is wrong) their geometry: ``ReducerGeometry`` for
+    one-disk reducers with the ideal output, ``AssemblyGeometry`` when ``layout.is_assembly``."""
+    ordered = check_assemblies(rows, parts, design, problems, check_references, layout, max_deviation_mm)
     if problems:
         return Reducers(tuple(ordered), None)
-    missing = [r for r in ordered if r.ring_serial not in parts.rings or r.disk_serial not in parts.disks
-               or r.crank_serial not in parts.crank_eccentricity_mm
-               or any(s not in parts.pin_radius_mm for s in r.pin_serials)]
-    if missing:  # a part of it was invalid; its problem is already reported
+    if any(not complete(r, parts, layout) for r in ordered):  # a part was invalid; its problem is reported
         return Reducers(tuple(ordered), None)
-    return Reducers(tuple(ordered), reducer_geometry(ordered, parts, design, modification, problems))
+    if not layout.is_assembly:
+        return Reducers(tuple(ordered), reducer_geometry(ordered, parts, design, modification, problems))
+    disks = [reducer_geometry(ordered, parts, design, modification, problems, d) for d in range(layout.disks)]
+    if problems or any(g is None for g in disks):
+        return Reducers(tuple(ordered), None)
+    return Reducers(tuple(ordered), to_assembly(ordered, disks, parts, design, layout))

@@ -2,7 +2,8 @@
 
 One file holds one table; the table is told by its serial column (``reducer_serial`` → the
 assembly table, else ``ring_serial``, ``pin_serial``, ``disk_serial`` (+ ``tooth`` → per-tooth
-pitch), ``crank_serial``). Value columns are ``<quantity>_<unit>``; ``#`` lines are comments.
+pitch, + ``hole`` → output-pin holes), ``crank_serial`` (+ ``eccentric`` → per eccentric),
+``flange_serial`` + ``pin`` → output flange pins). Value columns are ``<quantity>_<unit>``; ``#`` lines are comments.
 Every bad cell is added to the file's problems with its physical line and column; reading goes on.
 """
 from __future__ import annotations
@@ -14,8 +15,8 @@ from typing import Iterator
 
 from .features import Measurement, feature
 from .problems import Loc
-from .source import (INTEGER, AssemblyRow, ParsedFile, iter_physical_lines, number_problem, parse_number,
-                     parse_timestamp, serial_problem)
+from .assembly_table import read_assemblies
+from .source import INTEGER, ParsedFile, iter_physical_lines, number_problem, parse_number, parse_timestamp, serial_problem
 from .units import CANONICAL, check_unit, normalise_unit, to_canonical, unit_names
 
 
@@ -29,6 +30,7 @@ class TableSpec:
     index: str | None
     forms: tuple[dict, ...]  # each: quantity -> feature name; exactly one form per file
     optional: tuple[str, ...] = ()  # quantities whose cells may be empty
+    common: tuple[str, ...] = ()  # quantities of every form (not what tells the forms apart)
 
     @property
     def quantities(self) -> dict:
@@ -53,9 +55,20 @@ PART_TABLES = {
                   ({"cumulative_pitch_deviation": "cumulative_pitch_deviation"},)),
         TableSpec("cranks", "crank", "crank_serial", None,
                   ({"eccentricity": "eccentricity"}, {"eccentricity_deviation": "eccentricity_deviation"})),
+        TableSpec("crank_eccentrics", "crank", "crank_serial", "eccentric",
+                  ({"eccentricity": "eccentricity"}, {"eccentricity_deviation": "eccentricity_deviation"})),
+        TableSpec("flange_pins", "flange", "flange_serial", "pin",
+                  ({"x": "output_pin_x", "y": "output_pin_y", "diameter": "output_pin_diameter"},
+                   {"radial_deviation": "output_pin_radial_deviation",
+                    "tangential_deviation": "output_pin_tangential_deviation", "diameter": "output_pin_diameter"}),
+                  common=("diameter",)),
+        TableSpec("disk_holes", "disk", "disk_serial", "hole",
+                  ({"x": "disk_hole_x", "y": "disk_hole_y", "diameter": "disk_hole_diameter"},
+                   {"radial_deviation": "disk_hole_radial_deviation",
+                    "tangential_deviation": "disk_hole_tangential_deviation", "diameter": "disk_hole_diameter"}),
+                  common=("diameter",)),
     )
 }
-ASSEMBLY_COLUMNS = ("reducer_serial", "ring_serial", "disk_serial", "crank_serial", "pin_serials")
 TEXT_COLUMNS = ("measured_at", "note")
 TABLE_NAMES = ("assemblies",) + tuple(PART_TABLES)
 
@@ -108,10 +121,11 @@ def table_of(columns: list[str]) -> str | None:
     cols = set(columns)
     if "reducer_serial" in cols:
         return "assemblies"
+    for name, spec in PART_TABLES.items():  # an index column (hole, tooth, ...) tells the per-index tables
+        if spec.index is not None and spec.serial in cols and spec.index in cols:
+            return name
     for name, spec in PART_TABLES.items():
-        if spec.serial in cols and (spec.index is None or spec.index in cols):
-            if name == "disks" and "tooth" in cols:
-                continue
+        if spec.index is None and spec.serial in cols:
             return name
     return None
 
@@ -146,7 +160,8 @@ def read_csv(path: str, data: bytes, sha256: str = "") -> ParsedFile:
         p.add(Loc(path, header_line),
               "cannot tell which table this is: the header needs one of the columns reducer_serial (assemblies), "
               "ring_serial + hole (rings), pin_serial (pins), disk_serial (disks), disk_serial + tooth "
-              "(per-tooth pitch), crank_serial (cranks)")
+              "(per-tooth pitch), crank_serial (cranks), crank_serial + eccentric (crank eccentrics), flange_serial + pin "
+              "(output flange pins), disk_serial + hole (disk holes)")
         out.incomplete = True
         return out
     seen = {}
@@ -163,7 +178,7 @@ def read_csv(path: str, data: bytes, sha256: str = "") -> ParsedFile:
         return out
     lines = itertools.chain([second], lines)
     if out.table == "assemblies":
-        _read_assemblies(out, lines, header_line, columns, written)
+        read_assemblies(out, lines, header_line, columns, written, _cells)
     else:
         _read_parts(out, PART_TABLES[out.table], lines, header_line, columns, written)
     return out
@@ -194,7 +209,7 @@ def _value_columns(out: ParsedFile, spec: TableSpec, header_line, columns, writt
                             f"unknown column {written[j]!r} (a {spec.name} file has: {', '.join(allowed + list(TEXT_COLUMNS))})")
             continue
         q, unit_text = split
-        dim = feature(spec.quantities[q], indexed=spec.index == "tooth").dimension
+        dim = feature(spec.quantities[q], indexed=spec.index is not None).dimension
         if not unit_text:
             _header_problem(out, header_line, written[j],
                             f"column {written[j]!r} states no unit: name it {q}_<unit> with a {dim} unit ({unit_names(dim)})")
@@ -207,7 +222,7 @@ def _value_columns(out: ParsedFile, spec: TableSpec, header_line, columns, writt
             unit = None
         value_cols[j] = (q, unit)
     present = {q for q, _ in value_cols.values()}
-    used_forms = [f for f in spec.forms if present & set(f)]
+    used_forms = [f for f in spec.forms if present & (set(f) - set(spec.common))]
     alternatives = " or ".join(", ".join(f"{q}_<unit>" for q in f) for f in spec.forms)
     if not used_forms:
         _header_problem(out, header_line, ", ".join(f"{q}_<unit>" for q in spec.forms[0]),
@@ -218,7 +233,7 @@ def _value_columns(out: ParsedFile, spec: TableSpec, header_line, columns, writt
     else:
         for q in used_forms[0]:
             if q not in present and q not in spec.optional:
-                dim = feature(spec.quantities[q], indexed=spec.index == "tooth").dimension
+                dim = feature(spec.quantities[q], indexed=spec.index is not None).dimension
                 _header_problem(out, header_line, f"{q}_<unit>", f"missing column (e.g. {q}_{CANONICAL[dim]})")
     return value_cols
 
@@ -260,48 +275,8 @@ def _read_part_rows(out: ParsedFile, spec: TableSpec, rows, header_line, columns
                 continue
             if unit is None or (spec.index and index is None):
                 continue
-            f = feature(spec.quantities[q], indexed=spec.index == "tooth")
+            f = feature(spec.quantities[q], indexed=spec.index is not None)
             out.measurements.append(Measurement(
                 spec.part_kind, serial, f.name, index, to_canonical(value, unit, f.dimension),
                 CANONICAL[f.dimension], loc, measured_at, written[position[spec.index]] if spec.index else None,
-            ))
-
-
-def _read_assemblies(out: ParsedFile, rows, header_line, columns, written) -> None:
-    path, p = out.path, out.problems
-    for j, c in enumerate(columns):
-        if c not in ASSEMBLY_COLUMNS and c != "note":
-            _header_problem(out, header_line, written[j],
-                            f"unknown column {written[j]!r} (an assembly file has: {', '.join(ASSEMBLY_COLUMNS)}, note)")
-    missing = [c for c in ASSEMBLY_COLUMNS if c not in columns]
-    if missing:
-        _header_problem(out, header_line, ", ".join(missing), f"missing column{'s' if len(missing) > 1 else ''}")
-        return
-    position = {c: j for j, c in reversed(list(enumerate(columns)))}
-    names = {c: written[position[c]] for c in ASSEMBLY_COLUMNS}
-    for number, text in rows:
-        cells = _cells(path, number, text, p)
-        if cells is None:
-            continue
-        if len(cells) != len(columns):
-            p.add(Loc(path, number), f"has {len(cells)} fields, the header (line {header_line}) has {len(columns)}")
-            continue
-        values, ok = {}, True
-        for c in ASSEMBLY_COLUMNS[:4]:
-            values[c] = cells[position[c]]
-            msg = serial_problem(values[c])
-            if msg:
-                p.add(Loc(path, number, names[c]), msg)
-                ok = False
-        pins = [s.strip() for s in cells[position["pin_serials"]].split(";")]
-        if pins == [""]:
-            p.add(Loc(path, number, names["pin_serials"]), "empty: list the pin serials in hole order, separated by ';'")
-            ok = False
-        elif any(not s for s in pins):
-            p.add(Loc(path, number, names["pin_serials"]), "has an empty pin serial (two ';' in a row or a trailing ';')")
-            ok = False
-        if ok:
-            out.assemblies.append(AssemblyRow(
-                values["reducer_serial"], values["ring_serial"], values["disk_serial"], values["crank_serial"],
-                tuple(pins), Loc(path, number), dict(names),
             ))

@@ -18,7 +18,7 @@ from engine.geometry import Design, Modification
 from .aqdef_map import read_aqdef_file
 from .assemble import Reducers, assemble
 from .csv_reader import read_csv
-from .features import Measurement, nominal
+from .features import OUTPUT_INDEXES, Layout, Measurement, feature, nominal
 from .parts import PartSet, build_parts
 from .budget import memory_problem
 from .problems import IngestError, Loc, Problem, Problems
@@ -143,19 +143,32 @@ def content_sha256(measurements: list[Measurement], rows: list[AssemblyRow]) -> 
     for chunk in frame.iter_slices(65_536):
         digest.update(chunk.write_csv(include_header=False).encode())
     del frame
-    reducers = sorted((r.reducer_serial, r.ring_serial, r.disk_serial, r.crank_serial, list(r.pin_serials))
-                      for r in rows)
+    reducers = sorted(_row_identity(r) for r in rows)
     digest.update(json.dumps(reducers, separators=(",", ":")).encode())
     return digest.hexdigest()
 
 
-def input_sha256(content: str, design: Design, modification: Modification) -> str:
-    """Identity of an ingest: the lot's :func:`content_sha256`, the design and the modification."""
+def _row_identity(r: AssemblyRow) -> list:
+    """An assembly row as plain values; a one-disk, ideal-output row as it always was."""
+    key = [r.reducer_serial, r.ring_serial, r.disk_serial, r.crank_serial, list(r.pin_serials)]
+    if r.is_assembly:
+        phases = None if r.phases is None else [r.phases[0], [round(v * 10 ** 9) for v in r.phases[1]]]
+        key += [list(r.disk_serials), r.flange_serial or "", phases]
+    return key
+
+
+def input_sha256(content: str, design: Design, modification: Modification, layout: Layout = Layout()) -> str:
+    """Identity of an ingest: the lot's :func:`content_sha256`, the design, the modification (and the
+    ``[assembly]`` disks and output mechanism, for assemblies)."""
     ident = {
         "content_sha256": content,
         "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
         "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
     }
+    if layout.is_assembly:
+        o = layout.output
+        ident["assembly"] = {"disks": layout.disks,
+                             "output": None if o is None else {"nw": o.nw, "Rw": o.Rw, "rw": o.rw, "rh": o.rh}}
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
 
 
@@ -172,6 +185,8 @@ class Inspection:
     content_sha256: str = ""
     #: the measured disk profile traces of the lot (docs/measured-profiles.md), None without trace files
     traces: TraceSet | None = None
+    #: ``[assembly]``: disks and output mechanism (a one-disk, ideal-output reducer by default)
+    layout: Layout = field(default=Layout())
 
     @property
     def geometry(self):
@@ -182,13 +197,19 @@ class Inspection:
         return self.reducers.serials
 
     def part_counts(self) -> dict:
-        return {"rings": len(self.parts.rings), "pins": len(self.parts.pin_radius_mm),
-                "disks": len(self.parts.disks), "cranks": len(self.parts.crank_eccentricity_mm)}
+        out = {"rings": len(self.parts.rings), "pins": len(self.parts.pin_radius_mm),
+               "disks": len(self.parts.disks),
+               "cranks": len(self.parts.crank_eccentricity_mm) + len(self.parts.crank_eccentrics_mm)}
+        if self.parts.flanges:
+            out["flanges"] = len(self.parts.flanges)
+        return out
 
     def unassembled(self) -> dict:
         """Measured parts that are in no reducer, by kind."""
-        used = {("ring", r.ring_serial) for r in self.reducers.rows} | {("disk", r.disk_serial) for r in self.reducers.rows}
+        used = {("ring", r.ring_serial) for r in self.reducers.rows}
+        used |= {("disk", s) for r in self.reducers.rows for s in r.disk_serials}
         used |= {("crank", r.crank_serial) for r in self.reducers.rows}
+        used |= {("flange", r.flange_serial) for r in self.reducers.rows if r.flange_serial is not None}
         used |= {("pin", s) for r in self.reducers.rows for s in r.pin_serials}
         out: dict = {}
         for kind, serial in self.parts.seen:
@@ -204,7 +225,7 @@ class Inspection:
                 sha[path] = digest
         if self.traces is not None:  # disk values registered from a trace name the trace file
             sha.update(self.traces.sha256)
-        ms, design = self.measurements, self.design
+        ms, design, layout = self.measurements, self.design, self.layout
         schema = {"part_kind": pl.String, "part_serial": pl.String, "feature": pl.String, "feature_index": pl.Int32,
                   "value": pl.Float64, "unit": pl.String, "nominal": pl.Float64,
                   "measured_at_utc": pl.Datetime("us", "UTC"), "source_file": pl.String, "source_line": pl.Int64,
@@ -216,7 +237,7 @@ class Inspection:
             "feature_index": lambda: [m.feature_index for m in ms],
             "value": lambda: [m.value for m in ms],
             "unit": lambda: [m.unit for m in ms],
-            "nominal": lambda: [nominal(design, m.feature, m.feature_index) for m in ms],
+            "nominal": lambda: [nominal(design, m.feature, m.feature_index, layout) for m in ms],
             "measured_at_utc": lambda: [m.measured_at for m in ms],
             "source_file": lambda: [m.loc.file for m in ms],
             "source_line": lambda: [m.loc.line for m in ms],
@@ -232,18 +253,37 @@ class Inspection:
         for i, r in enumerate(self.reducers.rows):
             rows.append((r.reducer_serial, i, "ring", r.ring_serial, None))
             rows += [(r.reducer_serial, i, "pin", s, k) for k, s in enumerate(r.pin_serials, start=1)]
-            rows.append((r.reducer_serial, i, "disk", r.disk_serial, None))
+            if self.layout.is_assembly:  # disks with their number d = 1..N, and the output flange
+                rows += [(r.reducer_serial, i, "disk", s, d) for d, s in enumerate(r.disk_serials, start=1)]
+            else:
+                rows.append((r.reducer_serial, i, "disk", r.disk_serial, None))
             rows.append((r.reducer_serial, i, "crank", r.crank_serial, None))
+            if r.flange_serial is not None:
+                rows.append((r.reducer_serial, i, "flange", r.flange_serial, None))
         return pl.DataFrame(rows, orient="row", schema={"serial": pl.String, "sample_index": pl.Int64,
                                                         "part_kind": pl.String, "part_serial": pl.String,
                                                         "position": pl.Int32})
 
 
+def _output_without_mechanism(files: list[ParsedFile], layout: Layout, problems: Problems) -> None:
+    """Output pin and disk hole files need ``[assembly]``'s nominal nw, Rw, rw, rh: one problem per file
+    without them (and the file is not read further)."""
+    if layout.output is not None:
+        return
+    for f in files:
+        if any(m.feature_index is not None and feature(m.feature, True).index in OUTPUT_INDEXES for m in f.measurements):
+            problems.add(Loc(f.path), "output flange pins or disk holes, but the config has no output-pin mechanism: "
+                         "set [assembly] nw, Rw, rw, rh (docs/assemblies.md)")
+            f.incomplete = True
+
+
 def load_inspection(paths: list[str | Path], design: Design, modification: Modification,
-                    max_deviation_mm: float = DEFAULT_MAX_DEVIATION_MM, require_assemblies: bool = True) -> Inspection:
+                    max_deviation_mm: float = DEFAULT_MAX_DEVIATION_MM, require_assemblies: bool = True,
+                    layout: Layout = Layout()) -> Inspection:
     """Read and check an inspection set; :class:`IngestError` lists every problem of every file.
 
-    ``require_assemblies=False`` checks part files alone (no reducers, no geometry).
+    ``require_assemblies=False`` checks part files alone (no reducers, no geometry). ``layout``: the
+    disks and output mechanism of ``[assembly]`` (docs/assemblies.md); by default one disk, ideal output.
     """
     problems = Problems()
     sources = discover(paths, problems)
@@ -255,6 +295,7 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     files = [read_source(s) for s in sources]
     for f in files:
         problems.extend(f.problems)
+    _output_without_mechanism(files, layout, problems)
     measurements = [m for f in files if not f.incomplete for m in f.measurements]
     seen = {}
     for f in files:
@@ -262,13 +303,16 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
             seen.setdefault((kind, serial), loc)
     traces = read_trace_set(trace_paths, design, modification, problems,
                             {m.part_serial for m in measurements if m.part_kind == "disk"}, max_deviation_mm)
+    if traces is not None and layout.is_assembly:
+        problems.add(Loc(", ".join(map(str, trace_paths))), "profile traces are evaluated for one-disk reducers with "
+                     "the ideal output only: leave them out of an assembly lot ([assembly] disks > 1 or nw > 0)")
     if traces is not None:
         measurements += traces.measurements
         for serial, loc in traces.locs.items():
             seen.setdefault(("disk", serial), loc)
     skip = {(kind, serial) for f in files if f.incomplete for kind, serial, _ in f.serials}
     skip |= {key for f in files for key in f.flawed}
-    parts = build_parts(measurements, design, max_deviation_mm, problems, seen, skip)
+    parts = build_parts(measurements, design, max_deviation_mm, problems, seen, skip, layout)
     rows = [row for f in files for row in f.assemblies]
     assembly_files = [f for f in files if f.table == "assemblies"]
     if files and not assembly_files and require_assemblies:
@@ -277,7 +321,7 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
                      "crank_serial, pin_serials saying which parts make each reducer")
     # a file that could not be read names its own problem; its parts would only be "in no file"
     check_references = all(f.table is not None and not f.incomplete for f in files)
-    reducers = assemble(rows, parts, design, modification, problems, check_references)
+    reducers = assemble(rows, parts, design, modification, problems, check_references, layout, max_deviation_mm)
     if assembly_files and not rows and not any(f.problems for f in assembly_files):
         problems.add(Loc(assembly_files[0].path), "the assembly table lists no reducer")
     if not files and not problems:
@@ -288,5 +332,5 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     if traces is not None:
         content = hashlib.sha256(f"{content}+traces:{traces.content_sha256()}".encode()).hexdigest()
     return Inspection(design, modification, tuple(files), tuple(measurements), parts, reducers,
-                      input_sha256(content, design, modification), tuple(i for f in files for i in f.ignored),
-                      content, traces)
+                      input_sha256(content, design, modification, layout), tuple(i for f in files for i in f.ignored),
+                      content, traces, layout)

@@ -98,7 +98,8 @@ def ingest_need(inspection: Inspection) -> Need:
     the input's bytes) and one samples row per reducer."""
     size = sum(Path(f.path).stat().st_size for f in inspection.files if Path(f.path).is_file())
     g = inspection.geometry
-    return Need(f"ingest of {len(inspection.serials):,} reducers", 2 * size + g.n * sample_row_bytes(g.nc))
+    disks = getattr(g, "disks", 1)
+    return Need(f"ingest of {len(inspection.serials):,} reducers", 2 * size + g.n * disks * sample_row_bytes(g.nc))
 
 
 def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_deviation_mm: float,
@@ -117,7 +118,12 @@ def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_devia
         run.write("assemblies", inspection.assemblies_frame())
         if lot is not None:
             run.write("lots", pl.DataFrame({"lot": [lot]}, schema={"lot": pl.String}))
-        run.write("samples", geometry_to_table(inspection.geometry, serials=inspection.serials))
+        if inspection.layout.is_assembly:  # N disks, output pins: the assembly list columns (docs/assemblies.md)
+            from ..lake.assembly_convert import assembly_to_table
+
+            run.write("samples", assembly_to_table(inspection.geometry, serials=inspection.serials))
+        else:
+            run.write("samples", geometry_to_table(inspection.geometry, serials=inspection.serials))
         if inspection.traces is not None:
             run.write("disk_traces", inspection.traces.frame)
     return run.run_id

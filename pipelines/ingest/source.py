@@ -17,15 +17,31 @@ _LINE_END = re.compile(r"\r\n|\r|\n")
 
 @dataclass(frozen=True)
 class AssemblyRow:
-    """One reducer of an assembly table: which ring, disk, crank and pins (hole order) make it."""
+    """One reducer of an assembly table: which ring, disk(s), crank, pins (hole order) and output
+    flange make it, and its eccentrics' phases (docs/inspection-format.md)."""
 
     reducer_serial: str
     ring_serial: str
-    disk_serial: str
+    disk_serial: str  # disk 1
     crank_serial: str
     pin_serials: tuple[str, ...]
     loc: Loc  # the row (field None)
     field_names: dict = field(default_factory=dict, compare=False)  # role -> column as written
+    #: disks 1..N in order (``(disk_serial,)`` for a one-disk table)
+    disk_serials: tuple[str, ...] = ()
+    flange_serial: str | None = None  # None: no flange_serial column
+    #: (form, values in deg): form ``phase_deviation`` (ε_d) or ``eccentric_phase`` (measured angle of
+    #: eccentric d), one value per disk; None: no phase column
+    phases: tuple[str, tuple[float, ...]] | None = None
+
+    def __post_init__(self):
+        if not self.disk_serials:
+            object.__setattr__(self, "disk_serials", (self.disk_serial,))
+
+    @property
+    def is_assembly(self) -> bool:
+        """Whether the row says more than a one-disk reducer with the ideal output."""
+        return len(self.disk_serials) != 1 or self.flange_serial is not None or self.phases is not None
 
     def at(self, role: str) -> Loc:
         return Loc(self.loc.file, self.loc.line, self.field_names.get(role, role))

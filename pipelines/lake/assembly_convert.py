@@ -36,10 +36,11 @@ def _lists(values: np.ndarray) -> pa.ListArray:
     return pa.ListArray.from_arrays(pa.array(np.arange(0, n * w + 1, w, dtype=np.int32)), pa.array(values.ravel()))
 
 
-def assembly_to_table(geometry: AssemblyGeometry, start_index: int = 0) -> pa.Table:
-    """Samples rows (file schema) of ``geometry``: pin ring and disk 1 in the single-disk columns."""
+def assembly_to_table(geometry: AssemblyGeometry, start_index: int = 0, serials=None) -> pa.Table:
+    """Samples rows (file schema) of ``geometry``: pin ring and disk 1 in the single-disk columns;
+    ``serials`` (e.g. measured reducers' serial numbers) default to null."""
     g = geometry
-    table = geometry_to_table(_disk(g, 0), start_index)
+    table = geometry_to_table(_disk(g, 0), start_index, serials=serials)
     n = g.n
     cols = {"disks": pa.array(np.full(n, g.disks, dtype=np.int32))}
     for f in PER_DISK_FIELDS + NESTED_FIELDS + OUTPUT_PIN_FIELDS:
