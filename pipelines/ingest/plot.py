@@ -31,7 +31,8 @@ def deviations_um(inspection: Inspection) -> dict:
         "pin_radius": (np.array(list(parts.pin_radius_mm.values())) - d.Rrp) * 1e3,
         "D_A": np.array([disk.profile_form_deviation_mm for disk in parts.disks.values()]) * 1e3,
         "Fp_range": pitch,
-        "A_A": (np.array(list(parts.crank_eccentricity_mm.values())) - d.e) * 1e3,
+        "A_A": (np.concatenate([list(parts.crank_eccentricity_mm.values()), *parts.crank_eccentrics_mm.values()])
+                - d.e) * 1e3,  # every eccentric of multi-disk cranks
     }
 
 
