@@ -34,16 +34,14 @@ def phase_errors_rad(row: AssemblyRow, layout: Layout) -> np.ndarray:
     return eps
 
 
-def _once_per_file(rows: list[AssemblyRow], test, role: str, message: str, problems: Problems) -> set:
-    """One problem at the first row of each file where ``test(row)``; the reducer serials of those rows."""
-    said, bad = set(), set()
+def _once_per_file(rows: list[AssemblyRow], test, role: str, message: str, problems: Problems) -> None:
+    """One problem at the first line of each file with a row where ``test(row)``."""
+    first: dict = {}
     for row in rows:
-        if test(row):
-            bad.add(row.reducer_serial)
-            if row.loc.file not in said:
-                said.add(row.loc.file)
-                problems.add(row.at(role), message)
-    return bad
+        if test(row) and (row.loc.file not in first or row.loc.line < first[row.loc.file].loc.line):
+            first[row.loc.file] = row
+    for row in first.values():
+        problems.add(row.at(role), message)
 
 
 def check_layout(rows: list[AssemblyRow], parts: PartSet, design: Design, layout: Layout, max_deviation_mm: float,
@@ -68,10 +66,12 @@ def check_layout(rows: list[AssemblyRow], parts: PartSet, design: Design, layout
         if len(row.disk_serials) != n:
             problems.add(row.at("disk_serial"), f"lists {len(row.disk_serials)} disk serial"
                          f"{'s' if len(row.disk_serials) != 1 else ''}, expected [assembly] disks = {n} (disk 1 first)")
-        if row.phases is not None and len(row.phases[1]) != n:
+        if row.phases is None or row.phases[1] is None:
+            pass
+        elif len(row.phases[1]) != n:
             problems.add(row.at("phases"), f"lists {len(row.phases[1])} phases, expected [assembly] disks = {n} "
                          "(eccentric 1 first)")
-        elif row.phases is not None:
+        else:
             for d, eps in enumerate(phase_errors_rad(row, layout), start=1):
                 arc = abs(eps) * design.e
                 if arc > max_deviation_mm:

@@ -108,7 +108,9 @@ def read_assemblies(out: ParsedFile, rows, header_line: int, columns: list, writ
                     disks = None
                     break
         phases = None
-        if phase is not None and phase[2] is not None:
+        if phase is not None and phase[2] is None:
+            phases = (phase[1], None)  # a phase column whose unit is reported: no follow-on problems
+        elif phase is not None:
             phases = _phases(out, Loc(path, number, names["phases"]), cells[phase[0]], phase[1], phase[2])
             ok = ok and phases is not None
         if ok and pins is not None and disks is not None:

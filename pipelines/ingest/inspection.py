@@ -152,7 +152,7 @@ def _row_identity(r: AssemblyRow) -> list:
     """An assembly row as plain values; a one-disk, ideal-output row as it always was."""
     key = [r.reducer_serial, r.ring_serial, r.disk_serial, r.crank_serial, list(r.pin_serials)]
     if r.is_assembly:
-        phases = None if r.phases is None else [r.phases[0], [round(v * 10 ** 9) for v in r.phases[1]]]
+        phases = None if r.phases is None else [r.phases[0], [round(v * 10 ** 9) for v in r.phases[1] or ()]]
         key += [list(r.disk_serials), r.flange_serial or "", phases]
     return key
 

@@ -31,8 +31,8 @@ class AssemblyRow:
     disk_serials: tuple[str, ...] = ()
     flange_serial: str | None = None  # None: no flange_serial column
     #: (form, values in deg): form ``phase_deviation`` (ε_d) or ``eccentric_phase`` (measured angle of
-    #: eccentric d), one value per disk; None: no phase column
-    phases: tuple[str, tuple[float, ...]] | None = None
+    #: eccentric d), one value per disk (None where the column's unit is wrong); None: no phase column
+    phases: tuple[str, tuple[float, ...] | None] | None = None
 
     def __post_init__(self):
         if not self.disk_serials:

@@ -38,5 +38,6 @@ def check_unit(unit: str, dimension: str) -> str | None:
     other = "angle" if dimension == "length" else "length"
     if unit in UNITS[other]:
         article = "an" if other == "angle" else "a"
-        return f"unit {unit!r} is {article} {other} unit, but this value is a {dimension} (use {unit_names(dimension)})"
+        return (f"unit {unit!r} is {article} {other} unit, but this value is {'an' if dimension == 'angle' else 'a'} "
+                f"{dimension} (use {unit_names(dimension)})")
     return f"unknown unit {unit!r} (a {dimension}: use {unit_names(dimension)})"
