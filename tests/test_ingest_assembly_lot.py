@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -72,11 +73,13 @@ def test_two_disk_lot_ingests_and_evaluates_like_its_planted_assemblies(tmp_path
     direct = evaluate_assemblies(planted, input_grid_deg(0, 360, 1.0), "exact")
     for key in ("max_ke_arcsec", "max_backlash_arcsec"):
         np.testing.assert_allclose(results[key].to_numpy(), direct[key], rtol=0, atol=5.0)
-    ke_limit, bl_limit = 150.0, 700.0  # the lot's cyclo.toml [limits]
+    limits = tomllib.loads((d / "cyclo.toml").read_text())["limits"]
+    ke_limit, bl_limit = limits["ke_arcsec"], limits["backlash_arcsec"]
     np.testing.assert_array_equal(results["is_ke_failure"].to_numpy(), results["max_ke_arcsec"].to_numpy() > ke_limit)
     np.testing.assert_array_equal(results["is_backlash_failure"].to_numpy(),
                                   results["max_backlash_arcsec"].to_numpy() > bl_limit)
     assert not results["is_binding"].any() and not results["is_interfering"].any()
+    assert 0 < results["is_backlash_failure"].sum() < 20  # the example's limit fails a few reducers
 
 
 def test_aqdef_two_disk_lot_ingests(tmp_path):

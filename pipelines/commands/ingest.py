@@ -64,6 +64,10 @@ def ingest_command(
         "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
         "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
     }
+    if layout.is_assembly:  # docs/assemblies.md: N disks, output-pin mechanism
+        o = layout.output
+        summary["assembly"] = {"disks": layout.disks, "nw": layout.nw, **({} if o is None else
+                                                                           {"Rw": o.Rw, "rw": o.rw, "rh": o.rh})}
     from ..ingest.lake_io import default_lot
 
     summary["lot"] = cfg["ingest"].lot or default_lot(paths)
@@ -120,6 +124,10 @@ def _report(summary: dict, as_json: bool, lake) -> None:
                      + (f"; {spare} measured parts in no reducer" if spare else "") + ")")
     lines.append(f"  design nc={d['nc']} Rp={d['Rp']:g} Rrp={d['Rrp']:g} e={d['e']:g} mm, "
                  f"modification dRp={m['dRp']:g} dRrp={m['dRrp']:g} mm")
+    if "assembly" in summary:
+        a = summary["assembly"]
+        lines.append(f"  assembly disks={a['disks']} " + (f"output pins nw={a['nw']} Rw={a['Rw']:g} rw={a['rw']:g} "
+                                                          f"rh={a['rh']:g} mm" if a["nw"] else "ideal output"))
     if summary["ignored_characteristics"]:
         lines.append(f"  ignored AQDEF characteristics (no naming convention): {', '.join(summary['ignored_characteristics'])}")
     if "plot" in summary:

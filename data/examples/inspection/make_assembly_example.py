@@ -60,7 +60,7 @@ rh = {RH}
 
 [limits]
 ke_arcsec = 150.0
-backlash_arcsec = 700.0   # the 10 µm hole clearance adds about 230″ per disk
+backlash_arcsec = 690.0   # the 10 µm hole clearance adds about 230″ per disk
 
 [sampling]
 step_deg = 1.0
