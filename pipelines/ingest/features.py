@@ -39,6 +39,7 @@ import math
 from dataclasses import dataclass
 from datetime import datetime
 
+from engine.assembly import OutputDesign
 from engine.geometry import Design, nominal_pin_angles
 
 from .problems import Loc
@@ -52,7 +53,7 @@ class Layout:
     mechanism (``engine.assembly.OutputDesign``, None: ideal output), from ``[assembly]``."""
 
     disks: int = 1
-    output: object | None = None
+    output: OutputDesign | None = None
 
     @property
     def is_assembly(self) -> bool:
