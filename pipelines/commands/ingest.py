@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..config import ConfigError, load_config
-from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, load_inspection
+from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, Layout, load_inspection
 from ..lake import Lake, LakeError
 from .common import LakeOption, ReplaceOption, fail
 
@@ -47,8 +47,9 @@ def ingest_command(
     try:
         cfg = load_config(config, overrides, set_ or [])
         design, modification = cfg.design.engine(), cfg.modification.engine()
+        layout = Layout(cfg.assembly.disks, cfg.assembly.output())
         inspection = _load(paths, design, modification, max_deviation_mm, progress=not as_json,
-                           require_assemblies=not check)
+                           require_assemblies=not check, layout=layout)
     except ConfigError as exc:
         fail(str(exc))
     except IngestError as exc:
@@ -63,6 +64,10 @@ def ingest_command(
         "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
         "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
     }
+    if layout.is_assembly:  # docs/assemblies.md: N disks, output-pin mechanism
+        o = layout.output
+        summary["assembly"] = {"disks": layout.disks, "nw": layout.nw, **({} if o is None else
+                                                                           {"Rw": o.Rw, "rw": o.rw, "rh": o.rh})}
     from ..ingest.lake_io import default_lot
 
     summary["lot"] = cfg["ingest"].lot or default_lot(paths)
@@ -90,8 +95,8 @@ def ingest_command(
     _report(summary, as_json, lake)
 
 
-def _load(paths, design, modification, max_deviation_mm, progress: bool, require_assemblies: bool):
-    args = (paths, design, modification, max_deviation_mm, require_assemblies)
+def _load(paths, design, modification, max_deviation_mm, progress: bool, require_assemblies: bool, layout):
+    args = (paths, design, modification, max_deviation_mm, require_assemblies, layout)
     if not progress:
         return load_inspection(*args)
     from rich.console import Console
@@ -119,6 +124,10 @@ def _report(summary: dict, as_json: bool, lake) -> None:
                      + (f"; {spare} measured parts in no reducer" if spare else "") + ")")
     lines.append(f"  design nc={d['nc']} Rp={d['Rp']:g} Rrp={d['Rrp']:g} e={d['e']:g} mm, "
                  f"modification dRp={m['dRp']:g} dRrp={m['dRrp']:g} mm")
+    if "assembly" in summary:
+        a = summary["assembly"]
+        lines.append(f"  assembly disks={a['disks']} " + (f"output pins nw={a['nw']} Rw={a['Rw']:g} rw={a['rw']:g} "
+                                                          f"rh={a['rh']:g} mm" if a["nw"] else "ideal output"))
     if summary["ignored_characteristics"]:
         lines.append(f"  ignored AQDEF characteristics (no naming convention): {', '.join(summary['ignored_characteristics'])}")
     if "plot" in summary:
