@@ -136,10 +136,11 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             keys = [k for k in parts[0] if k != "method"]
             out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
             method = settings.maxima_method
-            if profiles:  # measured profiles are evaluated on the grid
-                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid, settings.solver)
+            if profiles:  # reducers on their measured profile, maxima as the settings say
+                refined = (settings.start_deg, settings.stop_deg) if settings.maxima == "refined" else None
+                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid,
+                                           settings.solver, refined_deg=refined)
                 run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
-                method = np.where(models == "measured", grid_method, method)
             write_results(out, batch, method)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,

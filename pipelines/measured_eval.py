@@ -12,6 +12,7 @@ import polars as pl
 
 from engine.analysis import analyze
 from engine.geometry import Design, Modification
+from engine.measured_maxima import measured_maxima
 from engine.measured_profile import measured_profile
 
 PROFILE_MODELS = ("parametric", "measured")
@@ -36,9 +37,15 @@ def measured_profiles(lake, sample_run_id: str) -> dict:
     return out
 
 
-def evaluate_measured(out: dict, geometry, sample_index, profiles: dict, grid_deg, solver: str) -> np.ndarray:
+def evaluate_measured(out: dict, geometry, sample_index, profiles: dict, grid_deg, solver: str,
+                      refined_deg: tuple[float, float] | None = None) -> np.ndarray:
     """Replace, in the batch summaries ``out``, the rows of reducers with a measured profile by their
-    evaluation on it; returns each row's profile model (an array of PROFILE_MODELS names)."""
+    evaluation on it; returns each row's profile model (an array of PROFILE_MODELS names).
+
+    ``refined_deg``: (start, stop) — maxima over the continuous input angle on the measured exact
+    kernel (``engine.measured_maxima``, as ``[sampling] maxima = "refined"`` does for parametric
+    rows); None: maxima over ``grid_deg`` with ``solver``.
+    """
     index = np.asarray(sample_index, dtype=np.int64)
     models = np.full(index.size, "parametric", dtype=object)
     if any(int(i) in profiles for i in index):
@@ -47,6 +54,13 @@ def evaluate_measured(out: dict, geometry, sample_index, profiles: dict, grid_de
     for row, i in enumerate(index):
         profile = profiles.get(int(i))
         if profile is None:
+            continue
+        if refined_deg is not None:
+            m = measured_maxima(geometry[row], profile, *refined_deg)
+            for key in ("max_ke_arcsec", "max_backlash_arcsec", "n_interfering_angles", "min_clearance_mm",
+                        "is_interfering"):
+                out[key][row] = m[key]
+            models[row] = "measured"
             continue
         a = analyze(geometry[row], grid_deg, solver, profile=profile)
         out["max_ke_arcsec"][row] = np.nan if a.max_ke_arcsec is None else a.max_ke_arcsec

@@ -68,13 +68,21 @@ def test_traced_disks_are_stored_registered_and_evaluated_on_their_trace(tmp_pat
 
 
 def test_results_say_how_each_maximum_was_obtained(tmp_path):
-    """Refined maxima by default; a reducer evaluated on its measured trace records the grid it used."""
+    """Refined maxima by default, on measured traces too; --maxima grid gives grid maxima to every row."""
     lake, d = tmp_path / "lake", _lot(tmp_path, True)
     ingest = _cli("ingest", d, "-c", d / "cyclo.toml", "--lake", lake, "--json")
-    evaluated = _cli("evaluate", ingest["run_id"], "--lake", lake, "--step-deg", "10", "--json")
-    got = Lake(lake).read("results", evaluated["run_id"]).sort("sample_index")
-    models = Lake(lake).read("result_profiles", evaluated["run_id"]).sort("sample_index")
-    measured = models["profile_model"].to_numpy() == "measured"
-    assert measured.any() and not measured.all()
-    methods = got["maxima_method"].to_numpy()
-    assert set(methods[measured]) == {"grid 10°"} and set(methods[~measured]) == {"refined"}
+    by_method = {}
+    for maxima in ("refined", "grid"):
+        evaluated = _cli("evaluate", ingest["run_id"], "--lake", lake, "--step-deg", "10", "--maxima", maxima,
+                         "--json")
+        got = Lake(lake).read("results", evaluated["run_id"]).sort("sample_index")
+        models = Lake(lake).read("result_profiles", evaluated["run_id"]).sort("sample_index")
+        measured = models["profile_model"].to_numpy() == "measured"
+        assert measured.any() and not measured.all()
+        assert set(got["maxima_method"]) == {"refined" if maxima == "refined" else "grid 10°"}
+        by_method[maxima] = (got, measured)
+    (refined, measured), (grid, _) = by_method["refined"], by_method["grid"]
+    # a supremum over every input angle is at least the maximum over the 10° grid, on the traces too
+    for column in ("max_ke_arcsec", "max_backlash_arcsec"):
+        r, g = refined[column].to_numpy()[measured], grid[column].to_numpy()[measured]
+        assert (r >= g - 1e-9).all() and (r > g + 0.01).any()
