@@ -22,6 +22,7 @@ from .lake import Lake, LakeError
 from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
+from .form_deviation import registrations_frame
 from .measured_eval import evaluate_measured, measured_profiles, profile_models_frame
 from .progress import progress_bar
 
@@ -100,6 +101,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         if designs.height:
             run.write("designs", designs.drop("run_id").with_columns(
                 ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec))
+        if profiles:  # each traced disk's registration: its residual form deviation per tooth
+            run.write("disk_form_deviations", registrations_frame(lake, sample_run_id))
         # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
         # results are per reducer, so they do not depend on the step
         step = PROGRESS_ROWS * executor.slots

@@ -120,6 +120,10 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
         chart_html, chart_png = control_chart_section(lake, results_run, rel, out)
         extra_html = chart_html + extra_html
         extra_pngs = [*extra_pngs, *([chart_png] if chart_png else [])]
+    from .form_deviation import form_deviation_section
+
+    form_html, form_png = form_deviation_section(lake, results_run, out)  # only runs with measured profiles
+    extra_html, extra_pngs = extra_html + form_html, [*extra_pngs, *([form_png] if form_png else [])]
     page = _page(lake, results_run, info, rel, ver, design, figures, extra_html, grid=_grid_text(con, results_run))
     _atomic_write(out / "report.html", page.encode("utf-8"))
     from .report_index import write_index

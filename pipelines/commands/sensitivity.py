@@ -126,6 +126,7 @@ def sensitivity_command(
     sweep: Annotated[Optional[list[Path]], typer.Option("--sweep", help="A sweep TOML file: one or two parameters, range, step, base case (repeatable; examples in data/examples/sweeps/).")] = None,
     contribution: Annotated[Optional[list[str]], typer.Option("--contribution", help="A sample or evaluate run: write each error's share of the variance of max KE / max BL as a new contribution run (repeatable).")] = None,
     run: Annotated[Optional[list[str]], typer.Option("--run", help="An existing sensitivity or contribution run to print and report (repeatable).")] = None,
+    form_deviation: Annotated[Optional[str], typer.Option("--form-deviation", help="An evaluate run of a measured lot (or its ingest run): each reducer evaluated on its disk's trace, its residual form deviation beside its max KE, max backlash and failures (queries/form_deviation.sql).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Write sensitivity.html and the PNG figures of the runs to this directory.")] = None,
     solver: Annotated[Optional[str], typer.Option(help="exact or tpdpm for every sweep (default: each sweep's own, exact).")] = None,
     start_deg: Annotated[Optional[float], typer.Option(help="First input crank angle, deg, for every sweep (default: the sweep's base case, 0).")] = None,
@@ -165,8 +166,8 @@ def sensitivity_command(
         fail(f"--solver: must be exact or tpdpm, got {solver!r}")
     if threads is not None and threads < 1:
         fail(f"--threads: must be >= 1, got {threads}")
-    if not (all_ or thesis or sweep or contribution or run):
-        fail("nothing to do: give --all, --thesis NAME, --sweep FILE, --contribution RUN or --run RUN "
+    if not (all_ or thesis or sweep or contribution or run or form_deviation):
+        fail("nothing to do: give --all, --thesis NAME, --sweep FILE, --contribution RUN, --run RUN or --form-deviation RUN "
              "(see cyclo sensitivity --help and --list)")
     the_lake = Lake(lake)
     specs = _specs(all_, thesis, sweep)
@@ -183,6 +184,12 @@ def sensitivity_command(
     new_runs.extend(contribution_run(the_lake, source) for source in contribution)
     summary: dict = {"lake": str(the_lake.root),
                      "runs": [_show_run(the_lake, rid, as_json) for rid in [*new_runs, *run]]}
+    if form_deviation is not None:
+        from ..form_deviation import form_deviation_summary, form_deviation_text
+
+        summary["form_deviation"] = form_deviation_summary(the_lake, form_deviation)
+        if not as_json:
+            typer.echo(form_deviation_text(summary["form_deviation"]))
     if report is not None:
         page = write_report(the_lake, [e["run_id"] for e in summary["runs"]], report)
         summary["report"] = str(page)

@@ -139,6 +139,13 @@ _COLUMNS = [
     Column("point", _i32, "", "1-based point of the tooth's trace, in order along increasing φ"),
     Column("x_mm", _f64, "mm", "point of the trace in the disk frame (origin on the bore centre)"),
     Column("y_mm", _f64, "mm", "point of the trace in the disk frame (origin on the bore centre)"),
+    # registration of each trace on the nominal profile (engine/registration.py)
+    Column("form_pv_mm", _f64, "mm", "residual form deviation of the tooth after registration, peak-to-valley"),
+    Column("form_rms_mm", _f64, "mm", "residual form deviation of the tooth after registration, RMS"),
+    Column("pitch_deviation_mm", _f64, "mm", "registered pitch deviation of the tooth, (Rp − Rrp)·θ_k (Eq. 3.2)"),
+    Column("registered_D_A_mm", _f64, "mm", "registered profile form deviation of the disk, eg − e"),
+    Column("centre_x_mm", _f64, "mm", "registered centre of the trace's profile in the disk frame (bore offset), x"),
+    Column("centre_y_mm", _f64, "mm", "registered centre of the trace's profile in the disk frame (bore offset), y"),
     # end-of-line tests of assembled reducers (pipelines/eol.py)
     Column("measured_max_ke_arcsec", _f64, "arcsec", "transmission error peak-to-peak measured on the test rig"),
     Column("measured_max_backlash_arcsec", _f64, "arcsec", "lost motion or backlash measured on the test rig"),
@@ -284,6 +291,8 @@ TABLE_COLUMNS: dict[str, list[str]] = {
     "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?"],
     "disk_traces": ["run_id", "disk_serial", "tooth", "point", "x_mm", "y_mm"],
     "result_profiles": ["run_id", "sample_index", "profile_model"],
+    "disk_form_deviations": ["run_id", "disk_serial", "tooth", "form_pv_mm", "form_rms_mm", "pitch_deviation_mm",
+                             "registered_D_A_mm", "centre_x_mm", "centre_y_mm"],
     "eol_tests": ["run_id", "serial", "measured_max_ke_arcsec", "measured_max_backlash_arcsec", "test_rig",
                   "tested_at_utc"],
     "lots": ["run_id", "lot"],

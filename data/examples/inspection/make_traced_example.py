@@ -2,8 +2,10 @@
 results of its reducers (not real measurements; seed below).
 
 Each trace is the disk's parametric profile (its D_A and per-tooth pitch from csv/) with a form
-waviness of 1 µm amplitude added normal to the profile, 200 points per tooth, the disk off centre by
-a few µm. The end-of-line results are cyclo's exact prediction (on the trace where there is one, 1°
+waviness added along the radius (0.5 µm amplitude, 3 waves per tooth), 200 points per tooth, the
+disk off centre by about 0.5 µm. Two disks carry a planted, larger waviness that the parametric
+D_A/Fp description cannot hold (PLANTED: amplitude and teeth), so the report's form-deviation view
+has something to show. The end-of-line results are cyclo's exact prediction (on the trace where there is one, 1°
 steps) with a synthetic rig: +2″ KE bias, 1″ noise; −4″ backlash bias, 2″ noise.
 
     python data/examples/inspection/make_traced_example.py [--out DIR]
@@ -23,7 +25,10 @@ from pipelines.ingest.traces import write_trace_csv
 SEED = 20261216
 HERE = Path(__file__).resolve().parent
 DESIGN, MOD = Design(nc=10, Rp=30.0, Rrp=3.0, e=1.1), Modification(0.02, 0.03)
-TRACED = ("D-A01", "D-A02", "D-A03", "D-A04", "D-A05")
+TRACED = tuple(f"D-A{i:02d}" for i in range(1, 11))
+#: disk -> (waviness amplitude mm, waves per tooth, 1-based teeth) planted on top of the common waviness
+PLANTED = {"D-A04": (0.006, 3, range(1, 11)), "D-A08": (0.010, 6, range(3, 6))}
+BASE_WAVINESS_MM = 0.0005
 HEADER = "# SYNTHETIC example data written by make_traced_example.py (seed {}); not real measurements\n"
 
 
@@ -35,12 +40,16 @@ def main(out: Path) -> None:
     for serial in TRACED:
         disk = parts.parts.disks[serial]
         teeth = synthetic_trace(DESIGN, MOD, D_A=disk.profile_form_deviation_mm, tooth_angle_rad=disk.tooth_angle_rad,
-                                points_per_tooth=200, centre_mm=tuple(rng.normal(0.0, 0.003, 2)))
+                                points_per_tooth=200, centre_mm=tuple(rng.normal(0.0, 0.0005, 2)))
+        amplitude, waves, planted_teeth = PLANTED.get(serial, (0.0, 1, ()))
         wavy = []
-        for t in teeth:
+        for k, t in enumerate(teeth, start=1):
             s = np.linspace(0.0, 1.0, len(t))
             radial = t / np.linalg.norm(t, axis=1)[:, None]
-            wavy.append(t + 0.001 * np.sin(2 * np.pi * (3 * s + rng.uniform()))[:, None] * radial)
+            w = BASE_WAVINESS_MM * np.sin(2 * np.pi * (3 * s + rng.uniform()))
+            if k in planted_teeth:
+                w = w + amplitude * np.sin(np.pi * s) * np.sin(2 * np.pi * waves * s)
+            wavy.append(t + w[:, None] * radial)
         teeth_by_serial[serial] = wavy
     traces = write_trace_csv(out / "traces.csv", teeth_by_serial)
     traces.write_text(HEADER.format(SEED) + traces.read_text())
