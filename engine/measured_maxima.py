@@ -32,6 +32,7 @@ import numpy as np
 from .accelerate import njit
 from .analysis import RAD_TO_ARCSEC
 from .errors import INTERFERENCE_TOL_MM
+from .exact_numba import WARM_START_MAX_STEP_RAD
 from .measured_numba import CURVATURE_MARGIN, measured_exact_angle
 
 N_OBJ = 4  # 0: δ−, 1: −δ−, 2: δ+ − δ−, 3: −g_min
@@ -48,10 +49,19 @@ _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @njit
-def _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, phi1, kappa_b, g0, dg0, phi0, val):
-    """The four objectives at input angle φ1 into ``val``; returns the min clearance (mm)."""
+def _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, phi1, kappa_b, g0, dg0, phi0, last, val):
+    """The four objectives at input angle φ1 into ``val``; returns the min clearance (mm).
+
+    ``last[0]``: the previous angle evaluated (NaN: none); within the kernel's warm-start step its
+    feet start from there, moved by −Δφ1, as in ``measured_exact_curves``.
+    """
+    warm = abs(phi1 - last[0]) < WARM_START_MAX_STEP_RAD  # False for NaN
+    if warm:
+        for j in range(pin_x.shape[0]):
+            phi0[j] -= phi1 - last[0]
+    last[0] = phi1
     lag, lead, _, _, gmin = measured_exact_angle(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc,
-                                                 phi1, kappa_b, g0, dg0, phi0, False)
+                                                 phi1, kappa_b, g0, dg0, phi0, warm)
     val[3] = -gmin
     if math.isnan(lag) or math.isnan(lead):
         val[0], val[1], val[2] = -math.inf, -math.inf, -math.inf
@@ -69,12 +79,13 @@ def measured_reducer_maxima(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_
     npins = pin_x.shape[0]
     g0, dg0, phi0 = np.empty(npins), np.empty(npins), np.empty(npins)
     kappa_b = kappa * CURVATURE_MARGIN
+    last = np.full(1, math.nan)
     m = grid_rad.shape[0]
     f = np.empty((m, N_OBJ))
     n_bad = 0
     for i in range(m):
         gmin = _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, grid_rad[i], kappa_b,
-                           g0, dg0, phi0, f[i])
+                           g0, dg0, phi0, last, f[i])
         if gmin < -INTERFERENCE_TOL_MM:
             n_bad += 1
     n_eval = m
@@ -113,9 +124,9 @@ def measured_reducer_maxima(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_
             # golden section on [a, b], keeping the best point seen
             x1 = b - _INV_PHI * (b - a)
             x2 = a + _INV_PHI * (b - a)
-            _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x1, kappa_b, g0, dg0, phi0, val)
+            _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x1, kappa_b, g0, dg0, phi0, last, val)
             f1 = val[o]
-            _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x2, kappa_b, g0, dg0, phi0, val)
+            _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x2, kappa_b, g0, dg0, phi0, last, val)
             f2 = val[o]
             n_eval += 2
             for _ in range(MAX_GOLDEN_STEPS):
@@ -129,13 +140,13 @@ def measured_reducer_maxima(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_
                     b, x2, f2 = x2, x1, f1
                     x1 = b - _INV_PHI * (b - a)
                     _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x1, kappa_b,
-                                g0, dg0, phi0, val)
+                                g0, dg0, phi0, last, val)
                     f1 = val[o]
                 else:
                     a, x1, f1 = x1, x2, f2
                     x2 = a + _INV_PHI * (b - a)
                     _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x2, kappa_b,
-                                g0, dg0, phi0, val)
+                                g0, dg0, phi0, last, val)
                     f2 = val[o]
                 n_eval += 1
         result[o], result[4 + o], result[8 + o] = best, arg, L
