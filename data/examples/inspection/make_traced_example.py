@@ -1,12 +1,13 @@
-"""Write the SYNTHETIC traced example: profile traces of five disks of the csv/ lot and end-of-line
+"""Write the SYNTHETIC traced example: profile traces of ten disks of the csv/ lot and end-of-line
 results of its reducers (not real measurements; seed below).
 
 Each trace is the disk's parametric profile (its D_A and per-tooth pitch from csv/) with a form
 waviness added along the radius (0.5 µm amplitude, 3 waves per tooth), 200 points per tooth, the
 disk off centre by about 0.5 µm. Two disks carry a planted, larger waviness that the parametric
 D_A/Fp description cannot hold (PLANTED: amplitude and teeth), so the report's form-deviation view
-has something to show. The end-of-line results are cyclo's exact prediction (on the trace where there is one, 1°
-steps) with a synthetic rig: +2″ KE bias, 1″ noise; −4″ backlash bias, 2″ noise.
+has something to show. The end-of-line results are cyclo's exact prediction (on the trace where
+there is one; maxima over the continuous input angle) with a synthetic rig: +2″ KE bias, 1″ noise;
+−4″ backlash bias, 2″ noise.
 
     python data/examples/inspection/make_traced_example.py [--out DIR]
 """
@@ -17,7 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from engine import Design, Modification, analyze, input_grid_deg
+from engine import Design, Modification
+from engine.maxima import maxima
+from engine.measured_maxima import measured_maxima
 from engine.measured_profile import synthetic_trace
 from pipelines.ingest import load_inspection
 from pipelines.ingest.traces import write_trace_csv
@@ -54,13 +57,16 @@ def main(out: Path) -> None:
     traces = write_trace_csv(out / "traces.csv", teeth_by_serial)
     traces.write_text(HEADER.format(SEED) + traces.read_text())
     lot = load_inspection([HERE / "csv", traces], DESIGN, MOD)
-    grid = input_grid_deg(0.0, 360.0, 1.0)
     lines = [HEADER.format(SEED).rstrip("\n"), "reducer_serial,max_ke_arcsec,max_backlash_arcsec,test_rig,tested_at"]
     for i, (serial, row) in enumerate(zip(lot.serials, lot.reducers.rows)):
+        # the rig sees the whole input turn: the maxima over the continuous angle
         profile = lot.traces.profiles.get(row.disk_serial)
-        a = analyze(lot.geometry[i], grid, "exact", profile=profile)
-        ke = a.max_ke_arcsec + 2.0 + rng.normal(0.0, 1.0)
-        bl = a.max_backlash_arcsec - 4.0 + rng.normal(0.0, 2.0)
+        if profile is None:
+            m = {k: float(v[0]) for k, v in maxima(lot.geometry[i]).items() if k != "method"}
+        else:
+            m = measured_maxima(lot.geometry[i], profile)
+        ke = m["max_ke_arcsec"] + 2.0 + rng.normal(0.0, 1.0)
+        bl = m["max_backlash_arcsec"] - 4.0 + rng.normal(0.0, 2.0)
         lines.append(f"{serial},{ke:.2f},{bl:.2f},EOL-rig-1,2026-12-{1 + i % 5:02d}T08:{10 + i:02d}:00Z")
     (out / "eol.csv").write_text("\n".join(lines) + "\n")
 
