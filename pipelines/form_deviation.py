@@ -157,18 +157,11 @@ def form_deviation_section(lake, results_run: str, out_dir) -> tuple[str, str | 
             + f"<h3>Worst disks by form deviation</h3><table><tr>{head}</tr>{body}</table>"), str(path)
 
 
-def form_deviation_summary(lake, run_id: str) -> dict:
-    """The view of ``run_id`` (an evaluate run, or a sample/ingest run: its newest evaluation):
-    ``results_run_id``, ``reducers`` (the query's rows) and ``correlations``.
-
-    Raises LakeError when no reducer of the run was evaluated on a measured trace.
-    """
+def form_deviation_summary(lake, results_run: str) -> dict:
+    """The view of one results run: ``results_run_id``, ``reducers`` (the query's rows) and
+    ``correlations``. Raises LakeError when no reducer of the run was evaluated on a measured trace."""
     from .lake import LakeError
-    from .report import resolve_results_run
 
-    if not lake.has_run(run_id):
-        raise LakeError(f"--form-deviation: run {run_id!r} is not in the lake at {lake.root}")
-    results_run = resolve_results_run(lake, run_id)
     frame = form_deviation(lake, results_run)
     if frame.height == 0:
         raise LakeError(f"--form-deviation: run {results_run!r} has no reducer evaluated on a measured trace "

@@ -10,6 +10,7 @@ import polars as pl
 import pytest
 from typer.testing import CliRunner
 
+from browser import browser, render
 from engine import Design, Modification
 from engine.registration import register
 from pipelines.cli import app
@@ -80,6 +81,10 @@ def test_report_has_the_section_only_for_runs_with_measured_profiles(lakes, tmp_
     assert "D-A08" in page and (folder / "form_deviation.png").is_file()
     page, folder = pages["plain"]
     assert 'id="form-deviation"' not in page and not (folder / "form_deviation.png").exists()
+    if browser() is not None:  # the page renders: no error, every image (the scatter too) decodes
+        seen = render(pages["traced"][1] / "report.html")
+        assert not seen["errors"] and not seen["missing"], seen
+        assert seen["images"] and all(i["ok"] for i in seen["images"]), seen["images"]
 
 
 def test_sensitivity_prints_the_view_and_refuses_a_run_without_traces(lakes):
@@ -93,3 +98,5 @@ def test_sensitivity_prints_the_view_and_refuses_a_run_without_traces(lakes):
     _, plain_run, plain_root = lakes["plain"]
     result = _cli("sensitivity", "--form-deviation", plain_run, "--lake", plain_root, code=2)
     assert "--form-deviation" in result.output and "measured trace" in result.output
+    result = _cli("sensitivity", "--form-deviation", "no-such-run", "--lake", root, code=2)
+    assert "--form-deviation" in result.output and "no-such-run" in result.output

@@ -186,8 +186,11 @@ def sensitivity_command(
                      "runs": [_show_run(the_lake, rid, as_json) for rid in [*new_runs, *run]]}
     if form_deviation is not None:
         from ..form_deviation import form_deviation_summary, form_deviation_text
+        from ..report import resolve_results_run
 
-        summary["form_deviation"] = form_deviation_summary(the_lake, form_deviation)
+        if not the_lake.has_run(form_deviation):
+            fail(f"--form-deviation: run {form_deviation!r} is not in the lake at {the_lake.root}")
+        summary["form_deviation"] = form_deviation_summary(the_lake, resolve_results_run(the_lake, form_deviation))
         if not as_json:
             typer.echo(form_deviation_text(summary["form_deviation"]))
     if report is not None:
