@@ -14,11 +14,13 @@ import polars as pl
 
 from engine.analysis import analyze, input_grid_deg
 from engine.maxima import maxima
+from engine.measured_maxima import measured_maxima
 from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
 
 from .diagnose import part_deviations
 from .lake import Lake, LakeError
 from .lake.convert import table_to_geometry
+from .measured_eval import measured_profiles
 
 
 class ReducerNotFound(LakeError):
@@ -69,7 +71,7 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     """Everything ``cyclo show`` prints: identity, maxima, part deviations, recomputed curves.
 
     The curves use the grid and solver of the newest evaluation (1° steps if there is none),
-    ``step_deg`` / ``solver`` override them. The maxima are recomputed the way the evaluation
+    ``step_deg`` / ``solver`` override them, and the disk's measured trace where it has one. The maxima are recomputed the way the evaluation
     obtained them (``maxima_method``): over the continuous input angle when it was ``refined``.
     """
     sample_run, index, serial = locate(lake, ref)
@@ -79,14 +81,19 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
         grid = (grid[0], grid[1], step_deg)
     solver = solver or (result["solver"] if result else "exact")
     geometry = reducer_geometry(lake, sample_run, index)
-    analysis = analyze(geometry, input_grid_deg(*grid), solver)
+    profile = measured_profiles(lake, sample_run).get(index)  # its disk's trace, as the evaluation used it
+    analysis = analyze(geometry, input_grid_deg(*grid), solver, profile=profile)
     method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
-    refined = maxima(geometry, grid[0], grid[1]) if method == "refined" else None
+    refined = None
+    if method == "refined":
+        refined = maxima(geometry, grid[0], grid[1]) if profile is None else {
+            k: np.array([v]) for k, v in measured_maxima(geometry, profile, grid[0], grid[1]).items() if k != "method"}
     params = lake.run_info(sample_run)["parameters"]
     deviations = part_deviations(lake, sample_run, [index]).sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
             "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,
+            "profile_model": "parametric" if profile is None else "measured",
             "deviations": deviations}
 
 

@@ -41,7 +41,7 @@ def show_command(
 
         plot_curves({s["serial"] or reducer: a}, plot)
     if as_json:
-        out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg")}
+        out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg", "profile_model")}
         out["results"] = json_ready(s["results"])
         ref = s["refined"]
         out["recomputed"] = {"maxima_method": s["maxima_method"],
@@ -72,7 +72,8 @@ def show_command(
     else:
         lines.append("  not evaluated yet (cyclo evaluate " + s["sample_run_id"] + ")")
     g = s["grid_deg"]
-    lines.append(f"  recomputed ({s['solver']}, {g[0]:g}..{g[1]:g} step {g[2]:g}°): max KE {_num(a.max_ke_arcsec)}″, "
+    on = ", on the disk's measured trace" if s["profile_model"] == "measured" else ""
+    lines.append(f"  recomputed ({s['solver']}, {g[0]:g}..{g[1]:g} step {g[2]:g}°{on}): max KE {_num(a.max_ke_arcsec)}″, "
                  f"max backlash {_num(a.max_backlash_arcsec)}″, min clearance {_num(1e3 * a.min_clearance_mm)} µm")
     if s["refined"] is not None:
         ref = s["refined"]

@@ -1,0 +1,30 @@
+"""`cyclo show` of a reducer evaluated on its disk's measured trace recomputes it on the trace."""
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pipelines.cli import app
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection"
+
+
+def _json(*args):
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def test_show_recomputes_the_recorded_maxima_on_the_trace(tmp_path):
+    lake = tmp_path / "lake"
+    run = _json("ingest", EXAMPLE / "csv", EXAMPLE / "traced" / "traces.csv", "-c", EXAMPLE / "csv" / "cyclo.toml",
+                "--lake", lake, "--json")["run_id"]
+    _json("evaluate", run, "--lake", lake, "--step-deg", "10", "--json")
+    for serial, model in (("G-A004", "measured"), ("G-A011", "parametric")):
+        shown = _json("show", serial, "--lake", lake, "--json")
+        assert shown["profile_model"] == model
+        recorded, again = shown["results"], shown["recomputed"]
+        assert recorded["maxima_method"] == again["maxima_method"] == "refined"
+        for key in ("max_ke_arcsec", "max_backlash_arcsec"):
+            assert again[key] == pytest.approx(recorded[key], abs=1e-9), (serial, key)
