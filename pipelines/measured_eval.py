@@ -18,22 +18,37 @@ from engine.measured_profile import measured_profile
 PROFILE_MODELS = ("parametric", "measured")
 
 
-def measured_profiles(lake, sample_run_id: str) -> dict:
-    """sample_index -> MeasuredProfile of the run's reducers whose disk has a trace ({} if none)."""
+def _design(lake, run_id: str) -> tuple[Design, Modification]:
+    d = lake.read("designs", run_id).row(0, named=True)
+    return Design(nc=int(d["nc"]), Rp=d["Rp_mm"], Rrp=d["Rrp_mm"], e=d["e_mm"]), Modification(d["dRp_mm"], d["dRrp_mm"])
+
+
+def trace_teeth(lake, sample_run_id: str) -> dict:
+    """sample_index -> the trace of its disk (nc arrays of points, mm, disk frame) for the run's
+    reducers whose disk has one ({} if none)."""
     if not lake.count("disk_traces", sample_run_id):
         return {}
-    d = lake.read("designs", sample_run_id).row(0, named=True)
-    design = Design(nc=int(d["nc"]), Rp=d["Rp_mm"], Rrp=d["Rrp_mm"], e=d["e_mm"])
-    modification = Modification(d["dRp_mm"], d["dRrp_mm"])
+    nc = _design(lake, sample_run_id)[0].nc
     traces = lake.read("disk_traces", sample_run_id).sort(["disk_serial", "tooth", "point"])
     disks = lake.read("assemblies", sample_run_id).filter(pl.col("part_kind") == "disk")
-    profiles, out = {}, {}
-    for (serial,), rows in traces.group_by(["disk_serial"], maintain_order=True):
-        teeth = [rows.filter(pl.col("tooth") == k).select("x_mm", "y_mm").to_numpy() for k in range(1, design.nc + 1)]
-        profiles[serial] = measured_profile(teeth, design, modification)
-    for index, serial in zip(disks["sample_index"], disks["part_serial"]):
-        if serial in profiles:
-            out[int(index)] = profiles[serial]
+    teeth = {serial: [rows.filter(pl.col("tooth") == k).select("x_mm", "y_mm").to_numpy() for k in range(1, nc + 1)]
+             for (serial,), rows in traces.group_by(["disk_serial"], maintain_order=True)}
+    return {int(i): teeth[s] for i, s in zip(disks["sample_index"], disks["part_serial"]) if s in teeth}
+
+
+def measured_profiles(lake, sample_run_id: str) -> dict:
+    """sample_index -> MeasuredProfile of the run's reducers whose disk has a trace ({} if none)."""
+    by_index = trace_teeth(lake, sample_run_id)
+    if not by_index:
+        return {}
+    design, modification = _design(lake, sample_run_id)
+    splines = {}  # one per disk, shared by the reducers that hold it
+    out = {}
+    for index, teeth in by_index.items():
+        key = id(teeth)
+        if key not in splines:
+            splines[key] = measured_profile(teeth, design, modification)
+        out[index] = splines[key]
     return out
 
 

@@ -20,7 +20,7 @@ from engine.geometry import Design, Modification, geometry_from_errors, nominal_
 from .diagnose import part_deviations
 from .lake import Lake, LakeError
 from .lake.convert import table_to_geometry
-from .measured_eval import measured_profiles
+from .measured_eval import measured_profiles, trace_teeth
 
 
 class ReducerNotFound(LakeError):
@@ -117,6 +117,8 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
 
     Per-tooth pitch deviations that do not follow the thesis's Fp model (Eq. 3.2) cannot be written
     as a case file; the difference then exceeds ``tolerance_mm`` and :class:`ValueError` names it.
+    A reducer whose disk has a measured trace gets it as ``profile.teeth`` (D_A and Fp 0: the trace
+    holds them), so the case analyses as the evaluation did.
     """
     sample_run, index, serial = locate(lake, ref)
     d = lake.read("designs", sample_run).row(0, named=True)
@@ -128,6 +130,10 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
     diff = max(float(np.max(np.abs(np.asarray(getattr(rebuilt, f)) - np.asarray(getattr(geometry, f)))))
                for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm"))
     pitch = float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad))) * (design.Rp - design.Rrp)
+    teeth = trace_teeth(lake, sample_run).get(index)
+    if teeth is not None:  # the disk's measured trace holds its form and pitch (docs/measured-profiles.md)
+        errors.update(D_A=0.0, Fp=0.0)
+        pitch = 0.0
     if pitch > tolerance_mm:
         raise ValueError(f"reducer {serial or ref}: its disk's per-tooth pitch deviations do not follow the Fp "
                          f"model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp)")
@@ -140,4 +146,6 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
             "design": {"nc": design.nc, "np": design.np, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
             "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
             "errors": errors, "input": grid}
+    if teeth is not None:
+        case["profile"] = {"teeth": [t.tolist() for t in teeth]}
     return case, max(diff, pitch)
