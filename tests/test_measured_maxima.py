@@ -27,7 +27,7 @@ def _wavy(teeth, amplitude_mm, waves, phase):
 
 
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(amplitude_um=st.floats(0.0, 2.0), waves=st.integers(1, 5), phase=st.floats(0.0, 1.0),
+@given(amplitude_um=st.floats(0.0, 6.0), waves=st.integers(1, 8), phase=st.floats(0.0, 1.0),
        offset_um=st.floats(-3.0, 3.0), D_A_um=st.floats(-5.0, 5.0))
 def test_refined_maxima_bound_a_dense_scan(amplitude_um, waves, phase, offset_um, D_A_um):
     teeth = synthetic_trace(DESIGN, MOD, D_A=D_A_um * 1e-3, points_per_tooth=200, centre_mm=(offset_um * 1e-3, 0.0))
@@ -36,7 +36,7 @@ def test_refined_maxima_bound_a_dense_scan(amplitude_um, waves, phase, offset_um
     got = measured_maxima(geometry, profile, 0.0, 360.0)
     dense = analyze(geometry, input_grid_deg(0.0, 360.0, 0.01), "exact", profile=profile)
     grid = analyze(geometry, input_grid_deg(0.0, 360.0, 1.0), "exact", profile=profile)
-    assert got["method"] == "refined" and not got["is_interfering"]
+    assert got["method"] == "refined" and (got["is_interfering"] or not dense.interference)
     for key, ref in (("max_ke_arcsec", dense.max_ke_arcsec), ("max_backlash_arcsec", dense.max_backlash_arcsec)):
         # a supremum within 2·tol: not below any angle of the dense scan, and above it by no more than
         # the dense scan's own step can miss (slope × half a 0.01° step)
