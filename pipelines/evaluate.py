@@ -22,6 +22,7 @@ from .lake import Lake, LakeError
 from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
+from .form_deviation import registrations_frame
 from .measured_eval import evaluate_measured, measured_profiles, profile_models_frame
 from .progress import progress_bar
 
@@ -100,6 +101,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         if designs.height:
             run.write("designs", designs.drop("run_id").with_columns(
                 ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec))
+        if profiles:  # each traced disk's registration: its residual form deviation per tooth
+            run.write("disk_form_deviations", registrations_frame(lake, sample_run_id))
         # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
         # results are per reducer, so they do not depend on the step
         step = PROGRESS_ROWS * executor.slots
@@ -136,10 +139,11 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             keys = [k for k in parts[0] if k != "method"]
             out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
             method = settings.maxima_method
-            if profiles:  # measured profiles are evaluated on the grid
-                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid, settings.solver)
+            if profiles:  # reducers on their measured profile, maxima as the settings say
+                refined = (settings.start_deg, settings.stop_deg) if settings.maxima == "refined" else None
+                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid,
+                                           settings.solver, refined_deg=refined)
                 run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
-                method = np.where(models == "measured", grid_method, method)
             write_results(out, batch, method)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,

@@ -14,11 +14,13 @@ import polars as pl
 
 from engine.analysis import analyze, input_grid_deg
 from engine.maxima import maxima
+from engine.measured_maxima import measured_maxima
 from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
 
 from .diagnose import part_deviations
 from .lake import Lake, LakeError
 from .lake.convert import table_to_geometry
+from .measured_eval import measured_profiles, trace_teeth
 
 
 class ReducerNotFound(LakeError):
@@ -69,7 +71,7 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     """Everything ``cyclo show`` prints: identity, maxima, part deviations, recomputed curves.
 
     The curves use the grid and solver of the newest evaluation (1° steps if there is none),
-    ``step_deg`` / ``solver`` override them. The maxima are recomputed the way the evaluation
+    ``step_deg`` / ``solver`` override them, and the disk's measured trace where it has one. The maxima are recomputed the way the evaluation
     obtained them (``maxima_method``): over the continuous input angle when it was ``refined``.
     """
     sample_run, index, serial = locate(lake, ref)
@@ -79,14 +81,19 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
         grid = (grid[0], grid[1], step_deg)
     solver = solver or (result["solver"] if result else "exact")
     geometry = reducer_geometry(lake, sample_run, index)
-    analysis = analyze(geometry, input_grid_deg(*grid), solver)
+    profile = measured_profiles(lake, sample_run).get(index)  # its disk's trace, as the evaluation used it
+    analysis = analyze(geometry, input_grid_deg(*grid), solver, profile=profile)
     method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
-    refined = maxima(geometry, grid[0], grid[1]) if method == "refined" else None
+    refined = None
+    if method == "refined":
+        refined = maxima(geometry, grid[0], grid[1]) if profile is None else {
+            k: np.array([v]) for k, v in measured_maxima(geometry, profile, grid[0], grid[1]).items() if k != "method"}
     params = lake.run_info(sample_run)["parameters"]
     deviations = part_deviations(lake, sample_run, [index]).sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
             "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,
+            "profile_model": "parametric" if profile is None else "measured",
             "deviations": deviations}
 
 
@@ -110,6 +117,8 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
 
     Per-tooth pitch deviations that do not follow the thesis's Fp model (Eq. 3.2) cannot be written
     as a case file; the difference then exceeds ``tolerance_mm`` and :class:`ValueError` names it.
+    A reducer whose disk has a measured trace gets it as ``profile.teeth`` (D_A and Fp 0: the trace
+    holds them), so the case analyses as the evaluation did.
     """
     sample_run, index, serial = locate(lake, ref)
     d = lake.read("designs", sample_run).row(0, named=True)
@@ -121,6 +130,10 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
     diff = max(float(np.max(np.abs(np.asarray(getattr(rebuilt, f)) - np.asarray(getattr(geometry, f)))))
                for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm"))
     pitch = float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad))) * (design.Rp - design.Rrp)
+    teeth = trace_teeth(lake, sample_run).get(index)
+    if teeth is not None:  # the disk's measured trace holds its form and pitch (docs/measured-profiles.md)
+        errors.update(D_A=0.0, Fp=0.0)
+        pitch = 0.0
     if pitch > tolerance_mm:
         raise ValueError(f"reducer {serial or ref}: its disk's per-tooth pitch deviations do not follow the Fp "
                          f"model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp)")
@@ -133,4 +146,6 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
             "design": {"nc": design.nc, "np": design.np, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
             "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
             "errors": errors, "input": grid}
+    if teeth is not None:
+        case["profile"] = {"teeth": [t.tolist() for t in teeth]}
     return case, max(diff, pitch)
