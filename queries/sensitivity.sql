@@ -7,8 +7,9 @@
 --   (thesis Eq. 3.3, the red regression lines of Fig. 3-22 ... 3-46). side = 'all' fits the whole
 --   sweep; when the base value lies strictly inside the swept range, 'below_base' and 'above_base'
 --   fit each side of it (V-shaped trends such as Fp, or backlash against D_A and A_A, have ~0
---   overall slope). Slopes are per µm for mm parameters and per degree for angles. Interfering
---   points are counted and left out of every statistic (their max KE is not a KE). For a two-axis
+--   overall slope). Slopes are per µm for mm parameters, per degree for angles in degrees and per
+--   mrad for angles in rad (the eccentric phase error). Interfering and binding (assemblies) points
+--   are counted and left out of every statistic (their max KE is not a KE). For a two-axis
 --   sweep (a full grid, so the axes are uncorrelated) the pooled slope on one axis equals its
 --   coefficient in the additive linear model of both axes.
 WITH points AS (
@@ -16,10 +17,10 @@ WITH points AS (
         s.run_id, s.sample_index, s.sweep_name, s.sweep_title, s.axis, s.axis_name, s.target, s.unit,
         s.value, s.base_value,
         min(s.sample_index) OVER (PARTITION BY s.run_id, s.sweep_name) AS sweep_order,
-        CASE s.unit WHEN 'mm' THEN s.value * 1000.0 ELSE s.value END AS x,           /* µm or deg */
-        r.is_interfering,
-        CASE WHEN r.is_interfering THEN NULL ELSE r.max_ke_arcsec END AS ke,
-        CASE WHEN r.is_interfering THEN NULL ELSE r.max_backlash_arcsec END AS bl
+        CASE WHEN s.unit IN ('mm', 'rad') THEN s.value * 1000.0 ELSE s.value END AS x,  /* µm, mrad or deg */
+        r.is_interfering OR coalesce(r.is_binding, FALSE) AS is_interfering,
+        CASE WHEN r.is_interfering OR coalesce(r.is_binding, FALSE) THEN NULL ELSE r.max_ke_arcsec END AS ke,
+        CASE WHEN r.is_interfering OR coalesce(r.is_binding, FALSE) THEN NULL ELSE r.max_backlash_arcsec END AS bl
     FROM sweep_points AS s
     JOIN results AS r ON r.run_id = s.run_id AND r.sample_index = s.sample_index
     WHERE ($run_id IS NULL OR s.run_id = $run_id)
@@ -62,12 +63,14 @@ SELECT
     avg(ke)::DOUBLE                                    AS max_ke_mean_arcsec,
     (CASE WHEN unit = 'mm' THEN regr_slope(ke, x) END)::DOUBLE  AS slope_ke_arcsec_per_um,
     (CASE WHEN unit = 'deg' THEN regr_slope(ke, x) END)::DOUBLE AS slope_ke_arcsec_per_deg,
+    (CASE WHEN unit = 'rad' THEN regr_slope(ke, x) END)::DOUBLE AS slope_ke_arcsec_per_mrad,
     regr_r2(ke, x)::DOUBLE                             AS r2_ke,
     min(bl)::DOUBLE                                    AS max_backlash_min_arcsec,
     max(bl)::DOUBLE                                    AS max_backlash_max_arcsec,
     avg(bl)::DOUBLE                                    AS max_backlash_mean_arcsec,
     (CASE WHEN unit = 'mm' THEN regr_slope(bl, x) END)::DOUBLE  AS slope_backlash_arcsec_per_um,
     (CASE WHEN unit = 'deg' THEN regr_slope(bl, x) END)::DOUBLE AS slope_backlash_arcsec_per_deg,
+    (CASE WHEN unit = 'rad' THEN regr_slope(bl, x) END)::DOUBLE AS slope_backlash_arcsec_per_mrad,
     regr_r2(bl, x)::DOUBLE                             AS r2_backlash
 FROM fits
 GROUP BY run_id, sweep_order, sweep_name, axis, target, unit, side, side_order

@@ -6,16 +6,18 @@
 -- description: max KE and max backlash against the value of each swept parameter (thesis
 --   Fig. 3-22 ... 3-46), with the local sensitivity (thesis Eq. 3.3, Fig. 3-36/38/40/42/44/46): the
 --   central finite difference along the parameter (one-sided at the ends), per µm for mm
---   parameters and per degree for angles. On a two-axis sweep the difference runs along one axis
---   with the other axis's step (other_step_index) held. Interfering points have null KE/backlash.
+--   parameters, per degree for angles in degrees, per mrad for angles in rad. On a two-axis sweep
+--   the difference runs along one axis with the other axis's step (other_step_index) held.
+--   Interfering and binding points have null KE/backlash.
 WITH points AS (
     SELECT
         s.run_id, s.sample_index, s.sweep_name, s.axis, s.axis_name, s.step_index, s.parameter, s.target,
         s.unit, s.value, s.base_value,
-        CASE s.unit WHEN 'mm' THEN s.value * 1000.0 ELSE s.value END AS x,
-        r.is_interfering, r.n_interfering_angles, r.min_clearance_mm,
-        CASE WHEN r.is_interfering THEN NULL ELSE r.max_ke_arcsec END AS ke,
-        CASE WHEN r.is_interfering THEN NULL ELSE r.max_backlash_arcsec END AS bl
+        CASE WHEN s.unit IN ('mm', 'rad') THEN s.value * 1000.0 ELSE s.value END AS x,  /* µm, mrad or deg */
+        r.is_interfering OR coalesce(r.is_binding, FALSE) AS is_interfering, r.n_interfering_angles,
+        r.min_clearance_mm,
+        CASE WHEN r.is_interfering OR coalesce(r.is_binding, FALSE) THEN NULL ELSE r.max_ke_arcsec END AS ke,
+        CASE WHEN r.is_interfering OR coalesce(r.is_binding, FALSE) THEN NULL ELSE r.max_backlash_arcsec END AS bl
     FROM sweep_points AS s
     JOIN results AS r ON r.run_id = s.run_id AND r.sample_index = s.sample_index
     WHERE ($run_id IS NULL OR s.run_id = $run_id)
@@ -60,7 +62,9 @@ SELECT
     bl::DOUBLE                      AS max_backlash_arcsec,
     (CASE WHEN unit = 'mm' THEN d_ke / dx END)::DOUBLE     AS local_slope_ke_arcsec_per_um,
     (CASE WHEN unit = 'deg' THEN d_ke / dx END)::DOUBLE    AS local_slope_ke_arcsec_per_deg,
+    (CASE WHEN unit = 'rad' THEN d_ke / dx END)::DOUBLE    AS local_slope_ke_arcsec_per_mrad,
     (CASE WHEN unit = 'mm' THEN d_bl / dx END)::DOUBLE     AS local_slope_backlash_arcsec_per_um,
-    (CASE WHEN unit = 'deg' THEN d_bl / dx END)::DOUBLE    AS local_slope_backlash_arcsec_per_deg
+    (CASE WHEN unit = 'deg' THEN d_bl / dx END)::DOUBLE    AS local_slope_backlash_arcsec_per_deg,
+    (CASE WHEN unit = 'rad' THEN d_bl / dx END)::DOUBLE    AS local_slope_backlash_arcsec_per_mrad
 FROM differenced
 ORDER BY run_id, sample_index, axis, target

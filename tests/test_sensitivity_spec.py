@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from pipelines.cli import app
 from pipelines.lake import Lake
 from pipelines.sensitivity.points import expand
-from pipelines.sensitivity.spec import SweepError, load_sweep_file, parse_sweep
+from pipelines.sensitivity.spec import SweepError, load_sweep_file, load_sweep_files, parse_sweep
 from pipelines.sensitivity.thesis import POSITION_DEGREE_CLASSES, THESIS_DEFINITIONS, thesis_sweep
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples" / "sweeps"
@@ -71,9 +71,9 @@ def test_every_example_file_parses_and_expands():
     files = sorted(EXAMPLES.glob("*.toml"))
     assert len(files) >= 4
     for f in files:
-        spec = load_sweep_file(f)
-        assert 1 <= len(spec.axes) <= 2
-        assert expand(spec).geometry.n == spec.n_points
+        for spec in load_sweep_files(f):
+            assert 1 <= len(spec.axes) <= 2
+            assert expand(spec).geometry.n == spec.n_points
 
 
 @pytest.mark.parametrize("text, key, words", [

@@ -28,7 +28,7 @@ def _list_text() -> str:
 
 
 def _specs(all_: bool, thesis: list[str], sweep_files: list[Path]):
-    from ..sensitivity.spec import load_sweep_file
+    from ..sensitivity.spec import load_sweep_files
     from ..sensitivity.thesis import THESIS_DEFINITIONS, thesis_sweep, thesis_sweeps
 
     specs = thesis_sweeps() if all_ else []
@@ -37,7 +37,8 @@ def _specs(all_: bool, thesis: list[str], sweep_files: list[Path]):
             fail(f"--thesis: unknown sweep {name!r} (known: {', '.join(THESIS_DEFINITIONS)})")
         if not all_:
             specs.append(thesis_sweep(name))
-    specs.extend(load_sweep_file(p) for p in sweep_files)
+    for p in sweep_files:
+        specs.extend(load_sweep_files(p))
     return specs
 
 
@@ -72,12 +73,33 @@ def _print_slopes(fits) -> None:
         return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
     for r in fits.iter_rows(named=True):
-        per, unit = ("um", "″/µm") if r["unit"] == "mm" else ("deg", "″/°")
+        per, unit = {"mm": ("um", "″/µm"), "rad": ("mrad", "″/mrad")}.get(r["unit"], ("deg", "″/°"))
         t.add_row(r["sweep_name"], escape(r["target"]), r["side"],
                   f"{f(r['value_min'])}…{f(r['value_max'])} {r['unit']}",
                   str(r["n_points"]) + (f" ({r['n_interfering']} interfering, left out)" if r["n_interfering"] else ""),
                   f"{f(r[f'slope_ke_arcsec_per_{per}'])} {unit}", f(r["r2_ke"], ".5f"),
                   f"{f(r[f'slope_backlash_arcsec_per_{per}'])} {unit}", f(r["r2_backlash"], ".5f"))
+    Console(width=160).print(t)
+
+
+def _print_one_disk(rows) -> None:
+    """The assembly's slopes beside the same error's on disk 1 alone (queries/sensitivity_one_disk.sql)."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    t = Table(title="Two disks vs disk 1 alone: regression slopes (queries/sensitivity_one_disk.sql); "
+                    "cancels: the other disk masks the error, adds: the disks add it")
+    for col in ("sweep", "error", "unit", "KE", "KE one disk", "KE verdict", "BL", "BL one disk", "BL verdict"):
+        t.add_column(col, justify="right" if col in ("KE", "KE one disk", "BL", "BL one disk") else "left")
+
+    def f(v):
+        return "–" if v is None or not math.isfinite(v) else f"{v:+.3f}"
+
+    for r in rows.iter_rows(named=True):
+        t.add_row(r["sweep_name"], escape(r["target"]), r["slope_unit"], f(r["slope_ke"]), f(r["slope_ke_one_disk"]),
+                  r["verdict_ke"] or "–", f(r["slope_backlash"]), f(r["slope_backlash_one_disk"]),
+                  r["verdict_backlash"] or "–")
     Console(width=160).print(t)
 
 
@@ -104,9 +126,14 @@ def _show_run(lake: Lake, rid: str, as_json: bool) -> dict:
     if kind == "sensitivity":
         fits = run_query(lake, "sensitivity", run_id=rid)
         entry["slopes"] = fits.to_dicts()
+        one_disk = run_query(lake, "sensitivity_one_disk", run_id=rid)
+        if one_disk.height:
+            entry["one_disk"] = one_disk.to_dicts()
         if not as_json:
             typer.echo(f"sensitivity run {rid}")
             _print_slopes(fits)
+            if one_disk.height:
+                _print_one_disk(one_disk)
     elif kind == "contribution":
         contrib = run_query(lake, "contribution", run_id=rid)
         entry["contributions"] = contrib.to_dicts()
@@ -123,7 +150,7 @@ def _show_run(lake: Lake, rid: str, as_json: bool) -> dict:
 def sensitivity_command(
     all_: Annotated[bool, typer.Option("--all", help="Run every sweep of thesis §3.3 (Tables 3-5 … 3-10, the four position-degree classes of Fig. 3-26) in one run.")] = False,
     thesis: Annotated[Optional[list[str]], typer.Option("--thesis", help="One built-in sweep by name (repeatable; see --list).")] = None,
-    sweep: Annotated[Optional[list[Path]], typer.Option("--sweep", help="A sweep TOML file: one or two parameters, range, step, base case (repeatable; examples in data/examples/sweeps/).")] = None,
+    sweep: Annotated[Optional[list[Path]], typer.Option("--sweep", help="A sweep TOML file: one or two parameters, range, step, base case, or several [[sweep]] tables (repeatable; examples in data/examples/sweeps/).")] = None,
     contribution: Annotated[Optional[list[str]], typer.Option("--contribution", help="A sample or evaluate run: write each error's share of the variance of max KE / max BL as a new contribution run (repeatable).")] = None,
     run: Annotated[Optional[list[str]], typer.Option("--run", help="An existing sensitivity or contribution run to print and report (repeatable).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Write sensitivity.html and the PNG figures of the runs to this directory.")] = None,
@@ -145,7 +172,7 @@ def sensitivity_command(
 
     All sweeps of one call become one `sensitivity` lake run (tables samples, results, sweep_points).
 
-    Printed: slopes of queries/sensitivity.sql in arcsec per µm (per degree for angles) with R², over the sweep and on each side of the base value.
+    Printed: slopes of queries/sensitivity.sql in arcsec per µm (per degree for angles, per mrad for the eccentric phase) with R², over the sweep and on each side of the base value; for assembly sweeps with compare_one_disk, each slope beside disk 1 alone's (queries/sensitivity_one_disk.sql).
 
     --contribution RUN ranks the errors of a Monte Carlo run by their share of the variance (queries/contribution.sql).
 

@@ -31,7 +31,12 @@ SIDE_STYLE = {"all": ("tab:red", "-"), "below_base": ("tab:purple", "--"), "abov
 
 def _scale(unit: str) -> tuple[float, str]:
     """Factor from the value's unit to the slope's unit, and the slope's unit name."""
-    return (1000.0, "µm") if unit == "mm" else (1.0, unit)
+    return {"mm": (1000.0, "µm"), "rad": (1000.0, "mrad")}.get(unit, (1.0, unit))
+
+
+def slope_suffix(unit: str) -> str:
+    """Suffix of the slope columns of queries/sensitivity*.sql for a swept value in ``unit``."""
+    return {"mm": "um", "rad": "mrad"}.get(unit, "deg")
 
 
 def _save(fig, path: Path) -> Path:
@@ -62,7 +67,7 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
             ax.plot(x[bad], np.zeros(bad.sum()), "x", color="black", label="interferes")
         lines = []
         for fit in fits.iter_rows(named=True):
-            slope = fit[f"slope_{short}_arcsec_per_{'um' if unit == 'mm' else 'deg'}"]
+            slope = fit[f"slope_{short}_arcsec_per_{slope_suffix(unit)}"]
             if slope is None or fit["value_mean"] is None:
                 continue
             mean = fit[f"max_{short}_mean_arcsec"]
@@ -80,7 +85,7 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
         ax.set_ylabel(RESPONSE_LABELS[resp])
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
-        local = points[f"local_slope_{short}_arcsec_per_{'um' if unit == 'mm' else 'deg'}"].to_numpy().astype(float)
+        local = points[f"local_slope_{short}_arcsec_per_{slope_suffix(unit)}"].to_numpy().astype(float)
         ax_slope.plot(x, local, ".-", color="tab:orange")
         ax_slope.axhline(0.0, color="grey", lw=0.8)
         ax_slope.set_ylabel(f"local sensitivity (″/{slope_unit})")
@@ -176,8 +181,8 @@ def slopes_html(fits: pl.DataFrame) -> str:
             "<th>max KE slope</th><th>R²</th><th>max BL slope</th><th>R²</th></tr>")
     body = []
     for r in fits.iter_rows(named=True):
-        per = "um" if r["unit"] == "mm" else "deg"
-        unit = "″/µm" if per == "um" else "″/°"
+        per = slope_suffix(r["unit"])
+        unit = {"um": "″/µm", "mrad": "″/mrad"}.get(per, "″/°")
         body.append(
             f"<tr><td>{html.escape(r['sweep_name'])}</td><td>{html.escape(r['target'])}</td><td>{r['side']}</td>"
             f"<td>{_fmt(r['value_min'])} … {_fmt(r['value_max'])} {r['unit']}</td><td>{r['n_points']}"

@@ -4,7 +4,10 @@ One run holds any number of sweeps (``cyclo sensitivity --all`` puts all of thes
 run). Tables written: ``samples`` (the geometry of every point), ``results`` (max KE, max
 backlash, interference; ``sample_run_id`` is the run itself), ``sweep_points`` (which sweep and
 which parameter values each sample stands for) and, when every sweep shares one design and
-modification, the run's ``designs`` row.
+modification, the run's ``designs`` row. Assembly sweeps write their points as assemblies
+(``pipelines.lake.assembly_convert``) evaluated by ``engine.assembly_batch`` on the input grid (grid
+maxima, as ``cyclo analyze`` of a case file), followed by their one-disk twins
+(``compare_one_disk``, :func:`.spec.with_twins`).
 """
 from __future__ import annotations
 
@@ -14,12 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.analysis import input_grid_deg
+from engine.assembly_batch import evaluate_assemblies
 from pipelines.executor import Executor, executor_or_local
 from pipelines.lake import Lake
+from pipelines.lake.assembly_convert import assembly_to_table
 from pipelines.lake.convert import design_to_table, geometry_to_table, results_to_table
 
+from .assembly import take
 from .points import SweepPoints, expand
-from .spec import SweepError, SweepSpec
+from .spec import SweepError, SweepSpec, with_twins
 
 RUN_KIND = "sensitivity"
 BLOCK = 64  # reducers per progress update
@@ -62,15 +68,23 @@ def evaluate_points(points: SweepPoints, input_deg: np.ndarray, solver: str, exe
     parts = []
     for lo in range(0, g.n, BLOCK):
         hi = min(lo + BLOCK, g.n)
-        parts.append(executor.evaluate(g[lo:hi], input_deg, solver))
+        if points.is_assembly:  # on the calling thread, as cyclo evaluate does for assemblies
+            parts.append(evaluate_assemblies(take(g, slice(lo, hi)), input_deg, solver))
+        else:
+            parts.append(executor.evaluate(g[lo:hi], input_deg, solver))
         if advance is not None:
             advance(hi - lo)
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
 def run_parameters(specs: list[SweepSpec], override: InputOverride) -> dict:
-    """The manifest parameters of a sensitivity run (the sweep definitions as given)."""
-    return {"sweeps": [s.raw for s in specs], "override": override.as_dict()}
+    """The manifest parameters of a sensitivity run (the sweep definitions as given, and the base
+    case of each sweep that read one from a case file)."""
+    out = {"sweeps": [s.raw for s in specs], "override": override.as_dict()}
+    cases = {s.name: s.base_case for s in specs if s.base_case is not None}
+    if cases:
+        out["base_cases"] = cases
+    return out
 
 
 def _progress(enabled: bool, total: int):
@@ -95,6 +109,8 @@ def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
     """
     if not specs:
         raise ValueError("no sweeps given")
+    given = list(specs)
+    specs = with_twins(given)
     names = [s.name for s in specs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -108,7 +124,7 @@ def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
         start += points.geometry.n
     designs = {(s.base.design, s.base.modification) for s in specs}
     with executor_or_local(executor, threads) as executor, \
-            lake.run(RUN_KIND, run_parameters(specs, override), run_id=run_id) as run, \
+            lake.run(RUN_KIND, run_parameters(given, override), run_id=run_id) as run, \
             _progress(progress, start) as bar:
         for spec, points, angles, grid, solver in prepared:
             task = bar.add_task(f"{spec.name} ({solver}, {angles.size} angles)", total=points.geometry.n) \
@@ -116,7 +132,8 @@ def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
             out = evaluate_points(points, angles, solver, executor,
                                   (lambda k, t=task: bar.advance(t, k)) if bar is not None else None)
             n = points.geometry.n
-            run.write("samples", geometry_to_table(points.geometry, sample_index=points.sample_index))
+            run.write("samples", assembly_to_table(points.geometry, start_index=int(points.sample_index[0]))
+                      if points.is_assembly else geometry_to_table(points.geometry, sample_index=points.sample_index))
             run.write("results", results_to_table(
                 out, sample_run_id=run.run_id, sample_index=points.sample_index, serial=[None] * n,
                 solver=solver, ke_limit_arcsec=None, backlash_limit_arcsec=None, **grid))
