@@ -112,7 +112,7 @@ def _print_contribution(contrib) -> None:
     for col in ("response", "rank", "error", "share", "cumulative", "what"):
         t.add_column(col)
     for r in contrib.iter_rows(named=True):
-        t.add_row(r["response"], str(r["pareto_rank"]), r["error"], f"{r['share_pct']:.1f} %",
+        t.add_row(r["response"], str(r["pareto_rank"]), escape(r["error"]), f"{r['share_pct']:.1f} %",
                   f"{r['cumulative_share_pct']:.1f} %", escape(r["description"]))
     Console(width=160).print(t)
 

@@ -23,6 +23,10 @@ zones (common random numbers, pipelines.sampling) and checked against the stored
 other runs (ingested parts) they are read back from the geometry: A_Rrp = r − Rrp, the radial
 deviation of each pin centre stands for A_Rp (it holds the radial part of Re too), the tangential
 deviation for Re, D_A = eg − e, A_A = ea − e, Fp from the tooth angles (Eq. 3.2).
+
+Assemblies (samples with ``disks`` set, docs/assemblies.md): the groups are the pin ring's errors,
+each disk's errors and each disk's holes (``D_A[disk 2]``, ``A_Th[disk 1]``) and the output pins'
+errors (:mod:`.contribution_assembly`); binding samples are left out with the interfering ones.
 """
 from __future__ import annotations
 
@@ -38,8 +42,10 @@ from pipelines.lake import Lake, LakeError
 from pipelines.lake.convert import table_to_geometry
 from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
 
+from ..lake.assembly_convert import is_assembly_table, table_to_assembly
 from ..lake.find import runs_with
 from ..lake.schema import file_schema
+from .contribution_assembly import assembly_features, errors_from_assembly, errors_from_draws, run_assembly
 
 RUN_KIND = "contribution"
 ERRORS = REGISTRY.zone_names
@@ -172,19 +178,30 @@ def contribution_table(lake: Lake, run_id: str, folds: int = 5) -> pa.Table:
     design = Design(int(d["nc"]), d["Rp_mm"], d["Rrp_mm"], d["e_mm"])
     modification = Modification(d["dRp_mm"], d["dRrp_mm"])
     samples = lake.read("samples", sample_run).sort("sample_index")
-    results = (lake.read("results", results_run).filter(pl.col("sample_run_id") == sample_run)
-               .select("sample_index", "is_interfering", *RESPONSES))
+    results = lake.read("results", results_run).filter(pl.col("sample_run_id") == sample_run)
+    binding = "is_binding" in results.columns
+    results = results.select("sample_index", "is_interfering", *(["is_binding"] if binding else []), *RESPONSES)
     joined = samples.join(results, on="sample_index", how="inner").sort("sample_index")
     if joined.height == 0:
         raise LakeError(f"run {results_run!r} has no results for the samples of {sample_run!r}")
-    g = table_to_geometry(joined.select(samples.columns).to_arrow())
+    table = joined.select(samples.columns).to_arrow()
     index = joined["sample_index"].to_numpy()
-    errors = errors_from_sample_run(lake.run_info(sample_run), d, index, g, design, modification)
-    source = "draws"
-    if errors is None:
-        errors, source = errors_from_geometry(g, design), "geometry"
+    info = lake.run_info(sample_run)
     ok = ~joined["is_interfering"].to_numpy()
-    features = {k: v[ok] for k, v in error_features(errors).items()}
+    descriptions = None
+    if is_assembly_table(table):
+        features, descriptions, source = _assembly_groups(table, info, index, design, modification)
+        if binding:
+            ok &= ~joined["is_binding"].fill_null(False).to_numpy()
+    else:
+        g = table_to_geometry(table)
+        errors = errors_from_sample_run(info, d, index, g, design, modification)
+        source = "draws"
+        if errors is None:
+            errors, source = errors_from_geometry(g, design), "geometry"
+        features = error_features(errors)
+    descriptions = descriptions or DESCRIPTIONS[source]
+    features = {k: v[ok] for k, v in features.items()}
     rows = []
     for response in RESPONSES:
         y = joined[response].to_numpy()[ok].astype(float)
@@ -193,12 +210,25 @@ def contribution_table(lake: Lake, run_id: str, folds: int = 5) -> pa.Table:
         for name, share in [*shares.items(), (INTERACTIONS, rest)]:
             rows.append({
                 "source_run_id": sample_run, "results_run_id": results_run, "response": response, "error": name,
-                "description": DESCRIPTIONS[source].get(name, "interactions between errors and what the basis misses"),
+                "description": descriptions.get(name, "interactions between errors and what the basis misses"),
                 "share_of_variance": share, "n_samples": int(ok.sum()), "n_interfering_excluded": int((~ok).sum()),
                 "response_std_arcsec": float(y.std()), "method": f"{METHOD}; errors from {source}; {folds} folds",
             })
     schema = file_schema("contributions")
     return pa.Table.from_pylist(rows, schema=schema)
+
+
+def _assembly_groups(table: pa.Table, info: dict, index: np.ndarray, design: Design,
+                     modification: Modification) -> tuple[dict, dict, str]:
+    """(feature groups, descriptions, error source) of assembly samples (:mod:`.contribution_assembly`)."""
+    g = table_to_assembly(table)
+    errors, source = errors_from_draws(info, index, g, design, modification), "draws"
+    if errors is None:
+        config = (info.get("parameters") or {}).get("config")
+        output = run_assembly(config)[1] if config else None
+        errors, source = errors_from_assembly(g, design, output), "geometry"
+    features, descriptions = assembly_features(errors, g.disks, pin_statistics, scalar_basis)
+    return features, descriptions, source
 
 
 def contribution_run(lake: Lake, run_id: str, *, out_run_id: str | None = None, folds: int = 5) -> str:
