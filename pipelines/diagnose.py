@@ -18,6 +18,12 @@ crank    eccentricity − e (A_A)                        A_A
 
 A value outside ±TZ/2 (3σ of the thesis's draws, σ = TZ/6) is *outside its zone*; the causes of a
 failing reducer are its parts outside their zones, largest |deviation| / (TZ/2) first.
+
+An assembly (docs/assemblies.md) lists the shared pin ring as above and, per disk (``disk``
+column), its D_A, Fp, A_A and eccentric phase error (as the arc e·ε at the eccentric, µm), then each
+output pin's radial and tangential position and radius (− Rw, − rw) and each disk's holes (− Rw, − rh),
+against the zones of ``[tolerances]`` and ``[assembly]``. Its explanation names which disk, ring pin
+and output pin (hole) set the max KE and the max backlash (:mod:`pipelines.assembly_limits`).
 """
 from __future__ import annotations
 
@@ -30,14 +36,19 @@ import polars as pl
 from engine.geometry import nominal_pin_angles
 
 from .lake import Lake
+from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.schema import GEOMETRY_COLUMNS
 from .queries import run_query
 
 #: a passing reducer above this fraction of a limit is "near the limit"
 NEAR_FRACTION = 0.9
 
+#: failing reducers of an assembly run whose limiting parts ``explain`` recomputes (the worst first)
+LIMIT_DETAILS = 20
+
 DEVIATION_SCHEMA = {"sample_index": pl.Int64, "serial": pl.String, "part_kind": pl.String,
-                    "part_serial": pl.String, "position": pl.Int32, "quantity": pl.String, "error": pl.String,
+                    "part_serial": pl.String, "position": pl.Int32, "disk": pl.Int32, "quantity": pl.String,
+                    "error": pl.String,
                     "deviation_um": pl.Float64, "zone_half_um": pl.Float64, "zone_ratio": pl.Float64,
                     "is_outside_zone": pl.Boolean}
 
@@ -50,21 +61,74 @@ class Nominal:
     Rp: float
     Rrp: float
     e: float
-    zones_mm: dict
+    zones_mm: dict  # the zone of each error in its unit (rad for the eccentric phase error)
+    output: object = None  # engine.assembly.OutputDesign of a recorded [assembly], else None
 
     @classmethod
     def of_run(cls, lake: Lake, sample_run: str) -> "Nominal":
-        """The design row of ``sample_run`` and the zones of its recorded ``[tolerances]`` (else defaults)."""
+        """The design row of ``sample_run`` and the zones of its recorded ``[tolerances]`` and
+        ``[assembly]`` (else defaults)."""
         from .config import load_config
 
         d = lake.read("designs", sample_run).row(0, named=True)
         recorded = lake.run_info(sample_run)["parameters"].get("config", {})
-        tol = load_config(None, {}, [], base={"tolerances": recorded.get("tolerances", {})}).tolerances
+        base = {"tolerances": recorded.get("tolerances", {})}
+        if recorded.get("assembly"):
+            base["assembly"] = recorded["assembly"]
+        config = load_config(None, {}, [], base=base)
+        tol = config.tolerances
         zones = {k: getattr(tol, k) for k in tol.__dataclass_fields__}
         for k in zones:  # a Monte Carlo run's own zones win over the config's
             if d.get(f"tz_{k}_mm") is not None:
                 zones[k] = d[f"tz_{k}_mm"]
-        return cls(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"], zones)
+        zones.update(config.assembly.zones())
+        return cls(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"], zones,
+                   config.assembly.output() if recorded.get("assembly") else None)
+
+
+def _assembly_rows(row: pl.DataFrame, parts: dict, nom: Nominal) -> list[tuple]:
+    """(part_kind, part_serial, position, disk, quantity, error, deviation_um) of one assembly's own parts."""
+    from engine.geometry import Design
+
+    from .assembly_errors import errors_from_assembly
+
+    g = table_to_assembly(row.to_arrow())
+    e = errors_from_assembly(g, Design(nom.nc, nom.Rp, nom.Rrp, nom.e), nom.output)
+    teeth = g.tooth_angle_rad[0] * (nom.Rp - nom.Rrp) * 1e3  # (N, nc) cumulative pitch, µm
+    rows = []
+    for d in range(g.disks):
+        disk, crank = parts.get(("disk", d + 1)), parts.get(("crank", d + 1))
+        if d == 0:
+            disk, crank = disk or parts.get(("disk", None)), crank or parts.get(("crank", None))
+        k = int(np.argmax(np.abs(teeth[d])))
+        rows += [("disk", disk, None, d + 1, f"disk {d + 1}: profile eccentricity − e (D_A)", "D_A", e["D_A"][0, d] * 1e3),
+                 ("disk", disk, None, d + 1, f"disk {d + 1}: cumulative pitch (tooth {k + 1})", "Fp", float(teeth[d, k])),
+                 ("crank", crank, None, d + 1, f"disk {d + 1}: eccentricity − e (A_A)", "A_A", e["A_A"][0, d] * 1e3),
+                 ("crank", crank, None, d + 1, f"disk {d + 1}: eccentric phase error × e",
+                  "crank_phase_error_rad", e["crank_phase_error_rad"][0, d] * nom.e * 1e3)]
+    if g.has_output:
+        flange = parts.get(("flange", None))
+        for m in range(g.nw):
+            pin = parts.get(("output_pin", m + 1)) or flange
+            rows += [("output_pin", pin, m + 1, None, f"output pin {m + 1} radial position − Rw", "A_Rw", e["A_Rw"][0, m] * 1e3),
+                     ("output_pin", pin, m + 1, None, f"output pin {m + 1} tangential shift", "A_Tw", e["A_Tw"][0, m] * 1e3),
+                     ("output_pin", pin, m + 1, None, f"output pin {m + 1} radius − rw", "A_rw", e["A_rw"][0, m] * 1e3)]
+        for d in range(g.disks):
+            disk = parts.get(("disk", d + 1)) or (parts.get(("disk", None)) if d == 0 else None)
+            for m in range(g.nw):
+                rows += [("hole", disk, m + 1, d + 1, f"disk {d + 1} hole {m + 1} radial position − Rw", "A_Rh",
+                          e["A_Rh"][0, d, m] * 1e3),
+                         ("hole", disk, m + 1, d + 1, f"disk {d + 1} hole {m + 1} tangential shift", "A_Th",
+                          e["A_Th"][0, d, m] * 1e3),
+                         ("hole", disk, m + 1, d + 1, f"disk {d + 1} hole {m + 1} radius − rh", "A_rh",
+                          e["A_rh"][0, d, m] * 1e3)]
+    return rows
+
+
+def _zone_half_um(nom: Nominal, error: str) -> float:
+    """Half the zone of ``error`` in µm (the eccentric phase error's as the arc e·TZ/2 at the eccentric)."""
+    zone = nom.zones_mm.get(error, math.nan)
+    return zone * (nom.e if error == "crank_phase_error_rad" else 1.0) * 1e3 / 2
 
 
 def _rows_of(sample: dict, parts: dict, nom: Nominal) -> list[tuple]:
@@ -96,9 +160,11 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
     nom = Nominal.of_run(lake, sample_run)
     cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", GEOMETRY_COLUMNS["profile_eg_mm"],
             "crank_eccentricity_mm", "tooth_angle_rad"]
-    samples = lake.read("samples", sample_run, columns=cols)
+    every = lake.read("samples", sample_run)
     if sample_indices is not None:
-        samples = samples.filter(pl.col("sample_index").is_in(list(sample_indices)))
+        every = every.filter(pl.col("sample_index").is_in(list(sample_indices)))
+    assembly = is_assembly_table(every.to_arrow()) if every.height else False
+    samples = every.select(cols)
     assemblies = lake.read("assemblies", sample_run, columns=["sample_index", "part_kind", "part_serial", "position"]) \
         if lake.count("assemblies", sample_run) else None
     by_reducer: dict = {}
@@ -106,11 +172,16 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
         for a in assemblies.iter_rows(named=True):
             by_reducer.setdefault(a["sample_index"], {})[(a["part_kind"], a["position"])] = a["part_serial"]
     out = []
-    for s in samples.iter_rows(named=True):
-        for kind, serial, position, quantity, error, dev in _rows_of(s, by_reducer.get(s["sample_index"], {}), nom):
-            half = nom.zones_mm.get(error, math.nan) * 1e3 / 2
+    for i, s in enumerate(samples.iter_rows(named=True)):
+        parts = by_reducer.get(s["sample_index"], {})
+        rows = [(kind, serial, position, None, quantity, error, dev)
+                for kind, serial, position, quantity, error, dev in _rows_of(s, parts, nom)]
+        if assembly:  # the shared pin ring, then each disk's and the output's own parts
+            rows = [r for r in rows if r[0] in ("pin", "ring")] + _assembly_rows(every.slice(i, 1), parts, nom)
+        for kind, serial, position, disk, quantity, error, dev in rows:
+            half = _zone_half_um(nom, error)
             ratio = abs(dev) / half if half > 0 else math.inf
-            out.append((s["sample_index"], s["serial"], kind, serial, position, quantity, error, float(dev), half,
+            out.append((s["sample_index"], s["serial"], kind, serial, position, disk, quantity, error, float(dev), half,
                         ratio, ratio > 1.0))
     return pl.DataFrame(out, schema=DEVIATION_SCHEMA, orient="row")
 
@@ -132,12 +203,41 @@ def explain(lake: Lake, results_run: str, near: float = NEAR_FRACTION, causes: i
         return []
     sample_run = failing["sample_run_id"][0]
     devs = part_deviations(lake, sample_run, failing["sample_index"].to_list())
+    limits = assembly_limits(lake, results_run, sample_run, failing["sample_index"].head(LIMIT_DETAILS).to_list())
     out = []
     for row in failing.iter_rows(named=True):
         mine = devs.filter(pl.col("sample_index") == row["sample_index"]).sort("zone_ratio", descending=True)
         outside = mine.filter(pl.col("is_outside_zone"))
         out.append({**row, "causes": outside.head(causes).to_dicts(), "n_outside": outside.height,
-                    "largest": mine.head(1).to_dicts()[0] if mine.height and outside.height == 0 else None})
+                    "largest": mine.head(1).to_dicts()[0] if mine.height and outside.height == 0 else None,
+                    **({"limits": limits[row["sample_index"]]} if row["sample_index"] in limits else {})})
+    return out
+
+
+def assembly_limits(lake: Lake, results_run: str, sample_run: str, indices: list[int]) -> dict[int, dict | None]:
+    """Which disk, ring pin and output pin set max KE / max backlash of the assemblies ``indices``, on
+    the grid and solver of their results (:func:`pipelines.assembly_limits.limits`); {} for one disk."""
+    if not indices:
+        return {}
+    samples = lake.read("samples", sample_run).filter(pl.col("sample_index").is_in(indices)).sort("sample_index")
+    table = samples.to_arrow()
+    if not is_assembly_table(table):
+        return {}
+    from engine.analysis import input_grid_deg
+    from engine.assembly import analyze_assembly
+
+    from .assembly_limits import limits
+    from .sensitivity.assembly import take
+
+    results = lake.read("results", results_run).filter(pl.col("sample_index").is_in(indices))
+    grids = {r["sample_index"]: r for r in results.iter_rows(named=True)}
+    g = table_to_assembly(table)
+    out = {}
+    for i, index in enumerate(samples["sample_index"].to_list()):
+        r = grids[index]
+        one = take(g, slice(i, i + 1))
+        grid = input_grid_deg(r["start_deg"], r["stop_deg"], r["step_deg"])
+        out[index] = limits(one, analyze_assembly(one, grid, r["solver"]))
     return out
 
 
@@ -185,6 +285,10 @@ def summary_lines(items: list[dict], n_reducers: int, run_id: str = "RUN", shown
                      f"min clearance {_num(1e3 * item['min_clearance_mm'])} µm")
         if item["verdict"] == "FAIL" and causes_text(item):
             lines.append(f"       cause: {causes_text(item)}" if item["causes"] else f"       {causes_text(item)}")
+        if "limits" in item:
+            from .assembly_limits import limits_text
+
+            lines.append(f"       set by: {limits_text(item['limits'])}")
     hidden = max(0, len(failing) - shown) + max(0, len(near) - near_shown)
     if hidden:
         lines.append(f"  and {hidden} more: cyclo query failing -p run_id={run_id}")

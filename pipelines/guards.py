@@ -6,9 +6,15 @@ filling the disk or the memory part-way. The estimates are upper bounds from the
 
 * a samples row holds 3·np + nc + 4 doubles and an index (``SAMPLE_VALUE_BYTES`` each, the
   uncompressed size: random doubles do not compress; measured 350 B per row for np = 11, bound 384);
+  an assembly of N disks and nw output pins adds, per disk, six doubles and its nc tooth angles, per
+  output pin three doubles and per disk and hole three, and ``LIST_BYTES`` of offsets for each of its
+  14 list columns and each disk's inner lists (nc = 10: measured 524 B for N = 2 and no output pins,
+  bound 720; 1121 B for N = 2, nw = 8, bound 1352; 1719 B for N = 3, nw = 12, bound 2120);
 * a results row ``RESULT_ROW_BYTES`` (measured 31 B: constant columns compress; bound 64);
 * evaluation holds, per worker slot, ``ANGLE_BYTES`` per input angle (the kernel's five work arrays
-  and the grid in deg and rad) and a streamed batch of samples and results.
+  and the grid in deg and rad) — an assembly's kernel ``ASSEMBLY_DISK_ANGLE_BYTES`` per disk and angle
+  (each disk's curves and hole interval) and ``ANGLE_BYTES`` for the output's — and a streamed batch
+  of samples and results.
 
 The input grid itself is capped at :data:`engine.analysis.MAX_INPUT_ANGLES` angles per reducer.
 """
@@ -23,6 +29,11 @@ from .lake import LakeError
 SAMPLE_VALUE_BYTES = 8
 RESULT_ROW_BYTES = 64
 ANGLE_BYTES = 7 * 8
+LIST_BYTES = 4
+#: the assembly kernel's per-disk work arrays: lag, lead, two contact pins, clearance, two hole ends
+ASSEMBLY_DISK_ANGLE_BYTES = 7 * 8
+#: list columns of an assembly samples row (pipelines.lake.schema.ASSEMBLY_COLUMNS)
+ASSEMBLY_LIST_COLUMNS = 14
 #: free disk kept after a run (the manifest, other writers, the file system's own reserve)
 DISK_MARGIN_BYTES = 64 * 2 ** 20
 
@@ -40,22 +51,44 @@ class Need:
     memory_bytes: int = 0
 
 
-def sample_row_bytes(nc: int) -> int:
-    """Stored bytes of one samples row (upper bound; see the module docstring)."""
-    return SAMPLE_VALUE_BYTES * (3 * (nc + 1) + nc + 5)
+def sample_row_bytes(nc: int, disks: int = 1, nw: int = 0) -> int:
+    """Stored bytes of one samples row of ``disks`` disks and ``nw`` output pins (upper bound; see
+    the module docstring); one disk with no output pins is the single-disk row."""
+    row = SAMPLE_VALUE_BYTES * (3 * (nc + 1) + nc + 5)
+    if disks == 1 and nw == 0:
+        return row
+    doubles = disks * (6 + nc) + 3 * nw + 3 * disks * nw
+    return row + SAMPLE_VALUE_BYTES * doubles + LIST_BYTES * (ASSEMBLY_LIST_COLUMNS + 4 * disks) + 4
 
 
-def sample_need(samples: int, nc: int, chunk_rows: int) -> Need:
-    """``cyclo sample`` of ``samples`` reducers, drawn ``chunk_rows`` at a time."""
-    row = sample_row_bytes(nc)
-    return Need(f"{samples:,} samples", samples * row, 4 * min(samples, chunk_rows) * row)
+def _of(disks: int, nw: int) -> str:
+    if disks == 1 and nw == 0:
+        return ""
+    return f" of {disks} disk{'s' if disks > 1 else ''}" + (f" and {nw} output pins" if nw else "")
 
 
-def evaluate_need(samples: int, nc: int, angles: int, batch_rows: int, slots: int) -> Need:
-    """``cyclo evaluate`` of ``samples`` reducers on ``angles`` input angles, ``slots`` workers."""
+def sample_need(samples: int, nc: int, chunk_rows: int, disks: int = 1, nw: int = 0) -> Need:
+    """``cyclo sample`` of ``samples`` reducers (assemblies of ``disks`` disks, ``nw`` output pins),
+    drawn ``chunk_rows`` at a time."""
+    row = sample_row_bytes(nc, disks, nw)
+    return Need(f"{samples:,} samples{_of(disks, nw)}", samples * row, 4 * min(samples, chunk_rows) * row)
+
+
+def evaluate_need(samples: int, nc: int, angles: int, batch_rows: int, slots: int, disks: int = 1,
+                  nw: int = 0) -> Need:
+    """``cyclo evaluate`` of ``samples`` reducers (assemblies of ``disks`` disks, ``nw`` output pins)
+    on ``angles`` input angles, ``slots`` workers."""
     batch = min(samples, batch_rows)
-    memory = slots * angles * ANGLE_BYTES + 3 * batch * (sample_row_bytes(nc) + RESULT_ROW_BYTES)
-    return Need(f"{samples:,} results at {angles:,} angles", samples * RESULT_ROW_BYTES, memory)
+    per_angle = ANGLE_BYTES if disks == 1 and nw == 0 else ANGLE_BYTES + disks * ASSEMBLY_DISK_ANGLE_BYTES
+    memory = slots * angles * per_angle + 3 * batch * (sample_row_bytes(nc, disks, nw) + RESULT_ROW_BYTES)
+    return Need(f"{samples:,} results{_of(disks, nw)} at {angles:,} angles", samples * RESULT_ROW_BYTES, memory)
+
+
+def run_shape(parameters: dict) -> dict:
+    """``{"disks": N, "nw": nw}`` of a sample run from its recorded parameters (``[assembly]``; one disk,
+    no output pins when absent): the keyword arguments of :func:`sample_need` / :func:`evaluate_need`."""
+    a = (parameters.get("config") or {}).get("assembly") or {}
+    return {"disks": int(a.get("disks") or 1), "nw": int(a.get("nw") or 0)}
 
 
 def available_bytes() -> int | None:

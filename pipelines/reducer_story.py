@@ -4,6 +4,11 @@ reducer as a case file for ``cyclo analyze`` (``cyclo export-case``).
 
 A reducer is named by its serial (the newest run holding it) or ``RUN:INDEX`` (sample index of a
 samples or results run).
+
+An assembly (docs/assemblies.md) is analysed as one (``engine.assembly.analyze_assembly``, grid
+maxima as its evaluation); its story adds each disk's and the output's parts and which disk, ring
+pin and output pin set its max KE and max backlash (:mod:`pipelines.assembly_limits`), and its case
+file has ``design.disks``, ``errors.disk`` and the ``output`` section.
 """
 from __future__ import annotations
 
@@ -18,6 +23,7 @@ from engine.geometry import Design, Modification, geometry_from_errors, nominal_
 
 from .diagnose import part_deviations
 from .lake import Lake, LakeError
+from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import table_to_geometry
 
 
@@ -61,8 +67,15 @@ def newest_results(lake: Lake, sample_run: str, index: int) -> dict | None:
 
 
 def reducer_geometry(lake: Lake, sample_run: str, index: int):
+    """The reducer's geometry: its disk 1 on the pin ring (``ReducerGeometry``; an assembly's disk 1)."""
     table = lake.read("samples", sample_run).filter(pl.col("sample_index") == index)
     return table_to_geometry(table.drop("run_id"))
+
+
+def reducer_assembly(lake: Lake, sample_run: str, index: int):
+    """The reducer's ``AssemblyGeometry`` when it is an assembly, else None."""
+    table = lake.read("samples", sample_run).filter(pl.col("sample_index") == index).drop("run_id").to_arrow()
+    return table_to_assembly(table) if is_assembly_table(table) else None
 
 
 def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | None = None) -> dict:
@@ -78,16 +91,28 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     if step_deg is not None:
         grid = (grid[0], grid[1], step_deg)
     solver = solver or (result["solver"] if result else "exact")
-    geometry = reducer_geometry(lake, sample_run, index)
-    analysis = analyze(geometry, input_grid_deg(*grid), solver)
-    method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
-    refined = maxima(geometry, grid[0], grid[1]) if method == "refined" else None
+    assembly = reducer_assembly(lake, sample_run, index)
+    limits = None
+    if assembly is not None:  # grid maxima of the output, as its evaluation
+        from engine.assembly import analyze_assembly
+
+        from .assembly_limits import limits as assembly_limits
+
+        analysis = analyze_assembly(assembly, input_grid_deg(*grid), solver)
+        method, refined = f"grid {grid[2]:g}°", None
+        limits = assembly_limits(assembly, analysis)
+    else:
+        geometry = reducer_geometry(lake, sample_run, index)
+        analysis = analyze(geometry, input_grid_deg(*grid), solver)
+        method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
+        refined = maxima(geometry, grid[0], grid[1]) if method == "refined" else None
     params = lake.run_info(sample_run)["parameters"]
     deviations = part_deviations(lake, sample_run, [index]).sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
             "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,
-            "deviations": deviations}
+            "deviations": deviations,
+            "assembly": None if assembly is None else {"disks": assembly.disks, "nw": assembly.nw, "limits": limits}}
 
 
 def _case_errors(geometry, design: Design, modification: Modification) -> dict:
@@ -115,15 +140,24 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
     d = lake.read("designs", sample_run).row(0, named=True)
     design = Design(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"])
     modification = Modification(d["dRp_mm"], d["dRrp_mm"])
-    geometry = reducer_geometry(lake, sample_run, index)
-    errors = _case_errors(geometry, design, modification)
-    rebuilt = geometry_from_errors(design, modification, **errors)
-    diff = max(float(np.max(np.abs(np.asarray(getattr(rebuilt, f)) - np.asarray(getattr(geometry, f)))))
-               for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm"))
-    pitch = float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad))) * (design.Rp - design.Rrp)
-    if pitch > tolerance_mm:
-        raise ValueError(f"reducer {serial or ref}: its disk's per-tooth pitch deviations do not follow the Fp "
-                         f"model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp)")
+    assembly = reducer_assembly(lake, sample_run, index)
+    disks = [reducer_geometry(lake, sample_run, index)] if assembly is None else \
+        [_disk_of(assembly, k) for k in range(assembly.disks)]
+    diff = pitch = 0.0
+    per_disk = []
+    for k, geometry in enumerate(disks):
+        errors = _case_errors(geometry, design, modification)
+        rebuilt = geometry_from_errors(design, modification, **errors)
+        diff = max(diff, *(float(np.max(np.abs(np.asarray(getattr(rebuilt, f)) - np.asarray(getattr(geometry, f)))))
+                           for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm")))
+        pitch = max(pitch, float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad)))
+                    * (design.Rp - design.Rrp))
+        per_disk.append(errors)
+        if pitch > tolerance_mm:
+            which = f"disk {k + 1}'s" if assembly is not None else "its disk's"
+            raise ValueError(f"reducer {serial or ref}: {which} per-tooth pitch deviations do not follow the Fp "
+                             f"model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp)")
+    errors = per_disk[0]
     result = newest_results(lake, sample_run, index)
     grid = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
     if result:
@@ -133,4 +167,47 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
             "design": {"nc": design.nc, "np": design.np, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
             "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
             "errors": errors, "input": grid}
+    if assembly is not None:
+        case, more = _assembly_case(case, assembly, per_disk, design, modification, lake, sample_run)
+        diff = max(diff, more)
     return case, max(diff, pitch)
+
+
+def _disk_of(g, d: int):
+    from .assembly_errors import disk_geometry
+
+    return disk_geometry(g, d)
+
+
+def _assembly_case(case: dict, g, per_disk: list[dict], design: Design, modification: Modification, lake: Lake,
+                   sample_run: str) -> tuple[dict, float]:
+    """The case file of an assembly (``design.disks``, ``errors.disk``, ``output``) and the largest
+    difference (mm) of the geometry it rebuilds."""
+    from engine.assembly import assembly_from_errors
+
+    from .assembly_errors import errors_from_assembly
+    from .diagnose import Nominal
+
+    output = Nominal.of_run(lake, sample_run).output
+    e = errors_from_assembly(g, design, output)
+    if g.has_output and output is None:
+        from .assembly_errors import nominal_output
+
+        output = nominal_output(g)
+    errors = {k: v for k, v in per_disk[0].items() if k not in ("D_A", "Fp", "A_A")}
+    errors["disk"] = [{"D_A": p["D_A"], "Fp": p["Fp"], "A_A": p["A_A"],
+                       "crank_phase_error_rad": float(e["crank_phase_error_rad"][0, k])} for k, p in enumerate(per_disk)]
+    case = {**case, "design": {**case["design"], "disks": g.disks}, "errors": errors}
+    output_errors = None
+    if g.has_output:
+        output_errors = {k: e[k][0].tolist() for k in ("A_Rw", "A_Tw", "A_rw", "A_Rh", "A_Th", "A_rh")}
+        case["output"] = {"nw": output.nw, "Rw": output.Rw, "rw": output.rw, "rh": output.rh, "errors": output_errors}
+    ring = {k: v for k, v in errors.items() if k != "disk"}
+    rebuilt = assembly_from_errors(design, modification, disks=g.disks, disk_errors=errors["disk"],
+                                   output=output if g.has_output else None, output_errors=output_errors, **ring)
+    fields = ["pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm", "crank_offset_rad"]
+    if g.has_output:
+        fields += ["output_pin_x_mm", "output_pin_y_mm", "output_pin_radius_mm", "hole_x_mm", "hole_y_mm",
+                   "hole_radius_mm"]
+    diff = max(float(np.max(np.abs(getattr(rebuilt, f) - getattr(g, f)))) for f in fields)
+    return case, diff

@@ -31,7 +31,9 @@ def write_samples(lake: Lake, config: Config, *, run_id: str | None = None, chun
     tolerances = config.tolerances.engine()
     geometry_from_errors(design, modification).validate()  # undercut nominal profile: fail before work
     s = config.sampling
-    check_fits(sample_need(s.samples, design.nc, chunk_rows), lake.root)  # before any writing
+    a = config.assembly
+    shape = {"disks": a.disks, "nw": 0 if a.output() is None else int(a.output().nw)}
+    check_fits(sample_need(s.samples, design.nc, chunk_rows, **shape), lake.root)  # before any writing
     parameters = {"config": config.as_dict(), "generator": GENERATOR}
     started = time.perf_counter()
     with executor_or_local(executor) as executor, \

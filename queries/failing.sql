@@ -1,7 +1,7 @@
 -- name: failing
 -- grain: one row per failing or near-limit reducer of one results run, worst first
--- description: the reducers of a results run that fail (interference, or max KE / max backlash
---   above its limit; pipelines/failure.py) or come within the fraction $near of a limit, with
+-- description: the reducers of a results run that fail (interference, binding of an assembly's
+--   disks, or max KE / max backlash above its limit; pipelines/failure.py) or come within the fraction $near of a limit, with
 --   serial, maxima, interference and the smallest clearance. Worst first: interfering, then by the
 --   larger of max KE / KE limit and max backlash / backlash limit.
 -- brief: serial, verdict, max_ke_arcsec, max_backlash_arcsec, is_interfering, min_clearance_mm
@@ -14,8 +14,9 @@ WITH params AS (
 judged AS (
     SELECT
         r.*,
-        cyclo_is_failure(r.is_interfering, r.max_ke_arcsec, r.ke_limit_arcsec) AS ke_fails,
-        cyclo_is_failure(r.is_interfering, r.max_backlash_arcsec, r.backlash_limit_arcsec) AS backlash_fails,
+        cyclo_is_failure(r.is_interfering, r.max_ke_arcsec, r.ke_limit_arcsec, is_binding := r.is_binding) AS ke_fails,
+        cyclo_is_failure(r.is_interfering, r.max_backlash_arcsec, r.backlash_limit_arcsec,
+                         is_binding := r.is_binding) AS backlash_fails,
         greatest(r.max_ke_arcsec / r.ke_limit_arcsec, r.max_backlash_arcsec / r.backlash_limit_arcsec) AS worst_ratio,
         p.near
     FROM results AS r
@@ -26,6 +27,7 @@ SELECT
     serial::VARCHAR AS serial,                                   -- reducer serial (null for Monte Carlo)
     CASE WHEN ke_fails OR backlash_fails THEN 'FAIL' ELSE 'near' END::VARCHAR AS verdict,
     concat_ws(', ', CASE WHEN is_interfering THEN 'interference' END,
+              CASE WHEN is_binding THEN 'binding' END,
               CASE WHEN max_ke_arcsec > ke_limit_arcsec THEN 'KE' END,
               CASE WHEN max_backlash_arcsec > backlash_limit_arcsec THEN 'backlash' END)::VARCHAR
         AS failure_modes,                                        -- empty for near-limit reducers

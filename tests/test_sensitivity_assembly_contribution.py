@@ -11,7 +11,7 @@ from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
 from pipelines.sample import write_samples
 from pipelines.sensitivity.contribution import contribution_run, contribution_table
-from pipelines.sensitivity.contribution_assembly import errors_from_assembly, errors_from_draws
+from pipelines.sensitivity.contribution_assembly import assembly_errors_from_draws, errors_from_assembly
 from pipelines.sensitivity.queries import run_query
 
 OUTPUT = ["assembly.disks=2", "assembly.nw=8", "assembly.Rw=18.0", "assembly.rw=3.0", "assembly.rh=4.11"]
@@ -58,14 +58,14 @@ def test_the_regenerated_draws_and_the_geometry_give_the_same_errors(tmp_path):
     index = np.arange(20)
     design = Design(10, 30.0, 3.0, 1.1)
     c = load_config(base=info["parameters"]["config"])
-    draws = errors_from_draws(info, index, g, design, c.modification.engine())
+    draws = assembly_errors_from_draws(info, index, g, design, c.modification.engine())
     assert draws is not None
     back = errors_from_assembly(g, design, c.assembly.output())
     for k in ("D_A", "A_A", "crank_phase_error_rad", "A_Rw", "A_Tw", "A_rw", "A_Rh", "A_Th", "A_rh"):
         np.testing.assert_allclose(back[k], draws[k], atol=1e-9, err_msg=k)
     # a run whose geometry the draws do not rebuild falls back to the geometry
     wrong = dict(info, seed=info["seed"] + 1)
-    assert errors_from_draws(wrong, index, g, design, c.modification.engine()) is None
+    assert assembly_errors_from_draws(wrong, index, g, design, c.modification.engine()) is None
 
 
 def test_binding_and_interfering_samples_are_left_out(tmp_path):

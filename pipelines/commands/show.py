@@ -54,6 +54,8 @@ def show_command(
                              "ke_arcsec": list_with_nulls(a.ke_arcsec),
                              "backlash_arcsec": list_with_nulls(a.backlash_arcsec)}
         out["deviations"] = json_ready(devs.drop("sample_index", "serial").to_dicts())
+        if s.get("assembly") is not None:
+            out["assembly"] = json_ready(s["assembly"])
         if plot is not None:
             out["plot"] = str(plot)
         typer.echo(json.dumps(json_ready(out)))
@@ -79,6 +81,13 @@ def show_command(
         lines.append(f"  over the continuous input angle (refined): max KE {_num(float(ref['max_ke_arcsec'][0]))}″, "
                      f"max backlash {_num(float(ref['max_backlash_arcsec'][0]))}″, "
                      f"min clearance {_num(1e3 * float(ref['min_clearance_mm'][0]))} µm")
+    if s.get("assembly") is not None:
+        from ..assembly_limits import limits_text
+
+        asm = s["assembly"]
+        lines.append(f"  assembly of {asm['disks']} disks" + (f", {asm['nw']} output pins" if asm["nw"] else
+                                                              ", ideal output")
+                     + f"; set by: {limits_text(asm['limits'])}")
     outside = devs.filter(devs["is_outside_zone"])
     shown = devs if all_parts else (outside if outside.height else devs.head(3))
     title = "every part deviation" if all_parts else (

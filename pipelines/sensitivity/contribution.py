@@ -45,7 +45,8 @@ from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
 from ..lake.assembly_convert import is_assembly_table, table_to_assembly
 from ..lake.find import runs_with
 from ..lake.schema import file_schema
-from .contribution_assembly import assembly_features, errors_from_assembly, errors_from_draws, run_assembly
+from .contribution_assembly import assembly_errors_from_draws, assembly_features, errors_from_assembly, \
+    run_assembly
 
 RUN_KIND = "contribution"
 ERRORS = REGISTRY.zone_names
@@ -222,7 +223,7 @@ def _assembly_groups(table: pa.Table, info: dict, index: np.ndarray, design: Des
                      modification: Modification) -> tuple[dict, dict, str]:
     """(feature groups, descriptions, error source) of assembly samples (:mod:`.contribution_assembly`)."""
     g = table_to_assembly(table)
-    errors, source = errors_from_draws(info, index, g, design, modification), "draws"
+    errors, source = assembly_errors_from_draws(info, index, g, design, modification), "draws"
     if errors is None:
         config = (info.get("parameters") or {}).get("config")
         output = run_assembly(config)[1] if config else None

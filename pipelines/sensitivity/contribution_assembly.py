@@ -21,18 +21,13 @@ import numpy as np
 from engine.assembly import AssemblyGeometry, OutputDesign
 from engine.assembly_batch import build_assemblies
 from engine.errors import ASSEMBLY_ERRORS
-from engine.geometry import Design, Modification, ReducerGeometry, errors_from_geometry
+from engine.geometry import Design, Modification
+from pipelines.assembly_errors import errors_from_assembly  # noqa: F401  (the geometry read-back, re-exported)
 from pipelines.assembly_sampling import assembly_standard_draws
 
 CHECKED_FIELDS = ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm",
                   "tooth_angle_rad", "crank_offset_rad", "output_pin_x_mm", "output_pin_y_mm", "output_pin_radius_mm",
                   "hole_x_mm", "hole_y_mm", "hole_radius_mm")
-
-
-def _disk(g: AssemblyGeometry, d: int) -> ReducerGeometry:
-    return ReducerGeometry(g.nc, g.pin_x_mm, g.pin_y_mm, g.pin_radius_mm, g.profile_Rg_mm[:, d], g.profile_rg_mm[:, d],
-                           g.profile_eg_mm[:, d], g.crank_eccentricity_mm[:, d],
-                           np.ascontiguousarray(g.tooth_angle_rad[:, d]))
 
 
 def run_assembly(config: dict) -> tuple[int, OutputDesign | None, dict]:
@@ -43,7 +38,7 @@ def run_assembly(config: dict) -> tuple[int, OutputDesign | None, dict]:
     return c.assembly.disks, c.assembly.output(), {**c.tolerances.engine().as_dict(), **c.assembly.zones()}
 
 
-def errors_from_draws(info: dict, sample_index: np.ndarray, g: AssemblyGeometry, design: Design,
+def assembly_errors_from_draws(info: dict, sample_index: np.ndarray, g: AssemblyGeometry, design: Design,
                       modification: Modification) -> dict[str, np.ndarray] | None:
     """The exact sampled errors of an assembly ``sample`` run, or None if they do not rebuild ``g``."""
     config = (info.get("parameters") or {}).get("config")
@@ -63,29 +58,6 @@ def errors_from_draws(info: dict, sample_index: np.ndarray, g: AssemblyGeometry,
             return None
     out = {k: v for k, v in e.items() if k not in ("Re", "Re_theta")}
     out["Re_t"], out["Re_r"] = e["Re"] * np.cos(e["Re_theta"]), -e["Re"] * np.sin(e["Re_theta"])
-    return out
-
-
-def errors_from_assembly(g: AssemblyGeometry, design: Design, output: OutputDesign | None) -> dict[str, np.ndarray]:
-    """Error values read back from the geometry of assemblies (measured parts, or any run)."""
-    ring = errors_from_geometry(_disk(g, 0), design)
-    out = {k: ring[k] for k in ("A_Rrp", "A_Rp", "Re_t", "Re_r")}
-    per_disk = [errors_from_geometry(_disk(g, d), design) for d in range(g.disks)]
-    for k in ("D_A", "Fp", "A_A"):
-        out[k] = np.stack([p[k] for p in per_disk], axis=1)
-    out["crank_phase_error_rad"] = g.crank_offset_rad - 2.0 * np.pi * np.arange(g.disks)[None, :] / g.disks
-    if g.has_output:
-        if output is None:  # no recorded nominal: the medians of the parts
-            output = OutputDesign(g.nw, float(np.median(np.hypot(g.output_pin_x_mm, g.output_pin_y_mm))),
-                                  float(np.median(g.output_pin_radius_mm)), float(np.median(g.hole_radius_mm)))
-        chi = output.angles_rad
-        cos, sin = np.cos(chi), np.sin(chi)
-        out["A_Rw"] = g.output_pin_x_mm * cos + g.output_pin_y_mm * sin - output.Rw
-        out["A_Tw"] = -g.output_pin_x_mm * sin + g.output_pin_y_mm * cos
-        out["A_rw"] = g.output_pin_radius_mm - output.rw
-        out["A_Rh"] = g.hole_x_mm * cos + g.hole_y_mm * sin - output.Rw
-        out["A_Th"] = -g.hole_x_mm * sin + g.hole_y_mm * cos
-        out["A_rh"] = g.hole_radius_mm - output.rh
     return out
 
 
