@@ -9,7 +9,7 @@ filling the disk or the memory part-way. The estimates are upper bounds from the
   an assembly of N disks and nw output pins adds, per disk, six doubles and its nc tooth angles, per
   output pin three doubles and per disk and hole three, and ``LIST_BYTES`` of offsets for each of its
   14 list columns and each disk's inner lists (nc = 10: measured 524 B for N = 2 and no output pins,
-  bound 720; 1121 B for N = 2, nw = 8, bound 1352; 1719 B for N = 3, nw = 12, bound 2120);
+  bound 732; 1121 B for N = 2, nw = 8, bound 1308; 1719 B for N = 3, nw = 12, bound 2028);
 * a results row ``RESULT_ROW_BYTES`` (measured 31 B: constant columns compress; bound 64);
 * evaluation holds, per worker slot, ``ANGLE_BYTES`` per input angle (the kernel's five work arrays
   and the grid in deg and rad) — an assembly's kernel ``ASSEMBLY_DISK_ANGLE_BYTES`` per disk and angle

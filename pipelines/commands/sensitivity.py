@@ -22,8 +22,12 @@ def _list_text() -> str:
         s = thesis_sweep(name)
         lines.append(f"  {name:22s} {s.n_points:4d} points  {s.source}")
     lines.append("Parameters a sweep file may vary ([[axis]] parameter = ...):")
+    scopes = {"pin": "per pin", "disk": "per disk", "output_pin": "per output pin", "hole": "per hole"}
     for p in PARAMETERS.values():
-        lines.append(f"  {p.name:22s} {p.unit:4s} {'per pin ' if p.per_pin else '        '}{p.description}")
+        lines.append(f"  {p.name:22s} {p.unit:4s} {scopes.get(p.scope, ''):15s}{p.description}")
+    lines.append("Per-disk parameters act on every disk of an assembly unless the axis lists disks = [...];"
+                 " output pin and hole parameters need an assembly base case with an output section"
+                 " (data/examples/sweeps/two_disk_new_errors.toml).")
     return "\n".join(lines)
 
 
