@@ -186,6 +186,13 @@ def test_cli_prints_the_two_disks_vs_one_disk_table(tmp_path):
     sweeps = text.split("\n[[sweep]]")
     path = tmp_path / "two.toml"
     path.write_text(sweeps[0] + "\n[[sweep]]" + sweeps[1])
-    result = runner.invoke(app, ["sensitivity", "--sweep", str(path), "--lake", str(tmp_path / "lake")])
+    result = runner.invoke(app, ["sensitivity", "--sweep", str(path), "--lake", str(tmp_path / "lake"),
+                                 "--report", str(tmp_path / "report")])
     assert result.exit_code == 0, result.output
     assert "Two disks vs disk 1 alone" in result.output and "ΔD_A[disk 1]" in result.output
+    page = (tmp_path / "report" / "sensitivity.html").read_text()
+    assert "Two disks against disk 1 alone" in page and "<td>ΔD_A[disk 1]</td>" in page
+    out = runner.invoke(app, ["sensitivity", "--sweep", str(path), "--lake", str(tmp_path / "lake"), "--json"])
+    row = json.loads(out.stdout)["runs"][0]["one_disk"][0]
+    assert row["sweep_name"] == "D_A_disk1" and row["one_disk_sweep"] == "D_A_disk1-one-disk"
+    assert row["slope_backlash"] == 0.0 and row["verdict_backlash"] == "cancels"

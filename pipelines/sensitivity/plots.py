@@ -56,7 +56,8 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
     points = points.sort("value")
     unit = points["unit"][0]
     factor, slope_unit = _scale(unit)
-    x = points["value"].to_numpy()
+    shown, shown_unit = (1000.0, "mrad") if unit == "rad" else (1.0, unit)  # angles in rad drawn in mrad
+    x = points["value"].to_numpy() * shown
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
     for col, (resp, short) in enumerate((("max_ke_arcsec", "ke"), ("max_backlash_arcsec", "backlash"))):
         ax, ax_slope = axes[0, col], axes[1, col]
@@ -80,7 +81,8 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
             color, style = SIDE_STYLE[fit["side"]]
             r2 = fit[f"r2_{short}"]
             label = f"{fit['side']}: {slope:+.4g}″/{slope_unit}, R² {r2:.4f}" if r2 is not None else fit["side"]
-            ax.plot(xs, mean + slope * (xs - fit["value_mean"]) * factor, style, color=color, lw=1.4, label=label)
+            ax.plot(xs * shown, mean + slope * (xs - fit["value_mean"]) * factor, style, color=color, lw=1.4,
+                    label=label)
             lines.append(label)
         ax.set_ylabel(RESPONSE_LABELS[resp])
         ax.grid(True, alpha=0.3)
@@ -89,7 +91,7 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
         ax_slope.plot(x, local, ".-", color="tab:orange")
         ax_slope.axhline(0.0, color="grey", lw=0.8)
         ax_slope.set_ylabel(f"local sensitivity (″/{slope_unit})")
-        ax_slope.set_xlabel(f"{points['target'][0]} ({unit})")
+        ax_slope.set_xlabel(f"{points['target'][0]} ({shown_unit})")
         ax_slope.grid(True, alpha=0.3)
     fig.suptitle(title or points["sweep_name"][0], fontsize=11)
     return _save(fig, path)
@@ -192,6 +194,17 @@ def slopes_html(fits: pl.DataFrame) -> str:
     return f'<table class="sensitivity">{head}{"".join(body)}</table>'
 
 
+def one_disk_html(rows: pl.DataFrame) -> str:
+    """The two disks vs disk 1 alone table (sensitivity_one_disk.sql) as an HTML table."""
+    head = ("<tr><th>sweep</th><th>error</th><th>unit</th><th>max KE slope</th><th>disk 1 alone</th><th>KE</th>"
+            "<th>max BL slope</th><th>disk 1 alone</th><th>BL</th></tr>")
+    body = [f"<tr><td>{html.escape(r['sweep_name'])}</td><td>{html.escape(r['target'])}</td><td>{r['slope_unit']}</td>"
+            f"<td>{_fmt(r['slope_ke'])}</td><td>{_fmt(r['slope_ke_one_disk'])}</td><td>{r['verdict_ke'] or '–'}</td>"
+            f"<td>{_fmt(r['slope_backlash'])}</td><td>{_fmt(r['slope_backlash_one_disk'])}</td>"
+            f"<td>{r['verdict_backlash'] or '–'}</td></tr>" for r in rows.iter_rows(named=True)]
+    return f'<table class="sensitivity">{head}{"".join(body)}</table>'
+
+
 def contribution_html(contrib: pl.DataFrame) -> str:
     head = "<tr><th>response</th><th>rank</th><th>error</th><th>share</th><th>cumulative</th><th>what</th></tr>"
     body = [f"<tr><td>{r['response']}</td><td>{r['pareto_rank']}</td><td>{html.escape(r['error'])}</td>"
@@ -258,6 +271,13 @@ def sensitivity_report_section(lake: Lake, run_id: str, out_dir: str | Path | No
         parts.append("<p>Linear-regression slopes (thesis Eq. 3.3) per swept parameter; "
                      "below/above base fit each side of the base value.</p>")
         parts.append(slopes_html(fits))
+        one_disk = run_query(lake, "sensitivity_one_disk", run_id=run_id)
+        if one_disk.height:
+            parts.append("<h2>Two disks against disk 1 alone (docs/assemblies.md)</h2>")
+            parts.append("<p>Each assembly slope beside the same error's on disk 1 alone (same pin ring and output "
+                         "pins): <em>cancels</em> where the other disk masks the error, <em>adds</em> where the "
+                         "disks add it (queries/sensitivity_one_disk.sql).</p>")
+            parts.append(one_disk_html(one_disk))
         for path, caption in sweep_figures(lake, run_id, out_dir):
             parts.append(_img(path, caption, embed))
             pngs.append(path)

@@ -119,6 +119,9 @@ def expand(spec: SweepSpec, start_index: int = 0) -> SweepPoints:
             p = PARAMETERS[t.parameter]
             values = t.values(axis.count)[k]
             _set(spec, arrays, p, t, values)
+            if t.add and p.target == "Re" and np.any(arrays["Re"] < 0):
+                raise SweepError(spec.origin, f"axis[{a + 1}].start",
+                                 "the position-degree radius Re (base + added value) must stay >= 0 along the axis")
             cols["sample_index"].append(sample_index)
             cols["sweep_name"].append(np.full(n, spec.name, dtype=object))
             cols["sweep_title"].append(np.full(n, spec.title, dtype=object))
