@@ -196,3 +196,19 @@ def test_cli_prints_the_two_disks_vs_one_disk_table(tmp_path):
     row = json.loads(out.stdout)["runs"][0]["one_disk"][0]
     assert row["sweep_name"] == "D_A_disk1" and row["one_disk_sweep"] == "D_A_disk1-one-disk"
     assert row["slope_backlash"] == 0.0 and row["verdict_backlash"] == "cancels"
+
+
+def test_added_values_keep_each_pins_own_base_and_re_stays_nonnegative():
+    base = [0.001 * (i + 1) for i in range(11)]
+    added = expand(parse_sweep({"name": "x", "base": {"errors": {"A_Rrp": base}},
+                                "axis": [{"parameter": "A_Rrp", "add": True, "start": -0.001, "stop": 0.001,
+                                          "step": 0.001}]}))
+    set_ = expand(parse_sweep({"name": "x", "base": {"errors": {"A_Rrp": base}},
+                               "axis": [{"parameter": "A_Rrp", "start": -0.001, "stop": 0.001, "step": 0.001}]}))
+    np.testing.assert_allclose(added.geometry.pin_radius_mm[0], 3.0 + np.array(base) - 0.001, atol=1e-15)
+    np.testing.assert_allclose(set_.geometry.pin_radius_mm[0], np.full(11, 3.0 - 0.001), atol=1e-15)
+    assert added.table.column("target")[0].as_py() == "ΔA_Rrp" and added.table.column("base_value")[0].as_py() == 0.0
+    bad = parse_sweep({"name": "x", "base": {"errors": {"Re": [0.001] * 11}},
+                       "axis": [{"parameter": "Re", "add": True, "start": -0.002, "stop": 0.0, "step": 0.001}]})
+    with pytest.raises(SweepError, match=r"axis\[1\]\.start: .*Re \(base \+ added value\) must stay >= 0"):
+        expand(bad)

@@ -315,7 +315,7 @@ def _check_targets(src: str, axes: tuple[Axis, ...], shape: _Shape) -> None:
                         if slot[2] else "")
                     raise SweepError(src, key, f"sets {what}, already set by {seen[slot]}")
                 seen[slot] = key
-            if p.target == "Re" and t.values(axis.count).min() < 0:
+            if p.target == "Re" and not t.add and t.values(axis.count).min() < 0:
                 raise SweepError(src, f"{key}.start", "the position-degree radius Re must stay >= 0 along the axis")
     total = int(np.prod([a.count for a in axes]))
     if total > MAX_POINTS:
