@@ -160,11 +160,14 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
     nom = Nominal.of_run(lake, sample_run)
     cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", GEOMETRY_COLUMNS["profile_eg_mm"],
             "crank_eccentricity_mm", "tooth_angle_rad"]
-    every = lake.read("samples", sample_run)
+    samples = lake.read("samples", sample_run, columns=[*cols, "disks"])
     if sample_indices is not None:
-        every = every.filter(pl.col("sample_index").is_in(list(sample_indices)))
-    assembly = is_assembly_table(every.to_arrow()) if every.height else False
-    samples = every.select(cols)
+        samples = samples.filter(pl.col("sample_index").is_in(list(sample_indices)))
+    assembly = bool(samples.height) and samples["disks"].null_count() < samples.height
+    every = None
+    if assembly:  # the assembly's list columns too
+        every = lake.read("samples", sample_run).filter(pl.col("sample_index").is_in(samples["sample_index"].to_list()))
+        every = samples.select("sample_index").join(every, on="sample_index", how="left")
     assemblies = lake.read("assemblies", sample_run, columns=["sample_index", "part_kind", "part_serial", "position"]) \
         if lake.count("assemblies", sample_run) else None
     by_reducer: dict = {}
