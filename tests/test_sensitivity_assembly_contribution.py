@@ -11,7 +11,8 @@ from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
 from pipelines.sample import write_samples
 from pipelines.sensitivity.contribution import contribution_run, contribution_table
-from pipelines.sensitivity.contribution_assembly import assembly_errors_from_draws, errors_from_assembly
+from pipelines.assembly_errors import errors_from_assembly
+from pipelines.sensitivity.contribution_assembly import assembly_errors_from_draws
 from pipelines.sensitivity.queries import run_query
 
 OUTPUT = ["assembly.disks=2", "assembly.nw=8", "assembly.Rw=18.0", "assembly.rw=3.0", "assembly.rh=4.11"]

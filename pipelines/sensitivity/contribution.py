@@ -45,8 +45,8 @@ from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
 from ..lake.assembly_convert import is_assembly_table, table_to_assembly
 from ..lake.find import runs_with
 from ..lake.schema import file_schema
-from .contribution_assembly import assembly_errors_from_draws, assembly_features, errors_from_assembly, \
-    run_assembly
+from ..assembly_errors import errors_from_assembly
+from .contribution_assembly import assembly_errors_from_draws, assembly_features, run_assembly
 
 RUN_KIND = "contribution"
 ERRORS = REGISTRY.zone_names

@@ -22,7 +22,6 @@ from engine.assembly import AssemblyGeometry, OutputDesign
 from engine.assembly_batch import build_assemblies
 from engine.errors import ASSEMBLY_ERRORS
 from engine.geometry import Design, Modification
-from pipelines.assembly_errors import errors_from_assembly  # noqa: F401  (the geometry read-back, re-exported)
 from pipelines.assembly_sampling import assembly_standard_draws
 
 CHECKED_FIELDS = ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm",
