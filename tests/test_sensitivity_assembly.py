@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from pipelines.cli import app
@@ -212,3 +214,37 @@ def test_added_values_keep_each_pins_own_base_and_re_stays_nonnegative():
                        "axis": [{"parameter": "Re", "add": True, "start": -0.002, "stop": 0.0, "step": 0.001}]})
     with pytest.raises(SweepError, match=r"axis\[1\]\.start: .*Re \(base \+ added value\) must stay >= 0"):
         expand(bad)
+
+
+@given(parameter=st.sampled_from(["A_rh", "A_rw", "crank_phase_error_rad", "A_A"]),
+       disks=st.one_of(st.none(), st.lists(st.integers(1, 2), min_size=1, max_size=2, unique=True)),
+       pins=st.one_of(st.none(), st.lists(st.integers(1, 8), min_size=1, max_size=8, unique=True)),
+       add=st.booleans(), value=st.floats(-0.002, 0.002))
+@settings(max_examples=40, deadline=None)
+def test_an_axis_sets_exactly_the_disks_and_pins_it_names(parameter, disks, pins, add, value):
+    raw = json.loads(CASE.read_text())
+    axis = {"parameter": parameter, "add": add, "start": value, "stop": value, "step": 0.001}
+    per_disk, per_pin = parameter in ("A_rh", "crank_phase_error_rad", "A_A"), parameter in ("A_rh", "A_rw")
+    if disks is not None and per_disk:
+        axis["disks"] = disks
+    if pins is not None and per_pin:
+        axis["pins"] = pins
+    g = expand(parse_sweep({"name": "x", "base": {"case": str(CASE)}, "axis": [axis]})).geometry
+    d_sel = [d - 1 for d in (axis.get("disks") or [1, 2])]
+    m_sel = [m - 1 for m in (axis.get("pins") or range(1, 9))]
+    if parameter == "A_rh":
+        base, got = np.asarray(raw["output"]["errors"]["A_rh"]), g.hole_radius_mm[0] - 4.11
+        mask = np.zeros((2, 8), bool)
+        mask[np.ix_(d_sel, m_sel)] = True
+    elif parameter == "A_rw":
+        base, got = np.asarray(raw["output"]["errors"]["A_rw"]), g.output_pin_radius_mm[0] - 3.0
+        mask = np.isin(np.arange(8), m_sel)
+    elif parameter == "A_A":
+        base, got = np.array([d["A_A"] for d in raw["errors"]["disk"]]), g.crank_eccentricity_mm[0] - 1.1
+        mask = np.isin(np.arange(2), d_sel)
+    else:
+        base = np.array([d["crank_phase_error_rad"] for d in raw["errors"]["disk"]])
+        got = g.crank_offset_rad[0] - np.array([0.0, math.pi])
+        mask = np.isin(np.arange(2), d_sel)
+    expected = np.where(mask, base + value if add else value, base)
+    np.testing.assert_allclose(got, expected, atol=1e-12)
