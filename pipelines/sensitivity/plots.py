@@ -31,7 +31,12 @@ SIDE_STYLE = {"all": ("tab:red", "-"), "below_base": ("tab:purple", "--"), "abov
 
 def _scale(unit: str) -> tuple[float, str]:
     """Factor from the value's unit to the slope's unit, and the slope's unit name."""
-    return (1000.0, "µm") if unit == "mm" else (1.0, unit)
+    return {"mm": (1000.0, "µm"), "rad": (1000.0, "mrad")}.get(unit, (1.0, unit))
+
+
+def slope_suffix(unit: str) -> str:
+    """Suffix of the slope columns of queries/sensitivity*.sql for a swept value in ``unit``."""
+    return {"mm": "um", "rad": "mrad"}.get(unit, "deg")
 
 
 def _save(fig, path: Path) -> Path:
@@ -51,7 +56,8 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
     points = points.sort("value")
     unit = points["unit"][0]
     factor, slope_unit = _scale(unit)
-    x = points["value"].to_numpy()
+    shown, shown_unit = (1000.0, "mrad") if unit == "rad" else (1.0, unit)  # angles in rad drawn in mrad
+    x = points["value"].to_numpy() * shown
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
     for col, (resp, short) in enumerate((("max_ke_arcsec", "ke"), ("max_backlash_arcsec", "backlash"))):
         ax, ax_slope = axes[0, col], axes[1, col]
@@ -62,7 +68,7 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
             ax.plot(x[bad], np.zeros(bad.sum()), "x", color="black", label="interferes")
         lines = []
         for fit in fits.iter_rows(named=True):
-            slope = fit[f"slope_{short}_arcsec_per_{'um' if unit == 'mm' else 'deg'}"]
+            slope = fit[f"slope_{short}_arcsec_per_{slope_suffix(unit)}"]
             if slope is None or fit["value_mean"] is None:
                 continue
             mean = fit[f"max_{short}_mean_arcsec"]
@@ -75,16 +81,17 @@ def plot_sweep(points: pl.DataFrame, fits: pl.DataFrame, path: str | Path, title
             color, style = SIDE_STYLE[fit["side"]]
             r2 = fit[f"r2_{short}"]
             label = f"{fit['side']}: {slope:+.4g}″/{slope_unit}, R² {r2:.4f}" if r2 is not None else fit["side"]
-            ax.plot(xs, mean + slope * (xs - fit["value_mean"]) * factor, style, color=color, lw=1.4, label=label)
+            ax.plot(xs * shown, mean + slope * (xs - fit["value_mean"]) * factor, style, color=color, lw=1.4,
+                    label=label)
             lines.append(label)
         ax.set_ylabel(RESPONSE_LABELS[resp])
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
-        local = points[f"local_slope_{short}_arcsec_per_{'um' if unit == 'mm' else 'deg'}"].to_numpy().astype(float)
+        local = points[f"local_slope_{short}_arcsec_per_{slope_suffix(unit)}"].to_numpy().astype(float)
         ax_slope.plot(x, local, ".-", color="tab:orange")
         ax_slope.axhline(0.0, color="grey", lw=0.8)
         ax_slope.set_ylabel(f"local sensitivity (″/{slope_unit})")
-        ax_slope.set_xlabel(f"{points['target'][0]} ({unit})")
+        ax_slope.set_xlabel(f"{points['target'][0]} ({shown_unit})")
         ax_slope.grid(True, alpha=0.3)
     fig.suptitle(title or points["sweep_name"][0], fontsize=11)
     return _save(fig, path)
@@ -176,14 +183,25 @@ def slopes_html(fits: pl.DataFrame) -> str:
             "<th>max KE slope</th><th>R²</th><th>max BL slope</th><th>R²</th></tr>")
     body = []
     for r in fits.iter_rows(named=True):
-        per = "um" if r["unit"] == "mm" else "deg"
-        unit = "″/µm" if per == "um" else "″/°"
+        per = slope_suffix(r["unit"])
+        unit = {"um": "″/µm", "mrad": "″/mrad"}.get(per, "″/°")
         body.append(
             f"<tr><td>{html.escape(r['sweep_name'])}</td><td>{html.escape(r['target'])}</td><td>{r['side']}</td>"
             f"<td>{_fmt(r['value_min'])} … {_fmt(r['value_max'])} {r['unit']}</td><td>{r['n_points']}"
             + (f" ({r['n_interfering']} interfering)" if r["n_interfering"] else "") + "</td>"
             f"<td>{_fmt(r[f'slope_ke_arcsec_per_{per}'])} {unit}</td><td>{_fmt(r['r2_ke'])}</td>"
             f"<td>{_fmt(r[f'slope_backlash_arcsec_per_{per}'])} {unit}</td><td>{_fmt(r['r2_backlash'])}</td></tr>")
+    return f'<table class="sensitivity">{head}{"".join(body)}</table>'
+
+
+def one_disk_html(rows: pl.DataFrame) -> str:
+    """The two disks vs disk 1 alone table (sensitivity_one_disk.sql) as an HTML table."""
+    head = ("<tr><th>sweep</th><th>error</th><th>unit</th><th>max KE slope</th><th>disk 1 alone</th><th>KE</th>"
+            "<th>max BL slope</th><th>disk 1 alone</th><th>BL</th></tr>")
+    body = [f"<tr><td>{html.escape(r['sweep_name'])}</td><td>{html.escape(r['target'])}</td><td>{r['slope_unit']}</td>"
+            f"<td>{_fmt(r['slope_ke'])}</td><td>{_fmt(r['slope_ke_one_disk'])}</td><td>{r['verdict_ke'] or '–'}</td>"
+            f"<td>{_fmt(r['slope_backlash'])}</td><td>{_fmt(r['slope_backlash_one_disk'])}</td>"
+            f"<td>{r['verdict_backlash'] or '–'}</td></tr>" for r in rows.iter_rows(named=True)]
     return f'<table class="sensitivity">{head}{"".join(body)}</table>'
 
 
@@ -253,6 +271,13 @@ def sensitivity_report_section(lake: Lake, run_id: str, out_dir: str | Path | No
         parts.append("<p>Linear-regression slopes (thesis Eq. 3.3) per swept parameter; "
                      "below/above base fit each side of the base value.</p>")
         parts.append(slopes_html(fits))
+        one_disk = run_query(lake, "sensitivity_one_disk", run_id=run_id)
+        if one_disk.height:
+            parts.append("<h2>Two disks against disk 1 alone (docs/assemblies.md)</h2>")
+            parts.append("<p>Each assembly slope beside the same error's on disk 1 alone (same pin ring and output "
+                         "pins): <em>cancels</em> where the other disk masks the error, <em>adds</em> where the "
+                         "disks add it (queries/sensitivity_one_disk.sql).</p>")
+            parts.append(one_disk_html(one_disk))
         for path, caption in sweep_figures(lake, run_id, out_dir):
             parts.append(_img(path, caption, embed))
             pngs.append(path)
