@@ -9,8 +9,8 @@ Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, T
     [sampling]          samples, seed, start_deg, stop_deg, step_deg, solver, maxima
     [assembly]          disks, output pins (nw, Rw, rw, rh) and the zones of ASSEMBLY_ERRORS beyond [tolerances]
     [optimize]          problem_class, evaluations, max_failure_rate (Pc), driver, ... (thesis §4.4.4)
-    [optimize_bounds]   [lower, upper] mm of each design variable (Table 4-I)
-    [optimize_weights]  cost weights w_i of f = Σ w_i·TZ_i (§4.4.2)
+    [optimize_bounds]   [lower, upper] mm of each design variable (Table 4-I; assembly zones optional)
+    [optimize_weights]  cost weights w_i of f = Σ w_i·TZ_i (§4.4.2; assembly zones optional)
     [verify]            re-sampling of an optimum (§4.5.2)
     [executor]          where the work runs (not recorded in run parameters)
     [ingest]            lot name of an inspection ingest (recorded as the run's ``lot`` parameter)
@@ -341,10 +341,27 @@ def _bound(text: str, lo: float, hi: float):
     return _help(f"{text}, [lower, upper] mm", default_factory=lambda: [lo, hi])
 
 
-class _BoundsBase:
+class _OptionalKeys:
+    """Keys declared with default None (the zones of ``ASSEMBLY_ERRORS`` beyond ``ERRORS``): unset they take
+    the registry's value, and a run records them only when set (single-disk run parameters are unchanged)."""
+
+    optional_keys: tuple[str, ...] = ()
+
+    def recorded(self) -> dict:
+        """The section as run parameters: every key but the optional keys left unset."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if not (v is None and k in self.optional_keys)}
+
+    def set_keys(self) -> tuple[str, ...]:
+        """The optional keys given a value."""
+        return tuple(k for k in self.optional_keys if getattr(self, k) is not None)
+
+
+class _BoundsBase(_OptionalKeys):
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
+            if v is None and f.name in self.optional_keys:
+                continue
             if len(v) != 2:
                 raise SettingError(f.name, f"must be [lower, upper] in mm, got {list(v)}")
             lo, hi = v
@@ -354,38 +371,58 @@ class _BoundsBase:
                 raise SettingError(f.name, f"must be >= 0 mm, got lower bound {lo}")
 
 
-class _WeightsBase:
+class _WeightsBase(_OptionalKeys):
     def __post_init__(self):
         for f in fields(self):
+            if getattr(self, f.name) is None and f.name in self.optional_keys:
+                continue
             if getattr(self, f.name) < 0:
                 raise SettingError(f.name, f"a cost weight must be >= 0, got {getattr(self, f.name)}")
-        if all(getattr(self, f.name) == 0 for f in fields(self)):
+        if all(getattr(self, f.name) == 0 for f in fields(self) if f.name not in self.optional_keys):
             raise SettingError(None, "every cost weight is 0: the objective would be constant; give at least one weight > 0")
 
 
-def bounds_section(registry: Registry = ERRORS) -> type:
-    """``[optimize_bounds]``: the box of every zone of ``registry`` (Table 4-I), then the class-2 modification."""
-    return _registry_section(
+def _optional_names(registry: Registry, optional: Registry | None) -> tuple[str, ...]:
+    return () if optional is None else tuple(k for k in optional.zone_names if k not in registry.zone_names)
+
+
+def _with_optional(cls: type, names: tuple[str, ...]) -> type:
+    cls.optional_keys = names
+    return cls
+
+
+def bounds_section(registry: Registry = ERRORS, optional: Registry | None = None) -> type:
+    """``[optimize_bounds]``: the box of every zone of ``registry`` (Table 4-I), then (default None: the
+    registry's box) every further zone of ``optional``, then the class-2 modification."""
+    extra = _optional_names(registry, optional)
+    return _with_optional(_registry_section(
         "OptimizeBoundsSection", _BoundsBase,
         "Box of the design variables, mm (Table 4-I; class-2 modification box chosen in module docs).", [
             *((k, list[float], _bound(f"{registry[k].label} zone", *registry[k].bounds_mm))
               for k in registry.zone_names),
+            *((k, Optional[list[float]], _help(f"assembly: {optional[k].label} zone, [lower, upper] "
+                                               f"{optional[k].unit} (default {list(optional[k].bounds_mm)})",
+                                               default=None)) for k in extra),
             ("dRp", list[float], _bound("class 2: pin-circle radius modification", 0.0, 0.045)),
             ("dRrp_minus_dRp", list[float], _bound("class 2: dRrp − dRp (Eq. 4.6)", 0.002, 0.03)),
-        ], registry)
+        ], registry), extra)
 
 
-def weights_section(registry: Registry = ERRORS) -> type:
-    """``[optimize_weights]``: the cost weight of every zone of ``registry`` (§4.4.4)."""
-    return _registry_section(
+def weights_section(registry: Registry = ERRORS, optional: Registry | None = None) -> type:
+    """``[optimize_weights]``: the cost weight of every zone of ``registry`` (§4.4.4), then (default None:
+    the registry's weight) every further zone of ``optional``."""
+    extra = _optional_names(registry, optional)
+    return _with_optional(_registry_section(
         "OptimizeWeightsSection", _WeightsBase,
         "Cost weights w_i of the objective f = Σ w_i·TZ_i (thesis §4.4.2, 1 ≤ w ≤ 10).",
-        [(k, float, _help(registry[k].label, default=registry[k].weight)) for k in registry.zone_names],
-        registry)
+        [*((k, float, _help(registry[k].label, default=registry[k].weight)) for k in registry.zone_names),
+         *((k, Optional[float], _help(f"assembly: {optional[k].label} (default {optional[k].weight:g})",
+                                      default=None)) for k in extra)],
+        registry), extra)
 
 
-OptimizeBoundsSection = _section("optimize_bounds")(bounds_section())
-OptimizeWeightsSection = _section("optimize_weights")(weights_section())
+OptimizeBoundsSection = _section("optimize_bounds")(bounds_section(ERRORS, ASSEMBLY_ERRORS))
+OptimizeWeightsSection = _section("optimize_weights")(weights_section(ERRORS, ASSEMBLY_ERRORS))
 
 
 @_section("verify")

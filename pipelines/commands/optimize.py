@@ -33,6 +33,9 @@ def result_summary(result) -> dict:
         "confidence": c.confidence, "allowed_failures": max_allowed_failures(c.samples, c.max_failure_rate, c.confidence),
         "n_refined": sum(e.n_refined for e, _, _ in result.records), "recommendation": None,
     }
+    if c.assembly is not None:
+        out["assembly"] = {"disks": c.assembly.disks, "nw": c.assembly.nw,
+                           "zone_units": {k: c.registry[k].unit for k in c.zone_names}}
     if best is not None:
         tol, mod = split_design_vector(c, best.x)
         out["optimum"] = {
@@ -68,9 +71,12 @@ def _arcsec(v) -> str:
 
 
 def print_summary(s: dict, lake_opt: str) -> None:
+    a = s.get("assembly")
     lines = [f"{s['run_id']}: class {s['problem_class']}, {s['driver']}, {s['evaluations']} evaluations "
              f"x N = {s['samples']} reducers ({s['maxima_method']} maxima, seed {s['seed']}) in {s['wall_seconds']:.1f} s"
              + (f" ({s['n_hot_start']} from the journal of an interrupted run)" if s["n_hot_start"] else "")]
+    if a is not None:
+        lines.append(f"  assembly: {a['disks']} disk(s), " + (f"{a['nw']} output pins" if a["nw"] else "ideal output"))
     lines.append(f"  feasible = each mode's {100 * s['confidence']:g} % Clopper–Pearson bound ≤ Pc = "
                  f"{s['max_failure_rate']:g} (≤ {s['allowed_failures']} failures of {s['samples']})")
     lines.append(f"  feasible points {s['n_feasible']}, reducers evaluated {s['n_samples_evaluated']} "
@@ -85,7 +91,12 @@ def print_summary(s: dict, lake_opt: str) -> None:
     if r is not None:
         lines.append(f"  recommendation (rounded down to {r['zone_step_mm']:g} mm, {r['repair_steps']} repair steps): "
                      f"f = {r['objective_mm']:.4f} mm")
-        lines.append("  tolerance zones, mm: " + ", ".join(f"{k} {v:.4f}" for k, v in r["tolerance_zones_mm"].items()))
+        units = s.get("assembly", {}).get("zone_units", {})
+        lines.append("  tolerance zones, mm: " + ", ".join(f"{k} {v:.4f}" for k, v in r["tolerance_zones_mm"].items()
+                                                           if units.get(k, "mm") == "mm"))
+        if any(u != "mm" for u in units.values()):
+            lines.append("  angle zones, rad: " + ", ".join(f"{k} {r['tolerance_zones_mm'][k]:.6f}"
+                                                           for k, u in units.items() if u != "mm"))
         lines.append("  ISO 286 grade of the diameter tolerance 2·TZ: "
                      + ", ".join(f"{k} IT{g}" if g else f"{k} < IT1" for k, g in r["it_grades"].items()))
         lines.append(f"  modification: dRp {r['dRp_mm']:.4f} mm, dRrp {r['dRrp_mm']:.4f} mm")

@@ -202,6 +202,8 @@ _COLUMNS = [
     Column("confidence", _f64, "", "one-sided confidence level of the bounds"),
     Column("max_failure_rate", _f64, "", "Pc, the target failure rate of each mode"),
     Column("verdict", _str, "", "PASS (each mode's upper bound ≤ Pc on fresh reducers) or FAIL"),
+    Column("recommended_zones", _list_f64, "", "the recommendation's zones in the run's zone order (each in its "
+           "error's unit); written for assembly runs, whose zones beyond tz_* have no column of their own"),
     Column("optimum_objective_mm", _f64, "mm", "f of the driver's best feasible point, before repair and rounding"),
     Column("repair_steps", _i64, "", "back-off steps from the driver's optimum to the recommendation"),
     Column("verify_seed", _i64, "", "seed of the fresh draws that passed (or last failed) the recommendation"),
@@ -304,7 +306,7 @@ TABLE_COLUMNS: dict[str, list[str]] = {
                          "wall_seconds", "driver_message", "maxima_method?", "confidence?", "max_failure_rate?",
                          "optimum_objective_mm?", "repair_steps?", "verify_seed?", "verify_samples?",
                          "verify_ke_failures?", "verify_backlash_failures?", "ke_failure_bound?",
-                         "backlash_failure_bound?", "verify_verdict?"],
+                         "backlash_failure_bound?", "verify_verdict?", "recommended_zones?"],
     "optimize_verifications": ["run_id", "optimize_run_id", "sample_run_id?", "results_run_id?", "seed",
                                "optimize_seed", "samples", "step_deg", "objective_mm", "n_ke_failures",
                                "n_backlash_failures", "n_interfering", "wall_seconds", "maxima_method?",

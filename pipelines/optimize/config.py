@@ -22,6 +22,12 @@ Class 2 (Eq. 4.5–4.6) makes the modification a design variable. Instead of the
 *is* that constraint, so DIRECT (a box method) never samples an infeasible modification. Chosen
 box: dRp ∈ [0, 0.045] mm (contains every thesis set of Table 4-1 and the class-2 optimum 0.0154)
 and dRrp − dRp ∈ [0.002, 0.03] mm, so dRrp ∈ [0.002, 0.075] mm.
+
+With an ``[assembly]`` section (disks > 1 or output pins) the problem is an assembly's
+(:mod:`pipelines.optimize.assembly`): the applicable assembly zones follow the single-disk zones in
+the design vector, with their boxes and weights from ``[optimize_bounds]`` / ``[optimize_weights]``
+(registry defaults where not given), and the maxima are grid maxima of ``[sampling] step_deg``
+(``[verify] step_deg`` in the fresh verification) whatever ``maxima`` says; the run records that.
 """
 from __future__ import annotations
 
@@ -36,6 +42,7 @@ from engine.errors import ERRORS, Registry
 
 from ..config import Config, ConfigError, load_config
 from ..sections import OptimizeBoundsSection, OptimizeWeightsSection, samples_needed
+from .assembly import AssemblySpec
 
 MODIFICATION_VARIABLES = ("dRp", "dRrp_minus_dRp")
 
@@ -59,8 +66,10 @@ class OptimizeConfig:
     problem_class: int = 1
     design: Design = field(default_factory=lambda: Design(10, 30.0, 3.0, 1.1))
     modification: Modification = field(default_factory=lambda: Modification(0.02, 0.03))
-    bounds_mm: dict = field(default_factory=lambda: {k: tuple(v) for k, v in asdict(OptimizeBoundsSection()).items()})
-    weights: dict = field(default_factory=lambda: asdict(OptimizeWeightsSection()))
+    bounds_mm: dict = field(default_factory=lambda: {k: tuple(v) for k, v in asdict(OptimizeBoundsSection()).items()
+                                                     if v is not None})
+    weights: dict = field(default_factory=lambda: {k: v for k, v in asdict(OptimizeWeightsSection()).items()
+                                                   if v is not None})
     ke_limit_arcsec: float = 150.0
     backlash_limit_arcsec: float = 500.0
     max_failure_rate: float = 0.0001
@@ -82,10 +91,20 @@ class OptimizeConfig:
     repair_factor: float = 0.9
     max_repairs: int = 30
     threads: int = 2
+    assembly: AssemblySpec | None = None  # None: the single-disk reducer with the ideal output
+
+    @property
+    def registry(self) -> Registry:
+        """The errors whose zones are design variables, in design-vector order."""
+        return ERRORS if self.assembly is None else self.assembly.registry
+
+    @property
+    def zone_names(self) -> tuple[str, ...]:
+        return self.registry.zone_names
 
     @property
     def variable_names(self) -> tuple[str, ...]:
-        return design_variable_names(self.problem_class)
+        return design_variable_names(self.problem_class, self.registry)
 
     def as_dict(self) -> dict:
         """Plain JSON-able parameters (recorded in the run manifest)."""
@@ -93,6 +112,8 @@ class OptimizeConfig:
         d["bounds_mm"] = {k: list(self.bounds_mm[k]) for k in self.variable_names}
         if self.problem_class == 2:
             d.pop("modification")
+        if self.assembly is None:
+            d.pop("assembly")
         return d
 
     def fingerprint(self) -> str:
@@ -109,21 +130,51 @@ class OptimizeConfig:
         d["modification"] = Modification(**d.get("modification") or {"dRp": 0.0, "dRrp": 0.0})
         d["bounds_mm"] = {k: tuple(v) for k, v in d["bounds_mm"].items()}
         d["input"] = InputRange(**d["input"])
+        d["assembly"] = AssemblySpec(**d["assembly"]) if d.get("assembly") else None
         known = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in d.items() if k in known})
 
 
+def _assembly_spec(cfg: Config) -> AssemblySpec | None:
+    """The assembly of ``cfg`` (None: one disk, ideal output), after checking that every assembly key set
+    in ``[optimize_bounds]`` / ``[optimize_weights]`` names a design variable of it."""
+    a = cfg["assembly"] if "assembly" in cfg else None
+    spec = AssemblySpec.from_section(a) if a is not None and a.is_assembly else None
+    names = () if spec is None else spec.variable_names
+    for section in ("optimize_bounds", "optimize_weights"):
+        for key in cfg[section].set_keys():
+            if key not in names:
+                loc = f"{cfg.source}: " if cfg.source else ""
+                why = ("more than one disk ([assembly] disks > 1)" if key == "crank_phase_error_rad"
+                       else "the output-pin mechanism ([assembly] nw > 0)")
+                raise ConfigError(f"{loc}[{section}] {key}: a design variable only with {why}")
+    return spec
+
+
+def _resolved(section, names: tuple[str, ...], registry_value) -> dict:
+    """Value of each of ``names`` in ``section``; an optional key left unset takes ``registry_value(name)``."""
+    out = {}
+    for k in names:
+        v = getattr(section, k)
+        out[k] = registry_value(k) if v is None else v
+    return out
+
+
 def optimize_config(cfg: Config) -> OptimizeConfig:
     """Resolve the sections of a loaded config into the optimisation problem (checks the undercut)."""
-    if "assembly" in cfg and cfg["assembly"].is_assembly:
-        loc = f"{cfg.source}: " if cfg.source else ""
-        raise ConfigError(f"{loc}[assembly]: tolerance optimisation covers the single-disk reducer with an ideal "
-                          "output only; remove [assembly] (disks > 1 or output pins) to optimise")
+    from engine.errors import ASSEMBLY_ERRORS
+
+    spec = _assembly_spec(cfg)
     o, s, v = cfg["optimize"], cfg["sampling"], cfg["verify"]
+    zone_names = ERRORS.zone_names if spec is None else spec.registry.zone_names
+    bound_names = tuple(f.name for f in fields(OptimizeBoundsSection)
+                        if f.name in zone_names or f.name not in ASSEMBLY_ERRORS)
     c = OptimizeConfig(
         problem_class=o.problem_class, design=cfg["design"].engine(), modification=cfg["modification"].engine(),
-        bounds_mm={f.name: tuple(getattr(cfg["optimize_bounds"], f.name)) for f in fields(OptimizeBoundsSection)},
-        weights=asdict(cfg["optimize_weights"]), ke_limit_arcsec=cfg["limits"].ke_arcsec,
+        bounds_mm={k: tuple(b) for k, b in _resolved(cfg["optimize_bounds"], bound_names,
+                                                     lambda k: ASSEMBLY_ERRORS[k].bounds_mm).items()},
+        weights=_resolved(cfg["optimize_weights"], zone_names, lambda k: ASSEMBLY_ERRORS[k].weight),
+        assembly=spec, ke_limit_arcsec=cfg["limits"].ke_arcsec,
         backlash_limit_arcsec=cfg["limits"].backlash_arcsec, max_failure_rate=o.max_failure_rate,
         samples=o.resolved_samples, seed=s.seed, evaluations=o.evaluations,
         input=InputRange(s.start_deg, s.stop_deg, s.step_deg), solver=s.solver, driver=o.driver,

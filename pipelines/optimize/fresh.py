@@ -8,6 +8,10 @@ N = ``samples_to_demonstrate(Pc)`` reducers (29 956 for 1e-4) with refined maxim
 grid is an option). Verdict per mode: PASS when the one-sided Clopper–Pearson upper bound of the
 failure rate is ≤ Pc (``pipelines.reliability.bounds.rate_claim``); the recommendation passes when
 both modes pass. ``pipelines.optimize.verify`` records one as a ``verify`` run.
+
+An assembly config draws fresh assemblies (``pipelines.assembly_sampling.sample_assemblies``, the same
+seeds) and judges them with ``pipelines.reliability.assembly_flags.assembly_mode_flags`` on the grid of
+``[verify] step_deg``.
 """
 from __future__ import annotations
 
@@ -19,6 +23,8 @@ import numpy as np
 from engine.geometry import Modification
 
 from ..executor import executor_or_local
+from ..assembly_sampling import sample_assemblies
+from ..reliability.assembly_flags import assembly_mode_flags
 from ..reliability.bounds import RateClaim, max_allowed_failures, rate_claim
 from ..reliability.sequential import FIRST_CHUNK, chunk_schedule
 from ..reliability.screened import MaximaMethod, mode_flags
@@ -68,7 +74,12 @@ class Verification:
 
 
 def verification_method(config: OptimizeConfig, maxima: str | None = None, step_deg: float | None = None) -> MaximaMethod:
+    """How the verification obtains maxima: ``maxima`` or ``[verify] maxima``, on the grid for an assembly."""
     i = config.input
+    if config.assembly is not None:
+        if maxima == "refined":
+            raise ValueError("--maxima refined: assemblies ([assembly]) are verified on the grid of --step-deg only")
+        maxima = "grid"
     return MaximaMethod(maxima or config.verify_maxima, i.start_deg, i.stop_deg,
                         config.verify_step_deg if step_deg is None else step_deg, config.solver)
 
@@ -93,9 +104,14 @@ def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modificatio
         for start, stop in chunk_schedule(n, FIRST_CHUNK if stop_on_fail else CHUNK, CHUNK):
             if stop_on_fail and max(n_ke, n_bl) > allowed:
                 break
-            g = ex.sample_geometry(config.design, mod, tol, seed, start, stop - start)
             done = stop
-            f = mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
+            if config.assembly is None:
+                g = ex.sample_geometry(config.design, mod, tol, seed, start, stop - start)
+                f = mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
+            else:
+                a = config.assembly
+                g = sample_assemblies(config.design, mod, a.disks, a.output(), a.zones(tol), seed, start, stop - start)
+                f = assembly_mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
             n_ke += int(f.ke.sum())
             n_bl += int(f.backlash.sum())
             n_int += int(f.interfering.sum())

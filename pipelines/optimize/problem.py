@@ -20,6 +20,11 @@ Common random numbers: the standard draws are taken once per run from the run's 
 deterministic functions of x and DIRECT is not misled by sampling noise (thesis §4.5.1).
 The x-independent part of the geometry (``engine.geometry.PinBasis``) is computed once too; the
 geometry comes from the one builder, ``engine.geometry.build_geometry``.
+
+An assembly config (``config.assembly``, :mod:`pipelines.optimize.assembly`) draws assemblies with
+``pipelines.assembly_sampling.assembly_standard_draws`` once per run, builds them with
+``engine.assembly_batch.build_assemblies`` and decides each batch with
+``pipelines.reliability.assembly_flags.assembly_mode_flags`` (grid maxima; binding fails both modes).
 """
 from __future__ import annotations
 
@@ -34,9 +39,11 @@ from engine.geometry import Modification, PinBasis, ReducerGeometry, build_geome
 
 from ..executor.local import LocalExecutor
 from ..reliability.bounds import max_allowed_failures
+from ..reliability.assembly_flags import assembly_mode_flags
 from ..reliability.screened import MaximaMethod, ModeFlags, mode_flags
 from ..reliability.sequential import FIRST_CHUNK, MAX_CHUNK, UNDECIDED, SequentialPass, chunk_schedule
 from ..sampling import Tolerances, errors_from_draws, standard_draws, tolerances_class
+from .assembly import AssemblyDraws
 from .config import OptimizeConfig, check_undercut
 
 
@@ -86,21 +93,29 @@ class Evaluation:
                 self.estimated_backlash_failures / self.samples - max_failure_rate)
 
 
-def split_design_vector(config: OptimizeConfig, x, registry: Registry = ERRORS) -> tuple[Tolerances, Modification]:
-    """Tolerance zones and modification of design vector x: the zones of ``registry`` in its order,
-    then for class 2 dRp and dRrp − dRp."""
+def split_design_vector(config: OptimizeConfig, x, registry: Registry | None = None) -> tuple[Tolerances, Modification]:
+    """Tolerance zones and modification of design vector x: the zones of ``registry`` (default: the
+    config's, ``config.registry``) in its order, then for class 2 dRp and dRrp − dRp."""
     x = np.asarray(x, dtype=float)
+    if registry is None:
+        registry = config.registry
     k = len(registry.zone_names)
-    tol = (Tolerances if registry is ERRORS else tolerances_class(registry)).from_vector(x[:k])
+    if registry is ERRORS:
+        tol = Tolerances.from_vector(x[:k])
+    elif config.assembly is not None and registry is config.assembly.registry:
+        tol = config.assembly.tolerances.from_vector(x[:k])
+    else:
+        tol = tolerances_class(registry).from_vector(x[:k])
     if config.problem_class == 2:
         return tol, Modification(float(x[k]), float(x[k] + x[k + 1]))
     return tol, config.modification
 
 
 def maxima_method(config: OptimizeConfig) -> MaximaMethod:
-    """How the optimisation obtains each reducer's maxima (``[sampling] maxima``)."""
+    """How the optimisation obtains each reducer's maxima (``[sampling] maxima``; assemblies: the grid)."""
     i = config.input
-    return MaximaMethod(config.maxima, i.start_deg, i.stop_deg, i.step_deg, config.solver)
+    method = "grid" if config.assembly is not None else config.maxima
+    return MaximaMethod(method, i.start_deg, i.stop_deg, i.step_deg, config.solver)
 
 
 class ToleranceProblem:
@@ -114,11 +129,15 @@ class ToleranceProblem:
         self.names = config.variable_names
         self.lower = np.array([config.bounds_mm[k][0] for k in self.names])
         self.upper = np.array([config.bounds_mm[k][1] for k in self.names])
-        self.zone_names = ERRORS.zone_names
+        self.zone_names = config.zone_names
         self.weights = np.array([config.weights[k] for k in self.zone_names])
         self.how = maxima_method(config)
         self.allowed_failures = max_allowed_failures(config.samples, config.max_failure_rate, config.confidence)
         d = config.design
+        self.assemblies = None
+        if config.assembly is not None:
+            self.assemblies = AssemblyDraws(d, config.assembly, config.seed, config.samples)
+            return
         self.draws = standard_draws(config.seed, 0, config.samples, d.np)
         self.basis = PinBasis.of(d.np, ERRORS["Re_theta"].scale(self.draws["Re_theta"], None))
 
@@ -132,8 +151,11 @@ class ToleranceProblem:
 
     # --- Monte Carlo -----------------------------------------------------------------------------
     def geometry(self, x, idx: np.ndarray | None = None) -> ReducerGeometry:
-        """Geometry of samples ``idx`` (all by default) at x: the draws rescaled, no new random numbers."""
+        """Geometry of samples ``idx`` (all by default) at x: the draws rescaled, no new random numbers
+        (an ``engine.assembly.AssemblyGeometry`` for an assembly config)."""
         tol, mod = self.split(x)
+        if self.assemblies is not None:
+            return self.assemblies.geometry(tol, mod, idx)
         sel = slice(None) if idx is None else idx
         e = errors_from_draws({k: v[sel] for k, v in self.draws.items()}, tol)
         return build_geometry(self.config.design, e, mod.dRp, mod.dRrp, self.basis.rows(sel))
@@ -141,7 +163,8 @@ class ToleranceProblem:
     def flags(self, x, idx: np.ndarray) -> ModeFlags:
         """Per-mode failure flags of reducers ``idx`` at x."""
         c = self.config
-        return mode_flags(self.executor, self.geometry(x, idx), self.how, c.ke_limit_arcsec, c.backlash_limit_arcsec)
+        flags = mode_flags if self.assemblies is None else assembly_mode_flags
+        return flags(self.executor, self.geometry(x, idx), self.how, c.ke_limit_arcsec, c.backlash_limit_arcsec)
 
     def excess_failures(self, n_ke: float, n_bl: float) -> float:
         """Failing samples beyond the allowance K, summed over the KE and backlash constraints."""

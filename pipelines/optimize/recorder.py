@@ -146,7 +146,7 @@ def evaluation_rows(c, records: list[tuple[Evaluation, float, bool]]) -> pa.Tabl
         g_ke, g_bl = e.constraint_values(c.max_failure_rate)
         row = {
             "evaluation_index": k, "design_vector": list(e.x),
-            **{f"tz_{n}_mm": v for n, v in tol.as_dict().items()},
+            **{f"tz_{n}_mm": v for n, v in tol.as_dict().items() if n in ERRORS.zone_names},
             "dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp, "objective_mm": e.objective_mm, "merit": merit,
             "is_feasible": e.is_feasible, "n_samples_evaluated": e.n_samples_evaluated,
             "is_count_partial": e.is_count_partial, "n_ke_failures": e.n_ke_failures,

@@ -5,7 +5,8 @@ ones (DESIGN.md §8). ``recommend``: round the zones down to the manufacturable 
 (``[optimize] zone_step_mm``), verify on fresh stream attempt 0; while it fails, back off —
 every zone moves toward its lower bound, TZ ← TZ_lo + r·(TZ − TZ_lo) with r = ``repair_factor``
 (f falls along its gradient, the weights, since every zone shrinks), rounded down again and
-verified on the next fresh stream (attempt 1, 2, ...) — at most ``max_repairs`` times. A failing
+verified on the next fresh stream (attempt 1, 2, ...) — at most ``max_repairs`` times (an assembly's
+zones likewise, every zone of its design vector; angles rounded as in :mod:`pipelines.optimize.assembly`). A failing
 verification stops as soon as its FAIL is certain. The modification (class 2) is kept. What is
 returned is what passed (or the last that failed). Without any feasible point the search starts
 from the point of best merit (the least infeasible): the fresh verification is the gate either way.
@@ -16,11 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from engine.errors import ERRORS
 from engine.geometry import Modification
 
 from ..reliability.rounding import round_tolerances_down
 from ..sampling import Tolerances
+from .assembly import round_zones_down
 from .fresh import Verification, fresh_verification
 
 
@@ -46,7 +47,7 @@ class Recommendation:
 def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
     """Round, verify and (while it fails) back off from design vector ``x`` of ``problem``."""
     c = problem.config
-    k = len(ERRORS.zone_names)
+    k = len(problem.zone_names)
     x = np.asarray(x, dtype=float).copy()
     lo = problem.lower[:k]
     verify = c.verify if verify is None else verify
@@ -54,7 +55,8 @@ def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
     verifications: list[Verification] = []
     for step in range(c.max_repairs + 1):
         tol0, mod = problem.split(x)
-        tol = round_tolerances_down(tol0, c.zone_step_mm)
+        tol = (round_tolerances_down(tol0, c.zone_step_mm) if c.assembly is None
+               else round_zones_down(tol0, c.zone_step_mm, c.design))
         objective = float(np.dot(weights, list(tol.as_dict().values())))
         if not verify:
             return Recommendation(tol, mod, objective, 0)

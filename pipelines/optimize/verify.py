@@ -1,6 +1,7 @@
 """``verify``: a fresh verification of an optimize run's recommendation, recorded in the lake.
 
-The recommendation is the run's ``optimize_results`` row (after repair and rounding); each call
+The recommendation is the run's ``optimize_results`` row (after repair and rounding; an assembly's zones
+in ``recommended_zones``, in the run's zone order); each call
 draws a new stream (attempt ``CLI_ATTEMPTS`` + the verifications already recorded for the run),
 see :mod:`pipelines.optimize.fresh`. One ``verify`` run holds the ``optimize_verifications`` row.
 """
@@ -32,7 +33,10 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
     config, _, result = load_run(lake, optimize_run_id)
     if result.get(f"tz_{ERRORS.zone_names[0]}_mm") is None:
         raise ValueError(f"run {optimize_run_id}: found no feasible point, there is no recommendation to verify")
-    tol = Tolerances(**{k: result[f"tz_{k}_mm"] for k in ERRORS.zone_names})
+    if config.assembly is None:
+        tol = Tolerances(**{k: result[f"tz_{k}_mm"] for k in ERRORS.zone_names})
+    else:
+        tol = config.assembly.tolerances(*result["recommended_zones"])
     mod = Modification(result["dRp_mm"], result["dRrp_mm"])
     attempt = CLI_ATTEMPTS + len(runs_with(lake, "verify", optimize_run_id=optimize_run_id))
     how = verification_method(config, maxima, step_deg)
