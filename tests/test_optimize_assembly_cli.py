@@ -1,0 +1,88 @@
+"""cyclo optimize / verify / nightly with an [assembly] config, through the real CLI."""
+from __future__ import annotations
+
+import json
+
+from typer.testing import CliRunner
+
+from pipelines.cli import app
+from pipelines.lake import Lake
+
+runner = CliRunner()
+CONFIG = """
+[modification]
+dRp = 0.01
+dRrp = 0.03
+[limits]
+ke_arcsec = 250.0
+backlash_arcsec = 1400.0
+[sampling]
+seed = 5
+step_deg = 30.0
+maxima = "grid"
+[assembly]
+disks = 2
+nw = 8
+Rw = 18.0
+rw = 3.0
+rh = 4.11
+[optimize]
+evaluations = 28
+max_failure_rate = 0.05
+[optimize_bounds]
+A_Rw = [0.002, 0.006]
+A_Tw = [0.002, 0.006]
+A_rw = [0.002, 0.006]
+A_Rh = [0.002, 0.006]
+A_Th = [0.002, 0.006]
+A_rh = [0.002, 0.006]
+[verify]
+maxima = "grid"
+step_deg = 30.0
+"""
+
+
+def cyclo(*args, code=0):
+    result = runner.invoke(app, [str(a) for a in args])
+    assert result.exit_code == code, (result.stdout, result.stderr)
+    return result
+
+
+def test_optimize_then_verify_an_assembly__recorded_with_its_zones_and_grid_maxima(tmp_path):
+    config, lake = tmp_path / "asm.toml", tmp_path / "lake"
+    config.write_text(CONFIG)
+    s = json.loads(cyclo("optimize", "--config", config, "--lake", lake, "--json").stdout)
+    assert s["assembly"]["disks"] == 2 and s["assembly"]["zone_units"]["crank_phase_error_rad"] == "rad"
+    assert s["maxima_method"] == "grid 30°" and s["samples"] == 59
+    r = s["recommendation"]
+    assert r["verdict"] == "PASS" and len(r["tolerance_zones_mm"]) == 13
+    row = Lake(lake).read("optimize_results", s["run_id"]).row(0, named=True)
+    assert row["recommended_zones"] == list(r["tolerance_zones_mm"].values())
+    assert row["tz_A_Rrp_mm"] == r["tolerance_zones_mm"]["A_Rrp"] and row["maxima_method"] == "grid 30°"
+    evaluations = Lake(lake).read("optimize_evaluations", s["run_id"])
+    assert evaluations.height == 28 and len(evaluations["design_vector"][0]) == 13
+    result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"])
+    assert result.exit_code in (0, 3), result.stderr  # a new stream: PASS or FAIL, never an error
+    v = json.loads(result.stdout)
+    assert v["verification"]["method"] == "grid 30°" and v["samples"] == 59
+    assert (v["verdict"] == "PASS") == (result.exit_code == 0)
+    assert Lake(lake).read("optimize_verifications", v["run_id"]).row(0, named=True)["verdict"] == v["verdict"]
+
+
+def test_verify_an_assembly__refuses_what_it_cannot_do_with_exit_2(tmp_path):
+    config, lake = tmp_path / "asm.toml", tmp_path / "lake"
+    config.write_text(CONFIG.replace("evaluations = 28", "evaluations = 1"))
+    s = json.loads(runner.invoke(app, ["optimize", "--config", str(config), "--lake", str(lake), "--json"]).stdout)
+    assert "[assembly]" in cyclo("verify", s["run_id"], "--lake", lake, "--method", "subset", code=2).stderr
+    assert "[assembly]" in cyclo("verify", s["run_id"], "--lake", lake, "--maxima", "refined", code=2).stderr
+
+
+def test_nightly_with_an_assembly__refuses_inspection_lots_and_runs_without_them(tmp_path):
+    config, lake = tmp_path / "asm.toml", tmp_path / "lake"
+    config.write_text(CONFIG + f'[nightly]\ninspection = ["lot"]\nreport_dir = "{tmp_path / "reports"}"\n')
+    err = cyclo("nightly", "--config", config, "--lake", lake, code=2).stderr
+    assert "[assembly]" in err and "[nightly] inspection = []" in err and not lake.exists()
+    config.write_text(CONFIG + f'[nightly]\ninspection = []\nreport_dir = "{tmp_path / "reports"}"\n')
+    s = json.loads(cyclo("nightly", "--config", config, "--lake", lake, "--json").stdout)
+    assert [(r["stage"], r["status"]) for r in s["stages"]] == [("optimize", "ran"), ("verify", "ran"),
+                                                                ("report", "ran")]
