@@ -7,7 +7,8 @@
 - ``recorder``: journal while running (hot start after a crash), lake tables at the end.
 - ``runner``: ``optimize()``, ``replay()``; ``fresh``: verification on a fresh stream;
   ``repair``: rounding, verification and back-off to the recommendation; ``verify``: ``cyclo
-  verify``; ``rare``: subset simulation of a recommendation.
+  verify``; ``rare``: subset simulation of a recommendation; ``assembly``: the design vector, common
+  random numbers and rounding of an ``[assembly]`` config (N phased disks, output pins).
 
 Measured on class 1 set 1 (Pc = 1e-4, N = 29 956, refined maxima, 500 evaluations, scipy-direct,
 2 shared cores): DIRECT found no point feasible on the N reducers (the Pc-feasible set is a corner
