@@ -125,8 +125,8 @@ def test_lakes_written_before_the_assembly_columns_stay_readable(tmp_path):
     assert row["n_binding"] == 0 and row["n_samples"] == 24
 
 
-def test_optimising_an_assembly_is_refused_not_silently_single_disk(tmp_path):
+def test_optimising_an_assembly__is_an_assembly_problem_not_silently_single_disk(tmp_path):
     cfg = tmp_path / "two.toml"
     cfg.write_text("[assembly]\ndisks = 2\n")
-    with pytest.raises(ConfigError, match=r"\[assembly\]"):
-        load_optimize_config(cfg)
+    _, problem = load_optimize_config(cfg)
+    assert problem.assembly.disks == 2 and "crank_phase_error_rad" in problem.variable_names
