@@ -61,6 +61,7 @@ def test_optimize_then_verify_an_assembly__recorded_with_its_zones_and_grid_maxi
     assert row["tz_A_Rrp_mm"] == r["tolerance_zones_mm"]["A_Rrp"] and row["maxima_method"] == "grid 30°"
     evaluations = Lake(lake).read("optimize_evaluations", s["run_id"])
     assert evaluations.height == 28 and len(evaluations["design_vector"][0]) == 13
+    assert "optimum identical" in cyclo("optimize", "--replay", s["run_id"], "--lake", lake).stdout
     result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"])
     assert result.exit_code in (0, 3), result.stderr  # a new stream: PASS or FAIL, never an error
     v = json.loads(result.stdout)
