@@ -128,7 +128,7 @@ class Nightly:
 
     # -- stages -----------------------------------------------------------------------------------
     def ingest(self, lot: str) -> StageRecord:
-        from .ingest import load_inspection
+        from .ingest import Layout, load_inspection
         from .ingest.lake_io import default_lot, find_ingest, write_inspection
 
         path = Path(lot) if Path(lot).is_absolute() else self.base / lot
@@ -138,7 +138,9 @@ class Nightly:
         def key():
             if not path.exists():
                 raise ValueError(f"[nightly] inspection: {path} does not exist")
-            state["inspection"] = load_inspection([path], cfg["design"].engine(), cfg["modification"].engine())
+            layout = Layout(cfg["assembly"].disks, cfg["assembly"].output())  # docs/assemblies.md
+            state["inspection"] = load_inspection([path], cfg["design"].engine(), cfg["modification"].engine(),
+                                                  layout=layout)
             return _key("ingest", state["inspection"].input_sha256)
 
         def work():

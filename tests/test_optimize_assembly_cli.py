@@ -78,11 +78,24 @@ def test_verify_an_assembly__refuses_what_it_cannot_do_with_exit_2(tmp_path):
     assert "[assembly]" in cyclo("verify", s["run_id"], "--lake", lake, "--maxima", "refined", code=2).stderr
 
 
-def test_nightly_with_an_assembly__refuses_inspection_lots_and_runs_without_them(tmp_path):
+def test_nightly_with_an_assembly__ingests_and_evaluates_its_two_disk_lot_then_optimises(tmp_path):
+    from pathlib import Path
+
+    lot = Path(__file__).resolve().parents[1] / "data/examples/inspection/two_disk"
     config, lake = tmp_path / "asm.toml", tmp_path / "lake"
-    config.write_text(CONFIG + f'[nightly]\ninspection = ["lot"]\nreport_dir = "{tmp_path / "reports"}"\n')
-    err = cyclo("nightly", "--config", config, "--lake", lake, code=2).stderr
-    assert "[assembly]" in err and "[nightly] inspection = []" in err and not lake.exists()
+    config.write_text(CONFIG.replace("dRp = 0.01", "dRp = 0.02")
+                      + f'[nightly]\ninspection = ["{lot}"]\nreport_dir = "{tmp_path / "reports"}"\n')
+    s = json.loads(cyclo("nightly", "--config", config, "--lake", lake, "--json").stdout)
+    stages = [(r["stage"], r["status"]) for r in s["stages"]]
+    assert stages[:3] == [("ingest", "ran"), ("evaluate", "ran"), ("reliability", "ran")]
+    assert ("optimize", "ran") in stages and ("report", "ran") in stages
+    ingest = next(r for r in s["stages"] if r["stage"] == "ingest")["output_run_id"]
+    samples = Lake(lake).read("samples", ingest)
+    assert samples.height == 20 and all(len(v) == 2 for v in samples["disk_crank_eccentricity_mm"])
+
+
+def test_nightly_with_an_assembly__runs_without_inspection_lots(tmp_path):
+    config, lake = tmp_path / "asm.toml", tmp_path / "lake"
     config.write_text(CONFIG + f'[nightly]\ninspection = []\nreport_dir = "{tmp_path / "reports"}"\n')
     s = json.loads(cyclo("nightly", "--config", config, "--lake", lake, "--json").stdout)
     assert [(r["stage"], r["status"]) for r in s["stages"]] == [("optimize", "ran"), ("verify", "ran"),

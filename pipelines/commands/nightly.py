@@ -34,10 +34,6 @@ def nightly_command(
         from ..optimize.config import optimize_config
 
         optimize_config(cfg)  # every section checked before any stage runs
-        if cfg["assembly"].is_assembly and cfg["nightly"].inspection:
-            raise ConfigError(f"{cfg.source}: [assembly]: the nightly ingests and evaluates its inspection lots as "
-                              "single-disk reducers; set [nightly] inspection = [] to run the optimise, verify and "
-                              "report stages of an assembly")
         ex_settings = resolve(cfg.get("executor"), executor, scheduler)
     except (ConfigError, ValueError) as exc:
         fail(str(exc))
