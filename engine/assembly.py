@@ -14,6 +14,7 @@ the same curves bit for bit for it.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,6 +105,14 @@ class AssemblyGeometry:
     @property
     def nw(self) -> int:
         return 0 if self.output_pin_x_mm is None else self.output_pin_x_mm.shape[1]
+
+    def __getitem__(self, rows: slice) -> "AssemblyGeometry":
+        """Assemblies ``rows`` (a slice) of this batch, every array cut along its reducer axis."""
+        if not isinstance(rows, slice):
+            raise TypeError(f"AssemblyGeometry takes a slice of assemblies, got {type(rows).__name__}")
+        cut = {f.name: (v[rows] if isinstance(v := getattr(self, f.name), np.ndarray) else v)
+               for f in dataclasses.fields(self)}
+        return AssemblyGeometry(**cut)
 
     def disk(self, d: int, i: int = 0) -> ReducerGeometry:
         """Disk ``d`` (0-based) of assembly ``i`` as a single-disk reducer on the shared pin ring."""

@@ -63,42 +63,67 @@ def build_assemblies(design: Design, modification: Modification | None, disks: i
     )
 
 
-def evaluate_assemblies(geometry: AssemblyGeometry, input_deg, solver: str = "exact") -> dict[str, np.ndarray]:
-    """Per-assembly summaries over ``input_deg`` (degrees), on the calling thread.
+#: refinement tolerance per extremum (engine.assembly_maxima_numba): angles ″, clearance mm
+DEFAULT_TOL_ARCSEC = 1e-4
+DEFAULT_TOL_MM = 1e-7
+
+
+def batch_kernel_args(geometry: AssemblyGeometry) -> tuple:
+    """Geometry arguments of the batch kernels (engine/assembly_batch_numba.py), reducer axis first."""
+    g, c = geometry, np.ascontiguousarray
+    if g.has_output:
+        out = (True, c(g.output_pin_x_mm), c(g.output_pin_y_mm), c(g.output_pin_radius_mm), c(g.hole_x_mm),
+               c(g.hole_y_mm), c(g.hole_radius_mm))
+    else:
+        one, holes = np.zeros((g.n, 1)), np.zeros((g.n, g.disks, 1))
+        out = (False, one, one, one, holes, holes, holes)
+    return (c(g.pin_x_mm), c(g.pin_y_mm), c(g.pin_radius_mm), c(g.profile_Rg_mm), c(g.profile_rg_mm),
+            c(g.profile_eg_mm), c(g.crank_eccentricity_mm), c(g.tooth_angle_rad), int(g.nc), c(g.crank_offset_rad),
+            c(g.output_shift_rad), *out)
+
+
+def evaluate_assemblies(geometry: AssemblyGeometry, input_deg, solver: str = "exact", *, refine: bool = False,
+                        tol_arcsec: float = DEFAULT_TOL_ARCSEC, tol_mm: float = DEFAULT_TOL_MM) -> dict[str, np.ndarray]:
+    """Per-assembly summaries over ``input_deg`` (degrees), on the calling thread (one compiled kernel).
 
     Returns arrays of length n: :data:`SUMMARY_COLUMNS` (maxima NaN when no angle is free), and
     ``is_interfering`` (a disk meets the pin ring or its holes cannot hold the pins at some angle) and
     ``is_binding`` (the disks preload each other at some angle). A failure under a limit is
     ``is_interfering | is_binding | max > limit`` (:func:`engine.errors.is_failure` on
     ``is_interfering | is_binding``).
+
+    With ``refine`` (``input_deg`` increasing) max KE, max backlash, min clearance and the binding
+    overlap are extrema over the continuous input angle between the first and last grid angle: the
+    grid's candidates refined by golden-section search on the single-angle output, within
+    ``tol_arcsec`` per extremum (KE: twice that) and ``tol_mm`` (method and assumption:
+    :mod:`engine.assembly_maxima_numba`, docs/assemblies.md); the angle counts stay the grid's, but
+    interference or binding found only between grid angles counts one angle. The refinement uses the
+    same solver as the grid.
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
-    from .assembly_numba import BINDING, HOLE_INTERFERING, INTERFERING, assembly_curves
-
-    g = geometry
     rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
-    m, N, n = rad.shape[0], g.disks, g.n
-    out = {c: np.empty(n) for c in SUMMARY_COLUMNS}
+    if rad.ndim != 1 or rad.shape[0] == 0:
+        raise ValueError("input_deg: needs at least one angle")
+    if refine and np.any(np.diff(rad) <= 0):
+        raise ValueError("input_deg: must be increasing to refine the maxima")
+    g = geometry
+    if refine:
+        from .assembly_maxima_numba import N_REFINED, batch_refined
+
+        res = np.empty((g.n, N_REFINED))
+        if g.n:
+            batch_refined(*batch_kernel_args(g), rad, solver == "tpdpm", float(tol_arcsec) / RAD_TO_ARCSEC,
+                          float(tol_mm), res)
+    else:
+        from .assembly_batch_numba import N_SUMMARY, batch_grid
+
+        res = np.empty((g.n, N_SUMMARY))
+        if g.n:
+            batch_grid(*batch_kernel_args(g), rad, solver == "tpdpm", res)
+    out = {c: np.ascontiguousarray(res[:, k]) for k, c in enumerate(SUMMARY_COLUMNS)}
     for c in ("n_interfering_angles", "n_hole_interfering_angles", "n_binding_angles"):
-        out[c] = np.empty(n, np.int64)
-    d_lag, d_lead, d_clear = np.empty((N, m)), np.empty((N, m)), np.empty((N, m))
-    d_pl, d_pd = np.empty((N, m), np.int64), np.empty((N, m), np.int64)
-    h_lo, h_hi = np.empty((N, m)), np.empty((N, m))
-    lag, lead = np.empty(m), np.empty(m)
-    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
-    for i in range(n):
-        assembly_curves(*g.kernel_args(i), rad, solver == "tpdpm", d_lag, d_lead, d_pl, d_pd, d_clear, h_lo, h_hi,
-                        lag, lead, at_lag, at_lead, state)
-        free = state == 0
-        binding = state == BINDING
-        out["n_interfering_angles"][i] = int(((state == INTERFERING) | (state == HOLE_INTERFERING)).sum())
-        out["n_hole_interfering_angles"][i] = int((state == HOLE_INTERFERING).sum())
-        out["n_binding_angles"][i] = int(binding.sum())
-        out["max_binding_overlap_arcsec"][i] = ((lag - lead)[binding].max() * RAD_TO_ARCSEC) if binding.any() else np.nan
-        out["max_ke_arcsec"][i] = (np.ptp(lag[free]) * RAD_TO_ARCSEC) if free.any() else np.nan
-        out["max_backlash_arcsec"][i] = ((lead - lag)[free].max() * RAD_TO_ARCSEC) if free.any() else np.nan
-        out["min_clearance_mm"][i] = d_clear.min()
+        out[c] = out[c].astype(np.int64)
     out["is_interfering"] = out["n_interfering_angles"] > 0
     out["is_binding"] = out["n_binding_angles"] > 0
     return out

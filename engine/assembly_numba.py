@@ -31,8 +31,8 @@ import numpy as np
 
 from .accelerate import njit
 from .errors import INTERFERENCE_TOL_MM
-from .exact_numba import exact_curves
-from .tpdpm_numba import tpdpm_curves
+from .exact_numba import exact_angle, exact_curves, max_trochoid_curvature
+from .tpdpm_numba import tpdpm_angle, tpdpm_curves
 
 FREE, INTERFERING, HOLE_INTERFERING, BINDING = 0, 1, 2, 3
 #: the output binds when its lag exceeds its lead by more than this (rad, ~2e-8″)
@@ -142,6 +142,55 @@ def _eccentric_at(ea, phi_d, theta):
 
 
 @njit
+def combine_disks(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
+                  wr, hx, hy, hr, hole_lo, hole_hi):
+    """The output's interval at one input angle φ1 from the disks' intervals (module docstring).
+
+    ``disk_lag, disk_lead`` (N,): each disk's lag and lead in its own coordinates (rad, NaN where it
+    interferes); ``w_len, w_arg``: the output pins' centres in polar form. Fills ``hole_lo, hole_hi``
+    (N,) with each disk's hole interval at its theoretical position (NaN without output mechanism).
+    Returns (lag, lead, disk at lag, disk at lead, state): lag and lead in output coordinates,
+    the disks 1-based, state FREE, INTERFERING or HOLE_INTERFERING (binding is the caller's test
+    lag > lead + BINDING_TOL_RAD).
+    """
+    n_disks = disk_lag.shape[0]
+    theta = phi1 / nc
+    lo, hi = -math.inf, math.inf
+    d_lo, d_hi = 0, 0
+    st = FREE
+    for d in range(n_disks):
+        hole_lo[d] = math.nan
+        hole_hi[d] = math.nan
+        a = disk_lag[d]
+        b = disk_lead[d]
+        if math.isnan(a) or math.isnan(b):
+            st = INTERFERING
+            continue
+        a += output_shift[d]
+        b += output_shift[d]
+        if has_output:
+            phi_d = phi1 + crank_offset[d]
+            vx, vy = _eccentric_at(ea[d], phi_d, theta + output_shift[d])
+            u_lo, u_hi, ok = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+            hole_lo[d], hole_hi[d] = u_lo, u_hi
+            if not ok:
+                if st == FREE:
+                    st = HOLE_INTERFERING
+                continue
+            vx, vy = _eccentric_at(ea[d], phi_d, theta + a)
+            ua, _, ok_a = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+            vx, vy = _eccentric_at(ea[d], phi_d, theta + b)
+            _, ub, ok_b = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+            a += ua if ok_a else u_lo
+            b += ub if ok_b else u_hi
+        if a > lo:
+            lo, d_lo = a, d + 1
+        if b < hi:
+            hi, d_hi = b, d + 1
+    return lo, hi, d_lo, d_hi, st
+
+
+@njit
 def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift,
                     has_output, wx, wy, wr, hx, hy, hr, input_rad, use_tpdpm,
                     disk_lag, disk_lead, disk_pin_lag, disk_pin_lead, disk_clearance, hole_lo, hole_hi,
@@ -171,39 +220,9 @@ def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset
             exact_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
                          disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
     for i in range(m):
-        theta = input_rad[i] / nc
-        lo, hi = -math.inf, math.inf
-        d_lo, d_hi = 0, 0
-        st = FREE
-        for d in range(n_disks):
-            hole_lo[d, i] = math.nan
-            hole_hi[d, i] = math.nan
-            a = disk_lag[d, i]
-            b = disk_lead[d, i]
-            if math.isnan(a) or math.isnan(b):
-                st = INTERFERING
-                continue
-            a += output_shift[d]
-            b += output_shift[d]
-            if has_output:
-                phi_d = input_rad[i] + crank_offset[d]
-                vx, vy = _eccentric_at(ea[d], phi_d, theta + output_shift[d])
-                u_lo, u_hi, ok = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
-                hole_lo[d, i], hole_hi[d, i] = u_lo, u_hi
-                if not ok:
-                    if st == FREE:
-                        st = HOLE_INTERFERING
-                    continue
-                vx, vy = _eccentric_at(ea[d], phi_d, theta + a)
-                ua, _, ok_a = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
-                vx, vy = _eccentric_at(ea[d], phi_d, theta + b)
-                _, ub, ok_b = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
-                a += ua if ok_a else u_lo
-                b += ub if ok_b else u_hi
-            if a > lo:
-                lo, d_lo = a, d + 1
-            if b < hi:
-                hi, d_hi = b, d + 1
+        lo, hi, d_lo, d_hi, st = combine_disks(disk_lag[:, i], disk_lead[:, i], input_rad[i], nc, ea, crank_offset,
+                                               output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr,
+                                               hole_lo[:, i], hole_hi[:, i])
         if st != FREE:
             lag[i], lead[i] = math.nan, math.nan
             disk_at_lag[i], disk_at_lead[i] = 0, 0
@@ -213,3 +232,51 @@ def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset
             if lo > hi + BINDING_TOL_RAD:
                 st = BINDING
         state[i] = st
+
+
+#: rows of the scratch array of :func:`assembly_angle` (one per pin each): exact g, dg/dδ, foot;
+#: TPDPM base, radius, ux, uy, dist0
+WORK_ROWS = 8
+
+
+@njit
+def disk_constants(Rg, eg, teeth, nc, kappa, has_pitch):
+    """Fill each disk's trochoid curvature bound and pitch-error flag (the exact kernel's per-disk constants)."""
+    for d in range(Rg.shape[0]):
+        kappa[d] = max_trochoid_curvature(Rg[d], eg[d], nc)
+        has_pitch[d] = False
+        for k in range(teeth.shape[1]):
+            if teeth[d, k] != teeth[d, 0]:
+                has_pitch[d] = True
+
+
+@njit
+def assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift,
+                   has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, phi1, use_tpdpm, kappa, has_pitch,
+                   work, tpdpm_state, disk_lag, disk_lead, hole_lo, hole_hi):
+    """The output at one input angle φ1 (rad): (lag, lead, state, min clearance mm over the disks).
+
+    The same model as one column of :func:`assembly_curves` (each disk's single-angle kernel, no warm
+    start; then :func:`combine_disks`); state FREE, INTERFERING, HOLE_INTERFERING or BINDING, lag and
+    lead NaN unless FREE or BINDING. ``kappa, has_pitch`` from :func:`disk_constants`; ``work``
+    (WORK_ROWS, np) and ``tpdpm_state`` (3,) are scratch; ``disk_lag, disk_lead, hole_lo, hole_hi``
+    (N,) are filled.
+    """
+    gmin = math.inf
+    for d in range(Rg.shape[0]):
+        phi_d = phi1 + crank_offset[d]
+        if use_tpdpm:
+            a, b, _, _, c = tpdpm_angle(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi_d,
+                                        work[3], work[4], work[5], work[6], work[7], tpdpm_state)
+        else:
+            a, b, _, _, c = exact_angle(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], has_pitch[d], nc,
+                                        phi_d, kappa[d], work[0], work[1], work[2], False)
+        disk_lag[d], disk_lead[d] = a, b
+        gmin = min(gmin, c)
+    lo, hi, _, _, st = combine_disks(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output,
+                                     wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi)
+    if st != FREE:
+        return math.nan, math.nan, st, gmin
+    if lo > hi + BINDING_TOL_RAD:
+        st = BINDING
+    return lo, hi, st, gmin

@@ -20,6 +20,10 @@ from . import tasks
 from .partition import concat_geometry, concat_summaries, partition_rows_for, ranges
 
 
+#: smallest automatic partition of assemblies: one costs about as much as 10–50 single disks
+ASSEMBLY_MIN_PARTITION_ROWS = 4
+
+
 class ExecutorError(RuntimeError):
     """The executor failed while running (a worker or the scheduler was lost); nothing was committed."""
 
@@ -34,6 +38,7 @@ class Executor:
     evaluate_task: Callable = staticmethod(tasks.evaluate_partition)
     sample_task: Callable = staticmethod(tasks.sample_partition)
     maxima_task: Callable = staticmethod(tasks.maxima_partition)
+    assembly_task: Callable = staticmethod(tasks.assembly_partition)
 
     def __init__(self, pool: FuturesExecutor, slots: int, partition_rows: int = 0):
         self.pool = pool
@@ -86,6 +91,17 @@ class Executor:
         rows = self._rows_for(n)
         parts = ((geometry[lo:lo + count], start_deg, stop_deg, options) for lo, count in ranges(0, n, rows))
         return concat_summaries(list(self.map(self.maxima_task, parts))) | {"method": METHOD}
+
+    def evaluate_assemblies(self, geometry, input_deg, solver: str = "exact", *, refine: bool = False) -> dict:
+        """Same output as ``engine.assembly_batch.evaluate_assemblies(geometry, input_deg, solver, refine=refine)``,
+        bit for bit: each assembly is evaluated (and refined) on its own, so partitions change only speed."""
+        grid = np.asarray(input_deg, dtype=float)
+        n = geometry.n
+        if n == 0:
+            return tasks.assembly_partition(geometry, grid, solver, refine)
+        rows = partition_rows_for(n, self.slots, self.partition_rows, ASSEMBLY_MIN_PARTITION_ROWS)
+        parts = ((geometry[lo:lo + count], grid, solver, refine) for lo, count in ranges(0, n, rows))
+        return concat_summaries(list(self.map(self.assembly_task, parts)))
 
     def sample_geometry(self, design: Design, modification: Modification, tolerances, seed: int,
                         start: int = 0, count: int = 1000) -> ReducerGeometry:

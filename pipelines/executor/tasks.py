@@ -29,6 +29,13 @@ def evaluate_partition(geometry: ReducerGeometry, input_deg: np.ndarray, solver:
     return evaluate(geometry, input_deg, solver, chunk=max(1, geometry.n))
 
 
+def assembly_partition(geometry, input_deg: np.ndarray, solver: str, refine: bool) -> dict[str, np.ndarray]:
+    """``engine.assembly_batch.evaluate_assemblies`` of one partition of assemblies on the calling thread."""
+    from engine.assembly_batch import evaluate_assemblies
+
+    return evaluate_assemblies(geometry, input_deg, solver, refine=refine)
+
+
 def maxima_partition(geometry: ReducerGeometry, start_deg: float, stop_deg: float | None,
                      options: dict) -> dict[str, np.ndarray]:
     """``engine.maxima.maxima`` of one partition on the calling thread (without its ``method`` string)."""

@@ -1,0 +1,240 @@
+"""Refined maxima of assemblies: KE, backlash, clearance and binding over the continuous input angle.
+
+Five objectives of the output are maximised over φ1 ∈ [first, last grid angle]:
+0 the lag δ− and 1 −δ− over free angles (max KE = max δ− − min δ−, Eq. 2.25), 2 the backlash δ+ − δ−
+over free angles, 3 −g_min (the smallest clearance of every disk against the pin ring, DESIGN.md §2)
+over every angle, and 4 the overlap δ− − δ+ over angles where no disk interferes (positive where the
+disks bind). The output lag is a maximum over disks (and over each disk's pins, plus hole terms), the
+lead a minimum: the curves are piecewise smooth with kinks where the contact changes disk, pin or
+output pin, and there is no curvature bound to prove a supremum with (as engine/maxima_numba.py does
+for one disk). Method, per objective:
+
+1. The grid curves (:func:`engine.assembly_numba.assembly_curves`, the grid summaries unchanged).
+2. Candidates: every grid angle i that is a local maximum of the objective (≥ both neighbours; ends
+   compare with their one neighbour). Its estimated ceiling is F_i + MARGIN·(F_i − min of its
+   neighbours) + tol — for a parabola or a kink (Λ) peaking between grid neighbours the peak exceeds
+   the best sample by at most that drop, MARGIN = 2 doubles it. Candidates are refined in order of
+   decreasing ceiling while the ceiling exceeds the best value found (a candidate far below the best
+   is skipped, one within the margin is refined).
+3. Refinement: a golden-section search on the candidate's bracket [φ_{i−1}, φ_{i+1}] (clipped to the
+   range) started from the grid triple, on the compiled single-angle output
+   (:func:`engine.assembly_numba.assembly_angle`). Bracketing by comparisons only, it needs no
+   derivative and is unaffected by kinks. It stops when the three bracket samples differ by at most
+   tol (then, for the golden-ratio brackets it keeps, a parabola or a kink inside exceeds the best
+   sample by less than the spread) or the bracket is narrower than XTOL_RAD.
+
+Every evaluated angle updates every objective, so the results are never below the grid's. Assumption
+(stated in docs/assemblies.md, checked against dense scans in tests/test_engine_assembly_maxima.py):
+each maximum of the continuous curve lies in the bracket of a grid local maximum and the curve is
+unimodal there; a peak narrower than the grid step that leaves no local maximum on the grid is missed.
+The tolerance is then tol per extremum (KE: 2·tol, the sum of two).
+"""
+import math
+
+import numpy as np
+
+from .accelerate import njit
+from .analysis import RAD_TO_ARCSEC
+from .assembly_batch_numba import N_SUMMARY, grid_summary
+from .assembly_numba import (BINDING, FREE, HOLE_INTERFERING, INTERFERING, WORK_ROWS, assembly_angle,
+                             assembly_curves, disk_constants)
+from .errors import INTERFERENCE_TOL_MM
+
+N_OBJ = 5
+MARGIN = 2.0
+#: golden-section ratio (3 − √5)/2
+GOLD = 0.3819660112501051
+#: a bracket narrower than this (rad of input angle) ends the search
+XTOL_RAD = 1e-10
+#: golden-section steps per candidate at most (from a 20° bracket to XTOL_RAD takes about 45)
+MAX_STEPS = 80
+#: extra columns of a refined row after the N_SUMMARY grid-style columns: evaluations beyond the grid
+N_REFINED = N_SUMMARY + 1
+
+
+@njit
+def objectives(lag, lead, state, gmin, vals):
+    """The five objective values at one angle (−inf where an objective is undefined)."""
+    free = state == FREE
+    vals[0] = lag if free else -math.inf
+    vals[1] = -lag if free else -math.inf
+    vals[2] = lead - lag if free else -math.inf
+    vals[3] = -gmin if not math.isnan(gmin) else -math.inf
+    vals[4] = lag - lead if (free or state == BINDING) else -math.inf
+
+
+@njit
+def _evaluate(phi1, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
+              flags):
+    """Objectives at φ1 into ``vals``; raise ``best``; flags[0] interference seen, [1] hole
+    interference seen, [2] binding seen, [3] evaluations."""
+    (pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
+     wr, hx, hy, hr) = geo
+    lag, lead, st, gmin = assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift,
+                                         has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, phi1, use_tpdpm, kappa,
+                                         has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi)
+    objectives(lag, lead, st, gmin, vals)
+    for o in range(N_OBJ):
+        if vals[o] > best[o]:
+            best[o] = vals[o]
+    if st == INTERFERING or st == HOLE_INTERFERING:
+        flags[0] = 1
+    if st == HOLE_INTERFERING:
+        flags[1] = 1
+    if st == BINDING:
+        flags[2] = 1
+    flags[3] += 1
+
+
+@njit
+def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
+            h_hi, vals, best, flags):
+    """Golden-section search for the maximum of objective ``o`` on [a, c] from the triple (a, b, c)."""
+    for _ in range(MAX_STEPS):
+        top = max(fa, fb, fc)
+        if top == -math.inf or c - a < XTOL_RAD or top - min(fa, fb, fc) <= tol:
+            return
+        if c - b > b - a:
+            x = b + GOLD * (c - b)
+        else:
+            x = b - GOLD * (b - a)
+        _evaluate(x, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags)
+        fx = vals[o]
+        if fx > fb:
+            if x > b:
+                a, fa = b, fb
+            else:
+                c, fc = b, fb
+            b, fb = x, fx
+        else:
+            if x > b:
+                c, fc = x, fx
+            else:
+                a, fa = x, fx
+
+
+@njit
+def refine_objective(o, x, F, tol, floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
+                     h_hi, vals, best, flags):
+    """Refine every grid candidate of objective ``o`` (module docstring, steps 2–3).
+
+    ``x`` (m,) grid angles (rad, increasing), ``F`` (m,) the objective there; ``floor``: candidates
+    whose ceiling does not exceed it are skipped (besides those below the best value).
+    """
+    m = x.shape[0]
+    ceiling = np.full(m, -math.inf)
+    for i in range(m):
+        f = F[i]
+        if f == -math.inf:
+            continue
+        left = F[i - 1] if i > 0 else -math.inf
+        right = F[i + 1] if i < m - 1 else -math.inf
+        if (i > 0 and left > f) or (i < m - 1 and right > f):
+            continue
+        low = math.inf
+        if left > -math.inf:
+            low = left
+        if right > -math.inf:
+            low = min(low, right)
+        ceiling[i] = math.inf if low == math.inf else f + MARGIN * (f - low) + tol
+    order = np.argsort(-ceiling)
+    for k in range(m):
+        i = order[k]
+        if ceiling[i] == -math.inf:
+            break
+        if ceiling[i] <= best[o] or ceiling[i] <= floor:
+            continue
+        if m == 1:
+            continue
+        if i == 0:
+            a, fa, c, fc = x[0], F[0], x[1], F[1]
+            b = a + GOLD * (c - a)
+            _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
+                      flags)
+            fb = vals[o]
+        elif i == m - 1:
+            a, fa, c, fc = x[m - 2], F[m - 2], x[m - 1], F[m - 1]
+            b = c - GOLD * (c - a)
+            _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
+                      flags)
+            fb = vals[o]
+        else:
+            a, fa, b, fb, c, fc = x[i - 1], F[i - 1], x[i], F[i], x[i + 1], F[i + 1]
+        _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
+                h_hi, vals, best, flags)
+
+
+@njit
+def refine_assembly(geo, x, lag, lead, state, disk_clearance, use_tpdpm, tol_rad, tol_mm, row):
+    """Refined summary row (N_REFINED,) of one assembly from its grid curves (module docstring).
+
+    Columns as :func:`engine.assembly_batch_numba.grid_summary`, then the evaluations beyond the grid.
+    Interference, hole interference or binding met only between grid angles count as one angle.
+    """
+    (pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
+     wr, hx, hy, hr) = geo
+    grid_summary(lag, lead, state, disk_clearance, row)
+    n_disks, m, npins = Rg.shape[0], x.shape[0], pin_x.shape[0]
+    kappa, has_pitch = np.empty(n_disks), np.empty(n_disks, np.bool_)
+    disk_constants(Rg, eg, teeth, nc, kappa, has_pitch)
+    work, tstate = np.empty((WORK_ROWS, npins)), np.empty(3)
+    d_lag, d_lead, h_lo, h_hi = np.empty(n_disks), np.empty(n_disks), np.empty(n_disks), np.empty(n_disks)
+    vals = np.empty(N_OBJ)
+    F = np.empty((N_OBJ, m))
+    best = np.full(N_OBJ, -math.inf)
+    for i in range(m):
+        gmin = math.inf
+        for d in range(n_disks):
+            gmin = min(gmin, disk_clearance[d, i])
+        objectives(lag[i], lead[i], state[i], gmin, vals)
+        for o in range(N_OBJ):
+            F[o, i] = vals[o]
+            best[o] = max(best[o], vals[o])
+    flags = np.zeros(4, np.int64)
+    tols = (tol_rad, tol_rad, tol_rad, tol_mm, tol_rad)
+    for o in range(N_OBJ):
+        # the overlap is refined only where the grid comes within its margin of binding
+        floor = BINDING_FLOOR_RAD if o == 4 else -math.inf
+        refine_objective(o, x, F[o], tols[o], floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
+                         h_lo, h_hi, vals, best, flags)
+    if not math.isnan(row[0]):  # KE and backlash over the free angles, where the grid has any
+        row[0] = (best[0] + best[1]) * RAD_TO_ARCSEC
+        row[1] = best[2] * RAD_TO_ARCSEC
+    if not math.isnan(row[6]):
+        row[6] = -best[3]
+    if row[2] == 0 and (flags[0] or row[6] < -INTERFERENCE_TOL_MM):
+        row[2] = 1
+    if row[3] == 0 and flags[1]:
+        row[3] = 1
+    if row[4] == 0 and flags[2]:
+        row[4] = 1
+    if row[4] > 0:
+        row[5] = best[4] * RAD_TO_ARCSEC
+    row[N_SUMMARY] = flags[3]
+
+
+#: the overlap objective δ− − δ+ is refined only for candidates whose ceiling exceeds this (rad):
+#: the binding tolerance (engine.assembly_numba.BINDING_TOL_RAD)
+BINDING_FLOOR_RAD = 1e-13
+
+
+@njit
+def batch_refined(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output,
+                  wx, wy, wr, hx, hy, hr, input_rad, use_tpdpm, tol_rad, tol_mm, results):
+    """Refined summary rows (``results``, (n, N_REFINED)) of assemblies 0..n−1 from the grid ``input_rad``."""
+    n, n_disks, m, nw = pin_x.shape[0], Rg.shape[1], input_rad.shape[0], wx.shape[1]
+    d_lag, d_lead, d_clear = np.empty((n_disks, m)), np.empty((n_disks, m)), np.empty((n_disks, m))
+    d_pl, d_pd = np.empty((n_disks, m), np.int64), np.empty((n_disks, m), np.int64)
+    h_lo, h_hi = np.empty((n_disks, m)), np.empty((n_disks, m))
+    lag, lead = np.empty(m), np.empty(m)
+    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
+    w_len, w_arg = np.empty(nw), np.empty(nw)
+    for r in range(n):
+        assembly_curves(pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, crank_offset[r],
+                        output_shift[r], has_output, wx[r], wy[r], wr[r], hx[r], hy[r], hr[r], input_rad, use_tpdpm,
+                        d_lag, d_lead, d_pl, d_pd, d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
+        for k in range(nw):
+            w_len[k], w_arg[k] = math.hypot(wx[r, k], wy[r, k]), math.atan2(wy[r, k], wx[r, k])
+        geo = (pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, crank_offset[r],
+               output_shift[r], has_output, wx[r], wy[r], w_len, w_arg, wr[r], hx[r], hy[r], hr[r])
+        refine_assembly(geo, input_rad, lag, lead, state, d_clear, use_tpdpm, tol_rad, tol_mm, results[r])
