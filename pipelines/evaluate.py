@@ -14,7 +14,6 @@ import numpy as np
 import pyarrow.compute as pc
 
 from engine.analysis import SOLVERS, input_grid_deg
-from engine.assembly_batch import evaluate_assemblies
 
 from .executor import executor_or_local
 from .guards import check_fits, evaluate_need
@@ -27,6 +26,10 @@ from .progress import progress_bar
 
 #: reducers per executor slot (thread or Dask worker) evaluated between two progress-bar updates
 PROGRESS_ROWS = 4096
+#: the same for assemblies (each costs about what 10–50 single disks do)
+ASSEMBLY_PROGRESS_ROWS = 128
+#: coarse grid of refined assembly maxima (at most): measured against dense scans (docs/assemblies.md)
+ASSEMBLY_REFINE_STEP_DEG = 2.0
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,14 @@ class EvaluationSettings:
         return input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)
 
 
+def assembly_grid_deg(settings: EvaluationSettings) -> np.ndarray:
+    """Input angles of assembly maxima: the settings' grid, or for refined maxima a grid over the
+    same range at most ASSEMBLY_REFINE_STEP_DEG apart, whose candidates are refined."""
+    if settings.maxima != "refined" or settings.step_deg <= ASSEMBLY_REFINE_STEP_DEG:
+        return settings.grid_deg()
+    return input_grid_deg(settings.start_deg, settings.stop_deg, ASSEMBLY_REFINE_STEP_DEG)
+
+
 def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *, threads: int | None = None,
                  batch_rows: int = ROW_GROUP_ROWS, run_id: str | None = None, progress: bool = False,
                  executor=None) -> dict:
@@ -85,8 +96,11 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         raise LakeError(f"run {sample_run_id!r} has no samples to evaluate{hint}")
     grid = settings.grid_deg()
     parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
+    refine = settings.maxima == "refined"
+    assembly_grid = assembly_grid_deg(settings)
+    assembly_method = settings.maxima_method
     if "assembly" in lake.run_info(sample_run_id)["parameters"].get("config", {}):
-        parameters["maxima_method"] = f"grid {settings.step_deg:g}°"  # assemblies: maxima on the grid
+        parameters["maxima_method"] = assembly_method
     designs = lake.read("designs", sample_run_id)
     slots = executor.slots if executor is not None else (threads or os.cpu_count() or 1)
     nc = int((designs if designs.height else lake.read("samples", sample_run_id, columns=["nc"]))["nc"][0])
@@ -119,10 +133,16 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             for key, col in (("n_ke_failures", "is_ke_failure"), ("n_backlash_failures", "is_backlash_failure")):
                 counts[key] += int(pc.sum(table.column(col).cast("int64")).as_py() or 0)
         for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
-            if is_assembly_table(batch):  # grid maxima of the output (engine.assembly_batch)
-                out = evaluate_assemblies(table_to_assembly(batch), grid, settings.solver)
-                advance(batch.num_rows)
-                write_results(out, batch, grid_method)
+            if is_assembly_table(batch):  # the output's maxima (engine.assembly_batch), per chunk of assemblies
+                assemblies = table_to_assembly(batch)
+                a_step = ASSEMBLY_PROGRESS_ROWS * executor.slots
+                parts = []
+                for lo in range(0, assemblies.n, a_step):
+                    part = assemblies[lo:lo + a_step]
+                    parts.append(executor.evaluate_assemblies(part, assembly_grid, settings.solver, refine=refine))
+                    advance(part.n)
+                out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+                write_results(out, batch, assembly_method)
                 continue
             geometry = table_to_geometry(batch)
             parts = []

@@ -9,7 +9,7 @@ from engine.assembly_batch import evaluate_assemblies
 from engine.errors import is_failure
 from pipelines.assembly_sampling import sample_assemblies
 from pipelines.config import ConfigError, load_config
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.evaluate import EvaluationSettings, assembly_grid_deg, evaluate_run
 from pipelines.optimize.config import load_optimize_config
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
@@ -82,7 +82,8 @@ def test_evaluate_assembly_run_equals_the_engine_and_counts_binding(tmp_path):
     a = c.assembly
     g = sample_assemblies(c.design.engine(), c.modification.engine(), 2, None,
                           {**c.tolerances.engine().as_dict(), **a.zones()}, c.sampling.seed, 0, 40)
-    out = evaluate_assemblies(g, settings.grid_deg(), "exact")
+    assert settings.maxima == "refined"  # the default: refined maxima of the output, on a grid of at most 2°
+    out = evaluate_assemblies(g, assembly_grid_deg(settings), "exact", refine=True)
     np.testing.assert_array_equal(results["max_ke_arcsec"].fill_null(np.nan).to_numpy(), out["max_ke_arcsec"])
     np.testing.assert_array_equal(results["is_binding"].to_numpy(), out["is_binding"])
     assert 0 < out["is_binding"].sum() < 40, "the case must have binding and free assemblies"
@@ -92,7 +93,8 @@ def test_evaluate_assembly_run_equals_the_engine_and_counts_binding(tmp_path):
     bound = results.filter(results["is_binding"])
     assert bound["is_ke_failure"].all() and bound["is_backlash_failure"].all()
     assert (bound["max_binding_overlap_arcsec"] > 0).all()
-    assert lake.run_info(summary["run_id"])["parameters"]["maxima_method"] == "grid 10°"
+    assert lake.run_info(summary["run_id"])["parameters"]["maxima_method"] == "refined"
+    assert set(results["maxima_method"]) == {"refined"}
     row = run_query(lake, "reliability", {"run_id": summary["run_id"], "ke_limit_arcsec": 1e6,
                                            "backlash_limit_arcsec": 1e6}).to_dicts()[0]
     assert row["n_binding"] == int(out["is_binding"].sum())
