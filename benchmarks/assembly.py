@@ -58,5 +58,53 @@ def bench_assembly(case_path: Path = EXAMPLE_CASE, rounds: int = 100) -> dict:
     return result
 
 
+EXAMPLE_CONFIG = Path(__file__).resolve().parents[1] / "data" / "examples" / "two_disk_output_pins.toml"
+
+
+def example_assemblies(count: int):
+    """The first ``count`` Monte Carlo assemblies of the bundled two-disk, output-pin config."""
+    from pipelines.assembly_sampling import sample_assemblies
+    from pipelines.config import load_config
+
+    c = load_config(EXAMPLE_CONFIG)
+    a = c.assembly
+    return sample_assemblies(c.design.engine(), c.modification.engine(), a.disks, a.output(),
+                             {**c.tolerances.engine().as_dict(), **a.zones()}, c.sampling.seed, 0, count)
+
+
+def bench_assembly_batch(count: int = 200, rounds: int = 3) -> dict:
+    """Ms per assembly of the Monte Carlo batch (bundled two-disk example, output pins), single thread.
+
+    ``assembly_batch_loop_*``: the per-assembly Python loop over ``assembly_curves`` with numpy
+    summaries (the batch evaluation before the compiled kernel; tests/assembly_random.py);
+    ``assembly_batch_kernel_*``: ``engine.assembly_batch.evaluate_assemblies`` (one compiled loop), on
+    the 1° and 10° grids, timed in turn, best round; ``*_refined_*``: with ``refine=True`` on the
+    2° grid that ``cyclo evaluate`` refines from (and on the 10° grid), and assemblies per second.
+    """
+    from engine.assembly_batch import evaluate_assemblies
+
+    from . import test_oracle
+
+    loop = test_oracle("assembly_random").loop_reference
+    g = example_assemblies(count)
+    result = {"assembly_batch_assemblies": count}
+    fns = {}
+    for step in (1, 10):
+        grid = input_grid_deg(0.0, 360.0, float(step))
+        fns[f"loop_{step}deg"] = lambda grid=grid: loop(g, grid)
+        fns[f"kernel_{step}deg"] = lambda grid=grid: evaluate_assemblies(g, grid)
+    for step in (2, 10):
+        grid = input_grid_deg(0.0, 360.0, float(step))
+        fns[f"refined_{step}deg"] = lambda grid=grid: evaluate_assemblies(g, grid, refine=True)
+    t = _best_ms(fns, rounds)
+    for name, ms in t.items():
+        result[f"assembly_batch_{name}_ms_per_assembly"] = ms / count
+        result[f"assembly_batch_{name}_assemblies_per_s"] = count / (ms / 1e3)
+    for step in (1, 10):
+        result[f"assembly_batch_speedup_{step}deg"] = t[f"loop_{step}deg"] / t[f"kernel_{step}deg"]
+    return result
+
+
 if __name__ == "__main__":
     print(json.dumps(bench_assembly(), indent=1))
+    print(json.dumps(bench_assembly_batch(), indent=1))

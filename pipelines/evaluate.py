@@ -29,7 +29,7 @@ PROGRESS_ROWS = 4096
 #: the same for assemblies (each costs about what 10–50 single disks do)
 ASSEMBLY_PROGRESS_ROWS = 128
 #: coarse grid of refined assembly maxima (at most): measured against dense scans (docs/assemblies.md)
-ASSEMBLY_REFINE_STEP_DEG = 2.0
+ASSEMBLY_REFINE_STEP_DEG = 1.0
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,12 @@
-"""Random batches of assemblies for the batch and maxima tests (reproducible from a seed)."""
+"""Random batches of assemblies (reproducible from a seed) and the per-assembly loop the batch kernel replaces."""
 from __future__ import annotations
 
 import numpy as np
 
+from engine.analysis import RAD_TO_ARCSEC
 from engine.assembly import OutputDesign
-from engine.assembly_batch import build_assemblies
+from engine.assembly_batch import SUMMARY_COLUMNS, build_assemblies
+from engine.assembly_numba import BINDING, HOLE_INTERFERING, INTERFERING, assembly_curves
 from engine.geometry import Design, Modification
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)
@@ -26,3 +28,31 @@ def random_assemblies(seed: int, n: int, disks: int, output: bool = True, phase_
         errors.update(A_Rw=u(0.004, (n, nw)), A_Tw=u(0.004, (n, nw)), A_rw=u(0.004, (n, nw)),
                       A_Rh=u(0.004, (n, disks, nw)), A_Th=u(0.004, (n, disks, nw)), A_rh=u(0.004, (n, disks, nw)))
     return build_assemblies(DESIGN, MODIFICATION, disks, OUTPUT if output else None, errors, n=n)
+
+
+def loop_reference(g, input_deg, solver="exact"):
+    """Per-assembly Python loop over ``assembly_curves`` with numpy summaries (the batch kernel's spec)."""
+    rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
+    m, N, n = rad.shape[0], g.disks, g.n
+    out = {c: np.empty(n) for c in SUMMARY_COLUMNS}
+    for c in ("n_interfering_angles", "n_hole_interfering_angles", "n_binding_angles"):
+        out[c] = np.empty(n, np.int64)
+    d_lag, d_lead, d_clear = np.empty((N, m)), np.empty((N, m)), np.empty((N, m))
+    d_pl, d_pd = np.empty((N, m), np.int64), np.empty((N, m), np.int64)
+    h_lo, h_hi = np.empty((N, m)), np.empty((N, m))
+    lag, lead = np.empty(m), np.empty(m)
+    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
+    for i in range(n):
+        assembly_curves(*g.kernel_args(i), rad, solver == "tpdpm", d_lag, d_lead, d_pl, d_pd, d_clear, h_lo, h_hi,
+                        lag, lead, at_lag, at_lead, state)
+        free, binding = state == 0, state == BINDING
+        out["n_interfering_angles"][i] = int(((state == INTERFERING) | (state == HOLE_INTERFERING)).sum())
+        out["n_hole_interfering_angles"][i] = int((state == HOLE_INTERFERING).sum())
+        out["n_binding_angles"][i] = int(binding.sum())
+        out["max_binding_overlap_arcsec"][i] = ((lag - lead)[binding].max() * RAD_TO_ARCSEC) if binding.any() else np.nan
+        out["max_ke_arcsec"][i] = (np.ptp(lag[free]) * RAD_TO_ARCSEC) if free.any() else np.nan
+        out["max_backlash_arcsec"][i] = ((lead - lag)[free].max() * RAD_TO_ARCSEC) if free.any() else np.nan
+        out["min_clearance_mm"][i] = d_clear.min()
+    out["is_interfering"] = out["n_interfering_angles"] > 0
+    out["is_binding"] = out["n_binding_angles"] > 0
+    return out

@@ -82,7 +82,7 @@ def test_evaluate_assembly_run_equals_the_engine_and_counts_binding(tmp_path):
     a = c.assembly
     g = sample_assemblies(c.design.engine(), c.modification.engine(), 2, None,
                           {**c.tolerances.engine().as_dict(), **a.zones()}, c.sampling.seed, 0, 40)
-    assert settings.maxima == "refined"  # the default: refined maxima of the output, on a grid of at most 2°
+    assert settings.maxima == "refined"  # the default: refined maxima of the output, on a grid of at most 1°
     out = evaluate_assemblies(g, assembly_grid_deg(settings), "exact", refine=True)
     np.testing.assert_array_equal(results["max_ke_arcsec"].fill_null(np.nan).to_numpy(), out["max_ke_arcsec"])
     np.testing.assert_array_equal(results["is_binding"].to_numpy(), out["is_binding"])

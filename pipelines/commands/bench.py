@@ -15,6 +15,7 @@ from .common import fail
 BENCHMARKS = {
     "kernels": ("benchmarks.kernels:bench_kernels", {}, {}),
     "assembly": ("benchmarks.assembly:bench_assembly", {}, {}),
+    "assembly_batch": ("benchmarks.assembly:bench_assembly_batch", {}, {"count": 40}),
     "evaluate": ("benchmarks.evaluate:bench_evaluate",
                  {"reducers": 20_000, "rss_samples": 1_000_000, "threads": 2},
                  {"reducers": 5_000, "rss_samples": 100_000, "threads": 2}),
