@@ -89,11 +89,12 @@ def _evaluate(phi1, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lea
 @njit
 def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
             h_hi, vals, best, flags):
-    """Golden-section search for the maximum of objective ``o`` on [a, c] from the triple (a, b, c)."""
+    """Golden-section search for the maximum of objective ``o`` on [a, c] from the triple (a, b, c);
+    returns the best sample's angle."""
     for _ in range(MAX_STEPS):
         top = max(fa, fb, fc)
         if top == -math.inf or c - a < XTOL_RAD or top - min(fa, fb, fc) <= tol:
-            return
+            break
         if c - b > b - a:
             x = b + GOLD * (c - b)
         else:
@@ -111,18 +112,36 @@ def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work,
                 c, fc = x, fx
             else:
                 a, fa = x, fx
+    return b
 
 
 @njit
-def refine_objective(o, x, F, tol, floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
-                     h_hi, vals, best, flags):
+def _half(o, a, fa, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
+          flags):
+    """Golden-section search on one grid interval [a, c] from a first sample at its golden section."""
+    b = a + GOLD * (c - a) if fc >= fa else c - GOLD * (c - a)
+    _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags)
+    _golden(o, a, fa, b, vals[o], c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
+            h_hi, vals, best, flags)
+
+
+@njit
+def refine_objective(o, x, F, branch, tol, floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
+                     h_lo, h_hi, vals, best, flags):
     """Refine every grid candidate of objective ``o`` (module docstring, steps 2–3).
 
-    ``x`` (m,) grid angles (rad, increasing), ``F`` (m,) the objective there; ``floor``: candidates
-    whose ceiling does not exceed it are skipped (besides those below the best value).
+    ``x`` (m,) grid angles (rad, increasing), ``F`` (m,) the objective there, ``branch`` (m,) the
+    contact there (−1: not tracked); ``floor``: candidates whose ceiling does not exceed it are
+    skipped (besides those below the best value).
     """
     m = x.shape[0]
     ceiling = np.full(m, -math.inf)
+    # kink candidates: the contact changes between grid angles i and i + 1 (a Λ kink may peak there)
+    kink = np.full(m, -math.inf)
+    for i in range(m - 1):
+        if branch[i] >= 0 and branch[i + 1] >= 0 and branch[i] != branch[i + 1] \
+                and F[i] > -math.inf and F[i + 1] > -math.inf:
+            kink[i] = max(F[i], F[i + 1]) + MARGIN * abs(F[i + 1] - F[i]) + tol
     for i in range(m):
         f = F[i]
         if f == -math.inf:
@@ -160,15 +179,35 @@ def refine_objective(o, x, F, tol, floor, geo, use_tpdpm, kappa, has_pitch, work
             fb = vals[o]
         else:
             a, fa, b, fb, c, fc = x[i - 1], F[i - 1], x[i], F[i], x[i + 1], F[i + 1]
-        _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
-                h_hi, vals, best, flags)
+        peak = _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
+                       h_lo, h_hi, vals, best, flags)
+        if 0 < i < m - 1 and peak != x[i]:
+            # a second peak may hide on the other side of the grid angle: refine that half too
+            j = i + 1 if peak < x[i] else i - 1
+            if max(F[i], F[j]) + MARGIN * abs(F[j] - F[i]) + tol > best[o]:
+                _half(o, x[min(i, j)], F[min(i, j)], x[max(i, j)], F[max(i, j)], tol, geo, use_tpdpm, kappa,
+                      has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags)
+    order = np.argsort(-kink)
+    for k in range(m):
+        i = order[k]
+        if kink[i] == -math.inf:
+            break
+        if kink[i] <= best[o] or kink[i] <= floor:
+            continue
+        # a grid local maximum's bracket already covers the interval
+        if ceiling[i] > -math.inf or ceiling[i + 1] > -math.inf:
+            continue
+        _half(o, x[i], F[i], x[i + 1], F[i + 1], tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
+              h_lo, h_hi, vals, best, flags)
 
 
 @njit
-def refine_assembly(geo, x, lag, lead, state, disk_clearance, use_tpdpm, tol_rad, tol_mm, row):
+def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm, row):
     """Refined summary row (N_REFINED,) of one assembly from its grid curves (module docstring).
 
     Columns as :func:`engine.assembly_batch_numba.grid_summary`, then the evaluations beyond the grid.
+    ``lag_branch, lead_branch`` (m,): the contact (disk, pin) that sets the lag and lead at each grid
+    angle (−1 where none), whose changes mark the kinks of −δ− and of the backlash.
     Interference, hole interference or binding met only between grid angles count as one angle.
     """
     (pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
@@ -192,11 +231,17 @@ def refine_assembly(geo, x, lag, lead, state, disk_clearance, use_tpdpm, tol_rad
             best[o] = max(best[o], vals[o])
     flags = np.zeros(4, np.int64)
     tols = (tol_rad, tol_rad, tol_rad, tol_mm, tol_rad)
+    untracked = np.full(m, -1, np.int64)
+    both = np.empty(m, np.int64)
+    for i in range(m):
+        both[i] = -1 if lag_branch[i] < 0 or lead_branch[i] < 0 else lag_branch[i] * 4096 + lead_branch[i]
     for o in range(N_OBJ):
         # the overlap is refined only where the grid comes within its margin of binding
         floor = BINDING_FLOOR_RAD if o == 4 else -math.inf
-        refine_objective(o, x, F[o], tols[o], floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
-                         h_lo, h_hi, vals, best, flags)
+        # kinks are maxima of the minimum-type objectives only: −δ− (lag contact) and the backlash (both)
+        branch = lag_branch if o == 1 else (both if o == 2 else untracked)
+        refine_objective(o, x, F[o], branch, tols[o], floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag,
+                         d_lead, h_lo, h_hi, vals, best, flags)
     if not math.isnan(row[0]):  # KE and backlash over the free angles, where the grid has any
         row[0] = (best[0] + best[1]) * RAD_TO_ARCSEC
         row[1] = best[2] * RAD_TO_ARCSEC
@@ -229,6 +274,7 @@ def batch_refined(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, 
     lag, lead = np.empty(m), np.empty(m)
     at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
     w_len, w_arg = np.empty(nw), np.empty(nw)
+    lag_branch, lead_branch = np.empty(m, np.int64), np.empty(m, np.int64)
     for r in range(n):
         assembly_curves(pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, crank_offset[r],
                         output_shift[r], has_output, wx[r], wy[r], wr[r], hx[r], hy[r], hr[r], input_rad, use_tpdpm,
@@ -237,4 +283,8 @@ def batch_refined(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, 
             w_len[k], w_arg[k] = math.hypot(wx[r, k], wy[r, k]), math.atan2(wy[r, k], wx[r, k])
         geo = (pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, crank_offset[r],
                output_shift[r], has_output, wx[r], wy[r], w_len, w_arg, wr[r], hx[r], hy[r], hr[r])
-        refine_assembly(geo, input_rad, lag, lead, state, d_clear, use_tpdpm, tol_rad, tol_mm, results[r])
+        for i in range(m):
+            lag_branch[i] = -1 if at_lag[i] == 0 else at_lag[i] * 64 + d_pl[at_lag[i] - 1, i]
+            lead_branch[i] = -1 if at_lead[i] == 0 else at_lead[i] * 64 + d_pd[at_lead[i] - 1, i]
+        refine_assembly(geo, input_rad, lag, lead, state, d_clear, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm,
+                        results[r])
