@@ -72,14 +72,16 @@ def example_assemblies(count: int):
                              {**c.tolerances.engine().as_dict(), **a.zones()}, c.sampling.seed, 0, count)
 
 
-def bench_assembly_batch(count: int = 200, rounds: int = 3) -> dict:
+def bench_assembly_batch(count: int = 200, rounds: int = 3, threads: int = 2) -> dict:
     """Ms per assembly of the Monte Carlo batch (bundled two-disk example, output pins), single thread.
 
     ``assembly_batch_loop_*``: the per-assembly Python loop over ``assembly_curves`` with numpy
     summaries (the batch evaluation before the compiled kernel; tests/assembly_random.py);
     ``assembly_batch_kernel_*``: ``engine.assembly_batch.evaluate_assemblies`` (one compiled loop), on
-    the 1° and 10° grids, timed in turn, best round; ``*_refined_*``: with ``refine=True`` on the
-    2° grid that ``cyclo evaluate`` refines from (and on the 10° grid), and assemblies per second.
+    the 1° and 10° grids, timed in turn, best round; ``*_refined_*``: with ``refine=True`` from the
+    1° grid that ``cyclo evaluate`` refines from (and from the 10° grid); assemblies per second of each.
+    ``assembly_batch_threads_*``: the executor's assemblies per second on 1 and ``threads`` local
+    threads (refined, 1° grid), and their ratio.
     """
     from engine.assembly_batch import evaluate_assemblies
 
@@ -93,7 +95,7 @@ def bench_assembly_batch(count: int = 200, rounds: int = 3) -> dict:
         grid = input_grid_deg(0.0, 360.0, float(step))
         fns[f"loop_{step}deg"] = lambda grid=grid: loop(g, grid)
         fns[f"kernel_{step}deg"] = lambda grid=grid: evaluate_assemblies(g, grid)
-    for step in (2, 10):
+    for step in (1, 10):
         grid = input_grid_deg(0.0, 360.0, float(step))
         fns[f"refined_{step}deg"] = lambda grid=grid: evaluate_assemblies(g, grid, refine=True)
     t = _best_ms(fns, rounds)
@@ -102,6 +104,19 @@ def bench_assembly_batch(count: int = 200, rounds: int = 3) -> dict:
         result[f"assembly_batch_{name}_assemblies_per_s"] = count / (ms / 1e3)
     for step in (1, 10):
         result[f"assembly_batch_speedup_{step}deg"] = t[f"loop_{step}deg"] / t[f"kernel_{step}deg"]
+    from pipelines.executor import LocalExecutor
+
+    grid = input_grid_deg(0.0, 360.0, 1.0)
+    rate = {}
+    for k in sorted({1, threads}):
+        with LocalExecutor(k) as ex:
+            ex.evaluate_assemblies(g[:k], grid, refine=True)
+            start = time.perf_counter()
+            ex.evaluate_assemblies(g, grid, refine=True)
+            rate[k] = count / (time.perf_counter() - start)
+        result[f"assembly_batch_threads_{k}_refined_1deg_assemblies_per_s"] = rate[k]
+    result["assembly_batch_thread_speedup"] = rate[threads] / rate[1]
+    result["assembly_batch_threads"] = threads
     return result
 
 

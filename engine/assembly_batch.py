@@ -66,6 +66,9 @@ def build_assemblies(design: Design, modification: Modification | None, disks: i
 #: refinement tolerance per extremum (engine.assembly_maxima_numba): angles ″, clearance mm
 DEFAULT_TOL_ARCSEC = 1e-4
 DEFAULT_TOL_MM = 1e-7
+#: the coarsest grid to refine from: measured against dense scans (docs/assemblies.md), 2° and 1°
+#: grids missed nothing on random assemblies and 1° nothing on the bundled example's Monte Carlo
+REFINE_GRID_STEP_DEG = 1.0
 
 
 def batch_kernel_args(geometry: AssemblyGeometry) -> tuple:
@@ -92,7 +95,7 @@ def evaluate_assemblies(geometry: AssemblyGeometry, input_deg, solver: str = "ex
     ``is_interfering | is_binding | max > limit`` (:func:`engine.errors.is_failure` on
     ``is_interfering | is_binding``).
 
-    With ``refine`` (``input_deg`` increasing) max KE, max backlash, min clearance and the binding
+    With ``refine`` (``input_deg`` increasing, at most :data:`REFINE_GRID_STEP_DEG` apart advised) max KE, max backlash, min clearance and the binding
     overlap are extrema over the continuous input angle between the first and last grid angle: the
     grid's candidates refined by golden-section search on the single-angle output, within
     ``tol_arcsec`` per extremum (KE: twice that) and ``tol_mm`` (method and assumption:

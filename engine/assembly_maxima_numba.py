@@ -11,22 +11,28 @@ for one disk). Method, per objective:
 
 1. The grid curves (:func:`engine.assembly_numba.assembly_curves`, the grid summaries unchanged).
 2. Candidates: every grid angle i that is a local maximum of the objective (≥ both neighbours; ends
-   compare with their one neighbour). Its estimated ceiling is F_i + MARGIN·(F_i − min of its
-   neighbours) + tol — for a parabola or a kink (Λ) peaking between grid neighbours the peak exceeds
-   the best sample by at most that drop, MARGIN = 2 doubles it. Candidates are refined in order of
-   decreasing ceiling while the ceiling exceeds the best value found (a candidate far below the best
-   is skipped, one within the margin is refined).
-3. Refinement: a golden-section search on the candidate's bracket [φ_{i−1}, φ_{i+1}] (clipped to the
-   range) started from the grid triple, on the compiled single-angle output
-   (:func:`engine.assembly_numba.assembly_angle`). Bracketing by comparisons only, it needs no
-   derivative and is unaffected by kinks. It stops when the three bracket samples differ by at most
-   tol (then, for the golden-ratio brackets it keeps, a parabola or a kink inside exceeds the best
-   sample by less than the spread) or the bracket is narrower than XTOL_RAD.
+   compare with their one neighbour), with the ceiling F_i + MARGIN·(F_i − min of its neighbours) +
+   tol — for a parabola or a kink (Λ) peaking between grid neighbours the peak exceeds the best
+   sample by at most that drop, MARGIN = 2 doubles it; and, for −δ− and the backlash (minima of
+   branches, whose maxima are Λ kinks), every grid interval where the contact (disk and pin) at the
+   lag or lead changes, with the ceiling max(F_i, F_i+1) + MARGIN·|F_i+1 − F_i| + tol: a kink there
+   may peak between two grid angles without making either a local maximum. Candidates are refined
+   in order of decreasing ceiling while the ceiling exceeds the best value found (one far below the
+   best is skipped, every one within the margin is refined, not only the best).
+3. Refinement: a golden-section search on a local maximum's bracket [φ_{i−1}, φ_{i+1}] (clipped to
+   the range) from the grid triple, then on the half of the bracket it did not end in when that half's
+   ceiling exceeds the best (a second peak); on a contact-change interval [φ_i, φ_i+1]. It runs on the
+   compiled single-angle output (:func:`engine.assembly_numba.assembly_angle`). Bracketing by
+   comparisons only, it needs no derivative and is unaffected by kinks. It stops when the three
+   bracket samples differ by at most tol (then, for the golden-ratio brackets it keeps, a parabola or
+   a kink inside exceeds the best sample by less than the spread) or the bracket is narrower than
+   XTOL_RAD.
 
 Every evaluated angle updates every objective, so the results are never below the grid's. Assumption
 (stated in docs/assemblies.md, checked against dense scans in tests/test_engine_assembly_maxima.py):
-each maximum of the continuous curve lies in the bracket of a grid local maximum and the curve is
-unimodal there; a peak narrower than the grid step that leaves no local maximum on the grid is missed.
+each maximum of the continuous curve lies in a refined bracket and the curve is unimodal there; a
+peak that leaves no local maximum on the grid and no contact change (e.g. a kink where the output pin
+that bounds a hole interval changes, which is not tracked) can be missed.
 The tolerance is then tol per extremum (KE: 2·tol, the sum of two).
 """
 import math

@@ -14,6 +14,7 @@ import numpy as np
 import pyarrow.compute as pc
 
 from engine.analysis import SOLVERS, input_grid_deg
+from engine.assembly_batch import REFINE_GRID_STEP_DEG
 
 from .executor import executor_or_local
 from .guards import check_fits, evaluate_need
@@ -29,7 +30,7 @@ PROGRESS_ROWS = 4096
 #: the same for assemblies (each costs about what 10–50 single disks do)
 ASSEMBLY_PROGRESS_ROWS = 128
 #: coarse grid of refined assembly maxima (at most): measured against dense scans (docs/assemblies.md)
-ASSEMBLY_REFINE_STEP_DEG = 1.0
+ASSEMBLY_REFINE_STEP_DEG = REFINE_GRID_STEP_DEG
 
 
 @dataclass(frozen=True)
