@@ -17,7 +17,7 @@ from engine.analysis import SOLVERS, input_grid_deg
 from engine.assembly_batch import REFINE_GRID_STEP_DEG
 
 from .executor import executor_or_local
-from .guards import check_fits, evaluate_need
+from .guards import check_fits, evaluate_need, run_shape
 from .lake import Lake, LakeError
 from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import results_to_table, table_to_geometry
@@ -106,7 +106,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
     designs = lake.read("designs", sample_run_id)
     slots = executor.slots if executor is not None else (threads or os.cpu_count() or 1)
     nc = int((designs if designs.height else lake.read("samples", sample_run_id, columns=["nc"]))["nc"][0])
-    check_fits(evaluate_need(total, nc, int(grid.size), batch_rows, slots), lake.root)  # before any writing
+    check_fits(evaluate_need(total, nc, int(grid.size), batch_rows, slots,
+                             **run_shape(lake.run_info(sample_run_id)["parameters"])), lake.root)  # before any writing
     profiles = measured_profiles(lake, sample_run_id)  # reducers whose disk has a measured trace
     started = time.perf_counter()
     counts = {"n_samples": 0, "n_interfering": 0, "n_ke_failures": 0, "n_backlash_failures": 0}

@@ -96,13 +96,18 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     assembly = reducer_assembly(lake, sample_run, index)
     limits = None
     profile = None
-    if assembly is not None:  # grid maxima of the output, as its evaluation
+    if assembly is not None:  # the output's maxima, obtained as its evaluation obtained them
         from engine.assembly import analyze_assembly
+        from engine.assembly_batch import REFINE_GRID_STEP_DEG, evaluate_assemblies
 
         from .assembly_limits import limits as assembly_limits
 
         analysis = analyze_assembly(assembly, input_grid_deg(*grid), solver)
-        method, refined = f"grid {grid[2]:g}°", None
+        method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
+        refined = None
+        if method == "refined":
+            fine = input_grid_deg(grid[0], grid[1], min(grid[2], REFINE_GRID_STEP_DEG))
+            refined = evaluate_assemblies(assembly, fine, solver, refine=True)
         limits = assembly_limits(assembly, analysis)
     else:
         geometry = reducer_geometry(lake, sample_run, index)

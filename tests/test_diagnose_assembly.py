@@ -81,7 +81,7 @@ def assembly_run(tmp_path_factory):
                                  "modification.dRp=0.01", "modification.dRrp=0.03"])
     sample = write_samples(lake, c)["run_id"]
     ev = evaluate_run(lake, sample, EvaluationSettings(step_deg=10.0, ke_limit_arcsec=60.0,
-                                                      backlash_limit_arcsec=1000.0))["run_id"]
+                                                      backlash_limit_arcsec=1000.0, maxima="refined"))["run_id"]
     return lake, sample, ev
 
 
@@ -119,7 +119,12 @@ def test_show_and_export_case_of_an_assembly(assembly_run, tmp_path):
     s = story(lake, f"{sample}:5")
     assert s["assembly"]["disks"] == 2 and s["assembly"]["nw"] == 8
     result = lake.read("results", ev).filter(sample_index=5).row(0, named=True)
-    assert s["analysis"].max_backlash_arcsec == pytest.approx(result["max_backlash_arcsec"], abs=1e-9)
+    assert result["maxima_method"] == s["maxima_method"] == "refined"  # the evaluation's default
+    for key in ("max_ke_arcsec", "max_backlash_arcsec"):  # recomputed as the evaluation obtained them
+        assert float(s["refined"][key][0]) == pytest.approx(result[key], abs=1e-9)
+    grid = s["analysis"]  # the curves' grid maxima lie below the suprema
+    assert grid.max_ke_arcsec <= result["max_ke_arcsec"] + 1e-9
+    assert grid.max_backlash_arcsec <= result["max_backlash_arcsec"] + 1e-9
     out = runner.invoke(app, ["show", f"{sample}:5", "--lake", str(lake.root), "--all"])
     assert out.exit_code == 0, out.output
     assert "assembly of 2 disks, 8 output pins; set by: backlash at" in out.output
@@ -129,7 +134,7 @@ def test_show_and_export_case_of_an_assembly(assembly_run, tmp_path):
     path = tmp_path / "c.json"
     path.write_text(json.dumps(case))
     a = analyze_assembly(load_case(path).assembly, np.arange(0.0, 361.0, 10.0))
-    assert a.max_ke_arcsec == pytest.approx(result["max_ke_arcsec"], abs=1e-9)
+    assert a.max_ke_arcsec == pytest.approx(grid.max_ke_arcsec, abs=1e-9)
 
 
 def test_guards_count_disks_output_pins_and_holes(tmp_path):
@@ -160,3 +165,14 @@ def test_an_assembly_run_that_does_not_fit_is_refused_where_one_disk_fits(tmp_pa
                                   *sum((["--set", a] for a in OUTPUT), [])])
     assert refused.exit_code == 2
     assert "20,000 samples of 2 disks and 8 output pins need about" in refused.stderr
+
+
+def test_evaluate_sizes_an_assembly_run_by_its_disks_and_output_pins(tmp_path, monkeypatch):
+    """The memory an evaluation needs is that of its assemblies, named in the refusal (exit 2)."""
+    lake = Lake(tmp_path / "lake")
+    run = write_samples(lake, load_config(assignments=["sampling.samples=200", *OUTPUT]))["run_id"]
+    need = guards.evaluate_need(200, 10, 361, 65536, 1, **guards.run_shape(lake.run_info(run)["parameters"]))
+    assert need.memory_bytes > guards.evaluate_need(200, 10, 361, 65536, 1).memory_bytes
+    monkeypatch.setattr(guards, "available_bytes", lambda: 1)
+    out = runner.invoke(app, ["evaluate", run, "--lake", str(lake.root), "--threads", "1"])
+    assert out.exit_code == 2 and "of 2 disks and 8 output pins" in out.output, out.output

@@ -105,8 +105,8 @@ def test_one_disk_ideal_output_through_the_assembly_path__optimises_exactly_like
 
 
 def test_two_disk_output_pins__feasible_verified_recommendation_whose_counts_recompute_independently():
-    c = _config("assembly.disks=2", *OUTPUT, "sampling.step_deg=30.0", "optimize.evaluations=30",
-                "verify.step_deg=30.0", "limits.backlash_arcsec=1400.0", "limits.ke_arcsec=250.0",
+    c = _config("assembly.disks=2", *OUTPUT, "sampling.step_deg=30.0", "sampling.maxima=\"grid\"",
+                "optimize.evaluations=30", "verify.step_deg=30.0", "limits.backlash_arcsec=1400.0", "limits.ke_arcsec=250.0",
                 *(f"optimize_bounds.{k}=[0.002,0.006]" for k in OUTPUT_ZONES))
     assert c.samples == 59 and len(c.variable_names) == 13
     result = optimize(c)
@@ -117,11 +117,12 @@ def test_two_disk_output_pins__feasible_verified_recommendation_whose_counts_rec
     assert v.n == c.verify_samples and v.seed == verification_seed(c.seed, v.attempt)
     assert rec.objective_mm <= result.best.objective_mm
     g = sample_assemblies(c.design, rec.modification, 2, c.assembly.output(), rec.tolerances.as_dict(), v.seed, 0, v.n)
-    r = evaluate_assemblies(g, input_grid_deg(0.0, 360.0, 30.0), "exact")
+    # verified on suprema (the default [verify] maxima), refined from a grid of REFINE_GRID_STEP_DEG
+    r = evaluate_assemblies(g, input_grid_deg(0.0, 360.0, 1.0), "exact", refine=True)
     assert v.ke.failures == int(is_failure(r["is_interfering"], r["max_ke_arcsec"], 250.0, r["is_binding"]).sum())
     assert v.backlash.failures == int(is_failure(r["is_interfering"], r["max_backlash_arcsec"], 1400.0,
                                                  r["is_binding"]).sum())
-    assert v.n_interfering == int(r["is_interfering"].sum()) and v.method == "grid 30°"
+    assert v.n_interfering == int(r["is_interfering"].sum()) and v.method == "refined"
     # the common random numbers are an assembly's: the optimum's decision recomputes from fresh geometry
     p = ToleranceProblem(c)
     tol, mod = split_design_vector(c, result.best.x)

@@ -70,12 +70,20 @@ def test_optimize_then_verify_an_assembly__recorded_with_its_zones_and_grid_maxi
     assert Lake(lake).read("optimize_verifications", v["run_id"]).row(0, named=True)["verdict"] == v["verdict"]
 
 
-def test_verify_an_assembly__refuses_what_it_cannot_do_with_exit_2(tmp_path):
+def test_verify_an_assembly__refuses_subset_simulation_and_verifies_on_refined_maxima(tmp_path):
     config, lake = tmp_path / "asm.toml", tmp_path / "lake"
     config.write_text(CONFIG.replace("evaluations = 28", "evaluations = 1"))
     s = json.loads(runner.invoke(app, ["optimize", "--config", str(config), "--lake", str(lake), "--json"]).stdout)
     assert "[assembly]" in cyclo("verify", s["run_id"], "--lake", lake, "--method", "subset", code=2).stderr
-    assert "[assembly]" in cyclo("verify", s["run_id"], "--lake", lake, "--maxima", "refined", code=2).stderr
+    result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--maxima", "refined", "--seed", "7",
+                                 "--json"])
+    assert result.exit_code in (0, 3), result.stderr
+    v = json.loads(result.stdout)
+    assert v["verification"]["method"] == "refined" and v["samples"] == 59
+    grid = json.loads(runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--maxima", "grid",
+                                          "--seed", "7", "--json"]).stdout)
+    # the same fresh assemblies: a supremum is never below its grid sample
+    assert v["verification"]["worst_ke_arcsec"] >= grid["verification"]["worst_ke_arcsec"] - 1e-9
 
 
 def test_nightly_with_an_assembly__ingests_and_evaluates_its_two_disk_lot_then_optimises(tmp_path):

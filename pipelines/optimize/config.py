@@ -186,8 +186,7 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
     bounds = {k: c.bounds_mm[k] for k in c.variable_names}
     if o.it_grade:
         bounds = it_grade_bounds(bounds, c.design, o.it_grade, cfg.source)
-    c = OptimizeConfig(**{**c.__dict__, "bounds_mm": bounds,
-                          **({"maxima": "grid", "verify_maxima": "grid"} if spec is not None else {})})
+    c = OptimizeConfig(**{**c.__dict__, "bounds_mm": bounds})
     needed = samples_needed(o.max_failure_rate, o.confidence)
     if c.verify and c.verify_samples < needed:
         loc = f"{cfg.source}: " if cfg.source else ""

@@ -10,8 +10,8 @@ failure rate is ≤ Pc (``pipelines.reliability.bounds.rate_claim``); the recomm
 both modes pass. ``pipelines.optimize.verify`` records one as a ``verify`` run.
 
 An assembly config draws fresh assemblies (``pipelines.assembly_sampling.sample_assemblies``, the same
-seeds) and judges them with ``pipelines.reliability.assembly_flags.assembly_mode_flags`` on the grid of
-``[verify] step_deg``.
+seeds) and judges them with ``pipelines.reliability.assembly_flags.assembly_mode_flags``, on the maxima
+``[verify] maxima`` names (refined by default).
 """
 from __future__ import annotations
 
@@ -74,12 +74,8 @@ class Verification:
 
 
 def verification_method(config: OptimizeConfig, maxima: str | None = None, step_deg: float | None = None) -> MaximaMethod:
-    """How the verification obtains maxima: ``maxima`` or ``[verify] maxima``, on the grid for an assembly."""
+    """How the verification obtains maxima: ``maxima`` or ``[verify] maxima``."""
     i = config.input
-    if config.assembly is not None:
-        if maxima == "refined":
-            raise ValueError("--maxima refined: assemblies ([assembly]) are verified on the grid of --step-deg only")
-        maxima = "grid"
     return MaximaMethod(maxima or config.verify_maxima, i.start_deg, i.stop_deg,
                         config.verify_step_deg if step_deg is None else step_deg, config.solver)
 

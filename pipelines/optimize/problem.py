@@ -24,7 +24,7 @@ geometry comes from the one builder, ``engine.geometry.build_geometry``.
 An assembly config (``config.assembly``, :mod:`pipelines.optimize.assembly`) draws assemblies with
 ``pipelines.assembly_sampling.assembly_standard_draws`` once per run, builds them with
 ``engine.assembly_batch.build_assemblies`` and decides each batch with
-``pipelines.reliability.assembly_flags.assembly_mode_flags`` (grid maxima; binding fails both modes).
+``pipelines.reliability.assembly_flags.assembly_mode_flags`` (binding fails both modes).
 """
 from __future__ import annotations
 
@@ -112,10 +112,9 @@ def split_design_vector(config: OptimizeConfig, x, registry: Registry | None = N
 
 
 def maxima_method(config: OptimizeConfig) -> MaximaMethod:
-    """How the optimisation obtains each reducer's maxima (``[sampling] maxima``; assemblies: the grid)."""
+    """How the optimisation obtains each reducer's maxima (``[sampling] maxima``)."""
     i = config.input
-    method = "grid" if config.assembly is not None else config.maxima
-    return MaximaMethod(method, i.start_deg, i.stop_deg, i.step_deg, config.solver)
+    return MaximaMethod(config.maxima, i.start_deg, i.stop_deg, i.step_deg, config.solver)
 
 
 class ToleranceProblem:
