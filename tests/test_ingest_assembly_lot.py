@@ -63,14 +63,14 @@ def test_two_disk_lot_ingests_and_evaluates_like_its_planted_assemblies(tmp_path
     assert evaluated.exit_code == 0, evaluated.output
     run = json.loads(evaluated.stdout)["run_id"]
     results = lake.read("results", run).sort("sample_index")
-    assert results.height == 20 and set(results["maxima_method"]) == {"grid 1°"}
+    assert results.height == 20 and set(results["maxima_method"]) == {"refined"}
     assert results["serial"].to_list() == [f"G-T{k + 1:03d}" for k in range(20)]
     # the planted assemblies, evaluated directly: the files' 0.1 µm rounding moves the maxima by up to about 3″
     # (max KE of this design moves by up to ~47″/µm of some errors); written to 1e-8 mm they agree to 1e-3″
     err = ex.draw_errors(ex.SEED, 20)
     output = OutputDesign(ex.NW, ex.RW, ex.RW_PIN, ex.RH)
     planted = build_assemblies(Design(ex.NC, ex.RP, ex.RRP, ex.E), Modification(ex.DRP, ex.DRRP), ex.DISKS, output, err)
-    direct = evaluate_assemblies(planted, input_grid_deg(0, 360, 1.0), "exact")
+    direct = evaluate_assemblies(planted, input_grid_deg(0, 360, 1.0), "exact", refine=True)
     for key in ("max_ke_arcsec", "max_backlash_arcsec"):
         np.testing.assert_allclose(results[key].to_numpy(), direct[key], rtol=0, atol=5.0)
     limits = tomllib.loads((d / "cyclo.toml").read_text())["limits"]
