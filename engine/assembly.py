@@ -354,11 +354,13 @@ class AssemblyAnalysis:
         return float(self.clearance_mm.min())
 
 
-def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact") -> AssemblyAnalysis:
+def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact", profiles=None) -> AssemblyAnalysis:
     """Output and disk curves of the single assembly in ``geometry`` at ``input_deg`` (degrees).
 
     Each disk is analysed by the single-disk kernel of ``solver`` (exact or TPDPM); the hole intervals
-    are closed-form circle geometry for both (engine/assembly_numba.py).
+    are closed-form circle geometry for both (engine/assembly_numba.py). ``profiles``: per disk a
+    measured profile (engine.measured_profile.MeasuredProfile) analysed on the measured kernel of
+    ``solver`` instead of its parametric one, or None (engine/assembly_measured.py).
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
@@ -373,8 +375,15 @@ def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact
     h_lo, h_hi = np.empty((N, m)), np.empty((N, m))
     lag, lead = np.empty(m), np.empty(m)
     at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
-    assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
-                    d_lag, d_lead, d_pin_lag, d_pin_lead, d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
+    if profiles is not None and any(p is not None for p in profiles):
+        from .assembly_measured import measured_assembly_curves, stack_profiles
+
+        measured_assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
+                                 *stack_profiles(profiles, N, geometry.nc), d_lag, d_lead, d_pin_lag, d_pin_lead,
+                                 d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
+    else:
+        assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
+                        d_lag, d_lead, d_pin_lag, d_pin_lead, d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
     binding = state == BINDING
     overlap = np.where(binding, (lag - lead) * RAD_TO_ARCSEC, np.nan)
     lag_out = np.where(binding, np.nan, lag) * RAD_TO_ARCSEC
