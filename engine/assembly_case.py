@@ -8,6 +8,8 @@
            "errors": {"A_Rw": [nw], "A_Tw": [nw], "A_rw": [nw], "A_Rh": [[nw], [nw]], "A_Th": ..., "A_rh": ...}}
 ```
 Top-level ``errors.D_A`` / ``Fp`` / ``A_A`` stay valid for one disk; with ``errors.disk`` they must be absent.
+Measured disk profiles: ``"profiles": [{"teeth": [...]}, null, ...]`` (N entries, null for a parametric
+disk; a traced disk's D_A and Fp 0 or absent); one disk may give its trace as ``profile`` instead.
 """
 from __future__ import annotations
 
@@ -116,3 +118,33 @@ def parse_assembly(path, raw: dict, design_block: dict, errors_block: dict, erro
                                     output_errors=output_errors, **pin_errors).validate()
     except GeometryError as exc:
         _fail(path, CASE_FIELDS.get(exc.field, exc.field), exc.message)
+
+
+def parse_profiles(path, raw: dict, errors_block: dict, disks: int, design, modification) -> tuple:
+    """Per disk the measured profile of ``profiles`` (or, for one disk, ``profile``) or None."""
+    from .casefile import _profile
+
+    listed, single = raw.get("profiles"), raw.get("profile")
+    if listed is None and single is None:
+        return (None,) * disks
+    if single is not None:
+        if listed is not None or disks != 1:
+            _fail(path, "profile", f"with design.disks = {disks} give each disk's trace in profiles "
+                  "(a list of one object per disk, null for a parametric disk)")
+        listed = [single]
+    if not isinstance(listed, list) or len(listed) != disks:
+        _fail(path, "profiles", f"must be a list of {disks} entries (design.disks; null for a parametric disk), "
+              f"got {len(listed) if isinstance(listed, list) else type(listed).__name__}")
+    per_disk = errors_block.get("disk")
+    out = []
+    for d, block in enumerate(listed):
+        if block is None:
+            out.append(None)
+            continue
+        key = "profile" if single is not None else f"profiles[{d + 1}]"
+        if per_disk is None:
+            errs, field = {k: errors_block.get(k) for k in ("D_A", "Fp")}, "errors"
+        else:
+            errs, field = per_disk[d], f"errors.disk[{d + 1}]"
+        out.append(_profile(path, {key: block}, design, modification, errs, key, field))
+    return tuple(out)

@@ -22,7 +22,8 @@ from .geometry import (
 )
 from .measured_profile import MeasuredProfile, ProfileError, measured_profile
 
-TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "profile", "output"}
+TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "profile", "profiles",
+            "output"}
 DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e", "disks"}
 INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
 DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
@@ -54,6 +55,9 @@ class Case:
     #: the assembly (engine.assembly.AssemblyGeometry) when the case has ``design.disks`` > 1, an
     #: ``errors.disk`` list or an ``output`` section; None for the single-disk, ideal-output reducer
     assembly: object = None
+    #: the assembly's disk profiles (``profiles``, or ``profile`` for one disk): per disk a
+    #: MeasuredProfile or None (parametric); None for the single-disk, ideal-output reducer
+    profiles: tuple | None = None
 
 
 def _number(path, field, value, integer=False):
@@ -138,40 +142,48 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         geometry.validate()
     except GeometryError as exc:
         raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
-    profile = _profile(path, raw, design, modification, errors) if raw.get("profile") is not None else None
-    assembly = None
+    assembly, profiles, profile = None, None, None
     if d.get("disks", 1) != 1 or "disk" in errors_block or raw.get("output") is not None:
-        if profile is not None:
-            raise CaseFileError(path, "profile", "a measured profile is supported for the single-disk, ideal-output "
-                                "reducer only (no design.disks > 1, errors.disk or output)")
-        from .assembly_case import parse_assembly
+        from .assembly_case import parse_assembly, parse_profiles
 
         assembly = parse_assembly(path, raw, d, errors_block, errors, design, modification)
         geometry = assembly.disk(0)
+        profiles = parse_profiles(path, raw, errors_block, assembly.disks, design, modification)
+    elif raw.get("profiles") is not None:
+        raise CaseFileError(path, "profiles", "per-disk profiles are for assemblies (design.disks, errors.disk or "
+                            "output); give the single disk's trace in profile.teeth")
+    elif raw.get("profile") is not None:
+        profile = _profile(path, raw, design, modification, errors)
     name = raw.get("name") or path.stem
     return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
-                profile, assembly)
+                profile, assembly, profiles)
 
 
-def _profile(path, raw: dict, design: Design, modification: Modification, errors: dict) -> MeasuredProfile:
-    """The ``profile`` block (DESIGN.md §8): ``{"teeth": [[[x_mm, y_mm], ...], ...]}``, nc lists."""
-    block = _block(path, raw, "profile", {"teeth"}, required=("teeth",))
+def _profile(path, raw: dict, design: Design, modification: Modification, errors: dict, key: str = "profile",
+             errors_field: str = "errors") -> MeasuredProfile:
+    """The ``profile`` block (DESIGN.md §8): ``{"teeth": [[[x_mm, y_mm], ...], ...]}``, nc lists.
+
+    ``raw[key]`` is the block, named ``key`` in messages (``profiles[2]`` for an assembly's disk 2);
+    ``errors`` the disk's errors, ``errors_field`` their name (``errors.disk[2]``).
+    """
+    block = _block(path, raw, key, {"teeth"}, required=("teeth",))
     for name in ("D_A", "Fp"):
         if errors.get(name):
-            raise CaseFileError(path, f"errors.{name}", "must be 0 or absent with profile.teeth (the measured "
+            raise CaseFileError(path, f"{errors_field}.{name}", f"must be 0 or absent with {key}.teeth (the measured "
                                 "profile holds the form and pitch deviations)")
     teeth = block["teeth"]
     if not isinstance(teeth, list):
-        raise CaseFileError(path, "profile.teeth", f"must be a list of {design.nc} lists of [x_mm, y_mm] points")
+        raise CaseFileError(path, f"{key}.teeth", f"must be a list of {design.nc} lists of [x_mm, y_mm] points")
     for k, tooth in enumerate(teeth):
         if not isinstance(tooth, list) or not all(
                 isinstance(p, list) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                             for v in p) for p in tooth):
-            raise CaseFileError(path, f"profile.teeth[{k + 1}]", "must be a list of [x_mm, y_mm] number pairs")
+            raise CaseFileError(path, f"{key}.teeth[{k + 1}]", "must be a list of [x_mm, y_mm] number pairs")
     try:
         return measured_profile(teeth, design, modification)
     except ProfileError as exc:
-        raise CaseFileError(path, exc.field, exc.message) from None
+        field = exc.field.replace("profile.", f"{key}.", 1) if exc.field.startswith("profile.") else exc.field
+        raise CaseFileError(path, field, exc.message) from None
 
 
 def load_case(path: str | Path) -> Case:

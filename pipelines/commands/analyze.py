@@ -99,12 +99,15 @@ def analyze_command(
         if c.assembly is None:
             a = analyze(c.geometry, angles, solver, profile=c.profile)
         else:
-            a = analyze_assembly(c.assembly, angles, solver)
+            a = analyze_assembly(c.assembly, angles, solver, profiles=c.profiles)
         results[c.name] = a
         if as_json:
             record = analysis_record(c.name, a) if c.assembly is None else assembly_record(c.name, a)
             if c.profile is not None:
                 record["profile_model"] = "measured"
+            elif c.profiles is not None and any(p is not None for p in c.profiles):
+                record["profile_model"] = "measured"
+                record["disk_profile_models"] = ["parametric" if p is None else "measured" for p in c.profiles]
             typer.echo(json.dumps(record))
         else:
             _print_summary(c.name, c.path, a)
