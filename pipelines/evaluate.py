@@ -23,7 +23,8 @@ from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
 from .form_deviation import registrations_frame
-from .measured_eval import evaluate_measured, measured_profiles, profile_models_frame
+from .measured_eval import (assembly_profiles, evaluate_measured, evaluate_measured_assemblies, measured_profiles,
+                            profile_models_frame)
 from .progress import progress_bar
 
 #: reducers per executor slot (thread or Dask worker) evaluated between two progress-bar updates
@@ -109,6 +110,7 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
     check_fits(evaluate_need(total, nc, int(grid.size), batch_rows, slots,
                              **run_shape(lake.run_info(sample_run_id)["parameters"])), lake.root)  # before any writing
     profiles = measured_profiles(lake, sample_run_id)  # reducers whose disk has a measured trace
+    traced_assemblies = assembly_profiles(lake, sample_run_id)  # assemblies with a traced disk
     started = time.perf_counter()
     counts = {"n_samples": 0, "n_interfering": 0, "n_ke_failures": 0, "n_backlash_failures": 0}
     with executor_or_local(executor, threads) as executor, \
@@ -117,7 +119,7 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         if designs.height:
             run.write("designs", designs.drop("run_id").with_columns(
                 ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec))
-        if profiles:  # each traced disk's registration: its residual form deviation per tooth
+        if profiles or traced_assemblies:  # each traced disk's registration: its residual form deviation per tooth
             run.write("disk_form_deviations", registrations_frame(lake, sample_run_id))
         # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
         # results are per reducer, so they do not depend on the step
@@ -147,6 +149,10 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
                     parts.append(executor.evaluate_assemblies(part, assembly_grid, settings.solver, refine=refine))
                     advance(part.n)
                 out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+                if traced_assemblies:  # traced disks on their traces, maxima refined as the others
+                    models = evaluate_measured_assemblies(out, assemblies, batch.column("sample_index"),
+                                                          traced_assemblies, assembly_grid, settings.solver, refine)
+                    run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
                 write_results(out, batch, assembly_method)
                 continue
             geometry = table_to_geometry(batch)

@@ -5,6 +5,8 @@ evaluated on the trace (engine/measured_numba.py) instead of the parametric prof
 D_A and pitch — maxima over the evaluation grid, or over the continuous input angle
 (``engine.measured_maxima``) when the evaluation's maxima are refined — and the evaluate run records,
 per sample, which profile model gave its result (``result_profiles``: ``measured`` or ``parametric``).
+An assembly's traced disks are each evaluated on their trace, the others on their parametric
+profile (engine/assembly_measured.py); its ``result_profiles`` row says ``measured`` if any disk was.
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import numpy as np
 import polars as pl
 
 from engine.analysis import analyze
+from engine.assembly_measured import measured_assembly_maxima
 from engine.geometry import Design, Modification
 from engine.measured_maxima import measured_maxima
 from engine.measured_profile import measured_profile
@@ -24,17 +27,61 @@ def _design(lake, run_id: str) -> tuple[Design, Modification]:
     return Design(nc=int(d["nc"]), Rp=d["Rp_mm"], Rrp=d["Rrp_mm"], e=d["e_mm"]), Modification(d["dRp_mm"], d["dRrp_mm"])
 
 
-def trace_teeth(lake, sample_run_id: str) -> dict:
-    """sample_index -> the trace of its disk (nc arrays of points, mm, disk frame) for the run's
-    reducers whose disk has one ({} if none)."""
+def _traced_disks(lake, sample_run_id: str) -> tuple[dict, pl.DataFrame]:
+    """(disk serial -> its trace (nc arrays of points, mm, disk frame), the run's disk rows of
+    ``assemblies``); ({}, empty) without traces."""
     if not lake.count("disk_traces", sample_run_id):
-        return {}
+        return {}, pl.DataFrame()
     nc = _design(lake, sample_run_id)[0].nc
     traces = lake.read("disk_traces", sample_run_id).sort(["disk_serial", "tooth", "point"])
     disks = lake.read("assemblies", sample_run_id).filter(pl.col("part_kind") == "disk")
+    if "position" not in disks.columns:
+        disks = disks.with_columns(position=pl.lit(None, pl.Int32))
     teeth = {serial: [rows.filter(pl.col("tooth") == k).select("x_mm", "y_mm").to_numpy() for k in range(1, nc + 1)]
              for (serial,), rows in traces.group_by(["disk_serial"], maintain_order=True)}
+    return teeth, disks
+
+
+def trace_teeth(lake, sample_run_id: str) -> dict:
+    """sample_index -> the trace of its disk (nc arrays of points, mm, disk frame) for the run's
+    one-disk reducers whose disk has one ({} if none; assemblies: :func:`assembly_trace_teeth`)."""
+    teeth, disks = _traced_disks(lake, sample_run_id)
+    if not teeth:
+        return {}
+    disks = disks.filter(pl.col("position").is_null())
     return {int(i): teeth[s] for i, s in zip(disks["sample_index"], disks["part_serial"]) if s in teeth}
+
+
+def assembly_trace_teeth(lake, sample_run_id: str) -> tuple[dict, int]:
+    """(sample_index -> {disk d (1-based): its trace} for the run's assemblies with a traced disk,
+    the number of disks N)."""
+    teeth, disks = _traced_disks(lake, sample_run_id)
+    out: dict = {}
+    if not teeth:
+        return out, 0
+    disks = disks.filter(pl.col("position").is_not_null())
+    for i, s, d in zip(disks["sample_index"], disks["part_serial"], disks["position"]):
+        if s in teeth:
+            out.setdefault(int(i), {})[int(d)] = teeth[s]
+    return out, int(disks["position"].max() or 0)
+
+
+def assembly_profiles(lake, sample_run_id: str) -> dict:
+    """sample_index -> per disk its MeasuredProfile or None, for the run's assemblies with a traced disk."""
+    by_index, disks = assembly_trace_teeth(lake, sample_run_id)
+    if not by_index:
+        return {}
+    design, modification = _design(lake, sample_run_id)
+    splines = {}  # one per disk serial's trace, shared by the reducers that hold it
+    out = {}
+    for index, per_disk in by_index.items():
+        row = [None] * disks
+        for d, teeth in per_disk.items():
+            if id(teeth) not in splines:
+                splines[id(teeth)] = measured_profile(teeth, design, modification)
+            row[d - 1] = splines[id(teeth)]
+        out[index] = tuple(row)
+    return out
 
 
 def measured_profiles(lake, sample_run_id: str) -> dict:
@@ -84,6 +131,28 @@ def evaluate_measured(out: dict, geometry, sample_index, profiles: dict, grid_de
         out["n_interfering_angles"][row] = a.n_interfering_angles
         out["min_clearance_mm"][row] = a.min_clearance_mm
         out["is_interfering"][row] = a.interference
+        models[row] = "measured"
+    return models
+
+
+def evaluate_measured_assemblies(out: dict, assemblies, sample_index, profiles: dict, grid_deg, solver: str,
+                                 refine: bool) -> np.ndarray:
+    """Replace, in the assembly summaries ``out`` (``engine.assembly_batch.evaluate_assemblies``), the
+    rows of assemblies with a traced disk by their evaluation with each traced disk on its trace
+    (``engine.assembly_measured.measured_assembly_maxima``, refined as the parametric rows are when
+    ``refine``); returns each row's profile model ("measured" if any disk was measured)."""
+    index = np.asarray(sample_index, dtype=np.int64)
+    models = np.full(index.size, "parametric", dtype=object)
+    rows = [row for row, i in enumerate(index) if int(i) in profiles]
+    if not rows:
+        return models
+    for key in out:
+        out[key] = np.array(out[key])  # writable copies
+    for row in rows:
+        m = measured_assembly_maxima(assemblies[row:row + 1], profiles[int(index[row])], grid_deg, solver,
+                                     refine=refine)
+        for key in out:
+            out[key][row] = m[key]
         models[row] = "measured"
     return models
 

@@ -303,9 +303,6 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
             seen.setdefault((kind, serial), loc)
     traces = read_trace_set(trace_paths, design, modification, problems,
                             {m.part_serial for m in measurements if m.part_kind == "disk"}, max_deviation_mm)
-    if traces is not None and layout.is_assembly:
-        problems.add(Loc(", ".join(map(str, trace_paths))), "profile traces are evaluated for one-disk reducers with "
-                     "the ideal output only: leave them out of an assembly lot ([assembly] disks > 1 or nw > 0)")
     if traces is not None:
         measurements += traces.measurements
         for serial, loc in traces.locs.items():
