@@ -26,7 +26,7 @@ from .diagnose import part_deviations
 from .lake import Lake, LakeError
 from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import table_to_geometry
-from .measured_eval import measured_profiles, trace_teeth
+from .measured_eval import assembly_profiles, assembly_trace_teeth, measured_profiles, trace_teeth
 
 
 class ReducerNotFound(LakeError):
@@ -102,12 +102,19 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
 
         from .assembly_limits import limits as assembly_limits
 
-        analysis = analyze_assembly(assembly, input_grid_deg(*grid), solver)
+        profiles = assembly_profiles(lake, sample_run).get(index)  # its traced disks, as the evaluation used them
+        profile = profiles  # with a traced disk the result is the measured model's
+        analysis = analyze_assembly(assembly, input_grid_deg(*grid), solver, profiles=profiles)
         method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
         refined = None
         if method == "refined":
             fine = input_grid_deg(grid[0], grid[1], min(grid[2], REFINE_GRID_STEP_DEG))
-            refined = evaluate_assemblies(assembly, fine, solver, refine=True)
+            if profiles is None:
+                refined = evaluate_assemblies(assembly, fine, solver, refine=True)
+            else:
+                from engine.assembly_measured import measured_assembly_maxima
+
+                refined = {k: np.array([v]) for k, v in measured_assembly_maxima(assembly, profiles, fine, solver).items()}
         limits = assembly_limits(assembly, analysis)
     else:
         geometry = reducer_geometry(lake, sample_run, index)
@@ -159,6 +166,7 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
     disks = [reducer_geometry(lake, sample_run, index)] if assembly is None else \
         [_disk_of(assembly, k) for k in range(assembly.disks)]
     teeth = trace_teeth(lake, sample_run).get(index) if assembly is None else None
+    disk_teeth = assembly_trace_teeth(lake, sample_run)[0].get(index, {}) if assembly is not None else {}
     diff = pitch = 0.0
     per_disk = []
     for k, geometry in enumerate(disks):
@@ -168,7 +176,7 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
                            for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm")))
         if teeth is not None:  # the disk's measured trace holds its form and pitch (docs/measured-profiles.md)
             errors.update(D_A=0.0, Fp=0.0)
-        else:
+        elif k + 1 not in disk_teeth:
             pitch = max(pitch, float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad)))
                         * (design.Rp - design.Rrp))
         per_disk.append(errors)
@@ -191,6 +199,11 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
     if assembly is not None:
         case, more = _assembly_case(case, assembly, per_disk, design, modification, lake, sample_run)
         diff = max(diff, more)
+        if disk_teeth:  # traced disks: their traces, D_A and Fp 0 (docs/assemblies.md, measured disk profiles)
+            for d in disk_teeth:
+                case["errors"]["disk"][d - 1].update(D_A=0.0, Fp=0.0)
+            case["profiles"] = [None if d not in disk_teeth else {"teeth": [t.tolist() for t in disk_teeth[d]]}
+                                for d in range(1, assembly.disks + 1)]
     return case, max(diff, pitch)
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import polars as pl
+import pytest
 from typer.testing import CliRunner
 
 from engine import Design, Modification
@@ -43,14 +44,21 @@ def _lot(tmp_path, traced: bool) -> Path:
     return d
 
 
-def test_an_assembly_lot_with_traces_is_evaluated_on_them(tmp_path):
-    runs = {}
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """(lake, ingest run, refined evaluate run) of the lot without and with traces."""
+    tmp_path = tmp_path_factory.mktemp("lots")
+    out = {}
     for name in ("plain", "traced"):
         d, lake = _lot(tmp_path, name == "traced"), tmp_path / f"lake-{name}"
         ingest = _cli("ingest", d, "-c", d / "cyclo.toml", "--lake", lake, "--json")
         evaluated = _cli("evaluate", ingest["run_id"], "--lake", lake, "--step-deg", "1", "--stop-deg", "90",
                          "--json")
-        runs[name] = (Lake(lake), ingest["run_id"], evaluated["run_id"])
+        out[name] = (Lake(lake), ingest["run_id"], evaluated["run_id"])
+    return out
+
+
+def test_an_assembly_lot_with_traces_is_evaluated_on_them(runs):
     lake, ingest_run, eval_run = runs["traced"]
     traces = lake.read("disk_traces", ingest_run)
     assert sorted(traces["disk_serial"].unique()) == sorted(TRACED)
@@ -70,3 +78,27 @@ def test_an_assembly_lot_with_traces_is_evaluated_on_them(tmp_path):
         np.testing.assert_allclose(a[measured], b[measured], rtol=0, atol=0.1)
         assert not np.array_equal(a[measured], b[measured])  # the traced ones were evaluated on the traces
     assert lake.count("disk_form_deviations", eval_run) == len(TRACED) * DESIGN.nc
+
+
+def test_show_and_export_case_of_a_traced_assembly_use_its_traces(runs, tmp_path):
+    lake, ingest_run, _ = runs["traced"]
+    root = lake.root
+    for serial, model in (("G-T002", "measured"), ("G-T003", "parametric")):
+        shown = _cli("show", serial, "--lake", root, "--json")
+        assert shown["profile_model"] == model
+        recorded, again = shown["results"], shown["recomputed"]
+        assert recorded["maxima_method"] == again["maxima_method"] == "refined"
+        for key in ("max_ke_arcsec", "max_backlash_arcsec"):
+            assert again[key] == pytest.approx(recorded[key], abs=1e-9), (serial, key)
+    _cli("evaluate", ingest_run, "--lake", root, "--step-deg", "5", "--stop-deg", "90", "--maxima", "grid", "--json")
+    case = tmp_path / "G-T002.json"
+    result = CliRunner().invoke(app, ["export-case", "G-T002", "--lake", str(root), "-o", str(case)])
+    assert result.exit_code == 0, result.output
+    written = json.loads(case.read_text())
+    assert written["profiles"][0] is None and len(written["profiles"][1]["teeth"]) == DESIGN.nc
+    assert written["errors"]["disk"][1]["D_A"] == written["errors"]["disk"][1]["Fp"] == 0.0
+    analysed = _cli("analyze", "--case", case, "--json")
+    recorded = _cli("show", "G-T002", "--lake", root, "--json")["results"]
+    assert analysed["disk_profile_models"] == ["parametric", "measured"]
+    for key in ("max_ke_arcsec", "max_backlash_arcsec"):
+        assert analysed[key] == pytest.approx(recorded[key], abs=1e-9), key
