@@ -11,7 +11,6 @@ and in the two-disk assembly. ``python -m benchmarks.measured_assembly``.
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
