@@ -102,3 +102,28 @@ def test_show_and_export_case_of_a_traced_assembly_use_its_traces(runs, tmp_path
     assert analysed["disk_profile_models"] == ["parametric", "measured"]
     for key in ("max_ke_arcsec", "max_backlash_arcsec"):
         assert analysed[key] == pytest.approx(recorded[key], abs=1e-9), key
+
+
+def test_a_trace_only_disk_of_an_assembly_gets_its_registration(tmp_path):
+    d = _lot(tmp_path, True)
+    disks = d / "disks.csv"
+    disks.write_text("".join(ln for ln in disks.read_text().splitlines(True) if not ln.startswith("D-T04,")))
+    lake = tmp_path / "lake"
+    run = _cli("ingest", d, "-c", d / "cyclo.toml", "--lake", lake, "--json")["run_id"]
+    samples = Lake(lake).read("samples", run).sort("sample_index")
+    row = samples["serial"].to_list().index("G-T002")
+    D_A = float(_disk_rows(EXAMPLE / "disks.csv")["D-T04"]["profile_form_deviation_mm"])
+    eg = samples["disk_profile_generating_eccentricity_mm"][row].to_list()
+    assert abs(eg[1] - (DESIGN.e + D_A)) < 1e-6  # disk 2 of G-T002: D_A from its trace's registration
+
+
+def test_a_malformed_trace_in_an_assembly_lot_is_refused_and_nothing_written(tmp_path):
+    d = _lot(tmp_path, True)
+    traces = d / "traces.csv"
+    lines = traces.read_text().splitlines(True)
+    traces.write_text("".join(ln for ln in lines if not ln.startswith("D-T02,3,")))  # tooth 3 of D-T02 missing
+    lake = tmp_path / "lake"
+    result = CliRunner().invoke(app, ["ingest", str(d), "-c", str(d / "cyclo.toml"), "--lake", str(lake)])
+    assert result.exit_code == 2
+    assert "traces.csv" in result.output and "D-T02" in result.output and "tooth 3" in result.output
+    assert not lake.exists() or not any(lake.rglob("*.parquet"))

@@ -277,6 +277,11 @@ def _output_without_mechanism(files: list[ParsedFile], layout: Layout, problems:
             f.incomplete = True
 
 
+#: a disk with one of these in a disks row keeps them for its parametric model; a traced disk without gets
+#: them from its trace's registration (its hole measurements do not count)
+PROFILE_FEATURES = ("profile_form_deviation", "cumulative_pitch_deviation")
+
+
 def load_inspection(paths: list[str | Path], design: Design, modification: Modification,
                     max_deviation_mm: float = DEFAULT_MAX_DEVIATION_MM, require_assemblies: bool = True,
                     layout: Layout = Layout()) -> Inspection:
@@ -301,8 +306,8 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     for f in files:
         for kind, serial, loc in f.serials:
             seen.setdefault((kind, serial), loc)
-    traces = read_trace_set(trace_paths, design, modification, problems,
-                            {m.part_serial for m in measurements if m.part_kind == "disk"}, max_deviation_mm)
+    profiled = {m.part_serial for m in measurements if m.part_kind == "disk" and m.feature in PROFILE_FEATURES}
+    traces = read_trace_set(trace_paths, design, modification, problems, profiled, max_deviation_mm)
     if traces is not None:
         measurements += traces.measurements
         for serial, loc in traces.locs.items():
