@@ -141,49 +141,24 @@ def _eccentric_at(ea, phi_d, theta):
     return ea * math.cos(phi_d + theta), ea * math.sin(phi_d + theta)
 
 
-#: rows of a hole scratch array (:func:`combine_column`): per output pin the tangents of its arc's
-#: lower and upper ends and its flag (:func:`_edge_tangents`)
-HOLE_ROWS = 3
+#: positions of a disk at which its holes are evaluated (the theoretical one, the lag end, the lead
+#: end) and rows per position of the hole scratch array (tan of each pin's lower and upper arc end,
+#: its flag), see :func:`combine_curves`
+HOLE_POSITIONS, HOLE_ROWS = 3, 3
 
 
 @njit
-def _pin_tangents(wx, wy, w_len, wr, hx, hy, hr, vx, vy, tl, tu, flag):
-    """:func:`_edge_tangents` of every output pin at once into ``tl, tu, flag`` (nw,).
-
-    The same operations in the same order, so the same bits, but without branches: the loop is
-    vectorised and an undecided pin (flag 2) is left to :func:`_tangent_interval`'s caller.
-    """
-    for m in range(w_len.shape[0]):
-        a, c = w_len[m], hr[m] - wr[m]
-        ax, ay = wx[m], wy[m]
-        bx, by = hx[m] + vx, hy[m] + vy
-        b = math.sqrt(bx * bx + by * by)
-        diff = abs(a - b)
-        s2 = (c - diff) * (c + diff) / (4.0 * a * b)
-        ch = 1.0 - 2.0 * s2
-        sh = 2.0 * math.sqrt(max(s2 * (1.0 - s2), 0.0))
-        lx, ly = bx * ch - by * sh, bx * sh + by * ch
-        ux, uy = bx * ch + by * sh, -bx * sh + by * ch
-        dl = lx * ax + ly * ay
-        du = ux * ax + uy * ay
-        tl[m] = (lx * ay - ly * ax) / dl
-        tu[m] = (ux * ay - uy * ax) / du
-        wide = c >= a + b
-        bad = diff > c or (not wide and (dl <= 0.0 or du <= 0.0))
-        flag[m] = 2.0 if bad else (1.0 if wide else 0.0)
-
-
-@njit
-def _tangent_interval(tl, tu, flag):
-    """Intersection of the arcs from :func:`_pin_tangents`: (tan u−, tan u+, decided) as in
-    :func:`hole_interval`; not decided (an undecided pin, or an empty intersection) means the arc path."""
+def _tangent_interval(t):
+    """Intersection of the arcs of one position, ``t`` (HOLE_ROWS, nw) from :func:`combine_curves`: (tan u−,
+    tan u+, decided) as in :func:`hole_interval`; not decided (a pin :func:`_edge_tangents` leaves
+    undecided, or an empty intersection) means the arc path."""
     lo, hi = -math.inf, math.inf
-    for m in range(tl.shape[0]):
-        f = flag[m]
+    for m in range(t.shape[1]):
+        f = t[2, m]
         if f == 2.0:
             return lo, hi, False
         if f == 0.0:
-            lo, hi = max(lo, tl[m]), min(hi, tu[m])
+            lo, hi = max(lo, t[0, m]), min(hi, t[1, m])
     return lo, hi, lo <= hi
 
 
@@ -196,84 +171,103 @@ def _atan_end(t):
 
 
 @njit
-def combine_column(disk_lag, disk_lead, i, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len,
-                   w_arg, wr, hx, hy, hr, hole_lo, hole_hi, hole_work):
-    """:func:`combine_disks` on column ``i`` of (N, m) disk and hole arrays, ``hole_work`` (HOLE_ROWS, nw) scratch.
+def combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len,
+                   w_arg, wr, hx, hy, hr, hole_lo, hole_hi, lag, lead, disk_at_lag, disk_at_lead, state):
+    """The output's interval at every input angle from the disks' intervals (module docstring).
 
-    Each disk's hole interval is that of :func:`hole_interval` (the same bits): at the disk's
-    theoretical position both ends, at its lag end only u−, at its lead end only u+ (one arctangent
-    each), the pins' arcs evaluated together by :func:`_pin_tangents`.
+    ``disk_lag, disk_lead`` (N, m): each disk's lag and lead in its own coordinates (rad, NaN where it
+    interferes); ``w_len, w_arg``: the output pins' centres in polar form. Fills ``hole_lo, hole_hi``
+    (N, m) with each disk's hole interval at its theoretical position (NaN without output mechanism)
+    and, per angle, the output's lag and lead (rad, output coordinates; NaN unless free or binding),
+    the disks that set them (1-based, 0 if none) and the state (FREE, INTERFERING, HOLE_INTERFERING,
+    BINDING: lag > lead + BINDING_TOL_RAD).
+
+    A disk's hole interval is :func:`hole_interval`'s, bit for bit: per position (theoretical, lag
+    end, lead end) every pin's :func:`_edge_tangents` in one loop without calls or branches (it is
+    vectorised), intersected by :func:`_tangent_interval`, one arctangent per end used (both at the
+    theoretical position, u− at the lag end, u+ at the lead end); what that leaves undecided goes to
+    :func:`hole_interval_arcs` as in :func:`hole_interval`.
     """
-    n_disks = disk_lag.shape[0]
-    theta = phi1 / nc
-    lo, hi = -math.inf, math.inf
-    d_lo, d_hi = 0, 0
-    st = FREE
-    tl, tu, flag = hole_work[0], hole_work[1], hole_work[2]
-    for d in range(n_disks):
-        hole_lo[d, i] = math.nan
-        hole_hi[d, i] = math.nan
-        a = disk_lag[d, i]
-        b = disk_lead[d, i]
-        if math.isnan(a) or math.isnan(b):
-            st = INTERFERING
-            continue
-        a += output_shift[d]
-        b += output_shift[d]
-        if has_output:
-            phi_d = phi1 + crank_offset[d]
-            hxd, hyd, hrd = hx[d], hy[d], hr[d]
-            vx, vy = _eccentric_at(ea[d], phi_d, theta + output_shift[d])
-            _pin_tangents(wx, wy, w_len, wr, hxd, hyd, hrd, vx, vy, tl, tu, flag)
-            t_lo, t_hi, fast = _tangent_interval(tl, tu, flag)
-            if fast:
-                u_lo, u_hi, ok = _atan_end(t_lo), _atan_end(t_hi), True
-            else:
-                u_lo, u_hi, ok = hole_interval_arcs(w_len, w_arg, wr, hxd, hyd, hrd, vx, vy)
-            hole_lo[d, i], hole_hi[d, i] = u_lo, u_hi
-            if not ok:
-                if st == FREE:
-                    st = HOLE_INTERFERING
+    n_disks, nw = disk_lag.shape[0], wx.shape[0]
+    work = np.empty((HOLE_POSITIONS, HOLE_ROWS, nw))
+    x = np.empty(HOLE_POSITIONS)
+    for i in range(input_rad.shape[0]):
+        phi1 = input_rad[i]
+        theta = phi1 / nc
+        lo, hi = -math.inf, math.inf
+        d_lo, d_hi = 0, 0
+        st = FREE
+        for d in range(n_disks):
+            hole_lo[d, i] = math.nan
+            hole_hi[d, i] = math.nan
+            a = disk_lag[d, i]
+            b = disk_lead[d, i]
+            if math.isnan(a) or math.isnan(b):
+                st = INTERFERING
                 continue
-            vx, vy = _eccentric_at(ea[d], phi_d, theta + a)
-            _pin_tangents(wx, wy, w_len, wr, hxd, hyd, hrd, vx, vy, tl, tu, flag)
-            t_lo, _, fast = _tangent_interval(tl, tu, flag)
-            if fast:
-                a += _atan_end(t_lo)
-            else:
-                ua, _, ok_a = hole_interval_arcs(w_len, w_arg, wr, hxd, hyd, hrd, vx, vy)
-                a += ua if ok_a else u_lo
-            vx, vy = _eccentric_at(ea[d], phi_d, theta + b)
-            _pin_tangents(wx, wy, w_len, wr, hxd, hyd, hrd, vx, vy, tl, tu, flag)
-            _, t_hi, fast = _tangent_interval(tl, tu, flag)
-            if fast:
-                b += _atan_end(t_hi)
-            else:
-                _, ub, ok_b = hole_interval_arcs(w_len, w_arg, wr, hxd, hyd, hrd, vx, vy)
-                b += ub if ok_b else u_hi
-        if a > lo:
-            lo, d_lo = a, d + 1
-        if b < hi:
-            hi, d_hi = b, d + 1
-    return lo, hi, d_lo, d_hi, st
-
-
-@njit
-def combine_disks(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
-                  wr, hx, hy, hr, hole_lo, hole_hi, hole_work):
-    """The output's interval at one input angle φ1 from the disks' intervals (module docstring).
-
-    ``disk_lag, disk_lead`` (N,): each disk's lag and lead in its own coordinates (rad, NaN where it
-    interferes); ``w_len, w_arg``: the output pins' centres in polar form; ``hole_work``
-    (HOLE_ROWS, nw) scratch. Fills ``hole_lo, hole_hi`` (N,) with each disk's hole interval at its
-    theoretical position (NaN without output mechanism). Returns (lag, lead, disk at lag, disk at
-    lead, state): lag and lead in output coordinates, the disks 1-based, state FREE, INTERFERING or
-    HOLE_INTERFERING (binding is the caller's test lag > lead + BINDING_TOL_RAD).
-    """
-    n = disk_lag.shape[0]
-    return combine_column(disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), 0, phi1, nc, ea, crank_offset,
-                          output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo.reshape((n, 1)),
-                          hole_hi.reshape((n, 1)), hole_work)
+            a += output_shift[d]
+            b += output_shift[d]
+            if has_output:
+                phi_d = phi1 + crank_offset[d]
+                x[0], x[1], x[2] = output_shift[d], a, b
+                for p in range(HOLE_POSITIONS):
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[p])
+                    for m in range(nw):  # _edge_tangents, without branches
+                        aw, c = w_len[m], hr[d, m] - wr[m]
+                        ax, ay = wx[m], wy[m]
+                        bx, by = hx[d, m] + vx, hy[d, m] + vy
+                        bb = math.sqrt(bx * bx + by * by)
+                        diff = abs(aw - bb)
+                        s2 = (c - diff) * (c + diff) / (4.0 * aw * bb)
+                        ch = 1.0 - 2.0 * s2
+                        sh = 2.0 * math.sqrt(max(s2 * (1.0 - s2), 0.0))
+                        lx, ly = bx * ch - by * sh, bx * sh + by * ch
+                        ux, uy = bx * ch + by * sh, -bx * sh + by * ch
+                        dl = lx * ax + ly * ay
+                        du = ux * ax + uy * ay
+                        work[p, 0, m] = (lx * ay - ly * ax) / dl
+                        work[p, 1, m] = (ux * ay - uy * ax) / du
+                        wide = c >= aw + bb
+                        bad = diff > c or (not wide and (dl <= 0.0 or du <= 0.0))
+                        work[p, 2, m] = 2.0 if bad else (1.0 if wide else 0.0)
+                t_lo, t_hi, fast = _tangent_interval(work[0])
+                if fast:
+                    u_lo, u_hi, ok = _atan_end(t_lo), _atan_end(t_hi), True
+                else:
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[0])
+                    u_lo, u_hi, ok = hole_interval_arcs(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                hole_lo[d, i], hole_hi[d, i] = u_lo, u_hi
+                if not ok:
+                    if st == FREE:
+                        st = HOLE_INTERFERING
+                    continue
+                t_lo, _, fast = _tangent_interval(work[1])
+                if fast:
+                    a += _atan_end(t_lo)
+                else:
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[1])
+                    ua, _, ok_a = hole_interval_arcs(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                    a += ua if ok_a else u_lo
+                _, t_hi, fast = _tangent_interval(work[2])
+                if fast:
+                    b += _atan_end(t_hi)
+                else:
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[2])
+                    _, ub, ok_b = hole_interval_arcs(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                    b += ub if ok_b else u_hi
+            if a > lo:
+                lo, d_lo = a, d + 1
+            if b < hi:
+                hi, d_hi = b, d + 1
+        if st != FREE:
+            lag[i], lead[i] = math.nan, math.nan
+            disk_at_lag[i], disk_at_lead[i] = 0, 0
+        else:
+            lag[i], lead[i] = lo, hi
+            disk_at_lag[i], disk_at_lead[i] = d_lo, d_hi
+            if lo > hi + BINDING_TOL_RAD:
+                st = BINDING
+        state[i] = st
 
 
 @njit
@@ -305,20 +299,8 @@ def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset
         else:
             exact_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
                          disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
-    hole_work = np.empty((HOLE_ROWS, wx.shape[0]))
-    for i in range(m):
-        lo, hi, d_lo, d_hi, st = combine_column(disk_lag, disk_lead, i, input_rad[i], nc, ea, crank_offset, output_shift,
-                                                has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi,
-                                                hole_work)
-        if st != FREE:
-            lag[i], lead[i] = math.nan, math.nan
-            disk_at_lag[i], disk_at_lead[i] = 0, 0
-        else:
-            lag[i], lead[i] = lo, hi
-            disk_at_lag[i], disk_at_lead[i] = d_lo, d_hi
-            if lo > hi + BINDING_TOL_RAD:
-                st = BINDING
-        state[i] = st
+    combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
+                   wr, hx, hy, hr, hole_lo, hole_hi, lag, lead, disk_at_lag, disk_at_lead, state)
 
 
 #: rows of the scratch array of :func:`assembly_angle` (one per pin each): exact g, dg/dδ, foot;
@@ -344,7 +326,7 @@ def assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
     """The output at one input angle φ1 (rad): (lag, lead, state, min clearance mm over the disks).
 
     The same model as one column of :func:`assembly_curves` (each disk's single-angle kernel, no warm
-    start; then :func:`combine_disks`); state FREE, INTERFERING, HOLE_INTERFERING or BINDING, lag and
+    start; then :func:`combine_curves` on one column); state FREE, INTERFERING, HOLE_INTERFERING or BINDING, lag and
     lead NaN unless FREE or BINDING. ``kappa, has_pitch`` from :func:`disk_constants`; ``work``
     (WORK_ROWS, np) and ``tpdpm_state`` (3,) are scratch; ``disk_lag, disk_lead, hole_lo, hole_hi``
     (N,) are filled.
@@ -360,11 +342,10 @@ def assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
                                         phi_d, kappa[d], work[0], work[1], work[2], False)
         disk_lag[d], disk_lead[d] = a, b
         gmin = min(gmin, c)
-    lo, hi, _, _, st = combine_disks(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output,
-                                     wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi,
-                                     np.empty((HOLE_ROWS, wx.shape[0])))
-    if st != FREE:
-        return math.nan, math.nan, st, gmin
-    if lo > hi + BINDING_TOL_RAD:
-        st = BINDING
-    return lo, hi, st, gmin
+    n = Rg.shape[0]
+    out, at = np.empty((3, 1)), np.empty((3, 1), np.int64)
+    out[2, 0] = phi1
+    combine_curves(disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), out[2], nc, ea, crank_offset, output_shift,
+                   has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo.reshape((n, 1)), hole_hi.reshape((n, 1)),
+                   out[0], out[1], at[0], at[1], at[2])
+    return out[0, 0], out[1, 0], at[2, 0], gmin

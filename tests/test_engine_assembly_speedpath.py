@@ -16,9 +16,8 @@ from hypothesis import strategies as st
 from engine.accelerate import njit
 from engine.assembly import OutputDesign
 from engine.assembly_batch import build_assemblies
-from engine.assembly_numba import (BINDING, BINDING_TOL_RAD, FREE, HOLE_INTERFERING, HOLE_ROWS, INTERFERING,
-                                   WORK_ROWS, _eccentric_at, assembly_angle, assembly_curves, combine_disks,
-                                   disk_constants, hole_interval)
+from engine.assembly_numba import (BINDING, BINDING_TOL_RAD, FREE, HOLE_INTERFERING, INTERFERING, WORK_ROWS,
+                                   _eccentric_at, assembly_angle, assembly_curves, disk_constants, hole_interval)
 from tests.assembly_random import DESIGN, MODIFICATION
 
 
@@ -200,21 +199,3 @@ def test_zero_clearance_without_error_matches(disks):
 def test_kernels_match_on_random_assemblies(seed, disks, clearance_mm, scale):
     g = random_output_assemblies(seed, 1, disks, clearance_mm, scale)
     check_assembly(g, 0, GRID)
-
-
-def test_combine_disks_matches_on_single_angles():
-    """``combine_disks`` (the one-angle form of the column kernel) equals the reference."""
-    g = random_output_assemblies(7, 1, 2, 0.01, 1.0)
-    (pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, co, osh, has_output, wx, wy, wr, hx, hy, hr) = g.kernel_args(0)
-    d, _ = curves(g, 0, GRID)
-    w_len, w_arg = np.hypot(wx, wy), np.arctan2(wy, wx)
-    for i in range(0, GRID.shape[0], 9):
-        lag, lead = np.ascontiguousarray(d[0][:, i]), np.ascontiguousarray(d[1][:, i])
-        h = [np.empty(2) for _ in range(4)]
-        new = combine_disks(lag, lead, GRID[i], nc, ea, co, osh, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, h[0],
-                            h[1], np.empty((HOLE_ROWS, wx.shape[0])))
-        ref = reference_combine(lag, lead, GRID[i], nc, ea, co, osh, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr,
-                                h[2], h[3])
-        assert_same_bits(new[:2], ref[:2])
-        assert new[2:] == ref[2:]
-        assert_same_bits(h[:2], h[2:])
