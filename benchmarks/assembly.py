@@ -5,6 +5,10 @@ reducer with its ideal output, against ``engine.analyze`` on each disk alone at 
 (summed over the disks); 361-angle analyses, single thread, after JIT warm-up. The three are timed in
 turn, round after round, and each keeps its best round: on a shared machine the ratios are then
 measured under the same load. ``*_per_disk_ratio`` = assembly time / (sum of the disks' own times).
+For the exact solver the compiled kernels are also timed without the Python wrappers (allocation,
+argument packing, the numpy post-processing of ``analyze`` / ``analyze_assembly``): ``assembly_exact_kernel_*``
+= ``engine.assembly_numba.assembly_curves`` against ``exact_curves`` on each disk, and
+``assembly_exact_holes_360_ms`` = ``combine_curves`` alone (the output-pin combination of the disks' curves).
 """
 from __future__ import annotations
 
@@ -48,6 +52,14 @@ def bench_assembly(case_path: Path = EXAMPLE_CASE, rounds: int = 100) -> dict:
             "pins": lambda: analyze_assembly(a, grid, solver),
             "ideal": lambda: analyze_assembly(ideal, grid, solver),
         }, n)
+        if solver == "exact":
+            t.update(_kernel_ms(a, grid, n))
+            result.update({
+                "assembly_exact_kernel_disks_360_ms": t["kernel_disks"],
+                "assembly_exact_kernel_360_ms": t["kernel_pins"],
+                "assembly_exact_kernel_per_disk_ratio": t["kernel_pins"] / t["kernel_disks"],
+                "assembly_exact_holes_360_ms": t["holes"],
+            })
         result.update({
             f"disks_alone_{solver}_360_ms": t["disks"],
             f"assembly_{solver}_360_ms": t["pins"],
@@ -56,6 +68,33 @@ def bench_assembly(case_path: Path = EXAMPLE_CASE, rounds: int = 100) -> dict:
             f"assembly_ideal_{solver}_per_disk_ratio": t["ideal"] / t["disks"],
         })
     return result
+
+
+def _kernel_ms(a, grid, rounds: int) -> dict:
+    """Best ms of the compiled exact kernels of assembly ``a`` on ``grid`` (degrees), arguments prepared."""
+    from engine.assembly_numba import assembly_curves, combine_curves
+    from engine.exact_numba import exact_curves
+
+    rad = np.deg2rad(grid)
+    m, N = rad.shape[0], a.disks
+    curves = (np.empty((N, m)), np.empty((N, m)), np.empty((N, m), np.int64), np.empty((N, m), np.int64),
+              np.empty((N, m)), np.empty((N, m)), np.empty((N, m)), np.empty(m), np.empty(m), np.empty(m, np.int64),
+              np.empty(m, np.int64), np.empty(m, np.int64))
+    args = a.kernel_args(0)
+    disks = [(a.disk(d).kernel_args(0), np.deg2rad(grid + np.rad2deg(a.crank_offset_rad[0, d]))) for d in range(N)]
+    one = (np.empty(m), np.empty(m), np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m))
+    wx, wy = args[12], args[13]
+    w_len, w_arg = np.hypot(wx, wy), np.arctan2(wy, wx)
+    assembly_curves(*args, rad, False, *curves)
+    nc, ea, crank_offset, output_shift, has_output, wr, hx, hy, hr = (args[8], args[6], args[9], args[10], args[11],
+                                                                       *args[14:])
+    holes = (curves[0], curves[1], rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg, wr, hx,
+             hy, hr, *curves[5:])
+    return _best_ms({
+        "kernel_disks": lambda: [exact_curves(*g, angles, *one) for g, angles in disks],
+        "kernel_pins": lambda: assembly_curves(*args, rad, False, *curves),
+        "holes": lambda: combine_curves(*holes),
+    }, rounds)
 
 
 EXAMPLE_CONFIG = Path(__file__).resolve().parents[1] / "data" / "examples" / "two_disk_output_pins.toml"

@@ -87,7 +87,8 @@ def _edge_tangents(ax, ay, a, bx, by, c):
 def hole_interval(wx, wy, w_len, w_arg, wr, hx, hy, hr, vx, vy):
     """:func:`hole_interval_arcs` (same arguments, with the output pins' Cartesian centres ``wx, wy``
     first), fast path: the arcs' ends compared by their tangents (ends within ±π/2, monotone), one
-    arctangent per end. Empty, tangent or very wide arcs go to :func:`hole_interval_arcs`."""
+    arctangent per end. Empty, tangent or very wide arcs go to :func:`hole_interval_arcs`. The one-call
+    form of what :func:`combine_curves` computes inline (same operations, same bits)."""
     lo, hi = -math.inf, math.inf
     for m in range(w_len.shape[0]):
         tl, tu, flag = _edge_tangents(wx[m], wy[m], w_len[m], hx[m] + vx, hy[m] + vy, hr[m] - wr[m])
