@@ -87,7 +87,8 @@ def _edge_tangents(ax, ay, a, bx, by, c):
 def hole_interval(wx, wy, w_len, w_arg, wr, hx, hy, hr, vx, vy):
     """:func:`hole_interval_arcs` (same arguments, with the output pins' Cartesian centres ``wx, wy``
     first), fast path: the arcs' ends compared by their tangents (ends within ±π/2, monotone), one
-    arctangent per end. Empty, tangent or very wide arcs go to :func:`hole_interval_arcs`."""
+    arctangent per end. Empty, tangent or very wide arcs go to :func:`hole_interval_arcs`. The one-call
+    form of what :func:`combine_curves` computes inline (same operations, same bits)."""
     lo, hi = -math.inf, math.inf
     for m in range(w_len.shape[0]):
         tl, tu, flag = _edge_tangents(wx[m], wy[m], w_len[m], hx[m] + vx, hy[m] + vy, hr[m] - wr[m])
@@ -141,53 +142,133 @@ def _eccentric_at(ea, phi_d, theta):
     return ea * math.cos(phi_d + theta), ea * math.sin(phi_d + theta)
 
 
-@njit
-def combine_disks(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
-                  wr, hx, hy, hr, hole_lo, hole_hi):
-    """The output's interval at one input angle φ1 from the disks' intervals (module docstring).
+#: positions of a disk at which its holes are evaluated (the theoretical one, the lag end, the lead
+#: end) and rows per position of the hole scratch array (tan of each pin's lower and upper arc end,
+#: its flag), see :func:`combine_curves`
+HOLE_POSITIONS, HOLE_ROWS = 3, 3
 
-    ``disk_lag, disk_lead`` (N,): each disk's lag and lead in its own coordinates (rad, NaN where it
-    interferes); ``w_len, w_arg``: the output pins' centres in polar form. Fills ``hole_lo, hole_hi``
-    (N,) with each disk's hole interval at its theoretical position (NaN without output mechanism).
-    Returns (lag, lead, disk at lag, disk at lead, state): lag and lead in output coordinates,
-    the disks 1-based, state FREE, INTERFERING or HOLE_INTERFERING (binding is the caller's test
-    lag > lead + BINDING_TOL_RAD).
-    """
-    n_disks = disk_lag.shape[0]
-    theta = phi1 / nc
+
+@njit
+def _tangent_interval(t):
+    """Intersection of the arcs of one position, ``t`` (HOLE_ROWS, nw) from :func:`combine_curves`: (tan u−,
+    tan u+, decided) as in :func:`hole_interval`; not decided (a pin :func:`_edge_tangents` leaves
+    undecided, or an empty intersection) means the arc path."""
     lo, hi = -math.inf, math.inf
-    d_lo, d_hi = 0, 0
-    st = FREE
-    for d in range(n_disks):
-        hole_lo[d] = math.nan
-        hole_hi[d] = math.nan
-        a = disk_lag[d]
-        b = disk_lead[d]
-        if math.isnan(a) or math.isnan(b):
-            st = INTERFERING
-            continue
-        a += output_shift[d]
-        b += output_shift[d]
-        if has_output:
-            phi_d = phi1 + crank_offset[d]
-            vx, vy = _eccentric_at(ea[d], phi_d, theta + output_shift[d])
-            u_lo, u_hi, ok = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
-            hole_lo[d], hole_hi[d] = u_lo, u_hi
-            if not ok:
-                if st == FREE:
-                    st = HOLE_INTERFERING
+    for m in range(t.shape[1]):
+        f = t[2, m]
+        if f == 2.0:
+            return lo, hi, False
+        if f == 0.0:
+            lo, hi = max(lo, t[0, m]), min(hi, t[1, m])
+    return lo, hi, lo <= hi
+
+
+@njit
+def _atan_end(t):
+    """The arc end from its tangent (±inf where every u fits), as :func:`hole_interval` returns it."""
+    if t == -math.inf or t == math.inf:
+        return t
+    return math.atan(t)
+
+
+@njit
+def combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len,
+                   w_arg, wr, hx, hy, hr, hole_lo, hole_hi, lag, lead, disk_at_lag, disk_at_lead, state):
+    """The output's interval at every input angle from the disks' intervals (module docstring).
+
+    ``disk_lag, disk_lead`` (N, m): each disk's lag and lead in its own coordinates (rad, NaN where it
+    interferes); ``w_len, w_arg``: the output pins' centres in polar form. Fills ``hole_lo, hole_hi``
+    (N, m) with each disk's hole interval at its theoretical position (NaN without output mechanism)
+    and, per angle, the output's lag and lead (rad, output coordinates; NaN unless free or binding),
+    the disks that set them (1-based, 0 if none) and the state (FREE, INTERFERING, HOLE_INTERFERING,
+    BINDING: lag > lead + BINDING_TOL_RAD).
+
+    A disk's hole interval is :func:`hole_interval`'s, bit for bit: per position (theoretical, lag
+    end, lead end) every pin's :func:`_edge_tangents` in one loop without calls or branches (it is
+    vectorised), intersected by :func:`_tangent_interval`, one arctangent per end used (both at the
+    theoretical position, u− at the lag end, u+ at the lead end); what that leaves undecided goes to
+    :func:`hole_interval_arcs` as in :func:`hole_interval`.
+    """
+    n_disks, nw = disk_lag.shape[0], wx.shape[0]
+    work = np.empty((HOLE_POSITIONS, HOLE_ROWS, nw))
+    x = np.empty(HOLE_POSITIONS)
+    for i in range(input_rad.shape[0]):
+        phi1 = input_rad[i]
+        theta = phi1 / nc
+        lo, hi = -math.inf, math.inf
+        d_lo, d_hi = 0, 0
+        st = FREE
+        for d in range(n_disks):
+            hole_lo[d, i] = math.nan
+            hole_hi[d, i] = math.nan
+            a = disk_lag[d, i]
+            b = disk_lead[d, i]
+            if math.isnan(a) or math.isnan(b):
+                st = INTERFERING
                 continue
-            vx, vy = _eccentric_at(ea[d], phi_d, theta + a)
-            ua, _, ok_a = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
-            vx, vy = _eccentric_at(ea[d], phi_d, theta + b)
-            _, ub, ok_b = hole_interval(wx, wy, w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
-            a += ua if ok_a else u_lo
-            b += ub if ok_b else u_hi
-        if a > lo:
-            lo, d_lo = a, d + 1
-        if b < hi:
-            hi, d_hi = b, d + 1
-    return lo, hi, d_lo, d_hi, st
+            a += output_shift[d]
+            b += output_shift[d]
+            if has_output:
+                phi_d = phi1 + crank_offset[d]
+                x[0], x[1], x[2] = output_shift[d], a, b
+                for p in range(HOLE_POSITIONS):
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[p])
+                    for m in range(nw):  # _edge_tangents, without branches
+                        aw, c = w_len[m], hr[d, m] - wr[m]
+                        ax, ay = wx[m], wy[m]
+                        bx, by = hx[d, m] + vx, hy[d, m] + vy
+                        bb = math.sqrt(bx * bx + by * by)
+                        diff = abs(aw - bb)
+                        s2 = (c - diff) * (c + diff) / (4.0 * aw * bb)
+                        ch = 1.0 - 2.0 * s2
+                        sh = 2.0 * math.sqrt(max(s2 * (1.0 - s2), 0.0))
+                        lx, ly = bx * ch - by * sh, bx * sh + by * ch
+                        ux, uy = bx * ch + by * sh, -bx * sh + by * ch
+                        dl = lx * ax + ly * ay
+                        du = ux * ax + uy * ay
+                        work[p, 0, m] = (lx * ay - ly * ax) / dl
+                        work[p, 1, m] = (ux * ay - uy * ax) / du
+                        wide = c >= aw + bb
+                        bad = diff > c or (not wide and (dl <= 0.0 or du <= 0.0))
+                        work[p, 2, m] = 2.0 if bad else (1.0 if wide else 0.0)
+                t_lo, t_hi, fast = _tangent_interval(work[0])
+                if fast:
+                    u_lo, u_hi, ok = _atan_end(t_lo), _atan_end(t_hi), True
+                else:
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[0])
+                    u_lo, u_hi, ok = hole_interval_arcs(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                hole_lo[d, i], hole_hi[d, i] = u_lo, u_hi
+                if not ok:
+                    if st == FREE:
+                        st = HOLE_INTERFERING
+                    continue
+                t_lo, _, fast = _tangent_interval(work[1])
+                if fast:
+                    a += _atan_end(t_lo)
+                else:
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[1])
+                    ua, _, ok_a = hole_interval_arcs(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                    a += ua if ok_a else u_lo
+                _, t_hi, fast = _tangent_interval(work[2])
+                if fast:
+                    b += _atan_end(t_hi)
+                else:
+                    vx, vy = _eccentric_at(ea[d], phi_d, theta + x[2])
+                    _, ub, ok_b = hole_interval_arcs(w_len, w_arg, wr, hx[d], hy[d], hr[d], vx, vy)
+                    b += ub if ok_b else u_hi
+            if a > lo:
+                lo, d_lo = a, d + 1
+            if b < hi:
+                hi, d_hi = b, d + 1
+        if st != FREE:
+            lag[i], lead[i] = math.nan, math.nan
+            disk_at_lag[i], disk_at_lead[i] = 0, 0
+        else:
+            lag[i], lead[i] = lo, hi
+            disk_at_lag[i], disk_at_lead[i] = d_lo, d_hi
+            if lo > hi + BINDING_TOL_RAD:
+                st = BINDING
+        state[i] = st
 
 
 @njit
@@ -219,19 +300,8 @@ def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset
         else:
             exact_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
                          disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
-    for i in range(m):
-        lo, hi, d_lo, d_hi, st = combine_disks(disk_lag[:, i], disk_lead[:, i], input_rad[i], nc, ea, crank_offset,
-                                               output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr,
-                                               hole_lo[:, i], hole_hi[:, i])
-        if st != FREE:
-            lag[i], lead[i] = math.nan, math.nan
-            disk_at_lag[i], disk_at_lead[i] = 0, 0
-        else:
-            lag[i], lead[i] = lo, hi
-            disk_at_lag[i], disk_at_lead[i] = d_lo, d_hi
-            if lo > hi + BINDING_TOL_RAD:
-                st = BINDING
-        state[i] = st
+    combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
+                   wr, hx, hy, hr, hole_lo, hole_hi, lag, lead, disk_at_lag, disk_at_lead, state)
 
 
 #: rows of the scratch array of :func:`assembly_angle` (one per pin each): exact g, dg/dδ, foot;
@@ -257,7 +327,7 @@ def assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
     """The output at one input angle φ1 (rad): (lag, lead, state, min clearance mm over the disks).
 
     The same model as one column of :func:`assembly_curves` (each disk's single-angle kernel, no warm
-    start; then :func:`combine_disks`); state FREE, INTERFERING, HOLE_INTERFERING or BINDING, lag and
+    start; then :func:`combine_curves` on one column); state FREE, INTERFERING, HOLE_INTERFERING or BINDING, lag and
     lead NaN unless FREE or BINDING. ``kappa, has_pitch`` from :func:`disk_constants`; ``work``
     (WORK_ROWS, np) and ``tpdpm_state`` (3,) are scratch; ``disk_lag, disk_lead, hole_lo, hole_hi``
     (N,) are filled.
@@ -273,10 +343,10 @@ def assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
                                         phi_d, kappa[d], work[0], work[1], work[2], False)
         disk_lag[d], disk_lead[d] = a, b
         gmin = min(gmin, c)
-    lo, hi, _, _, st = combine_disks(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output,
-                                     wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi)
-    if st != FREE:
-        return math.nan, math.nan, st, gmin
-    if lo > hi + BINDING_TOL_RAD:
-        st = BINDING
-    return lo, hi, st, gmin
+    n = Rg.shape[0]
+    out, at = np.empty((3, 1)), np.empty((3, 1), np.int64)
+    out[2, 0] = phi1
+    combine_curves(disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), out[2], nc, ea, crank_offset, output_shift,
+                   has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo.reshape((n, 1)), hole_hi.reshape((n, 1)),
+                   out[0], out[1], at[0], at[1], at[2])
+    return out[0, 0], out[1, 0], at[2, 0], gmin
