@@ -5,7 +5,7 @@ Disk d of an assembly has either its parametric profile (Rg, rg, eg and tooth an
 :class:`engine.measured_profile.MeasuredProfile`, in the disk's own frame). Only the per-disk kernel
 changes: a measured disk's lag, lead and clearance at φ_d = φ1 + crank_offset[d] come from the
 measured exact or TPDPM kernel (engine/measured_numba.py) instead of the parametric one; the output's
-combination (ideal output, output-pin holes, binding) is :func:`engine.assembly_numba.combine_disks`,
+combination (ideal output, output-pin holes, binding) is :func:`engine.assembly_numba.combine_curves`,
 unchanged. With no measured disk the curves are those of :func:`engine.assembly_numba.assembly_curves`
 bit for bit; one measured disk with the ideal output gives ``engine.analyze(..., profile=)``'s curves.
 
@@ -24,7 +24,7 @@ from .accelerate import njit
 from .analysis import RAD_TO_ARCSEC, SOLVERS
 from .assembly_batch_numba import N_SUMMARY, grid_summary
 from .assembly_maxima_numba import GOLD, MARGIN, MAX_STEPS, N_OBJ, XTOL_RAD, objectives
-from .assembly_numba import BINDING, BINDING_TOL_RAD, FREE, HOLE_INTERFERING, INTERFERING, WORK_ROWS, combine_disks, disk_constants
+from .assembly_numba import BINDING, BINDING_TOL_RAD, HOLE_INTERFERING, INTERFERING, WORK_ROWS, combine_curves, disk_constants
 from .errors import INTERFERENCE_TOL_MM
 from .exact_numba import exact_angle, exact_curves
 from .measured_numba import CURVATURE_MARGIN, measured_exact_angle, measured_exact_curves, measured_tpdpm_curves
@@ -93,19 +93,8 @@ def measured_assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, cra
         else:
             exact_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
                          disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
-    for i in range(m):
-        lo, hi, d_lo, d_hi, st = combine_disks(disk_lag[:, i], disk_lead[:, i], input_rad[i], nc, ea, crank_offset,
-                                               output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr,
-                                               hole_lo[:, i], hole_hi[:, i])
-        if st != FREE:
-            lag[i], lead[i] = math.nan, math.nan
-            disk_at_lag[i], disk_at_lead[i] = 0, 0
-        else:
-            lag[i], lead[i] = lo, hi
-            disk_at_lag[i], disk_at_lead[i] = d_lo, d_hi
-            if lo > hi + BINDING_TOL_RAD:
-                st = BINDING
-        state[i] = st
+    combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
+                   wr, hx, hy, hr, hole_lo, hole_hi, lag, lead, disk_at_lag, disk_at_lead, state)
 
 
 @njit
@@ -138,13 +127,13 @@ def measured_assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, cran
                                         phi_d, kappa[d], work[0], work[1], work[2], False)
         disk_lag[d], disk_lead[d] = a, b
         gmin = min(gmin, c)
-    lo, hi, _, _, st = combine_disks(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output,
-                                     wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi)
-    if st != FREE:
-        return math.nan, math.nan, st, gmin
-    if lo > hi + BINDING_TOL_RAD:
-        st = BINDING
-    return lo, hi, st, gmin
+    n = Rg.shape[0]
+    out, at = np.empty((3, 1)), np.empty((3, 1), np.int64)
+    out[2, 0] = phi1
+    combine_curves(disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), out[2], nc, ea, crank_offset, output_shift,
+                   has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo.reshape((n, 1)), hole_hi.reshape((n, 1)),
+                   out[0], out[1], at[0], at[1], at[2])
+    return out[0, 0], out[1, 0], at[2, 0], gmin
 
 
 @njit
