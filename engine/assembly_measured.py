@@ -24,7 +24,8 @@ from .accelerate import njit
 from .analysis import RAD_TO_ARCSEC, SOLVERS
 from .assembly_batch_numba import N_SUMMARY, grid_summary
 from .assembly_maxima_numba import GOLD, MARGIN, MAX_STEPS, N_OBJ, XTOL_RAD, objectives
-from .assembly_numba import BINDING, BINDING_TOL_RAD, HOLE_INTERFERING, INTERFERING, WORK_ROWS, combine_curves, disk_constants
+from .assembly_numba import (BINDING, BINDING_TOL_RAD, HOLE_INTERFERING, INTERFERING, WORK_ROWS, combine_angle,
+                             combine_curves, disk_constants)
 from .errors import INTERFERENCE_TOL_MM
 from .exact_numba import exact_angle, exact_curves
 from .measured_numba import CURVATURE_MARGIN, measured_exact_angle, measured_exact_curves, measured_tpdpm_curves
@@ -127,13 +128,9 @@ def measured_assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, cran
                                         phi_d, kappa[d], work[0], work[1], work[2], False)
         disk_lag[d], disk_lead[d] = a, b
         gmin = min(gmin, c)
-    n = Rg.shape[0]
-    out, at = np.empty((3, 1)), np.empty((3, 1), np.int64)
-    out[2, 0] = phi1
-    combine_curves(disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), out[2], nc, ea, crank_offset, output_shift,
-                   has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo.reshape((n, 1)), hole_hi.reshape((n, 1)),
-                   out[0], out[1], at[0], at[1], at[2])
-    return out[0, 0], out[1, 0], at[2, 0], gmin
+    lag, lead, st = combine_angle(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy,
+                                  w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi)
+    return lag, lead, st, gmin
 
 
 @njit

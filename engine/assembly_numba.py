@@ -343,10 +343,20 @@ def assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
                                         phi_d, kappa[d], work[0], work[1], work[2], False)
         disk_lag[d], disk_lead[d] = a, b
         gmin = min(gmin, c)
-    n = Rg.shape[0]
+    lag, lead, st = combine_angle(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy,
+                                  w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi)
+    return lag, lead, st, gmin
+
+
+@njit
+def combine_angle(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
+                  wr, hx, hy, hr, hole_lo, hole_hi):
+    """:func:`combine_curves` at one input angle φ1 (rad): the output's (lag, lead, state) from the disks'
+    ``disk_lag, disk_lead`` (N,); fills ``hole_lo, hole_hi`` (N,)."""
+    n = disk_lag.shape[0]
     out, at = np.empty((3, 1)), np.empty((3, 1), np.int64)
     out[2, 0] = phi1
     combine_curves(disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), out[2], nc, ea, crank_offset, output_shift,
                    has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo.reshape((n, 1)), hole_hi.reshape((n, 1)),
                    out[0], out[1], at[0], at[1], at[2])
-    return out[0, 0], out[1, 0], at[2, 0], gmin
+    return out[0, 0], out[1, 0], at[2, 0]
