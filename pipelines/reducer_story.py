@@ -18,8 +18,7 @@ import numpy as np
 import polars as pl
 
 from engine.analysis import analyze, input_grid_deg
-from engine.maxima import maxima
-from engine.measured_maxima import measured_maxima
+from engine.suprema import KEYS as SUPREMA_KEYS, reducer_suprema
 from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
 
 from .diagnose import part_deviations
@@ -80,6 +79,14 @@ def reducer_assembly(lake: Lake, sample_run: str, index: int):
     return table_to_assembly(table) if is_assembly_table(table) else None
 
 
+def _suprema(method: str, grid, solver: str, **model) -> dict | None:
+    """The maxima over the continuous angle (as 1-element arrays) when the evaluation refined them."""
+    if method != "refined":
+        return None
+    values = reducer_suprema(grid[0], grid[1], step_deg=grid[2], solver=solver, **model)
+    return {k: np.array([values[k]]) for k in SUPREMA_KEYS}
+
+
 def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | None = None) -> dict:
     """Everything ``cyclo show`` prints: identity, maxima, part deviations, recomputed curves.
 
@@ -98,7 +105,6 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     profile = None
     if assembly is not None:  # the output's maxima, obtained as its evaluation obtained them
         from engine.assembly import analyze_assembly
-        from engine.assembly_batch import REFINE_GRID_STEP_DEG, evaluate_assemblies
 
         from .assembly_limits import limits as assembly_limits
 
@@ -106,25 +112,14 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
         profile = profiles  # with a traced disk the result is the measured model's
         analysis = analyze_assembly(assembly, input_grid_deg(*grid), solver, profiles=profiles)
         method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
-        refined = None
-        if method == "refined":
-            fine = input_grid_deg(grid[0], grid[1], min(grid[2], REFINE_GRID_STEP_DEG))
-            if profiles is None:
-                refined = evaluate_assemblies(assembly, fine, solver, refine=True)
-            else:
-                from engine.assembly_measured import measured_assembly_maxima
-
-                refined = {k: np.array([v]) for k, v in measured_assembly_maxima(assembly, profiles, fine, solver).items()}
+        refined = _suprema(method, grid, solver, assembly=assembly, profiles=profiles)
         limits = assembly_limits(assembly, analysis)
     else:
         geometry = reducer_geometry(lake, sample_run, index)
         profile = measured_profiles(lake, sample_run).get(index)  # its disk's trace, as the evaluation used it
         analysis = analyze(geometry, input_grid_deg(*grid), solver, profile=profile)
         method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
-        refined = None
-        if method == "refined":
-            refined = maxima(geometry, grid[0], grid[1]) if profile is None else {
-                k: np.array([v]) for k, v in measured_maxima(geometry, profile, grid[0], grid[1]).items() if k != "method"}
+        refined = _suprema(method, grid, solver, geometry=geometry, profile=profile)
     params = lake.run_info(sample_run)["parameters"]
     deviations = part_deviations(lake, sample_run, [index]).sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),

@@ -11,6 +11,7 @@ import typer
 from engine.analysis import Analysis, analyze, input_grid_deg
 from engine.assembly import AssemblyAnalysis, analyze_assembly
 from engine.casefile import CaseFileError, case_paths, load_case
+from engine.suprema import reducer_suprema
 from .common import fail
 
 from ..jsonable import list_with_nulls, null_if_nan
@@ -72,16 +73,21 @@ def analyze_command(
     step_deg: Annotated[Optional[float], typer.Option(help="Input step, deg.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per case per line on stdout, nothing else.")] = False,
     plot: Annotated[Optional[Path], typer.Option(help="Write the KE and backlash curves to this PNG.")] = None,
+    maxima: Annotated[str, typer.Option(help="refined (default): also the maxima over the continuous input angle between the grid's ends (JSON key 'refined'); grid: the grid's maxima only (the thesis, faster).")] = "refined",
 ) -> None:
     """Kinematic error and backlash of reducers described by case files.
 
     Max KE is the peak-to-peak lag over the input range, max backlash the largest lead − lag, both
-    in arcsec; any interfering angle flags the reducer.
+    in arcsec, on the input grid (the case's input block or the options); any interfering angle flags
+    the reducer. With --maxima refined (the default) the suprema over the continuous input angle
+    between the grid's ends are printed beside them: a grid samples the curves and can miss a peak.
 
     Exit codes: 0 analysed, 2 bad case file or option (the file and field named).
     """
     if solver not in ("exact", "tpdpm"):
         fail(f"--solver: must be exact or tpdpm, got {solver!r}")
+    if maxima not in ("refined", "grid"):
+        fail(f"--maxima: must be refined or grid, got {maxima!r}")
     try:
         cases = [load_case(p) for path in case for p in case_paths(path)]
     except CaseFileError as exc:
@@ -101,8 +107,15 @@ def analyze_command(
         else:
             a = analyze_assembly(c.assembly, angles, solver, profiles=c.profiles)
         results[c.name] = a
+        refined = None
+        if maxima == "refined":
+            refined = reducer_suprema(float(angles[0]), float(angles[-1]), geometry=c.geometry if c.assembly is None
+                                      else None, profile=c.profile, assembly=c.assembly, profiles=c.profiles,
+                                      step_deg=grid.get("step_deg", 1.0), solver=solver)
         if as_json:
             record = analysis_record(c.name, a) if c.assembly is None else assembly_record(c.name, a)
+            if refined is not None:
+                record["refined"] = {k: (null_if_nan(v) if isinstance(v, float) else v) for k, v in refined.items()}
             if c.profile is not None:
                 record["profile_model"] = "measured"
             elif c.profiles is not None and any(p is not None for p in c.profiles):
@@ -110,7 +123,7 @@ def analyze_command(
                 record["disk_profile_models"] = ["parametric" if p is None else "measured" for p in c.profiles]
             typer.echo(json.dumps(record))
         else:
-            _print_summary(c.name, c.path, a)
+            _print_summary(c.name, c.path, a, refined)
     if plot is not None:
         from ..plots import plot_curves
 
@@ -119,9 +132,9 @@ def analyze_command(
             typer.echo(f"plot written to {path}")
 
 
-def _print_summary(name: str, path: Path, a: Analysis) -> None:
+def _print_summary(name: str, path: Path, a: Analysis, refined: dict | None = None) -> None:
     def f(v):
-        return "n/a (every angle interferes)" if v is None else f"{v:.3f} arcsec"
+        return "n/a (every angle interferes)" if v is None or v != v else f"{v:.3f} arcsec"
 
     lines = [
         f"{name}  ({path}, solver {a.solver}, {a.input_deg[0]:g}..{a.input_deg[-1]:g} deg, {a.input_deg.size} angles)",
@@ -130,6 +143,10 @@ def _print_summary(name: str, path: Path, a: Analysis) -> None:
         f"  min clearance       : {a.min_clearance_mm * 1000:.3f} µm",
         f"  interference        : {'YES at ' + str(a.n_interfering_angles) + ' angles' if a.interference else 'no'}",
     ]
+    if refined is not None:
+        lines.insert(3, f"  over every angle    : max KE {f(refined['max_ke_arcsec'])}, max backlash "
+                        f"{f(refined['max_backlash_arcsec'])} (refined between {a.input_deg[0]:g} and "
+                        f"{a.input_deg[-1]:g} deg, {refined['solver']})")
     if isinstance(a, AssemblyAnalysis):
         play = a.hole_play_arcsec[~np.isnan(a.hole_play_arcsec)]
         lines += [
