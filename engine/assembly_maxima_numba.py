@@ -44,6 +44,7 @@ from .analysis import RAD_TO_ARCSEC
 from .assembly_batch_numba import N_SUMMARY, grid_summary
 from .assembly_numba import (BINDING, FREE, HOLE_INTERFERING, INTERFERING, WORK_ROWS, assembly_angle,
                              assembly_curves, disk_constants)
+from .assembly_measured_numba import measured_assembly_angle
 from .errors import INTERFERENCE_TOL_MM
 
 N_OBJ = 5
@@ -71,14 +72,22 @@ def objectives(lag, lead, state, gmin, vals):
 
 @njit
 def _evaluate(phi1, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-              flags):
+              flags, prof):
     """Objectives at φ1 into ``vals``; raise ``best``; flags[0] interference seen, [1] hole
-    interference seen, [2] binding seen, [3] evaluations."""
+    interference seen, [2] binding seen, [3] evaluations. ``prof``: None (every disk parametric) or the
+    disks' profiles (``engine.assembly_measured.stack_profiles``: measured disks on their traces)."""
     (pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
      wr, hx, hy, hr) = geo
-    lag, lead, st, gmin = assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift,
-                                         has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, phi1, use_tpdpm, kappa,
-                                         has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi)
+    if prof is None:
+        lag, lead, st, gmin = assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
+                                             output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, phi1,
+                                             use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi)
+    else:
+        measured, knots, count, coef_x, coef_y = prof
+        lag, lead, st, gmin = measured_assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
+                                                      output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr,
+                                                      phi1, use_tpdpm, measured, knots, count, coef_x, coef_y,
+                                                      kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi)
     objectives(lag, lead, st, gmin, vals)
     for o in range(N_OBJ):
         if vals[o] > best[o]:
@@ -94,7 +103,7 @@ def _evaluate(phi1, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lea
 
 @njit
 def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
-            h_hi, vals, best, flags):
+            h_hi, vals, best, flags, prof):
     """Golden-section search for the maximum of objective ``o`` on [a, c] from the triple (a, b, c);
     returns the best sample's angle."""
     for _ in range(MAX_STEPS):
@@ -105,7 +114,8 @@ def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work,
             x = b + GOLD * (c - b)
         else:
             x = b - GOLD * (b - a)
-        _evaluate(x, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags)
+        _evaluate(x, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags,
+                  prof)
         fx = vals[o]
         if fx > fb:
             if x > b:
@@ -123,17 +133,17 @@ def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work,
 
 @njit
 def _half(o, a, fa, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-          flags):
+          flags, prof):
     """Golden-section search on one grid interval [a, c] from a first sample at its golden section."""
     b = a + GOLD * (c - a) if fc >= fa else c - GOLD * (c - a)
-    _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags)
+    _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags, prof)
     _golden(o, a, fa, b, vals[o], c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
-            h_hi, vals, best, flags)
+            h_hi, vals, best, flags, prof)
 
 
 @njit
 def refine_objective(o, x, F, branch, tol, floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
-                     h_lo, h_hi, vals, best, flags):
+                     h_lo, h_hi, vals, best, flags, prof):
     """Refine every grid candidate of objective ``o`` (module docstring, steps 2–3).
 
     ``x`` (m,) grid angles (rad, increasing), ``F`` (m,) the objective there, ``branch`` (m,) the
@@ -175,24 +185,24 @@ def refine_objective(o, x, F, branch, tol, floor, geo, use_tpdpm, kappa, has_pit
             a, fa, c, fc = x[0], F[0], x[1], F[1]
             b = a + GOLD * (c - a)
             _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-                      flags)
+                      flags, prof)
             fb = vals[o]
         elif i == m - 1:
             a, fa, c, fc = x[m - 2], F[m - 2], x[m - 1], F[m - 1]
             b = c - GOLD * (c - a)
             _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-                      flags)
+                      flags, prof)
             fb = vals[o]
         else:
             a, fa, b, fb, c, fc = x[i - 1], F[i - 1], x[i], F[i], x[i + 1], F[i + 1]
         peak = _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
-                       h_lo, h_hi, vals, best, flags)
+                       h_lo, h_hi, vals, best, flags, prof)
         if 0 < i < m - 1 and peak != x[i]:
             # a second peak may hide on the other side of the grid angle: refine that half too
             j = i + 1 if peak < x[i] else i - 1
             if max(F[i], F[j]) + MARGIN * abs(F[j] - F[i]) + tol > best[o]:
                 _half(o, x[min(i, j)], F[min(i, j)], x[max(i, j)], F[max(i, j)], tol, geo, use_tpdpm, kappa,
-                      has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags)
+                      has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags, prof)
     order = np.argsort(-kink)
     for k in range(m):
         i = order[k]
@@ -204,12 +214,16 @@ def refine_objective(o, x, F, branch, tol, floor, geo, use_tpdpm, kappa, has_pit
         if ceiling[i] > -math.inf or ceiling[i + 1] > -math.inf:
             continue
         _half(o, x[i], F[i], x[i + 1], F[i + 1], tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
-              h_lo, h_hi, vals, best, flags)
+              h_lo, h_hi, vals, best, flags, prof)
 
 
 @njit
-def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm, row):
+def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm, row,
+                    prof=None):
     """Refined summary row (N_REFINED,) of one assembly from its grid curves (module docstring).
+
+    ``prof``: None (every disk parametric) or the disks' profiles from
+    ``engine.assembly_measured.stack_profiles`` (measured disks evaluated on their traces).
 
     Columns as :func:`engine.assembly_batch_numba.grid_summary`, then the evaluations beyond the grid.
     ``lag_branch, lead_branch`` (m,): the contact (disk, pin) that sets the lag and lead at each grid
@@ -247,7 +261,7 @@ def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_b
         # kinks are maxima of the minimum-type objectives only: −δ− (lag contact) and the backlash (both)
         branch = lag_branch if o == 1 else (both if o == 2 else untracked)
         refine_objective(o, x, F[o], branch, tols[o], floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag,
-                         d_lead, h_lo, h_hi, vals, best, flags)
+                         d_lead, h_lo, h_hi, vals, best, flags, prof)
     if not math.isnan(row[0]):  # KE and backlash over the free angles, where the grid has any
         row[0] = (best[0] + best[1]) * RAD_TO_ARCSEC
         row[1] = best[2] * RAD_TO_ARCSEC
@@ -293,4 +307,4 @@ def batch_refined(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, 
             lag_branch[i] = -1 if at_lag[i] == 0 else at_lag[i] * 64 + d_pl[at_lag[i] - 1, i]
             lead_branch[i] = -1 if at_lead[i] == 0 else at_lead[i] * 64 + d_pd[at_lead[i] - 1, i]
         refine_assembly(geo, input_rad, lag, lead, state, d_clear, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm,
-                        results[r])
+                        results[r], None)
