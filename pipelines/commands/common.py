@@ -20,6 +20,7 @@ import typer
 from ..executor.base import Executor, ExecutorError
 from ..executor.dask_executor import ExecutorSetupError
 from ..executor.settings import open_executor, resolve
+from ..lake.store import LakeError, check_run_id
 
 EXIT_BAD_INPUT = 2
 EXIT_TARGET_NOT_MET = 3
@@ -48,6 +49,16 @@ def bad_input_exits(*errors: type[BaseException], interrupted: str = "interrupte
         return wrapper
 
     return decorate
+
+
+def checked_run_id(run_id: str | None) -> str | None:
+    """Typer callback of every ``--run-id``: refuse a bad id (a trailing newline included) before any work, exit 2."""
+    if run_id is not None:
+        try:
+            check_run_id(run_id)
+        except LakeError as exc:
+            fail(f"--run-id: {exc}")
+    return run_id
 
 
 LakeOption = Annotated[Optional[Path], typer.Option(help="Lake root directory (default $CYCLO_LAKE, else data/lake).")]

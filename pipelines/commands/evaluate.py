@@ -11,7 +11,7 @@ from ..config import ConfigError, load_config
 from ..evaluate import EvaluationSettings, evaluate_run
 from ..lake import Lake, LakeError
 from ..lake.store import ROW_GROUP_ROWS
-from .common import ExecutorOption, LakeOption, ReplaceOption, SchedulerOption, bad_input_exits, cli_executor, fail
+from .common import checked_run_id, ExecutorOption, LakeOption, ReplaceOption, SchedulerOption, bad_input_exits, cli_executor, fail
 
 
 @bad_input_exits(ConfigError, LakeError, ValueError, interrupted="interrupted: no results were written to the lake")
@@ -30,7 +30,7 @@ def evaluate_command(
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     batch_rows: Annotated[int, typer.Option(min=1, help="Reducers per streamed batch (memory bound; results do not depend on it).")] = ROW_GROUP_ROWS,
-    run_id: Annotated[Optional[str], typer.Option(help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing evaluate run of that id that no run was derived from is replaced (never RUN itself).")] = None,
+    run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing evaluate run of that id that no run was derived from is replaced (never RUN itself).")] = None,
     replace: ReplaceOption = False,
     lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress bar.")] = False,

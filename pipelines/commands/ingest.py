@@ -11,7 +11,7 @@ import typer
 from ..config import ConfigError, load_config
 from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, Layout, load_inspection
 from ..lake import Lake, LakeError
-from .common import LakeOption, ReplaceOption, fail
+from .common import checked_run_id, LakeOption, ReplaceOption, fail
 
 
 def ingest_command(
@@ -29,7 +29,7 @@ def ingest_command(
     force: Annotated[bool, typer.Option("--force", help="Ingest again even if these files (same normalised contents, design and modification) were already ingested, or their reducer serials are in the lake from other input.")] = False,
     plot: Annotated[Optional[Path], typer.Option(help="Write a PNG of the measured deviations against the \\[tolerances] zones.")] = None,
     lot: Annotated[Optional[str], typer.Option("--lot", help="Lot name stored with the run (shown by `cyclo query runs`, `cyclo query lots`, reports). Default: \\[ingest] lot, else the name of the input folder.")] = None,
-    run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default ingest-<UTC time>-<hash>); an existing ingest run of that id that no run was derived from is replaced.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Run id to write (default ingest-<UTC time>-<hash>); an existing ingest run of that id that no run was derived from is replaced.")] = None,
     replace: ReplaceOption = False,
     lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout.")] = False,

@@ -12,7 +12,7 @@ from ..jsonable import json_ready
 from ..config import ConfigError
 from ..lake import Lake, LakeError
 from ..progress import optimize_progress
-from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
+from .common import checked_run_id, EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
 def result_summary(result) -> dict:
@@ -141,7 +141,7 @@ def optimize_command(
     driver: Annotated[Optional[str], typer.Option(help="scipy-direct (default), scipy-direct-l or nlopt-orig-direct.")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="Ignore the journal of an interrupted run of this problem and start over (default: resume it without recomputing).")] = False,
     replay_run: Annotated[Optional[str], typer.Option("--replay", help="Re-run the driver over a committed run's recorded evaluations, computing nothing, and check the same optimum comes out.")] = None,
-    run_id: Annotated[Optional[str], typer.Option(help="Id of the run to write (default optimize-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Id of the run to write (default optimize-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
     lake: LakeOption = None,
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,

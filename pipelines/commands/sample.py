@@ -12,14 +12,14 @@ from engine.geometry import GeometryError
 from ..config import ConfigError, load_config
 from ..lake import Lake, LakeError
 from ..sample import write_samples
-from .common import ExecutorOption, LakeOption, ReplaceOption, SchedulerOption, cli_executor, fail
+from .common import checked_run_id, ExecutorOption, LakeOption, ReplaceOption, SchedulerOption, cli_executor, fail
 
 def sample_command(
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file with \\[design] \\[modification] \\[tolerances] \\[limits] \\[sampling] (see data/examples/). Missing keys take the thesis defaults.")] = None,
     samples: Annotated[Optional[int], typer.Option(help="Number of Monte Carlo reducers (overrides \\[sampling] samples; default 1000).")] = None,
     seed: Annotated[Optional[int], typer.Option(help="Random seed (overrides \\[sampling] seed; default 0). Same seed, same draws; recorded in the run.")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override any config key, e.g. --set tolerances.A_Rrp=0.003 (repeatable; wins over the file).")] = None,
-    run_id: Annotated[Optional[str], typer.Option(help="Run id to write (default <kind>-<UTC time>-<hash of config>); an existing sample run of that id that no run was derived from is replaced.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Run id to write (default <kind>-<UTC time>-<hash of config>); an existing sample run of that id that no run was derived from is replaced.")] = None,
     replace: ReplaceOption = False,
     lake: LakeOption = None,
     executor: ExecutorOption = None,

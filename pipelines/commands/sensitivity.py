@@ -10,7 +10,7 @@ import typer
 
 from ..jsonable import json_ready
 from ..lake import Lake, LakeError
-from .common import ExecutorOption, LakeOption, SchedulerOption, bad_input_exits, cli_executor, fail
+from .common import checked_run_id, ExecutorOption, LakeOption, SchedulerOption, bad_input_exits, cli_executor, fail
 
 
 def _list_text() -> str:
@@ -166,7 +166,7 @@ def sensitivity_command(
     threads: Annotated[Optional[int], typer.Option(help="Evaluation threads (default: all cores).")] = None,
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
-    run_id: Annotated[Optional[str], typer.Option(help="Id of the new sensitivity run (default <kind>-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
+    run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Id of the new sensitivity run (default <kind>-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
     lake: LakeOption = None,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in sweeps and the parameters a sweep file may vary, then exit.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print only one JSON object on stdout (run ids, slopes, contributions); no progress bar.")] = False,

@@ -249,7 +249,7 @@ def _read_part_rows(out: ParsedFile, spec: TableSpec, rows, header_line, columns
         index = None
         if spec.index:
             raw = cells[position[spec.index]]
-            if INTEGER.match(raw):
+            if INTEGER.fullmatch(raw):
                 index = int(raw)
             else:
                 p.add(Loc(path, number, written[position[spec.index]]),

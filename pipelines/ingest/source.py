@@ -86,7 +86,7 @@ def iter_physical_lines(text: str) -> Iterator[str]:
 def parse_number(text: str) -> float | None:
     """The float of a plain decimal number, or None (NaN, inf, text, empty)."""
     t = text.strip()
-    return float(t) if NUMBER.match(t) else None
+    return float(t) if NUMBER.fullmatch(t) else None
 
 
 def number_problem(text: str) -> str:
@@ -95,7 +95,7 @@ def number_problem(text: str) -> str:
         return "empty: a measured value is required"
     if t.lower() in ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "-infinity", "+infinity"):
         return f"{t!r} is not a measured value (leave out parts that were not measured)"
-    if re.match(r"^[+-]?[0-9]+,[0-9]+$", t):
+    if re.fullmatch(r"[+-]?[0-9]+,[0-9]+", t):
         return f"{t!r}: use a point as the decimal mark"
     return f"must be a number, got {t!r}"
 

@@ -84,7 +84,7 @@ def read_trace_csv(path: str, data: bytes, traces: Traces, problems: Problems) -
         if serial is None:
             continue
         raw_tooth = cells[pos["tooth"]]
-        if not INTEGER.match(raw_tooth):
+        if not INTEGER.fullmatch(raw_tooth):
             problems.add(Loc(path, number, written[pos["tooth"]]), f"must be a tooth number (integer from 1), got {raw_tooth!r}")
             continue
         xy = []

@@ -50,7 +50,7 @@ from .schema import PARTITION_COLUMN, TABLES, file_schema, table_schema
 ROW_GROUP_ROWS = 65_536
 FILE_ROWS = 16 * ROW_GROUP_ROWS
 MANIFEST_FILE = "manifest.parquet"
-_RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
+_RUN_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")  # used with fullmatch: "$" would admit a final "\n"
 _PART = "part-{:05d}.parquet"
 
 
@@ -126,7 +126,8 @@ def make_run_id(kind: str, parameters: dict, seed: int | None, now: datetime | N
 
 
 def check_run_id(run_id: str) -> str:
-    if not isinstance(run_id, str) or not _RUN_ID.match(run_id):
+    """``run_id`` unchanged when it is a valid id (the whole string: no trailing newline), else :class:`LakeError`."""
+    if not isinstance(run_id, str) or not _RUN_ID.fullmatch(run_id):
         raise LakeError(f"run id {run_id!r}: use 1-128 letters, digits, '.', '_' or '-', starting with a letter or digit")
     return run_id
 
@@ -386,7 +387,7 @@ class Lake:
         commit; it raises (e.g. :class:`RunConflict`) to refuse the run, so a check such as
         "already ingested?" and the commit cannot interleave with another process.
         """
-        if not re.match(r"^[a-z][a-z0-9_]*$", kind or ""):
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", kind or ""):
             raise LakeError(f"run kind {kind!r}: use lower-case letters, digits and '_'")
         canonical_json(parameters)  # fail early on NaN or unserialisable parameters
         created = datetime.now(timezone.utc)
@@ -502,9 +503,10 @@ class Lake:
     def _roll_forward(self, journal: Path) -> None:
         """Finish a journaled commit (idempotent): swap the staged run into place, drop the old."""
         try:
-            run_id = journal.read_text().strip()
+            run_id = journal.read_text()  # written exactly as the id: never stripped
         except FileNotFoundError:
             return  # another process (recover) finished this commit already
+        check_run_id(run_id)  # a journal naming no valid id is left alone (lake check reports it)
         staging = journal.with_name(journal.name[: -len(".commit")])
         target = self.run_dir(run_id)
         if staging.is_dir():

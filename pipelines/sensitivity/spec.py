@@ -368,7 +368,7 @@ def _parse_one(raw: dict, src: str) -> SweepSpec:
     name = raw.get("name")
     if name is None:
         raise SweepError(src, "name", "missing: a sweep needs a name = \"...\" (letters, digits, _ or -, up to 64)")
-    if not isinstance(name, str) or not _NAME.match(name):
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
         raise SweepError(src, "name", f"must be an identifier (letters, digits, _ or -, up to 64), got {name!r}")
     title = raw.get("title", name)
     source_text = raw.get("source", "user-defined")
