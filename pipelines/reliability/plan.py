@@ -1,0 +1,117 @@
+"""Single acceptance-sampling plans (n, c) with stated producer's and consumer's risks.
+
+A verification draws n fresh reducers and accepts a failure mode when at most c of them fail
+(ISO 2859-1 / ANSI Z1.4 vocabulary: single sampling by attributes). The plan is the smallest n for
+which some c meets both
+
+- consumer's risk: P(accept | p = LTPD) = B(c; n, LTPD) ≤ β   (LTPD = Pc: a bad design rarely passes),
+- producer's risk: P(accept | p = AQL)  = B(c; n, AQL)  ≥ 1 − α (AQL = m·Pc: a good design rarely fails),
+
+with B the binomial cumulative distribution. For a fixed c, B(c; n, p) falls as n grows, so the
+consumer's condition holds from n_c = min{n : B(c; n, LTPD) ≤ β} on and the producer's up to
+m_c = max{n : B(c; n, AQL) ≥ 1 − α}; n_c grows with c, so the first c with n_c ≤ m_c gives the
+smallest n. Example: Pc = 1e-4, m = 0.5, α = 10 %, β = 5 % gives (n, c) = (254 989, 17).
+
+``split_consumer_risk`` keeps β over several verification attempts of one optimisation (Bonferroni:
+each attempt gets β / attempts, so P(any attempt accepts a bad design) ≤ β).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from scipy.stats import binom
+
+MAX_PLAN_SAMPLES = 50_000_000
+
+
+@dataclass(frozen=True)
+class SamplingPlan:
+    """Accept when at most ``c`` of ``n`` fresh reducers fail (per failure mode)."""
+
+    n: int
+    c: int
+    aql: float
+    ltpd: float
+    producer_risk: float  # α: the declared bound on P(reject | p = AQL)
+    consumer_risk: float  # β: the declared bound on P(accept | p = LTPD)
+
+    def accepts(self, failures: int) -> bool:
+        return failures <= self.c
+
+    def p_accept(self, p: float) -> float:
+        """The operating characteristic: P(at most c failures in n | true rate p)."""
+        return operating_characteristic(self.n, self.c, p)
+
+    def as_dict(self) -> dict:
+        """The JSON form (``verdict``'s ``plan``), with the OC at AQL and LTPD."""
+        out = asdict(self)
+        out["p_accept_at_aql"] = self.p_accept(self.aql)
+        out["p_accept_at_ltpd"] = self.p_accept(self.ltpd)
+        return out
+
+    def describe(self) -> str:
+        """One line for the terminal: the plan and its operating characteristic."""
+        return (f"plan n = {self.n:,}, c = {self.c}: accept when at most {self.c} of {self.n:,} fail; "
+                f"P(accept) = {self.p_accept(self.aql):.3f} at AQL {self.aql:.3g} "
+                f"(producer's risk {self.producer_risk:.0%}), {self.p_accept(self.ltpd):.3f} at LTPD "
+                f"{self.ltpd:.3g} (consumer's risk {self.consumer_risk:.1%})")
+
+
+def operating_characteristic(n: int, c: int, p: float) -> float:
+    """P(X ≤ c) for X ~ Binomial(n, p)."""
+    return float(binom.cdf(c, n, p))
+
+
+def _check(name: str, value: float, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not low < value < high:
+        raise ValueError(f"{name}: must lie in ({low:g}, {high:g}), got {value!r}")
+    return float(value)
+
+
+def _smallest_n(c: int, p: float, beta: float, hi: int) -> int | None:
+    """min{n ≥ c + 1 : B(c; n, p) ≤ beta}, or None when above ``hi``."""
+    if binom.cdf(c, hi, p) > beta:
+        return None
+    lo = c + 1
+    if binom.cdf(c, lo, p) <= beta:
+        return lo
+    while hi - lo > 1:  # invariant: cdf(lo) > beta ≥ cdf(hi)
+        mid = (lo + hi) // 2
+        if binom.cdf(c, mid, p) <= beta:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def choose_plan(pc: float, margin: float = 0.5, producer_risk: float = 0.10, consumer_risk: float = 0.05,
+                max_samples: int = MAX_PLAN_SAMPLES) -> SamplingPlan:
+    """The smallest single sampling plan with LTPD = ``pc`` and AQL = ``margin``·``pc`` meeting both risks.
+
+    Raises ``ValueError`` naming the parameter for values outside their ranges, or when no plan
+    needs at most ``max_samples`` reducers (a margin too close to 1 or risks too small).
+    """
+    pc = _check("Pc", pc, 0.0, 1.0)
+    margin = _check("margin", margin, 0.0, 1.0)
+    alpha = _check("producer_risk", producer_risk, 0.0, 0.5)
+    beta = _check("consumer_risk", consumer_risk, 0.0, 0.5)
+    aql = margin * pc
+    c = 0
+    while True:
+        n = _smallest_n(c, pc, beta, max_samples)
+        if n is None:
+            raise ValueError(
+                f"no sampling plan with at most {max_samples:,} reducers meets Pc {pc:g}, margin {margin:g}, "
+                f"producer's risk {alpha:g} and consumer's risk {beta:g}: lower the margin or raise a risk")
+        if binom.cdf(c, n, aql) >= 1.0 - alpha:
+            return SamplingPlan(int(n), c, aql, pc, alpha, beta)
+        c += 1
+
+
+def split_consumer_risk(consumer_risk: float, attempts: int) -> float:
+    """β per attempt so that ``attempts`` verifications of one optimisation keep β overall (Bonferroni)."""
+    if isinstance(attempts, bool) or not isinstance(attempts, int) or attempts < 1:
+        raise ValueError(f"attempts: must be an integer >= 1, got {attempts!r}")
+    return _check("consumer_risk", consumer_risk, 0.0, 0.5) / attempts
