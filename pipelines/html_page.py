@@ -22,6 +22,7 @@ figure { display: inline-block; margin: 0 1em 1em 0; } img { max-width: 100%; }
 .verdict { font-size: 1.3em; padding: 0.4em 0.8em; border-radius: 4px; }
 .badge { padding: 0 0.4em; border-radius: 3px; font-weight: 600; margin-left: 0.5em; }
 .pass { background: #e6f4ea; } .fail { background: #fce8e6; }
+.warning { background: #fff4e0; border-left: 4px solid #e69500; padding: 0.3em 0.8em; }
 .grid { display: flex; gap: 2em; flex-wrap: wrap; } pre { background: #f8f8f8; padding: 0.5em; overflow-x: auto; }
 </style></head><body>
 <h1>{{ heading }}</h1>

@@ -30,7 +30,7 @@ def verdict_section(lake: Lake, results_run: str, rel: dict, shown: int = 50) ->
               if rel["ke_limit_arcsec"] is not None and rel["backlash_limit_arcsec"] is not None else "no limits")
     head = (f'<p class="verdict {verdict.lower()}" id="verdict"><strong>{verdict}</strong>: '
             f"{len(failing)} of {plural(n, 'reducer')} fail ({html.escape(limits)}; a reducer fails if it "
-            f"interferes or exceeds a limit)</p>")
+            f"interferes or exceeds a limit)</p>") + capability_warning(rel)
     if not items:
         return head
     rows = []
@@ -56,6 +56,21 @@ def verdict_section(lake: Lake, results_run: str, rel: dict, shown: int = 50) ->
             f"<th>causes: parts outside their zones</th></tr>{''.join(rows)}</table>{more}")
 
 
+def capability_warning(rel: dict, target: float = 1.33) -> str:
+    """HTML warning when a mode's Cpk (else Ppk) is below ``target``: a PASS today is no capable process."""
+    low = []
+    for mode, name in (("ke", "max KE"), ("backlash", "max backlash")):
+        for which in ("Ppk", "Cpk"):
+            value = rel.get(f"{which.lower()}_{mode}")
+            if value is not None and value == value and value < target:
+                low.append(f"{which} of {name} {value:.2f}")
+    if not low:
+        return ""
+    return (f'<p class="warning capability" id="capability-warning">Capability below {target:g}: '
+            f"{html.escape(', '.join(low))}: the process is not capable against the upper limit even where "
+            "no reducer of this lot fails.</p>")
+
+
 def interfering_note(lake: Lake, results_run: str, limit: int = 20) -> str:
     """HTML naming the interfering reducers (no max KE / backlash where they interfere at every angle)."""
     con = lake.connect()
@@ -76,19 +91,23 @@ def control_chart_section(lake: Lake, results_run: str, rel: dict, out_dir) -> t
     import os
     from pathlib import Path
 
-    from .control_chart import chart_data, plot_imr
+    from .control_chart import chart_data, plot_imr, signals_html
 
     labels, ke, bl, timed = chart_data(lake, results_run)
     if len(labels) < 2:
         return "", None
     path = Path(out_dir) / "imr_chart.png"
     tmp = path.with_name(f".imr_chart.{os.getpid()}.tmp.png")
-    plot_imr(labels, {"max KE": ke, "max backlash": bl}, tmp, timed,
-             {"max KE": rel["ke_limit_arcsec"], "max backlash": rel["backlash_limit_arcsec"]})
+    series = {"max KE": ke, "max backlash": bl}
+    plot_imr(labels, series, tmp, timed, {"max KE": rel["ke_limit_arcsec"], "max backlash": rel["backlash_limit_arcsec"]})
     os.replace(tmp, path)
     data = base64.b64encode(path.read_bytes()).decode()
     return ("<h2>Control charts (I-MR)</h2><p>Individuals and moving range of each reducer's maxima "
             + ("in order of measurement" if timed else "in sample order") + "; limits x̄ ± 2.66·MR̄ and "
-            "3.267·MR̄ (reducers interfering at every angle have no maxima and are left out).</p>"
+            "3.267·MR̄, σ̂ = MR̄/1.128 (reducers interfering at every angle have no maxima and are left out). "
+            "Ringed points fire one of the eight tests for special causes of ISO 7870-2 (run rules); "
+            "both maxima have an upper specification limit only (the red line, distinct from the grey "
+            "control limits), so a signal below the centre line is a favourable shift, not a failure.</p>"
+            + signals_html(labels, series) +
             f'<figure><img alt="I-MR chart" src="data:image/png;base64,{data}"><figcaption>I-MR chart</figcaption>'
             "</figure>"), str(path)
