@@ -63,6 +63,7 @@ class Nominal:
     e: float
     zones_mm: dict  # the zone of each error in its unit (rad for the eccentric phase error)
     output: object = None  # engine.assembly.OutputDesign of a recorded [assembly], else None
+    form_zone_mm: float = 0.005  # [form] profile_pv_mm: the zone of a traced tooth's residual form p-p
 
     @classmethod
     def of_run(cls, lake: Lake, sample_run: str) -> "Nominal":
@@ -72,7 +73,7 @@ class Nominal:
 
         d = lake.read("designs", sample_run).row(0, named=True)
         recorded = lake.run_info(sample_run)["parameters"].get("config", {})
-        base = {"tolerances": recorded.get("tolerances", {})}
+        base = {"tolerances": recorded.get("tolerances", {}), "form": recorded.get("form", {})}
         if recorded.get("assembly"):
             base["assembly"] = recorded["assembly"]
         config = load_config(None, {}, [], base=base)
@@ -83,7 +84,7 @@ class Nominal:
                 zones[k] = d[f"tz_{k}_mm"]
         zones.update(config.assembly.zones())
         return cls(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"], zones,
-                   config.assembly.output() if recorded.get("assembly") else None)
+                   config.assembly.output() if recorded.get("assembly") else None, config.form.profile_pv_mm)
 
 
 def _assembly_rows(row: pl.DataFrame, parts: dict, nom: Nominal) -> list[tuple]:
@@ -152,10 +153,43 @@ def _rows_of(sample: dict, parts: dict, nom: Nominal) -> list[tuple]:
     return rows
 
 
-def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | None = None) -> pl.DataFrame:
+def form_rows(lake: Lake, results_run: str, sample_run: str, sample_indices, nom: Nominal) -> list[tuple]:
+    """Rows of :data:`DEVIATION_SCHEMA` for each traced disk's residual form, evaluated by ``results_run``.
+
+    One row per traced disk: the largest per-tooth peak-to-valley residual after registration
+    (``disk_form_deviations``) against the whole form zone ``[form] profile_pv_mm`` (a p-p fills the
+    zone's full width, so ``zone_half_um`` holds the full width here and ``zone_ratio`` = p-p / zone).
+    """
+    if results_run is None or not lake.has_run(results_run) or not lake.count("disk_form_deviations", results_run):
+        return []
+    form = lake.read("disk_form_deviations", results_run, columns=["disk_serial", "tooth", "form_pv_mm"])
+    worst = (form.sort(["form_pv_mm", "tooth"], descending=[True, False])
+             .group_by("disk_serial", maintain_order=True).first())
+    by_disk = {r["disk_serial"]: r for r in worst.iter_rows(named=True)}
+    disks = lake.read("assemblies", sample_run, columns=["sample_index", "serial", "part_kind", "part_serial", "position"]) \
+        .filter((pl.col("part_kind") == "disk") & pl.col("part_serial").is_in(list(by_disk)))
+    if sample_indices is not None:
+        disks = disks.filter(pl.col("sample_index").is_in(list(sample_indices)))
+    zone_um = nom.form_zone_mm * 1e3
+    rows = []
+    for d in disks.iter_rows(named=True):
+        w = by_disk[d["part_serial"]]
+        pv_um = float(w["form_pv_mm"]) * 1e3
+        which = f"disk {d['position']}: " if d["position"] is not None else ""
+        ratio = pv_um / zone_um
+        rows.append((d["sample_index"], d["serial"], "disk", d["part_serial"], None, d["position"],
+                     f"{which}profile form p-p (tooth {w['tooth']}, after registration)", "form", pv_um, zone_um,
+                     ratio, ratio > 1.0))
+    return rows
+
+
+def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | None = None,
+                    results_run: str | None = None) -> pl.DataFrame:
     """Every part deviation of the reducers ``sample_indices`` (None: all) of ``sample_run``.
 
     Columns: :data:`DEVIATION_SCHEMA`. ``part_serial`` is null for Monte Carlo samples (no parts).
+    With ``results_run``, each traced disk's residual form as that evaluation registered it
+    (:func:`form_rows`) is one more deviation, so waviness can be the cause of a failure.
     """
     nom = Nominal.of_run(lake, sample_run)
     cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", GEOMETRY_COLUMNS["profile_eg_mm"],
@@ -186,6 +220,7 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
             ratio = abs(dev) / half if half > 0 else math.inf
             out.append((s["sample_index"], s["serial"], kind, serial, position, disk, quantity, error, float(dev), half,
                         ratio, ratio > 1.0))
+    out += form_rows(lake, results_run, sample_run, sample_indices, nom)
     return pl.DataFrame(out, schema=DEVIATION_SCHEMA, orient="row")
 
 
@@ -205,7 +240,7 @@ def explain(lake: Lake, results_run: str, near: float = NEAR_FRACTION, causes: i
     if failing.height == 0:
         return []
     sample_run = failing["sample_run_id"][0]
-    devs = part_deviations(lake, sample_run, failing["sample_index"].to_list())
+    devs = part_deviations(lake, sample_run, failing["sample_index"].to_list(), results_run=results_run)
     limits = assembly_limits(lake, results_run, sample_run, failing["sample_index"].head(LIMIT_DETAILS).to_list())
     out = []
     for row in failing.iter_rows(named=True):
@@ -248,6 +283,9 @@ def cause_text(part: dict) -> str:
     """'pin P-C0007 (hole 7) radius − Rrp +15.0 µm, zone ±1.25 µm' — a part deviation in words."""
     where = f" (hole {part['position']})" if part["part_kind"] == "pin" else ""
     serial = part["part_serial"] or "(no serial)"
+    if part["error"] == "form":  # a p-p against the whole zone (ISO 1101 profile of a line)
+        return (f"{part['part_kind']} {serial} {part['quantity']} {part['deviation_um']:.1f} µm, "
+                f"form zone {part['zone_half_um']:.1f} µm")
     return (f"{part['part_kind']} {serial}{where} {part['quantity']} {part['deviation_um']:+.1f} µm, "
             f"zone ±{part['zone_half_um']:.2f} µm")
 

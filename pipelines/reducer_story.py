@@ -121,7 +121,8 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
         method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
         refined = _suprema(method, grid, solver, geometry=geometry, profile=profile)
     params = lake.run_info(sample_run)["parameters"]
-    deviations = part_deviations(lake, sample_run, [index]).sort("zone_ratio", descending=True)
+    deviations = part_deviations(lake, sample_run, [index], results_run=(result or {}).get("run_id")) \
+        .sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
             "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,

@@ -479,6 +479,20 @@ class ExecutorSection:
                 raise SettingError(name, f"must be >= 0, got {getattr(self, name)}")
 
 
+@_section("form")
+@dataclass(frozen=True)
+class FormSection:
+    """Form tolerance of a traced disk profile (ISO 1101 profile of a line), judged after registration."""
+
+    profile_pv_mm: float = _help(
+        "zone width of each tooth's residual form (peak-to-valley after the registration fits centre, rotation, "
+        "D_A and per-tooth pitch), mm; cyclo's default, not the thesis's", default=0.005)
+
+    def __post_init__(self):
+        if isinstance(self.profile_pv_mm, bool) or not 0.0 < self.profile_pv_mm <= 1.0:
+            raise SettingError("profile_pv_mm", f"must lie in (0, 1] mm, got {self.profile_pv_mm!r}")
+
+
 @_section("ingest")
 @dataclass(frozen=True)
 class IngestSection:

@@ -72,7 +72,7 @@ def evaluate_command(
         return
     n = summary["n_samples"]
     typer.echo(f"{summary['run_id']}: {n} reducers of {run} ({summary['solver']}, {summary['maxima_method']} maxima) "
-               f"in {summary['elapsed_s']:.1f} s, {summary['reducers_per_s']:.0f} reducers/s")
+               f"in {summary['elapsed_s']:.1f} s, {summary['reducers_per_s']:.3g} reducers/s")
     typer.echo(f"  KE failures {summary['n_ke_failures']}, backlash failures {summary['n_backlash_failures']}, "
                f"interfering {summary['n_interfering']}")
     typer.echo("\n".join(summary_lines(explained, n, summary["run_id"])))

@@ -92,14 +92,17 @@ def show_command(
     outside = devs.filter(devs["is_outside_zone"])
     shown = devs if all_parts else (outside if outside.height else devs.head(3))
     title = "every part deviation" if all_parts else (
-        f"{outside.height} part deviations outside their zones" if outside.height else
+        (f"{outside.height} part deviations outside their zones" if outside.height != 1 else
+         "1 part deviation outside its zone") if outside.height else
         "no part deviation outside its zone; the nearest")
-    lines.append(f"  {title} (µm, zone ±TZ/2):")
+    lines.append(f"  {title} (µm, zone ±TZ/2; a traced disk's form p-p against its whole [form] zone):")
     for d in shown.iter_rows(named=True):
         where = f" hole {d['position']}" if d["part_kind"] == "pin" else ""
         mark = "OUTSIDE" if d["is_outside_zone"] else "inside"
+        zone = (f"p-p in {d['zone_half_um']:.2f} wide (form)" if d["error"] == "form"
+                else f"±{d['zone_half_um']:.2f} ({d['error']})")
         lines.append(f"    {d['part_kind']:5} {d['part_serial'] or '—':10}{where:8} {d['quantity']:34} "
-                     f"{d['deviation_um']:+8.2f}  ±{d['zone_half_um']:.2f} ({d['error']})  {mark}")
+                     f"{d['deviation_um']:+8.2f}  {zone}  {mark}")
     if plot is not None:
         lines.append(f"  curves written to {plot}")
     typer.echo("\n".join(lines))
