@@ -17,6 +17,7 @@ from .commands import nightly as _nightly
 from .commands import optimize as _optimize
 from .commands import query as _query
 from .commands import register as _register
+from .commands import export as _export
 from .commands import report as _report
 from .commands import sample as _sample
 from .commands import sensitivity as _sensitivity
@@ -76,6 +77,7 @@ app.command("report")(_report.report_command)
 app.command("sensitivity")(_sensitivity.sensitivity_command)
 app.command("show")(_show.show_command)
 app.command("export-case")(_show.export_case_command)
+app.command("export")(_export.export_command)
 app.add_typer(_lake.app, name="lake")
 
 

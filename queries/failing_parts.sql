@@ -1,13 +1,15 @@
 -- name: failing_parts
--- grain: one row per part that is in a failing reducer (newest evaluation of each inspected lot)
--- description: parts that appear in failing reducers, with the reducer, its failure modes and its
---   lot. Which of them lie outside their tolerance zones: `cyclo show SERIAL` or `cyclo evaluate`'s
---   summary (pipelines/diagnose.py).
--- brief: lot, part_kind, part_serial, position, serial, failure_modes
+-- grain: one row per feature outside its tolerance zone of a part of a failing reducer (newest
+--   evaluation of each inspected lot); with $all_parts, one row per part of a failing reducer
+-- description: the parts of failing reducers whose deviation lies outside its zone, with the
+--   feature, deviation and zone (computed by pipelines/diagnose.py after the SQL: plain DuckDB gets
+--   every part of the failing reducers, as with $all_parts), the reducer, its failure modes and lot.
+-- brief: lot, serial, part_kind, part_serial, position, feature, deviation_um, zone_um
 -- parameters:
---   $lot  VARCHAR = NULL  only this lot (NULL: every lot)
+--   $lot        VARCHAR = NULL   only this lot (NULL: every lot)
+--   $all_parts  BOOLEAN = false  every part of the failing reducers, inside its zones or not
 WITH params AS (
-    SELECT CAST($lot AS VARCHAR) AS lot
+    SELECT CAST($lot AS VARCHAR) AS lot, CAST($all_parts AS BOOLEAN) AS all_parts
 ),
 evaluations AS (
     SELECT run_id, json_extract_string(parameters_json, '$.sample_run_id') AS sample_run_id,

@@ -206,3 +206,26 @@ lot_step_deg = 10.0
     assert lake.run_info(ingest)["parameters"]["lot"] == "aqdef"
     index = (tmp_path / "reports" / "index.html").read_text()
     assert "lot aqdef" in index and "PASS" in index
+
+
+def test_failing_query_has_a_cause_column_naming_the_planted_part(faulty):
+    """Issue 22.6: `query failing -f csv` says which part, feature, deviation and zone."""
+    lake, _, results, _, causes = faulty
+    r = cli("query", "failing", "--lake", lake, "-p", f"run_id={results}", "-f", "csv")
+    assert r.exit_code == 0, r.output
+    rows = list(__import__("csv").DictReader(r.stdout.splitlines()))
+    header = list(rows[0])
+    assert {"cause_part", "cause_feature", "cause_deviation_um", "cause_zone_um", "causes"} <= set(header)
+    assert max(len(h) for h in header) <= 31
+    by_serial = {row["serial"]: row for row in rows}
+    assert causes[PITCH_REDUCER] in by_serial[PITCH_REDUCER]["cause_part"]
+    assert float(by_serial[PITCH_REDUCER]["cause_zone_um"]) > 0 and by_serial[PITCH_REDUCER]["n_parts_outside"] != "0"
+
+
+def test_failing_parts_lists_only_the_features_outside_their_zones(faulty):
+    lake, _, _, _, causes = faulty
+    outside = json.loads(cli("query", "failing_parts", "--lake", lake, "-f", "json").stdout)
+    every = json.loads(cli("query", "failing_parts", "--lake", lake, "-p", "all_parts=true", "-f", "json").stdout)
+    assert outside and len(outside) < len(every)
+    assert all(abs(p["deviation_um"]) > p["zone_um"] for p in outside)
+    assert causes[PITCH_REDUCER] in {p["part_serial"] for p in outside if p["serial"] == PITCH_REDUCER}
