@@ -23,9 +23,16 @@ class ConfigError(ValueError):
 class Config(Mapping):
     """All sections (a mapping name -> section dataclass); ``config.design`` etc. also work."""
 
-    def __init__(self, sections: dict[str, Any], source: Path | None = None):
+    def __init__(self, sections: dict[str, Any], source: Path | None = None, given: frozenset = frozenset()):
         self._sections = dict(sections)
         self.source = source
+        self.given = given  # sections the file, --set or an option gave (the others are defaults or ``base``)
+
+    def zones_source(self) -> str:
+        """Where the tolerance zones that judge parts come from: the file's ``[tolerances]``, or the defaults."""
+        if "tolerances" in self.given:
+            return f"{self.source} [tolerances]" if self.source else "[tolerances] set on the command line"
+        return "defaults (thesis Table 4-3, class 1 set 1): no [tolerances] in the config"
 
     def __getitem__(self, name: str):
         return self._sections[name]
@@ -168,7 +175,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         merged[section][key] = _coerce(value, hints[key], where)
     sections = {name: _build(name, merged[name], source) for name in SECTIONS}
     _check_design_space(sections, source)
-    return Config(sections, source)
+    return Config(sections, source, frozenset(raw) | {section for section, _, _ in cli})
 
 
 def _check_design_space(sections: dict, source) -> None:

@@ -64,6 +64,7 @@ class Nominal:
     zones_mm: dict  # the zone of each error in its unit (rad for the eccentric phase error)
     output: object = None  # engine.assembly.OutputDesign of a recorded [assembly], else None
     form_zone_mm: float = 0.005  # [form] profile_pv_mm: the zone of a traced tooth's residual form p-p
+    zones_source: str = "defaults"  # where the zones come from (the lot's config file, or the defaults)
 
     @classmethod
     def of_run(cls, lake: Lake, sample_run: str) -> "Nominal":
@@ -83,8 +84,13 @@ class Nominal:
             if d.get(f"tz_{k}_mm") is not None:
                 zones[k] = d[f"tz_{k}_mm"]
         zones.update(config.assembly.zones())
+        params = lake.run_info(sample_run)["parameters"]
+        if d.get(f"tz_{next(iter(zones))}_mm") is not None:
+            source = f"the zones of samples run {sample_run} ([tolerances] of its config)"
+        else:
+            source = params.get("zones_source") or "the config recorded with the ingest run (its source was not recorded)"
         return cls(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"], zones,
-                   config.assembly.output() if recorded.get("assembly") else None, config.form.profile_pv_mm)
+                   config.assembly.output() if recorded.get("assembly") else None, config.form.profile_pv_mm, source)
 
 
 def _assembly_rows(row: pl.DataFrame, parts: dict, nom: Nominal) -> list[tuple]:

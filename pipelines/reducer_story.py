@@ -21,7 +21,7 @@ from engine.analysis import analyze, input_grid_deg
 from engine.suprema import KEYS as SUPREMA_KEYS, reducer_suprema
 from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
 
-from .diagnose import part_deviations
+from .diagnose import Nominal, part_deviations
 from .lake import Lake, LakeError
 from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import table_to_geometry
@@ -127,7 +127,7 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
             "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,
             "profile_model": "parametric" if profile is None else "measured",
-            "deviations": deviations,
+            "deviations": deviations, "zones_source": Nominal.of_run(lake, sample_run).zones_source,
             "assembly": None if assembly is None else {"disks": assembly.disks, "nw": assembly.nw, "limits": limits}}
 
 

@@ -202,11 +202,13 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
             "(thesis §4.4.3). Rates carry exact 95 % Clopper–Pearson intervals. Max KE and max backlash have an upper "
             "limit only: Ppk = (limit − mean) / (3 σ overall), Cpk the same with σ within weeks of measurement "
             "(— without two such subgroups), over the non-interfering samples; below 1.33 is flagged.")
-    from .report_verdict import interfering_note, lot_of, verdict_section
+    from .report_verdict import interfering_note, lot_of, pareto_section, verdict_section, zones_rows
 
     lot = lot_of(lake, run_id)
     if lot is not None:
         run_rows.insert(0, ("lot", lot))
+        run_rows += zones_rows(lake, rel["sample_run_id"])
+        extra_html = pareto_section(lake, run_id) + extra_html
     sections = [verdict_section(lake, run_id, rel),
                 f'<div class="grid"><div><h2>Reliability</h2>{reliability}</div>'
                 f"<div><h2>Run</h2>{_table(run_rows)}<h2>Design</h2>{design_html}</div></div>",

@@ -71,6 +71,33 @@ def capability_warning(rel: dict, target: float = 1.33) -> str:
             "no reducer of this lot fails.</p>")
 
 
+def zones_rows(lake: Lake, sample_run: str) -> list[tuple[str, str]]:
+    """Rows of the Run table: where the zones judging the parts come from, and the zones (± µm)."""
+    from .diagnose import Nominal
+
+    nom = Nominal.of_run(lake, sample_run)
+    zones = ", ".join(f"{k} ±{v * 1e3 / 2:.2f} µm" for k, v in nom.zones_mm.items()
+                      if k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A"))
+    return [("parts judged against the zones of", nom.zones_source), ("zones (±TZ/2)", zones),
+            ("traced disk form zone (p-p)", f"{nom.form_zone_mm * 1e3:.1f} µm")]
+
+
+def pareto_section(lake: Lake, results_run: str) -> str:
+    """HTML: the Pareto of the features outside their zones over every reducer of the lot."""
+    from .export import pareto
+
+    frame = pareto(lake, results_run)
+    if frame.height == 0:
+        return "<h2>Pareto of out-of-zone features</h2><p>No part feature lies outside its zone.</p>"
+    rows = "".join(f"<tr><td>{html.escape(r['feature'])}</td><td>{r['n_outside']}</td><td>{r['n_reducers']}</td>"
+                   f"<td>{r['n_in_failing']}</td><td>{r['share_pct']:.0f} %</td><td>{r['cumulative_pct']:.0f} %</td>"
+                   f"<td>{r['worst_ratio']:.2f}</td></tr>" for r in frame.iter_rows(named=True))
+    return ("<h2 id=\"pareto\">Pareto of out-of-zone features</h2><p>Every reducer of the lot: features outside "
+            "their zones by type, most frequent first (CSV: <code>cyclo export RUN --pareto F.csv</code>).</p>"
+            "<table><tr><th>feature</th><th>outside</th><th>reducers</th><th>in failing reducers</th>"
+            f"<th>share</th><th>cumulative</th><th>worst |deviation| / zone</th></tr>{rows}</table>")
+
+
 def interfering_note(lake: Lake, results_run: str, limit: int = 20) -> str:
     """HTML naming the interfering reducers (no max KE / backlash where they interfere at every angle)."""
     con = lake.connect()

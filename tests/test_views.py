@@ -70,10 +70,13 @@ def test_failure_weeks_add_up_to_the_lot(lake):
 
 
 def test_failing_parts_are_those_of_the_failing_reducers(lake):
-    df = run_query(lake, "failing_parts")
-    assert set(df["serial"]) == {"G-A003", "G-A007", "G-A012"} and df.height == 3 * 14
+    every = run_query(lake, "failing_parts", {"all_parts": True})
+    assert set(every["serial"]) == {"G-A003", "G-A007", "G-A012"} and every.height == 3 * 14
+    df = run_query(lake, "failing_parts")  # only the features outside their zones (issue 22.6)
+    assert set(df["serial"]) == {"G-A003", "G-A007", "G-A012"} and 0 < df.height < every.height
+    assert (df["deviation_um"].abs() > df["zone_um"]).all()
     pin7 = df.filter((df["serial"] == BIG_PIN_REDUCER) & (df["position"] == 7))
-    assert pin7["failure_modes"][0] == "interference"
+    assert pin7["failure_modes"][0] == "interference" and pin7["feature"][0] == "radius − Rrp"
 
 
 def test_inspection_features_read_the_same_for_csv_and_aqdef_lots(lake):

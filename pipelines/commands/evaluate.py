@@ -61,9 +61,10 @@ def evaluate_command(
         summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
                                progress=not as_json, executor=ex)
         summary["executor"] = ex.describe()
-    from ..diagnose import explain, summary_lines
+    from ..diagnose import Nominal, explain, summary_lines
 
     explained = explain(the_lake, summary["run_id"])
+    summary["zones_source"] = Nominal.of_run(the_lake, run).zones_source
     if as_json:
         from ..jsonable import json_ready
 
@@ -75,6 +76,7 @@ def evaluate_command(
                f"in {summary['elapsed_s']:.1f} s, {summary['reducers_per_s']:.3g} reducers/s")
     typer.echo(f"  KE failures {summary['n_ke_failures']}, backlash failures {summary['n_backlash_failures']}, "
                f"interfering {summary['n_interfering']}")
+    typer.echo(f"  parts judged against the tolerance zones of: {summary['zones_source']}")
     typer.echo("\n".join(summary_lines(explained, n, summary["run_id"])))
     typer.echo(f"next: cyclo query reliability --param run_id={summary['run_id']}   or   "
                f"cyclo report {summary['run_id']}")

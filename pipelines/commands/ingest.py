@@ -71,10 +71,11 @@ def ingest_command(
     from ..ingest.lake_io import default_lot
 
     summary["lot"] = cfg["ingest"].lot or default_lot(paths)
+    summary["zones_source"] = cfg.zones_source()
     if plot is not None:
         from ..ingest.plot import plot_inspection
 
-        summary["plot"] = str(plot_inspection(inspection, cfg.tolerances, plot))
+        summary["plot"] = str(plot_inspection(inspection, cfg.tolerances, plot, zones_source=cfg.zones_source()))
     if not check:
         from ..ingest.lake_io import AlreadyIngested, write_inspection
 
@@ -84,10 +85,11 @@ def ingest_command(
             limits = (cfg.limits.ke_arcsec, cfg.limits.backlash_arcsec)
             summary["run_id"] = write_inspection(the_lake, inspection, cfg.as_dict(), max_deviation_mm,
                                                  run_id=run_id, limits=limits, force=force,
-                                                 lot=summary["lot"])
+                                                 lot=summary["lot"], zones_source=cfg.zones_source())
             summary["status"] = "ingested"
         except AlreadyIngested as exc:
-            summary.update(status="already_ingested", run_id=exc.existing)
+            summary.update(status="already_ingested", run_id=exc.existing,
+                           existing_lot=the_lake.run_info(exc.existing)["parameters"].get("lot"))
         except LakeError as exc:
             fail(str(exc))
         except KeyboardInterrupt:
@@ -114,8 +116,10 @@ def _report(summary: dict, as_json: bool, lake) -> None:
     d, m = summary["design"], summary["modification"]
     lines = []
     if summary["status"] == "already_ingested":
-        lines.append(f"already ingested as run {summary['run_id']} (same file contents, design and modification); "
-                     "nothing written (use --force to ingest again)")
+        lines.append(f"already ingested as run {summary['run_id']} (lot {summary.get('existing_lot')!r}; same file "
+                     "contents, design and modification); nothing written (use --force to ingest again)")
+        if summary.get("existing_lot") != summary["lot"]:
+            lines.append(f"  the lot name {summary['lot']!r} is not applied: the lot stays {summary.get('existing_lot')!r}")
     else:
         head = ("checked, nothing written" if summary["status"] == "checked"
                 else f"{summary['run_id']}: ingested lot {summary['lot']}")
@@ -128,6 +132,7 @@ def _report(summary: dict, as_json: bool, lake) -> None:
         a = summary["assembly"]
         lines.append(f"  assembly disks={a['disks']} " + (f"output pins nw={a['nw']} Rw={a['Rw']:g} rw={a['rw']:g} "
                                                           f"rh={a['rh']:g} mm" if a["nw"] else "ideal output"))
+    lines.append(f"  parts judged against the tolerance zones of: {summary['zones_source']}")
     if summary["ignored_characteristics"]:
         lines.append(f"  ignored AQDEF characteristics (no naming convention): {', '.join(summary['ignored_characteristics'])}")
     if "plot" in summary:

@@ -41,7 +41,8 @@ def show_command(
 
         plot_curves({s["serial"] or reducer: a}, plot)
     if as_json:
-        out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg", "profile_model")}
+        out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg", "profile_model",
+                                 "zones_source")}
         out["results"] = json_ready(s["results"])
         ref = s["refined"]
         out["recomputed"] = {"maxima_method": s["maxima_method"],
@@ -96,6 +97,7 @@ def show_command(
          "1 part deviation outside its zone") if outside.height else
         "no part deviation outside its zone; the nearest")
     lines.append(f"  {title} (µm, zone ±TZ/2; a traced disk's form p-p against its whole [form] zone):")
+    lines.append(f"  zones from: {s['zones_source']}")
     for d in shown.iter_rows(named=True):
         where = f" hole {d['position']}" if d["part_kind"] == "pin" else ""
         mark = "OUTSIDE" if d["is_outside_zone"] else "inside"

@@ -80,9 +80,11 @@ def ingest_guard(inspection: Inspection, force: bool = False):
     return guard
 
 
-def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float, lot: str | None = None) -> dict:
+def run_parameters(inspection: Inspection, config: dict, max_deviation_mm: float, lot: str | None = None,
+                   zones_source: str | None = None) -> dict:
     return {
         "lot": lot,
+        **({"zones_source": zones_source} if zones_source else {}),
         "input_sha256": inspection.input_sha256,
         "content_sha256": inspection.content_sha256,
         "config": config,
@@ -104,13 +106,13 @@ def ingest_need(inspection: Inspection) -> Need:
 
 def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_deviation_mm: float,
                      run_id: str | None = None, limits: tuple[float | None, float | None] = (None, None),
-                     force: bool = False, lot: str | None = None) -> str:
+                     force: bool = False, lot: str | None = None, zones_source: str | None = None) -> str:
     """Commit ``inspection`` as a new ``ingest`` run; returns its run id (nothing visible on error).
 
     ``lot`` names the lot (the run's ``lot`` parameter and its one row of the ``lots`` table).
     Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake, whatever its name.
     """
-    parameters = run_parameters(inspection, config, max_deviation_mm, lot)
+    parameters = run_parameters(inspection, config, max_deviation_mm, lot, zones_source)
     check_fits(ingest_need(inspection), lake.root)  # before any writing
     with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force)) as run:
         run.write("designs", design_to_table(inspection.design, inspection.modification, None, *limits))

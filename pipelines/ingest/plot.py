@@ -36,7 +36,7 @@ def deviations_um(inspection: Inspection) -> dict:
     }
 
 
-def plot_inspection(inspection: Inspection, tolerances, path: str | Path) -> Path:
+def plot_inspection(inspection: Inspection, tolerances, path: str | Path, zones_source: str = "config [tolerances]") -> Path:
     """PNG of hole position, pin radius, disk and crank deviations with ±TZ/2 of ``tolerances``."""
     import matplotlib
 
@@ -67,7 +67,7 @@ def plot_inspection(inspection: Inspection, tolerances, path: str | Path) -> Pat
     ax.set(xlabel="profile-form deviation D_A (µm)", ylabel="pitch range max F_k − min F_k (µm)",
            title=f"Disks ({len(v['D_A'])})")
     ax.legend(fontsize=8)
-    fig.suptitle("Measured deviations against the tolerance zones (config [tolerances])")
+    fig.suptitle(f"Measured deviations against the tolerance zones ({zones_source})", fontsize=10)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

@@ -64,6 +64,19 @@ backlash_arcsec = 690.0   # the 10 µm hole clearance adds about 230″ per disk
 
 [sampling]
 step_deg = 1.0
+
+# The zones that judge each part of this lot (mm, full widths; a part is outside when |deviation| > TZ/2):
+# thesis Table 4-3, class 1 set 1. Traced disk profiles are judged against [form].
+[tolerances]
+A_Rrp = 0.0025
+A_Rp = 0.0015
+Re = 0.0015
+D_A = 0.0122
+Fp = 0.0167
+A_A = 0.0043
+
+[form]
+profile_pv_mm = 0.005
 """
 
 
