@@ -285,6 +285,14 @@ def assembly_limits(lake: Lake, results_run: str, sample_run: str, indices: list
     return out
 
 
+def decimals_apart(value: float, zone: float, at_least: int = 1, at_most: int = 6) -> int:
+    """Decimals that show |value| and zone apart (+0.7504 outside ±0.75 is not printed '+0.75 ±0.75')."""
+    d = at_least
+    while d < at_most and abs(value) != zone and round(abs(value), d) == round(zone, d):
+        d += 1
+    return d
+
+
 def cause_text(part: dict) -> str:
     """'pin P-C0007 (hole 7) radius − Rrp +15.0 µm, zone ±1.25 µm' — a part deviation in words."""
     where = f" (hole {part['position']})" if part["part_kind"] == "pin" else ""
@@ -292,8 +300,10 @@ def cause_text(part: dict) -> str:
     if part["error"] == "form":  # a p-p against the whole zone (ISO 1101 profile of a line)
         return (f"{part['part_kind']} {serial} {part['quantity']} {part['deviation_um']:.1f} µm, "
                 f"form zone {part['zone_half_um']:.1f} µm")
-    return (f"{part['part_kind']} {serial}{where} {part['quantity']} {part['deviation_um']:+.1f} µm, "
-            f"zone ±{part['zone_half_um']:.2f} µm")
+    d = decimals_apart(part["deviation_um"], part["zone_half_um"])
+    z = max(2, d)
+    return (f"{part['part_kind']} {serial}{where} {part['quantity']} {part['deviation_um']:+.{d}f} µm, "
+            f"zone ±{part['zone_half_um']:.{z}f} µm")
 
 
 def causes_text(item: dict) -> str:
@@ -310,9 +320,31 @@ def _num(v, fmt: str = ".1f") -> str:
     return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
 
 
+def with_article(word: str) -> str:
+    """'an evaluate', 'a sample', "an 'ingest'" (by the first letter of the word, quotes skipped)."""
+    return ("an " if str(word).lstrip("'\"").lower()[:1] in tuple("aeiou") else "a ") + str(word)
+
+
 def plural(n: int, word: str, many: str | None = None) -> str:
     """'1 reducer', '2 reducers' (``many``: an irregular plural)."""
     return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+def interference_text(row: dict) -> str:
+    """'interfering at 60 of 73 angles of the 5° grid', or where the count came from for refined maxima."""
+    if not row.get("is_interfering"):
+        return "no interference"
+    n = int(row["n_interfering_angles"] or 0)
+    method = row.get("maxima_method") or "grid"
+    step = row.get("step_deg")
+    if method == "refined" or step is None:
+        where = f"the {step:g}° input grid" if step is not None else "an input grid"
+        return (f"interfering (at {plural(n, 'angle')} of the refinement's coarse screening grid, "
+                f"not {where}; cyclo show recomputes the grid)")
+    from engine.analysis import input_angle_count
+
+    total = input_angle_count(row["start_deg"], row["stop_deg"], step)
+    return f"interfering at {n} of {plural(total, 'angle')} of the {step:g}° grid"
 
 
 def summary_lines(items: list[dict], n_reducers: int, run_id: str = "RUN", shown: int = 10,
@@ -325,8 +357,7 @@ def summary_lines(items: list[dict], n_reducers: int, run_id: str = "RUN", shown
     for item in failing[:shown] + near[:near_shown]:
         name = item["serial"] or f"sample {item['sample_index']}"
         modes = item["failure_modes"] or "near a limit"
-        interference = (f"interfering at {plural(item['n_interfering_angles'], 'angle')}"
-                        if item["is_interfering"] else "no interference")
+        interference = interference_text(item)
         lines.append(f"  {item['verdict']:4} {name}: {modes}; max KE {_num(item['max_ke_arcsec'])}″, "
                      f"max backlash {_num(item['max_backlash_arcsec'])}″, {interference}, "
                      f"min clearance {_num(1e3 * item['min_clearance_mm'])} µm")

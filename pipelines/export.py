@@ -24,7 +24,7 @@ from pathlib import Path
 
 import polars as pl
 
-from .diagnose import part_deviations
+from .diagnose import part_deviations, with_article
 from .queries import run_query
 
 #: feature type (the error of a deviation) -> what a drawing calls it
@@ -58,7 +58,7 @@ def _atomic(path: Path, write) -> Path:
 def _results_and_sample_run(lake, results_run: str) -> tuple[str, str | None]:
     info = lake.run_info(results_run)
     if info["kind"] != "evaluate":
-        raise ValueError(f"run {results_run}: is a {info['kind']!r} run, not an evaluate run (cyclo evaluate)")
+        raise ValueError(f"run {results_run}: is {with_article(repr(info['kind']))} run, not an evaluate run (cyclo evaluate)")
     sample_run = info["parameters"].get("sample_run_id")
     lot = lake.run_info(sample_run)["parameters"].get("lot") if sample_run and lake.has_run(sample_run) else None
     return sample_run, lot

@@ -17,7 +17,7 @@ def plot_form_deviation(registration, path, title: str = "") -> Path:
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.0, 4.0), gridspec_kw={"width_ratios": [3, 1]})
     for k, r in enumerate(registration.residual_mm):
         along = np.linspace(0.0, 1.0, len(r))
-        ax.plot(along, r * 1e3, lw=0.8, label=f"tooth {k + 1}: {registration.form_pv_um[k]:.2f} p-v, "
+        ax.plot(along, r * 1e3, lw=0.8, label=f"tooth {k + 1}: {registration.form_pv_um[k]:.2f} p-p, "
                 f"{registration.form_rms_um[k]:.2f} RMS")
     ax.set_xlabel("position along the tooth (valley to valley)")
     ax.set_ylabel("form deviation, µm")

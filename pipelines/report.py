@@ -51,7 +51,9 @@ def _advice(lake: Lake, run_id: str) -> str:
     if kind == "optimize":
         return (f"it is an optimize run: its recommendation and verdict are in `cyclo query optimize_summary -p "
                 f"run_id={run_id}`, its convergence in `cyclo query optimize_history -p run_id={run_id}`")
-    return f"it is a {kind} run; `cyclo query runs` lists the runs, `cyclo report` takes sample, ingest or evaluate runs"
+    from .diagnose import with_article
+
+    return f"it is {with_article(kind)} run; `cyclo query runs` lists the runs, `cyclo report` takes sample, ingest or evaluate runs"
 
 
 def _atomic_write(path: Path, data: bytes) -> None:

@@ -107,7 +107,8 @@ def interfering_note(lake: Lake, results_run: str, limit: int = 20) -> str:
         return ""
     names = ", ".join(html.escape(r[0]) + (" (every angle)" if r[1] else "") for r in rows[:limit])
     more = f" and {len(rows) - limit} more" if len(rows) > limit else ""
-    return (f"<p>{plural(len(rows), 'interfering reducer')} count as failures: {names}{more}. The histograms "
+    counts = "counts as a failure" if len(rows) == 1 else "count as failures"
+    return (f"<p>{plural(len(rows), 'interfering reducer')} {counts}: {names}{more}. The histograms "
             "show the maxima over the non-interfering angles; a reducer interfering at every angle has none "
             "and is not in them.</p>")
 

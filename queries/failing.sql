@@ -41,6 +41,10 @@ SELECT
     is_interfering::BOOLEAN AS is_interfering,
     n_interfering_angles::INTEGER AS n_interfering_angles,
     min_clearance_mm::DOUBLE AS min_clearance_mm,                -- < 0: a pin overlaps the disk
+    maxima_method::VARCHAR AS maxima_method,                     -- how the maxima and the count were obtained
+    start_deg::DOUBLE AS start_deg,                              -- the input grid of the evaluation
+    stop_deg::DOUBLE AS stop_deg,
+    step_deg::DOUBLE AS step_deg,
     sample_run_id::VARCHAR AS sample_run_id
 FROM judged
 WHERE ke_fails OR backlash_fails OR worst_ratio > near

@@ -65,8 +65,9 @@ def test_show_and_the_report_name_the_form(traced_lot, tmp_path):
 def test_a_wider_form_zone_from_the_lot_config_clears_the_cause(tmp_path):
     lot = tmp_path / "csv"
     shutil.copytree(INSPECTION / "csv", lot)
-    with open(lot / "cyclo.toml", "a") as f:
-        f.write("\n[form]\nprofile_pv_mm = 0.025\n")
+    text = (lot / "cyclo.toml").read_text()
+    assert "profile_pv_mm = 0.005" in text
+    (lot / "cyclo.toml").write_text(text.replace("profile_pv_mm = 0.005", "profile_pv_mm = 0.025"))
     lake = tmp_path / "lake"
     ingest = json.loads(_cli("ingest", lot, INSPECTION / "traced" / "traces.csv", "-c", lot / "cyclo.toml",
                              "--lake", lake, "--json").stdout)["run_id"]

@@ -53,6 +53,6 @@ def register_command(
         if as_json:
             typer.echo(json.dumps(record))
         else:
-            typer.echo(f"{serial}: D_A {fit.D_A_mm * 1e3:+.3f} µm, Fp {fit.Fp_mm * 1e3:.3f} µm, form p-v "
+            typer.echo(f"{serial}: D_A {fit.D_A_mm * 1e3:+.3f} µm, Fp {fit.Fp_mm * 1e3:.3f} µm, form p-p "
                        f"{fit.form_pv_um.max():.3f} µm (worst tooth {int(fit.form_pv_um.argmax()) + 1}), "
                        f"centre ({fit.centre_mm[0] * 1e3:+.2f}, {fit.centre_mm[1] * 1e3:+.2f}) µm")

@@ -145,7 +145,9 @@ def _show_run(lake: Lake, rid: str, as_json: bool) -> dict:
             typer.echo(f"contribution run {rid}")
             _print_contribution(contrib)
     else:
-        fail(f"--run: {rid!r} is a {kind} run; give a sensitivity or contribution run "
+        from ..diagnose import with_article
+
+        fail(f"--run: {rid!r} is {with_article(kind)} run; give a sensitivity or contribution run "
              f"(for a Monte Carlo run use --contribution {rid})")
     return entry
 

@@ -7,9 +7,15 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..diagnose import decimals_apart, interference_text
 from ..jsonable import json_ready, list_with_nulls
 from ..lake import Lake, LakeError
 from .common import LakeOption, bad_input_exits, fail
+
+def _finite(v) -> float | None:
+    v = float(v)
+    return v if v == v and abs(v) != float("inf") else None
+
 
 REF_HELP = "Reducer serial (the newest run holding it), or RUN:INDEX (sample index in a samples or results run)."
 
@@ -39,7 +45,11 @@ def show_command(
     if plot is not None:
         from ..plots import plot_curves
 
-        plot_curves({s["serial"] or reducer: a}, plot)
+        name, ref, r = s["serial"] or reducer, s["refined"], s["results"] or {}
+        maxima = None if ref is None else {name: (_finite(ref["max_ke_arcsec"][0]), _finite(ref["max_backlash_arcsec"][0]),
+                                                  "over every angle, refined")}
+        plot_curves({name: a}, plot, limits_arcsec=(r.get("ke_limit_arcsec"), r.get("backlash_limit_arcsec")),
+                    maxima=maxima)
     if as_json:
         out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg", "profile_model",
                                  "zones_source")}
@@ -70,14 +80,17 @@ def show_command(
         lines.append(f"  {verdict} in {r['run_id']}: max KE {_num(r['max_ke_arcsec'])}″ (limit "
                      f"{_num(r['ke_limit_arcsec'], 'g')}), max backlash {_num(r['max_backlash_arcsec'])}″ (limit "
                      f"{_num(r['backlash_limit_arcsec'], 'g')}), "
-                     + (f"interfering at {r['n_interfering_angles']} angles" if r["is_interfering"] else "no interference")
+                     + interference_text(r)
                      + f", min clearance {_num(1e3 * r['min_clearance_mm'])} µm")
     else:
         lines.append("  not evaluated yet (cyclo evaluate " + s["sample_run_id"] + ")")
     g = s["grid_deg"]
     on = ", on the disk's measured trace" if s["profile_model"] == "measured" else ""
     lines.append(f"  recomputed ({s['solver']}, {g[0]:g}..{g[1]:g} step {g[2]:g}°{on}): max KE {_num(a.max_ke_arcsec)}″, "
-                 f"max backlash {_num(a.max_backlash_arcsec)}″, min clearance {_num(1e3 * a.min_clearance_mm)} µm")
+                 f"max backlash {_num(a.max_backlash_arcsec)}″, "
+                 + (f"interfering at {a.n_interfering_angles} of {a.input_deg.size} angles of this grid"
+                    if a.interference else "no interference")
+                 + f", min clearance {_num(1e3 * a.min_clearance_mm)} µm")
     if s["refined"] is not None:
         ref = s["refined"]
         lines.append(f"  over the continuous input angle (refined): max KE {_num(float(ref['max_ke_arcsec'][0]))}″, "
@@ -101,10 +114,11 @@ def show_command(
     for d in shown.iter_rows(named=True):
         where = f" hole {d['position']}" if d["part_kind"] == "pin" else ""
         mark = "OUTSIDE" if d["is_outside_zone"] else "inside"
-        zone = (f"p-p in {d['zone_half_um']:.2f} wide (form)" if d["error"] == "form"
-                else f"±{d['zone_half_um']:.2f} ({d['error']})")
+        k = decimals_apart(d["deviation_um"], d["zone_half_um"], at_least=2)
+        zone = (f"p-p in {d['zone_half_um']:.{k}f} wide (form)" if d["error"] == "form"
+                else f"±{d['zone_half_um']:.{k}f} ({d['error']})")
         lines.append(f"    {d['part_kind']:5} {d['part_serial'] or '—':10}{where:8} {d['quantity']:34} "
-                     f"{d['deviation_um']:+8.2f}  {zone}  {mark}")
+                     f"{d['deviation_um']:+8.{k}f}  {zone}  {mark}")
     if plot is not None:
         lines.append(f"  curves written to {plot}")
     typer.echo("\n".join(lines))
