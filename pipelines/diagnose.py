@@ -338,9 +338,7 @@ def interference_text(row: dict) -> str:
     method = row.get("maxima_method") or "grid"
     step = row.get("step_deg")
     if method == "refined" or step is None:
-        where = f"the {step:g}° input grid" if step is not None else "an input grid"
-        return (f"interfering (at {plural(n, 'angle')} of the refinement's coarse screening grid, "
-                f"not {where}; cyclo show recomputes the grid)")
+        return f"interfering (at {plural(n, 'angle')} of the refinement's screening grid)"
     from engine.analysis import input_angle_count
 
     total = input_angle_count(row["start_deg"], row["stop_deg"], step)

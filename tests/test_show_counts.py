@@ -19,7 +19,7 @@ def test_a_refined_count_does_not_pretend_to_be_on_the_input_grid():
     row = {"is_interfering": True, "n_interfering_angles": 73, "maxima_method": "refined", "start_deg": 0.0,
            "stop_deg": 360.0, "step_deg": 1.0}
     text = interference_text(row)
-    assert "coarse screening grid" in text and "not the 1° input grid" in text and "of 361" not in text
+    assert text == "interfering (at 73 angles of the refinement's screening grid)" and "of 361" not in text
     assert interference_text({"is_interfering": False}) == "no interference"
 
 
