@@ -180,10 +180,11 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
         if (key == "run_id" or key.endswith("_run_id")) and value is not None and not lake.has_run(value):
             raise QueryError(f"query {name} parameter {key}: run {value!r} is not in the lake at {lake.root} "
                              "(see `cyclo query runs`)")
-        if (key == "run_id" or key.endswith("_run_id")) and value is not None and lake.damage(value):
-            raise QueryError(f"query {name} parameter {key}: run {value!r} is damaged ({lake.damage(value)}); "
+        problem = lake.damage(value) if (key == "run_id" or key.endswith("_run_id")) and value is not None else None
+        if problem:
+            raise QueryError(f"query {name} parameter {key}: run {value!r} is damaged ({problem}); "
                              "see `cyclo lake check`")
-    con = con or lake.connect()
+    con = con or lake.connect(history=bool(name == "runs" and bound.get("history")))
     con.execute(FAILURE_MACRO_SQL)
     from .query_extras import POSTPROCESS, POSTPROCESS_WITH_PARAMS, PREPARE
 

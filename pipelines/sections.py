@@ -514,3 +514,19 @@ class NightlySection:
             raise SettingError("report_dir", "must not be empty")
 
 
+
+
+@_section("lake")
+@dataclass(frozen=True)
+class LakeSection:
+    """The parquet lake's housekeeping (``cyclo lake gc``)."""
+
+    keep_replaced_days: float = _help("days a replaced run is kept in the lake's _history folder "
+                                      "(`cyclo lake restore RUN` puts it back) before `cyclo lake gc` deletes it",
+                                      default=30.0)
+
+    record_in_runs = False  # not a key: housekeeping, not what a run computes
+
+    def __post_init__(self):
+        if not (isinstance(self.keep_replaced_days, (int, float)) and self.keep_replaced_days >= 0):
+            raise SettingError("keep_replaced_days", f"must be >= 0 days, got {self.keep_replaced_days!r}")

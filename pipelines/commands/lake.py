@@ -1,4 +1,4 @@
-"""``cyclo lake check`` and ``cyclo lake repair``: damaged or inconsistent runs and leftovers."""
+"""``cyclo lake check``, ``repair``, ``restore`` and ``gc``: damaged runs, leftovers, replaced runs."""
 from __future__ import annotations
 
 import json
@@ -11,7 +11,8 @@ from .common import fail
 from ..lake import Lake, LakeError
 from ..lake.check import check_lake, repair_lake
 
-app = typer.Typer(help="Check the lake's files, and quarantine damaged runs.", no_args_is_help=True)
+app = typer.Typer(help="Check the lake's files, quarantine damaged runs, restore or delete replaced runs.",
+                  no_args_is_help=True)
 
 _LAKE_HELP = "Lake root directory (default $CYCLO_LAKE, else data/lake)."
 _QUICK_HELP = "Read only each file's footer, not every row group (fast; misses damage inside a file)."
@@ -73,3 +74,55 @@ def repair_command(
     for a, b in moves:
         typer.echo(f"moved {a} -> {b}")
     typer.echo(f"{len(moves)} path(s) quarantined" if moves else "nothing to repair")
+
+
+@app.command("restore")
+def restore_command(
+    run_id: Annotated[str, typer.Argument(help="Run id of a replaced run kept in the lake's _history (see `cyclo query runs --history`).")],
+    replaced_at: Annotated[Optional[str], typer.Option("--replaced-at", help="Which kept version: its _history stamp (yyyymmddTHHMMSSffffffZ); default the newest.")] = None,
+    lake: Annotated[Optional[Path], typer.Option(help=_LAKE_HELP)] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON object of what was done.")] = False,
+) -> None:
+    """Put a replaced run back in place; the run of that id now in the lake (if any) is kept in _history
+    in its turn, so a restore can be undone the same way.
+
+    Exit codes: 0 restored, 2 no such kept run, no lake there.
+    """
+    try:
+        where, replaced = Lake(lake).require().restore(run_id, replaced_at)
+    except LakeError as exc:
+        fail(str(exc))
+    if as_json:
+        typer.echo(json.dumps({"run_id": run_id, "path": str(where), "replaced_current": replaced}))
+        return
+    typer.echo(f"restored run {run_id} ({where})" + ("; the run it replaced is kept in _history "
+                                                     "(`cyclo query runs --history`)" if replaced else ""))
+
+
+@app.command("gc")
+def gc_command(
+    lake: Annotated[Optional[Path], typer.Option(help=_LAKE_HELP)] = None,
+    keep_days: Annotated[Optional[float], typer.Option("--keep-days", help="Keep replaced runs this many days (default [lake] keep_replaced_days, 30).")] = None,
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML config file ([lake] keep_replaced_days).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON array of the deleted directories.")] = False,
+) -> None:
+    """Delete the replaced runs kept in _history longer than keep_replaced_days (and leftovers of _trash).
+
+    Exit codes: 0 done (or nothing to delete), 2 bad value, no lake there.
+    """
+    from ..config import ConfigError, load_config
+
+    try:
+        days = keep_days
+        if days is None:
+            days = load_config(config).get("lake").keep_replaced_days
+        gone = Lake(lake).require().gc(days)
+    except (LakeError, ConfigError) as exc:
+        fail(str(exc))
+    if as_json:
+        typer.echo(json.dumps([str(p) for p in gone]))
+        return
+    for p in gone:
+        typer.echo(f"deleted {p}")
+    typer.echo(f"{len(gone)} replaced run(s) older than {days:g} days deleted" if gone
+               else f"nothing older than {days:g} days to delete")

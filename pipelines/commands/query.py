@@ -66,6 +66,7 @@ def query_command(
     param: Annotated[Optional[list[str]], typer.Option("--param", "-p", help="Query parameter key=value, bound by DuckDB (repeatable); see the list without NAME.")] = None,
     format_: Annotated[str, typer.Option("--format", "-f", help="table (readable), csv or json (an array of objects, nulls for NaN).")] = "table",
     full: Annotated[bool, typer.Option("--full", help="Table format: every column (default: the query's brief columns, e.g. no parameters blob for runs).")] = False,
+    history: Annotated[bool, typer.Option("--history", help="With runs: the replaced runs kept in the lake's _history (`cyclo lake restore RUN` puts one back).")] = False,
     lake: LakeOption = None,
 ) -> None:
     """Run a SQL query of queries/ over the committed runs of the lake (DuckDB, in place).
@@ -89,8 +90,15 @@ def query_command(
                     default = "required" if p.required else f"default {'NULL' if p.default is None else p.default}"
                     typer.echo(f"    --param {p.name}=<{p.type}>  ({default}) {p.help}")
             return
-        df = run_query(Lake(lake).require(), name, _parse_params(param or []))
+        values = _parse_params(param or [])
+        if history:
+            if name != "runs":
+                fail(f"--history: only with the runs query, not {name!r}")
+            values["history"] = "true"
+        df = run_query(Lake(lake).require(), name, values)
         brief = [c for c in load_query(name).brief if c in df.columns]
+        if history and "replaced_utc" in df.columns:
+            brief.append("replaced_utc")
     except (QueryError, LakeError) as exc:
         fail(str(exc))
     except Exception as exc:  # DuckDB errors (e.g. a type the SQL rejects) without a traceback

@@ -6,16 +6,20 @@ Layout (one directory per committed run, so a run appears or disappears with one
     <root>/runs/run_id=<id>/<table>/part-00000.parquet  its rows of <table> (no run_id column)
     <root>/_staging/<id>.<pid>.<nonce>/               a run being written (invisible)
     <root>/_staging/<id>.<pid>.<nonce>.commit         commit journal while it is renamed in
-    <root>/_trash/                                    replaced runs, deleted after the commit
+    <root>/_index.parquet                             index of the committed runs (catalog.py)
+    <root>/_history/<UTC time>.run_id=<id>/           replaced runs, kept ``[lake] keep_replaced_days``
     <root>/_quarantine/<UTC time>/                    damaged runs moved away by ``cyclo lake repair``
 
 Run ids are chosen, and replacements checked (see :class:`Lake`), under the lake's lock when a run
 starts and again at its commit. Commit protocol: every table is written into the staging directory, files are fsynced, the
 manifest row (status ``committed``) is written next to them, a journal file is written, the
-previous run of the same id (if any) is renamed into ``_trash`` and the staging directory is
-renamed to ``runs/run_id=<id>``. A crash before the journal leaves only staging (removed by the
-next writer once the writing process is dead); a crash after it is rolled forward by the next
-writer. Readers see ``runs/*`` only, so plain DuckDB and polars see committed runs only::
+previous run of the same id (if any) is renamed into ``_history``, the staging directory is
+renamed to ``runs/run_id=<id>``, the index is rewritten and the journal removed. A crash before the
+journal leaves only staging (removed by the next writer once the writing process is dead); a crash
+after it is rolled forward by the next writer, and readers read a journaled run from its files
+until then. Two commands writing one explicit run id at once: the second is refused when it
+starts (the first one's staging is alive) or at its commit (the run changed since it started), so
+neither run is lost silently. Readers see ``runs/*`` only, so plain DuckDB and polars see committed runs only::
 
     SELECT * FROM read_parquet('data/lake/runs/*/results/*.parquet', hive_partitioning = true)
     pl.scan_parquet('data/lake/runs/*/results/*.parquet', hive_partitioning=True)
@@ -45,6 +49,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from . import catalog
 from .schema import PARTITION_COLUMN, TABLES, file_schema, table_schema
 
 ROW_GROUP_ROWS = 65_536
@@ -52,6 +57,26 @@ FILE_ROWS = 16 * ROW_GROUP_ROWS
 MANIFEST_FILE = "manifest.parquet"
 _RUN_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")  # used with fullmatch: "$" would admit a final "\n"
 _PART = "part-{:05d}.parquet"
+_URL = re.compile(r"[A-Za-z][A-Za-z0-9+.-]+:/")  # s3://b/x (a Path folds "//" into "/"); not C:/ (one letter)
+HISTORY_DIR = "_history"
+KEEP_REPLACED_DAYS = 30
+
+
+def _step(name: str) -> None:
+    """A named step of a commit (a no-op; the crash tests kill the process at each one)."""
+
+
+def history_stamp(now: datetime | None = None) -> str:
+    return (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%S%fZ")
+
+
+def parse_history_name(name: str) -> tuple[str, datetime] | None:
+    """(run id, replaced at) of a ``_history`` entry name ``<UTC time>.run_id=<id>``, else None."""
+    stamp, sep, rid = name.partition(".run_id=")
+    try:
+        return (rid, datetime.strptime(stamp, "%Y%m%dT%H%M%S%fZ").replace(tzinfo=timezone.utc)) if sep else None
+    except ValueError:
+        return None
 
 
 class LakeError(ValueError):
@@ -294,10 +319,15 @@ class Lake:
 
     def __init__(self, root: str | Path | None = None, *, allow_replace: bool = False,
                  on_damaged: Callable[[str], None] | None = None):
+        raw = str(root) if root is not None else str(default_lake_root())
+        if _URL.match(raw):
+            raise LakeError(f"lake {raw}: object storage is not supported yet; use a local or network directory "
+                            "(docs/scale-out.md)")
         self.root = Path(root) if root is not None else default_lake_root()
         self.allow_replace = allow_replace
         self.on_damaged = on_damaged
         self._warned: set[str] = set()
+        self._cached: tuple | None = None  # (key, Snapshot) of the last verification
 
     # -- layout ---------------------------------------------------------------------------------
     @property
@@ -311,22 +341,72 @@ class Lake:
     def run_dir(self, run_id: str) -> Path:
         return self.runs_dir / f"{PARTITION_COLUMN}={check_run_id(run_id)}"
 
+    @property
+    def history_dir(self) -> Path:
+        return self.root / HISTORY_DIR
+
     def _all_run_dirs(self) -> list[Path]:
         if not self.runs_dir.is_dir():
             return []
         return sorted(p for p in self.runs_dir.iterdir() if p.name.startswith(PARTITION_COLUMN + "=")
                       and (p / MANIFEST_FILE).is_file())
 
+    def snapshot(self) -> "catalog.Snapshot":
+        """The committed runs, verified against the index (see :mod:`.catalog`); each damaged run is
+        reported once (``on_damaged``) and left out of ``healthy``."""
+        key = (catalog._mtime(self.runs_dir), catalog._mtime(self.root / catalog.INDEX_FILE),
+               tuple(sorted(catalog.journaled_runs(self.staging_dir))))
+        if self._cached is not None and self._cached[0] == key and time.monotonic() - self._cached[2] < 2.0:
+            snap = self._cached[1]
+        else:
+            rec = catalog.reconcile(self.root)
+            if rec.changed:
+                rec = self._save_index_if_free(rec)
+            damaged = catalog.verify(self.runs_dir, rec.table)
+            healthy = rec.table
+            if damaged:
+                mask = pa.array([r not in damaged for r in rec.table.column("run_id").to_pylist()])
+                healthy = rec.table.filter(mask)
+            order = pc.sort_indices(healthy, sort_keys=[("created_at_utc", "ascending"), ("run_id", "ascending")])
+            snap = catalog.Snapshot(rec.table, healthy.take(order), damaged)
+            self._cached = (key, snap, time.monotonic())
+        for rid, problem in sorted(snap.damaged.items()):
+            self._warn(rid, problem)
+        return snap
+
+    def _invalidate(self) -> None:
+        self._cached = None
+
+    def _save_index_if_free(self, rec: "catalog.Reconciled") -> "catalog.Reconciled":
+        """Store an index found missing or stale, if this process may write the lake and nobody holds its lock."""
+        path = self.root / "_lock"
+        try:
+            fh = open(path, "a+")
+        except OSError:
+            return rec  # a read-only lake: every reader reads the new runs from their files
+        with fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                return rec  # a writer is at work: it rewrites the index itself
+            try:
+                fresh = catalog.reconcile(self.root, force_listing=True)
+                catalog.write_index(self.root, fresh.table, fresh.runs_key)
+                return fresh
+            except OSError:
+                return rec
+            finally:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+
+    def _write_index(self) -> None:
+        """Rewrite the index from the stored one and ``runs/`` (under the lock)."""
+        rec = catalog.reconcile(self.root, force_listing=True)
+        catalog.write_index(self.root, rec.table, rec.runs_key)
+        self._invalidate()
+
     def _run_dirs(self) -> list[Path]:
-        """Committed runs whose files are readable; each damaged one is reported once and left out."""
-        healthy = []
-        for d in self._all_run_dirs():
-            problem = damage(d)
-            if problem is None:
-                healthy.append(d)
-            else:
-                self._warn(d.name.split("=", 1)[1], problem)
-        return healthy
+        """Committed runs whose files match their manifest; each damaged one is reported once and left out."""
+        return [self.runs_dir / f"{PARTITION_COLUMN}={rid}" for rid in self.snapshot().healthy.column("run_id").to_pylist()]
 
     def _warn(self, run_id: str, problem: str) -> None:
         if run_id in self._warned:
@@ -396,12 +476,15 @@ class Lake:
             check_run_id(run_id)
         inputs = input_runs(parameters)
         pid = os.getpid()
+        seen = None
         with self._lock():
             self._recover_locked()
             if guard is not None:
                 guard(self)
             if explicit:
+                self._refuse_concurrent(run_id)
                 self._check_replace(run_id, kind, inputs, (canonical_json(parameters), seed))
+                seen = _inode(self.run_dir(run_id))
             else:
                 run_id = self._fresh_run_id(kind, parameters, seed, created)
             staging = self.staging_dir / f"{run_id}.{pid}.{uuid.uuid4().hex[:8]}"
@@ -414,8 +497,10 @@ class Lake:
                 shutil.rmtree(staging, ignore_errors=True)
                 raise _io_error(exc, staging, f"staging run {run_id}") from exc
         writer = RunWriter(self, run_id, kind, parameters, seed, staging, created)
+        writer._seen = seen
         try:
             yield writer
+            _step("tables written")
             writer._close()
             self._commit(writer, explicit, inputs, guard)
         except BaseException:
@@ -434,17 +519,50 @@ class Lake:
                 return run_id
             now += timedelta(milliseconds=1)
 
+    def _refuse_concurrent(self, run_id: str) -> None:
+        """:class:`RunConflict` if another live process is writing ``run_id`` now (under the lock)."""
+        for d in self.staging_dir.glob(f"{run_id}.*") if self.staging_dir.is_dir() else []:
+            if d.is_dir() and d.name.rsplit(".", 2)[0] == run_id and not staging_is_dead(d):
+                try:
+                    pid = json.loads((d / "_writer.json").read_text()).get("pid", "?")
+                except (OSError, ValueError):
+                    pid = "?"
+                raise RunConflict(f"run id {run_id!r}: another command (pid {pid}) is writing run {run_id} now; "
+                                  "nothing was written: wait for it to finish, or choose another run id", run_id)
+
+    def _indexed(self) -> pa.Table:
+        """The index brought up to date with ``runs/`` (not verified: manifests only)."""
+        return catalog.reconcile(self.root).table
+
     def derived_from(self, run_id: str) -> list[str]:
         """Committed runs whose parameters name ``run_id`` as an input."""
+        t = self._indexed()
         out = []
-        for d in self._all_run_dirs():
+        for rid, text in zip(t.column("run_id").to_pylist(), t.column("parameters_json").to_pylist()):
             try:
-                row = pq.read_table(d / MANIFEST_FILE, columns=["parameters_json"]).column(0)[0].as_py()
-                if run_id in input_runs(json.loads(row)):
-                    out.append(d.name.split("=", 1)[1])
-            except (pa.ArrowException, OSError, ValueError):
+                if text is not None and run_id in input_runs(json.loads(text)):
+                    out.append(rid)
+            except ValueError:
                 continue  # a damaged manifest: `lake check` reports it
-        return out
+        return sorted(out)
+
+    def identical_run(self, kind: str, parameters: dict, seed: int | None) -> str | None:
+        """The newest committed run of ``kind`` with exactly these parameters and seed (a rerun of it would
+        write the same rows), or None. One lookup in the index."""
+        t = self._indexed()
+        if not t.num_rows:
+            return None
+        want = canonical_json(parameters)
+        mask = pc.and_(pc.equal(t.column("kind"), kind), pc.equal(t.column("parameters_json"), want))
+        mask = pc.and_(mask, pc.is_null(t.column("seed")) if seed is None else pc.equal(t.column("seed"), seed))
+        hits = t.filter(pc.fill_null(mask, False))
+        if not hits.num_rows:
+            return None
+        hits = hits.sort_by([("committed_at_utc", "descending"), ("run_id", "descending")])
+        for rid in hits.column("run_id").to_pylist():
+            if self.damage(rid) is None:
+                return rid
+        return None
 
     def _check_replace(self, run_id: str, kind: str, inputs: set[str], rerun: tuple[str, int | None]) -> None:
         """Refuse (:class:`RunConflict`) to replace ``run_id`` unless the policy of :class:`Lake` allows it.
@@ -483,11 +601,17 @@ class Lake:
                 _fsync(d)
         except OSError as exc:
             raise _io_error(exc, w.path, f"writing run {w.run_id}") from exc
+        _step("manifest written")
         journal = w.path.with_name(w.path.name + ".commit")
         with self._lock():
             if guard is not None:
                 guard(self)
             if explicit:
+                now = _inode(self.run_dir(w.run_id))
+                if now != getattr(w, "_seen", now):
+                    raise RunConflict(f"run id {w.run_id!r}: another command committed run {w.run_id} while this "
+                                      f"{w.kind} run was being written; nothing was committed (see `cyclo query runs`; "
+                                      "choose another run id, or run again to replace it)", w.run_id)
                 self._check_replace(w.run_id, w.kind, inputs, (canonical_json(w.parameters), w.seed))
             elif self.has_run(w.run_id):
                 raise RunConflict(f"run id {w.run_id!r} was taken by another run meanwhile", w.run_id)
@@ -498,10 +622,12 @@ class Lake:
             except OSError as exc:
                 journal.unlink(missing_ok=True)
                 raise _io_error(exc, journal, f"committing run {w.run_id}") from exc
+            _step("journal written")
             self._roll_forward(journal)
 
     def _roll_forward(self, journal: Path) -> None:
-        """Finish a journaled commit (idempotent): swap the staged run into place, drop the old."""
+        """Finish a journaled commit (idempotent): the old run into ``_history``, the staged one into
+        place, the index rewritten, the journal removed (under the lock)."""
         try:
             run_id = journal.read_text()  # written exactly as the id: never stripped
         except FileNotFoundError:
@@ -512,14 +638,17 @@ class Lake:
         if staging.is_dir():
             (staging / "_writer.json").unlink(missing_ok=True)
             target.parent.mkdir(parents=True, exist_ok=True)
-            trash = self.root / "_trash" / f"{run_id}.{uuid.uuid4().hex[:8]}"
             if target.exists():
-                trash.parent.mkdir(parents=True, exist_ok=True)
-                os.rename(target, trash)
+                self.history_dir.mkdir(exist_ok=True)
+                os.rename(target, self.history_dir / f"{history_stamp()}.{PARTITION_COLUMN}={run_id}")
+                _step("old run moved to history")
             os.rename(staging, target)
             _fsync(target.parent)
+            _step("run renamed into place")
+        self._write_index()
+        _step("index written")
         journal.unlink()
-        shutil.rmtree(self.root / "_trash", ignore_errors=True)
+        self._invalidate()
 
     def recover(self) -> None:
         """Roll journaled commits forward and delete staging left by dead writers."""
@@ -537,14 +666,26 @@ class Lake:
         for d in staging_root.iterdir():
             if d.is_dir() and staging_is_dead(d):
                 shutil.rmtree(d, ignore_errors=True)
+        if not (self.root / catalog.INDEX_FILE).is_file() and self.runs_dir.is_dir():
+            self._write_index()  # a lake written before the index (or the index removed): built once
 
     # -- reading --------------------------------------------------------------------------------
     def has_run(self, run_id: str) -> bool:
         return (self.run_dir(run_id) / MANIFEST_FILE).is_file()
 
     def damage(self, run_id: str) -> str | None:
-        """What makes committed run ``run_id`` unreadable (file and reason), or None (see :func:`damage`)."""
-        return damage(self.run_dir(run_id))
+        """What makes committed run ``run_id`` unreadable or inconsistent with its manifest (file and
+        reason), or None: its files against the index where it is indexed, else read from disk."""
+        d = self.run_dir(run_id)
+        inode = _inode(d)
+        if inode is None:
+            return None
+        t = self._indexed()
+        hit = t.filter(pc.equal(t.column("run_id"), run_id))
+        if hit.num_rows == 1 and hit.column("inode")[0].as_py() == inode:
+            return catalog.verify(self.runs_dir, hit).get(run_id)
+        row = catalog.scan_run(d)
+        return None if row is None else row["problem"]
 
     def files(self, table_name: str, run_id: str | None = None) -> list[Path]:
         """Parquet files of ``table_name`` in committed runs (one run if ``run_id``)."""
@@ -552,7 +693,11 @@ class Lake:
         if run_id is not None:
             dirs = [self.run_dir(run_id)] if self.has_run(run_id) else []
         else:
-            dirs = self._run_dirs()
+            snap = self.snapshot()
+            if table_name == "runs":
+                return [self.runs_dir / f"{PARTITION_COLUMN}={r}" / MANIFEST_FILE
+                        for r in snap.healthy.column("run_id").to_pylist()]
+            return snap.files(self.runs_dir, table_name)
         if table_name == "runs":
             return [d / MANIFEST_FILE for d in dirs]
         return [f for d in dirs for f in sorted((d / table_name).glob("part-*.parquet"))]
@@ -563,6 +708,14 @@ class Lake:
         if run_id is not None and not self.has_run(run_id):
             raise LakeError(f"run {run_id!r} is not in the lake at {self.root} (no committed run of that id)")
         names = columns or schema.names
+        if table_name == "runs" and run_id is None:  # the manifests, from the index
+            healthy = self.snapshot().healthy
+            return pl.from_arrow(healthy.select(schema.names).cast(schema).select(names))
+        if run_id is not None and table_name != "runs":
+            problem = self.damage(run_id)
+            if problem is not None:
+                raise LakeError(f"run {run_id} is damaged ({problem}); see `cyclo lake check`, and "
+                                "`cyclo lake repair` to quarantine the run")
         file_names = [n for n in names if n != PARTITION_COLUMN]
         parts = []
         for f in self.files(table_name, run_id):
@@ -607,6 +760,10 @@ class Lake:
         """Stream ``table_name`` of ``run_id`` in tables of at most ``batch_rows`` rows (no run_id)."""
         if not self.has_run(run_id):
             raise LakeError(f"run {run_id!r} is not in the lake at {self.root} (no committed run of that id)")
+        problem = self.damage(run_id)
+        if problem is not None:
+            raise LakeError(f"run {run_id} is damaged ({problem}); see `cyclo lake check`, and "
+                            "`cyclo lake repair` to quarantine the run")
         for f in self.files(table_name, run_id):
             # One row group at a time (iter_batches' read-ahead holds far more than one batch).
             with _reading(f):
@@ -619,25 +776,40 @@ class Lake:
                         yield group.slice(start, batch_rows)
                     del group
 
-    def connect(self, database: str = ":memory:") -> "duckdb.DuckDBPyConnection":  # noqa: F821
-        """DuckDB connection with one view per table over the committed parquet files, in place."""
+    def connect(self, database: str = ":memory:", history: bool = False) -> "duckdb.DuckDBPyConnection":  # noqa: F821
+        """DuckDB connection with one view per table over the committed parquet files, in place.
+
+        The ``runs`` view is the index (one file read); the others list the healthy runs' files
+        from it (no glob, no footer read). ``replaced_runs`` holds the runs kept in ``_history``
+        (read only with ``history``; else empty)."""
         import duckdb
 
         con = duckdb.connect(database, config={"autoinstall_known_extensions": False,
                                                "autoload_known_extensions": False})
-        run_dirs = self._run_dirs()
-        found = {p.name for d in run_dirs for p in d.iterdir() if p.is_dir()}
+        snap = self.snapshot()
+        runs_schema = TABLES["runs"]
+        con.register("_cyclo_arrow", snap.healthy.select(runs_schema.names).cast(runs_schema))
+        con.execute("CREATE OR REPLACE TEMP TABLE _cyclo_runs_index AS SELECT * FROM _cyclo_arrow")
+        con.unregister("_cyclo_arrow")
+        con.execute("CREATE OR REPLACE TEMP VIEW runs AS SELECT "
+                    + ", ".join(_quote(n) for n in runs_schema.names) + " FROM _cyclo_runs_index")
+        con.register("_cyclo_arrow", self.replaced_runs() if history else _REPLACED_SCHEMA.empty_table())
+        con.execute("CREATE OR REPLACE TEMP TABLE replaced_runs AS SELECT * FROM _cyclo_arrow")  # a table: not a lake view
+        con.unregister("_cyclo_arrow")
+        found = snap.tables()
         for name in [*TABLES, *sorted(found - set(TABLES))]:
             if name == "runs":
-                files = [d / MANIFEST_FILE for d in run_dirs]
-            else:
-                files = [f for d in run_dirs for f in sorted((d / name).glob("part-*.parquet"))]
+                continue
+            files = snap.files(self.runs_dir, name) if name in found else []
             schema = TABLES.get(name)
             if files:
-                listing = ", ".join(_sql_string(str(f.resolve())) for f in files)
+                column_sets = snap.columns(name)
+                listing = ", ".join(_sql_string(str(f.absolute())) for f in files)
+                union = ", union_by_name = true" if len(column_sets) > 1 else ""
                 source = (f"read_parquet([{listing}], hive_partitioning = true, "
-                          f"hive_types = {{'run_id': VARCHAR}}, union_by_name = true)")
-                select = _select_declared(schema, files) if schema is not None \
+                          f"hive_types = {{'run_id': VARCHAR}}{union})")
+                present = set().union(*column_sets) | {PARTITION_COLUMN}
+                select = _select_declared(schema, present) if schema is not None \
                     else "run_id, * EXCLUDE (run_id)"  # a table no module registered: as stored
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {select} FROM {source}")
             elif schema is not None:
@@ -645,13 +817,91 @@ class Lake:
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {cols} LIMIT 0")
         return con
 
+    # -- history --------------------------------------------------------------------------------
+    def history(self) -> list[tuple[str, datetime, Path]]:
+        """Replaced runs kept in ``_history``: (run id, replaced at, directory), oldest first."""
+        if not self.history_dir.is_dir():
+            return []
+        out = []
+        for d in self.history_dir.iterdir():
+            parsed = parse_history_name(d.name)
+            if parsed is not None and d.is_dir():
+                out.append((parsed[0], parsed[1], d))
+        return sorted(out, key=lambda e: (e[1], e[0]))
 
-def _select_declared(schema: pa.Schema, files: list[Path]) -> str:
+    def replaced_runs(self) -> pa.Table:
+        """The manifest rows of the runs kept in ``_history`` with ``replaced_at_utc`` and ``history_path``."""
+        rows = []
+        for rid, when, d in self.history():
+            try:
+                row = pq.read_table(d / MANIFEST_FILE).to_pylist()[0]
+            except (pa.ArrowException, OSError, IndexError):
+                row = {}
+            rows.append({"run_id": rid, **{c: row.get(c) for c in catalog.MANIFEST_COLUMNS},
+                         "replaced_at_utc": when, "history_path": str(d)})
+        return pa.Table.from_pylist(rows, schema=_REPLACED_SCHEMA)
+
+    def restore(self, run_id: str, replaced_at: str | None = None) -> tuple[Path, bool]:
+        """Put the newest kept version of ``run_id`` (or the one replaced at ``replaced_at``, its
+        ``_history`` stamp) back in place; the run it replaces goes to ``_history`` in turn, so a
+        restore can be undone. Returns (the restored directory, whether a run was replaced)."""
+        check_run_id(run_id)
+        with self._lock():
+            self._recover_locked()
+            kept = [e for e in self.history() if e[0] == run_id
+                    and (replaced_at is None or e[2].name.split(".", 1)[0] == replaced_at)]
+            if not kept:
+                listing = ", ".join(sorted({e[2].name.split(".", 1)[0] for e in self.history() if e[0] == run_id}))
+                raise LakeError(f"run {run_id!r}: no replaced version of it is kept in {self.history_dir}"
+                                + (f" replaced at {replaced_at} (kept: {listing})" if replaced_at and listing else "")
+                                + " (see `cyclo query runs --history`)")
+            source = kept[-1][2]
+            problem = (catalog.scan_run(source) or {"problem": f"{source}: no manifest"})["problem"]
+            if problem is not None:
+                raise LakeError(f"run {run_id}: the kept version is damaged ({problem}); nothing was restored")
+            replaced = self.has_run(run_id)
+            staging = self.staging_dir / f"{run_id}.restore.{uuid.uuid4().hex[:8]}"
+            journal = staging.with_name(staging.name + ".commit")
+            self.staging_dir.mkdir(parents=True, exist_ok=True)
+            journal.write_text(run_id)
+            _fsync(journal)
+            os.rename(source, staging)
+            self._roll_forward(journal)
+            return self.run_dir(run_id), replaced
+
+    def gc(self, keep_replaced_days: float = KEEP_REPLACED_DAYS, now: datetime | None = None) -> list[Path]:
+        """Delete the runs kept in ``_history`` that were replaced more than ``keep_replaced_days`` ago
+        (and what an older version left in ``_trash``); returns the deleted directories."""
+        if keep_replaced_days < 0:
+            raise LakeError(f"keep_replaced_days: must be >= 0, got {keep_replaced_days}")
+        cutoff = (now or datetime.now(timezone.utc)) - timedelta(days=keep_replaced_days)
+        gone = []
+        with self._lock():
+            for rid, when, d in self.history():
+                if when < cutoff:
+                    shutil.rmtree(d)
+                    gone.append(d)
+            trash = self.root / "_trash"
+            if trash.is_dir():
+                gone += sorted(trash.iterdir())
+                shutil.rmtree(trash, ignore_errors=True)
+        return gone
+
+
+_REPLACED_SCHEMA = pa.schema([*[f.with_nullable(True) for f in TABLES["runs"]],
+                              pa.field("replaced_at_utc", pa.timestamp("us", tz="UTC")),
+                              pa.field("history_path", pa.string())])
+
+
+def _inode(path: Path) -> int | None:
+    try:
+        return os.stat(path).st_ino
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+
+
+def _select_declared(schema: pa.Schema, present: set[str]) -> str:
     """The declared columns; a nullable one no file holds (declared after they were written) as NULL."""
-    present = {PARTITION_COLUMN}
-    for f in files:
-        with _reading(f):
-            present.update(pq.read_schema(f).names)
     return ", ".join(_quote(f.name) if f.name in present or not f.nullable
                      else f"CAST(NULL AS {_duck_type(f.type)}) AS {_quote(f.name)}" for f in schema)
 
