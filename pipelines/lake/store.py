@@ -359,9 +359,11 @@ class Lake:
         if self._cached is not None and self._cached[0] == key and time.monotonic() - self._cached[2] < 2.0:
             snap = self._cached[1]
         else:
+            if key[2]:  # a commit was cut short: finish it now if nobody is writing (a crash left it)
+                self._if_lock_free(self._recover_locked)
             rec = catalog.reconcile(self.root)
             if rec.changed:
-                rec = self._save_index_if_free(rec)
+                rec = self._if_lock_free(self._store_index) or rec
             damaged = catalog.verify(self.runs_dir, rec.table)
             healthy = rec.table
             if damaged:
@@ -377,26 +379,31 @@ class Lake:
     def _invalidate(self) -> None:
         self._cached = None
 
-    def _save_index_if_free(self, rec: "catalog.Reconciled") -> "catalog.Reconciled":
-        """Store an index found missing or stale, if this process may write the lake and nobody holds its lock."""
-        path = self.root / "_lock"
+    def _if_lock_free(self, fn):
+        """``fn()`` under the lake's lock if this process may write the lake and nobody holds the lock,
+        else None (a read-only lake, or a writer at work that will do it itself)."""
+        if not self.root.is_dir():
+            return None
         try:
-            fh = open(path, "a+")
+            fh = open(self.root / "_lock", "a+")
         except OSError:
-            return rec  # a read-only lake: every reader reads the new runs from their files
+            return None
         with fh:
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
-                return rec  # a writer is at work: it rewrites the index itself
+                return None
             try:
-                fresh = catalog.reconcile(self.root, force_listing=True)
-                catalog.write_index(self.root, fresh.table, fresh.runs_key)
-                return fresh
-            except OSError:
-                return rec
+                return fn()
+            except (OSError, LakeError):
+                return None
             finally:
                 fcntl.flock(fh, fcntl.LOCK_UN)
+
+    def _store_index(self) -> "catalog.Reconciled":
+        fresh = catalog.reconcile(self.root, force_listing=True)
+        catalog.write_index(self.root, fresh.table, fresh.runs_key)
+        return fresh
 
     def _write_index(self) -> None:
         """Rewrite the index from the stored one and ``runs/`` (under the lock)."""
