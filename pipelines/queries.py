@@ -184,7 +184,13 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
         if problem:
             raise QueryError(f"query {name} parameter {key}: run {value!r} is damaged ({problem}); "
                              "see `cyclo lake check`")
-    con = con or lake.connect(history=bool(name == "runs" and bound.get("history")))
+    if con is None:
+        from .lake.schema import TABLES
+        from .query_extras import PREPARE as _prepare
+
+        words = set(re.findall(r"\w+", _strip_comments(query.sql) + FAILURE_MACRO_SQL))
+        needed = None if name in _prepare else {t for t in TABLES if t in words}
+        con = lake.connect(history=bool(name == "runs" and bound.get("history")), tables=needed)
     con.execute(FAILURE_MACRO_SQL)
     from .query_extras import POSTPROCESS, POSTPROCESS_WITH_PARAMS, PREPARE
 

@@ -379,3 +379,33 @@ def test_object_store_lake__from_cyclo_lake_too(tmp_path, monkeypatch):
     r = cyclo("query", "runs", code=2)
     assert "object storage is not supported yet" in _one_line_error(r.stderr)
     assert list(tmp_path.iterdir()) == []
+
+
+# -- 5. idempotent reruns --------------------------------------------------------------------------
+def test_optimize_rerun__same_config_and_seed_is_a_no_op_naming_the_run_unless_replace(tmp_path):
+    from test_optimize_cli import TINY
+
+    root = tmp_path / "lake"
+    first = json.loads(cyclo("optimize", *TINY, "--lake", root, "--json").stdout)
+    again = runner.invoke(app, ["optimize", *map(str, TINY), "--lake", str(root), "--json"])
+    assert json.loads(again.stdout)["run_id"] == first["run_id"]
+    assert json.loads(again.stdout)["status"] == "already_committed"
+    text = runner.invoke(app, ["optimize", *map(str, TINY), "--lake", str(root)]).stdout
+    assert first["run_id"] in text and "nothing was run or written" in text
+    assert Lake(root).runs(kind="optimize")["run_id"].to_list() == [first["run_id"]]
+    other_seed = [*map(str, TINY), "--seed", "12345"]
+    runner.invoke(app, ["optimize", *other_seed, "--lake", str(root), "--json"])
+    assert Lake(root).runs(kind="optimize").height == 2  # another seed: another run
+    runner.invoke(app, ["optimize", *map(str, TINY), "--lake", str(root), "--json", "--replace"])
+    assert Lake(root).runs(kind="optimize").height == 3
+
+
+def test_identical_run__by_kind_parameters_and_seed(tmp_path):
+    lake = Lake(tmp_path)
+    _lots_run(lake, "a", "x")
+    assert lake.identical_run("sample", {"v": "x"}, 1) == "a"
+    assert lake.identical_run("sample", {"v": "x"}, 2) is None
+    assert lake.identical_run("sample", {"v": "y"}, 1) is None
+    assert lake.identical_run("evaluate", {"v": "x"}, 1) is None
+    _damage(tmp_path, "a", "lots", "truncated")
+    assert lake.identical_run("sample", {"v": "x"}, 1) is None  # a damaged run is no earlier result

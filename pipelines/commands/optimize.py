@@ -146,6 +146,7 @@ def optimize_command(
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress display.")] = False,
+    replace: Annotated[bool, typer.Option("--replace", help="Run again even when a committed optimize run has the same config and seed (default: a no-op naming it).")] = False,
 ) -> None:
     """Cheapest tolerance zones (class 2: and profile modification) keeping KE and backlash failures ≤ Pc.
 
@@ -175,6 +176,14 @@ def optimize_command(
         cfg, problem = load_optimize_config(config, [*(set_ or []), *overrides])
     except (ConfigError, ValueError) as exc:
         fail(str(exc))
+    if not replace and not fresh:
+        try:
+            earlier = _identical_run(the_lake, problem)
+        except LakeError as exc:
+            fail(str(exc))
+        if earlier is not None:
+            _report_identical(the_lake, earlier, as_json, lake_opt)
+            return
     label = f"optimize class {problem.problem_class}"
     try:
         with cli_executor(cfg, executor, scheduler, problem.threads) as ex, \
@@ -196,4 +205,26 @@ def optimize_command(
         print_summary(s, lake_opt)
     rec = result.recommendation
     if rec is None or rec.verdict == "FAIL" or (rec.verdict is None and result.best is None):
+        raise typer.Exit(EXIT_TARGET_NOT_MET)
+
+
+def _identical_run(lake: Lake, problem) -> str | None:
+    """The committed optimize run of exactly this config and seed (its rerun would write the same rows)."""
+    from ..optimize.runner import RUN_KIND
+
+    if not lake.runs_dir.is_dir():
+        return None
+    return lake.identical_run(RUN_KIND, {**problem.as_dict(), "fingerprint": problem.fingerprint()}, problem.seed)
+
+
+def _report_identical(lake: Lake, run_id: str, as_json: bool, lake_opt: str) -> None:
+    """A rerun of a committed optimisation: name the run, write nothing; exit as its verdict did."""
+    row = lake.read("optimize_results", run_id).to_dicts()
+    verdict = row[0].get("verify_verdict") if row else None
+    if as_json:
+        typer.echo(json.dumps({"run_id": run_id, "status": "already_committed", "verify_verdict": verdict}))
+    else:
+        typer.echo(f"{run_id}: already in the lake with the same config and seed; nothing was run or written "
+                   f"(`cyclo query optimize_summary{lake_opt}`; --replace runs it again)")
+    if verdict != "PASS":
         raise typer.Exit(EXIT_TARGET_NOT_MET)

@@ -247,9 +247,14 @@ class Snapshot:
 
     def files(self, runs_dir: Path, table: str) -> list[Path]:
         """Files of ``table`` over the healthy runs, run by run, in part order."""
+        return [Path(f) for f in self.file_names(runs_dir, table)]
+
+    def file_names(self, runs_dir: Path, table: str) -> list[str]:
+        """:meth:`files` as absolute path strings (no Path object per file)."""
+        base = f"{os.path.abspath(runs_dir)}{os.sep}{_PREFIX}"
         out = []
         for rid, files in zip(self.healthy.column("run_id").to_pylist(), _files_of(self.healthy, table)):
-            out += [runs_dir / f"{_PREFIX}{rid}" / table / n for n in files]
+            out += [f"{base}{rid}{os.sep}{table}{os.sep}{n}" for n in files]
         return out
 
     def tables(self) -> set[str]:

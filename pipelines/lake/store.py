@@ -783,16 +783,19 @@ class Lake:
                         yield group.slice(start, batch_rows)
                     del group
 
-    def connect(self, database: str = ":memory:", history: bool = False) -> "duckdb.DuckDBPyConnection":  # noqa: F821
+    def connect(self, database: str = ":memory:", history: bool = False,
+                tables: set[str] | None = None) -> "duckdb.DuckDBPyConnection":  # noqa: F821
         """DuckDB connection with one view per table over the committed parquet files, in place.
 
         The ``runs`` view is the index (one file read); the others list the healthy runs' files
         from it (no glob, no footer read). ``replaced_runs`` holds the runs kept in ``_history``
-        (read only with ``history``; else empty)."""
+        (read only with ``history``; else empty). ``tables``: only these data tables get a view
+        (a query names the tables it reads: DuckDB binds each view over every file it lists)."""
         import duckdb
 
         con = duckdb.connect(database, config={"autoinstall_known_extensions": False,
                                                "autoload_known_extensions": False})
+        con.execute("SET enable_progress_bar = false")  # no bar on a command's terminal
         snap = self.snapshot()
         runs_schema = TABLES["runs"]
         con.register("_cyclo_arrow", snap.healthy.select(runs_schema.names).cast(runs_schema))
@@ -805,13 +808,13 @@ class Lake:
         con.unregister("_cyclo_arrow")
         found = snap.tables()
         for name in [*TABLES, *sorted(found - set(TABLES))]:
-            if name == "runs":
+            if name == "runs" or (tables is not None and name not in tables):
                 continue
-            files = snap.files(self.runs_dir, name) if name in found else []
+            files = snap.file_names(self.runs_dir, name) if name in found else []
             schema = TABLES.get(name)
             if files:
                 column_sets = snap.columns(name)
-                listing = ", ".join(_sql_string(str(f.absolute())) for f in files)
+                listing = ", ".join(_sql_string(f) for f in files)
                 union = ", union_by_name = true" if len(column_sets) > 1 else ""
                 source = (f"read_parquet([{listing}], hive_partitioning = true, "
                           f"hive_types = {{'run_id': VARCHAR}}{union})")
