@@ -4,7 +4,6 @@ Errors raise :class:`CaseFileError` naming the file and the field.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,6 +127,9 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     mod = {k: _number(path, f"modification.{k}", m.get(k) or 0.0) for k in ("dRp", "dRrp")}
     errors_block = _block(path, raw, "errors", set(ERRORS) | {"disk"})
     errors = _errors(path, errors_block, nc + 1)
+    from .assembly_case import _check_offsets
+
+    _check_offsets(path, "errors", errors, _number(path, "design.e", d["e"]))
     inp = _block(path, raw, "input", INPUT_KEYS)
     grid = {k: _number(path, f"input.{k}", inp.get(k, DEFAULT_INPUT[k])) for k in INPUT_KEYS}
     if grid["step_deg"] <= 0:
@@ -153,18 +155,19 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         raise CaseFileError(path, "profiles", "per-disk profiles are for assemblies (design.disks, errors.disk or "
                             "output); give the single disk's trace in profile.teeth")
     elif raw.get("profile") is not None:
-        profile = _profile(path, raw, design, modification, errors)
+        profile = _profile(path, raw, design, modification, errors, registered=True)
     name = raw.get("name") or path.stem
     return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
                 profile, assembly, profiles)
 
 
 def _profile(path, raw: dict, design: Design, modification: Modification, errors: dict, key: str = "profile",
-             errors_field: str = "errors") -> MeasuredProfile:
+             errors_field: str = "errors", registered: bool = False) -> MeasuredProfile:
     """The ``profile`` block (DESIGN.md §8): ``{"teeth": [[[x_mm, y_mm], ...], ...]}``, nc lists.
 
     ``raw[key]`` is the block, named ``key`` in messages (``profiles[2]`` for an assembly's disk 2);
-    ``errors`` the disk's errors, ``errors_field`` their name (``errors.disk[2]``).
+    ``errors`` the disk's errors, ``errors_field`` their name (``errors.disk[2]``); ``registered``: the
+    splines in the trace's registered frame (a single disk with the ideal output, whose angle is arbitrary).
     """
     block = _block(path, raw, key, {"teeth"}, required=("teeth",))
     for name in ("D_A", "Fp"):
@@ -180,20 +183,22 @@ def _profile(path, raw: dict, design: Design, modification: Modification, errors
                                                             for v in p) for p in tooth):
             raise CaseFileError(path, f"{key}.teeth[{k + 1}]", "must be a list of [x_mm, y_mm] number pairs")
     try:
-        return measured_profile(teeth, design, modification)
+        return measured_profile(teeth, design, modification, registered=registered)
     except ProfileError as exc:
         field = exc.field.replace("profile.", f"{key}.", 1) if exc.field.startswith("profile.") else exc.field
         raise CaseFileError(path, field, exc.message) from None
 
 
 def load_case(path: str | Path) -> Case:
+    """Read and validate the case file ``path`` (:mod:`engine.userfiles`: regular file, size cap, UTF-8,
+    no duplicated keys, bounded nesting)."""
+    from .userfiles import UserFileError, load_user_json
+
     path = Path(path)
     try:
-        raw = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise CaseFileError(path, "(file)", "not found") from None
-    except json.JSONDecodeError as exc:
-        raise CaseFileError(path, f"(line {exc.lineno}, column {exc.colno})", f"invalid JSON: {exc.msg}") from None
+        raw = load_user_json(path, "case file")
+    except UserFileError as exc:
+        raise CaseFileError(path, "(file)", exc.message) from None
     return parse_case(raw, path)
 
 

@@ -55,6 +55,19 @@ def _where(source, section: str, key: str | None = None) -> str:
     return f"{loc}[{section}]" + (f" {key}" if key else "")
 
 
+#: largest integer a setting takes (2^53: every such integer is also exact as a float)
+MAX_INTEGER = 2 ** 53
+
+
+def _shown(value) -> str:
+    """``value`` for a message: a huge integer as 1e+300, not 300 digits; long text cut."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_INTEGER:
+        digits = int(abs(value).bit_length() * 0.30103) + 1
+        return f"{value:.3g}" if digits < 300 else f"an integer of about {digits} digits"
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def _coerce(value, hint, where: str):
     """Check ``value`` against the annotation ``hint`` (TOML already typed it)."""
     origin = typing.get_origin(hint)
@@ -78,11 +91,15 @@ def _coerce(value, hint, where: str):
         return value
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+            raise ConfigError(f"{where}: expected an integer, got {_shown(value)}")
+        if abs(value) > MAX_INTEGER:
+            raise ConfigError(f"{where}: {_shown(value)} is out of range (at most {MAX_INTEGER:.3g} in size)")
         return value
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
+            raise ConfigError(f"{where}: expected a number, got {_shown(value)}")
+        if isinstance(value, int) and abs(value) > MAX_INTEGER:
+            raise ConfigError(f"{where}: expected a finite number of sensible size, got {_shown(value)}")
         if value != value or value in (float("inf"), float("-inf")):
             raise ConfigError(f"{where}: expected a finite number, got {value!r}")
         return float(value)
@@ -132,17 +149,12 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
     source = None
     if path is not None:
         source = Path(path)
+        from engine.userfiles import UserFileError, load_user_toml
+
         try:
-            raw = tomllib.loads(source.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"{source}: config file not found") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{source}: not valid TOML: {exc}") from None
-        except UnicodeDecodeError as exc:
-            raise ConfigError(f"{source}: not UTF-8 text: {exc}") from None
-        except OSError as exc:
-            what = "is a directory, not a TOML file" if source.is_dir() else f"cannot be read ({exc.strerror})"
-            raise ConfigError(f"{source}: config file {what}") from None
+            raw = load_user_toml(source, "config file")
+        except UserFileError as exc:
+            raise ConfigError(str(exc)) from None
     for name, values in raw.items():
         if name not in SECTIONS:
             raise ConfigError(f"{_where(source, name)}: unknown section; known sections: {', '.join(SECTIONS)}")
@@ -183,6 +195,6 @@ def _check_design_space(sections: dict, source) -> None:
     output = sections["assembly"].output()
     if output is not None:
         try:
-            output.check(sections["design"].engine())
+            output.check(sections["design"].engine(), sections["modification"].engine())
         except GeometryError as exc:
             raise ConfigError(f"{_where(source, 'assembly', exc.field.split('.')[-1])}: {exc.message}") from None

@@ -18,6 +18,8 @@ from .ingest.source import number_problem, parse_number, parse_timestamp
 from .ingest.units import check_unit, normalise_unit, to_canonical
 
 QUANTITIES = ("max_ke", "max_backlash")
+#: largest value of a measured transmission error p-p or lost motion: one turn, arcsec
+MAX_MEASURED_ARCSEC = 360.0 * 3600.0
 TEXT = ("test_rig", "tested_at")
 SCHEMA = {"serial": pl.String, "measured_max_ke_arcsec": pl.Float64, "measured_max_backlash_arcsec": pl.Float64,
           "test_rig": pl.String, "tested_at_utc": pl.Datetime("us", "UTC")}
@@ -28,9 +30,16 @@ def read_eol_csv(paths) -> pl.DataFrame:
     problems = Problems()
     rows = {k: [] for k in SCHEMA}
     seen = {}
+    from engine.userfiles import UserFileError, read_user_bytes
+
     for p in paths:
         path = str(p)
-        lines = _lines(path, Path(p).read_bytes(), problems)
+        try:
+            data = read_user_bytes(p, "end-of-line CSV file")
+        except UserFileError as exc:
+            problems.add(Loc(path), exc.message)
+            continue
+        lines = _lines(path, data, problems)
         first = next(lines, None)
         if first is None:
             problems.add(Loc(path), "empty: no header line")
@@ -59,6 +68,7 @@ def read_eol_csv(paths) -> pl.DataFrame:
         if not ok:
             continue
         pos = {c: j for j, c in enumerate(cols)}
+        before = len(rows["serial"]) + len(problems)
         for number, cells in _rows(path, lines, header_line, cols, problems):
             serial = _serial(path, number, cells, written, pos["reducer_serial"], problems)
             if serial is None:
@@ -72,8 +82,15 @@ def read_eol_csv(paths) -> pl.DataFrame:
                 v = parse_number(cells[j])
                 if v is None:
                     problems.add(Loc(path, number, written[j]), number_problem(cells[j]))
+                    continue
+                arcsec = to_canonical(v, unit, "angle") * 3600.0
+                if not 0.0 <= arcsec <= MAX_MEASURED_ARCSEC:
+                    problems.add(Loc(path, number, written[j]),
+                                 f"{cells[j][:24]} {unit}: a {'peak-to-peak' if q == 'max_ke' else 'lost-motion'} "
+                                 f"value is >= 0 and at most one turn (360°)"
+                                 + (": a negative transmission error p-p is no measurement" if arcsec < 0 else ""))
                 else:
-                    values[q] = to_canonical(v, unit, "angle") * 3600.0
+                    values[q] = arcsec
             when = parse_timestamp(cells[pos["tested_at"]])
             if when is None:
                 problems.add(Loc(path, number, written[pos["tested_at"]]),
@@ -85,15 +102,51 @@ def read_eol_csv(paths) -> pl.DataFrame:
             rows["measured_max_backlash_arcsec"].append(values["max_backlash"])
             rows["test_rig"].append(cells[pos["test_rig"]])
             rows["tested_at_utc"].append(when)
+        if len(rows["serial"]) + len(problems) == before:
+            problems.add(Loc(path, header_line), "a header and no test results: nothing to store")
     if problems:
         raise IngestError(list(problems))
     return pl.DataFrame(rows, schema=SCHEMA).sort("serial")
 
 
+def eol_content_sha256(frame: pl.DataFrame) -> str:
+    """Identity of end-of-line results: serials, values to 1e-6″, rigs and times, sorted (not file names)."""
+    import hashlib
+
+    f = frame.with_columns((pl.col("measured_max_ke_arcsec", "measured_max_backlash_arcsec") * 1e6).round(0)
+                           .cast(pl.Int64)).sort("serial")
+    return hashlib.sha256(f.write_csv(include_header=False).encode()).hexdigest()
+
+
+class AlreadyStored(ValueError):
+    """These end-of-line results are in the lake already (``run_id``: their ``eol`` run)."""
+
+    def __init__(self, run_id: str):
+        super().__init__(f"already stored as run {run_id}")
+        self.run_id = run_id
+
+
 def write_eol(lake, frame: pl.DataFrame, files: list[str]) -> str:
-    """Commit the end-of-line results as an ``eol`` run; returns its run id."""
-    with lake.run("eol", {"files": sorted(files), "reducers": frame.height}, seed=None) as run:
-        run.write("eol_tests", frame)
+    """Commit the end-of-line results as an ``eol`` run; returns its run id. The same results stored
+    before (same content, whatever the files are called) raise :class:`AlreadyStored`: no second run."""
+    from .lake.store import RunConflict
+    from .lake.find import runs_with
+
+    digest = eol_content_sha256(frame)
+
+    def guard(the_lake) -> None:
+        earlier = runs_with(the_lake, "eol", content_sha256=digest)
+        if earlier:
+            raise RunConflict(f"already stored as run {earlier[0]}", earlier[0])
+
+    try:
+        with lake.run("eol", {"files": sorted(files), "reducers": frame.height, "content_sha256": digest},
+                      seed=None, guard=guard) as run:
+            run.write("eol_tests", frame)
+    except RunConflict as exc:
+        if exc.existing is None or not str(exc).startswith("already stored"):
+            raise
+        raise AlreadyStored(exc.existing) from None
     return run.run_id
 
 
@@ -144,9 +197,10 @@ def comparison_page(frame: pl.DataFrame, path, title: str = "Predicted vs measur
     sections = [f'<img alt="predicted vs measured" src="data:image/png;base64,{png}">',
                 "<p>bias = mean(measured − predicted); spread = standard deviation of measured − predicted.</p>",
                 table]
-    path = Path(path)
-    path.write_text(render_page(title, title, sections, parameters=stats, parameters_title="Statistics"))
-    return path
+    from .outputs import write_output
+
+    page = render_page(title, title, sections, parameters=stats, parameters_title="Statistics")
+    return write_output(Path(path), lambda tmp: tmp.write_text(page, encoding="utf-8"), "--report")
 
 
 def _html_table(frame: pl.DataFrame) -> str:

@@ -15,6 +15,7 @@ import polars as pl
 
 from engine.geometry import Design, Modification
 from engine.measured_profile import MAX_DEVIATION_MM, MeasuredProfile, ProfileError, measured_profile
+from engine.userfiles import UserFileError, read_user_bytes
 
 from .csv_reader import _cells, _lines, _rows, _serial
 from .problems import IngestError, Loc, Problems
@@ -79,7 +80,9 @@ def read_trace_csv(path: str, data: bytes, traces: Traces, problems: Problems) -
     pos = {c: j for j, c in enumerate(columns)}
     xj = next(j for j, c in enumerate(columns) if c.startswith("x_"))
     yj = next(j for j, c in enumerate(columns) if c.startswith("y_"))
+    rows = 0
     for number, cells in _rows(path, lines, header_line, columns, problems):
+        rows += 1
         serial = _serial(path, number, cells, written, pos["disk_serial"], problems)
         if serial is None:
             continue
@@ -100,6 +103,8 @@ def read_trace_csv(path: str, data: bytes, traces: Traces, problems: Problems) -
         traces.first_loc.setdefault(serial, Loc(path, number))
         traces.points.setdefault(serial, {}).setdefault(tooth, []).append(tuple(xy))
         traces.locs.setdefault((serial, tooth), []).append(Loc(path, number, written[xj]))
+    if rows == 0:
+        problems.add(Loc(path, header_line), "a header and no points: nothing to read")
 
 
 def check_traces(traces: Traces, design: Design, modification: Modification | None, problems: Problems,
@@ -141,9 +146,9 @@ def load_traces(paths, design: Design, modification: Modification | None = None,
     for p in paths:
         p = Path(p)
         try:
-            data = p.read_bytes()
-        except OSError as exc:
-            problems.add(Loc(str(p)), f"cannot read: {exc.strerror}")
+            data = read_user_bytes(p, "trace CSV file")
+        except UserFileError as exc:
+            problems.add(Loc(str(p)), exc.message)
             continue
         read_trace_csv(str(p), data, traces, problems)
     profiles = check_traces(traces, design, modification, problems, max_deviation_mm) if not problems else {}
@@ -227,7 +232,11 @@ def read_trace_set(paths, design: Design, modification: Modification | None, pro
     local = Problems()
     sha = {}
     for p in paths:
-        data = Path(p).read_bytes()
+        try:
+            data = read_user_bytes(p, "trace CSV file")
+        except UserFileError as exc:
+            local.add(Loc(str(p)), exc.message)
+            continue
         sha[str(p)] = hashlib.sha256(data).hexdigest()
         read_trace_csv(str(p), data, traces, local)
     profiles = check_traces(traces, design, modification, local, max_deviation_mm) if not local else {}

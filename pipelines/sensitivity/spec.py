@@ -55,10 +55,8 @@ Every error names the file and the key (``sweeps/x.toml: axis[1].step: ...``).
 """
 from __future__ import annotations
 
-import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -330,12 +328,12 @@ def _case_file(src: str, base_raw: dict) -> dict:
     path = Path(name)
     if not path.is_absolute() and not src.startswith("<"):
         path = Path(src).parent / path
+    from engine.userfiles import UserFileError, load_user_json
+
     try:
-        case = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SweepError(src, "base.case", f"{path}: not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise SweepError(src, "base.case", f"{path}: invalid JSON: {exc}") from None
+        case = load_user_json(path, "case file")
+    except UserFileError as exc:
+        raise SweepError(src, "base.case", str(exc)) from None
     if not isinstance(case, dict):
         raise SweepError(src, "base.case", f"{path}: must be a JSON object")
     if case.get("profile") is not None:
@@ -482,16 +480,14 @@ def with_twins(specs: list[SweepSpec]) -> list[SweepSpec]:
 
 
 def _read_toml(path: Path) -> dict:
+    from engine.userfiles import UserFileError, load_user_toml
+
     try:
-        return tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SweepError(str(path), "(file)", "not found") from None
-    except IsADirectoryError:
-        raise SweepError(str(path), "(file)", "is a directory; give a .toml file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(str(path), "(syntax)", f"invalid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise SweepError(str(path), "(file)", "is not UTF-8 text") from None
+        return load_user_toml(path, "sweep file")
+    except UserFileError as exc:
+        if exc.message.startswith("not valid TOML: "):
+            raise SweepError(str(path), "(syntax)", "invalid TOML: " + exc.message[16:]) from None
+        raise SweepError(str(path), "(file)", exc.message) from None
 
 
 def load_sweep_file(path: str | Path) -> SweepSpec:
