@@ -88,6 +88,13 @@ def analyze_command(
         fail(f"--solver: must be exact or tpdpm, got {solver!r}")
     if maxima not in ("refined", "grid"):
         fail(f"--maxima: must be refined or grid, got {maxima!r}")
+    if plot is not None:
+        from ..outputs import OutputError, check_output_file
+
+        try:  # before any work; a name without .png would get one appended by matplotlib
+            check_output_file(plot, "--plot", suffix=".png", make_folders=True)
+        except OutputError as exc:
+            fail(str(exc))
     try:
         cases = [load_case(p) for path in case for p in case_paths(path)]
     except CaseFileError as exc:
@@ -127,7 +134,13 @@ def analyze_command(
     if plot is not None:
         from ..plots import plot_curves
 
-        path = plot_curves(results, plot)
+        from ..outputs import OutputError, write_output
+
+        try:
+            Path(plot).parent.mkdir(parents=True, exist_ok=True)
+            path = write_output(plot, lambda tmp: plot_curves(results, tmp), "--plot")
+        except OutputError as exc:
+            fail(str(exc))
         if not as_json:
             typer.echo(f"plot written to {path}")
 

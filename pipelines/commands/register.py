@@ -17,7 +17,7 @@ def register_command(
     paths: Annotated[list[Path], typer.Argument(help="Trace CSV files (disk_serial, tooth, x_<len>, y_<len>; docs/inspection-format.md).", show_default=False)],
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML file whose \\[design] and \\[modification] give the nominal profile.")] = None,
     filter_cutoff_mm: Annotated[Optional[float], typer.Option(help="Low-pass each tooth's deviation with the Gaussian profile filter of this cutoff (mm of arc length; ISO 16610-21 weighting, cutoff per VDI/VDE 2612-1 / ISO 1328 as the drawing specifies). Off by default.")] = None,
-    plot: Annotated[Optional[Path], typer.Option(help="Directory for one PNG per disk: form deviation along every tooth, pitch deviation per tooth.")] = None,
+    plot: Annotated[Optional[str], typer.Option(help="Directory for one PNG per disk: form deviation along every tooth, pitch deviation per tooth.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per disk per line on stdout, nothing else.")] = False,
 ) -> None:
     """Registration of measured disks: centre offset, rotation, D_A (eg − e) and per-tooth pitch by least
@@ -26,11 +26,15 @@ def register_command(
 
     if filter_cutoff_mm is not None and not filter_cutoff_mm > 0:
         fail(f"--filter-cutoff-mm: must be a positive number of mm, got {filter_cutoff_mm}")
+    from ..outputs import OutputError, check_output_dir
+
     try:
+        if plot is not None:
+            check_output_dir(plot, "--plot")
         cfg = load_config(config, {}, [])
         design, modification = cfg.design.engine(), cfg.modification.engine()
         frame, _ = load_traces(paths, design, modification)
-    except (ConfigError, IngestError) as exc:
+    except (ConfigError, IngestError, OutputError) as exc:
         fail(str(exc))
     for (serial,), rows in frame.group_by(["disk_serial"], maintain_order=True):
         teeth = [rows.filter(rows["tooth"] == k).select("x_mm", "y_mm").to_numpy() for k in range(1, design.nc + 1)]
@@ -47,9 +51,17 @@ def register_command(
         if plot is not None:
             from ..measured_plots import plot_form_deviation
 
-            record["plot"] = str(plot_form_deviation(fit, Path(plot) / f"{serial}.png",
-                                                     f"{serial}: D_A = {fit.D_A_mm * 1e3:.2f} µm, "
-                                                     f"Fp = {fit.Fp_mm * 1e3:.2f} µm"))
+            from ..outputs import write_output
+
+            title = f"{serial}: D_A = {fit.D_A_mm * 1e3:.2f} µm, Fp = {fit.Fp_mm * 1e3:.2f} µm"
+            try:
+                Path(plot).mkdir(parents=True, exist_ok=True)
+                record["plot"] = str(write_output(Path(plot) / f"{serial}.png",
+                                                  lambda tmp: plot_form_deviation(fit, tmp, title), "--plot"))
+            except OutputError as exc:
+                fail(str(exc))
+            except OSError as exc:
+                fail(f"--plot {plot}: cannot be written ({exc.strerror})")
         if as_json:
             typer.echo(json.dumps(record))
         else:

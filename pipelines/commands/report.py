@@ -15,7 +15,7 @@ from .common import LakeOption, fail
 
 def report_command(
     run: Annotated[str, typer.Argument(help="A results run (from `cyclo evaluate`), or a samples run: then its newest evaluation is reported.")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Directory for the report; files go to OUT/<results run>/.")] = Path("out/reports"),
+    out: Annotated[str, typer.Option("--out", "-o", help="Directory for the report; files go to OUT/<results run>/.")] = "out/reports",
     bins: Annotated[int, typer.Option(min=1, max=1000, help="Histogram bins per figure.")] = 30,
     lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON object with the written paths.")] = False,
@@ -27,10 +27,15 @@ def report_command(
 
     Exit codes: 0 written, 2 unknown run or a run without results.
     """
+    from ..outputs import OutputError, check_output_dir
+
     try:
-        paths = build_report(Lake(lake).require(), run, out, bins=bins)
-    except (LakeError, QueryError) as exc:
+        check_output_dir(out, "--out")  # text, not a Path: "" must not become "." (the working directory)
+        paths = build_report(Lake(lake).require(), run, Path(out), bins=bins)
+    except (LakeError, QueryError, OutputError) as exc:
         fail(str(exc))
+    except OSError as exc:
+        fail(f"--out {out}: cannot be written ({exc.strerror}): the report is incomplete")
     if as_json:
         typer.echo(json.dumps(paths))
     else:

@@ -32,14 +32,18 @@ def show_command(
 
     Exit codes: 0 shown, 2 unknown reducer or bad option.
     """
+    from ..outputs import check_output_file, write_output
     from ..reducer_story import story
 
+    if plot is not None:  # before any work; a name without .png would get one appended by matplotlib
+        check_output_file(plot, "--plot", suffix=".png", make_folders=True)
     s = story(Lake(lake).require(), reducer, step_deg=step_deg)
     a, devs = s["analysis"], s["deviations"]
     if plot is not None:
         from ..plots import plot_curves
 
-        plot_curves({s["serial"] or reducer: a}, plot)
+        Path(plot).parent.mkdir(parents=True, exist_ok=True)
+        write_output(plot, lambda tmp: plot_curves({s["serial"] or reducer: a}, tmp), "--plot")
     if as_json:
         out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg", "profile_model")}
         out["results"] = json_ready(s["results"])
@@ -108,7 +112,7 @@ def show_command(
 @bad_input_exits(LakeError, ValueError)
 def export_case_command(
     reducer: Annotated[str, typer.Argument(help=REF_HELP)],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Case file to write (JSON, README's case-file layout).")] = Path("case.json"),
+    out: Annotated[str, typer.Option("--out", "-o", help="Case file to write (JSON, README's case-file layout).")] = "case.json",
     lake: LakeOption = None,
 ) -> None:
     """Write one reducer as a case file that `cyclo analyze --case` reads (same geometry to 1e-9 mm).
@@ -116,10 +120,13 @@ def export_case_command(
     Exit codes: 0 written, 2 unknown reducer, or a disk whose per-tooth pitch the case file's Fp
     model cannot express.
     """
+    from ..outputs import check_output_file, write_output
     from ..reducer_story import case_of
 
+    check_output_file(out, "--out", make_folders=True)  # text, not a Path: "" must not become "."
+    out = Path(out)
     case, diff = case_of(Lake(lake).require(), reducer)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(case, indent=1) + "\n", encoding="utf-8")
+    write_output(out, lambda tmp: tmp.write_text(json.dumps(case, indent=1) + "\n", encoding="utf-8"), "--out")
     typer.echo(f"{out}: case of reducer {case['name']} (geometry rebuilt to {diff:.1g} mm); "
                f"next: cyclo analyze --case {out}")
