@@ -21,6 +21,11 @@ from .geometry import Design, Modification, tooth_angles
 MIN_POINTS_PER_TOOTH = 30
 #: a point farther than this from the nominal profile (normal distance) is refused, mm
 MAX_DEVIATION_MM = 0.2
+#: largest stretch of a tooth's local parameter u (0..2π, valley to valley) without points, outside
+#: the tip window: beyond its measured ends a spline would be extrapolated where pins touch
+MAX_GAP_RAD = 2.0 * math.pi / 10.0
+#: half-width of the window around the tip (u = π) where a gap is allowed: no pin touches there
+TIP_WINDOW_RAD = math.pi / 4.0
 
 
 class ProfileError(ValueError):
@@ -85,8 +90,56 @@ def foot_parameters(points_mm: np.ndarray, tooth: int, design: Design, modificat
     return u, dev
 
 
+def _uncovered_rad(u: np.ndarray) -> tuple[float, float, float]:
+    """The largest stretch (length, start, end) of u in [0, 2π] without points, not counting the part of
+    it inside the tip window [π − w, π + w]."""
+    edges = np.concatenate([[0.0], np.sort(np.clip(u, 0.0, 2.0 * np.pi)), [2.0 * np.pi]])
+    lo, hi = edges[:-1], edges[1:]
+    inside = np.clip(np.minimum(hi, math.pi + TIP_WINDOW_RAD) - np.maximum(lo, math.pi - TIP_WINDOW_RAD), 0.0, None)
+    outside = (hi - lo) - inside
+    i = int(np.argmax(outside))
+    return float(outside[i]), float(lo[i]), float(hi[i])
+
+
+def check_tooth_position(points_mm: np.ndarray, tooth: int, nc: int, field: str) -> None:
+    """Refuse a tooth (0-based ``tooth``) whose points lie on another tooth: a numbering offset or two teeth
+    swapped. Told from the points' polar angles (−nc·ψ runs with φ), not from their feet, so that it holds
+    however far the tooth they lie on is."""
+    g = np.unwrap(-nc * np.arctan2(points_mm[:, 1], points_mm[:, 0]), period=2.0 * np.pi)
+    offset = int(np.round((float(np.median(g)) - (2.0 * np.pi * tooth + np.pi)) / (2.0 * np.pi))) % nc
+    if offset:
+        shown = offset if offset <= nc // 2 else offset - nc
+        raise ProfileError(field, f"its points lie on tooth {(tooth + offset) % nc + 1}, not on tooth {tooth + 1}: "
+                           f"tooth numbering offset by {shown:+d} or teeth swapped? (tooth 1 runs from the valley "
+                           "on +x along increasing φ; DESIGN.md §8)")
+
+
+def check_tooth_coverage(u: np.ndarray, field: str) -> None:
+    """Refuse a tooth whose points (local parameters ``u``) do not cover both flanks and valleys."""
+    gap, a, b = _uncovered_rad(u)
+    if gap > MAX_GAP_RAD:
+        where = ("the valley before the tooth" if a == 0.0 else "the valley after the tooth" if b == 2.0 * np.pi
+                 else "a flank")
+        raise ProfileError(field, f"the points leave {gap / (2.0 * np.pi):.0%} of the tooth uncovered at {where} "
+                           f"(u {a:.2f}..{b:.2f} rad of 0..2π; at most {MAX_GAP_RAD / (2.0 * np.pi):.0%} outside the tip): "
+                           "measure both flanks from valley to valley")
+
+
+def registered_frame(teeth, design: Design, modification: Modification | None = None) -> tuple[list, float]:
+    """The trace turned by −ρ, ρ its registered rotation (engine.registration): tooth 1 on the nominal
+    angular datum. For a single disk with an ideal output the measuring frame's angle is arbitrary,
+    so a trace is evaluated in this frame (a 0.06° turn of the whole trace would otherwise read as
+    a 27 µm pitch error against every pin). Returns (teeth, ρ in rad)."""
+    from .registration import register
+
+    rho = register(teeth, design, modification).rotation_rad
+    c, s = math.cos(-rho), math.sin(-rho)
+    rot = np.array([[c, s], [-s, c]])
+    return [np.asarray(t, dtype=float) @ rot for t in teeth], rho
+
+
 def measured_profile(teeth, design: Design, modification: Modification | None = None,
-                     max_deviation_mm: float = MAX_DEVIATION_MM) -> MeasuredProfile:
+                     max_deviation_mm: float = MAX_DEVIATION_MM, registered: bool = False) -> MeasuredProfile:
     """Splines of a measured trace, checked against the nominal profile.
 
     Parameters
@@ -96,6 +149,9 @@ def measured_profile(teeth, design: Design, modification: Modification | None = 
     design, modification : the nominal profile the points are checked against and parameterised on.
     max_deviation_mm : float
         Largest normal distance of a point from the nominal profile.
+    registered : bool
+        Build the splines in the trace's registered frame (:func:`registered_frame`): for a single
+        disk with an ideal output, whose angular datum is arbitrary.
 
     Raises
     ------
@@ -116,7 +172,12 @@ def measured_profile(teeth, design: Design, modification: Modification | None = 
         bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
         if bad.size:
             raise ProfileError(f"{field}[{bad[0] + 1}]", "must be finite, got NaN or infinity")
+        big = np.flatnonzero(np.abs(a).max(axis=1) > 10.0 * (design.Rp + design.Rrp))
+        if big.size:
+            raise ProfileError(f"{field}[{big[0] + 1}]", f"{float(np.hypot(*a[big[0]])):.3g} mm from the disk centre, far "
+                               f"from the nominal profile (the disk is about {design.Rp:g} mm in radius: wrong unit?)")
         arrays.append(a)
+    checked = []
     m = max(a.shape[0] for a in arrays)
     knots = np.empty((nc, m))
     count = np.empty(nc, np.int64)
@@ -127,8 +188,9 @@ def measured_profile(teeth, design: Design, modification: Modification | None = 
 
     for k, a in enumerate(arrays):
         field = f"profile.teeth[{k + 1}]"
+        check_tooth_position(a, k, nc, field)
         u, dev = foot_parameters(a, k, design, modification)
-        far = np.flatnonzero(np.abs(dev) > max_deviation_mm)
+        far = np.flatnonzero(~(np.abs(dev) <= max_deviation_mm))  # NaN (no foot found) counts as far
         if far.size:
             i = far[0]
             raise ProfileError(f"{field}[{i + 1}]", f"{dev[i] * 1e3:.1f} µm from the nominal profile "
@@ -137,6 +199,14 @@ def measured_profile(teeth, design: Design, modification: Modification | None = 
         if back.size:
             raise ProfileError(f"{field}[{back[0] + 2}]", "points out of order (each tooth's points must run "
                                "along increasing φ, from the valley before the tooth to the one after)")
+        check_tooth_coverage(u, field)
+        checked.append((u, dev))
+    if registered:
+        arrays, _ = registered_frame(arrays, design, modification)
+        checked = [foot_parameters(a, k, design, modification) for k, a in enumerate(arrays)]
+    for k, (a, (u, dev)) in enumerate(zip(arrays, checked)):
+        if registered and np.any(np.diff(u) <= 0.0):
+            raise ProfileError(f"profile.teeth[{k + 1}]", "points out of order in the registered frame")
         n = a.shape[0]
         spline = CubicSpline(u, a, axis=0)
         knots[k, :n], knots[k, n:] = u, u[-1]

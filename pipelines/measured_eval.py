@@ -94,8 +94,8 @@ def measured_profiles(lake, sample_run_id: str) -> dict:
     out = {}
     for index, teeth in by_index.items():
         key = id(teeth)
-        if key not in splines:
-            splines[key] = measured_profile(teeth, design, modification)
+        if key not in splines:  # one disk, ideal output: its trace's angular datum is arbitrary
+            splines[key] = measured_profile(teeth, design, modification, registered=True)
         out[index] = splines[key]
     return out
 
