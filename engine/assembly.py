@@ -38,16 +38,31 @@ class OutputDesign:
     rw: float
     rh: float
 
-    def check(self, design: Design) -> "OutputDesign":
-        """Raise :class:`GeometryError` naming ``output.<key>`` for impossible dimensions."""
+    def check(self, design: Design, modification: Modification | None = None) -> "OutputDesign":
+        """Raise :class:`GeometryError` naming ``output.<key>`` for impossible dimensions: each hole must
+        lie inside the disk's tooth root (Rw + rh < Rg − rg − e, the root of the profile of ``design``
+        and ``modification``) and clear the bore (Rw − rh > e: the eccentric bearing is at least e in
+        radius), the holes must not overlap each other (2·Rw·sin(π/nw) > 2·rh), nor the pins (rw < rh)."""
         if isinstance(self.nw, bool) or int(self.nw) != self.nw or self.nw < 1:
             raise GeometryError("output.nw", f"must be an integer >= 1, got {self.nw!r}")
         for name in ("Rw", "rw", "rh"):
             _check_positive(f"output.{name}", getattr(self, name))
         if self.rh - self.rw < design.e - 1e-12:
-            raise GeometryError("output.rh", f"rh − rw must be >= e = {design.e} (the eccentricity), got {self.rh - self.rw!r}")
+            raise GeometryError("output.rh", f"rh − rw must be >= e = {design.e} (the eccentricity), got {self.rh - self.rw:.6g}")
         if self.rh >= self.Rw:
-            raise GeometryError("output.Rw", f"must exceed the hole radius rh = {self.rh}, got {self.Rw!r}")
+            raise GeometryError("output.Rw", f"must exceed the hole radius rh = {self.rh:g}, got {self.Rw:.6g}")
+        modification = modification or Modification()
+        root = (design.Rp + modification.dRp) - (design.Rrp + modification.dRrp) - design.e
+        if self.Rw + self.rh >= root:
+            raise GeometryError("output.Rw", f"the holes reach {self.Rw + self.rh:.6g} mm from the disk centre (Rw + rh), "
+                                f"the tooth root is at {root:.6g} mm (Rp + dRp − Rrp − dRrp − e): use Rw < {root - self.rh:.4g}")
+        if self.nw > 1 and 2.0 * self.Rw * np.sin(np.pi / self.nw) <= 2.0 * self.rh:
+            raise GeometryError("output.nw", f"{int(self.nw)} holes of diameter {2 * self.rh:.6g} mm on radius Rw = "
+                                f"{self.Rw:.6g} mm overlap (centres {2 * self.Rw * np.sin(np.pi / self.nw):.4g} mm apart): "
+                                "use fewer holes, smaller ones or a larger Rw")
+        if self.Rw - self.rh <= design.e:
+            raise GeometryError("output.Rw", f"the holes come within {self.Rw - self.rh:.6g} mm of the disk centre "
+                                f"(Rw − rh), into the bore of the eccentric (at least e = {design.e:g}): use a larger Rw")
         return self
 
     @property
@@ -220,7 +235,7 @@ def assembly_from_errors(
 
     out = {}
     if output is not None:
-        output.check(design)
+        output.check(design, modification)
         oe = dict(output_errors or {})
         unknown = set(oe) - set(OUTPUT_PIN_ERROR_NAMES) - set(HOLE_ERROR_NAMES)
         if unknown:

@@ -42,7 +42,7 @@ def build_assemblies(design: Design, modification: Modification | None, disks: i
 
     out = {}
     if output is not None:
-        output.check(design)
+        output.check(design, modification)
         nw = int(output.nw)
         chi = output.angles_rad
         cos, sin = np.cos(chi), np.sin(chi)

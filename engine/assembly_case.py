@@ -36,7 +36,15 @@ def _numbers(path, field, value, count):
     return [_number(path, f"{field}[{i + 1}]", x) for i, x in enumerate(value)]
 
 
-def _disk_errors(path, errors_block: dict, disks: int) -> list[dict]:
+def _check_offsets(path, field: str, values: dict, e: float) -> None:
+    """The eccentricities e + A_A (the eccentric) and e + D_A (the profile's) must stay positive."""
+    for k, what in (("A_A", "the eccentric's eccentricity e + A_A"), ("D_A", "the profile's eccentricity e + D_A")):
+        v = values.get(k)
+        if v is not None and e + v <= 0:
+            _fail(path, f"{field}.{k}", f"{what} must be positive (e = {e:g} mm), got {k} = {v:.6g} mm")
+
+
+def _disk_errors(path, errors_block: dict, disks: int, e: float | None = None) -> list[dict]:
     from .casefile import _number
 
     top = [k for k in DISK_ERROR_NAMES if k in ERRORS and errors_block.get(k) is not None]
@@ -59,10 +67,12 @@ def _disk_errors(path, errors_block: dict, disks: int) -> list[dict]:
         if unknown:
             _fail(path, f"{field}.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(DISK_ERROR_NAMES)})")
         out.append({k: _number(path, f"{field}.{k}", v) for k, v in entry.items() if v is not None})
+        if e is not None:
+            _check_offsets(path, field, out[-1], e)
     return out
 
 
-def _output(path, raw: dict, disks: int, reducer):
+def _output(path, raw: dict, disks: int, reducer, modification=None):
     from .casefile import _number
 
     block = raw.get("output")
@@ -79,7 +89,7 @@ def _output(path, raw: dict, disks: int, reducer):
     nw = _number(path, "output.nw", block["nw"], integer=True)
     design = OutputDesign(nw, *(_number(path, f"output.{k}", block[k]) for k in ("Rw", "rw", "rh")))
     try:
-        design.check(reducer)
+        design.check(reducer, modification)
     except GeometryError as exc:
         _fail(path, exc.field, exc.message)
     errs = block.get("errors") or {}
@@ -110,8 +120,8 @@ def parse_assembly(path, raw: dict, design_block: dict, errors_block: dict, erro
     disks = _number(path, "design.disks", design_block.get("disks", 1), integer=True)
     if disks < 1:
         _fail(path, "design.disks", f"must be an integer >= 1, got {disks}")
-    disk_errors = _disk_errors(path, errors_block, disks)
-    output, output_errors = _output(path, raw, disks, design)
+    disk_errors = _disk_errors(path, errors_block, disks, design.e)
+    output, output_errors = _output(path, raw, disks, design, modification)
     pin_errors = {k: v for k, v in errors.items() if ERRORS[k].per_pin}
     try:
         return assembly_from_errors(design, modification, disks=disks, disk_errors=disk_errors, output=output,

@@ -47,7 +47,7 @@ def disk_errors(draw, disks, eccentricity=True):
 
 
 def output_mechanism(draw, design, disks, clearance=None, errors=True):
-    nw = draw(st.integers(3, 12))
+    nw = draw(st.integers(3, 10))  # 12 holes at Rw = 0.45·Rp overlap each other (OutputDesign.check refuses them)
     Rw = draw(st.floats(0.45, 0.6)) * design.Rp
     rw = draw(st.floats(0.04, 0.08)) * design.Rp
     c = draw(st.floats(0.002, 0.03)) if clearance is None else clearance
