@@ -193,7 +193,53 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
         raise ConfigError(f"{loc}[verify] samples: {c.verify_samples} fresh reducers cannot demonstrate Pc = "
                           f"{o.max_failure_rate:g} at {o.confidence:g} (needs >= {needed}); use \"auto\"")
     check_undercut(c, cfg.source)
+    check_sizes(c, cfg.source)
     return c
+
+
+#: most DIRECT evaluations, reducers per point and fresh reducers an optimisation may ask for (10^7
+#: reducers demonstrate Pc = 3e-7 at 95 %; more is a typo that would run for years)
+MAX_EVALUATIONS = 100_000
+MAX_SAMPLES = 10_000_000
+MAX_THREADS = 1024
+
+
+def check_sizes(c: OptimizeConfig, source=None) -> None:
+    """The size-like settings within bounds, the zone step below every zone's lower bound, before any work."""
+    from engine.analysis import MAX_INPUT_ANGLES
+
+    loc = f"{source}: " if source else ""
+    for where, value, cap in (("[optimize] evaluations", c.evaluations, MAX_EVALUATIONS),
+                              ("[optimize] samples", c.samples, MAX_SAMPLES),
+                              ("[verify] samples", c.verify_samples if c.verify else 0, MAX_SAMPLES)):
+        if value > cap:
+            raise ConfigError(f"{loc}{where}: {value:.3g} is more than {cap:,} (it would run for years); "
+                              f"use at most {cap:,}")
+    if not 1 <= c.threads <= MAX_THREADS:
+        raise ConfigError(f"{loc}[optimize] threads: must be 1..{MAX_THREADS}, got {c.threads:.3g}")
+    if not 0.5 < c.confidence < 1:
+        raise ConfigError(f"{loc}[optimize] confidence: must be above 0.5 and below 1 (a one-sided bound at 50 % "
+                          f"demonstrates nothing), got {c.confidence:g}")
+    for where, (start, stop, step) in (("[sampling] step_deg", (c.input.start_deg, c.input.stop_deg, c.input.step_deg)),
+                                       ("[verify] step_deg", (0.0, 360.0, c.verify_step_deg))):
+        if where.startswith("[verify]") and not c.verify:
+            continue
+        if (stop - start) / step >= MAX_INPUT_ANGLES:
+            raise ConfigError(f"{loc}{where}: {step:g}° gives more than {MAX_INPUT_ANGLES:,} input angles per "
+                              f"reducer; use at least {(stop - start) / MAX_INPUT_ANGLES:.2g}°")
+    lowest = {}
+    for k in c.zone_names:
+        lo = c.bounds_mm[k][0]
+        unit = c.registry[k].unit
+        lo_mm = lo if unit == "mm" else lo * c.design.e  # an eccentric phase zone rounds by its arc at e
+        if lo_mm > 0:
+            lowest[k] = lo_mm
+    if lowest:
+        name = min(lowest, key=lowest.get)
+        if c.zone_step_mm > lowest[name] + 1e-12:
+            raise ConfigError(f"{loc}[optimize] zone_step_mm: {c.zone_step_mm:g} mm is larger than the lower bound of "
+                              f"{name} ({lowest[name]:g} mm, [optimize_bounds]): every zone would round down to a "
+                              f"multiple below its box, to 0; use at most {lowest[name]:g}")
 
 
 #: size-type zones (a radius) and their nominal diameter for ISO 286: zone ≤ IT(grade, 2R) / 2

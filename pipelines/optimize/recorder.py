@@ -23,6 +23,7 @@ from engine.errors import ERRORS
 
 from ..jsonable import json_ready
 from ..lake.schema import file_schema
+from ..lake.store import LakeError, _io_error
 from .problem import Evaluation, split_design_vector
 
 JOURNAL_FORMAT = "cyclo-optimize-journal/1"
@@ -62,6 +63,11 @@ class JournalBusy(RuntimeError):
     """Another process is running the same problem (it holds the journal lock)."""
 
 
+class JournalError(LakeError, RuntimeError):
+    """The journal cannot be read or written (corrupt, another problem's, a read-only or full disk):
+    one line, exit 2, as the lake's own write errors."""
+
+
 class Journal:
     """Append-only, fsynced JSON-lines record of one problem's evaluations (exclusive while open)."""
 
@@ -81,6 +87,13 @@ class Journal:
         header (its run id and start time), and must be for the same problem fingerprint. The
         lock is on a sibling ``.lock`` file that is never replaced, held until :meth:`close`.
         """
+        try:
+            return self._open(header, fresh)
+        except OSError as exc:
+            self.close()
+            raise JournalError(str(_io_error(exc, self.path, "writing the optimisation journal"))) from None
+
+    def _open(self, header: dict, fresh: bool) -> tuple[dict, list[tuple[Evaluation, float]]]:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         lock = open(self.path.with_name(self.path.name + ".lock"), "a")
         try:
@@ -100,11 +113,11 @@ class Journal:
                 if i >= len(lines) - 2:  # a line torn by a crash: the evaluation in flight is lost
                     break
                 self.close()
-                raise RuntimeError(f"{self.path}: line {i + 1} is corrupt; delete the journal or use --fresh") from None
+                raise JournalError(f"{self.path}: line {i + 1} is corrupt; delete the journal or use --fresh") from None
             if old_header is None:
                 if d.get("format") != JOURNAL_FORMAT or d.get("fingerprint") != header["fingerprint"]:
                     self.close()
-                    raise RuntimeError(f"{self.path}: not a journal of this problem; delete it or use --fresh")
+                    raise JournalError(f"{self.path}: not a journal of this problem; delete it or use --fresh")
                 old_header = d
                 continue
             recorded.append((evaluation_from_json(d["evaluation"]), d["merit"]))
@@ -122,9 +135,12 @@ class Journal:
         return header, recorded
 
     def append(self, e: Evaluation, merit: float) -> None:
-        self._fh.write(json.dumps({"evaluation": evaluation_to_json(e), "merit": merit}) + "\n")
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        try:
+            self._fh.write(json.dumps({"evaluation": evaluation_to_json(e), "merit": merit}) + "\n")
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+        except OSError as exc:
+            raise JournalError(str(_io_error(exc, self.path, "journalling an evaluation"))) from None
 
     def close(self, delete: bool = False) -> None:
         """Release the journal; ``delete`` (after a commit) removes it."""
