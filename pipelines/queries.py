@@ -17,6 +17,7 @@ naming the parameter.
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +28,8 @@ from .failure import FAILURE_MACRO_SQL
 
 QUERIES_DIR = Path(__file__).resolve().parents[1] / "queries"
 _PARAM = re.compile(r"^--\s+\$(\w+)\s+([A-Za-z]+)\s*(?:=\s*('[^']*'|\S+))?\s*(.*)$")
+#: a parameter's declared range, written in its help: ``(in [1, 10000])``
+_RANGE = re.compile(r"\(in \[([-+0-9.eE]+), ([-+0-9.eE]+)\]\)")
 _TYPES = {"VARCHAR": str, "DOUBLE": float, "INTEGER": int, "BIGINT": int, "BOOLEAN": bool}
 
 
@@ -41,6 +44,12 @@ class QueryParam:
     default: object
     required: bool
     help: str
+
+    @property
+    def bounds(self) -> tuple[float, float] | None:
+        """``(low, high)`` declared in the help as ``(in [low, high])``, else None."""
+        m = _RANGE.search(self.help)
+        return (float(m.group(1)), float(m.group(2))) if m else None
 
 
 @dataclass(frozen=True)
@@ -83,13 +92,14 @@ def convert_value(text, type_: str, where: str):
                 raise ValueError
             return low in ("true", "1")
         value = _TYPES[type_](text.strip(_BLANKS))
-        if type_ == "DOUBLE" and value != value:
+        if type_ == "DOUBLE" and not math.isfinite(value):
             raise ValueError
         return value
     except (ValueError, KeyError):
-        kind = {"DOUBLE": "a number", "INTEGER": "an integer", "BIGINT": "an integer",
+        kind = {"DOUBLE": "a finite number", "INTEGER": "an integer", "BIGINT": "an integer",
                 "BOOLEAN": "true or false"}.get(type_, type_)
-        raise QueryError(f"{where}: expected {kind}, got {text!r}") from None
+        shown = text if len(text) <= 40 else text[:37] + "..."
+        raise QueryError(f"{where}: expected {kind}, got {shown!r}") from None
 
 
 def parse_query(path: Path) -> Query:
@@ -162,7 +172,11 @@ def bind(query: Query, values: dict) -> dict:
     bound = {}
     for p in query.params:
         if p.name in values:
-            bound[p.name] = convert_value(values[p.name], p.type, f"query {query.name} parameter {p.name}")
+            where = f"query {query.name} parameter {p.name}"
+            bound[p.name] = convert_value(values[p.name], p.type, where)
+            limits = p.bounds
+            if limits is not None and bound[p.name] is not None and not limits[0] <= bound[p.name] <= limits[1]:
+                raise QueryError(f"{where}: must be in [{limits[0]:g}, {limits[1]:g}], got {bound[p.name]:.6g}")
         elif p.required:
             raise QueryError(f"query {query.name}: parameter {p.name} ({p.type}) is required")
         else:

@@ -5,7 +5,7 @@
 --   interferes (null maxima) are left out and counted in n_null.
 -- parameters:
 --   $run_id  VARCHAR = NULL  results run (NULL: one histogram per run)
---   $bins    INTEGER = 30    number of bins per histogram (>= 1)
+--   $bins    INTEGER = 30    number of bins per histogram (in [1, 10000])
 WITH params AS (
     SELECT CAST($run_id AS VARCHAR) AS run_id, CAST($bins AS INTEGER) AS bins
 ),

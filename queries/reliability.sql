@@ -15,7 +15,7 @@
 --   $run_id                 VARCHAR = NULL  results run to report (NULL: every run)
 --   $ke_limit_arcsec        DOUBLE  = NULL  KE limit, arcsec (NULL: the limit recorded with the results)
 --   $backlash_limit_arcsec  DOUBLE  = NULL  backlash limit, arcsec (NULL: the recorded limit)
---   $z                      DOUBLE  = 1.959963984540054  normal quantile of the two-sided interval (95 %)
+--   $z                      DOUBLE  = 1.959963984540054  normal quantile of the two-sided interval (95 %) (in [0.01, 10])
 WITH params AS (
     SELECT
         CAST($run_id AS VARCHAR) AS run_id,

@@ -13,15 +13,20 @@ from ..guards import available_bytes  # noqa: F401  (tests replace budget.availa
 
 #: peak resident memory per input byte (measured, see the module docstring, with a margin)
 BYTES_PER_INPUT_BYTE = 70
+#: the same for an assembly lot (several disks, output pins and holes: issue 23 measured 94x for a
+#: two-disk lot with output pins), with a margin
+ASSEMBLY_BYTES_PER_INPUT_BYTE = 120
 
 
-def memory_problem(paths: list[Path]) -> str | None:
-    """What to tell the user if ingesting ``paths`` needs more memory than is available, else None."""
+def memory_problem(paths: list[Path], assembly: bool = False) -> str | None:
+    """What to tell the user if ingesting ``paths`` (of an assembly lot: ``assembly``) needs more memory than
+    is available, else None."""
     size = sum(p.stat().st_size for p in paths)
-    need, have = size * BYTES_PER_INPUT_BYTE, available_bytes()
+    factor = ASSEMBLY_BYTES_PER_INPUT_BYTE if assembly else BYTES_PER_INPUT_BYTE
+    need, have = size * factor, available_bytes()
     if have is None or need <= have:
         return None
     gib = 2 ** 30
     return (f"{size / 2 ** 20:.1f} MB of inspection files need about {need / gib:.1f} GiB of memory to ingest "
-            f"(about {BYTES_PER_INPUT_BYTE}x their size), {have / gib:.1f} GiB are available: ingest the lot in "
+            f"(about {factor}x their size), {have / gib:.1f} GiB are available: ingest the lot in "
             "parts or on a machine with more memory")

@@ -292,7 +292,7 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     """
     problems = Problems()
     sources = discover(paths, problems)
-    need = memory_problem([p for s in sources for p in s.paths])
+    need = memory_problem([p for s in sources for p in s.paths], assembly=layout.is_assembly)
     if need:
         raise IngestError([Problem(Loc(", ".join(str(s.paths[0]) for s in sources)), need)])
     trace_paths = [s.paths[0] for s in sources if s.format == "csv" and is_trace_file(s.paths[0])]
