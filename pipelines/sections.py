@@ -489,8 +489,12 @@ class IngestSection:
     record_in_runs = False  # not a key: the lot is recorded as the run's own ``lot`` parameter
 
     def __post_init__(self):
-        if not isinstance(self.lot, str) or len(self.lot) > 64 or any(c in self.lot for c in ";\n\r\t"):
-            raise SettingError("lot", "must be text of at most 64 characters without ';' or control characters")
+        import unicodedata
+
+        if not isinstance(self.lot, str) or len(self.lot) > 64 or ";" in self.lot or any(
+                unicodedata.category(c)[0] == "C" or unicodedata.category(c) in ("Zl", "Zp") for c in self.lot):
+            raise SettingError("lot", "must be text of at most 64 characters without ';' or control characters "
+                               "(terminal escapes, bidirectional overrides)")
 
 
 @_section("nightly")

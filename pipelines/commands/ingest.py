@@ -42,6 +42,13 @@ def ingest_command(
     """
     if not math.isfinite(max_deviation_mm):
         fail(f"--max-deviation-mm: must be a finite number of mm, got {max_deviation_mm}")
+    if lot is not None:  # refused as --lot, not as the config file's [ingest] lot; shown escaped
+        from ..sections import IngestSection, SettingError
+
+        try:
+            IngestSection(lot=lot)
+        except SettingError as exc:
+            fail(f"--lot {ascii(lot)[:80]}: {exc.message}")
     overrides = {"ingest.lot": lot, "design.nc": nc, "design.Rp": Rp, "design.Rrp": Rrp, "design.e": e,
                  "modification.dRp": dRp, "modification.dRrp": dRrp}
     try:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import re
+import unicodedata
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from typing import Iterator
@@ -123,8 +124,9 @@ def serial_problem(text: str) -> str | None:
         return "empty: every part needs a serial number"
     if ";" in text:
         return f"serial {text!r} must not contain ';' (it separates pin serials)"
-    if any(ord(c) < 32 for c in text):
-        return f"serial {text!r} contains control characters"
+    bad = next((c for c in text if unicodedata.category(c) in ("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp")), None)
+    if bad is not None:  # C0/C1 controls, DEL, bidirectional overrides (U+202E), unassigned: not printable safely
+        return f"serial {text[:64]!r} contains the control or format character U+{ord(bad):04X}"
     if len(text) > 64:
         return f"serial is {len(text)} characters long, at most 64"
     return None
