@@ -49,6 +49,13 @@ def ingest_command(
             IngestSection(lot=lot)
         except SettingError as exc:
             fail(f"--lot {ascii(lot)[:80]}: {exc.message}")
+    if plot is not None:  # before any work; a name without .png would get one appended by matplotlib
+        from ..outputs import OutputError, check_output_file
+
+        try:
+            check_output_file(plot, "--plot", suffix=".png", make_folders=True)
+        except OutputError as exc:
+            fail(str(exc))
     overrides = {"ingest.lot": lot, "design.nc": nc, "design.Rp": Rp, "design.Rrp": Rrp, "design.e": e,
                  "modification.dRp": dRp, "modification.dRrp": dRrp}
     try:
@@ -81,7 +88,14 @@ def ingest_command(
     if plot is not None:
         from ..ingest.plot import plot_inspection
 
-        summary["plot"] = str(plot_inspection(inspection, cfg.tolerances, plot))
+        from ..outputs import OutputError, write_output
+
+        try:
+            Path(plot).parent.mkdir(parents=True, exist_ok=True)
+            summary["plot"] = str(write_output(plot, lambda tmp: plot_inspection(inspection, cfg.tolerances, tmp),
+                                               "--plot"))
+        except OutputError as exc:
+            fail(str(exc))
     if not check:
         from ..ingest.lake_io import AlreadyIngested, write_inspection
 
