@@ -19,7 +19,6 @@ no half-written file.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import polars as pl
@@ -38,21 +37,11 @@ FEATURES = {
 MAX_COLUMN_NAME = 31
 
 
-def _atomic(path: Path, write) -> Path:
-    path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"{path}: is a directory; give a file name")
-    if not path.parent.is_dir():
-        raise ValueError(f"{path}: folder {path.parent} does not exist")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot write ({os.strerror(exc.errno) if exc.errno else exc})") from exc
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+def _atomic(path: Path, write, option: str) -> Path:
+    """``path`` checked, then written whole through a temporary file (:mod:`pipelines.outputs`)."""
+    from .outputs import check_output_file, write_output
+
+    return write_output(check_output_file(path, option), write, option)
 
 
 def _results_and_sample_run(lake, results_run: str) -> tuple[str, str | None]:
@@ -94,7 +83,7 @@ def pareto(lake, results_run: str) -> pl.DataFrame:
 
 def write_pareto_csv(lake, results_run: str, path) -> Path:
     frame = pareto(lake, results_run)
-    return _atomic(path, lambda tmp: frame.write_csv(tmp))
+    return _atomic(path, lambda tmp: frame.write_csv(tmp), "--pareto")
 
 
 def _summary_rows(lake, results_run: str) -> list[tuple[str, object]]:
@@ -176,7 +165,7 @@ def write_workbook(lake, results_run: str, path) -> Path:
                 sheet.autofilter(0, 0, frame.height, max(0, frame.width - 1))
         book.close()
 
-    return _atomic(path, write)
+    return _atomic(path, write, "--xlsx")
 
 
 def _aqdef_text(text: str) -> str:
@@ -217,4 +206,4 @@ def aqdef_lines(lake, results_run: str) -> list[str]:
 def write_aqdef(lake, results_run: str, path) -> Path:
     """The predictions as one ``.dfq`` file (header and values), CRLF lines as Q-DAS writes them."""
     text = "\r\n".join(aqdef_lines(lake, results_run)) + "\r\n"
-    return _atomic(path, lambda tmp: tmp.write_bytes(text.encode("utf-8")))
+    return _atomic(path, lambda tmp: tmp.write_bytes(text.encode("utf-8")), "--aqdef")
