@@ -428,15 +428,33 @@ OptimizeWeightsSection = _section("optimize_weights")(weights_section(ERRORS, AS
 @_section("verify")
 @dataclass(frozen=True)
 class VerifySection:
-    """Re-sampling of an optimum with fresh draws (thesis §4.5.2, Tables 4-10–4-13)."""
+    """Fresh verification of a recommendation: a single acceptance-sampling plan (ISO 2859-1 vocabulary).
 
-    samples: Any = _help("fresh reducers: \"auto\" = the fewest that can demonstrate Pc (29 956 for 1e-4) "
-                         "or a number", default="auto")
+    The plan (n, c) accepts a failure mode when at most c of n fresh reducers fail; it is the
+    smallest n for which a design at the LTPD = ``max_failure_rate`` passes with probability
+    ≤ β (consumer's risk, split over ``max_attempts`` verifications of one optimisation) and a
+    design at the AQL = ``margin``·LTPD passes with probability ≥ 1 − α (producer's risk)
+    (``pipelines.reliability.plan``; Pc = 1e-4 with the defaults: n = 254 989, c = 17).
+    """
+
+    samples: Any = _help("fresh reducers: \"auto\" = the plan's n (254 989 for Pc = 1e-4 with the default "
+                         "risks), or a number >= that (c is then the largest count that keeps the consumer's risk)",
+                         default="auto")
     step_deg: float = _help("input step of the grid method, deg (refined maxima need none)", default=1.0)
     maxima: str = _help("refined (the supremum over the input angle) | grid (the thesis's grid of step_deg)",
                         default="refined")
     seed: int | None = _help("seed of the fresh draws (default: derived from the optimisation seed)", default=None)
     threads: int = _help("engine threads", default=2)
+    # -- the acceptance-sampling plan ------------------------------------------------------------
+    max_failure_rate: Optional[float] = _help("LTPD: the failure rate a design must not have (default: "
+                                              "[optimize] max_failure_rate, Pc)", default=None)
+    margin: float = _help("design margin m: AQL = m·LTPD, the rate a good design has (0 < m < 1)", default=0.5)
+    producer_risk: float = _help("α: at most this probability that a design at the AQL fails a verification",
+                                 default=0.10)
+    consumer_risk: float = _help("β: at most this probability that a design at the LTPD passes any of the "
+                                 "max_attempts verifications of one optimisation", default=0.05)
+    max_attempts: int = _help("declared maximum number of verification attempts of one optimisation "
+                              "(each gets consumer_risk / max_attempts)", default=1)
 
     def __post_init__(self):
         if self.samples != "auto" and (isinstance(self.samples, bool) or not isinstance(self.samples, int)
@@ -450,6 +468,16 @@ class VerifySection:
             raise SettingError("seed", f"must be >= 0, got {self.seed}")
         if self.threads < 1:
             raise SettingError("threads", f"must be >= 1, got {self.threads}")
+        if self.max_failure_rate is not None and not 0 < self.max_failure_rate < 1:
+            raise SettingError("max_failure_rate", f"must be in (0, 1), got {self.max_failure_rate}")
+        if not 0 < self.margin < 1:
+            raise SettingError("margin", f"must be in (0, 1) (AQL = margin·LTPD), got {self.margin}")
+        if not 0 < self.producer_risk < 0.5:
+            raise SettingError("producer_risk", f"must be in (0, 0.5), got {self.producer_risk}")
+        if not 0 < self.consumer_risk < 0.5:
+            raise SettingError("consumer_risk", f"must be in (0, 0.5), got {self.consumer_risk}")
+        if isinstance(self.max_attempts, bool) or not isinstance(self.max_attempts, int) or self.max_attempts < 1:
+            raise SettingError("max_attempts", f"must be an integer >= 1, got {self.max_attempts!r}")
 
 
 @_section("executor")

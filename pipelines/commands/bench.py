@@ -20,6 +20,7 @@ BENCHMARKS = {
                  {"reducers": 20_000, "rss_samples": 1_000_000, "threads": 2},
                  {"reducers": 5_000, "rss_samples": 100_000, "threads": 2}),
     "optimize": ("benchmarks.optimize:bench_optimize", {"quick": False}, {"quick": True}),
+    "verify": ("benchmarks.verify:bench_verify", {"quick": False}, {"quick": True}),
     "dask": ("benchmarks.dask_bench:bench_dask", {"quick": False}, {"quick": True}),
     "measured": ("benchmarks.measured:bench_measured", {}, {"repeat": 5}),
 }

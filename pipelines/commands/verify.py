@@ -12,55 +12,57 @@ from ..lake import Lake, LakeError
 from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
-def _ljust(text: str, width: int) -> str:
-    """Left-justify counting East Asian wide characters as two columns."""
-    import unicodedata
-
-    cells = sum(2 if unicodedata.east_asian_width(ch) in "WF" else 1 for ch in text)
-    return text + " " * max(0, width - cells)
-
-
-def _pct(v) -> str:
-    return "n/a" if v is None else f"{v:.2f} %"
-
-
-def _pct(v) -> str:
-    return "n/a" if v is None else f"{v:.4f} %"
-
-
-def print_table(s: dict) -> None:
-    v = s["verification"]
-    ke, bl = v["ke"], v["backlash"]
-    o = s["optimisation"]
-    lines = [
-        f"{s['run_id']}: recommendation of {s['optimize_run_id']} (f = {s['objective_mm']:.4f} mm) on "
-        f"{v['n']} fresh reducers (seed {s['seed']}, stream attempt {s['attempt']}; optimisation seed "
-        f"{s['optimize_seed']}), {v['method']} maxima, in {s['wall_seconds']:.1f} s",
-        "",
-        f"  {_ljust('thesis Table 4-10 layout', 36)}{'kinematic error':>20}{'backlash':>20}",
-        f"  {_ljust('failures (未達目標數量)', 36)}{ke['failures']:>20}{bl['failures']:>20}",
-        f"  {_ljust('reliability (可靠度)', 36)}{_pct(100 * (1 - ke['estimate'])):>20}"
-        f"{_pct(100 * (1 - bl['estimate'])):>20}",
-        f"  {_ljust('largest max value, arcsec', 36)}{_num(v['worst_ke_arcsec']):>20}{_num(v['worst_backlash_arcsec']):>20}",
-        f"  interfering reducers: {v['n_interfering']}",
-        "",
-        *(f"  {c}" for c in s["claims"]),
-        "",
-        f"verdict: {v['verdict']} — meets Pc = {ke['target']:g} at {100 * ke['confidence']:g} % confidence: "
-        f"{'yes' if v['verdict'] == 'PASS' else 'NO'}"
-        + (f"   (the optimisation's own verification: {o['verify_verdict']}, {o['repair_steps']} repair steps)"
-           if o.get("verify_verdict") else ""),
-    ]
-    typer.echo("\n".join(lines))
-
-
 def _num(v) -> str:
     return "n/a" if v is None or v != v else f"{v:.1f}"
 
 
+def plan_lines(plan: dict) -> list[str]:
+    """The plan and its operating characteristic, as a quality engineer reads them (ISO 2859-1 terms)."""
+    return [f"  plan (single sampling by attributes, per failure mode): n = {plan['n']:,}, c = {plan['c']} — "
+            f"accept a mode when at most {plan['c']} of {plan['n']:,} fresh reducers fail it",
+            f"  AQL {plan['aql']:.3g} (margin·Pc): P(accept) = {plan['p_accept_at_aql']:.3f} "
+            f"(producer's risk α = {plan['producer_risk']:.3g})",
+            f"  LTPD {plan['ltpd']:.3g} (Pc): P(accept) = {plan['p_accept_at_ltpd']:.4f} "
+            f"(consumer's risk β = {plan['consumer_risk']:.3g} for this attempt)"]
+
+
+def history_lines(history: list[dict], pooled: dict) -> list[str]:
+    """Every recorded verification of the run, then the pooled count (information only)."""
+    out = [f"  every verification of this recommendation's run ({len(history)}):"]
+    for r in history:
+        out.append(f"    {r['recorded_by']:<13} attempt {r['attempt']:>5}: n {r['plan_samples'] or r['samples']:>9,}"
+                   f", c {'—' if r['acceptance_number'] is None else r['acceptance_number']}, judged "
+                   f"{r['samples']:,}{' (curtailed)' if r['is_curtailed'] else ''}: KE {r['ke_failures']}, "
+                   f"backlash {r['backlash_failures']}: {r['verdict']}")
+    out.append(f"  pooled over the {pooled['verifications']} fresh streams (information, not a verdict): "
+               f"KE {pooled['ke_failures']}, backlash {pooled['backlash_failures']} failures of "
+               f"{pooled['samples']:,}; {pooled['passes']} of {pooled['verifications']} passed")
+    return out
+
+
+def print_table(s: dict) -> None:
+    v = s["verification"]
+    o = s["optimisation"]
+    lines = [
+        f"{s['run_id']}: recommendation of {s['optimize_run_id']} (f = {s['objective_mm']:.4f} mm) on "
+        f"fresh reducers (seed {s['seed']}, stream attempt {s['attempt']}; optimisation seed "
+        f"{s['optimize_seed']}), {v['method']} maxima, in {s['wall_seconds']:.1f} s",
+        *plan_lines(s["plan"]),
+        "",
+        *(f"  {c}" for c in s["claims"]),
+        f"  largest max KE {_num(v['worst_ke_arcsec'])}″, largest max backlash {_num(v['worst_backlash_arcsec'])}″ "
+        f"of the non-interfering reducers judged; interfering reducers: {v['n_interfering']}",
+    ]
+    if o.get("verify_verdict"):
+        lines.append(f"  the optimisation's own verification: {o['verify_verdict']}, {o['repair_steps']} repair steps")
+    lines += ["", *history_lines(s["history"], s["pooled"]), "",
+              f"verdict: {v['verdict']}"]
+    typer.echo("\n".join(lines))
+
+
 def verify_command(
     run: Annotated[str, typer.Argument(help="Id of a committed `cyclo optimize` run.")],
-    samples: Annotated[Optional[int], typer.Option(min=1, help="Fresh reducers (default: the fewest that can demonstrate Pc at the run's confidence, 29 956 for Pc = 1e-4; the thesis used 2000).")] = None,
+    samples: Annotated[Optional[int], typer.Option(min=1, help="Fresh reducers (default: the run's plan n, 254 989 for Pc = 1e-4 with the default risks). Fewer cannot demonstrate the claim: exit 2; more keep the LTPD and risks with their own c.")] = None,
     maxima: Annotated[Optional[str], typer.Option(help="refined (default: the supremum over the continuous input angle) or grid (the thesis's grid of --step-deg).")] = None,
     step_deg: Annotated[Optional[float], typer.Option(min=1e-9, help="Input step of the grid method, deg (thesis: 1).")] = None,
     method: Annotated[str, typer.Option(help="mc (plain Monte Carlo, default) or subset (subset simulation, for rare rates 1e-5…1e-6).")] = "mc",
@@ -71,11 +73,11 @@ def verify_command(
     scheduler: SchedulerOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout; no progress bar.")] = False,
 ) -> None:
-    """Verify a recommendation on fresh reducers: failures, Clopper–Pearson interval, PASS/FAIL against Pc.
+    """Verify a recommendation on fresh reducers by its acceptance-sampling plan: failures, interval, PASS/FAIL.
 
-    Checks exactly RUN's optimize_results row (the recommendation after repair and rounding) on a stream disjoint from the optimisation's (a new one at every call) and records a `verify` run. PASS: each mode's one-sided upper bound (KE counting interference; backlash) ≤ Pc.
+    Checks exactly RUN's optimize_results row (the recommendation after repair and rounding) on a stream disjoint from the optimisation's (a new one at every call) and records a `verify` run. The plan (n, c) comes from the run's [verify] section: LTPD = Pc (a design at Pc passes with probability ≤ β), AQL = margin·Pc (a design there passes with probability ≥ 1 − α). PASS: each mode (KE counting interference; backlash) has at most c failures of n. The check stops FAIL as soon as a mode exceeds c (curtailed).
 
-    A zero-failure demonstration is strict: a design whose true rate p is just inside Pc passes another one only with probability (1 − p)^N, so a FAIL on a new stream after the optimisation's PASS says the recommendation has little margin.
+    Every verification is recorded and listed (the run's own repair attempts and every earlier `cyclo verify`), with the count pooled over them as information: re-running until one passes is visible, and is not a verdict.
 
     Exit codes: 0 PASS; 3 FAIL (the target is not demonstrated); 2 bad input; 130 interrupted.
     """
@@ -96,7 +98,8 @@ def verify_command(
             else:
                 fail(f"--method: must be mc or subset, got {method!r}")
     except (ConfigError, LakeError, ValueError) as exc:
-        fail(str(exc))
+        msg = str(exc)
+        fail(f"--samples {samples}{msg[len('samples'):]}" if msg.startswith("samples:") else msg)
     except KeyboardInterrupt:
         fail("interrupted: the verification was not recorded (earlier runs are intact)", code=130)
     if as_json:

@@ -85,13 +85,42 @@ class OptimizeConfig:
     confidence: float = 0.95
     zone_step_mm: float = 0.001
     verify: bool = True
-    verify_samples: int = 29956
+    verify_samples: int | None = None  # None: the verification plan's n
     verify_maxima: str = "refined"
     verify_step_deg: float = 1.0
     repair_factor: float = 0.9
     max_repairs: int = 30
     threads: int = 2
     assembly: AssemblySpec | None = None  # None: the single-disk reducer with the ideal output
+    # -- the verification plan ([verify], pipelines.reliability.plan) -------------------------------
+    # LTPD (None: max_failure_rate, Pc), AQL = margin·LTPD, producer's risk α, consumer's risk β over
+    # at most verify_max_attempts verification attempts of one optimisation (β / attempts each).
+    verify_max_failure_rate: float | None = None
+    verify_margin: float = 0.5
+    verify_producer_risk: float = 0.10
+    verify_consumer_risk: float = 0.05
+    verify_max_attempts: int = 1
+
+    @property
+    def verify_ltpd(self) -> float:
+        """The plan's LTPD: ``[verify] max_failure_rate``, else Pc of the optimisation."""
+        return self.max_failure_rate if self.verify_max_failure_rate is None else self.verify_max_failure_rate
+
+    def verification_plan(self, attempts: int | None = None, samples: int | None = None):
+        """The acceptance-sampling plan of one verification attempt (:class:`~pipelines.reliability.plan.SamplingPlan`).
+
+        ``attempts`` (default ``verify_max_attempts``): the consumer's risk is split over that many
+        attempts. ``samples`` (default ``verify_samples``, None: the chosen plan's n): a larger n keeps
+        the LTPD and the per-attempt consumer's risk with the largest c they allow; a smaller one
+        cannot meet both risks and raises ``ValueError``.
+        """
+        from ..reliability.plan import choose_plan, plan_for_samples, split_consumer_risk
+
+        beta = split_consumer_risk(self.verify_consumer_risk, self.verify_max_attempts if attempts is None
+                                   else attempts)
+        plan = choose_plan(self.verify_ltpd, self.verify_margin, self.verify_producer_risk, beta)
+        n = self.verify_samples if samples is None else samples
+        return plan if n is None or n == plan.n else plan_for_samples(plan, int(n))
 
     @property
     def registry(self) -> Registry:
@@ -131,6 +160,8 @@ class OptimizeConfig:
         d["bounds_mm"] = {k: tuple(v) for k, v in d["bounds_mm"].items()}
         d["input"] = InputRange(**d["input"])
         d["assembly"] = AssemblySpec(**d["assembly"]) if d.get("assembly") else None
+        if "verify_margin" not in d:  # a run recorded before verification plans: its n was the k = 0 rule's
+            d.pop("verify_samples", None)
         known = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in d.items() if k in known})
 
@@ -180,18 +211,22 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
         input=InputRange(s.start_deg, s.stop_deg, s.step_deg), solver=s.solver, driver=o.driver,
         infeasible=o.infeasible, penalty_mm_per_failure=o.penalty_mm_per_failure,
         maxima=s.maxima, confidence=o.confidence, zone_step_mm=o.zone_step_mm, verify=o.verify,
-        verify_samples=samples_needed(o.max_failure_rate, o.confidence) if v.samples == "auto" else v.samples, verify_maxima=v.maxima,
+        verify_samples=None if v.samples == "auto" else v.samples, verify_maxima=v.maxima,
         verify_step_deg=v.step_deg, repair_factor=o.repair_factor, max_repairs=o.max_repairs, threads=o.threads,
+        verify_max_failure_rate=v.max_failure_rate, verify_margin=v.margin, verify_producer_risk=v.producer_risk,
+        verify_consumer_risk=v.consumer_risk, verify_max_attempts=v.max_attempts,
     )
     bounds = {k: c.bounds_mm[k] for k in c.variable_names}
     if o.it_grade:
         bounds = it_grade_bounds(bounds, c.design, o.it_grade, cfg.source)
     c = OptimizeConfig(**{**c.__dict__, "bounds_mm": bounds})
-    needed = samples_needed(o.max_failure_rate, o.confidence)
-    if c.verify and c.verify_samples < needed:
+    if c.verify:
         loc = f"{cfg.source}: " if cfg.source else ""
-        raise ConfigError(f"{loc}[verify] samples: {c.verify_samples} fresh reducers cannot demonstrate Pc = "
-                          f"{o.max_failure_rate:g} at {o.confidence:g} (needs >= {needed}); use \"auto\"")
+        try:
+            c.verification_plan()
+        except ValueError as exc:
+            key = "samples" if c.verify_samples is not None and str(exc).startswith("samples") else "margin"
+            raise ConfigError(f"{loc}[verify] {key}: {exc}") from None
     check_undercut(c, cfg.source)
     return c
 

@@ -1,13 +1,23 @@
-"""Fresh verification of a recommendation: does it meet Pc on reducers it was not chosen on?
+"""Fresh verification of a recommendation: an acceptance-sampling plan on reducers it was not chosen on.
 
 A design picked as the best of many on the same draws is confirmed on a disjoint stream
 (DESIGN.md §8): the recommendation's zones and modification are re-sampled with a seed derived
 from the optimisation seed, the key VERIFY_STREAM and an *attempt* number, so every verification
-of a run (each repair step, each later ``cyclo verify``) gets draws of its own. By default
-N = ``samples_to_demonstrate(Pc)`` reducers (29 956 for 1e-4) with refined maxima (the thesis's
-grid is an option). Verdict per mode: PASS when the one-sided Clopper–Pearson upper bound of the
-failure rate is ≤ Pc (``pipelines.reliability.bounds.rate_claim``); the recommendation passes when
-both modes pass. ``pipelines.optimize.verify`` records one as a ``verify`` run.
+of a run (each repair step, each later ``cyclo verify``) gets draws of its own — never the same
+stream twice, so no verdict is had by redrawing one stream.
+
+The verdict comes from a declared single sampling plan (n, c) per failure mode
+(:meth:`OptimizeConfig.verification_plan`, ``pipelines.reliability.plan``): a mode is accepted when
+at most c of the n fresh reducers fail it (KE counting interference; backlash); the
+recommendation passes when both modes are accepted. A design at the LTPD (Pc) passes with
+probability ≤ β / max_attempts, one at the AQL (margin·Pc) with probability ≥ 1 − α. Since
+B(c; n, LTPD) ≤ β_attempt, accepting is the same as the one-sided Clopper–Pearson bound at
+1 − β_attempt being ≤ LTPD, so each mode's claim (estimate, interval) is stated at that level.
+
+Cost: reducers are judged in chunks in index order, and the verification is *curtailed*: it stops
+FAIL as soon as a mode has c + 1 failures (failures only accumulate); refined maxima are screened by
+proven bounds (``pipelines.reliability.screened.mode_flags``: a reducer whose bounds decide both
+modes is not refined). Flags are those of the fully refined maxima either way.
 
 An assembly config draws fresh assemblies (``pipelines.assembly_sampling.sample_assemblies``, the same
 seeds) and judges them with ``pipelines.reliability.assembly_flags.assembly_mode_flags``, on the maxima
@@ -25,7 +35,8 @@ from engine.geometry import Modification
 from ..executor import executor_or_local
 from ..assembly_sampling import sample_assemblies
 from ..reliability.assembly_flags import assembly_mode_flags
-from ..reliability.bounds import RateClaim, max_allowed_failures, rate_claim
+from ..reliability.bounds import RateClaim, rate_claim
+from ..reliability.plan import SamplingPlan
 from ..reliability.sequential import FIRST_CHUNK, chunk_schedule
 from ..reliability.screened import MaximaMethod, mode_flags
 from ..sampling import Tolerances
@@ -45,7 +56,12 @@ def verification_seed(optimize_seed: int, attempt: int = 0) -> int:
 
 @dataclass(frozen=True)
 class Verification:
-    """A fresh verification: n reducers of stream ``seed``, per-mode claims against Pc."""
+    """A fresh verification: the plan, what ``n`` reducers of stream ``seed`` showed, and the verdict.
+
+    ``n`` is the number of reducers judged: ``plan.n``, or fewer when the verification was curtailed
+    (a mode exceeded c, FAIL whatever the rest hold). ``ke``/``backlash`` state each mode's count with
+    its estimate and Clopper–Pearson interval (level 1 − 2β_attempt) over those ``n`` reducers.
+    """
 
     seed: int
     attempt: int
@@ -57,20 +73,50 @@ class Verification:
     seconds: float
     worst_ke_arcsec: float
     worst_backlash_arcsec: float
+    plan: SamplingPlan | None = None
+    zones: tuple = ()  # the judged design's zones, in the config's zone order (each in its error's unit)
+    modification: tuple = ()  # (dRp, dRrp) mm
+    objective_mm: float = float("nan")  # f = Σ w·TZ of the judged zones
+
+    @property
+    def is_curtailed(self) -> bool:
+        return self.plan is not None and self.n < self.plan.n
+
+    def mode_verdict(self, claim: RateClaim) -> str:
+        """PASS when the plan accepts the mode: at most c failures in all n reducers."""
+        if self.plan is None:
+            return claim.verdict
+        return "PASS" if not self.is_curtailed and self.plan.accepts(claim.failures) else "FAIL"
 
     @property
     def passed(self) -> bool:
-        return self.ke.passed and self.backlash.passed
+        return self.mode_verdict(self.ke) == "PASS" and self.mode_verdict(self.backlash) == "PASS"
 
     @property
     def verdict(self) -> str:
         return "PASS" if self.passed else "FAIL"
 
+    def mode_text(self, claim: RateClaim) -> str:
+        """One line per mode: the count against c, the estimate and its interval, the mode's verdict."""
+        p = self.plan
+        level = f"{100 * (2 * claim.confidence - 1):g}"
+        head = (f"{claim.mode}: {claim.failures} of {claim.n:,} fresh reducers failed"
+                + (f" (curtailed: c = {p.c} exceeded after {claim.n:,} of {p.n:,})" if self.is_curtailed else
+                   f" (accept at most c = {p.c})" if p is not None else ""))
+        est = (f"estimate {claim.estimate:.2e}, {level} % Clopper–Pearson interval "
+               f"{claim.lower:.2e}–{claim.upper:.2e}")
+        return f"{head}; {est}: {self.mode_verdict(claim)}"
+
     def as_dict(self) -> dict:
+        modes = {}
+        for name, claim in (("ke", self.ke), ("backlash", self.backlash)):
+            modes[name] = claim.as_dict() | {"verdict": self.mode_verdict(claim),
+                                             "acceptance_number": None if self.plan is None else self.plan.c}
         return {"seed": self.seed, "attempt": self.attempt, "n": self.n, "n_interfering": self.n_interfering,
-                "ke": self.ke.as_dict(), "backlash": self.backlash.as_dict(), "method": self.method,
-                "verdict": self.verdict, "seconds": self.seconds, "worst_ke_arcsec": self.worst_ke_arcsec,
-                "worst_backlash_arcsec": self.worst_backlash_arcsec}
+                **modes, "method": self.method, "verdict": self.verdict, "seconds": self.seconds,
+                "worst_ke_arcsec": self.worst_ke_arcsec, "worst_backlash_arcsec": self.worst_backlash_arcsec,
+                "plan": None if self.plan is None else self.plan.as_dict(), "is_curtailed": self.is_curtailed,
+                "objective_mm": self.objective_mm}
 
 
 def verification_method(config: OptimizeConfig, maxima: str | None = None, step_deg: float | None = None) -> MaximaMethod:
@@ -82,23 +128,27 @@ def verification_method(config: OptimizeConfig, maxima: str | None = None, step_
 
 def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modification, *, attempt: int,
                        samples: int | None = None, how: MaximaMethod | None = None, seed: int | None = None,
-                       executor=None, stop_on_fail: bool = False) -> Verification:
-    """Count failures of ``samples`` (default ``config.verify_samples``) fresh reducers of (tol, mod).
+                       executor=None, stop_on_fail: bool = True, plan: SamplingPlan | None = None,
+                       on_chunk=None) -> Verification:
+    """Judge fresh reducers of (tol, mod) by the verification plan (``config.verification_plan()``).
 
-    ``stop_on_fail``: stop after the chunk where a mode exceeds the failures n allows (the verdict is
-    FAIL whatever the rest hold); the claims are then those of the reducers evaluated (their upper
-    bound exceeds the full n's, so they FAIL too).
+    ``samples``: n (default: the plan's; a larger n keeps the LTPD and risks with its own c, a smaller
+    one raises ``ValueError``: it cannot demonstrate the claim). ``plan``: a plan to use instead
+    (e.g. one of ``config.verification_plan(attempts=...)``). ``stop_on_fail`` (curtailment, on by
+    default): stop after the chunk where a mode exceeds c. ``on_chunk(done, n)``: progress.
     """
     t0 = time.perf_counter()
-    n = int(config.verify_samples if samples is None else samples)
+    plan = plan or config.verification_plan(samples=samples)
+    if samples is not None and plan.n != samples:
+        raise ValueError(f"samples: {samples} differs from the plan's n = {plan.n}")
+    n = plan.n
     how = how or verification_method(config)
     seed = verification_seed(config.seed, attempt) if seed is None else int(seed)
-    allowed = max_allowed_failures(n, config.max_failure_rate, config.confidence)
     n_ke = n_bl = n_int = done = 0
     worst_ke = worst_bl = float("nan")
     with executor_or_local(executor, config.threads) as ex:
         for start, stop in chunk_schedule(n, FIRST_CHUNK if stop_on_fail else CHUNK, CHUNK):
-            if stop_on_fail and max(n_ke, n_bl) > allowed:
+            if stop_on_fail and max(n_ke, n_bl) > plan.c:
                 break
             done = stop
             if config.assembly is None:
@@ -114,9 +164,12 @@ def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modificatio
             worst_ke = np.nanmax([worst_ke, f.worst_ke_arcsec]) if not np.isnan(f.worst_ke_arcsec) else worst_ke
             worst_bl = (np.nanmax([worst_bl, f.worst_backlash_arcsec]) if not np.isnan(f.worst_backlash_arcsec)
                         else worst_bl)
-    pc, conf = config.max_failure_rate, config.confidence
-    return Verification(seed, attempt, done, n_int, rate_claim("KE", n_ke, done, pc, conf),
-                        rate_claim("backlash", n_bl, done, pc, conf), how.label, time.perf_counter() - t0,
-                        float(worst_ke), float(worst_bl))
-
-
+            if on_chunk is not None:
+                on_chunk(done, n)
+    ltpd, conf = plan.ltpd, 1.0 - plan.consumer_risk
+    zones = [tol.as_dict()[k] for k in config.zone_names]
+    return Verification(seed, attempt, done, n_int, rate_claim("KE", n_ke, done, ltpd, conf),
+                        rate_claim("backlash", n_bl, done, ltpd, conf), how.label, time.perf_counter() - t0,
+                        float(worst_ke), float(worst_bl), plan, tuple(float(z) for z in zones),
+                        (float(mod.dRp), float(mod.dRrp)),
+                        float(sum(config.weights[k] * z for k, z in zip(config.zone_names, zones))))

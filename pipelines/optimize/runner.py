@@ -202,6 +202,11 @@ def write_run(lake: Lake, result: OptimizeResult) -> None:
     with lake.run(RUN_KIND, {**c.as_dict(), "fingerprint": c.fingerprint()}, seed=c.seed, run_id=result.run_id) as run:
         run.write("optimize_evaluations", evaluation_rows(c, result.records))
         run.write("optimize_results", result_row(result))
+        rec = result.recommendation
+        if rec is not None and rec.verifications:  # every fresh verification of the run, failed ones too
+            from .verify import verification_table
+
+            run.write("optimize_verifications", verification_table(c, result.run_id, rec.verifications))
 
 
 def result_row(result: OptimizeResult) -> pa.Table:

@@ -1,9 +1,12 @@
 """``verify``: a fresh verification of an optimize run's recommendation, recorded in the lake.
 
 The recommendation is the run's ``optimize_results`` row (after repair and rounding; an assembly's zones
-in ``recommended_zones``, in the run's zone order); each call
-draws a new stream (attempt ``CLI_ATTEMPTS`` + the verifications already recorded for the run),
-see :mod:`pipelines.optimize.fresh`. One ``verify`` run holds the ``optimize_verifications`` row.
+in ``recommended_zones``, in the run's zone order); each call draws a new stream (attempt
+``CLI_ATTEMPTS`` + the verifications already recorded for the run), see :mod:`pipelines.optimize.fresh`,
+and is judged by the run's verification plan. One ``verify`` run holds the ``optimize_verifications``
+row. Every verification of an optimisation is a row of that table: the optimize run's own attempts
+(its repair steps, rows of the optimize run itself, :func:`verification_table`) and every later
+``cyclo verify`` (rows of ``verify`` runs); ``query optimize_summary`` lists them all.
 """
 from __future__ import annotations
 
@@ -17,13 +20,51 @@ from ..lake.find import runs_with
 from ..lake.schema import file_schema
 from ..sampling import Tolerances
 from .config import OptimizeConfig
-from .fresh import VERIFY_STREAM, fresh_verification, verification_method, verification_seed
+from .fresh import VERIFY_STREAM, Verification, fresh_verification, verification_method, verification_seed
 from .runner import load_run
 
-__all__ = ["VERIFY_STREAM", "CLI_ATTEMPTS", "verification_seed", "verify"]
+__all__ = ["VERIFY_STREAM", "CLI_ATTEMPTS", "verification_seed", "verify", "verification_row",
+           "verification_table", "recorded_verifications"]
 
 #: attempt numbers of `cyclo verify` start here (the optimisation's repair steps use 0, 1, ...)
 CLI_ATTEMPTS = 1000
+
+
+def verification_row(config: OptimizeConfig, optimize_run_id: str, v: Verification, step_deg: float) -> dict:
+    """The ``optimize_verifications`` row of verification ``v`` of ``optimize_run_id``'s design."""
+    p = v.plan
+    row = {"optimize_run_id": optimize_run_id, "sample_run_id": None, "results_run_id": None, "seed": v.seed,
+           "optimize_seed": config.seed, "samples": v.n, "step_deg": step_deg, "objective_mm": v.objective_mm,
+           "n_ke_failures": v.ke.failures, "n_backlash_failures": v.backlash.failures,
+           "n_interfering": v.n_interfering, "wall_seconds": v.seconds, "maxima_method": v.method,
+           "attempt": v.attempt, "max_failure_rate": config.max_failure_rate, "confidence": v.ke.confidence,
+           "ke_failure_lower": v.ke.lower, "ke_failure_bound": v.ke.upper,
+           "backlash_failure_lower": v.backlash.lower, "backlash_failure_bound": v.backlash.upper,
+           "verdict": v.verdict, "is_curtailed": v.is_curtailed,
+           "recommended_zones": list(v.zones) or None,
+           "dRp_mm": v.modification[0] if v.modification else None,
+           "dRrp_mm": v.modification[1] if v.modification else None}
+    if p is not None:
+        row |= {"plan_samples": p.n, "acceptance_number": p.c, "aql": p.aql, "ltpd": p.ltpd,
+                "producer_risk": p.producer_risk, "consumer_risk": p.consumer_risk,
+                "max_attempts": config.verify_max_attempts}
+    return row
+
+
+def verification_table(config: OptimizeConfig, optimize_run_id: str, verifications) -> pa.Table:
+    """Rows of an optimize run's own verifications (its repair attempts), in attempt order."""
+    schema = file_schema("optimize_verifications")
+    step = config.verify_step_deg
+    rows = [verification_row(config, optimize_run_id, v, step) for v in verifications]
+    return pa.Table.from_pylist([{f.name: r.get(f.name) for f in schema} for r in rows], schema=schema)
+
+
+def recorded_verifications(lake: Lake, optimize_run_id: str) -> list[dict]:
+    """Every recorded verification of ``optimize_run_id`` (its own attempts, then ``cyclo verify`` runs), by attempt."""
+    from ..queries import run_query
+
+    rows = run_query(lake, "optimize_verifications", {"run_id": optimize_run_id}).to_dicts()
+    return rows
 
 
 def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxima: str | None = None,
@@ -38,26 +79,34 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
     else:
         tol = config.assembly.tolerances(*result["recommended_zones"])
     mod = Modification(result["dRp_mm"], result["dRrp_mm"])
+    plan = config.verification_plan(samples=samples)  # ValueError "samples: ..." below the plan's n
     attempt = CLI_ATTEMPTS + len(runs_with(lake, "verify", optimize_run_id=optimize_run_id))
     how = verification_method(config, maxima, step_deg)
     if threads is not None:
         config = OptimizeConfig(**{**config.__dict__, "threads": int(threads)})
-    v = fresh_verification(config, tol, mod, attempt=attempt, samples=samples, how=how, seed=seed,
-                           executor=executor)
-    row = {"optimize_run_id": optimize_run_id, "sample_run_id": None, "results_run_id": None, "seed": v.seed,
-           "optimize_seed": config.seed, "samples": v.n, "step_deg": how.step_deg,
-           "objective_mm": result["objective_mm"], "n_ke_failures": v.ke.failures,
-           "n_backlash_failures": v.backlash.failures, "n_interfering": v.n_interfering, "wall_seconds": v.seconds,
-           "maxima_method": v.method, "attempt": attempt, "max_failure_rate": config.max_failure_rate,
-           "confidence": config.confidence, "ke_failure_lower": v.ke.lower, "ke_failure_bound": v.ke.upper,
-           "backlash_failure_lower": v.backlash.lower, "backlash_failure_bound": v.backlash.upper,
-           "verdict": v.verdict}
-    params = {"optimize_run_id": optimize_run_id, "samples": v.n, "maxima_method": v.method, "seed": v.seed,
-              "attempt": attempt}
+    v = fresh_verification(config, tol, mod, attempt=attempt, how=how, seed=seed, executor=executor, plan=plan)
+    row = verification_row(config, optimize_run_id, v, how.step_deg)
+    params = {"optimize_run_id": optimize_run_id, "samples": plan.n, "maxima_method": v.method, "seed": v.seed,
+              "attempt": attempt, "plan": {"n": plan.n, "c": plan.c, "aql": plan.aql, "ltpd": plan.ltpd,
+                                           "producer_risk": plan.producer_risk,
+                                           "consumer_risk": plan.consumer_risk}}
+    schema = file_schema("optimize_verifications")
     with lake.run("verify", params, seed=v.seed) as run:
-        run.write("optimize_verifications", pa.Table.from_pylist([row], schema=file_schema("optimize_verifications")))
-    return {"run_id": run.run_id, **row, "verification": v.as_dict(),
-            "claims": [v.ke.text(), v.backlash.text()],
+        run.write("optimize_verifications", pa.Table.from_pylist([{f.name: row.get(f.name) for f in schema}],
+                                                                 schema=schema))
+    history = recorded_verifications(lake, optimize_run_id)
+    return {"run_id": run.run_id, **row, "verification": v.as_dict(), "plan": plan.as_dict(),
+            "claims": [v.mode_text(v.ke), v.mode_text(v.backlash)],
+            "history": history, "pooled": pooled(history),
             "optimisation": {"samples": config.samples, "maxima_method": result.get("maxima_method"),
                              "repair_steps": result.get("repair_steps"),
                              "verify_verdict": result.get("verify_verdict")}}
+
+
+def pooled(history: list[dict]) -> dict:
+    """Failures per mode summed over every recorded fresh stream (information, not a verdict)."""
+    n = sum(int(r["samples"]) for r in history)
+    return {"verifications": len(history), "samples": n,
+            "ke_failures": sum(int(r["ke_failures"]) for r in history),
+            "backlash_failures": sum(int(r["backlash_failures"]) for r in history),
+            "passes": sum(1 for r in history if r["verdict"] == "PASS")}

@@ -110,6 +110,35 @@ def choose_plan(pc: float, margin: float = 0.5, producer_risk: float = 0.10, con
         c += 1
 
 
+def plan_for_samples(plan: SamplingPlan, n: int) -> SamplingPlan:
+    """The plan of ``n`` fresh reducers with ``plan``'s LTPD, AQL and risks: c = the largest count with
+    B(c; n, LTPD) ≤ β. ``n`` below ``plan.n`` (the smallest n that meets both risks) cannot demonstrate
+    the claim: ``ValueError`` starting ``samples:``; so does an n for which that c misses the producer's risk.
+    """
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"samples: must be an integer >= 1, got {n!r}")
+    what = (f"LTPD {plan.ltpd:g} (AQL {plan.aql:g}) at producer's risk {plan.producer_risk:g} and consumer's "
+            f"risk {plan.consumer_risk:.3g}")
+    if n < plan.n:
+        raise ValueError(f"samples: {n:,} fresh reducers cannot demonstrate {what}: the smallest plan needs "
+                         f"n = {plan.n:,} (c = {plan.c}); use the plan's n (\"auto\", or leave --samples out)")
+    if n == plan.n:
+        return plan
+    lo, hi = plan.c, n - 1  # B(lo; n, LTPD) ≤ β holds (n ≥ plan.n); bisect for the last c that keeps it
+    if binom.cdf(hi, n, plan.ltpd) <= plan.consumer_risk:
+        lo = hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if binom.cdf(mid, n, plan.ltpd) <= plan.consumer_risk:
+            lo = mid
+        else:
+            hi = mid
+    if binom.cdf(lo, n, plan.aql) < 1.0 - plan.producer_risk:
+        raise ValueError(f"samples: with {n:,} fresh reducers no acceptance number meets {what}; use the "
+                         f"plan's n = {plan.n:,} (\"auto\")")
+    return SamplingPlan(n, int(lo), plan.aql, plan.ltpd, plan.producer_risk, plan.consumer_risk)
+
+
 def split_consumer_risk(consumer_risk: float, attempts: int) -> float:
     """β per attempt so that ``attempts`` verifications of one optimisation keep β overall (Bonferroni)."""
     if isinstance(attempts, bool) or not isinstance(attempts, int) or attempts < 1:
