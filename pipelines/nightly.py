@@ -226,33 +226,42 @@ class Nightly:
         return self._stage("optimize", None, lambda: _key("optimize", problem.fingerprint()), work, reuse=committed)
 
     def verify(self, optimize_run: str) -> StageRecord:
-        """The verdict of the recommendation: its fresh verification, recorded in the optimize run.
+        """The gate: a fresh verification of the recommendation as its own ``verify`` run.
 
-        The optimize stage verified (and repaired) the recommendation on fresh reducers; this stage
-        prints and records that verdict and fails (exit 3) unless it is PASS. Drawing yet another
-        minimal-N stream would test the demonstration's power, not the recommendation: a design just
-        inside Pc passes a second zero-failure demonstration with probability (1 − p)^N only
-        (``cyclo verify RUN`` does that on request).
+        Draws a new stream (``pipelines.optimize.verify.verify``: the next attempt of the run, seed
+        derived from the optimisation's) and judges it by the run's acceptance-sampling plan; recorded
+        with every other verification of the run. FAIL stops the chain with exit 3. Skipped (the
+        recorded verification reused, nothing redrawn) when the recommendation and the plan are
+        unchanged since a committed nightly.
         """
-        def work():
-            row = self.lake.read("optimize_results", optimize_run).to_dicts()[0]
-            keys = ("verify_samples", "verify_seed", "verify_ke_failures", "verify_backlash_failures",
-                    "ke_failure_bound", "backlash_failure_bound", "max_failure_rate", "verify_verdict",
-                    "objective_mm", "repair_steps")
-            summary = {k: row.get(k) for k in keys}
-            verdict = row.get("verify_verdict")
-            if verdict is None:
-                raise StageFailed("verify", f"the recommendation of {optimize_run} was not verified "
-                                  "([optimize] verify = false)", 3)
-            text = (f"recommendation f = {row['objective_mm']:.4f} mm on {row['verify_samples']} fresh reducers "
-                    f"(seed {row['verify_seed']}): {row['verify_ke_failures']} KE, {row['verify_backlash_failures']} "
-                    f"backlash failures, 95 % upper bounds {row['ke_failure_bound']:.2e} / "
-                    f"{row['backlash_failure_bound']:.2e} vs Pc {row['max_failure_rate']:g}: {verdict}")
-            if verdict != "PASS":
-                raise StageFailed("verify", f"no recommendation passed fresh verification: {text}", 3)
-            return optimize_run, summary, text
+        from .optimize.runner import load_run
+        from .optimize.verify import verify
 
-        return self._stage("verify", None, lambda: _key("verify", optimize_run), work)
+        def key():
+            config, _, _ = load_run(self.lake, optimize_run)
+            plan = config.verification_plan()
+            return _key("verify", optimize_run, plan.n, plan.c, plan.aql, plan.ltpd, plan.producer_risk,
+                        plan.consumer_risk, config.verify_maxima, config.verify_step_deg)
+
+        def work():
+            s = verify(self.lake, optimize_run, executor=self.executor())
+            v, p = s["verification"], s["plan"]
+            summary = {"verify_run_id": s["run_id"], "optimize_run_id": optimize_run, "attempt": s["attempt"],
+                       "seed": s["seed"], "plan": {k: p[k] for k in ("n", "c", "aql", "ltpd", "producer_risk",
+                                                                     "consumer_risk")},
+                       "samples": v["n"], "is_curtailed": v["is_curtailed"],
+                       "ke_failures": v["ke"]["failures"], "backlash_failures": v["backlash"]["failures"],
+                       "objective_mm": s["objective_mm"], "wall_seconds": s["wall_seconds"],
+                       "verdict": s["verdict"]}
+            text = (f"recommendation f = {s['objective_mm']:.4f} mm of {optimize_run}, plan n = {p['n']:,}, "
+                    f"c = {p['c']} (LTPD {p['ltpd']:g}, AQL {p['aql']:g}): {v['ke']['failures']} KE, "
+                    f"{v['backlash']['failures']} backlash failures of {v['n']:,} fresh reducers"
+                    f"{' (curtailed)' if v['is_curtailed'] else ''}: {s['verdict']} -> {s['run_id']}")
+            if s["verdict"] != "PASS":
+                raise StageFailed("verify", f"the recommendation failed its fresh verification: {text}", 3)
+            return s["run_id"], summary, text
+
+        return self._stage("verify", None, key, work)
 
     def report(self, results_runs: list[str]) -> StageRecord:
         from .report import build_report
@@ -296,6 +305,16 @@ class Nightly:
         return run.run_id
 
 
+def nightly_verdict(records: list[StageRecord]) -> str | None:
+    """PASS / FAIL of the verify stage (its fresh verification), None when it did not run (or failed otherwise)."""
+    for r in records:
+        if r.stage == "verify":
+            if r.status == "failed":
+                return "FAIL" if "failed its fresh verification" in r.message else None
+            return r.summary.get("verdict")
+    return None
+
+
 def run_nightly(lake: Lake, cfg: Config, *, progress: bool = False, echo=print, executor=None) -> dict:
     """Run the chain and record it; raises :class:`StageFailed` (after recording) if a stage fails.
 
@@ -311,7 +330,8 @@ def run_nightly(lake: Lake, cfg: Config, *, progress: bool = False, echo=print, 
     finally:
         run_id = n.commit() if n.records else None
     summary = {"run_id": run_id, "seconds": time.perf_counter() - t0,
-               "stages": [{**asdict(r)} for r in n.records], "failed": failure is not None}
+               "stages": [{**asdict(r)} for r in n.records], "failed": failure is not None,
+               "verdict": nightly_verdict(n.records)}
     if failure is not None:
         failure.summary = summary
         raise failure

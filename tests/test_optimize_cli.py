@@ -17,6 +17,9 @@ TINY = ["--set", "optimize.max_failure_rate=0.1", "--evaluations", "25",
 
 def cyclo(*args, code=0):
     result = runner.invoke(app, [str(a) for a in args])
+    if code is None:  # a verdict: PASS (0) or FAIL (3)
+        assert result.exit_code in (0, 3), (result.stdout, result.stderr)
+        return result
     assert result.exit_code == code, (result.stdout, result.stderr)
     return result
 
@@ -61,19 +64,34 @@ def test_optimize_json_then_verify_gate(tmp_path):
     result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"])
     v = json.loads(result.stdout)
     assert result.exit_code == (0 if v["verdict"] == "PASS" else 3)
-    assert v["samples"] == 29 and v["maxima_method"] == "refined"
+    plan = v["plan"]  # Pc = 0.1, margin 0.5, α 10 %, β 5 %: the smallest single sampling plan
+    assert (plan["n"], plan["c"], plan["ltpd"], plan["aql"]) == (239, 16, 0.1, 0.05)
+    assert plan["producer_risk"] == 0.1 and plan["consumer_risk"] == 0.05
+    assert plan["p_accept_at_aql"] >= 0.9 and plan["p_accept_at_ltpd"] <= 0.05
+    assert v["samples"] == 239 or v["verification"]["is_curtailed"]
+    assert v["maxima_method"] == "refined"
     assert v["seed"] not in {s["seed"], *(w["seed"] for w in r["verifications"])}  # a fresh stream
     again = json.loads(runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"]).stdout)
     assert again["seed"] != v["seed"]  # every verification draws a new stream
-    # 5 reducers cannot demonstrate Pc = 0.1 (upper bound 0.45 with no failure): FAIL, exit 3
-    text = cyclo("verify", s["run_id"], "--samples", 5, "--maxima", "grid", "--step-deg", 30, "--lake", lake,
-                 code=3).stdout
-    assert "未達目標數量" in text and "verdict: FAIL" in text and "95 % upper bound" in text
+    # 5 reducers cannot demonstrate LTPD 0.1 at the declared risks: said so (exit 2), not a silent FAIL
+    bad = cyclo("verify", s["run_id"], "--samples", 5, "--lake", lake, code=2)
+    assert "--samples 5: 5 fresh reducers cannot demonstrate LTPD 0.1" in bad.stderr and "n = 239" in bad.stderr
+    text = cyclo("verify", s["run_id"], "--lake", lake, code=None).stdout
+    lines = text.splitlines()
+    assert lines[-1] in ("verdict: PASS", "verdict: FAIL")
+    assert "n = 239, c = 16" in text and "P(accept) = " in text and "Clopper–Pearson interval" in text
+    assert not any("\u4e00" <= ch <= "\u9fff" for ch in text)  # no thesis labels in Chinese
+    assert "every verification of this recommendation's run (4)" in text and "pooled over the 4" in text
     from pipelines.queries import run_query
 
-    q = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]}).row(0, named=True)
-    assert q["objective_mm"] == r["objective_mm"]
-    assert q["verification_samples"] == 5  # the latest verification
+    q = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]})
+    assert q.height == 4  # the optimisation's own verification and the three `cyclo verify` runs
+    assert q["objective_mm"].to_list() == [r["objective_mm"]] * 4
+    assert q["verification_recorded_by"].to_list() == ["optimisation"] + ["cyclo verify"] * 3
+    assert q["verification_attempt"].to_list() == [0, 1000, 1001, 1002]
+    assert q["verification_acceptance_number"].to_list() == [16] * 4
+    assert q["pooled_samples"][0] == sum(q["verification_samples"])
+    assert q["n_verifications"][0] == 4
     history = run_query(Lake(lake), "optimize_history", {"run_id": s["run_id"]})
     assert history.height == 25
     replay = cyclo("optimize", "--replay", s["run_id"], "--lake", lake).stdout

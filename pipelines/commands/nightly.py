@@ -22,7 +22,7 @@ def nightly_command(
 ) -> None:
     """Run the nightly chain over the lake: ingest new inspection files, evaluate and rate each lot, re-optimise the tolerances, verify the optimum, write the reports.
 
-    A stage whose inputs (file contents, upstream runs, settings) are unchanged since the last committed nightly run is skipped and its output reused. Every stage is recorded (table nightly_stages of a `nightly` run). A failed stage stops the chain with a message naming it; runs committed by earlier stages stay. --executor/--scheduler (or the config's \\[executor] section) run the evaluate, optimize and verify stages on Dask; the cluster is contacted only if one of them runs. Exit codes: 0 ok, 2 bad input, 3 no feasible optimum, 1 other failure.
+    A stage whose inputs (file contents, upstream runs, settings) are unchanged since the last committed nightly run is skipped and its output reused. Every stage is recorded (table nightly_stages of a `nightly` run). A failed stage stops the chain with a message naming it; runs committed by earlier stages stay. --executor/--scheduler (or the config's \\[executor] section) run the evaluate, optimize and verify stages on Dask; the cluster is contacted only if one of them runs. The last line is `verdict: PASS|FAIL`: the verify stage's fresh verification of the recommendation, a `verify` run of its own judged by the [verify] acceptance-sampling plan. Exit codes: 0 ok (verdict PASS, or [nightly] optimize = false); 3 no feasible optimum, or the recommendation FAILs its fresh verification; 2 bad input; 1 other failure; 130 interrupted.
     """
     from contextlib import ExitStack
 
@@ -51,8 +51,11 @@ def nightly_command(
         done = [f"{r['stage']}{' ' + r['lot'] if r['lot'] else ''}" for r in s.get("stages", []) if r["status"] != "failed"]
         if as_json:
             typer.echo(json.dumps(s, default=str))
-        fail(f"{exc}. Earlier stages are committed ({', '.join(done) or 'none'}); nightly record {s.get('run_id')}",
-             code=exc.exit_code)
+        typer.echo(f"error: {exc}. Earlier stages are committed ({', '.join(done) or 'none'}); nightly record "
+                   f"{s.get('run_id')}", err=True)
+        if not as_json and s.get("verdict"):
+            typer.echo(f"verdict: {s['verdict']}")  # the last line: the fresh verification's verdict
+        raise typer.Exit(exc.exit_code)
     except LakeError as exc:
         fail(str(exc))
     except KeyboardInterrupt:
@@ -64,4 +67,6 @@ def nightly_command(
     for r in summary["stages"]:
         name = r["stage"] + (f" {r['lot']}" if r["lot"] else "")
         lines.append(f"  {name:<34} {r['status']:<8} {r['seconds']:7.1f} s  {r['message']}")
+    if summary.get("verdict"):
+        lines.append(f"verdict: {summary['verdict']}")  # the recommendation's own fresh verification, last
     typer.echo("\n".join(lines))

@@ -51,19 +51,34 @@ def result_summary(result) -> dict:
         out["recommendation"] = {
             "objective_mm": rec.objective_mm, "tolerance_zones_mm": rec.tolerances.as_dict(),
             "dRp_mm": rec.modification.dRp, "dRrp_mm": rec.modification.dRrp, "zone_step_mm": c.zone_step_mm,
-            "it_grades": it_grades(c, rec.tolerances), "repair_steps": rec.steps,
+            "it_grades": it_grades(c, rec.tolerances), "drawing": drawing_form(c, rec.tolerances),
+            "repair_steps": rec.steps,
             "verdict": rec.verdict, "verifications": [w.as_dict() for w in rec.verifications],
-            "claims": [] if v is None else [v.ke.text(), v.backlash.text()],
+            "plan": None if v is None or v.plan is None else v.plan.as_dict(),
+            "claims": [] if v is None else [v.mode_text(v.ke), v.mode_text(v.backlash)],
         }
     return out
 
 
 def it_grades(c, tol) -> dict:
-    """ISO 286-1 grade of the size-type zones: the diameter tolerance 2·TZ at the nominal diameter 2·R."""
-    from ..reliability.rounding import it_grade_of
+    """ISO 286-1 grade of each size-type zone (a radius: the diameter tolerance 2·TZ at the nominal 2·R)."""
+    return {d["zone"]: d["it_grade"] for d in drawing_form(c, tol) if d["kind"] == "size"}
 
-    nominal = {"A_Rrp": 2 * c.design.Rrp, "A_Rp": 2 * c.design.Rp}
-    return {k: it_grade_of(2 * getattr(tol, k), d) for k, d in nominal.items()}
+
+def drawing_form(c, tol) -> list[dict]:
+    """Every zone of ``tol`` as a drawing states it (``pipelines.reliability.drawing``)."""
+    from ..reliability.drawing import drawing_callouts
+
+    return [d.as_dict() for d in drawing_callouts(tol.as_dict(), c.design, c.registry, c.assembly)]
+
+
+def drawing_lines(callouts: list[dict]) -> list[str]:
+    """The drawing form for the terminal: each zone ± µm around nominal, its callout, the warnings."""
+    out = ["  as a drawing states them (each zone ±TZ/2 around nominal):"]
+    for d in callouts:
+        out.append(f"    {d['zone']:<22} {d['callout']}")
+    out += [f"  warning: {d['warning']}" for d in callouts if d["warning"]]
+    return out
 
 
 def _arcsec(v) -> str:
@@ -97,17 +112,21 @@ def print_summary(s: dict, lake_opt: str) -> None:
         if any(u != "mm" for u in units.values()):
             lines.append("  angle zones, rad: " + ", ".join(f"{k} {r['tolerance_zones_mm'][k]:.6f}"
                                                            for k, u in units.items() if u != "mm"))
-        lines.append("  ISO 286 grade of the diameter tolerance 2·TZ: "
-                     + ", ".join(f"{k} IT{g}" if g else f"{k} < IT1" for k, g in r["it_grades"].items()))
+        lines += drawing_lines(r["drawing"])
         lines.append(f"  modification: dRp {r['dRp_mm']:.4f} mm, dRrp {r['dRrp_mm']:.4f} mm")
+        if r.get("plan"):
+            from .verify import plan_lines
+
+            lines += plan_lines(r["plan"])
         for v in r["verifications"]:
-            lines.append(f"  fresh verification {v['attempt']} (n {v['n']}, seed {v['seed']}): KE {v['ke']['failures']}, "
-                         f"backlash {v['backlash']['failures']} failures: {v['verdict']}")
+            curtailed = f", curtailed after {v['n']:,}" if v.get("is_curtailed") else ""
+            lines.append(f"  fresh verification {v['attempt']} (f = {v['objective_mm']:.4f} mm, seed {v['seed']}"
+                         f"{curtailed}): KE {v['ke']['failures']}, backlash {v['backlash']['failures']} failures: "
+                         f"{v['verdict']}")
         lines += [f"    {c}" for c in r["claims"]]
+        lines.append(f"next: cyclo verify {s['run_id']}{lake_opt}   (another fresh stream, recorded with these)")
         if r["verdict"] is not None:
-            lines.append(f"verdict: {r['verdict']} — the recommendation "
-                         + ("passed" if r["verdict"] == "PASS" else "did NOT pass") + " fresh verification at Pc")
-        lines.append(f"next: cyclo verify {s['run_id']}{lake_opt}   (another fresh stream)")
+            lines.append(f"verdict: {r['verdict']}")
     typer.echo("\n".join(lines))
 
 

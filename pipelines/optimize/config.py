@@ -225,8 +225,11 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
         try:
             c.verification_plan()
         except ValueError as exc:
-            key = "samples" if c.verify_samples is not None and str(exc).startswith("samples") else "margin"
-            raise ConfigError(f"{loc}[verify] {key}: {exc}") from None
+            msg = str(exc)
+            key, _, rest = msg.partition(": ")
+            if key != "samples":
+                key, rest = "margin", msg  # no plan within MAX_PLAN_SAMPLES: the margin (or a risk) is too tight
+            raise ConfigError(f"{loc}[verify] {key}: {rest}") from None
     check_undercut(c, cfg.source)
     return c
 
