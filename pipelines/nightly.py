@@ -263,7 +263,9 @@ class Nightly:
 
         return self._stage("verify", None, key, work)
 
-    def report(self, results_runs: list[str]) -> StageRecord:
+    def report(self, results_runs: list[str], also: list[str] = ()) -> StageRecord:
+        """Pages of ``results_runs`` (results runs, and an optimize run's recommendation); ``also``: runs that
+        change a page without being one (a new verification of the recommendation)."""
         from .report import build_report
 
         out_dir = Path(self.cfg["nightly"].report_dir)
@@ -275,7 +277,8 @@ class Nightly:
             pages = [build_report(self.lake, r, out_dir)["html"] for r in results_runs]
             return None, {"pages": pages}, f"{len(pages)} report pages under {out_dir}"
 
-        return self._stage("report", None, lambda: _key("report", results_runs, str(out_dir.resolve())), work, exists)
+        return self._stage("report", None, lambda: _key("report", results_runs, str(out_dir.resolve()),
+                                                        *([list(also)] if also else [])), work, exists)
 
     # -- the chain --------------------------------------------------------------------------------
     def run(self) -> list[StageRecord]:
@@ -285,10 +288,14 @@ class Nightly:
             results_run = self.evaluate(lot, sample_run).output_run_id
             self.reliability(lot, results_run)
             results_runs.append(results_run)
+        pages = list(results_runs)
         if self.cfg["nightly"].optimize:
             opt = self.optimize()
-            self.verify(opt.output_run_id)
-        self.report(results_runs)
+            gate = self.verify(opt.output_run_id)
+            pages.append(opt.output_run_id)  # the recommendation's page: drawing form and every verification
+            self.report(pages, also=[gate.output_run_id])
+        else:
+            self.report(pages)
         return self.records
 
     def commit(self) -> str:

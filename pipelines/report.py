@@ -47,7 +47,8 @@ def _advice(lake: Lake, run_id: str) -> str:
     if kind == "verify":
         verified = lake.read("optimize_verifications", run_id)["optimize_run_id"][0]
         return (f"it is a verify run of {verified}: its verdict is in `cyclo query optimize_summary -p "
-                f"run_id={verified}`, or verify again with `cyclo verify {verified}`")
+                f"run_id={verified}` and on the recommendation's page `cyclo report {verified}`, or verify again "
+                f"with `cyclo verify {verified}`")
     if kind == "optimize":
         return (f"it is an optimize run: its recommendation and verdict are in `cyclo query optimize_summary -p "
                 f"run_id={run_id}`, its convergence in `cyclo query optimize_history -p run_id={run_id}`")
@@ -83,6 +84,10 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
     """Write ``max_ke_hist.png``, ``max_backlash_hist.png`` and ``report.html`` into ``out_dir/<run>``."""
     from .plots import plot_distribution
 
+    if lake.has_run(run_id) and lake.run_info(run_id)["kind"] == "optimize":  # the recommendation's page
+        from .report_recommendation import build_recommendation_report
+
+        return build_recommendation_report(lake, run_id, out_dir)
     results_run = resolve_results_run(lake, run_id)
     if lake.run_info(results_run)["kind"] == "sensitivity":  # sweep points are no lot: no rates, no histograms
         return _sensitivity_report(lake, results_run, Path(out_dir) / results_run)

@@ -119,3 +119,40 @@ def test_nightly__reuses_an_optimize_run_of_the_same_problem(site):
     summary, _ = nightly(config, lake)
     assert statuses(summary) == [("optimize", "skipped"), ("verify", "ran"), ("report", "ran")]
     assert summary["stages"][0]["output_run_id"] == earlier.run_id
+
+
+def test_nightly__verify_stage_is_a_fresh_verification_of_its_own_and_prints_the_verdict_last(site):
+    root, write = site
+    config, lake = write([]), root / "lake"
+    result = runner.invoke(app, ["nightly", "--config", str(config), "--lake", str(lake)])
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stdout.splitlines()[-1] == "verdict: PASS"
+    the_lake = Lake(lake)
+    verify_runs = the_lake.runs(kind="verify")["run_id"].to_list()
+    assert len(verify_runs) == 1  # its own run, not the optimisation's check restated
+    row = the_lake.read("optimize_verifications", verify_runs[0]).row(0, named=True)
+    opt = the_lake.runs(kind="optimize")["run_id"][0]
+    own = the_lake.read("optimize_verifications", opt)
+    assert row["optimize_run_id"] == opt and row["attempt"] >= 1000
+    assert row["seed"] not in set(own["seed"].to_list())  # a new stream
+    assert (row["plan_samples"], row["acceptance_number"]) == (239, 16)  # Pc 0.1 with the default risks
+    # unchanged: the recorded verification is reused, nothing is redrawn
+    again = runner.invoke(app, ["nightly", "--config", str(config), "--lake", str(lake)])
+    assert again.exit_code == 0 and again.stdout.splitlines()[-1] == "verdict: PASS"
+    assert Lake(lake).runs(kind="verify").height == 1
+
+
+def test_nightly__recommendation_failing_its_fresh_verification_is_exit_3_with_verdict_fail_last(site):
+    root, write = site
+    config = write([])
+    # the optimisation does not verify; the gate's plan demands LTPD 0.005 of a design chosen for Pc 0.1
+    config.write_text(config.read_text().replace("[verify]\n", "[verify]\nmax_failure_rate = 0.005\n")
+                      .replace("[optimize]\n", "[optimize]\nverify = false\n"))
+    lake = root / "lake"
+    result = runner.invoke(app, ["nightly", "--config", str(config), "--lake", str(lake)])
+    assert result.exit_code == 3, (result.stdout, result.stderr)
+    assert result.stdout.splitlines()[-1] == "verdict: FAIL"
+    assert "stage verify failed" in result.stderr and "failed its fresh verification" in result.stderr
+    v = Lake(lake).read("optimize_verifications").row(0, named=True)
+    assert v["verdict"] == "FAIL" and v["is_curtailed"]  # stopped once a mode exceeded c
+    assert v["n_ke_failures"] > v["acceptance_number"] or v["n_backlash_failures"] > v["acceptance_number"]
