@@ -35,6 +35,13 @@ def cyclo(*args, code=0):
     ("[design]\ne = 2.9\n", ["[design] e", "K1 = ", "curtate"]),
     ("[optimize]\nsamples = 100\n", ["[optimize] samples", "demonstrate Pc"]),
     ("[verify]\nsamples = 2000\n", ["[verify] samples", "cannot demonstrate"]),
+    ("[verify]\nmargin = 1.5\n", ["[verify] margin", "(0, 1)"]),
+    ("[verify]\nproducer_risk = 0.6\n", ["[verify] producer_risk", "(0, 0.5)"]),
+    ("[verify]\nconsumer_risk = 0\n", ["[verify] consumer_risk", "(0, 0.5)"]),
+    ("[verify]\nmax_attempts = 0\n", ["[verify] max_attempts", ">= 1"]),
+    ("[verify]\nmax_failure_rate = 1.5\n", ["[verify] max_failure_rate", "(0, 1)"]),
+    ("[verify]\nmargin = 0.95\nconsumer_risk = 0.001\nproducer_risk = 0.001\n",
+     ["[verify] margin", "no sampling plan"]),
     ("[sampling]\nmaxima = \"dense\"\n", ["[sampling] maxima", "refined"]),
 ])
 def test_bad_config__exit_2_naming_file_and_key_before_computing(tmp_path, toml, words):
@@ -107,6 +114,21 @@ def test_optimize_json_then_verify_gate(tmp_path):
     assert "Every verification of this run (4)" in page and "Pooled over the 4 fresh streams" in page
     assert f'href="{s["run_id"]}/report.html"' in (tmp_path / "rep" / "index.html").read_text()
     assert s["run_id"] in cyclo("query", "optimize_summary", "-p", f"run_id={s['run_id']}", "--lake", lake).stdout
+
+
+def test_verification_plan__from_the_verify_keys_with_the_consumer_risk_split_over_attempts(tmp_path):
+    from pipelines.optimize.config import load_optimize_config
+
+    path = tmp_path / "v.toml"
+    path.write_text("[optimize]\nmax_failure_rate = 0.01\n[verify]\nmargin = 0.3\nmax_attempts = 5\n")
+    _, c = load_optimize_config(path)
+    plan = c.verification_plan()
+    assert (plan.ltpd, plan.aql, plan.consumer_risk) == (0.01, 0.003, 0.01)  # β = 5 % over 5 attempts
+    one = c.verification_plan(attempts=1)
+    assert one.consumer_risk == 0.05 and one.n < plan.n
+    path.write_text("[optimize]\nmax_failure_rate = 0.01\n[verify]\nmax_failure_rate = 0.001\n")
+    assert load_optimize_config(path)[1].verification_plan().n == 25_495  # the [verify] LTPD wins
+    assert load_optimize_config(None)[1].verification_plan().n == 254_989  # Pc = 1e-4 defaults
 
 
 def test_verify_help__documents_the_exit_codes():

@@ -20,7 +20,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from scipy.stats import binom
+from scipy.special import bdtr
+
+
+def _cdf(c: int, n: int, p: float) -> float:
+    """B(c; n, p) = P(X ≤ c), X ~ Binomial(n, p) (scipy.special.bdtr: the regularised incomplete beta)."""
+    return float(bdtr(c, n, p))
 
 MAX_PLAN_SAMPLES = 50_000_000
 
@@ -60,7 +65,7 @@ class SamplingPlan:
 
 def operating_characteristic(n: int, c: int, p: float) -> float:
     """P(X ≤ c) for X ~ Binomial(n, p)."""
-    return float(binom.cdf(c, n, p))
+    return float(_cdf(c, n, p))
 
 
 def _check(name: str, value: float, low: float, high: float) -> float:
@@ -70,20 +75,30 @@ def _check(name: str, value: float, low: float, high: float) -> float:
     return float(value)
 
 
-def _smallest_n(c: int, p: float, beta: float, hi: int) -> int | None:
-    """min{n ≥ c + 1 : B(c; n, p) ≤ beta}, or None when above ``hi``."""
-    if binom.cdf(c, hi, p) > beta:
-        return None
-    lo = c + 1
-    if binom.cdf(c, lo, p) <= beta:
+def _smallest_n(c: int, p: float, beta: float, hi: int, start: int = 0) -> int | None:
+    """min{n ≥ max(c + 1, start) : B(c; n, p) ≤ beta}, or None when above ``hi``.
+
+    ``start``: a known lower bound (the previous c's n: n_c grows with c); the search gallops up from
+    it, then bisects, so consecutive c cost a few binomial sums each.
+    """
+    lo = max(c + 1, int(start))
+    if _cdf(c, lo, p) <= beta:
         return lo
-    while hi - lo > 1:  # invariant: cdf(lo) > beta ≥ cdf(hi)
-        mid = (lo + hi) // 2
-        if binom.cdf(c, mid, p) <= beta:
-            hi = mid
+    step, top = 1, lo
+    while True:  # invariant: cdf(lo) > beta
+        top = min(hi, lo + step)
+        if _cdf(c, top, p) <= beta:
+            break
+        if top == hi:
+            return None
+        lo, step = top, 2 * step
+    while top - lo > 1:  # invariant: cdf(lo) > beta ≥ cdf(top)
+        mid = (lo + top) // 2
+        if _cdf(c, mid, p) <= beta:
+            top = mid
         else:
             lo = mid
-    return hi
+    return top
 
 
 def choose_plan(pc: float, margin: float = 0.5, producer_risk: float = 0.10, consumer_risk: float = 0.05,
@@ -98,14 +113,14 @@ def choose_plan(pc: float, margin: float = 0.5, producer_risk: float = 0.10, con
     alpha = _check("producer_risk", producer_risk, 0.0, 0.5)
     beta = _check("consumer_risk", consumer_risk, 0.0, 0.5)
     aql = margin * pc
-    c = 0
+    c, n = 0, 0
     while True:
-        n = _smallest_n(c, pc, beta, max_samples)
+        n = _smallest_n(c, pc, beta, max_samples, start=n)
         if n is None:
             raise ValueError(
                 f"no sampling plan with at most {max_samples:,} reducers meets Pc {pc:g}, margin {margin:g}, "
                 f"producer's risk {alpha:g} and consumer's risk {beta:g}: lower the margin or raise a risk")
-        if binom.cdf(c, n, aql) >= 1.0 - alpha:
+        if _cdf(c, n, aql) >= 1.0 - alpha:
             return SamplingPlan(int(n), c, aql, pc, alpha, beta)
         c += 1
 
@@ -125,15 +140,15 @@ def plan_for_samples(plan: SamplingPlan, n: int) -> SamplingPlan:
     if n == plan.n:
         return plan
     lo, hi = plan.c, n - 1  # B(lo; n, LTPD) ≤ β holds (n ≥ plan.n); bisect for the last c that keeps it
-    if binom.cdf(hi, n, plan.ltpd) <= plan.consumer_risk:
+    if _cdf(hi, n, plan.ltpd) <= plan.consumer_risk:
         lo = hi
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if binom.cdf(mid, n, plan.ltpd) <= plan.consumer_risk:
+        if _cdf(mid, n, plan.ltpd) <= plan.consumer_risk:
             lo = mid
         else:
             hi = mid
-    if binom.cdf(lo, n, plan.aql) < 1.0 - plan.producer_risk:
+    if _cdf(lo, n, plan.aql) < 1.0 - plan.producer_risk:
         raise ValueError(f"samples: with {n:,} fresh reducers no acceptance number meets {what}; use the "
                          f"plan's n = {plan.n:,} (\"auto\")")
     return SamplingPlan(n, int(lo), plan.aql, plan.ltpd, plan.producer_risk, plan.consumer_risk)
