@@ -17,6 +17,9 @@ TINY = ["--set", "optimize.max_failure_rate=0.1", "--evaluations", "25",
 
 def cyclo(*args, code=0):
     result = runner.invoke(app, [str(a) for a in args])
+    if code is None:  # a verdict: PASS (0) or FAIL (3)
+        assert result.exit_code in (0, 3), (result.stdout, result.stderr)
+        return result
     assert result.exit_code == code, (result.stdout, result.stderr)
     return result
 
@@ -32,6 +35,13 @@ def cyclo(*args, code=0):
     ("[design]\ne = 2.9\n", ["[design] e", "K1 = ", "curtate"]),
     ("[optimize]\nsamples = 100\n", ["[optimize] samples", "demonstrate Pc"]),
     ("[verify]\nsamples = 2000\n", ["[verify] samples", "cannot demonstrate"]),
+    ("[verify]\nmargin = 1.5\n", ["[verify] margin", "(0, 1)"]),
+    ("[verify]\nproducer_risk = 0.6\n", ["[verify] producer_risk", "(0, 0.5)"]),
+    ("[verify]\nconsumer_risk = 0\n", ["[verify] consumer_risk", "(0, 0.5)"]),
+    ("[verify]\nmax_attempts = 0\n", ["[verify] max_attempts", ">= 1"]),
+    ("[verify]\nmax_failure_rate = 1.5\n", ["[verify] max_failure_rate", "(0, 1)"]),
+    ("[verify]\nmargin = 0.95\nconsumer_risk = 0.001\nproducer_risk = 0.001\n",
+     ["[verify] margin", "no sampling plan"]),
     ("[sampling]\nmaxima = \"dense\"\n", ["[sampling] maxima", "refined"]),
 ])
 def test_bad_config__exit_2_naming_file_and_key_before_computing(tmp_path, toml, words):
@@ -61,19 +71,34 @@ def test_optimize_json_then_verify_gate(tmp_path):
     result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"])
     v = json.loads(result.stdout)
     assert result.exit_code == (0 if v["verdict"] == "PASS" else 3)
-    assert v["samples"] == 29 and v["maxima_method"] == "refined"
+    plan = v["plan"]  # Pc = 0.1, margin 0.5, α 10 %, β 5 %: the smallest single sampling plan
+    assert (plan["n"], plan["c"], plan["ltpd"], plan["aql"]) == (239, 16, 0.1, 0.05)
+    assert plan["producer_risk"] == 0.1 and plan["consumer_risk"] == 0.05
+    assert plan["p_accept_at_aql"] >= 0.9 and plan["p_accept_at_ltpd"] <= 0.05
+    assert v["samples"] == 239 or v["verification"]["is_curtailed"]
+    assert v["maxima_method"] == "refined"
     assert v["seed"] not in {s["seed"], *(w["seed"] for w in r["verifications"])}  # a fresh stream
     again = json.loads(runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"]).stdout)
     assert again["seed"] != v["seed"]  # every verification draws a new stream
-    # 5 reducers cannot demonstrate Pc = 0.1 (upper bound 0.45 with no failure): FAIL, exit 3
-    text = cyclo("verify", s["run_id"], "--samples", 5, "--maxima", "grid", "--step-deg", 30, "--lake", lake,
-                 code=3).stdout
-    assert "未達目標數量" in text and "verdict: FAIL" in text and "95 % upper bound" in text
+    # 5 reducers cannot demonstrate LTPD 0.1 at the declared risks: said so (exit 2), not a silent FAIL
+    bad = cyclo("verify", s["run_id"], "--samples", 5, "--lake", lake, code=2)
+    assert "--samples 5: 5 fresh reducers cannot demonstrate LTPD 0.1" in bad.stderr and "n = 239" in bad.stderr
+    text = cyclo("verify", s["run_id"], "--lake", lake, code=None).stdout
+    lines = text.splitlines()
+    assert lines[-1] in ("verdict: PASS", "verdict: FAIL")
+    assert "n = 239, c = 16" in text and "P(accept) = " in text and "Clopper–Pearson interval" in text
+    assert not any("\u4e00" <= ch <= "\u9fff" for ch in text)  # no thesis labels in Chinese
+    assert "every verification of this recommendation's run (4)" in text and "pooled over the 4" in text
     from pipelines.queries import run_query
 
-    q = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]}).row(0, named=True)
-    assert q["objective_mm"] == r["objective_mm"]
-    assert q["verification_samples"] == 5  # the latest verification
+    q = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]})
+    assert q.height == 4  # the optimisation's own verification and the three `cyclo verify` runs
+    assert q["objective_mm"].to_list() == [r["objective_mm"]] * 4
+    assert q["verification_recorded_by"].to_list() == ["optimisation"] + ["cyclo verify"] * 3
+    assert q["verification_attempt"].to_list() == [0, 1000, 1001, 1002]
+    assert q["verification_acceptance_number"].to_list() == [16] * 4
+    assert q["pooled_samples"][0] == sum(q["verification_samples"])
+    assert q["n_verifications"][0] == 4
     history = run_query(Lake(lake), "optimize_history", {"run_id": s["run_id"]})
     assert history.height == 25
     replay = cyclo("optimize", "--replay", s["run_id"], "--lake", lake).stdout
@@ -82,9 +107,28 @@ def test_optimize_json_then_verify_gate(tmp_path):
     verify_run = v["run_id"]
     advice = cyclo("report", verify_run, "--lake", lake, "-o", tmp_path / "rep", code=2).output
     assert f"verify run of {s['run_id']}" in advice and "cyclo query optimize_summary" in advice
-    advice = cyclo("report", s["run_id"], "--lake", lake, "-o", tmp_path / "rep", code=2).output
-    assert "optimize run" in advice and "cyclo evaluate" not in advice
+    # `cyclo report` of the optimize run: the recommendation's page, linked from index.html
+    cyclo("report", s["run_id"], "--lake", lake, "-o", tmp_path / "rep")
+    page = (tmp_path / "rep" / s["run_id"] / "report.html").read_text()
+    assert "pin diameter Ø6 ±" in page and "ISO 286-1" in page and "position ⌖ Ø" in page  # drawing form
+    assert "Every verification of this run (4)" in page and "Pooled over the 4 fresh streams" in page
+    assert f'href="{s["run_id"]}/report.html"' in (tmp_path / "rep" / "index.html").read_text()
     assert s["run_id"] in cyclo("query", "optimize_summary", "-p", f"run_id={s['run_id']}", "--lake", lake).stdout
+
+
+def test_verification_plan__from_the_verify_keys_with_the_consumer_risk_split_over_attempts(tmp_path):
+    from pipelines.optimize.config import load_optimize_config
+
+    path = tmp_path / "v.toml"
+    path.write_text("[optimize]\nmax_failure_rate = 0.01\n[verify]\nmargin = 0.3\nmax_attempts = 5\n")
+    _, c = load_optimize_config(path)
+    plan = c.verification_plan()
+    assert (plan.ltpd, plan.aql, plan.consumer_risk) == (0.01, 0.003, 0.01)  # β = 5 % over 5 attempts
+    one = c.verification_plan(attempts=1)
+    assert one.consumer_risk == 0.05 and one.n < plan.n
+    path.write_text("[optimize]\nmax_failure_rate = 0.01\n[verify]\nmax_failure_rate = 0.001\n")
+    assert load_optimize_config(path)[1].verification_plan().n == 25_495  # the [verify] LTPD wins
+    assert load_optimize_config(None)[1].verification_plan().n == 254_989  # Pc = 1e-4 defaults
 
 
 def test_verify_help__documents_the_exit_codes():
