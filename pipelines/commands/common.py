@@ -28,7 +28,8 @@ EXIT_TARGET_NOT_MET = 3
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
     """Print ``error: message`` on stderr and exit with ``code`` (2: bad input)."""
-    typer.echo(f"error: {message}", err=True)
+    text = "".join(ch if ch.isprintable() or ch == "\n" else ascii(ch)[1:-1] for ch in str(message))
+    typer.echo(f"error: {text}", err=True)  # no control character reaches the terminal (a line per problem)
     raise typer.Exit(code)
 
 

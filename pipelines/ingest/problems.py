@@ -9,6 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+def printable(text: str) -> str:
+    """``text`` with every non-printable character (a control, a vertical tab, U+2028) escaped, so a
+    message stays one line per problem whatever bytes the file held."""
+    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in str(text))
+
+
 @dataclass(frozen=True, order=True, slots=True)
 class Loc:
     """Where a value came from: file, 1-based line (None = whole file), field."""
@@ -22,8 +28,8 @@ class Loc:
         if self.line is not None:
             out += f", line {self.line}"
         if self.field:
-            out += f", field {self.field}"
-        return out
+            out += f", field {printable(self.field)}"
+        return printable(out) if not out.isprintable() else out
 
 
 @dataclass(frozen=True)
@@ -32,7 +38,7 @@ class Problem:
     message: str
 
     def __str__(self) -> str:
-        return f"{self.loc}: {self.message}"
+        return f"{self.loc}: {printable(self.message)}"
 
     def sort_key(self):
         return (self.loc.file, self.loc.line if self.loc.line is not None else -1, self.loc.field or "", self.message)

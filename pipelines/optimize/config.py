@@ -250,7 +250,7 @@ def check_sizes(c: OptimizeConfig, source=None) -> None:
     for where, value, cap in (("[optimize] evaluations", c.evaluations, MAX_EVALUATIONS),
                               ("[optimize] samples", c.samples, MAX_SAMPLES),
                               ("[verify] samples", c.verify_samples if c.verify else 0, MAX_SAMPLES)):
-        if value > cap:
+        if value is not None and value > cap:  # None: the plan's n (bounded by MAX_PLAN_SAMPLES)
             raise ConfigError(f"{loc}{where}: {value:.3g} is more than {cap:,} (it would run for years); "
                               f"use at most {cap:,}")
     if not 1 <= c.threads <= MAX_THREADS:
