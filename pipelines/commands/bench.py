@@ -22,6 +22,7 @@ BENCHMARKS = {
     "optimize": ("benchmarks.optimize:bench_optimize", {"quick": False}, {"quick": True}),
     "dask": ("benchmarks.dask_bench:bench_dask", {"quick": False}, {"quick": True}),
     "measured": ("benchmarks.measured:bench_measured", {}, {"repeat": 5}),
+    "lake": ("benchmarks.lake:bench_lake", {"runs": 10_000, "rows": 1_000}, {"runs": 1_000, "rows": 1_000}),
 }
 
 

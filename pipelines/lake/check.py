@@ -1,7 +1,8 @@
 """Integrity of a lake: find damaged or inconsistent runs and leftovers, and quarantine them.
 
 :func:`check_lake` reads every committed run (manifest, row counts against ``tables_json``, and,
-unless ``quick``, every row group of every file) and the ``_staging`` and ``_trash`` directories.
+unless ``quick``, every row group of every file), the ``_staging`` and ``_trash`` directories and
+index files left half-written. Replaced runs kept in ``_history`` are not problems (``cyclo lake gc``).
 :func:`repair_lake` moves what it found into ``<root>/_quarantine/<UTC time>/`` (same relative
 paths): nothing is deleted, and the lake's readers no longer see the moved runs.
 """
@@ -17,6 +18,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .schema import LEGACY_COLUMNS, PARTITION_COLUMN
+from .catalog import INDEX_FILE
 from .store import MANIFEST_FILE, Lake, _one_line, staging_is_dead
 
 QUARANTINE = "_quarantine"
@@ -116,6 +118,10 @@ def check_lake(lake: Lake, quick: bool = False) -> list[Finding]:
     trash = lake.root / "_trash"
     if trash.is_dir():
         out += [Finding("leftover", p, "replaced run not yet deleted") for p in sorted(trash.iterdir())]
+    for p in sorted(lake.root.glob(f"{INDEX_FILE}.*.tmp")):
+        pid = p.name[len(INDEX_FILE) + 1:].split(".", 1)[0]
+        if not pid.isdigit() or not os.path.exists(f"/proc/{pid}"):
+            out.append(Finding("leftover", p, "index being written by a process that is gone"))
     return out
 
 
@@ -154,4 +160,5 @@ def repair_lake(lake: Lake, quick: bool = False) -> list[tuple[Path, Path]]:
             if path not in done and path.exists():
                 done.add(path)
                 move(path)
+        lake._write_index()
     return moves
