@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 INDEX_FILE = "_index.parquet"
@@ -258,17 +259,17 @@ class Snapshot:
         return out
 
     def tables(self) -> set[str]:
-        flat = pa.compute.list_flatten(self.healthy.column("files"))
-        return set(pa.compute.unique(flat.combine_chunks().field("table") if flat.num_chunks else
+        flat = pc.list_flatten(self.healthy.column("files"))
+        return set(pc.unique(flat.combine_chunks().field("table") if flat.num_chunks else
                                      pa.array([], pa.string())).to_pylist()) if len(flat) else set()
 
     def columns(self, table: str) -> list[set[str]]:
         """The distinct column sets of the files of ``table`` (healthy runs)."""
-        flat = pa.compute.list_flatten(self.healthy.column("files")).combine_chunks()
+        flat = pc.list_flatten(self.healthy.column("files")).combine_chunks()
         if not len(flat):
             return []
-        mask = pa.compute.equal(flat.field("table"), table)
-        cols = pa.compute.unique(pa.compute.filter(flat.field("columns"), mask)).to_pylist()
+        mask = pc.equal(flat.field("table"), table)
+        cols = pc.unique(pc.filter(flat.field("columns"), mask)).to_pylist()
         return [set(c.split(",")) if c else set() for c in cols]
 
 

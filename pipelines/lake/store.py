@@ -359,10 +359,10 @@ class Lake:
         if self._cached is not None and self._cached[0] == key and time.monotonic() - self._cached[2] < 2.0:
             snap = self._cached[1]
         else:
-            if key[2]:  # a commit was cut short: finish it now if nobody is writing (a crash left it)
+            if key[2] and self.runs_dir.is_dir():  # a commit was cut short: finish it now if nobody is writing (a crash left it)
                 self._if_lock_free(self._recover_locked)
             rec = catalog.reconcile(self.root)
-            if rec.changed:
+            if rec.changed and self.runs_dir.is_dir():
                 rec = self._if_lock_free(self._store_index) or rec
             damaged = catalog.verify(self.runs_dir, rec.table)
             healthy = rec.table
