@@ -22,15 +22,22 @@ listed AS (
            h.code_version, h.tables_json, h.replaced_at_utc::TIMESTAMPTZ
     FROM replaced_runs AS h CROSS JOIN params AS p
     WHERE p.history
+),
+parsed AS (  -- the JSON read once per run (a join on json_extract would parse it once per pair of runs)
+    SELECT *, json_extract_string(parameters_json, '$.sample_run_id') AS sample_run_id,
+           json_extract_string(parameters_json, '$.lot') AS own_lot
+    FROM listed
+),
+lots AS (
+    SELECT run_id, json_extract_string(parameters_json, '$.lot') AS lot FROM runs
 )
 SELECT
     m.run_id::VARCHAR AS run_id,
     m.kind::VARCHAR AS kind,
-    COALESCE(json_extract_string(m.parameters_json, '$.lot'),
-             json_extract_string(s.parameters_json, '$.lot'))::VARCHAR AS lot,  -- ingest lot; null for Monte Carlo
+    COALESCE(m.own_lot, s.lot)::VARCHAR AS lot,                  -- ingest lot; null for Monte Carlo
     strftime(m.created_at_utc::TIMESTAMPTZ AT TIME ZONE 'UTC', '%Y-%m-%d %H:%M') AS created_utc,
     m.seed::BIGINT AS seed,                                      -- null if nothing random
-    json_extract_string(m.parameters_json, '$.sample_run_id')::VARCHAR AS sample_run_id,  -- evaluated run, if any
+    m.sample_run_id::VARCHAR AS sample_run_id,                   -- evaluated run, if any
     m.status::VARCHAR AS status,                                 -- committed (replaced: kept in _history)
     m.created_at_utc::TIMESTAMPTZ AS created_at_utc,
     m.committed_at_utc::TIMESTAMPTZ AS committed_at_utc,
@@ -38,8 +45,8 @@ SELECT
     m.tables_json::VARCHAR AS tables_json,                       -- table -> rows written
     m.parameters_json::VARCHAR AS parameters_json,
     strftime(m.replaced_at_utc AT TIME ZONE 'UTC', '%Y-%m-%d %H:%M:%S') AS replaced_utc  -- history only
-FROM listed AS m
+FROM parsed AS m
 CROSS JOIN params AS p
-LEFT JOIN runs AS s ON s.run_id = json_extract_string(m.parameters_json, '$.sample_run_id')
+LEFT JOIN lots AS s ON s.run_id = m.sample_run_id
 WHERE p.kind IS NULL OR m.kind = p.kind
 ORDER BY m.replaced_at_utc NULLS FIRST, m.created_at_utc, m.run_id

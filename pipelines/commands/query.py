@@ -31,8 +31,15 @@ def _print_table(df: pl.DataFrame) -> None:
     from rich.table import Table
 
     cells = [[_fmt(v) for v in row] for row in df.iter_rows()]
-    natural = sum(max([len(c)] + [len(r[i]) for r in cells]) + 3 for i, c in enumerate(df.columns)) + 1
+    widths = [max([len(c)] + [len(r[i]) for r in cells]) for i, c in enumerate(df.columns)]
+    natural = sum(w + 3 for w in widths) + 1
     tty = sys.stdout.isatty()
+    if df.height > _RICH_ROWS:  # a long listing (a year of runs): aligned plain text, not a rich table
+        lines = ["  ".join(c.ljust(w) for c, w in zip(df.columns, widths)).rstrip(),
+                 "  ".join("-" * w for w in widths)]
+        lines += ["  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip() for row in cells]
+        sys.stdout.write("\n".join(lines) + "\n")
+        return
     console = Console() if tty else Console(width=max(natural, 40))
     if df.height == 0:
         console.print("(no rows)")
@@ -51,6 +58,9 @@ def _print_table(df: pl.DataFrame) -> None:
     for row in cells:
         t.add_row(*row)
     console.print(t)
+
+
+_RICH_ROWS = 500  # rich lays out every cell: 10 000 rows take minutes
 
 
 def _fmt(v) -> str:
