@@ -37,7 +37,10 @@ def _numbers(path, field, value, count):
 
 
 def _check_offsets(path, field: str, values: dict, e: float) -> None:
-    """The eccentricities e + A_A (the eccentric) and e + D_A (the profile's) must stay positive."""
+    """The eccentricities e + A_A (the eccentric) and e + D_A (the profile's) must stay positive (a design
+    with e <= 0 is refused by its own check)."""
+    if not e > 0:
+        return
     for k, what in (("A_A", "the eccentric's eccentricity e + A_A"), ("D_A", "the profile's eccentricity e + D_A")):
         v = values.get(k)
         if v is not None and e + v <= 0:

@@ -55,8 +55,8 @@ def _where(source, section: str, key: str | None = None) -> str:
     return f"{loc}[{section}]" + (f" {key}" if key else "")
 
 
-#: largest integer a setting takes (2^53: every such integer is also exact as a float)
-MAX_INTEGER = 2 ** 53
+#: largest integer a setting takes (a 64-bit integer: what a run's parameters and the lake hold)
+MAX_INTEGER = 2 ** 63 - 1
 
 
 def _shown(value) -> str:

@@ -14,7 +14,7 @@ import polars as pl
 
 from .ingest.csv_reader import _cells, _lines, _rows, _serial
 from .ingest.problems import IngestError, Loc, Problems
-from .ingest.source import number_problem, parse_number, parse_timestamp
+from .ingest.source import number_problem, parse_number, parse_timestamp, utf16_problem
 from .ingest.units import check_unit, normalise_unit, to_canonical
 
 QUANTITIES = ("max_ke", "max_backlash")
@@ -38,6 +38,10 @@ def read_eol_csv(paths) -> pl.DataFrame:
             data = read_user_bytes(p, "end-of-line CSV file")
         except UserFileError as exc:
             problems.add(Loc(path), exc.message)
+            continue
+        encoding = utf16_problem(data)
+        if encoding:
+            problems.add(Loc(path), encoding)
             continue
         lines = _lines(path, data, problems)
         first = next(lines, None)

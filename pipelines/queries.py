@@ -176,7 +176,7 @@ def bind(query: Query, values: dict) -> dict:
             bound[p.name] = convert_value(values[p.name], p.type, where)
             limits = p.bounds
             if limits is not None and bound[p.name] is not None and not limits[0] <= bound[p.name] <= limits[1]:
-                raise QueryError(f"{where}: must be in [{limits[0]:g}, {limits[1]:g}], got {bound[p.name]:.6g}")
+                raise QueryError(f"{where}: must be >= {limits[0]:g} and <= {limits[1]:g}, got {bound[p.name]:.6g}")
         elif p.required:
             raise QueryError(f"query {query.name}: parameter {p.name} ({p.type}) is required")
         else:

@@ -19,7 +19,7 @@ from engine.userfiles import UserFileError, read_user_bytes
 
 from .csv_reader import _cells, _lines, _rows, _serial
 from .problems import IngestError, Loc, Problems
-from .source import INTEGER, number_problem, parse_number
+from .source import INTEGER, number_problem, parse_number, utf16_problem
 from .units import check_unit, normalise_unit, to_canonical
 
 TRACE_COLUMNS = ("disk_serial", "tooth")
@@ -43,6 +43,10 @@ class Traces:
 
 def read_trace_csv(path: str, data: bytes, traces: Traces, problems: Problems) -> None:
     """Add the points of one trace CSV file to ``traces``; problems are collected, never raised."""
+    encoding = utf16_problem(data)
+    if encoding:  # one problem, not what its bytes would look like as UTF-8 lines
+        problems.add(Loc(path), encoding)
+        return
     lines = _lines(path, data, problems)
     first = next(lines, None)
     if first is None:
