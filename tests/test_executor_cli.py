@@ -128,8 +128,8 @@ def test_nightly__dask_stages_equal_local_and_unchanged_run_opens_no_cluster(sch
     drop = ["run_id", "seconds"]
     assert la.read("optimize_evaluations").drop(drop).equals(lb.read("optimize_evaluations").drop(drop))
     va, vb = (s["stages"][4]["summary"] for s in (a, b))
-    keys = ("verify_ke_failures", "verify_backlash_failures", "verify_seed", "verify_verdict")
-    assert [va[k] for k in keys] == [vb[k] for k in keys] and va["verify_verdict"] == "PASS"
+    keys = ("ke_failures", "backlash_failures", "seed", "samples", "verdict")  # the gate's own fresh stream
+    assert [va[k] for k in keys] == [vb[k] for k in keys] and va["verdict"] == "PASS"
     # second pass: every stage skipped, so an unreachable scheduler is never contacted
     again = cyclo_json("nightly", "--config", remote / "n.toml", "--lake", remote / "lake",
                        "--scheduler", "tcp://127.0.0.1:9")

@@ -114,7 +114,7 @@ def test_two_disk_output_pins__feasible_verified_recommendation_whose_counts_rec
     rec = result.recommendation
     assert rec.verdict == "PASS"
     v = rec.verification
-    assert v.n == c.verify_samples and v.seed == verification_seed(c.seed, v.attempt)
+    assert v.n == c.verification_plan().n and v.seed == verification_seed(c.seed, v.attempt)
     assert rec.objective_mm <= result.best.objective_mm
     g = sample_assemblies(c.design, rec.modification, 2, c.assembly.output(), rec.tolerances.as_dict(), v.seed, 0, v.n)
     # verified on suprema (the default [verify] maxima), refined from a grid of REFINE_GRID_STEP_DEG

@@ -65,7 +65,8 @@ def test_optimize_then_verify_an_assembly__recorded_with_its_zones_and_grid_maxi
     result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"])
     assert result.exit_code in (0, 3), result.stderr  # a new stream: PASS or FAIL, never an error
     v = json.loads(result.stdout)
-    assert v["verification"]["method"] == "grid 30°" and v["samples"] == 59
+    assert v["verification"]["method"] == "grid 30°" and v["plan"]["n"] == 506  # Pc 0.05: the plan's n
+    assert v["samples"] == 506 or v["verification"]["is_curtailed"]
     assert (v["verdict"] == "PASS") == (result.exit_code == 0)
     assert Lake(lake).read("optimize_verifications", v["run_id"]).row(0, named=True)["verdict"] == v["verdict"]
 
@@ -79,11 +80,13 @@ def test_verify_an_assembly__refuses_subset_simulation_and_verifies_on_refined_m
                                  "--json"])
     assert result.exit_code in (0, 3), result.stderr
     v = json.loads(result.stdout)
-    assert v["verification"]["method"] == "refined" and v["samples"] == 59
+    assert v["verification"]["method"] == "refined" and v["plan"]["n"] == 506
     grid = json.loads(runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--maxima", "grid",
                                           "--seed", "7", "--json"]).stdout)
-    # the same fresh assemblies: a supremum is never below its grid sample
-    assert v["verification"]["worst_ke_arcsec"] >= grid["verification"]["worst_ke_arcsec"] - 1e-9
+    # the same fresh assemblies (curtailment can stop the two at different chunks): a supremum is never
+    # below its grid sample
+    if v["samples"] == grid["samples"]:
+        assert v["verification"]["worst_ke_arcsec"] >= grid["verification"]["worst_ke_arcsec"] - 1e-9
 
 
 def test_nightly_with_an_assembly__ingests_and_evaluates_its_two_disk_lot_then_optimises(tmp_path):

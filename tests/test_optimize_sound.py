@@ -38,21 +38,24 @@ def _small(*extra):
 
 
 def test_repair__backs_off_a_failing_candidate_until_a_fresh_verification_passes():
-    c = dataclasses.replace(_small(), verify_samples=120, repair_factor=0.6, max_repairs=20)
+    c = dataclasses.replace(_small(), repair_factor=0.6, max_repairs=20)  # the plan for Pc 0.1: n 239, c 16
     problem = ToleranceProblem(c)
     rec = recommend(problem, problem.upper.copy())  # the box's widest corner fails
     first, last = rec.verifications[0], rec.verifications[-1]
     assert first.verdict == "FAIL" and last.verdict == "PASS" and rec.steps == len(rec.verifications) - 1 >= 1
     assert len({v.seed for v in rec.verifications}) == len(rec.verifications)  # a fresh stream each time
-    assert last.n == 120 and all(v.n <= 120 for v in rec.verifications)  # a FAIL stops once certain
+    assert last.n == 239 and all(v.n <= 239 for v in rec.verifications)  # a FAIL stops once c is exceeded
+    assert first.is_curtailed and max(first.ke.failures, first.backlash.failures) > first.plan.c
     zones = rec.tolerances.as_dict()
     assert all(abs(z / 0.001 - round(z / 0.001)) < 1e-9 for z in zones.values())  # rounded down to 1 µm
     assert all(z <= u for z, u in zip(zones.values(), problem.upper))
 
 
 def test_optimize__a_first_optimum_that_fails_fresh_reducers_is_repaired_and_recorded(tmp_path):
-    """Pc 0.05 on N = 59 CRN reducers: the driver's optimum fails its first fresh verification."""
-    c = _small("optimize.max_failure_rate=0.05", "optimize.evaluations=300", "sampling.seed=3")
+    """Pc 0.05 on N = 59 CRN reducers, verified by a stricter plan (LTPD 0.01, margin 0.1: n 473, c 1): the driver's
+    optimum fails its first fresh verification; every attempt is recorded."""
+    c = _small("optimize.max_failure_rate=0.05", "optimize.evaluations=300", "sampling.seed=3",
+               "verify.max_failure_rate=0.01", "verify.margin=0.1")
     lake = Lake(tmp_path / "lake")
     result = optimize(c, lake)
     rec = result.recommendation
@@ -63,3 +66,7 @@ def test_optimize__a_first_optimum_that_fails_fresh_reducers_is_repaired_and_rec
     assert row["verify_verdict"] == "PASS" and row["repair_steps"] == rec.steps
     assert row["objective_mm"] == rec.objective_mm and row["optimum_objective_mm"] == result.best.objective_mm
     assert row["tz_A_Rrp_mm"] == rec.tolerances.A_Rrp and row["verify_seed"] == rec.verification.seed
+    recorded = lake.read("optimize_verifications", result.run_id).sort("attempt")  # the failed attempts too
+    assert recorded["verdict"].to_list() == [v.verdict for v in rec.verifications]
+    assert recorded["seed"].to_list() == [v.seed for v in rec.verifications]
+    assert recorded["acceptance_number"].to_list() == [rec.verification.plan.c] * len(rec.verifications)
