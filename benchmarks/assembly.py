@@ -7,7 +7,7 @@ turn, round after round, and each keeps its best round: on a shared machine the 
 measured under the same load. ``*_per_disk_ratio`` = assembly time / (sum of the disks' own times).
 For the exact solver the compiled kernels are also timed without the Python wrappers (allocation,
 argument packing, the numpy post-processing of ``analyze`` / ``analyze_assembly``): ``assembly_exact_kernel_*``
-= ``engine.assembly_numba.assembly_curves`` against ``exact_curves`` on each disk, and
+= ``engine.assembly_numba.assembly_curves`` against ``disk_curves`` on each disk, and
 ``assembly_exact_holes_360_ms`` = ``combine_curves`` alone (the output-pin combination of the disks' curves).
 """
 from __future__ import annotations
@@ -72,28 +72,21 @@ def bench_assembly(case_path: Path = EXAMPLE_CASE, rounds: int = 100) -> dict:
 
 def _kernel_ms(a, grid, rounds: int) -> dict:
     """Best ms of the compiled exact kernels of assembly ``a`` on ``grid`` (degrees), arguments prepared."""
-    from engine.assembly_numba import assembly_curves, combine_curves
-    from engine.exact_numba import exact_curves
+    from engine.assembly_numba import assembly_curves, combine_curves, disk_curves
+    from engine.contact_numba import prepare
+    from engine.records import DiskCurves, assembly_batch, disk_curves as new_disk_curves, one, output_curves
 
     rad = np.deg2rad(grid)
     m, N = rad.shape[0], a.disks
-    curves = (np.empty((N, m)), np.empty((N, m)), np.empty((N, m), np.int64), np.empty((N, m), np.int64),
-              np.empty((N, m)), np.empty((N, m)), np.empty((N, m)), np.empty(m), np.empty(m), np.empty(m, np.int64),
-              np.empty(m, np.int64), np.empty(m, np.int64))
-    args = a.kernel_args(0)
-    disks = [(a.disk(d).kernel_args(0), np.deg2rad(grid + np.rad2deg(a.crank_offset_rad[0, d]))) for d in range(N)]
-    one = (np.empty(m), np.empty(m), np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m))
-    wx, wy = args[12], args[13]
-    w_len, w_arg = np.hypot(wx, wy), np.arctan2(wy, wx)
-    assembly_curves(*args, rad, False, *curves)
-    nc, ea, crank_offset, output_shift, has_output, wr, hx, hy, hr = (args[8], args[6], args[9], args[10], args[11],
-                                                                       *args[14:])
-    holes = (curves[0], curves[1], rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg, wr, hx,
-             hy, hr, *curves[5:])
+    reducer = one(assembly_batch(a, slice(0, 1)))
+    dc, oc = new_disk_curves(N, m), output_curves(N, m)
+    assembly_curves(reducer, rad, False, dc, oc)
+    prepare(reducer)
+    row = DiskCurves(*(x[0] for x in dc))
     return _best_ms({
-        "kernel_disks": lambda: [exact_curves(*g, angles, *one) for g, angles in disks],
-        "kernel_pins": lambda: assembly_curves(*args, rad, False, *curves),
-        "holes": lambda: combine_curves(*holes),
+        "kernel_disks": lambda: [disk_curves(reducer, d, rad, False, row) for d in range(N)],
+        "kernel_pins": lambda: assembly_curves(reducer, rad, False, dc, oc),
+        "holes": lambda: combine_curves(reducer, rad, dc.lag, dc.lead, oc),
     }, rounds)
 
 

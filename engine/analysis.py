@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import ReducerGeometry
+from .records import RAD_TO_ARCSEC, Reducer, disk_curves, one, output_curves, single_disk_batch, traces_of
 
-RAD_TO_ARCSEC = 180.0 / np.pi * 3600.0
 SOLVERS = ("exact", "tpdpm")
 
 
@@ -139,20 +139,10 @@ def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact", profile
     if geometry.n != 1:
         raise ValueError(f"analyze takes one reducer, got {geometry.n}; use engine.batch.evaluate")
     input_deg = np.ascontiguousarray(np.asarray(input_deg, dtype=float))
-    m = input_deg.shape[0]
-    lag, lead, clearance = np.empty(m), np.empty(m), np.empty(m)
-    pin_lag, pin_lead = np.empty(m, np.int64), np.empty(m, np.int64)
-    out = (lag, lead, pin_lag, pin_lead, clearance)
-    if profile is not None:
-        _analyze_measured(geometry, profile, np.deg2rad(input_deg), solver, out)
-    elif solver == "exact":
-        from .exact_numba import exact_curves
-
-        exact_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), *out)
-    else:
-        from .tpdpm_numba import tpdpm_curves
-
-        tpdpm_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), *out)
+    traces, rows = traces_of([profile], geometry.nc)
+    reducer = one(single_disk_batch(geometry, slice(0, 1), rows[0], traces))
+    disks, _ = curves(reducer, np.deg2rad(input_deg), solver)
+    lag, lead, pin_lag, pin_lead, clearance = (a[0] for a in disks)
     return Analysis(
         solver=solver,
         input_deg=input_deg,
@@ -164,19 +154,13 @@ def analyze(geometry: ReducerGeometry, input_deg, solver: str = "exact", profile
     )
 
 
-def _analyze_measured(geometry: ReducerGeometry, profile, input_rad: np.ndarray, solver: str, out: tuple) -> None:
-    """Run the measured-profile kernel of ``solver`` (engine/measured_numba.py) into ``out``."""
-    if profile.nc != geometry.nc:
-        raise ValueError(f"profile.teeth: {profile.nc} teeth, the design has nc = {geometry.nc}")
-    pins = (geometry.pin_x_mm[0], geometry.pin_y_mm[0], geometry.pin_radius_mm[0],
-            float(geometry.crank_eccentricity_mm[0]))
-    if solver == "exact":
-        from .exact_numba import max_trochoid_curvature
-        from .measured_numba import measured_exact_curves
+def curves(reducer: Reducer, input_rad: np.ndarray, solver: str):
+    """The disks' and the output's curves of one reducer record (engine/records.py) at ``input_rad``:
+    ``(DiskCurves (N, m), OutputCurves)`` from :func:`engine.assembly_numba.assembly_curves`."""
+    from .assembly_numba import assembly_curves
 
-        kappa = max_trochoid_curvature(float(geometry.profile_Rg_mm[0]), float(geometry.profile_eg_mm[0]), geometry.nc)
-        measured_exact_curves(*pins, *profile.kernel_args(), geometry.nc, kappa, input_rad, *out)
-    else:
-        from .measured_numba import measured_tpdpm_curves
-
-        measured_tpdpm_curves(*pins, *profile.kernel_args(), geometry.nc, input_rad, *out)
+    input_rad = np.ascontiguousarray(input_rad, dtype=float)
+    m, N = input_rad.shape[0], reducer.disks.Rg.shape[0]
+    disks, out = disk_curves(N, m), output_curves(N, m)
+    assembly_curves(reducer, input_rad, solver == "tpdpm", disks, out)
+    return disks, out

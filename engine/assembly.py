@@ -21,8 +21,9 @@ import numpy as np
 
 from .analysis import RAD_TO_ARCSEC, SOLVERS
 from .errors import ASSEMBLY_ERRORS
-from .geometry import Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive, geometry_from_errors
+from .geometry import Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive
 
+PIN_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_pin)
 DISK_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_disk)
 OUTPUT_PIN_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.scope == "output_pin")
 HOLE_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.scope == "hole")
@@ -196,29 +197,26 @@ def assembly_from_errors(
     disk_errors = [{} for _ in range(disks)] if disk_errors is None else list(disk_errors)
     if len(disk_errors) != disks:
         raise GeometryError("errors.disk", f"needs {disks} entries (design.disks), got {len(disk_errors)}")
-    parts, offsets, shifts = [], [], []
+    # the values are checked here (naming errors.disk[d].<name> and output.errors.<name>[d]); the mapping
+    # is the one builder's, by each error's dimensions (engine.assembly_batch.build_assemblies, n = 1)
+    from .assembly_batch import build_assemblies
+
+    unknown = set(pin_errors) - set(PIN_ERROR_NAMES)
+    if unknown:
+        raise TypeError(f"unknown pin-ring error {sorted(unknown)[0]!r} (known: {', '.join(PIN_ERROR_NAMES)})")
+    errors = dict(pin_errors)
+    per_disk = {k: np.zeros(disks) for k in DISK_ERROR_NAMES}
     for d, de in enumerate(disk_errors):
         unknown = set(de) - set(DISK_ERROR_NAMES)
         if unknown:
             raise GeometryError(f"errors.disk[{d + 1}].{sorted(unknown)[0]}",
                                 f"unknown key (allowed: {', '.join(DISK_ERROR_NAMES)})")
-        eps = float(de.get("crank_phase_error_rad") or 0.0)
-        _check_finite(f"errors.disk[{d + 1}].crank_phase_error_rad", eps)
-        try:
-            g = geometry_from_errors(design, modification, D_A=de.get("D_A"), Fp=de.get("Fp"), A_A=de.get("A_A"),
-                                     **pin_errors)
-        except GeometryError as exc:
-            field = exc.field.replace("errors.", f"errors.disk[{d + 1}].") if exc.field.split(".")[-1] in DISK_ERROR_NAMES else exc.field
-            raise GeometryError(field, exc.message) from None
-        parts.append(g)
-        offsets.append(2.0 * np.pi * d / disks + eps)
-        shifts.append(eps / design.nc)
-    g0 = parts[0]
-
-    def stack(field):
-        return np.ascontiguousarray(np.stack([getattr(p, field)[0] for p in parts])[None])
-
-    out = {}
+        for k in DISK_ERROR_NAMES:
+            v = de.get(k)
+            if v is not None:
+                _check_finite(f"errors.disk[{d + 1}].{k}", v)
+                per_disk[k][d] = float(v)
+    errors.update({k: v[None] for k, v in per_disk.items()})
     if output is not None:
         output.check(design)
         oe = dict(output_errors or {})
@@ -227,38 +225,21 @@ def assembly_from_errors(
             raise GeometryError(f"output.errors.{sorted(unknown)[0]}",
                                 f"unknown key (allowed: {', '.join(OUTPUT_PIN_ERROR_NAMES + HOLE_ERROR_NAMES)})")
         nw = int(output.nw)
-        chi = output.angles_rad
-        radial, tangential = np.stack([np.cos(chi), np.sin(chi)], -1), np.stack([-np.sin(chi), np.cos(chi)], -1)
-        e_r = _per(oe.get("A_Rw"), nw, "output.errors.A_Rw")
-        e_t = _per(oe.get("A_Tw"), nw, "output.errors.A_Tw")
-        pins = (output.Rw + e_r)[:, None] * radial + e_t[:, None] * tangential
-        pin_r = output.rw + _per(oe.get("A_rw"), nw, "output.errors.A_rw")
-        holes = np.empty((disks, nw, 2))
-        hole_r = np.empty((disks, nw))
+        for name in OUTPUT_PIN_ERROR_NAMES:
+            errors[name] = _per(oe.get(name), nw, f"output.errors.{name}")[None]
         for name in HOLE_ERROR_NAMES:
             v = oe.get(name)
             if v is not None and (not isinstance(v, (list, tuple, np.ndarray)) or len(v) != disks):
                 raise GeometryError(f"output.errors.{name}", f"needs {disks} lists (one per disk) of {nw} numbers")
-        for d in range(disks):
-            h_r = _per(None if oe.get("A_Rh") is None else oe["A_Rh"][d], nw, f"output.errors.A_Rh[{d + 1}]")
-            h_t = _per(None if oe.get("A_Th") is None else oe["A_Th"][d], nw, f"output.errors.A_Th[{d + 1}]")
-            holes[d] = (output.Rw + h_r)[:, None] * radial + h_t[:, None] * tangential
-            hole_r[d] = output.rh + _per(None if oe.get("A_rh") is None else oe["A_rh"][d], nw,
-                                         f"output.errors.A_rh[{d + 1}]")
-        out = dict(output_pin_x_mm=pins[None, :, 0].copy(), output_pin_y_mm=pins[None, :, 1].copy(),
-                   output_pin_radius_mm=pin_r[None].copy(), hole_x_mm=np.ascontiguousarray(holes[None, :, :, 0]),
-                   hole_y_mm=np.ascontiguousarray(holes[None, :, :, 1]), hole_radius_mm=hole_r[None].copy())
-        if np.any(pin_r <= 0):
+            errors[name] = np.stack([_per(None if v is None else v[d], nw, f"output.errors.{name}[{d + 1}]")
+                                     for d in range(disks)])[None]
+    g = build_assemblies(design, modification, disks, output, errors, n=1)
+    if g.has_output:
+        if np.any(g.output_pin_radius_mm <= 0):
             raise GeometryError("output.errors.A_rw", "output pin radius rw + A_rw must be positive")
-        if np.any(hole_r - pin_r[None] < 0):
+        if np.any(g.hole_radius_mm - g.output_pin_radius_mm[:, None, :] < 0):
             raise GeometryError("output.errors.A_rh", "a hole is smaller than its output pin")
-    return AssemblyGeometry(
-        nc=design.nc, disks=disks, pin_x_mm=g0.pin_x_mm, pin_y_mm=g0.pin_y_mm, pin_radius_mm=g0.pin_radius_mm,
-        profile_Rg_mm=stack("profile_Rg_mm"), profile_rg_mm=stack("profile_rg_mm"),
-        profile_eg_mm=stack("profile_eg_mm"), crank_eccentricity_mm=stack("crank_eccentricity_mm"),
-        tooth_angle_rad=stack("tooth_angle_rad"), crank_offset_rad=np.array([offsets]),
-        output_shift_rad=np.array([shifts]), **out,
-    )
+    return g
 
 
 @dataclass(frozen=True)
@@ -366,24 +347,19 @@ def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     if geometry.n != 1:
         raise ValueError(f"analyze_assembly takes one assembly, got {geometry.n}")
-    from .assembly_numba import BINDING, assembly_curves
+    from .analysis import curves
+    from .assembly_numba import BINDING
+    from .records import assembly_batch, one, traces_of
 
     input_deg = np.ascontiguousarray(np.asarray(input_deg, dtype=float))
     m, N = input_deg.shape[0], geometry.disks
-    d_lag, d_lead, d_clear = np.empty((N, m)), np.empty((N, m)), np.empty((N, m))
-    d_pin_lag, d_pin_lead = np.empty((N, m), np.int64), np.empty((N, m), np.int64)
-    h_lo, h_hi = np.empty((N, m)), np.empty((N, m))
-    lag, lead = np.empty(m), np.empty(m)
-    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
-    if profiles is not None and any(p is not None for p in profiles):
-        from .assembly_measured import measured_assembly_curves, stack_profiles
-
-        measured_assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
-                                 *stack_profiles(profiles, N, geometry.nc), d_lag, d_lead, d_pin_lag, d_pin_lead,
-                                 d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
-    else:
-        assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
-                        d_lag, d_lead, d_pin_lag, d_pin_lead, d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
+    profiles = [None] * N if profiles is None else list(profiles)
+    if len(profiles) != N:
+        raise ValueError(f"profiles: needs {N} entries (one per disk, None for parametric), got {len(profiles)}")
+    traces, rows = traces_of(profiles, geometry.nc)
+    dc, oc = curves(one(assembly_batch(geometry, slice(0, 1), traces, rows[None])), np.deg2rad(input_deg), solver)
+    d_lag, d_lead, d_pin_lag, d_pin_lead, d_clear = dc
+    lag, lead, at_lag, at_lead, state, h_lo, h_hi = oc
     binding = state == BINDING
     overlap = np.where(binding, (lag - lead) * RAD_TO_ARCSEC, np.nan)
     lag_out = np.where(binding, np.nan, lag) * RAD_TO_ARCSEC

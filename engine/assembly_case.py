@@ -13,6 +13,7 @@ disk; a traced disk's D_A and Fp 0 or absent); one disk may give its trace as ``
 """
 from __future__ import annotations
 
+from .case_parts import CASE_FIELDS, CaseFileError, _number, _profile
 from .assembly import DISK_ERROR_NAMES, HOLE_ERROR_NAMES, OUTPUT_PIN_ERROR_NAMES, AssemblyGeometry, OutputDesign, assembly_from_errors
 from .errors import ERRORS
 from .geometry import GeometryError
@@ -21,13 +22,11 @@ OUTPUT_KEYS = {"nw", "Rw", "rw", "rh", "errors"}
 
 
 def _fail(path, field, message):
-    from .casefile import CaseFileError
 
     raise CaseFileError(path, field, message)
 
 
 def _numbers(path, field, value, count):
-    from .casefile import _number
 
     if not isinstance(value, list):
         _fail(path, field, f"must be a list of {count} numbers")
@@ -37,7 +36,6 @@ def _numbers(path, field, value, count):
 
 
 def _disk_errors(path, errors_block: dict, disks: int) -> list[dict]:
-    from .casefile import _number
 
     top = [k for k in DISK_ERROR_NAMES if k in ERRORS and errors_block.get(k) is not None]
     listed = errors_block.get("disk")
@@ -63,7 +61,6 @@ def _disk_errors(path, errors_block: dict, disks: int) -> list[dict]:
 
 
 def _output(path, raw: dict, disks: int, reducer):
-    from .casefile import _number
 
     block = raw.get("output")
     if block is None:
@@ -105,7 +102,6 @@ def _output(path, raw: dict, disks: int, reducer):
 
 def parse_assembly(path, raw: dict, design_block: dict, errors_block: dict, errors: dict, design, modification) -> AssemblyGeometry:
     """The validated assembly of a case file; errors raise ``CaseFileError`` naming the field."""
-    from .casefile import CASE_FIELDS, _number
 
     disks = _number(path, "design.disks", design_block.get("disks", 1), integer=True)
     if disks < 1:
@@ -122,7 +118,6 @@ def parse_assembly(path, raw: dict, design_block: dict, errors_block: dict, erro
 
 def parse_profiles(path, raw: dict, errors_block: dict, disks: int, design, modification) -> tuple:
     """Per disk the measured profile of ``profiles`` (or, for one disk, ``profile``) or None."""
-    from .casefile import _profile
 
     listed, single = raw.get("profiles"), raw.get("profile")
     if listed is None and single is None:

@@ -36,15 +36,13 @@ that bounds a hole interval changes, which is not tracked) can be missed.
 The tolerance is then tol per extremum (KE: 2·tol, the sum of two).
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .accelerate import njit
-from .analysis import RAD_TO_ARCSEC
-from .assembly_batch_numba import N_SUMMARY, grid_summary
-from .assembly_numba import (BINDING, FREE, HOLE_INTERFERING, INTERFERING, WORK_ROWS, assembly_angle,
-                             assembly_curves, disk_constants)
-from .assembly_measured_numba import measured_assembly_angle
+from .assembly_numba import (BINDING, FREE, HOLE_INTERFERING, INTERFERING, N_SUMMARY, RAD_TO_ARCSEC, assembly_angle,
+                             grid_summary, new_angle_work)
 from .errors import INTERFERENCE_TOL_MM
 
 N_OBJ = 5
@@ -57,6 +55,11 @@ XTOL_RAD = 1e-10
 MAX_STEPS = 80
 #: extra columns of a refined row after the N_SUMMARY grid-style columns: evaluations beyond the grid
 N_REFINED = N_SUMMARY + 1
+
+#: what every evaluation of a refinement needs: the (prepared) reducer, the solver, the single-angle
+#: scratch, the objective values at the angle (N_OBJ,), the best values so far (N_OBJ,) and the flags
+#: (interference seen, hole interference seen, binding seen, evaluations)
+Refinement = namedtuple("Refinement", ["reducer", "use_tpdpm", "work", "vals", "best", "flags"])
 
 
 @njit
@@ -71,23 +74,11 @@ def objectives(lag, lead, state, gmin, vals):
 
 
 @njit
-def _evaluate(phi1, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-              flags, prof):
-    """Objectives at φ1 into ``vals``; raise ``best``; flags[0] interference seen, [1] hole
-    interference seen, [2] binding seen, [3] evaluations. ``prof``: None (every disk parametric) or the
-    disks' profiles (``engine.assembly_measured.stack_profiles``: measured disks on their traces)."""
-    (pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
-     wr, hx, hy, hr) = geo
-    if prof is None:
-        lag, lead, st, gmin = assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
-                                             output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, phi1,
-                                             use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi)
-    else:
-        measured, knots, count, coef_x, coef_y = prof
-        lag, lead, st, gmin = measured_assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset,
-                                                      output_shift, has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr,
-                                                      phi1, use_tpdpm, measured, knots, count, coef_x, coef_y,
-                                                      kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi)
+def _evaluate(phi1, ctx):
+    """Objectives at φ1 into ``ctx.vals``; raise ``ctx.best``; flags[0] interference seen, [1] hole
+    interference seen, [2] binding seen, [3] evaluations (``ctx``: a :data:`Refinement`)."""
+    vals, best, flags = ctx.vals, ctx.best, ctx.flags
+    lag, lead, st, gmin = assembly_angle(ctx.reducer, phi1, ctx.use_tpdpm, ctx.work)
     objectives(lag, lead, st, gmin, vals)
     for o in range(N_OBJ):
         if vals[o] > best[o]:
@@ -102,8 +93,7 @@ def _evaluate(phi1, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lea
 
 
 @njit
-def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
-            h_hi, vals, best, flags, prof):
+def _golden(o, a, fa, b, fb, c, fc, tol, ctx):
     """Golden-section search for the maximum of objective ``o`` on [a, c] from the triple (a, b, c);
     returns the best sample's angle."""
     for _ in range(MAX_STEPS):
@@ -114,9 +104,8 @@ def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work,
             x = b + GOLD * (c - b)
         else:
             x = b - GOLD * (b - a)
-        _evaluate(x, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags,
-                  prof)
-        fx = vals[o]
+        _evaluate(x, ctx)
+        fx = ctx.vals[o]
         if fx > fb:
             if x > b:
                 a, fa = b, fb
@@ -132,24 +121,22 @@ def _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work,
 
 
 @njit
-def _half(o, a, fa, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-          flags, prof):
+def _half(o, a, fa, c, fc, tol, ctx):
     """Golden-section search on one grid interval [a, c] from a first sample at its golden section."""
     b = a + GOLD * (c - a) if fc >= fa else c - GOLD * (c - a)
-    _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags, prof)
-    _golden(o, a, fa, b, vals[o], c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo,
-            h_hi, vals, best, flags, prof)
+    _evaluate(b, ctx)
+    _golden(o, a, fa, b, ctx.vals[o], c, fc, tol, ctx)
 
 
 @njit
-def refine_objective(o, x, F, branch, tol, floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
-                     h_lo, h_hi, vals, best, flags, prof):
+def refine_objective(o, x, F, branch, tol, floor, ctx):
     """Refine every grid candidate of objective ``o`` (module docstring, steps 2–3).
 
     ``x`` (m,) grid angles (rad, increasing), ``F`` (m,) the objective there, ``branch`` (m,) the
     contact there (−1: not tracked); ``floor``: candidates whose ceiling does not exceed it are
     skipped (besides those below the best value).
     """
+    best = ctx.best
     m = x.shape[0]
     ceiling = np.full(m, -math.inf)
     # kink candidates: the contact changes between grid angles i and i + 1 (a Λ kink may peak there)
@@ -184,25 +171,21 @@ def refine_objective(o, x, F, branch, tol, floor, geo, use_tpdpm, kappa, has_pit
         if i == 0:
             a, fa, c, fc = x[0], F[0], x[1], F[1]
             b = a + GOLD * (c - a)
-            _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-                      flags, prof)
-            fb = vals[o]
+            _evaluate(b, ctx)
+            fb = ctx.vals[o]
         elif i == m - 1:
             a, fa, c, fc = x[m - 2], F[m - 2], x[m - 1], F[m - 1]
             b = c - GOLD * (c - a)
-            _evaluate(b, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best,
-                      flags, prof)
-            fb = vals[o]
+            _evaluate(b, ctx)
+            fb = ctx.vals[o]
         else:
             a, fa, b, fb, c, fc = x[i - 1], F[i - 1], x[i], F[i], x[i + 1], F[i + 1]
-        peak = _golden(o, a, fa, b, fb, c, fc, tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
-                       h_lo, h_hi, vals, best, flags, prof)
+        peak = _golden(o, a, fa, b, fb, c, fc, tol, ctx)
         if 0 < i < m - 1 and peak != x[i]:
             # a second peak may hide on the other side of the grid angle: refine that half too
             j = i + 1 if peak < x[i] else i - 1
             if max(F[i], F[j]) + MARGIN * abs(F[j] - F[i]) + tol > best[o]:
-                _half(o, x[min(i, j)], F[min(i, j)], x[max(i, j)], F[max(i, j)], tol, geo, use_tpdpm, kappa,
-                      has_pitch, work, tstate, d_lag, d_lead, h_lo, h_hi, vals, best, flags, prof)
+                _half(o, x[min(i, j)], F[min(i, j)], x[max(i, j)], F[max(i, j)], tol, ctx)
     order = np.argsort(-kink)
     for k in range(m):
         i = order[k]
@@ -213,31 +196,23 @@ def refine_objective(o, x, F, branch, tol, floor, geo, use_tpdpm, kappa, has_pit
         # a grid local maximum's bracket already covers the interval
         if ceiling[i] > -math.inf or ceiling[i + 1] > -math.inf:
             continue
-        _half(o, x[i], F[i], x[i + 1], F[i + 1], tol, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag, d_lead,
-              h_lo, h_hi, vals, best, flags, prof)
+        _half(o, x[i], F[i], x[i + 1], F[i + 1], tol, ctx)
 
 
 @njit
-def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm, row,
-                    prof=None):
-    """Refined summary row (N_REFINED,) of one assembly from its grid curves (module docstring).
+def refine_assembly(reducer, x, grid, disk_clearance, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm, row):
+    """Refined summary row (N_REFINED,) of one reducer from its grid curves (module docstring).
 
-    ``prof``: None (every disk parametric) or the disks' profiles from
-    ``engine.assembly_measured.stack_profiles`` (measured disks evaluated on their traces).
-
-    Columns as :func:`engine.assembly_batch_numba.grid_summary`, then the evaluations beyond the grid.
+    ``reducer`` prepared (:func:`engine.contact_numba.prepare`); ``grid``: its
+    :data:`engine.records.OutputCurves` on the grid ``x`` (lag, lead, state used); ``disk_clearance``
+    (N, m). Columns as :func:`engine.assembly_numba.grid_summary`, then the evaluations beyond the grid.
     ``lag_branch, lead_branch`` (m,): the contact (disk, pin) that sets the lag and lead at each grid
     angle (−1 where none), whose changes mark the kinks of −δ− and of the backlash.
     Interference, hole interference or binding met only between grid angles count as one angle.
     """
-    (pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
-     wr, hx, hy, hr) = geo
+    lag, lead, state = grid.lag, grid.lead, grid.state
     grid_summary(lag, lead, state, disk_clearance, row)
-    n_disks, m, npins = Rg.shape[0], x.shape[0], pin_x.shape[0]
-    kappa, has_pitch = np.empty(n_disks), np.empty(n_disks, np.bool_)
-    disk_constants(Rg, eg, teeth, nc, kappa, has_pitch)
-    work, tstate = np.empty((WORK_ROWS, npins)), np.empty(3)
-    d_lag, d_lead, h_lo, h_hi = np.empty(n_disks), np.empty(n_disks), np.empty(n_disks), np.empty(n_disks)
+    n_disks, m, npins = reducer.disks.Rg.shape[0], x.shape[0], reducer.ring.x.shape[0]
     vals = np.empty(N_OBJ)
     F = np.empty((N_OBJ, m))
     best = np.full(N_OBJ, -math.inf)
@@ -250,6 +225,7 @@ def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_b
             F[o, i] = vals[o]
             best[o] = max(best[o], vals[o])
     flags = np.zeros(4, np.int64)
+    ctx = Refinement(reducer, use_tpdpm, new_angle_work(npins, n_disks), vals, best, flags)
     tols = (tol_rad, tol_rad, tol_rad, tol_mm, tol_rad)
     untracked = np.full(m, -1, np.int64)
     both = np.empty(m, np.int64)
@@ -260,8 +236,7 @@ def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_b
         floor = BINDING_FLOOR_RAD if o == 4 else -math.inf
         # kinks are maxima of the minimum-type objectives only: −δ− (lag contact) and the backlash (both)
         branch = lag_branch if o == 1 else (both if o == 2 else untracked)
-        refine_objective(o, x, F[o], branch, tols[o], floor, geo, use_tpdpm, kappa, has_pitch, work, tstate, d_lag,
-                         d_lead, h_lo, h_hi, vals, best, flags, prof)
+        refine_objective(o, x, F[o], branch, tols[o], floor, ctx)
     if not math.isnan(row[0]):  # KE and backlash over the free angles, where the grid has any
         row[0] = (best[0] + best[1]) * RAD_TO_ARCSEC
         row[1] = best[2] * RAD_TO_ARCSEC
@@ -278,33 +253,15 @@ def refine_assembly(geo, x, lag, lead, state, disk_clearance, lag_branch, lead_b
     row[N_SUMMARY] = flags[3]
 
 
+@njit
+def contact_branches(disks_out, out, lag_branch, lead_branch):
+    """Fill the contact ids (disk·64 + pin, −1: none) that set the output's lag and lead at each angle."""
+    at_lag, at_lead = out.disk_at_lag, out.disk_at_lead
+    for i in range(at_lag.shape[0]):
+        lag_branch[i] = -1 if at_lag[i] == 0 else at_lag[i] * 64 + disks_out.pin_lag[at_lag[i] - 1, i]
+        lead_branch[i] = -1 if at_lead[i] == 0 else at_lead[i] * 64 + disks_out.pin_lead[at_lead[i] - 1, i]
+
+
 #: the overlap objective δ− − δ+ is refined only for candidates whose ceiling exceeds this (rad):
 #: the binding tolerance (engine.assembly_numba.BINDING_TOL_RAD)
 BINDING_FLOOR_RAD = 1e-13
-
-
-@njit
-def batch_refined(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift, has_output,
-                  wx, wy, wr, hx, hy, hr, input_rad, use_tpdpm, tol_rad, tol_mm, results):
-    """Refined summary rows (``results``, (n, N_REFINED)) of assemblies 0..n−1 from the grid ``input_rad``."""
-    n, n_disks, m, nw = pin_x.shape[0], Rg.shape[1], input_rad.shape[0], wx.shape[1]
-    d_lag, d_lead, d_clear = np.empty((n_disks, m)), np.empty((n_disks, m)), np.empty((n_disks, m))
-    d_pl, d_pd = np.empty((n_disks, m), np.int64), np.empty((n_disks, m), np.int64)
-    h_lo, h_hi = np.empty((n_disks, m)), np.empty((n_disks, m))
-    lag, lead = np.empty(m), np.empty(m)
-    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
-    w_len, w_arg = np.empty(nw), np.empty(nw)
-    lag_branch, lead_branch = np.empty(m, np.int64), np.empty(m, np.int64)
-    for r in range(n):
-        assembly_curves(pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, crank_offset[r],
-                        output_shift[r], has_output, wx[r], wy[r], wr[r], hx[r], hy[r], hr[r], input_rad, use_tpdpm,
-                        d_lag, d_lead, d_pl, d_pd, d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
-        for k in range(nw):
-            w_len[k], w_arg[k] = math.hypot(wx[r, k], wy[r, k]), math.atan2(wy[r, k], wx[r, k])
-        geo = (pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, crank_offset[r],
-               output_shift[r], has_output, wx[r], wy[r], w_len, w_arg, wr[r], hx[r], hy[r], hr[r])
-        for i in range(m):
-            lag_branch[i] = -1 if at_lag[i] == 0 else at_lag[i] * 64 + d_pl[at_lag[i] - 1, i]
-            lead_branch[i] = -1 if at_lead[i] == 0 else at_lead[i] * 64 + d_pd[at_lead[i] - 1, i]
-        refine_assembly(geo, input_rad, lag, lead, state, d_clear, lag_branch, lead_branch, use_tpdpm, tol_rad, tol_mm,
-                        results[r], None)

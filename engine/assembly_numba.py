@@ -1,7 +1,8 @@
 """Kernels of an assembly: N phased disks on one pin ring, an ideal or an output-pin output.
 
-Conventions (docs/assemblies.md, DESIGN.md §8). Disk d = 0..N−1 (disk d + 1 in case files) is analysed
-exactly like the single disk (``exact_curves`` / ``tpdpm_curves``, unchanged) at crank angle
+Every reducer is an assembly (engine/records.py): the single disk is N = 1 with the ideal output, a
+traced disk one whose profile record is a trace. Conventions (docs/assemblies.md, DESIGN.md §8). Disk
+d = 0..N−1 (disk d + 1 in case files) is analysed by the one exact solver or TPDPM at crank angle
 φ_d = φ1 + ``crank_offset[d]`` (= φ1 + 2πd/N + ε_d), with its own profile, pitch and eccentricity. Its
 free interval [δ−_d, δ+_d] is measured from φ_d/nc; in the output's coordinates (the output's rotation
 from φ1/nc, clockwise positive) it is [δ−_d, δ+_d] + ``output_shift[d]`` (= ε_d/nc): the mounting offset
@@ -26,17 +27,23 @@ Per angle a state: 0 free, 1 a disk interferes with the pin ring, 2 a disk's hol
 their pins (no common u at the disk's theoretical position), 3 binding (output lag > lead).
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .accelerate import njit
+from .contact_numba import disk_profile, prepare
 from .errors import INTERFERENCE_TOL_MM
-from .exact_numba import exact_angle, exact_curves, max_trochoid_curvature
-from .tpdpm_numba import tpdpm_angle, tpdpm_curves
+from .exact_numba import ExactWork, exact_angle, exact_curves
+from .records import RAD_TO_ARCSEC, DiskCurves, OutputCurves
+from .tpdpm_numba import TpdpmWork, tpdpm_angle, tpdpm_curves
 
 FREE, INTERFERING, HOLE_INTERFERING, BINDING = 0, 1, 2, 3
 #: the output binds when its lag exceeds its lead by more than this (rad, ~2e-8″)
 BINDING_TOL_RAD = 1e-13
+#: summary row: max KE ″, max backlash ″, interfering angles, hole-interfering angles, binding angles,
+#: max binding overlap ″, min clearance mm (engine.assembly_batch.SUMMARY_COLUMNS)
+N_SUMMARY = 7
 
 
 @njit
@@ -172,16 +179,15 @@ def _atan_end(t):
 
 
 @njit
-def combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len,
-                   w_arg, wr, hx, hy, hr, hole_lo, hole_hi, lag, lead, disk_at_lag, disk_at_lead, state):
+def combine_curves(reducer, input_rad, disk_lag, disk_lead, out):
     """The output's interval at every input angle from the disks' intervals (module docstring).
 
     ``disk_lag, disk_lead`` (N, m): each disk's lag and lead in its own coordinates (rad, NaN where it
-    interferes); ``w_len, w_arg``: the output pins' centres in polar form. Fills ``hole_lo, hole_hi``
-    (N, m) with each disk's hole interval at its theoretical position (NaN without output mechanism)
-    and, per angle, the output's lag and lead (rad, output coordinates; NaN unless free or binding),
-    the disks that set them (1-based, 0 if none) and the state (FREE, INTERFERING, HOLE_INTERFERING,
-    BINDING: lag > lead + BINDING_TOL_RAD).
+    interferes); ``reducer.output.w_len, w_arg`` (the output pins' centres in polar form) filled. Fills
+    ``out`` (:data:`engine.records.OutputCurves`): ``hole_lo, hole_hi`` (N, m) with each disk's hole
+    interval at its theoretical position (NaN without output mechanism) and, per angle, the output's lag
+    and lead (rad, output coordinates; NaN unless free or binding), the disks that set them (1-based, 0
+    if none) and the state (FREE, INTERFERING, HOLE_INTERFERING, BINDING: lag > lead + BINDING_TOL_RAD).
 
     A disk's hole interval is :func:`hole_interval`'s, bit for bit: per position (theoretical, lag
     end, lead end) every pin's :func:`_edge_tangents` in one loop without calls or branches (it is
@@ -189,6 +195,12 @@ def combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_
     theoretical position, u− at the lag end, u+ at the lead end); what that leaves undecided goes to
     :func:`hole_interval_arcs` as in :func:`hole_interval`.
     """
+    nc, disks, output = reducer.ring.nc, reducer.disks, reducer.output
+    ea, crank_offset, output_shift = disks.ea, disks.crank_offset, disks.output_shift
+    has_output, wx, wy, w_len, w_arg, wr = output.has_output, output.wx, output.wy, output.w_len, output.w_arg, output.wr
+    hx, hy, hr = output.hx, output.hy, output.hr
+    hole_lo, hole_hi, lag, lead = out.hole_lo, out.hole_hi, out.lag, out.lead
+    disk_at_lag, disk_at_lead, state = out.disk_at_lag, out.disk_at_lead, out.state
     n_disks, nw = disk_lag.shape[0], wx.shape[0]
     work = np.empty((HOLE_POSITIONS, HOLE_ROWS, nw))
     x = np.empty(HOLE_POSITIONS)
@@ -272,91 +284,137 @@ def combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_
 
 
 @njit
-def assembly_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift,
-                    has_output, wx, wy, wr, hx, hy, hr, input_rad, use_tpdpm,
-                    disk_lag, disk_lead, disk_pin_lag, disk_pin_lead, disk_clearance, hole_lo, hole_hi,
-                    lag, lead, disk_at_lag, disk_at_lead, state):
-    """Fill the disks' and the output's curves of one assembly at every input angle.
+def combine_angle(reducer, phi1, disk_lag, disk_lead, hole_lo, hole_hi):
+    """:func:`combine_curves` at one input angle φ1 (rad): the output's (lag, lead, state) from the disks'
+    ``disk_lag, disk_lead`` (N,); fills ``hole_lo, hole_hi`` (N,)."""
+    n = disk_lag.shape[0]
+    out = OutputCurves(np.empty(1), np.empty(1), np.empty(1, np.int64), np.empty(1, np.int64), np.empty(1, np.int64),
+                       hole_lo.reshape((n, 1)), hole_hi.reshape((n, 1)))
+    x = np.empty(1)
+    x[0] = phi1
+    combine_curves(reducer, x, disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), out)
+    return out.lag[0], out.lead[0], out.state[0]
 
-    Disk arrays (``Rg, rg, eg, ea, crank_offset, output_shift``: (N,); ``teeth``: (N, nc)); output
-    mechanism ``wx, wy, wr`` (nw,) and ``hx, hy, hr`` (N, nw), ignored unless ``has_output``. Filled:
-    per disk (N, m) lag/lead in its own coordinates (rad, NaN interfering), contact pins, min clearance
-    (mm), the hole interval at its theoretical position (rad, NaN without output mechanism); per angle
-    the output's lag/lead (rad, output coordinates; NaN when interfering, lag > lead when binding), the
-    disks (1-based, 0 if none) that set them and the state (module docstring).
+
+@njit
+def disk_curves(reducer, d, input_rad, use_tpdpm, out):
+    """Disk ``d``'s curves at crank angles φ1 + crank_offset[d] into ``out`` (a
+    :data:`engine.records.DiskCurves` of (m,) arrays), by the exact solver or TPDPM on its profile."""
+    prof = disk_profile(reducer, d)
+    phi = np.empty(input_rad.shape[0])
+    for i in range(input_rad.shape[0]):
+        phi[i] = input_rad[i] + reducer.disks.crank_offset[d]
+    if use_tpdpm:
+        tpdpm_curves(prof, reducer.ring, reducer.disks.ea[d], phi, out)
+    else:
+        exact_curves(prof, reducer.ring, reducer.disks.ea[d], phi, out)
+
+
+@njit
+def assembly_curves(reducer, input_rad, use_tpdpm, disks_out, out):
+    """Fill the disks' and the output's curves of one reducer at every input angle.
+
+    ``reducer``: an :data:`engine.records.Reducer` (filled by :func:`engine.contact_numba.prepare`
+    here). Filled: ``disks_out`` (:data:`engine.records.DiskCurves`, (N, m)) per disk lag/lead in its
+    own coordinates (rad, NaN interfering), contact pins, min clearance (mm); ``out``
+    (:data:`engine.records.OutputCurves`) the hole interval at each disk's theoretical position (rad,
+    NaN without output mechanism), per angle the output's lag/lead (rad, output coordinates; NaN when
+    interfering, lag > lead when binding), the disks (1-based, 0 if none) that set them and the state
+    (module docstring).
     """
-    n_disks = Rg.shape[0]
-    m = input_rad.shape[0]
-    phi = np.empty(m)
-    w_len, w_arg = np.empty(wx.shape[0]), np.empty(wx.shape[0])
-    for k in range(wx.shape[0]):
-        w_len[k], w_arg[k] = math.hypot(wx[k], wy[k]), math.atan2(wy[k], wx[k])
-    for d in range(n_disks):
-        for i in range(m):
-            phi[i] = input_rad[i] + crank_offset[d]
-        if use_tpdpm:
-            tpdpm_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
-                         disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
-        else:
-            exact_curves(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi,
-                         disk_lag[d], disk_lead[d], disk_pin_lag[d], disk_pin_lead[d], disk_clearance[d])
-    combine_curves(disk_lag, disk_lead, input_rad, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
-                   wr, hx, hy, hr, hole_lo, hole_hi, lag, lead, disk_at_lag, disk_at_lead, state)
+    prepare(reducer)
+    for d in range(reducer.disks.Rg.shape[0]):
+        disk_curves(reducer, d, input_rad, use_tpdpm, DiskCurves(disks_out.lag[d], disks_out.lead[d],
+                                                                 disks_out.pin_lag[d], disks_out.pin_lead[d],
+                                                                 disks_out.clearance[d]))
+    combine_curves(reducer, input_rad, disks_out.lag, disks_out.lead, out)
 
 
-#: rows of the scratch array of :func:`assembly_angle` (one per pin each): exact g, dg/dδ, foot;
-#: TPDPM base, radius, ux, uy, dist0
-WORK_ROWS = 8
+#: scratch of :func:`assembly_angle`: each solver's per-pin work and the disks' lag, lead and hole
+#: intervals at the angle (N,)
+AngleWork = namedtuple("AngleWork", ["exact", "tpdpm", "disk_lag", "disk_lead", "hole_lo", "hole_hi"])
+
+
+def angle_work(npins: int, disks: int) -> AngleWork:
+    return AngleWork(ExactWork(np.empty(npins), np.empty(npins), np.empty(npins)),
+                     TpdpmWork(np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins),
+                               np.empty(3)),
+                     np.empty(disks), np.empty(disks), np.empty(disks), np.empty(disks))
 
 
 @njit
-def disk_constants(Rg, eg, teeth, nc, kappa, has_pitch):
-    """Fill each disk's trochoid curvature bound and pitch-error flag (the exact kernel's per-disk constants)."""
-    for d in range(Rg.shape[0]):
-        kappa[d] = max_trochoid_curvature(Rg[d], eg[d], nc)
-        has_pitch[d] = False
-        for k in range(teeth.shape[1]):
-            if teeth[d, k] != teeth[d, 0]:
-                has_pitch[d] = True
+def new_angle_work(npins, disks):
+    """:func:`angle_work` inside the kernels."""
+    return AngleWork(ExactWork(np.empty(npins), np.empty(npins), np.empty(npins)),
+                     TpdpmWork(np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins),
+                               np.empty(3)),
+                     np.empty(disks), np.empty(disks), np.empty(disks), np.empty(disks))
 
 
 @njit
-def assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, crank_offset, output_shift,
-                   has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, phi1, use_tpdpm, kappa, has_pitch,
-                   work, tpdpm_state, disk_lag, disk_lead, hole_lo, hole_hi):
+def assembly_angle(reducer, phi1, use_tpdpm, work):
     """The output at one input angle φ1 (rad): (lag, lead, state, min clearance mm over the disks).
 
     The same model as one column of :func:`assembly_curves` (each disk's single-angle kernel, no warm
-    start; then :func:`combine_curves` on one column); state FREE, INTERFERING, HOLE_INTERFERING or BINDING, lag and
-    lead NaN unless FREE or BINDING. ``kappa, has_pitch`` from :func:`disk_constants`; ``work``
-    (WORK_ROWS, np) and ``tpdpm_state`` (3,) are scratch; ``disk_lag, disk_lead, hole_lo, hole_hi``
-    (N,) are filled.
+    start; then :func:`combine_curves` on one column); state FREE, INTERFERING, HOLE_INTERFERING or
+    BINDING, lag and lead NaN unless FREE or BINDING. ``reducer`` prepared
+    (:func:`engine.contact_numba.prepare`); ``work`` an :data:`AngleWork`, whose ``disk_lag, disk_lead,
+    hole_lo, hole_hi`` (N,) are filled.
     """
     gmin = math.inf
-    for d in range(Rg.shape[0]):
-        phi_d = phi1 + crank_offset[d]
+    disks = reducer.disks
+    for d in range(disks.Rg.shape[0]):
+        prof = disk_profile(reducer, d)
+        phi_d = phi1 + disks.crank_offset[d]
         if use_tpdpm:
-            a, b, _, _, c = tpdpm_angle(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], nc, phi_d,
-                                        work[3], work[4], work[5], work[6], work[7], tpdpm_state)
+            a, b, _, _, c = tpdpm_angle(prof, reducer.ring, disks.ea[d], phi_d, work.tpdpm)
         else:
-            a, b, _, _, c = exact_angle(pin_x, pin_y, pin_r, Rg[d], rg[d], eg[d], ea[d], teeth[d], has_pitch[d], nc,
-                                        phi_d, kappa[d], work[0], work[1], work[2], False)
-        disk_lag[d], disk_lead[d] = a, b
+            a, b, _, _, c = exact_angle(prof, reducer.ring, disks.ea[d], phi_d, work.exact, False)
+        work.disk_lag[d], work.disk_lead[d] = a, b
         gmin = min(gmin, c)
-    lag, lead, st = combine_angle(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy,
-                                  w_len, w_arg, wr, hx, hy, hr, hole_lo, hole_hi)
+    lag, lead, st = combine_angle(reducer, phi1, work.disk_lag, work.disk_lead, work.hole_lo, work.hole_hi)
     return lag, lead, st, gmin
 
 
 @njit
-def combine_angle(disk_lag, disk_lead, phi1, nc, ea, crank_offset, output_shift, has_output, wx, wy, w_len, w_arg,
-                  wr, hx, hy, hr, hole_lo, hole_hi):
-    """:func:`combine_curves` at one input angle φ1 (rad): the output's (lag, lead, state) from the disks'
-    ``disk_lag, disk_lead`` (N,); fills ``hole_lo, hole_hi`` (N,)."""
-    n = disk_lag.shape[0]
-    out, at = np.empty((3, 1)), np.empty((3, 1), np.int64)
-    out[2, 0] = phi1
-    combine_curves(disk_lag.reshape((n, 1)), disk_lead.reshape((n, 1)), out[2], nc, ea, crank_offset, output_shift,
-                   has_output, wx, wy, w_len, w_arg, wr, hx, hy, hr, hole_lo.reshape((n, 1)), hole_hi.reshape((n, 1)),
-                   out[0], out[1], at[0], at[1], at[2])
-    return out[0, 0], out[1, 0], at[2, 0]
+def grid_summary(lag, lead, state, disk_clearance, row):
+    """Fill ``row`` (N_SUMMARY,) from one reducer's output curves on the grid.
+
+    Max KE = max − min of the lag over free angles, max backlash = max of lead − lag there (NaN when
+    no angle is free); interfering angles count pin-ring and hole interference; the binding overlap
+    is the largest lag − lead over binding angles (NaN when none); the min clearance is the smallest
+    of every disk's clearance at every angle (NaN if any is NaN, as numpy's min).
+    """
+    lag_hi, lag_lo, bl, overlap = -math.inf, math.inf, -math.inf, -math.inf
+    n_free, n_bad, n_hole, n_bind = 0, 0, 0, 0
+    for i in range(state.shape[0]):
+        st = state[i]
+        if st == FREE:
+            n_free += 1
+            lag_hi = max(lag_hi, lag[i])
+            lag_lo = min(lag_lo, lag[i])
+            bl = max(bl, lead[i] - lag[i])
+        elif st == BINDING:
+            n_bind += 1
+            overlap = max(overlap, lag[i] - lead[i])
+        elif st == INTERFERING or st == HOLE_INTERFERING:
+            n_bad += 1
+            if st == HOLE_INTERFERING:
+                n_hole += 1
+    clearance = math.inf
+    for d in range(disk_clearance.shape[0]):
+        for i in range(disk_clearance.shape[1]):
+            c = disk_clearance[d, i]
+            if math.isnan(c):
+                clearance = math.nan
+                break
+            clearance = min(clearance, c)
+        if math.isnan(clearance):
+            break
+    row[0] = (lag_hi - lag_lo) * RAD_TO_ARCSEC if n_free else math.nan
+    row[1] = bl * RAD_TO_ARCSEC if n_free else math.nan
+    row[2] = n_bad
+    row[3] = n_hole
+    row[4] = n_bind
+    row[5] = overlap * RAD_TO_ARCSEC if n_bind else math.nan
+    row[6] = clearance

@@ -13,6 +13,8 @@ from .analysis import SOLVERS
 from .geometry import ReducerGeometry
 
 SUMMARY_COLUMNS = ("max_ke_arcsec", "max_backlash_arcsec", "n_interfering_angles", "min_clearance_mm")
+#: columns of the batch kernel's summary row (engine.assembly_numba.N_SUMMARY)
+N_SUMMARY = 7
 
 
 def default_threads() -> int:
@@ -30,24 +32,19 @@ def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk:
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     from .batch_numba import evaluate_batch
+    from .records import single_disk_batch
 
     g = geometry
     n = g.n
     input_rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
-    out = {
-        "max_ke_arcsec": np.empty(n),
-        "max_backlash_arcsec": np.empty(n),
-        "n_interfering_angles": np.empty(n, np.int64),
-        "min_clearance_mm": np.empty(n),
-    }
     use_tpdpm = solver == "tpdpm"
-
-    def run(lo: int, hi: int) -> None:
-        s = slice(lo, hi)
-        evaluate_batch(*g.batch_kernel_args(s), input_rad, use_tpdpm, *(out[c][s] for c in SUMMARY_COLUMNS))
-
+    rows = np.empty((n, N_SUMMARY))
     chunk = max(1, int(chunk))
     for lo in range(0, n, chunk):
-        run(lo, min(lo + chunk, n))
+        s = slice(lo, min(lo + chunk, n))
+        evaluate_batch(single_disk_batch(g, s), input_rad, use_tpdpm, False, 0.0, 0.0, rows[s])
+    # the one-disk reducer's summary row (engine.assembly_numba.grid_summary): columns 0, 1, 2 and 6
+    out = {c: np.ascontiguousarray(rows[:, k]) for c, k in zip(SUMMARY_COLUMNS, (0, 1, 2, 6))}
+    out["n_interfering_angles"] = out["n_interfering_angles"].astype(np.int64)
     out["is_interfering"] = out["n_interfering_angles"] > 0
     return out

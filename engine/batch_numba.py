@@ -1,46 +1,39 @@
-"""Batch kernel: many reducers, one input grid, per-reducer KE/backlash summaries."""
-import math
-
+"""The one batch loop: many reducers (a batch of records, engine/records.py), one input grid, a summary
+row per reducer — the grid's (:func:`engine.assembly_numba.grid_summary`) or the refined one
+(:func:`engine.assembly_maxima_numba.refine_assembly`). Every reducer kind (one disk or N, parametric or
+traced disks, ideal output or output pins) runs this loop; a one-disk reducer's first four summaries are
+those of the single-disk thesis API (``engine.batch.evaluate``).
+"""
 import numpy as np
 
 from .accelerate import njit
-from .exact_numba import exact_curves
-from .tpdpm_numba import tpdpm_curves
+from .assembly_maxima_numba import contact_branches, refine_assembly
+from .assembly_numba import N_SUMMARY, assembly_curves, grid_summary
+from .contact_numba import reducer_at
+from .records import DiskCurves, OutputCurves
 
-RAD_TO_ARCSEC = 180.0 / math.pi * 3600.0
-
-
-@njit
-def summarize_curves(lag, lead, clearance):
-    """(max KE, max backlash) in arcsec, interfering-angle count and min clearance of one curve set."""
-    lag_min, lag_max, bl_max = math.inf, -math.inf, -math.inf
-    n_bad = 0
-    cmin = math.inf
-    for i in range(lag.shape[0]):
-        cmin = min(cmin, clearance[i])
-        if math.isnan(lag[i]) or math.isnan(lead[i]):
-            n_bad += 1
-            continue
-        lag_min = min(lag_min, lag[i])
-        lag_max = max(lag_max, lag[i])
-        bl_max = max(bl_max, lead[i] - lag[i])
-    if n_bad == lag.shape[0]:
-        return math.nan, math.nan, n_bad, cmin
-    return (lag_max - lag_min) * RAD_TO_ARCSEC, bl_max * RAD_TO_ARCSEC, n_bad, cmin
+#: columns of a refined row: the grid summary's, then the evaluations beyond the grid
+N_REFINED = N_SUMMARY + 1
 
 
 @njit
-def evaluate_batch(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad, use_tpdpm,
-                   max_ke, max_bl, n_interfering, min_clearance):
-    """Fill the per-reducer summaries for reducers 0..n−1 (arrays with a leading reducer axis)."""
-    m = input_rad.shape[0]
-    lag, lead, clearance = np.empty(m), np.empty(m), np.empty(m)
-    pin_lag, pin_lead = np.empty(m, np.int64), np.empty(m, np.int64)
-    for r in range(pin_x.shape[0]):
-        if use_tpdpm:
-            tpdpm_curves(pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, input_rad,
-                         lag, lead, pin_lag, pin_lead, clearance)
+def evaluate_batch(batch, input_rad, use_tpdpm, refine, tol_rad, tol_mm, results):
+    """Summary rows (``results``, (n, N_SUMMARY) or with ``refine`` (n, N_REFINED)) of reducers 0..n−1
+    of ``batch`` on the grid ``input_rad``; ``refine``: extrema over the continuous input angle within
+    ``tol_rad`` (angles) and ``tol_mm`` (clearance), by the refinement of engine/assembly_maxima_numba.py.
+    """
+    n, n_disks, m = batch.ring.x.shape[0], batch.disks.Rg.shape[1], input_rad.shape[0]
+    disks_out = DiskCurves(np.empty((n_disks, m)), np.empty((n_disks, m)), np.empty((n_disks, m), np.int64),
+                           np.empty((n_disks, m), np.int64), np.empty((n_disks, m)))
+    out = OutputCurves(np.empty(m), np.empty(m), np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64),
+                       np.empty((n_disks, m)), np.empty((n_disks, m)))
+    lag_branch, lead_branch = np.empty(m, np.int64), np.empty(m, np.int64)
+    for r in range(n):
+        reducer = reducer_at(batch, r)
+        assembly_curves(reducer, input_rad, use_tpdpm, disks_out, out)
+        if refine:
+            contact_branches(disks_out, out, lag_branch, lead_branch)
+            refine_assembly(reducer, input_rad, out, disks_out.clearance, lag_branch, lead_branch, use_tpdpm,
+                            tol_rad, tol_mm, results[r])
         else:
-            exact_curves(pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, input_rad,
-                         lag, lead, pin_lag, pin_lead, clearance)
-        max_ke[r], max_bl[r], n_interfering[r], min_clearance[r] = summarize_curves(lag, lead, clearance)
+            grid_summary(out.lag, out.lead, out.state, disks_out.clearance, results[r])

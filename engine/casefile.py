@@ -5,7 +5,6 @@ Errors raise :class:`CaseFileError` naming the file and the field.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,27 +19,15 @@ from .geometry import (
     check_design_space,
     geometry_from_errors,
 )
-from .measured_profile import MeasuredProfile, ProfileError, measured_profile
+from .assembly_case import parse_assembly, parse_profiles
+from .case_parts import CASE_FIELDS, CaseFileError, _block, _number, _profile  # noqa: F401 (re-exported)
+from .measured_profile import MeasuredProfile
 
 TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "profile", "profiles",
             "output"}
 DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e", "disks"}
 INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
 DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
-#: the case-file field behind each physical-geometry field the engine's validation may name
-CASE_FIELDS = {
-    "pin_x_mm": "errors.A_Rp", "pin_y_mm": "errors.A_Rp", "pin_radius_mm": "errors.A_Rrp",
-    "profile_Rg_mm": "modification.dRp", "profile_rg_mm": "modification.dRrp", "profile_eg_mm": "errors.D_A",
-    "crank_eccentricity_mm": "errors.A_A", "tooth_angle_rad": "errors.Fp",
-}
-
-
-class CaseFileError(ValueError):
-    def __init__(self, path, field: str, message: str):
-        super().__init__(f"{path}: {field}: {message}")
-        self.path, self.field, self.message = str(path), field, message
-
-
 @dataclass(frozen=True)
 class Case:
     name: str
@@ -58,31 +45,6 @@ class Case:
     #: the assembly's disk profiles (``profiles``, or ``profile`` for one disk): per disk a
     #: MeasuredProfile or None (parametric); None for the single-disk, ideal-output reducer
     profiles: tuple | None = None
-
-
-def _number(path, field, value, integer=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise CaseFileError(path, field, f"must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise CaseFileError(path, field, f"must be finite, got {value!r}")
-    if integer and int(value) != value:
-        raise CaseFileError(path, field, f"must be an integer, got {value!r}")
-    return int(value) if integer else float(value)
-
-
-def _block(path, raw, key, allowed, required=()):
-    block = raw.get(key)
-    if block is None:
-        block = {}
-    if not isinstance(block, dict):
-        raise CaseFileError(path, key, f"must be an object, got {type(block).__name__}")
-    unknown = set(block) - set(allowed)
-    if unknown:
-        raise CaseFileError(path, f"{key}.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
-    for r in required:
-        if r not in block:
-            raise CaseFileError(path, f"{key}.{r}", "missing")
-    return block
 
 
 def _errors(path, block: dict, np_: int) -> dict:
@@ -144,8 +106,6 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
     assembly, profiles, profile = None, None, None
     if d.get("disks", 1) != 1 or "disk" in errors_block or raw.get("output") is not None:
-        from .assembly_case import parse_assembly, parse_profiles
-
         assembly = parse_assembly(path, raw, d, errors_block, errors, design, modification)
         geometry = assembly.disk(0)
         profiles = parse_profiles(path, raw, errors_block, assembly.disks, design, modification)
@@ -157,33 +117,6 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     name = raw.get("name") or path.stem
     return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
                 profile, assembly, profiles)
-
-
-def _profile(path, raw: dict, design: Design, modification: Modification, errors: dict, key: str = "profile",
-             errors_field: str = "errors") -> MeasuredProfile:
-    """The ``profile`` block (DESIGN.md §8): ``{"teeth": [[[x_mm, y_mm], ...], ...]}``, nc lists.
-
-    ``raw[key]`` is the block, named ``key`` in messages (``profiles[2]`` for an assembly's disk 2);
-    ``errors`` the disk's errors, ``errors_field`` their name (``errors.disk[2]``).
-    """
-    block = _block(path, raw, key, {"teeth"}, required=("teeth",))
-    for name in ("D_A", "Fp"):
-        if errors.get(name):
-            raise CaseFileError(path, f"{errors_field}.{name}", f"must be 0 or absent with {key}.teeth (the measured "
-                                "profile holds the form and pitch deviations)")
-    teeth = block["teeth"]
-    if not isinstance(teeth, list):
-        raise CaseFileError(path, f"{key}.teeth", f"must be a list of {design.nc} lists of [x_mm, y_mm] points")
-    for k, tooth in enumerate(teeth):
-        if not isinstance(tooth, list) or not all(
-                isinstance(p, list) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                            for v in p) for p in tooth):
-            raise CaseFileError(path, f"{key}.teeth[{k + 1}]", "must be a list of [x_mm, y_mm] number pairs")
-    try:
-        return measured_profile(teeth, design, modification)
-    except ProfileError as exc:
-        field = exc.field.replace("profile.", f"{key}.", 1) if exc.field.startswith("profile.") else exc.field
-        raise CaseFileError(path, field, exc.message) from None
 
 
 def load_case(path: str | Path) -> Case:

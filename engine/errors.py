@@ -1,4 +1,13 @@
-"""The manufacturing errors of a cycloidal reducer: one record each (thesis §3.2, Table 4-I).
+"""The manufacturing errors of a cycloidal reducer: one record each, in one registry (thesis §3.2, Table 4-I).
+
+Each record carries its *dimensions* (:data:`DIMENSIONS`): a pin-ring error runs over the pins, a disk
+error over the disks (one value for the single disk, N = 1), a hole error over disk × hole and an
+output-pin error over the flange's pins. The shapes of draws, geometry arrays and lake columns follow
+from them (:meth:`ErrorSpec.shape`); one builder maps each error by its dimensions
+(:func:`engine.assembly_batch.build_assemblies`) and its inverse sits beside it
+(:func:`engine.assembly_batch.errors_from_assemblies`). :data:`REGISTRY` holds every error;
+:data:`ERRORS` is its view of the thesis's single disk (the errors without output-pin or hole
+dimensions, and without the eccentric phase), :data:`ASSEMBLY_ERRORS` the whole registry.
 
 Everything that lists the errors — case files, Monte Carlo sampling (stream ids, laws), config
 tolerance zones, optimisation vectors, contribution features, lake columns — reads this registry,
@@ -18,9 +27,12 @@ import numpy as np
 #: a pin is interfering when its clearance is below −INTERFERENCE_TOL_MM (both solvers, mm)
 INTERFERENCE_TOL_MM = 1e-12
 
-#: what one value of an error belongs to: a pin of the pin ring, the whole reducer, one disk (N values
-#: for N disks), one output pin of the flange (nw values) or one hole of one disk (N·nw values)
-SCOPES = ("pin", "reducer", "disk", "output_pin", "hole")
+#: the dimensions an error's values run over, and their sizes per reducer
+DIMENSIONS = {"pin": "pins of the pin ring (np = nc + 1)", "disk": "disks (N; 1 for the single disk)",
+              "hole": "holes of one disk, one per output pin (nw)", "output_pin": "output pins of the flange (nw)"}
+#: what one value of an error belongs to, as a name (``ErrorSpec.scope``), and the dimensions it means
+SCOPE_DIMS = {"pin": ("pin",), "reducer": (), "disk": ("disk",), "output_pin": ("output_pin",), "hole": ("disk", "hole")}
+SCOPES = tuple(SCOPE_DIMS)
 LAWS = ("normal", "half_normal", "uniform_angle")
 
 
@@ -32,10 +44,10 @@ class ErrorSpec:
     ----------
     name : str
         Key in case files, config sections, sample dicts and lake columns (``tz_<name>_mm``).
-    scope : str
-        ``"pin"`` (one value per pin of the ring), ``"reducer"`` (one per reducer), ``"disk"`` (one per
-        disk: one per reducer for a single disk), ``"output_pin"`` (one per output pin of the flange),
-        ``"hole"`` (one per hole of each disk); see :data:`SCOPES`.
+    dims : tuple of str
+        The dimensions its values run over (:data:`DIMENSIONS`): ``("pin",)``, ``()`` (one per reducer),
+        ``("disk",)``, ``("output_pin",)`` or ``("disk", "hole")``; a scope name of :data:`SCOPE_DIMS`
+        (``"pin"``, ``"reducer"``, ``"disk"``, ``"output_pin"``, ``"hole"``) is accepted for them.
     unit : str
         Unit of the error value (``mm`` or ``rad``).
     description : str
@@ -54,7 +66,7 @@ class ErrorSpec:
     """
 
     name: str
-    scope: str
+    dims: tuple
     unit: str
     description: str
     thesis: str
@@ -66,8 +78,11 @@ class ErrorSpec:
     weight: float | None = None
 
     def __post_init__(self):
-        if self.scope not in SCOPES:
-            raise ValueError(f"error {self.name}: scope must be one of {SCOPES}, got {self.scope!r}")
+        dims = SCOPE_DIMS.get(self.dims, self.dims) if isinstance(self.dims, str) else tuple(self.dims)
+        if dims not in SCOPE_DIMS.values():
+            raise ValueError(f"error {self.name}: dims must be one of {tuple(SCOPE_DIMS.values())} (or a scope of "
+                             f"{SCOPES}), got {self.dims!r}")
+        object.__setattr__(self, "dims", dims)
         if self.law not in LAWS:
             raise ValueError(f"error {self.name}: law must be one of {LAWS}, got {self.law!r}")
         if self.has_zone and (self.default_zone_mm is None or self.bounds_mm is None or self.weight is None):
@@ -89,19 +104,29 @@ class ErrorSpec:
         return self.law == "half_normal"
 
     @property
+    def scope(self) -> str:
+        """The name of its dimensions (:data:`SCOPE_DIMS`)."""
+        return next(k for k, v in SCOPE_DIMS.items() if v == self.dims)
+
+    def shape(self, sizes: dict) -> tuple[int, ...]:
+        """Its values' shape for one reducer, from the sizes of the dimensions (``{"pin": np, "disk": N,
+        "hole": nw, "output_pin": nw}``; dimensions it lacks need no size)."""
+        return tuple(int(sizes[d]) for d in self.dims)
+
+    @property
     def per_pin(self) -> bool:
         """One value per pin of the pin ring."""
-        return self.scope == "pin"
+        return self.dims == ("pin",)
 
     @property
     def per_disk(self) -> bool:
         """One value per disk (a single disk: one per reducer, like a ``"reducer"`` error)."""
-        return self.scope == "disk"
+        return self.dims == ("disk",)
 
     @property
     def of_output(self) -> bool:
         """Belongs to the output-pin mechanism (an output pin or a disk's hole)."""
-        return self.scope in ("output_pin", "hole")
+        return "output_pin" in self.dims or "hole" in self.dims
 
     def width(self, np_: int) -> int:
         """Values per reducer: ``np_`` for per-pin errors, 1 otherwise."""
@@ -143,6 +168,14 @@ class Registry(Mapping):
         """A new registry with ``specs`` appended."""
         return Registry([*self._specs.values(), *specs])
 
+    def view(self, names) -> "Registry":
+        """The registry of ``names`` (the same records, in this registry's order)."""
+        names = set(names)
+        unknown = names - set(self._specs)
+        if unknown:
+            raise KeyError(f"unknown error {sorted(unknown)[0]!r}")
+        return Registry([s for s in self._specs.values() if s.name in names])
+
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(self._specs)
@@ -161,7 +194,7 @@ class Registry(Mapping):
         return tuple(s.name for s in self._specs.values() if not s.per_pin)
 
 
-ERRORS = Registry([
+REGISTRY = Registry([
     ErrorSpec("A_Rrp", "pin", "mm", "pin radius error", "§3.2, Table 4-I", 1, "normal",
               "pin radius r = Rrp + A_Rrp", 0.0025, (0.001, 0.01), 10.0),
     ErrorSpec("A_Rp", "pin", "mm", "pin radial position error", "§3.2, Table 4-I", 2, "normal",
@@ -178,13 +211,8 @@ ERRORS = Registry([
               "tooth k turned by its multiple of Fp/(nc/2)/(Rp − Rrp)", 0.0167, (0.01, 0.05), 2.0),
     ErrorSpec("A_A", "disk", "mm", "crank eccentricity error", "§3.2, Table 4-I", 7, "normal",
               "assembly eccentricity ea = e + A_A", 0.0043, (0.001, 0.005), 3.0),
-])
-
-#: the errors of an assembly of N disks with an output-pin mechanism (docs/assemblies.md): the
-#: single-disk errors of :data:`ERRORS` (D_A, Fp, A_A then per disk) and those below. Zones are in the
-#: error's unit. Kept apart from :data:`ERRORS` so that the single-disk pipelines (sampling streams,
-#: config keys, lake columns) are unchanged until they handle assemblies.
-ASSEMBLY_ERRORS = ERRORS.extended(
+    # the errors of an assembly of N disks with an output-pin mechanism (docs/assemblies.md); zones are
+    # in the error's unit
     ErrorSpec("crank_phase_error_rad", "disk", "rad",
               "eccentric phase error (angle of disk d's eccentric beyond 2π(d−1)/N, counter-clockwise)",
               "beyond the thesis (§5.2 item 1)", 8, "normal",
@@ -205,7 +233,13 @@ ASSEMBLY_ERRORS = ERRORS.extended(
               0.008, (0.002, 0.02), 1.0),
     ErrorSpec("A_rh", "hole", "mm", "disk hole radius error", "beyond the thesis", 14, "normal",
               "hole radius rh + A_rh", 0.008, (0.002, 0.02), 2.0),
-)
+])
+
+#: the thesis's single disk: the registry without output-pin and hole errors and without the eccentric
+#: phase (the single-disk pipelines' sampling streams, config keys and lake columns)
+ERRORS = REGISTRY.view(("A_Rrp", "A_Rp", "Re", "Re_theta", "D_A", "Fp", "A_A"))
+#: every error of an assembly of N disks with an output-pin mechanism: the whole registry
+ASSEMBLY_ERRORS = REGISTRY
 
 #: a Monte Carlo sample fails a constraint when it interferes or its maximum exceeds the limit
 FAILURE_RULE = "is_interfering OR is_binding OR max > limit (a missing max counts as exceeding)"

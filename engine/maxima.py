@@ -64,8 +64,9 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
     ``clearance_argmin_deg`` — where the extrema lie; ``n_evaluations`` — exact solves per reducer;
     and ``method`` (a str, ``"refined"``). KE and backlash are NaN when every evaluated angle interferes.
     """
-    from .exact_numba import INTERFERENCE_TOL_MM
-    from .maxima_numba import maxima_batch
+    from .errors import INTERFERENCE_TOL_MM
+    from .maxima_numba import Limits, maxima_batch
+    from .records import single_disk_batch
 
     if stop_deg is None:
         stop_deg = thesis_range_deg(int(geometry.nc), full_cycle)[1]
@@ -80,7 +81,8 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
     res = np.empty((n, 16))
     for lo in range(0, n, max(1, int(chunk))):
         s = slice(lo, min(lo + max(1, int(chunk)), n))
-        maxima_batch(*g.batch_kernel_args(s), grid, float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm), use_limits, ke_lim, bl_lim, res[s])
+        maxima_batch(single_disk_batch(g, s), grid, float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm),
+                     Limits(use_limits, ke_lim, bl_lim), res[s])
 
     best, arg, upper = res[:, 0:4], res[:, 4:8], res[:, 8:12]
     with np.errstate(invalid="ignore"):

@@ -42,12 +42,15 @@ limits (fail = value > limit, interference = min clearance < −1e-12 mm) a redu
 a lower bound fails or every upper bound passes; it is then returned as bounded only.
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .accelerate import njit
-from .exact_numba import INTERFERENCE_TOL_MM, exact_angle, max_trochoid_curvature
-from .profile_numba import nominal_contact_parameter, pin_clearance, tooth_of
+from .contact_numba import clearance, disk_profile, prepare, reducer_at
+from .errors import INTERFERENCE_TOL_MM
+from .exact_numba import ExactWork, exact_angle
+from .profile_numba import nominal_contact_parameter, tooth_of
 
 N_OBJ = 4  # 0: δ−, 1: −δ−, 2: δ+ − δ−, 3: −g_min
 #: objectives that are minima of branches (rigorous two-sided bound across a pin change)
@@ -63,43 +66,52 @@ SPLIT_MARGIN = 0.1
 #: evaluated points allowed beyond the grid per reducer; past it the result is bounded only
 MAX_REFINE_POINTS = 5000
 
+#: the evaluated angles of one reducer: angle ``x`` (cap,), objective values, slopes and branch ids
+#: (cap, N_OBJ), every pin's clearance, its slope and the tooth it faces (cap, np)
+Points = namedtuple("Points", ["x", "val", "der", "br", "g", "dg", "k"])
+#: limits against which a reducer may be decided on its grid bounds: (use them, KE rad, backlash rad)
+Limits = namedtuple("Limits", ["use", "ke_rad", "backlash_rad"])
+
 
 @njit
-def _clearance_at(px, py, r, ea, phi1, delta, Rg, rg, eg, nc, teeth, has_pitch):
+def _clearance_at(prof, px, py, r, ea, phi1, delta):
     """(g, ∂g/∂δ, tooth) of one pin at input φ1 and output φ1/nc + δ."""
+    nc = prof.nc
     ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
     guess = nominal_contact_parameter(px, py, phi1, nc) - nc * delta
-    g, _, k, dg = pin_clearance(px, py, r, ocx, ocy, phi1 / nc + delta, guess, Rg, rg, eg, nc, teeth, has_pitch)
+    g, _, k, dg = clearance(prof, px, py, r, ocx, ocy, phi1 / nc + delta, guess)
     return g, dg, k
 
 
 @njit
-def _dg_dphi(px, py, r, ea, phi1, delta, Rg, rg, eg, nc, teeth, has_pitch):
+def _dg_dphi(prof, px, py, r, ea, phi1, delta):
     """∂g/∂φ1 at fixed δ (central difference) and the tooth faced at φ1."""
-    gp, _, _ = _clearance_at(px, py, r, ea, phi1 + FD_STEP_RAD, delta, Rg, rg, eg, nc, teeth, has_pitch)
-    gm, _, _ = _clearance_at(px, py, r, ea, phi1 - FD_STEP_RAD, delta, Rg, rg, eg, nc, teeth, has_pitch)
-    _, dg, k = _clearance_at(px, py, r, ea, phi1, delta, Rg, rg, eg, nc, teeth, has_pitch)
+    gp, _, _ = _clearance_at(prof, px, py, r, ea, phi1 + FD_STEP_RAD, delta)
+    gm, _, _ = _clearance_at(prof, px, py, r, ea, phi1 - FD_STEP_RAD, delta)
+    _, dg, k = _clearance_at(prof, px, py, r, ea, phi1, delta)
     return (gp - gm) / (2.0 * FD_STEP_RAD), dg, k
 
 
 @njit
-def evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, phi1, kappa, g0, dg0, phi0,
-                   val, der, branch, pin_g, pin_dg, pin_k):
-    """Objective values, slopes d/dφ1 and branch ids at one input angle (into val/der/branch[0:4]),
-    and every pin's clearance, its slope d/dφ1 and the tooth it faces (into pin_g/pin_dg/pin_k).
+def evaluate_point(prof, ring, ea, work, pt, c):
+    """Objective values, slopes d/dφ1 and branch ids at input angle ``pt.x[c]`` (into row c of
+    pt.val/der/br), and every pin's clearance, its slope d/dφ1 and the tooth it faces (into row c of
+    pt.g/dg/k).
 
     Interfering angles give −inf for the three angle objectives. Returns the min clearance (mm).
     """
-    lag, lead, pin_lag, pin_lead, gmin = exact_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc,
-                                                     phi1, kappa, g0, dg0, phi0, False)
+    phi1 = pt.x[c]
+    val, der, branch, pin_g, pin_dg, pin_k = pt.val[c], pt.der[c], pt.br[c], pt.g[c], pt.dg[c], pt.k[c]
+    pin_x, pin_y, pin_r, nc = ring.x, ring.y, ring.r, ring.nc
+    g0, phi0 = work.g0, work.phi0
+    lag, lead, pin_lag, pin_lead, gmin = exact_angle(prof, ring, ea, phi1, work, False)
     npins = pin_x.shape[0]
     j = 0
     # every pin's slope: a forward difference, its foot started from the one at φ1 (moved by −ε)
     phi_f = phi1 + FD_STEP_RAD
     ocx, ocy = ea * math.cos(phi_f), ea * math.sin(phi_f)
     for i in range(npins):
-        g1, _, _, _ = pin_clearance(pin_x[i], pin_y[i], pin_r[i], ocx, ocy, phi_f / nc, phi0[i] - FD_STEP_RAD,
-                                    Rg, rg, eg, nc, teeth, has_pitch)
+        g1, _, _, _ = clearance(prof, pin_x[i], pin_y[i], pin_r[i], ocx, ocy, phi_f / nc, phi0[i] - FD_STEP_RAD)
         pin_g[i], pin_dg[i], pin_k[i] = g0[i], (g1 - g0[i]) / FD_STEP_RAD, tooth_of(phi0[i], nc)
         if g0[i] < g0[j]:
             j = i
@@ -109,10 +121,10 @@ def evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, ph
             val[o], der[o], branch[o] = -math.inf, 0.0, -1
         return gmin
     p = pin_lag - 1
-    gphi, gd, ka = _dg_dphi(pin_x[p], pin_y[p], pin_r[p], ea, phi1, lag, Rg, rg, eg, nc, teeth, has_pitch)
+    gphi, gd, ka = _dg_dphi(prof, pin_x[p], pin_y[p], pin_r[p], ea, phi1, lag)
     dlag = -gphi / gd
     q = pin_lead - 1
-    gphi, gd, kb = _dg_dphi(pin_x[q], pin_y[q], pin_r[q], ea, phi1, lead, Rg, rg, eg, nc, teeth, has_pitch)
+    gphi, gd, kb = _dg_dphi(prof, pin_x[q], pin_y[q], pin_r[q], ea, phi1, lead)
     dlead = -gphi / gd
     ba = p * nc + ka
     bb = q * nc + kb
@@ -162,8 +174,9 @@ def interval_bound(fa, da, fb, db, w, K, same_branch, min_type):
 
 
 @njit
-def _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, out, at):
+def _bounds_of(pt, ia, ib, K, K_pin, out, at):
     """Per-objective upper bounds on [x_ia, x_ib] (into out) and where each is reached (into at)."""
+    pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k = pt.x, pt.val, pt.der, pt.br, pt.g, pt.dg, pt.k
     w = pt_x[ib] - pt_x[ia]
     for o in range(N_OBJ - 1):
         same = pt_br[ia, o] == pt_br[ib, o] and pt_br[ia, o] >= 0
@@ -183,19 +196,15 @@ def _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin,
 
 
 @njit
-def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol_rad, tol_mm,
-                   use_limits, ke_limit_rad, bl_limit_rad, result):
-    """Maxima of one reducer; ``result`` (float64[16]) gets, in order:
-    best[0:4] (objective values), argmax angle[4:8] (rad), upper bound[8:12], n_interfering_grid,
-    bounded_only (0/1), evaluations, limit decision (−1 none, 0 pass, 1 fail).
+def reducer_maxima(prof, ring, ea, grid_rad, tol_rad, tol_mm, limits, result):
+    """Maxima of one disk (``prof``, eccentricity ``ea``) on ``ring``; ``result`` (float64[16]) gets,
+    in order: best[0:4] (objective values), argmax angle[4:8] (rad), upper bound[8:12],
+    n_interfering_grid, bounded_only (0/1), evaluations, limit decision (−1 none, 0 pass, 1 fail).
+    ``limits``: a :data:`Limits`.
     """
-    npins = pin_x.shape[0]
-    g0, dg0, phi0 = np.empty(npins), np.empty(npins), np.empty(npins)
-    kappa = max_trochoid_curvature(Rg, eg, nc)
-    has_pitch = False
-    for k in range(teeth.shape[0]):
-        if teeth[k] != teeth[0]:
-            has_pitch = True
+    use_limits, ke_limit_rad, bl_limit_rad = limits.use, limits.ke_rad, limits.backlash_rad
+    npins = ring.x.shape[0]
+    work = ExactWork(np.empty(npins), np.empty(npins), np.empty(npins))
     m = grid_rad.shape[0]
     cap = m + MAX_REFINE_POINTS
     pt_x = np.empty(cap)
@@ -205,13 +214,13 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
     pt_g = np.empty((cap, npins))
     pt_dg = np.empty((cap, npins))
     pt_k = np.empty((cap, npins), np.int64)
+    pt = Points(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k)
     best = np.full(N_OBJ, -math.inf)
     arg = np.full(N_OBJ, math.nan)
     n_bad = 0
     for i in range(m):
         pt_x[i] = grid_rad[i]
-        gmin = evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, grid_rad[i], kappa,
-                              g0, dg0, phi0, pt_val[i], pt_der[i], pt_br[i], pt_g[i], pt_dg[i], pt_k[i])
+        gmin = evaluate_point(prof, ring, ea, work, pt, i)
         if gmin < -INTERFERENCE_TOL_MM:
             n_bad += 1
         for o in range(N_OBJ):
@@ -242,7 +251,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
     for i in range(m - 1):
         if pt_x[i + 1] <= pt_x[i]:
             continue
-        _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, i, i + 1, K, K_pin, ub, at)
+        _bounds_of(pt, i, i + 1, K, K_pin, ub, at)
         active = False
         for o in range(N_OBJ):
             upper[o] = max(upper[o], ub[o])
@@ -266,7 +275,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
         while top > 0:
             top -= 1
             ia, ib = st_a[top], st_b[top]
-            _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, ia, ib, K, K_pin, ub, at)
+            _bounds_of(pt, ia, ib, K, K_pin, ub, at)
             active = False
             worst, split = 0.0, 0.5
             for o in range(N_OBJ):
@@ -289,8 +298,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
             # split where the bound peaks (a cusp is found like a secant step), away from the ends
             split = min(max(split, SPLIT_MARGIN), 1.0 - SPLIT_MARGIN)
             pt_x[c] = pt_x[ia] + split * (pt_x[ib] - pt_x[ia])
-            gmin = evaluate_point(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, has_pitch, nc, pt_x[c], kappa,
-                                  g0, dg0, phi0, pt_val[c], pt_der[c], pt_br[c], pt_g[c], pt_dg[c], pt_k[c])
+            gmin = evaluate_point(prof, ring, ea, work, pt, c)
             for o in range(N_OBJ):
                 if pt_val[c, o] > best[o]:
                     best[o], arg[o] = pt_val[c, o], pt_x[c]
@@ -310,7 +318,7 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
             # what is left on the stack bounds the maxima
             upper[:] = best
             for s in range(top + 1):
-                _bounds_of(pt_x, pt_val, pt_der, pt_br, pt_g, pt_dg, pt_k, st_a[s], st_b[s], K, K_pin, ub, at)
+                _bounds_of(pt, st_a[s], st_b[s], K, K_pin, ub, at)
                 for o in range(N_OBJ):
                     upper[o] = max(upper[o], ub[o])
         else:
@@ -327,9 +335,10 @@ def reducer_maxima(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol
 
 
 @njit
-def maxima_batch(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, grid_rad, tol_rad, tol_mm,
-                 use_limits, ke_limit_rad, bl_limit_rad, results):
-    """``reducer_maxima`` for reducers 0..n−1 (``results`` of shape (n, 16))."""
-    for r in range(pin_x.shape[0]):
-        reducer_maxima(pin_x[r], pin_y[r], pin_r[r], Rg[r], rg[r], eg[r], ea[r], teeth[r], nc, grid_rad,
-                       tol_rad, tol_mm, use_limits, ke_limit_rad, bl_limit_rad, results[r])
+def maxima_batch(batch, grid_rad, tol_rad, tol_mm, limits, results):
+    """:func:`reducer_maxima` of the one disk of reducers 0..n−1 of ``batch`` (``results`` (n, 16))."""
+    for r in range(batch.ring.x.shape[0]):
+        reducer = reducer_at(batch, r)
+        prepare(reducer)
+        reducer_maxima(disk_profile(reducer, 0), reducer.ring, reducer.disks.ea[0], grid_rad, tol_rad, tol_mm, limits,
+                       results[r])

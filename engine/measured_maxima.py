@@ -30,10 +30,10 @@ import math
 import numpy as np
 
 from .accelerate import njit
-from .analysis import RAD_TO_ARCSEC
+from .contact_numba import disk_profile, prepare
 from .errors import INTERFERENCE_TOL_MM
-from .exact_numba import WARM_START_MAX_STEP_RAD
-from .measured_numba import CURVATURE_MARGIN, measured_exact_angle
+from .exact_numba import WARM_START_MAX_STEP_RAD, ExactWork, exact_angle
+from .records import RAD_TO_ARCSEC
 
 N_OBJ = 4  # 0: δ−, 1: −δ−, 2: δ+ − δ−, 3: −g_min
 SAFETY = 3.0
@@ -49,19 +49,19 @@ _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @njit
-def _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, phi1, kappa_b, g0, dg0, phi0, last, val):
+def _objectives(prof, ring, ea, phi1, work, last, val):
     """The four objectives at input angle φ1 into ``val``; returns the min clearance (mm).
 
     ``last[0]``: the previous angle evaluated (NaN: none); within the kernel's warm-start step its
-    feet start from there, moved by −Δφ1, as in ``measured_exact_curves``.
+    feet start from there, moved by −Δφ1, as in ``engine.exact_numba.exact_curves``.
     """
+    phi0 = work.phi0
     warm = abs(phi1 - last[0]) < WARM_START_MAX_STEP_RAD  # False for NaN
     if warm:
-        for j in range(pin_x.shape[0]):
+        for j in range(phi0.shape[0]):
             phi0[j] -= phi1 - last[0]
     last[0] = phi1
-    lag, lead, _, _, gmin = measured_exact_angle(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc,
-                                                 phi1, kappa_b, g0, dg0, phi0, warm)
+    lag, lead, _, _, gmin = exact_angle(prof, ring, ea, phi1, work, warm)
     val[3] = -gmin
     if math.isnan(lag) or math.isnan(lead):
         val[0], val[1], val[2] = -math.inf, -math.inf, -math.inf
@@ -71,21 +71,20 @@ def _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, phi1,
 
 
 @njit
-def measured_reducer_maxima(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, kappa, grid_rad,
-                            tol_rad, tol_mm, result):
-    """Maxima of one reducer on a measured profile; ``result`` (float64[14]) gets best[0:4] (objective
-    values), their angles[4:8] (rad), the Lipschitz constants[8:12], interfering grid angles[12] and
-    exact solves[13]. ``kappa``: the nominal trochoid's largest curvature (1/mm)."""
-    npins = pin_x.shape[0]
-    g0, dg0, phi0 = np.empty(npins), np.empty(npins), np.empty(npins)
-    kappa_b = kappa * CURVATURE_MARGIN
+def measured_reducer_maxima(reducer, grid_rad, tol_rad, tol_mm, result):
+    """Maxima of the one-disk reducer ``reducer`` on its traced profile; ``result`` (float64[14]) gets
+    best[0:4] (objective values), their angles[4:8] (rad), the Lipschitz constants[8:12], interfering
+    grid angles[12] and exact solves[13]."""
+    prepare(reducer)
+    prof, ring, ea = disk_profile(reducer, 0), reducer.ring, reducer.disks.ea[0]
+    npins = ring.x.shape[0]
+    work = ExactWork(np.empty(npins), np.empty(npins), np.empty(npins))
     last = np.full(1, math.nan)
     m = grid_rad.shape[0]
     f = np.empty((m, N_OBJ))
     n_bad = 0
     for i in range(m):
-        gmin = _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, grid_rad[i], kappa_b,
-                           g0, dg0, phi0, last, f[i])
+        gmin = _objectives(prof, ring, ea, grid_rad[i], work, last, f[i])
         if gmin < -INTERFERENCE_TOL_MM:
             n_bad += 1
     n_eval = m
@@ -124,9 +123,9 @@ def measured_reducer_maxima(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_
             # golden section on [a, b], keeping the best point seen
             x1 = b - _INV_PHI * (b - a)
             x2 = a + _INV_PHI * (b - a)
-            _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x1, kappa_b, g0, dg0, phi0, last, val)
+            _objectives(prof, ring, ea, x1, work, last, val)
             f1 = val[o]
-            _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x2, kappa_b, g0, dg0, phi0, last, val)
+            _objectives(prof, ring, ea, x2, work, last, val)
             f2 = val[o]
             n_eval += 2
             for _ in range(MAX_GOLDEN_STEPS):
@@ -139,14 +138,12 @@ def measured_reducer_maxima(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_
                 if f1 >= f2:
                     b, x2, f2 = x2, x1, f1
                     x1 = b - _INV_PHI * (b - a)
-                    _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x1, kappa_b,
-                                g0, dg0, phi0, last, val)
+                    _objectives(prof, ring, ea, x1, work, last, val)
                     f1 = val[o]
                 else:
                     a, x1, f1 = x1, x2, f2
                     x2 = a + _INV_PHI * (b - a)
-                    _objectives(pin_x, pin_y, pin_r, ea, knots, count, coef_x, coef_y, nc, x2, kappa_b,
-                                g0, dg0, phi0, last, val)
+                    _objectives(prof, ring, ea, x2, work, last, val)
                     f2 = val[o]
                 n_eval += 1
         result[o], result[4 + o], result[8 + o] = best, arg, L
@@ -165,19 +162,16 @@ def measured_maxima(geometry, profile, start_deg: float = 0.0, stop_deg: float =
     ``backlash_argmax_deg``, ``clearance_argmin_deg``, ``n_evaluations``, and ``method`` ("refined").
     Each objective is within ``tol`` of its supremum under the module's assumptions (KE within 2·tol).
     """
-    from .exact_numba import max_trochoid_curvature
     from .maxima import _grid_rad
+    from .records import single_disk_batch, traces_of, one
 
     if geometry.n != 1:
         raise ValueError(f"measured_maxima takes one reducer, got {geometry.n}")
-    if profile.nc != geometry.nc:
-        raise ValueError(f"profile.teeth: {profile.nc} teeth, the design has nc = {geometry.nc}")
+    traces, rows = traces_of([profile], geometry.nc)
     grid = _grid_rad(float(start_deg), float(stop_deg), float(grid_step_deg))
-    kappa = max_trochoid_curvature(float(geometry.profile_Rg_mm[0]), float(geometry.profile_eg_mm[0]), geometry.nc)
     res = np.empty(14)
-    measured_reducer_maxima(geometry.pin_x_mm[0], geometry.pin_y_mm[0], geometry.pin_radius_mm[0],
-                            float(geometry.crank_eccentricity_mm[0]), *profile.kernel_args(), geometry.nc, kappa,
-                            grid, float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm), res)
+    measured_reducer_maxima(one(single_disk_batch(geometry, slice(0, 1), rows[0], traces)), grid,
+                            float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm), res)
     clear = math.isfinite(res[0]) and math.isfinite(res[1])
     clearance = -res[3]
     n_bad = int(res[12])

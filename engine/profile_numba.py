@@ -1,4 +1,4 @@
-"""Numba primitives shared by both contact kernels: trochoid, profile, pin clearance.
+"""Numba primitives of the parametric profile: trochoid, profile point, pin clearance.
 
 The disk profile (Eq. 2.13–2.18) is the inward parallel curve, at distance rg, of the
 pin-centre trochoid T(φ) = (Rg cos(φ/nc) − eg cos(φ·np/nc), −Rg sin(φ/nc) + eg sin(φ·np/nc)).
@@ -121,15 +121,17 @@ def nominal_contact_parameter(px, py, phi1, nc):
 
 
 @njit
-def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, tooth_angle, has_pitch):
+def pin_clearance(prof, px, py, r, ocx, ocy, output_angle, phi_guess):
     """Clearance (mm) of one pin at one disk angle, with the tooth that faces it.
 
     Returns (clearance, φ_foot, tooth k, dclearance/dδ). The derivative uses the envelope
     theorem: dg/dδ = (perp c)·n_out at the foot. With pitch error the clearance is the distance to
     the arc of the tooth holding the foot; near a valley the pin may also face the neighbouring,
     differently turned tooth, and when each tooth's foot lies beyond its own arc (the pin faces the
-    gap between two turned teeth) the clearance is the smaller of the two arc distances.
+    gap between two turned teeth) the clearance is the smaller of the two arc distances. ``prof``: the
+    disk's parametric profile (:class:`engine.records.Profile`).
     """
+    Rg, rg, eg, nc, tooth_angle, has_pitch = prof.Rg, prof.rg, prof.eg, prof.nc, prof.teeth, prof.has_pitch
     k = tooth_of(phi_guess, nc)
     theta = tooth_angle[k]
     cx, cy = pin_in_disk_frame(px, py, ocx, ocy, output_angle - theta)
@@ -145,8 +147,8 @@ def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, 
             valley = TWO_PI * math.floor(phi / TWO_PI + 0.5)
             ka = tooth_of(valley - 0.5 * math.pi, nc)
             kb = tooth_of(valley + 0.5 * math.pi, nc)
-            g, dg = arc_clearance(px, py, r, ocx, ocy, output_angle - tooth_angle[ka], valley, ka, Rg, rg, eg, nc)
-            gb, dgb = arc_clearance(px, py, r, ocx, ocy, output_angle - tooth_angle[kb], valley, kb, Rg, rg, eg, nc)
+            g, dg = arc_clearance(prof, px, py, r, ocx, ocy, output_angle - tooth_angle[ka], valley, ka)
+            gb, dgb = arc_clearance(prof, px, py, r, ocx, ocy, output_angle - tooth_angle[kb], valley, kb)
             if gb < g:
                 return gb, valley, kb, dgb
             return g, valley, ka, dg
@@ -166,7 +168,7 @@ def pin_clearance(px, py, r, ocx, ocy, output_angle, phi_guess, Rg, rg, eg, nc, 
         if frac < 0.02 or frac > 0.98:
             kb = (k - 1) % nc if frac < 0.5 else (k + 1) % nc
             valley = TWO_PI * math.floor(phi / TWO_PI + 0.5)
-            gb, dgb = arc_clearance(px, py, r, ocx, ocy, output_angle - tooth_angle[kb], valley, kb, Rg, rg, eg, nc)
+            gb, dgb = arc_clearance(prof, px, py, r, ocx, ocy, output_angle - tooth_angle[kb], valley, kb)
             if gb < g:
                 g, dg = gb, dgb
     return g, phi, k, dg
@@ -196,8 +198,9 @@ def _mirror_foot_start(phi, d, Rg, eg, nc):
 
 
 @njit
-def arc_clearance(px, py, r, ocx, ocy, angle, valley, k, Rg, rg, eg, nc):
+def arc_clearance(prof, px, py, r, ocx, ocy, angle, valley, k):
     """Clearance of a pin to the arc of tooth k only: its foot, or else the profile end at the valley."""
+    Rg, rg, eg, nc = prof.Rg, prof.rg, prof.eg, prof.nc
     cx, cy = pin_in_disk_frame(px, py, ocx, ocy, angle)
     phi, d, nx, ny, _ = trochoid_foot(cx, cy, valley, Rg, eg, nc)
     if tooth_of(phi, nc) == k:

@@ -40,14 +40,16 @@ class Registration:
 
 
 @njit
-def _residuals(qx, qy, tooth, phi, Rg, rg, eg, nc, cx, cy, angles, res, jac):
+def _residuals(q, tooth, phi, Rg, rg, eg, nc, centre, angles, res, jac):
     """Normal deviation of every point from the profile (mm, + outside the disk) and its Jacobian
     with respect to (cx, cy, ρ + θ_k, eg): columns 0, 1, 2 (the angle of the point's tooth), 3.
-    ``phi`` holds each point's foot parameter (updated: the start of the next evaluation)."""
-    for i in range(qx.shape[0]):
+    ``q`` (m, 2) the points, ``centre`` (cx, cy) the disk centre in the measuring frame; ``phi`` holds
+    each point's foot parameter (updated: the start of the next evaluation)."""
+    cx, cy = centre
+    for i in range(q.shape[0]):
         a = angles[tooth[i]]
         ca, sa = np.cos(a), np.sin(a)
-        ux, uy = qx[i] - cx, qy[i] - cy
+        ux, uy = q[i, 0] - cx, q[i, 1] - cy
         px, py = ca * ux + sa * uy, -sa * ux + ca * uy
         f, d, nx, ny, _ = trochoid_foot(px, py, phi[i], Rg, eg, nc)
         phi[i] = f
@@ -89,7 +91,7 @@ def register(teeth, design: Design, modification: Modification | None = None) ->
     jac4 = np.empty((len(q), 4))
     for _ in range(50):
         angles = x[2] + np.concatenate([[0.0], x[4:]])
-        _residuals(q[:, 0], q[:, 1], tooth, phi, Rg, rg, x[3], nc, x[0], x[1], angles, res, jac4)
+        _residuals(q, tooth, phi, Rg, rg, x[3], nc, (x[0], x[1]), angles, res, jac4)
         J = np.zeros((len(q), len(x)))
         J[:, :4] = jac4
         rows = np.flatnonzero(tooth > 0)
@@ -99,7 +101,7 @@ def register(teeth, design: Design, modification: Modification | None = None) ->
         if np.abs(step).max() < 1e-12:
             break
     angles = x[2] + np.concatenate([[0.0], x[4:]])
-    _residuals(q[:, 0], q[:, 1], tooth, phi, Rg, rg, x[3], nc, x[0], x[1], angles, res, jac4)
+    _residuals(q, tooth, phi, Rg, rg, x[3], nc, (x[0], x[1]), angles, res, jac4)
     theta = np.concatenate([[0.0], x[4:]])
     per_tooth = [res[tooth == k] for k in range(nc)]
     return Registration(

@@ -24,14 +24,19 @@ Points the thesis leaves open, and how they are resolved here:
   turned with it.
 - *Result.* The last non-interfering candidate (biased towards δ = 0 by at most 0.1″), its contact pin
   the one that interferes at the next candidate. Interfering positions (δ = 0 interferes) give NaN.
+- *Traced profiles.* The same method with the discrete points taken on the splines (the measured
+  points refined to the method's resolution: 0.1″ of output is 1″·nc of φ); no tooth is turned and
+  the descent does not search across valleys (engine/contact_numba.py).
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .accelerate import njit
+from .contact_numba import facing_point, searches_across_valleys, tooth_turn
 from .errors import INTERFERENCE_TOL_MM
-from .profile_numba import TWO_PI, nominal_contact_parameter, profile_point, tooth_of
+from .profile_numba import TWO_PI, nominal_contact_parameter
 
 STAGE1_STEP_RAD = 0.2 * math.pi / 180.0 / 72.0  # 10″
 STAGE1_STEPS = 72
@@ -41,25 +46,36 @@ STAGE2_STEPS = 100
 #: a descent ending this close (rad of φ) to a valley also searches the tooth across it
 VALLEY_SEARCH_RAD = 0.1
 
+#: per-pin scratch at one input angle: nearest stage-1 point ``base``, pin-centre radius, u = P − O_c,
+#: margin at δ = 0; ``state`` (3,) caches the pin centre in the disk frame for the last tooth seen
+TpdpmWork = namedtuple("TpdpmWork", ["base", "radius", "ux", "uy", "dist0", "state"])
+#: one scan's per-pin state: anchor, nearest index and the candidate it was measured at, margin there,
+#: the candidate until which the pin is provably clear
+Scan = namedtuple("Scan", ["base", "best_m", "last", "dist", "next_check"])
+
+
+def tpdpm_work(npins: int) -> TpdpmWork:
+    return TpdpmWork(np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins), np.empty(3))
+
 
 @njit
-def _distance(ux, uy, r, out_angle, phi, Rg, rg, eg, nc, teeth, state):
+def _distance(prof, ux, uy, r, out_angle, phi, state):
     """Distance (mm) from the pin to the discrete profile point at parameter φ, minus the pin radius.
 
     ``u = P − O_c``; the point belongs to (and turns with) the tooth holding φ. ``state`` caches the
     pin centre in the disk frame for the last tooth seen: [tooth, cx, cy].
     """
-    k = tooth_of(phi, nc)
+    k, theta = tooth_turn(prof, phi)
     if k != int(state[0]):
-        a = out_angle - teeth[k]
+        a = out_angle - theta
         ca, sa = math.cos(a), math.sin(a)
         state[0], state[1], state[2] = k, ca * ux - sa * uy, sa * ux + ca * uy
-    qx, qy = profile_point(phi, Rg, rg, eg, nc)
+    qx, qy = facing_point(prof, phi)
     return math.hypot(state[1] - qx, state[2] - qy) - r
 
 
 @njit
-def _nearest_point(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
+def _nearest_point(prof, ux, uy, r, out_angle, base, h, m, state):
     """Discrete descent from point index m to the nearest point, on both sides of a near valley.
 
     The two flanks of a valley belong to two teeth, each turned by its own pitch angle: a pin in
@@ -68,7 +84,9 @@ def _nearest_point(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, stat
     moving away from the valley, and the nearer of the two is kept. Returns (index, distance − r).
     """
     state[0] = -1.0
-    best, fbest = _descend(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state)
+    best, fbest = _descend(prof, ux, uy, r, out_angle, base, h, m, state)
+    if not searches_across_valleys(prof):
+        return best, fbest
     phi = base + best * h
     valley = TWO_PI * math.floor(phi / TWO_PI + 0.5)
     if abs(phi - valley) < VALLEY_SEARCH_RAD:
@@ -77,28 +95,28 @@ def _nearest_point(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, stat
             across -= 1  # last point on the lower tooth
         away = 1 if phi < valley else -1
         m2 = across
-        f2 = _distance(ux, uy, r, out_angle, base + m2 * h, Rg, rg, eg, nc, teeth, state)
-        fa = _distance(ux, uy, r, out_angle, base + (m2 + away) * h, Rg, rg, eg, nc, teeth, state)
+        f2 = _distance(prof, ux, uy, r, out_angle, base + m2 * h, state)
+        fa = _distance(prof, ux, uy, r, out_angle, base + (m2 + away) * h, state)
         if fa < f2:  # descend on the tooth across, leaving the valley
-            m2, f2 = _descend(ux, uy, r, out_angle, base, h, m2 + away, Rg, rg, eg, nc, teeth, state)
+            m2, f2 = _descend(prof, ux, uy, r, out_angle, base, h, m2 + away, state)
         if f2 < fbest:
             return m2, f2
     return best, fbest
 
 
 @njit
-def _descend(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
+def _descend(prof, ux, uy, r, out_angle, base, h, m, state):
     """Discrete descent from point index m to the locally nearest point (galloping, then halving).
 
     Returns (index, distance − r).
     """
-    f0 = _distance(ux, uy, r, out_angle, base + m * h, Rg, rg, eg, nc, teeth, state)
-    fp = _distance(ux, uy, r, out_angle, base + (m + 1) * h, Rg, rg, eg, nc, teeth, state)
+    f0 = _distance(prof, ux, uy, r, out_angle, base + m * h, state)
+    fp = _distance(prof, ux, uy, r, out_angle, base + (m + 1) * h, state)
     if fp < f0:
         direction = 1
         f1 = fp
     else:
-        fm = _distance(ux, uy, r, out_angle, base + (m - 1) * h, Rg, rg, eg, nc, teeth, state)
+        fm = _distance(prof, ux, uy, r, out_angle, base + (m - 1) * h, state)
         if fm >= f0:
             return m, f0
         direction = -1
@@ -108,7 +126,7 @@ def _descend(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
     step = 2
     while True:
         cand = best + direction * step
-        fc = _distance(ux, uy, r, out_angle, base + cand * h, Rg, rg, eg, nc, teeth, state)
+        fc = _distance(prof, ux, uy, r, out_angle, base + cand * h, state)
         if fc >= fbest:
             break
         best, fbest = cand, fc
@@ -117,7 +135,7 @@ def _descend(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
     step //= 2
     while step >= 1:
         for cand in (best - step, best + step):
-            fc = _distance(ux, uy, r, out_angle, base + cand * h, Rg, rg, eg, nc, teeth, state)
+            fc = _distance(prof, ux, uy, r, out_angle, base + cand * h, state)
             if fc < fbest:
                 best, fbest = cand, fc
         step //= 2
@@ -125,17 +143,18 @@ def _descend(ux, uy, r, out_angle, base, h, m, Rg, rg, eg, nc, teeth, state):
 
 
 @njit
-def _scan(ux, uy, pin_r, out_start, side, h_out, steps, base, best_m, last, dist, next_check, radius,
-          Rg, rg, eg, nc, teeth, state):
+def _scan(prof, work, pin_r, out_start, side, h_out, steps, scan):
     """Scan candidates out_start + side·i·h_out for i = 0..steps−1, stopping at the first interfering.
 
-    Pin j's discrete points are φ = base[j] + m·h_p with h_p = nc·h_out; ``best_m[j]`` and ``dist[j]``
-    are its nearest point and margin at candidate ``last[j]`` (updated in place; the facing point
-    moves one index per step, the approach line). Pin j is provably clear until candidate
-    ``next_check[j]``. Returns (first interfering candidate or −1, its pin or −1).
+    Pin j's discrete points are φ = scan.base[j] + m·h_p with h_p = nc·h_out; ``scan.best_m[j]`` and
+    ``scan.dist[j]`` are its nearest point and margin at candidate ``scan.last[j]`` (updated in place;
+    the facing point moves one index per step, the approach line). Pin j is provably clear until
+    candidate ``scan.next_check[j]``. Returns (first interfering candidate or −1, its pin or −1).
     """
+    ux, uy, radius, state = work.ux, work.uy, work.radius, work.state
+    base, best_m, last, dist, next_check = scan.base, scan.best_m, scan.last, scan.dist, scan.next_check
     npins = ux.shape[0]
-    h_p = nc * h_out
+    h_p = prof.nc * h_out
     step = -int(side)  # index shift of the facing point per output step
     for i in range(steps):
         out_angle = out_start + side * i * h_out
@@ -143,7 +162,7 @@ def _scan(ux, uy, pin_r, out_start, side, h_out, steps, base, best_m, last, dist
             if i < next_check[j]:
                 continue
             start = best_m[j] + step * (i - last[j])
-            m, d = _nearest_point(ux[j], uy[j], pin_r[j], out_angle, base[j], h_p, start, Rg, rg, eg, nc, teeth, state)
+            m, d = _nearest_point(prof, ux[j], uy[j], pin_r[j], out_angle, base[j], h_p, start, state)
             best_m[j], last[j], dist[j] = m, i, d
             if d < -INTERFERENCE_TOL_MM:
                 return i, j
@@ -153,21 +172,20 @@ def _scan(ux, uy, pin_r, out_start, side, h_out, steps, base, best_m, last, dist
 
 
 @njit
-def _side(ux, uy, pin_r, out0, side, base1, dist0, radius, Rg, rg, eg, nc, teeth, state):
+def _side(prof, work, pin_r, out0, side):
     """Two-stage TPDPM search on one side; returns (δ in rad or NaN, contact pin 1-based or 0).
 
-    ``base1``/``dist0``: each pin's nearest stage-1 point and its margin at δ = 0.
+    ``work.base``/``work.dist0``: each pin's nearest stage-1 point and its margin at δ = 0.
     """
-    npins = ux.shape[0]
+    base1, dist0, radius = work.base, work.dist0, work.radius
+    nc = prof.nc
+    npins = base1.shape[0]
     h1, h2 = STAGE1_STEP_RAD, STAGE2_STEP_RAD
-    best = np.zeros(npins, np.int64)
-    last = np.zeros(npins, np.int64)
-    dist = dist0.copy()
-    next_check = np.empty(npins, np.int64)
+    s1 = Scan(base1, np.zeros(npins, np.int64), np.zeros(npins, np.int64), dist0.copy(), np.empty(npins, np.int64))
+    best, last, dist = s1.best_m, s1.last, s1.dist
     for j in range(npins):
-        next_check[j] = int(dist0[j] / (radius[j] * h1))
-    i1, j1 = _scan(ux, uy, pin_r, out0, side, h1, STAGE1_STEPS * STAGE1_MAX_WIDENINGS + 1,
-                   base1, best, last, dist, next_check, radius, Rg, rg, eg, nc, teeth, state)
+        s1.next_check[j] = int(dist0[j] / (radius[j] * h1))
+    i1, j1 = _scan(prof, work, pin_r, out0, side, h1, STAGE1_STEPS * STAGE1_MAX_WIDENINGS + 1, s1)
     if i1 < 0:
         return math.nan, 0
     if i1 == 0:
@@ -175,24 +193,20 @@ def _side(ux, uy, pin_r, out0, side, base1, dist0, radius, Rg, rg, eg, nc, teeth
     # stage 2: from the last free stage-1 candidate, 100 intervals up to the first interfering one,
     # each pin's points anchored at its stage-1 nearest point. Should the finer points already
     # interfere there, stage 2 restarts one coarse step earlier.
-    base2 = np.empty(npins)
-    best2 = np.zeros(npins, np.int64)
-    last2 = np.zeros(npins, np.int64)
-    dist2 = np.empty(npins)
-    next2 = np.empty(npins, np.int64)
+    s2 = Scan(np.empty(npins), np.zeros(npins, np.int64), np.zeros(npins, np.int64), np.empty(npins),
+              np.empty(npins, np.int64))
     i_start = i1 - 1
     while True:
         for j in range(npins):
-            base2[j] = base1[j] + (best[j] - int(side) * (i_start - last[j])) * nc * h1
+            s2.base[j] = base1[j] + (best[j] - int(side) * (i_start - last[j])) * nc * h1
             # margin known at stage-1 candidate last[j], less what the steps since can consume
             # (and less the finer grid's possible gain, < 1e-8 mm)
             lower = dist[j] - radius[j] * h1 * abs(i_start - last[j]) - 1e-8
-            next2[j] = 0 if (j == j1 or lower <= 0.0) else int(lower / (radius[j] * h2))
-            best2[j] = 0
-            last2[j] = 0
+            s2.next_check[j] = 0 if (j == j1 or lower <= 0.0) else int(lower / (radius[j] * h2))
+            s2.best_m[j] = 0
+            s2.last[j] = 0
         start = out0 + side * i_start * h1
-        i2, j2 = _scan(ux, uy, pin_r, start, side, h2, STAGE2_STEPS + 1,
-                       base2, best2, last2, dist2, next2, radius, Rg, rg, eg, nc, teeth, state)
+        i2, j2 = _scan(prof, work, pin_r, start, side, h2, STAGE2_STEPS + 1, s2)
         if i2 != 0 or i_start == 0:
             break
         i_start -= 1
@@ -204,8 +218,13 @@ def _side(ux, uy, pin_r, out0, side, base1, dist0, radius, Rg, rg, eg, nc, teeth
 
 
 @njit
-def tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, phi1, base, radius, ux, uy, dist0, state):
-    """Lag, lead (rad), contact pins (1-based) and the discrete min clearance (mm) at one input angle."""
+def tpdpm_angle(prof, ring, ea, phi1, work):
+    """Lag, lead (rad), contact pins (1-based) and the discrete min clearance (mm) at one input angle.
+
+    ``work``: a :data:`TpdpmWork` of the ring's size (scratch).
+    """
+    pin_x, pin_y, pin_r, nc = ring.x, ring.y, ring.r, ring.nc
+    base, radius, ux, uy, dist0, state = work.base, work.radius, work.ux, work.uy, work.dist0, work.state
     npins = pin_x.shape[0]
     ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
     out0 = phi1 / nc
@@ -216,25 +235,23 @@ def tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, phi1, base, radi
         radius[j] = math.hypot(ux[j], uy[j])
         # theoretical contact point, then the nearest stage-1 point: the assembly check at δ = 0
         base[j] = nominal_contact_parameter(pin_x[j], pin_y[j], phi1, nc)
-        m, d = _nearest_point(ux[j], uy[j], pin_r[j], out0, base[j], h_p, 0, Rg, rg, eg, nc, teeth, state)
+        m, d = _nearest_point(prof, ux[j], uy[j], pin_r[j], out0, base[j], h_p, 0, state)
         base[j] += m * h_p
         dist0[j] = d
         gmin = min(gmin, d)
     if gmin < -INTERFERENCE_TOL_MM:
         return math.nan, math.nan, 0, 0, gmin
-    lag, pin_lag = _side(ux, uy, pin_r, out0, -1.0, base, dist0, radius, Rg, rg, eg, nc, teeth, state)
-    lead, pin_lead = _side(ux, uy, pin_r, out0, 1.0, base, dist0, radius, Rg, rg, eg, nc, teeth, state)
+    lag, pin_lag = _side(prof, work, pin_r, out0, -1.0)
+    lead, pin_lead = _side(prof, work, pin_r, out0, 1.0)
     return lag, lead, pin_lag, pin_lead, gmin
 
 
 @njit
-def tpdpm_curves(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad, lag, lead, pin_lag, pin_lead, clearance):
-    """Fill lag/lead (rad), contact pins and min clearance (mm) for every input angle (TPDPM)."""
-    npins = pin_x.shape[0]
-    base, radius = np.empty(npins), np.empty(npins)
-    ux, uy, dist0 = np.empty(npins), np.empty(npins), np.empty(npins)
-    state = np.empty(3)
+def tpdpm_curves(prof, ring, ea, input_rad, out):
+    """Fill ``out`` (a :data:`engine.records.DiskCurves` of (m,) arrays): lag/lead (rad), contact pins
+    and min clearance (mm) at every input angle (TPDPM)."""
+    npins = ring.x.shape[0]
+    work = TpdpmWork(np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins), np.empty(npins), np.empty(3))
     for i in range(input_rad.shape[0]):
-        a, b, pa, pb, c = tpdpm_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, input_rad[i],
-                                      base, radius, ux, uy, dist0, state)
-        lag[i], lead[i], pin_lag[i], pin_lead[i], clearance[i] = a, b, pa, pb, c
+        a, b, pa, pb, c = tpdpm_angle(prof, ring, ea, input_rad[i], work)
+        out.lag[i], out.lead[i], out.pin_lag[i], out.pin_lead[i], out.clearance[i] = a, b, pa, pb, c

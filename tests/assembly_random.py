@@ -6,7 +6,9 @@ import numpy as np
 from engine.analysis import RAD_TO_ARCSEC
 from engine.assembly import OutputDesign
 from engine.assembly_batch import SUMMARY_COLUMNS, build_assemblies
-from engine.assembly_numba import BINDING, HOLE_INTERFERING, INTERFERING, assembly_curves
+from engine.analysis import curves
+from engine.assembly_numba import BINDING, HOLE_INTERFERING, INTERFERING
+from engine.records import assembly_batch, one
 from engine.geometry import Design, Modification
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)
@@ -31,20 +33,15 @@ def random_assemblies(seed: int, n: int, disks: int, output: bool = True, phase_
 
 
 def loop_reference(g, input_deg, solver="exact"):
-    """Per-assembly Python loop over ``assembly_curves`` with numpy summaries (the batch kernel's spec)."""
+    """Per-assembly Python loop over ``engine.analysis.curves`` with numpy summaries (the batch kernel's spec)."""
     rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
     m, N, n = rad.shape[0], g.disks, g.n
     out = {c: np.empty(n) for c in SUMMARY_COLUMNS}
     for c in ("n_interfering_angles", "n_hole_interfering_angles", "n_binding_angles"):
         out[c] = np.empty(n, np.int64)
-    d_lag, d_lead, d_clear = np.empty((N, m)), np.empty((N, m)), np.empty((N, m))
-    d_pl, d_pd = np.empty((N, m), np.int64), np.empty((N, m), np.int64)
-    h_lo, h_hi = np.empty((N, m)), np.empty((N, m))
-    lag, lead = np.empty(m), np.empty(m)
-    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
     for i in range(n):
-        assembly_curves(*g.kernel_args(i), rad, solver == "tpdpm", d_lag, d_lead, d_pl, d_pd, d_clear, h_lo, h_hi,
-                        lag, lead, at_lag, at_lead, state)
+        dc, oc = curves(one(assembly_batch(g, slice(i, i + 1))), rad, solver)
+        d_clear, lag, lead, state = dc.clearance, oc.lag, oc.lead, oc.state
         free, binding = state == 0, state == BINDING
         out["n_interfering_angles"][i] = int(((state == INTERFERING) | (state == HOLE_INTERFERING)).sum())
         out["n_hole_interfering_angles"][i] = int((state == HOLE_INTERFERING).sum())

@@ -16,8 +16,11 @@ from hypothesis import strategies as st
 from engine.accelerate import njit
 from engine.assembly import OutputDesign
 from engine.assembly_batch import build_assemblies
-from engine.assembly_numba import (BINDING, BINDING_TOL_RAD, FREE, HOLE_INTERFERING, INTERFERING, WORK_ROWS,
-                                   _eccentric_at, assembly_angle, assembly_curves, disk_constants, hole_interval)
+from engine.analysis import curves as reducer_curves
+from engine.assembly_numba import (BINDING, BINDING_TOL_RAD, FREE, HOLE_INTERFERING, INTERFERING, _eccentric_at,
+                                   angle_work, assembly_angle, hole_interval)
+from engine.contact_numba import prepare
+from engine.records import assembly_batch, one
 from tests.assembly_random import DESIGN, MODIFICATION
 
 
@@ -110,12 +113,8 @@ def zero_error_assembly(disks, clearance_mm):
 
 def curves(g, i, rad, tpdpm=False):
     """(disk arrays, output arrays) of assembly ``i`` by ``assembly_curves``."""
-    N, m = g.disks, rad.shape[0]
-    d = (np.empty((N, m)), np.empty((N, m)), np.empty((N, m), np.int64), np.empty((N, m), np.int64), np.empty((N, m)),
-         np.empty((N, m)), np.empty((N, m)))
-    o = (np.empty(m), np.empty(m), np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64))
-    assembly_curves(*g.kernel_args(i), rad, tpdpm, *d, *o)
-    return d, o
+    dc, oc = reducer_curves(one(assembly_batch(g, slice(i, i + 1))), rad, "tpdpm" if tpdpm else "exact")
+    return (*dc, oc.hole_lo, oc.hole_hi), tuple(oc[:5])
 
 
 def assert_same_bits(x, y):
@@ -137,15 +136,13 @@ def check_assembly(g, i, rad):
         assert_same_bits(x, y)
     # the single-angle kernel (refined maxima) at a few angles off the grid
     N = g.disks
-    kappa, has_pitch = np.empty(N), np.empty(N, np.bool_)
-    disk_constants(Rg, eg, teeth, nc, kappa, has_pitch)
-    work, tstate = np.empty((WORK_ROWS, pin_x.shape[0])), np.empty(3)
-    w_len, w_arg = np.hypot(wx, wy), np.arctan2(wy, wx)
+    reducer = one(assembly_batch(g, slice(i, i + 1)))
+    prepare(reducer)
+    work = angle_work(pin_x.shape[0], N)
+    w_len, w_arg = reducer.output.w_len, reducer.output.w_arg
     for phi1 in rad[::17] + 0.0037:
-        a_lag, a_lead, h1, h2 = np.empty(N), np.empty(N), np.empty(N), np.empty(N)
-        lag, lead, st_, _ = assembly_angle(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc, co, osh, has_output, wx, wy,
-                                           w_len, w_arg, wr, hx, hy, hr, phi1, False, kappa, has_pitch, work, tstate,
-                                           a_lag, a_lead, h1, h2)
+        lag, lead, st_, _ = assembly_angle(reducer, phi1, False, work)
+        a_lag, a_lead, h1, h2 = work.disk_lag, work.disk_lead, work.hole_lo, work.hole_hi
         r1, r2 = np.empty(N), np.empty(N)
         lo, hi, _, _, st_ref = reference_combine(a_lag, a_lead, phi1, nc, ea, co, osh, has_output, wx, wy, w_len, w_arg,
                                                  wr, hx, hy, hr, r1, r2)

@@ -11,6 +11,7 @@ import trochoid_brute
 from engine.analysis import analyze
 from engine.geometry import Design, Modification, geometry_from_errors, min_convex_curvature_radius
 from engine.profile_numba import nominal_contact_parameter, pin_clearance
+from engine.records import PARAMETRIC, Profile
 
 TOL_MM = 1e-9
 CASE_1 = (Design(21, 20.0, 1.9921875, 0.8040147127987598), Modification(0.0, 0.015625))
@@ -62,8 +63,10 @@ def test_pin_clearance_matches_brute_force(design, mod, seed, angles_deg):
         phi1 = math.radians(angle)
         expected = trochoid_brute.pin_clearances(g, phi1)
         ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
-        got = np.array([pin_clearance(px[j], py[j], pr[j], ocx, ocy, phi1 / nc,
-                                      nominal_contact_parameter(px[j], py[j], phi1, nc), Rg, rg, eg, nc, teeth, True)[0]
+        prof = Profile(PARAMETRIC, nc, Rg, rg, eg, np.ascontiguousarray(teeth), True, 0.0, np.zeros((1, 2)),
+                       np.zeros(1, np.int64), np.zeros((1, 1, 4)), np.zeros((1, 1, 4)))
+        got = np.array([pin_clearance(prof, px[j], py[j], pr[j], ocx, ocy, phi1 / nc,
+                                      nominal_contact_parameter(px[j], py[j], phi1, nc))[0]
                         for j in range(design.np)])
         np.testing.assert_allclose(got, expected, rtol=0, atol=TOL_MM)
         assert abs(curves.clearance_mm[angle] - expected.min()) < TOL_MM
