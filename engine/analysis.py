@@ -62,7 +62,10 @@ def input_grid_deg(start_deg: float, stop_deg: float, step_deg: float) -> np.nda
 
 @dataclass(frozen=True)
 class Analysis:
-    """KE and backlash of one reducer over an input grid (all angles arcsec, NaN = interfering)."""
+    """KE and backlash of one reducer over an input grid (all angles arcsec, NaN = interfering).
+
+    The single disk's view; an assembly's analysis (:class:`engine.assembly.AssemblyAnalysis`) is this
+    with its disks' curves, states and binding added."""
 
     solver: str
     input_deg: np.ndarray
@@ -77,6 +80,11 @@ class Analysis:
         return np.isnan(self.lag_arcsec)
 
     @property
+    def is_free_at(self) -> np.ndarray:
+        """Angles with a lag and a lead (not interfering; for an assembly, not binding either)."""
+        return ~np.isnan(self.lag_arcsec)
+
+    @property
     def interference(self) -> bool:
         return bool(self.is_interfering_at.any())
 
@@ -87,7 +95,7 @@ class Analysis:
     @property
     def ke_arcsec(self) -> np.ndarray:
         """KE(φ1) = δ−(φ1) − δ−(φ1_0), φ1_0 the first non-interfering angle (Eq. 2.25)."""
-        ok = np.flatnonzero(~self.is_interfering_at)
+        ok = np.flatnonzero(self.is_free_at)
         if ok.size == 0:
             return np.full_like(self.lag_arcsec, np.nan)
         return self.lag_arcsec - self.lag_arcsec[ok[0]]
@@ -99,12 +107,12 @@ class Analysis:
     @property
     def max_ke_arcsec(self) -> float | None:
         """Peak-to-peak KE over the non-interfering angles; None if every angle interferes."""
-        lag = self.lag_arcsec[~self.is_interfering_at]
+        lag = self.lag_arcsec[self.is_free_at]
         return float(lag.max() - lag.min()) if lag.size else None
 
     @property
     def max_backlash_arcsec(self) -> float | None:
-        bl = self.backlash_arcsec[~self.is_interfering_at]
+        bl = self.backlash_arcsec[self.is_free_at]
         return float(bl.max()) if bl.size else None
 
     @property

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import RAD_TO_ARCSEC, SOLVERS
+from .analysis import RAD_TO_ARCSEC, SOLVERS, Analysis
 from .errors import ASSEMBLY_ERRORS
 from .geometry import Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive
 
@@ -243,7 +243,7 @@ def assembly_from_errors(
 
 
 @dataclass(frozen=True)
-class AssemblyAnalysis:
+class AssemblyAnalysis(Analysis):
     """KE and backlash of one assembly's output over an input grid, and each disk's curves.
 
     Output angles in arcsec from the theoretical output φ1/nc; NaN where a disk interferes with the
@@ -252,15 +252,8 @@ class AssemblyAnalysis:
     Disk curves (``disk_*``, (N, m)) are in each disk's own coordinates (from φ_d/nc, as the single disk).
     """
 
-    solver: str
-    input_deg: np.ndarray
-    lag_arcsec: np.ndarray
-    lead_arcsec: np.ndarray
-    contact_pin_lag: np.ndarray
-    contact_pin_lead: np.ndarray
     contact_disk_lag: np.ndarray
     contact_disk_lead: np.ndarray
-    clearance_mm: np.ndarray
     state: np.ndarray
     binding_overlap_arcsec: np.ndarray
     disk_lag_arcsec: np.ndarray
@@ -284,16 +277,8 @@ class AssemblyAnalysis:
         return self.state == 3
 
     @property
-    def interference(self) -> bool:
-        return bool(self.is_interfering_at.any())
-
-    @property
     def is_binding(self) -> bool:
         return bool(self.is_binding_at.any())
-
-    @property
-    def n_interfering_angles(self) -> int:
-        return int(self.is_interfering_at.sum())
 
     @property
     def n_hole_interfering_angles(self) -> int:
@@ -307,32 +292,6 @@ class AssemblyAnalysis:
     def max_binding_overlap_arcsec(self) -> float | None:
         v = self.binding_overlap_arcsec[self.is_binding_at]
         return float(v.max()) if v.size else None
-
-    @property
-    def ke_arcsec(self) -> np.ndarray:
-        """KE(φ1) = δ−(φ1) − δ−(φ1_0) of the output, φ1_0 its first free angle (Eq. 2.25)."""
-        ok = np.flatnonzero(~np.isnan(self.lag_arcsec))
-        if ok.size == 0:
-            return np.full_like(self.lag_arcsec, np.nan)
-        return self.lag_arcsec - self.lag_arcsec[ok[0]]
-
-    @property
-    def backlash_arcsec(self) -> np.ndarray:
-        return self.lead_arcsec - self.lag_arcsec
-
-    @property
-    def max_ke_arcsec(self) -> float | None:
-        lag = self.lag_arcsec[~np.isnan(self.lag_arcsec)]
-        return float(lag.max() - lag.min()) if lag.size else None
-
-    @property
-    def max_backlash_arcsec(self) -> float | None:
-        bl = self.backlash_arcsec[~np.isnan(self.lag_arcsec)]
-        return float(bl.max()) if bl.size else None
-
-    @property
-    def min_clearance_mm(self) -> float:
-        return float(self.clearance_mm.min())
 
 
 def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact", profiles=None) -> AssemblyAnalysis:

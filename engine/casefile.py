@@ -46,6 +46,39 @@ class Case:
     #: MeasuredProfile or None (parametric); None for the single-disk, ideal-output reducer
     profiles: tuple | None = None
 
+    # the one dispatch over the case's model (one disk or an assembly, parametric or traced disks): the
+    # commands ask the case, never test its kind
+    def analyze(self, input_deg, solver: str = "exact"):
+        """Curves at ``input_deg``: an :class:`engine.analysis.Analysis` of the single disk, or an
+        :class:`engine.assembly.AssemblyAnalysis` (a subclass) of the assembly, on their profiles."""
+        from .analysis import analyze
+        from .assembly import analyze_assembly
+
+        if self.assembly is None:
+            return analyze(self.geometry, input_deg, solver, profile=self.profile)
+        return analyze_assembly(self.assembly, input_deg, solver, profiles=self.profiles)
+
+    def suprema(self, start_deg: float, stop_deg: float, step_deg: float = 1.0, solver: str = "exact") -> dict:
+        """Maxima over the continuous input angle (:func:`engine.suprema.reducer_suprema`)."""
+        from .suprema import reducer_suprema
+
+        if self.assembly is None:
+            return reducer_suprema(start_deg, stop_deg, geometry=self.geometry, profile=self.profile,
+                                   step_deg=step_deg, solver=solver)
+        return reducer_suprema(start_deg, stop_deg, assembly=self.assembly, profiles=self.profiles,
+                               step_deg=step_deg, solver=solver)
+
+    @property
+    def profile_fields(self) -> dict:
+        """What a report says of the profiles: ``{}`` when every disk is parametric, else
+        ``profile_model: "measured"`` (and, for an assembly, ``disk_profile_models`` per disk)."""
+        if self.profile is not None:
+            return {"profile_model": "measured"}
+        if self.profiles is not None and any(p is not None for p in self.profiles):
+            return {"profile_model": "measured",
+                    "disk_profile_models": ["parametric" if p is None else "measured" for p in self.profiles]}
+        return {}
+
 
 def _errors(path, block: dict, np_: int) -> dict:
     """The ``errors`` block as engine values: per-pin lists of np numbers (or None), scalars (0 if absent)."""

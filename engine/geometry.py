@@ -109,14 +109,6 @@ class ReducerGeometry:
             *(np.ascontiguousarray(getattr(self, f)[idx]) for f in ARRAY_FIELDS),
         )
 
-    def batch_kernel_args(self, idx=slice(None)) -> tuple:
-        """The geometry arguments of the batch kernels for reducers ``idx`` (a slice: views, no copies).
-
-        ``(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc)`` with a leading reducer axis, the
-        argument order of ``batch_numba.evaluate_batch``.
-        """
-        return (*(getattr(self, f)[idx] for f in ARRAY_FIELDS), int(self.nc))
-
     def kernel_args(self, i: int = 0) -> tuple:
         """The geometry arguments of the per-reducer kernels (``exact_curves``, ``tpdpm_curves``)
         for reducer ``i``: ``(pin_x, pin_y, pin_r, Rg, rg, eg, ea, teeth, nc)``."""

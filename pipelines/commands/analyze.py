@@ -8,10 +8,9 @@ from typing import Annotated, Optional
 import numpy as np
 import typer
 
-from engine.analysis import Analysis, analyze, input_grid_deg
-from engine.assembly import AssemblyAnalysis, analyze_assembly
+from engine.analysis import Analysis, input_grid_deg
+from engine.assembly import AssemblyAnalysis
 from engine.casefile import CaseFileError, case_paths, load_case
-from engine.suprema import reducer_suprema
 from .common import fail
 
 from ..jsonable import list_with_nulls, null_if_nan
@@ -102,25 +101,16 @@ def analyze_command(
             angles = input_grid_deg(**grid)
         except ValueError as exc:
             fail(f"{c.path}: {exc}")
-        if c.assembly is None:
-            a = analyze(c.geometry, angles, solver, profile=c.profile)
-        else:
-            a = analyze_assembly(c.assembly, angles, solver, profiles=c.profiles)
+        a = c.analyze(angles, solver)
         results[c.name] = a
         refined = None
         if maxima == "refined":
-            refined = reducer_suprema(float(angles[0]), float(angles[-1]), geometry=c.geometry if c.assembly is None
-                                      else None, profile=c.profile, assembly=c.assembly, profiles=c.profiles,
-                                      step_deg=grid.get("step_deg", 1.0), solver=solver)
+            refined = c.suprema(float(angles[0]), float(angles[-1]), grid.get("step_deg", 1.0), solver)
         if as_json:
-            record = analysis_record(c.name, a) if c.assembly is None else assembly_record(c.name, a)
+            record = assembly_record(c.name, a) if isinstance(a, AssemblyAnalysis) else analysis_record(c.name, a)
             if refined is not None:
                 record["refined"] = {k: (null_if_nan(v) if isinstance(v, float) else v) for k, v in refined.items()}
-            if c.profile is not None:
-                record["profile_model"] = "measured"
-            elif c.profiles is not None and any(p is not None for p in c.profiles):
-                record["profile_model"] = "measured"
-                record["disk_profile_models"] = ["parametric" if p is None else "measured" for p in c.profiles]
+            record.update(c.profile_fields)
             typer.echo(json.dumps(record))
         else:
             _print_summary(c.name, c.path, a, refined)
