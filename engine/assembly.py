@@ -20,8 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import RAD_TO_ARCSEC, SOLVERS, Analysis
-from .errors import ASSEMBLY_ERRORS
-from .geometry import Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive
+from .errors import ASSEMBLY_ERRORS, ERRORS
+from .geometry import (Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive,
+                       errors_from_geometry, geometry_from_errors)
 
 PIN_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_pin)
 DISK_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_disk)
@@ -198,9 +199,7 @@ def assembly_from_errors(
     if len(disk_errors) != disks:
         raise GeometryError("errors.disk", f"needs {disks} entries (design.disks), got {len(disk_errors)}")
     # the values are checked here (naming errors.disk[d].<name> and output.errors.<name>[d]); the mapping
-    # is the one builder's, by each error's dimensions (engine.assembly_batch.build_assemblies, n = 1)
-    from .assembly_batch import build_assemblies
-
+    # is the one builder's, by each error's dimensions (build_assemblies, n = 1)
     unknown = set(pin_errors) - set(PIN_ERROR_NAMES)
     if unknown:
         raise TypeError(f"unknown pin-ring error {sorted(unknown)[0]!r} (known: {', '.join(PIN_ERROR_NAMES)})")
@@ -240,6 +239,91 @@ def assembly_from_errors(
         if np.any(g.hole_radius_mm - g.output_pin_radius_mm[:, None, :] < 0):
             raise GeometryError("output.errors.A_rh", "a hole is smaller than its output pin")
     return g
+
+
+def build_assemblies(design: Design, modification: Modification | None, disks: int, output: OutputDesign | None,
+                     errors: dict, n: int | None = None) -> AssemblyGeometry:
+    """Geometry of n assemblies from error arrays (absent errors are zero).
+
+    The same mapping as :func:`engine.assembly.assembly_from_errors` for one assembly, vectorised:
+    disk d is :func:`engine.geometry.geometry_from_errors` with disk d's D_A, Fp, A_A on the shared
+    pin ring; output pin m at radius Rw + A_Rw shifted A_Tw counter-clockwise, hole m of disk d at
+    Rw + A_Rh shifted A_Th, radii rw + A_rw and rh + A_rh.
+    """
+    sizes = {"pin": design.np, "disk": disks, "hole": 0 if output is None else int(output.nw),
+             "output_pin": 0 if output is None else int(output.nw)}
+
+    def arr(name):
+        """Error ``name`` as an array (n, *its dimensions' sizes) (absent: zeros)."""
+        shape = (n,) + ASSEMBLY_ERRORS[name].shape(sizes)
+        v = errors.get(name)
+        return np.zeros(shape) if v is None else np.broadcast_to(np.asarray(v, dtype=float), shape)
+
+    if n is None:
+        n = next((np.shape(v)[0] for v in errors.values() if v is not None and np.ndim(v) >= 1), 1)
+    # pin-ring errors go to the single-disk builder as given (it checks and broadcasts them), each
+    # disk error as its disk's column
+    pin = {k: errors.get(k) for k, s in ASSEMBLY_ERRORS.items() if s.per_pin}
+    disk_errors = {k: arr(k) for k, s in ERRORS.items() if s.per_disk}
+    parts = [geometry_from_errors(design, modification, n=n, **{k: v[:, d] for k, v in disk_errors.items()}, **pin)
+             for d in range(disks)]
+    eps = arr("crank_phase_error_rad")
+
+    def stack(field):
+        return np.ascontiguousarray(np.stack([getattr(p, field) for p in parts], axis=1))
+
+    out = {}
+    if output is not None:
+        output.check(design)
+        nw = int(output.nw)
+        chi = output.angles_rad
+        cos, sin = np.cos(chi), np.sin(chi)
+        r_w, t_w = output.Rw + arr("A_Rw"), arr("A_Tw")
+        r_h, t_h = output.Rw + arr("A_Rh"), arr("A_Th")
+        c = np.ascontiguousarray
+        out = dict(output_pin_x_mm=c(r_w * cos - t_w * sin), output_pin_y_mm=c(r_w * sin + t_w * cos),
+                   output_pin_radius_mm=c(output.rw + arr("A_rw")),
+                   hole_x_mm=c(r_h * cos - t_h * sin), hole_y_mm=c(r_h * sin + t_h * cos),
+                   hole_radius_mm=c(output.rh + arr("A_rh")))
+    return AssemblyGeometry(
+        nc=design.nc, disks=disks, pin_x_mm=parts[0].pin_x_mm, pin_y_mm=parts[0].pin_y_mm,
+        pin_radius_mm=parts[0].pin_radius_mm, profile_Rg_mm=stack("profile_Rg_mm"),
+        profile_rg_mm=stack("profile_rg_mm"), profile_eg_mm=stack("profile_eg_mm"),
+        crank_eccentricity_mm=stack("crank_eccentricity_mm"), tooth_angle_rad=stack("tooth_angle_rad"),
+        crank_offset_rad=np.ascontiguousarray(2.0 * np.pi * np.arange(disks)[None, :] / disks + eps),
+        output_shift_rad=np.ascontiguousarray(eps / design.nc), **out,
+    )
+
+
+def errors_from_assemblies(geometry: AssemblyGeometry, design: Design, output: OutputDesign | None = None) -> dict:
+    """The inverse of :func:`build_assemblies`: each error read back from the geometry, by its dimensions.
+
+    Pin-ring errors as :func:`engine.geometry.errors_from_geometry` reads them (``A_Rrp``, ``A_Rp`` and
+    the position degree as its tangential and radial parts ``Re_t``, ``Re_r``), (n, np); disk errors
+    ``D_A``, ``Fp``, ``A_A`` and ``crank_phase_error_rad`` (n, N); with ``output``, the output pins'
+    ``A_Rw``, ``A_Tw``, ``A_rw`` (n, nw) and the holes' ``A_Rh``, ``A_Th``, ``A_rh`` (n, N, nw): the
+    radial and counter-clockwise tangential deviations from the nominal circle and the radius errors.
+    """
+    g = geometry
+    per_disk = [errors_from_geometry(ReducerGeometry(g.nc, g.pin_x_mm, g.pin_y_mm, g.pin_radius_mm, g.profile_Rg_mm[:, d],
+                                                     g.profile_rg_mm[:, d], g.profile_eg_mm[:, d],
+                                                     g.crank_eccentricity_mm[:, d], g.tooth_angle_rad[:, d]), design)
+                for d in range(g.disks)]
+    out = {k: per_disk[0][k] for k in ("A_Rrp", "A_Rp", "Re_t", "Re_r")}
+    for k in ("D_A", "Fp", "A_A"):
+        out[k] = np.stack([e[k] for e in per_disk], axis=1)
+    out["crank_phase_error_rad"] = g.crank_offset_rad - 2.0 * np.pi * np.arange(g.disks)[None, :] / g.disks
+    if output is not None and g.has_output:
+        chi = output.angles_rad
+        cos, sin = np.cos(chi), np.sin(chi)
+        out["A_Rw"] = g.output_pin_x_mm * cos + g.output_pin_y_mm * sin - output.Rw
+        out["A_Tw"] = -g.output_pin_x_mm * sin + g.output_pin_y_mm * cos
+        out["A_rw"] = g.output_pin_radius_mm - output.rw
+        out["A_Rh"] = g.hole_x_mm * cos + g.hole_y_mm * sin - output.Rw
+        out["A_Th"] = -g.hole_x_mm * sin + g.hole_y_mm * cos
+        out["A_rh"] = g.hole_radius_mm - output.rh
+    return out
+
 
 
 @dataclass(frozen=True)

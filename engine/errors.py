@@ -4,8 +4,8 @@ Each record carries its *dimensions* (:data:`DIMENSIONS`): a pin-ring error runs
 error over the disks (one value for the single disk, N = 1), a hole error over disk × hole and an
 output-pin error over the flange's pins. The shapes of draws, geometry arrays and lake columns follow
 from them (:meth:`ErrorSpec.shape`); one builder maps each error by its dimensions
-(:func:`engine.assembly_batch.build_assemblies`) and its inverse sits beside it
-(:func:`engine.assembly_batch.errors_from_assemblies`). :data:`REGISTRY` holds every error;
+(:func:`engine.assembly.build_assemblies`) and its inverse sits beside it
+(:func:`engine.assembly.errors_from_assemblies`). :data:`REGISTRY` holds every error;
 :data:`ERRORS` is its view of the thesis's single disk (the errors without output-pin or hole
 dimensions, and without the eccentric phase), :data:`ASSEMBLY_ERRORS` the whole registry.
 
