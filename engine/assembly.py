@@ -19,10 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import RAD_TO_ARCSEC, SOLVERS
-from .errors import ASSEMBLY_ERRORS
-from .geometry import Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive, geometry_from_errors
+from .analysis import RAD_TO_ARCSEC, SOLVERS, Analysis
+from .errors import ASSEMBLY_ERRORS, ERRORS
+from .geometry import (Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive,
+                       errors_from_geometry, geometry_from_errors)
 
+PIN_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_pin)
 DISK_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_disk)
 OUTPUT_PIN_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.scope == "output_pin")
 HOLE_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.scope == "hole")
@@ -211,29 +213,24 @@ def assembly_from_errors(
     disk_errors = [{} for _ in range(disks)] if disk_errors is None else list(disk_errors)
     if len(disk_errors) != disks:
         raise GeometryError("errors.disk", f"needs {disks} entries (design.disks), got {len(disk_errors)}")
-    parts, offsets, shifts = [], [], []
+    # the values are checked here (naming errors.disk[d].<name> and output.errors.<name>[d]); the mapping
+    # is the one builder's, by each error's dimensions (build_assemblies, n = 1)
+    unknown = set(pin_errors) - set(PIN_ERROR_NAMES)
+    if unknown:
+        raise TypeError(f"unknown pin-ring error {sorted(unknown)[0]!r} (known: {', '.join(PIN_ERROR_NAMES)})")
+    errors = dict(pin_errors)
+    per_disk = {k: np.zeros(disks) for k in DISK_ERROR_NAMES}
     for d, de in enumerate(disk_errors):
         unknown = set(de) - set(DISK_ERROR_NAMES)
         if unknown:
             raise GeometryError(f"errors.disk[{d + 1}].{sorted(unknown)[0]}",
                                 f"unknown key (allowed: {', '.join(DISK_ERROR_NAMES)})")
-        eps = float(de.get("crank_phase_error_rad") or 0.0)
-        _check_finite(f"errors.disk[{d + 1}].crank_phase_error_rad", eps)
-        try:
-            g = geometry_from_errors(design, modification, D_A=de.get("D_A"), Fp=de.get("Fp"), A_A=de.get("A_A"),
-                                     **pin_errors)
-        except GeometryError as exc:
-            field = exc.field.replace("errors.", f"errors.disk[{d + 1}].") if exc.field.split(".")[-1] in DISK_ERROR_NAMES else exc.field
-            raise GeometryError(field, exc.message) from None
-        parts.append(g)
-        offsets.append(2.0 * np.pi * d / disks + eps)
-        shifts.append(eps / design.nc)
-    g0 = parts[0]
-
-    def stack(field):
-        return np.ascontiguousarray(np.stack([getattr(p, field)[0] for p in parts])[None])
-
-    out = {}
+        for k in DISK_ERROR_NAMES:
+            v = de.get(k)
+            if v is not None:
+                _check_finite(f"errors.disk[{d + 1}].{k}", v)
+                per_disk[k][d] = float(v)
+    errors.update({k: v[None] for k, v in per_disk.items()})
     if output is not None:
         output.check(design, modification)
         oe = dict(output_errors or {})
@@ -242,42 +239,110 @@ def assembly_from_errors(
             raise GeometryError(f"output.errors.{sorted(unknown)[0]}",
                                 f"unknown key (allowed: {', '.join(OUTPUT_PIN_ERROR_NAMES + HOLE_ERROR_NAMES)})")
         nw = int(output.nw)
-        chi = output.angles_rad
-        radial, tangential = np.stack([np.cos(chi), np.sin(chi)], -1), np.stack([-np.sin(chi), np.cos(chi)], -1)
-        e_r = _per(oe.get("A_Rw"), nw, "output.errors.A_Rw")
-        e_t = _per(oe.get("A_Tw"), nw, "output.errors.A_Tw")
-        pins = (output.Rw + e_r)[:, None] * radial + e_t[:, None] * tangential
-        pin_r = output.rw + _per(oe.get("A_rw"), nw, "output.errors.A_rw")
-        holes = np.empty((disks, nw, 2))
-        hole_r = np.empty((disks, nw))
+        for name in OUTPUT_PIN_ERROR_NAMES:
+            errors[name] = _per(oe.get(name), nw, f"output.errors.{name}")[None]
         for name in HOLE_ERROR_NAMES:
             v = oe.get(name)
             if v is not None and (not isinstance(v, (list, tuple, np.ndarray)) or len(v) != disks):
                 raise GeometryError(f"output.errors.{name}", f"needs {disks} lists (one per disk) of {nw} numbers")
-        for d in range(disks):
-            h_r = _per(None if oe.get("A_Rh") is None else oe["A_Rh"][d], nw, f"output.errors.A_Rh[{d + 1}]")
-            h_t = _per(None if oe.get("A_Th") is None else oe["A_Th"][d], nw, f"output.errors.A_Th[{d + 1}]")
-            holes[d] = (output.Rw + h_r)[:, None] * radial + h_t[:, None] * tangential
-            hole_r[d] = output.rh + _per(None if oe.get("A_rh") is None else oe["A_rh"][d], nw,
-                                         f"output.errors.A_rh[{d + 1}]")
-        out = dict(output_pin_x_mm=pins[None, :, 0].copy(), output_pin_y_mm=pins[None, :, 1].copy(),
-                   output_pin_radius_mm=pin_r[None].copy(), hole_x_mm=np.ascontiguousarray(holes[None, :, :, 0]),
-                   hole_y_mm=np.ascontiguousarray(holes[None, :, :, 1]), hole_radius_mm=hole_r[None].copy())
-        if np.any(pin_r <= 0):
+            errors[name] = np.stack([_per(None if v is None else v[d], nw, f"output.errors.{name}[{d + 1}]")
+                                     for d in range(disks)])[None]
+    g = build_assemblies(design, modification, disks, output, errors, n=1)
+    if g.has_output:
+        if np.any(g.output_pin_radius_mm <= 0):
             raise GeometryError("output.errors.A_rw", "output pin radius rw + A_rw must be positive")
-        if np.any(hole_r - pin_r[None] < 0):
+        if np.any(g.hole_radius_mm - g.output_pin_radius_mm[:, None, :] < 0):
             raise GeometryError("output.errors.A_rh", "a hole is smaller than its output pin")
+    return g
+
+
+def build_assemblies(design: Design, modification: Modification | None, disks: int, output: OutputDesign | None,
+                     errors: dict, n: int | None = None) -> AssemblyGeometry:
+    """Geometry of n assemblies from error arrays (absent errors are zero).
+
+    The same mapping as :func:`engine.assembly.assembly_from_errors` for one assembly, vectorised:
+    disk d is :func:`engine.geometry.geometry_from_errors` with disk d's D_A, Fp, A_A on the shared
+    pin ring; output pin m at radius Rw + A_Rw shifted A_Tw counter-clockwise, hole m of disk d at
+    Rw + A_Rh shifted A_Th, radii rw + A_rw and rh + A_rh.
+    """
+    sizes = {"pin": design.np, "disk": disks, "hole": 0 if output is None else int(output.nw),
+             "output_pin": 0 if output is None else int(output.nw)}
+
+    def arr(name):
+        """Error ``name`` as an array (n, *its dimensions' sizes) (absent: zeros)."""
+        shape = (n,) + ASSEMBLY_ERRORS[name].shape(sizes)
+        v = errors.get(name)
+        return np.zeros(shape) if v is None else np.broadcast_to(np.asarray(v, dtype=float), shape)
+
+    if n is None:
+        n = next((np.shape(v)[0] for v in errors.values() if v is not None and np.ndim(v) >= 1), 1)
+    # pin-ring errors go to the single-disk builder as given (it checks and broadcasts them), each
+    # disk error as its disk's column
+    pin = {k: errors.get(k) for k, s in ASSEMBLY_ERRORS.items() if s.per_pin}
+    disk_errors = {k: arr(k) for k, s in ERRORS.items() if s.per_disk}
+    parts = [geometry_from_errors(design, modification, n=n, **{k: v[:, d] for k, v in disk_errors.items()}, **pin)
+             for d in range(disks)]
+    eps = arr("crank_phase_error_rad")
+
+    def stack(field):
+        return np.ascontiguousarray(np.stack([getattr(p, field) for p in parts], axis=1))
+
+    out = {}
+    if output is not None:
+        output.check(design, modification)
+        nw = int(output.nw)
+        chi = output.angles_rad
+        cos, sin = np.cos(chi), np.sin(chi)
+        r_w, t_w = output.Rw + arr("A_Rw"), arr("A_Tw")
+        r_h, t_h = output.Rw + arr("A_Rh"), arr("A_Th")
+        c = np.ascontiguousarray
+        out = dict(output_pin_x_mm=c(r_w * cos - t_w * sin), output_pin_y_mm=c(r_w * sin + t_w * cos),
+                   output_pin_radius_mm=c(output.rw + arr("A_rw")),
+                   hole_x_mm=c(r_h * cos - t_h * sin), hole_y_mm=c(r_h * sin + t_h * cos),
+                   hole_radius_mm=c(output.rh + arr("A_rh")))
     return AssemblyGeometry(
-        nc=design.nc, disks=disks, pin_x_mm=g0.pin_x_mm, pin_y_mm=g0.pin_y_mm, pin_radius_mm=g0.pin_radius_mm,
-        profile_Rg_mm=stack("profile_Rg_mm"), profile_rg_mm=stack("profile_rg_mm"),
-        profile_eg_mm=stack("profile_eg_mm"), crank_eccentricity_mm=stack("crank_eccentricity_mm"),
-        tooth_angle_rad=stack("tooth_angle_rad"), crank_offset_rad=np.array([offsets]),
-        output_shift_rad=np.array([shifts]), **out,
+        nc=design.nc, disks=disks, pin_x_mm=parts[0].pin_x_mm, pin_y_mm=parts[0].pin_y_mm,
+        pin_radius_mm=parts[0].pin_radius_mm, profile_Rg_mm=stack("profile_Rg_mm"),
+        profile_rg_mm=stack("profile_rg_mm"), profile_eg_mm=stack("profile_eg_mm"),
+        crank_eccentricity_mm=stack("crank_eccentricity_mm"), tooth_angle_rad=stack("tooth_angle_rad"),
+        crank_offset_rad=np.ascontiguousarray(2.0 * np.pi * np.arange(disks)[None, :] / disks + eps),
+        output_shift_rad=np.ascontiguousarray(eps / design.nc), **out,
     )
 
 
+def errors_from_assemblies(geometry: AssemblyGeometry, design: Design, output: OutputDesign | None = None) -> dict:
+    """The inverse of :func:`build_assemblies`: each error read back from the geometry, by its dimensions.
+
+    Pin-ring errors as :func:`engine.geometry.errors_from_geometry` reads them (``A_Rrp``, ``A_Rp`` and
+    the position degree as its tangential and radial parts ``Re_t``, ``Re_r``), (n, np); disk errors
+    ``D_A``, ``Fp``, ``A_A`` and ``crank_phase_error_rad`` (n, N); with ``output``, the output pins'
+    ``A_Rw``, ``A_Tw``, ``A_rw`` (n, nw) and the holes' ``A_Rh``, ``A_Th``, ``A_rh`` (n, N, nw): the
+    radial and counter-clockwise tangential deviations from the nominal circle and the radius errors.
+    """
+    g = geometry
+    per_disk = [errors_from_geometry(ReducerGeometry(g.nc, g.pin_x_mm, g.pin_y_mm, g.pin_radius_mm, g.profile_Rg_mm[:, d],
+                                                     g.profile_rg_mm[:, d], g.profile_eg_mm[:, d],
+                                                     g.crank_eccentricity_mm[:, d], g.tooth_angle_rad[:, d]), design)
+                for d in range(g.disks)]
+    out = {k: per_disk[0][k] for k in ("A_Rrp", "A_Rp", "Re_t", "Re_r")}
+    for k in ("D_A", "Fp", "A_A"):
+        out[k] = np.stack([e[k] for e in per_disk], axis=1)
+    out["crank_phase_error_rad"] = g.crank_offset_rad - 2.0 * np.pi * np.arange(g.disks)[None, :] / g.disks
+    if output is not None and g.has_output:
+        chi = output.angles_rad
+        cos, sin = np.cos(chi), np.sin(chi)
+        out["A_Rw"] = g.output_pin_x_mm * cos + g.output_pin_y_mm * sin - output.Rw
+        out["A_Tw"] = -g.output_pin_x_mm * sin + g.output_pin_y_mm * cos
+        out["A_rw"] = g.output_pin_radius_mm - output.rw
+        out["A_Rh"] = g.hole_x_mm * cos + g.hole_y_mm * sin - output.Rw
+        out["A_Th"] = -g.hole_x_mm * sin + g.hole_y_mm * cos
+        out["A_rh"] = g.hole_radius_mm - output.rh
+    return out
+
+
+
 @dataclass(frozen=True)
-class AssemblyAnalysis:
+class AssemblyAnalysis(Analysis):
     """KE and backlash of one assembly's output over an input grid, and each disk's curves.
 
     Output angles in arcsec from the theoretical output φ1/nc; NaN where a disk interferes with the
@@ -286,15 +351,8 @@ class AssemblyAnalysis:
     Disk curves (``disk_*``, (N, m)) are in each disk's own coordinates (from φ_d/nc, as the single disk).
     """
 
-    solver: str
-    input_deg: np.ndarray
-    lag_arcsec: np.ndarray
-    lead_arcsec: np.ndarray
-    contact_pin_lag: np.ndarray
-    contact_pin_lead: np.ndarray
     contact_disk_lag: np.ndarray
     contact_disk_lead: np.ndarray
-    clearance_mm: np.ndarray
     state: np.ndarray
     binding_overlap_arcsec: np.ndarray
     disk_lag_arcsec: np.ndarray
@@ -318,16 +376,8 @@ class AssemblyAnalysis:
         return self.state == 3
 
     @property
-    def interference(self) -> bool:
-        return bool(self.is_interfering_at.any())
-
-    @property
     def is_binding(self) -> bool:
         return bool(self.is_binding_at.any())
-
-    @property
-    def n_interfering_angles(self) -> int:
-        return int(self.is_interfering_at.sum())
 
     @property
     def n_hole_interfering_angles(self) -> int:
@@ -342,32 +392,6 @@ class AssemblyAnalysis:
         v = self.binding_overlap_arcsec[self.is_binding_at]
         return float(v.max()) if v.size else None
 
-    @property
-    def ke_arcsec(self) -> np.ndarray:
-        """KE(φ1) = δ−(φ1) − δ−(φ1_0) of the output, φ1_0 its first free angle (Eq. 2.25)."""
-        ok = np.flatnonzero(~np.isnan(self.lag_arcsec))
-        if ok.size == 0:
-            return np.full_like(self.lag_arcsec, np.nan)
-        return self.lag_arcsec - self.lag_arcsec[ok[0]]
-
-    @property
-    def backlash_arcsec(self) -> np.ndarray:
-        return self.lead_arcsec - self.lag_arcsec
-
-    @property
-    def max_ke_arcsec(self) -> float | None:
-        lag = self.lag_arcsec[~np.isnan(self.lag_arcsec)]
-        return float(lag.max() - lag.min()) if lag.size else None
-
-    @property
-    def max_backlash_arcsec(self) -> float | None:
-        bl = self.backlash_arcsec[~np.isnan(self.lag_arcsec)]
-        return float(bl.max()) if bl.size else None
-
-    @property
-    def min_clearance_mm(self) -> float:
-        return float(self.clearance_mm.min())
-
 
 def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact", profiles=None) -> AssemblyAnalysis:
     """Output and disk curves of the single assembly in ``geometry`` at ``input_deg`` (degrees).
@@ -381,24 +405,19 @@ def analyze_assembly(geometry: AssemblyGeometry, input_deg, solver: str = "exact
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     if geometry.n != 1:
         raise ValueError(f"analyze_assembly takes one assembly, got {geometry.n}")
-    from .assembly_numba import BINDING, assembly_curves
+    from .analysis import curves
+    from .assembly_numba import BINDING
+    from .records import assembly_batch, one, traces_of
 
     input_deg = np.ascontiguousarray(np.asarray(input_deg, dtype=float))
     m, N = input_deg.shape[0], geometry.disks
-    d_lag, d_lead, d_clear = np.empty((N, m)), np.empty((N, m)), np.empty((N, m))
-    d_pin_lag, d_pin_lead = np.empty((N, m), np.int64), np.empty((N, m), np.int64)
-    h_lo, h_hi = np.empty((N, m)), np.empty((N, m))
-    lag, lead = np.empty(m), np.empty(m)
-    at_lag, at_lead, state = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
-    if profiles is not None and any(p is not None for p in profiles):
-        from .assembly_measured import measured_assembly_curves, stack_profiles
-
-        measured_assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
-                                 *stack_profiles(profiles, N, geometry.nc), d_lag, d_lead, d_pin_lag, d_pin_lead,
-                                 d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
-    else:
-        assembly_curves(*geometry.kernel_args(0), np.deg2rad(input_deg), solver == "tpdpm",
-                        d_lag, d_lead, d_pin_lag, d_pin_lead, d_clear, h_lo, h_hi, lag, lead, at_lag, at_lead, state)
+    profiles = [None] * N if profiles is None else list(profiles)
+    if len(profiles) != N:
+        raise ValueError(f"profiles: needs {N} entries (one per disk, None for parametric), got {len(profiles)}")
+    traces, rows = traces_of(profiles, geometry.nc)
+    dc, oc = curves(one(assembly_batch(geometry, slice(0, 1), traces, rows[None])), np.deg2rad(input_deg), solver)
+    d_lag, d_lead, d_pin_lag, d_pin_lead, d_clear = dc
+    lag, lead, at_lag, at_lead, state, h_lo, h_hi = oc
     binding = state == BINDING
     overlap = np.where(binding, (lag - lead) * RAD_TO_ARCSEC, np.nan)
     lag_out = np.where(binding, np.nan, lag) * RAD_TO_ARCSEC

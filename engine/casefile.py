@@ -4,7 +4,6 @@ Errors raise :class:`CaseFileError` naming the file and the field.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,27 +18,15 @@ from .geometry import (
     check_design_space,
     geometry_from_errors,
 )
-from .measured_profile import MeasuredProfile, ProfileError, measured_profile
+from .assembly_case import _check_offsets, parse_assembly, parse_profiles
+from .case_parts import CASE_FIELDS, CaseFileError, _block, _number, _profile  # noqa: F401 (re-exported)
+from .measured_profile import MeasuredProfile
 
 TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "profile", "profiles",
             "output"}
 DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e", "disks"}
 INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
 DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
-#: the case-file field behind each physical-geometry field the engine's validation may name
-CASE_FIELDS = {
-    "pin_x_mm": "errors.A_Rp", "pin_y_mm": "errors.A_Rp", "pin_radius_mm": "errors.A_Rrp",
-    "profile_Rg_mm": "modification.dRp", "profile_rg_mm": "modification.dRrp", "profile_eg_mm": "errors.D_A",
-    "crank_eccentricity_mm": "errors.A_A", "tooth_angle_rad": "errors.Fp",
-}
-
-
-class CaseFileError(ValueError):
-    def __init__(self, path, field: str, message: str):
-        super().__init__(f"{path}: {field}: {message}")
-        self.path, self.field, self.message = str(path), field, message
-
-
 @dataclass(frozen=True)
 class Case:
     name: str
@@ -58,30 +45,38 @@ class Case:
     #: MeasuredProfile or None (parametric); None for the single-disk, ideal-output reducer
     profiles: tuple | None = None
 
+    # the one dispatch over the case's model (one disk or an assembly, parametric or traced disks): the
+    # commands ask the case, never test its kind
+    def analyze(self, input_deg, solver: str = "exact"):
+        """Curves at ``input_deg``: an :class:`engine.analysis.Analysis` of the single disk, or an
+        :class:`engine.assembly.AssemblyAnalysis` (a subclass) of the assembly, on their profiles."""
+        from .analysis import analyze
+        from .assembly import analyze_assembly
 
-def _number(path, field, value, integer=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise CaseFileError(path, field, f"must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise CaseFileError(path, field, f"must be finite, got {value!r}")
-    if integer and int(value) != value:
-        raise CaseFileError(path, field, f"must be an integer, got {value!r}")
-    return int(value) if integer else float(value)
+        if self.assembly is None:
+            return analyze(self.geometry, input_deg, solver, profile=self.profile)
+        return analyze_assembly(self.assembly, input_deg, solver, profiles=self.profiles)
 
+    def suprema(self, start_deg: float, stop_deg: float, step_deg: float = 1.0, solver: str = "exact") -> dict:
+        """Maxima over the continuous input angle (:func:`engine.suprema.reducer_suprema`)."""
+        from .suprema import reducer_suprema
 
-def _block(path, raw, key, allowed, required=()):
-    block = raw.get(key)
-    if block is None:
-        block = {}
-    if not isinstance(block, dict):
-        raise CaseFileError(path, key, f"must be an object, got {type(block).__name__}")
-    unknown = set(block) - set(allowed)
-    if unknown:
-        raise CaseFileError(path, f"{key}.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
-    for r in required:
-        if r not in block:
-            raise CaseFileError(path, f"{key}.{r}", "missing")
-    return block
+        if self.assembly is None:
+            return reducer_suprema(start_deg, stop_deg, geometry=self.geometry, profile=self.profile,
+                                   step_deg=step_deg, solver=solver)
+        return reducer_suprema(start_deg, stop_deg, assembly=self.assembly, profiles=self.profiles,
+                               step_deg=step_deg, solver=solver)
+
+    @property
+    def profile_fields(self) -> dict:
+        """What a report says of the profiles: ``{}`` when every disk is parametric, else
+        ``profile_model: "measured"`` (and, for an assembly, ``disk_profile_models`` per disk)."""
+        if self.profile is not None:
+            return {"profile_model": "measured"}
+        if self.profiles is not None and any(p is not None for p in self.profiles):
+            return {"profile_model": "measured",
+                    "disk_profile_models": ["parametric" if p is None else "measured" for p in self.profiles]}
+        return {}
 
 
 def _errors(path, block: dict, np_: int) -> dict:
@@ -127,8 +122,6 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     mod = {k: _number(path, f"modification.{k}", m.get(k) or 0.0) for k in ("dRp", "dRrp")}
     errors_block = _block(path, raw, "errors", set(ERRORS) | {"disk"})
     errors = _errors(path, errors_block, nc + 1)
-    from .assembly_case import _check_offsets
-
     _check_offsets(path, "errors", errors, _number(path, "design.e", d["e"]))
     inp = _block(path, raw, "input", INPUT_KEYS)
     grid = {k: _number(path, f"input.{k}", inp.get(k, DEFAULT_INPUT[k])) for k in INPUT_KEYS}
@@ -146,8 +139,6 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
     assembly, profiles, profile = None, None, None
     if d.get("disks", 1) != 1 or "disk" in errors_block or raw.get("output") is not None:
-        from .assembly_case import parse_assembly, parse_profiles
-
         assembly = parse_assembly(path, raw, d, errors_block, errors, design, modification)
         geometry = assembly.disk(0)
         profiles = parse_profiles(path, raw, errors_block, assembly.disks, design, modification)
@@ -159,34 +150,6 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     name = raw.get("name") or path.stem
     return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
                 profile, assembly, profiles)
-
-
-def _profile(path, raw: dict, design: Design, modification: Modification, errors: dict, key: str = "profile",
-             errors_field: str = "errors", registered: bool = False) -> MeasuredProfile:
-    """The ``profile`` block (DESIGN.md §8): ``{"teeth": [[[x_mm, y_mm], ...], ...]}``, nc lists.
-
-    ``raw[key]`` is the block, named ``key`` in messages (``profiles[2]`` for an assembly's disk 2);
-    ``errors`` the disk's errors, ``errors_field`` their name (``errors.disk[2]``); ``registered``: the
-    splines in the trace's registered frame (a single disk with the ideal output, whose angle is arbitrary).
-    """
-    block = _block(path, raw, key, {"teeth"}, required=("teeth",))
-    for name in ("D_A", "Fp"):
-        if errors.get(name):
-            raise CaseFileError(path, f"{errors_field}.{name}", f"must be 0 or absent with {key}.teeth (the measured "
-                                "profile holds the form and pitch deviations)")
-    teeth = block["teeth"]
-    if not isinstance(teeth, list):
-        raise CaseFileError(path, f"{key}.teeth", f"must be a list of {design.nc} lists of [x_mm, y_mm] points")
-    for k, tooth in enumerate(teeth):
-        if not isinstance(tooth, list) or not all(
-                isinstance(p, list) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                            for v in p) for p in tooth):
-            raise CaseFileError(path, f"{key}.teeth[{k + 1}]", "must be a list of [x_mm, y_mm] number pairs")
-    try:
-        return measured_profile(teeth, design, modification, registered=registered)
-    except ProfileError as exc:
-        field = exc.field.replace("profile.", f"{key}.", 1) if exc.field.startswith("profile.") else exc.field
-        raise CaseFileError(path, field, exc.message) from None
 
 
 def load_case(path: str | Path) -> Case:
