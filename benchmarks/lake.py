@@ -7,7 +7,11 @@ under their own run directories with their own manifests (the layout a year of n
 written in seconds instead of hours). Timed, each the median of ``repeat`` fresh processes'
 worth of work in this one:
 
-* ``lake_open_10k_runs_s``: ``Lake(root).connect()`` (what every command does first; target 0.3 s);
+* ``lake_index_read_10k_runs_s``: reading the index and checking it is current (O(1) in the runs);
+* ``lake_verify_10k_runs_s``: the damage check, one ``stat`` per manifest, table directory and file
+  (``lake_verify_10k_runs_stats`` of them), in 8 threads;
+* ``lake_open_10k_runs_s``: ``Lake(root).connect()`` (what every command does first; target 0.3 s):
+  both of the above, and one DuckDB view per table over every healthy run's files;
 * ``lake_query_10k_runs_s``: ``cyclo query runs`` end to end as the command runs it: connect, the
   runs query, its rows formatted (target 1 s);
 * ``lake_reliability_1e7_rows_s``: ``run_query(lake, "reliability")`` over every results row of the
@@ -99,7 +103,7 @@ def _median(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
-def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3) -> dict:
+def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliability_repeat: int = 1) -> dict:
     """Open, ``query runs`` and a reliability query of a lake of ``runs`` runs (fixture built once)."""
     import io
     from contextlib import redirect_stdout
@@ -125,10 +129,25 @@ def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3) -> dict:
         df = run_query(Lake(root), "reliability")
         assert df.height == runs, df.height
 
+    from pipelines.lake import catalog
+
+    def read_index():  # the O(1) part of opening: the index, runs/ and _staging
+        catalog.reconcile(root)
+
+    index = catalog.reconcile(root).table
+
+    def verify():  # the damage check: one stat per manifest, table directory and file
+        assert not catalog.verify(root / "runs", index)
+
+    stats = index.num_rows + sum(len(d) + len(f) for d, f in zip(index.column("table_dirs").to_pylist(),
+                                                                  index.column("files").to_pylist()))
     tag = f"{runs // 1000}k" if runs % 1000 == 0 else str(runs)
     return {
         f"lake_fixture_{tag}_runs_build_s": build_s,
+        f"lake_index_read_{tag}_runs_s": _median(read_index, repeat),
+        f"lake_verify_{tag}_runs_s": _median(verify, repeat),
+        f"lake_verify_{tag}_runs_stats": stats,
         f"lake_open_{tag}_runs_s": _median(open_, repeat),
         f"lake_query_{tag}_runs_s": _median(query_runs, repeat),
-        f"lake_reliability_{runs * rows:.0e}_rows_s".replace("+", ""): _median(reliability, repeat),
+        f"lake_reliability_{runs * rows:.0e}_rows_s".replace("+", ""): _median(reliability, reliability_repeat),
     }
