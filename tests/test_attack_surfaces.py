@@ -65,16 +65,16 @@ def _cfg(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
     return p
 
 
-def _trace_case(tmp_path: Path, teeth, name: str = "traced.json") -> Path:
+def _trace_case(tmp_path: Path, teeth, name: str = "traced.json", step_deg: float = 4.0) -> Path:
     case = {"design": {"nc": 10, "Rp": 30.0, "Rrp": 3.0, "e": 1.1}, "modification": {"dRp": 0.02, "dRrp": 0.03},
-            "profile": {"teeth": [np.asarray(t).tolist() for t in teeth]}, "input": {"step_deg": 4.0}}
+            "profile": {"teeth": [np.asarray(t).tolist() for t in teeth]}, "input": {"step_deg": step_deg}}
     p = tmp_path / name
     p.write_text(json.dumps(case))
     return p
 
 
 TEETH = synthetic_trace(DESIGN, MOD, points_per_tooth=60)
-DENSE = synthetic_trace(DESIGN, MOD, points_per_tooth=400)
+DENSE = synthetic_trace(DESIGN, MOD, points_per_tooth=320)
 
 
 # ---------------------------------------------------------------- 2: teeth renumbered or swapped
@@ -106,8 +106,8 @@ def test_trace_covering_part_of_each_tooth_is_refused_unless_only_the_tip_is_mis
         u, _ = foot_parameters(t, k, DESIGN, MOD)
         kept.append(t[(u >= start * 2 * np.pi) & (u <= stop * 2 * np.pi)])
     uncovered = max(start, 1.0 - stop)  # of the tooth, at the valleys; the middle is covered
-    path = _trace_case(tmp_path, kept)
-    r = runner.invoke(app, ["analyze", "--case", str(path), "--json"])
+    path = _trace_case(tmp_path, kept, step_deg=12.0)
+    r = runner.invoke(app, ["analyze", "--case", str(path), "--json", "--maxima", "grid"])
     if uncovered > 0.1 + 1e-3:
         assert r.exit_code == 2 and r.stderr.startswith("error: ") and "uncovered" in r.stderr, r.output
     elif uncovered < 0.1 - 1e-3:

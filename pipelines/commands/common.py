@@ -26,9 +26,19 @@ EXIT_BAD_INPUT = 2
 EXIT_TARGET_NOT_MET = 3
 
 
+def printable(text: str) -> str:
+    """``text`` with every control or format character (ESC, DEL, C1, U+202E, a vertical tab) written as
+    its escape, so that no user-supplied byte in a message can move the cursor or end a line."""
+    import unicodedata
+
+    return "".join(ascii(c)[1:-1] if unicodedata.category(c)[0] == "C" or unicodedata.category(c) in ("Zl", "Zp")
+                   else c for c in text)
+
+
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
-    """Print ``error: message`` on stderr and exit with ``code`` (2: bad input)."""
-    typer.echo(f"error: {message}", err=True)
+    """Print ``error: message`` on stderr (its lines kept, anything unprintable in them escaped) and exit
+    with ``code`` (2: bad input)."""
+    typer.echo("error: " + "\n".join(printable(line) for line in str(message).split("\n")), err=True)
     raise typer.Exit(code)
 
 
