@@ -87,6 +87,9 @@ def test_optimize_json_then_verify_gate(tmp_path):
     lines = text.splitlines()
     assert lines[-1] in ("verdict: PASS", "verdict: FAIL")
     assert "n = 239, c = 16" in text and "P(accept) = " in text and "Clopper–Pearson interval" in text
+    assert "pin diameter Ø6 ±" in text and "position ⌖ Ø" in text  # the zones in drawing form
+    assert [d["zone"] for d in v["drawing"]] == list(r["tolerance_zones_mm"])
+    assert {d["zone"]: d["it_grade"] for d in r["drawing"] if d["kind"] == "size"} == r["it_grades"]
     assert not any("\u4e00" <= ch <= "\u9fff" for ch in text)  # no thesis labels in Chinese
     assert "every verification of this recommendation's run (4)" in text and "pooled over the 4" in text
     from pipelines.queries import run_query

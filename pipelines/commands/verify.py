@@ -41,12 +41,15 @@ def history_lines(history: list[dict], pooled: dict) -> list[str]:
 
 
 def print_table(s: dict) -> None:
+    from .optimize import drawing_lines
+
     v = s["verification"]
     o = s["optimisation"]
     lines = [
         f"{s['run_id']}: recommendation of {s['optimize_run_id']} (f = {s['objective_mm']:.4f} mm) on "
         f"fresh reducers (seed {s['seed']}, stream attempt {s['attempt']}; optimisation seed "
         f"{s['optimize_seed']}), {v['method']} maxima, in {s['wall_seconds']:.1f} s",
+        *drawing_lines(s["drawing"]),
         *plan_lines(s["plan"]),
         "",
         *(f"  {c}" for c in s["claims"]),

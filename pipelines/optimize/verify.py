@@ -95,8 +95,11 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
         run.write("optimize_verifications", pa.Table.from_pylist([{f.name: row.get(f.name) for f in schema}],
                                                                  schema=schema))
     history = recorded_verifications(lake, optimize_run_id)
+    from ..reliability.drawing import drawing_callouts
+
+    drawing = [d.as_dict() for d in drawing_callouts(tol.as_dict(), config.design, config.registry, config.assembly)]
     return {"run_id": run.run_id, **row, "verification": v.as_dict(), "plan": plan.as_dict(),
-            "claims": [v.mode_text(v.ke), v.mode_text(v.backlash)],
+            "claims": [v.mode_text(v.ke), v.mode_text(v.backlash)], "drawing": drawing,
             "history": history, "pooled": pooled(history),
             "optimisation": {"samples": config.samples, "maxima_method": result.get("maxima_method"),
                              "repair_steps": result.get("repair_steps"),

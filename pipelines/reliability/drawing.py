@@ -184,7 +184,7 @@ def callout(zone: str, tz: float, unit: str = "mm", nominal_mm: float | None = N
     if kind in ("position_radial", "position_tangential", "position_width"):
         how = {"position_radial": "between two circles concentric with the datum axis",
                "position_tangential": "between two lines normal to the tangent"}.get(kind, "")
-        text = f"{feature}: position ⌖ {tz:.4g} mm zone width{' ' + how if how else ''} (±{_um(half)})"
+        text = f"{feature}: position ⌖ {tz:.4g} mm (a zone of that width{' ' + how if how else ''}; ±{_um(half)})"
         return Callout(zone, kind, feature, tz, unit, pm, None, nominal_mm, text, "ISO 1101 position")
     if kind == "profile":
         text = (f"{feature}: line profile ⌓ of the flank from the generating eccentricity "
