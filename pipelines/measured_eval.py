@@ -1,7 +1,7 @@
 """Evaluation of reducers whose disk has a measured profile trace (docs/measured-profiles.md).
 
 An ingest run with trace files holds ``disk_traces``; its reducers whose disk has a trace are
-evaluated on the trace (engine/measured_numba.py) instead of the parametric profile of the fitted
+evaluated on the trace (a traced profile record of the engine's one solver, engine/contact_numba.py) instead of the parametric profile of the fitted
 D_A and pitch — maxima over the evaluation grid, or over the continuous input angle
 (``engine.measured_maxima``) when the evaluation's maxima are refined — and the evaluate run records,
 per sample, which profile model gave its result (``result_profiles``: ``measured`` or ``parametric``).
