@@ -20,19 +20,11 @@ import typer
 from ..executor.base import Executor, ExecutorError
 from ..executor.dask_executor import ExecutorSetupError
 from ..executor.settings import open_executor, resolve
+from ..ingest.problems import printable
 from ..lake.store import LakeError, check_run_id
 
 EXIT_BAD_INPUT = 2
 EXIT_TARGET_NOT_MET = 3
-
-
-def printable(text: str) -> str:
-    """``text`` with every control or format character (ESC, DEL, C1, U+202E, a vertical tab) written as
-    its escape, so that no user-supplied byte in a message can move the cursor or end a line."""
-    import unicodedata
-
-    return "".join(ascii(c)[1:-1] if unicodedata.category(c)[0] == "C" or unicodedata.category(c) in ("Zl", "Zp")
-                   else c for c in text)
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:

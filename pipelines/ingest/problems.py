@@ -10,9 +10,12 @@ from dataclasses import dataclass
 
 
 def printable(text: str) -> str:
-    """``text`` with every non-printable character (a control, a vertical tab, U+2028) escaped, so a
-    message stays one line per problem whatever bytes the file held."""
-    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in str(text))
+    """``text`` with every control or format character (ESC, DEL, C1, U+202E, a vertical tab, U+2028)
+    written as its escape, so that no user-supplied byte in a message can move the cursor or end a line."""
+    import unicodedata
+
+    return "".join(ascii(c)[1:-1] if unicodedata.category(c)[0] == "C" or unicodedata.category(c) in ("Zl", "Zp")
+                   else c for c in str(text))
 
 
 @dataclass(frozen=True, order=True, slots=True)
