@@ -232,7 +232,7 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
 
 def failing_reducers(lake: Lake, results_run: str, near: float = NEAR_FRACTION) -> pl.DataFrame:
     """Failing and near-limit reducers of ``results_run``, worst first (``queries/failing.sql``)."""
-    return run_query(lake, "failing", {"run_id": results_run, "near": near}, lake_extras=False)
+    return run_query(lake, "failing", {"run_id": results_run, "near": near})
 
 
 def explain(lake: Lake, results_run: str, near: float = NEAR_FRACTION, causes: int = 3) -> list[dict]:

@@ -112,7 +112,10 @@ def _check_names(frame: pl.DataFrame, sheet: str) -> None:
 def workbook_frames(lake, results_run: str) -> dict[str, pl.DataFrame]:
     """The workbook's sheets as frames (name -> frame); *Summary* as two columns (item, value)."""
     sample_run, lot = _results_and_sample_run(lake, results_run)
-    failing = run_query(lake, "failing", {"run_id": results_run}).drop("sample_run_id")
+    from .query_causes import failing_causes
+
+    failing = failing_causes(run_query(lake, "failing", {"run_id": results_run}), {"run_id": results_run}, lake)
+    failing = failing.drop("sample_run_id")
     devs = part_deviations(lake, sample_run, failing["sample_index"].to_list(), results_run=results_run)
     outside = (devs.filter(pl.col("is_outside_zone"))
                .join(failing.select("sample_index", "verdict"), on="sample_index", how="left")

@@ -186,12 +186,9 @@ def bind(query: Query, values: dict) -> dict:
     return bound
 
 
-def run_query(lake, name: str, values: dict | None = None, con=None, *, lake_extras: bool = True) -> pl.DataFrame:
-    """Result of query ``name`` over ``lake`` (a :class:`~pipelines.lake.Lake`) as a polars frame.
-
-    ``lake_extras``: add the columns that need the lake (the causes of ``failing``, ...;
-    :data:`pipelines.query_extras.POSTPROCESS_WITH_LAKE`); :mod:`pipelines.diagnose` computes them itself.
-    """
+def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataFrame:
+    """Result of query ``name`` over ``lake`` (a :class:`~pipelines.lake.Lake`) as a polars frame
+    (the causes of ``failing``: :mod:`pipelines.query_causes`)."""
     query = load_query(name)
     bound = bind(query, values or {})
     for key, value in bound.items():  # a mistyped run id is an error, not an empty answer
@@ -210,13 +207,11 @@ def run_query(lake, name: str, values: dict | None = None, con=None, *, lake_ext
         needed = None if name in _prepare else {t for t in TABLES if t in words}
         con = lake.connect(history=bool(name == "runs" and bound.get("history")), tables=needed)
     con.execute(FAILURE_MACRO_SQL)
-    from .query_extras import POSTPROCESS, POSTPROCESS_WITH_LAKE, POSTPROCESS_WITH_PARAMS, PREPARE
+    from .query_extras import POSTPROCESS, POSTPROCESS_WITH_PARAMS, PREPARE
 
     if name in PREPARE:
         PREPARE[name](con)
     frame = pl.from_arrow(con.sql(query.sql, params=bound).to_arrow_table())
-    if lake_extras and name in POSTPROCESS_WITH_LAKE:
-        frame = POSTPROCESS_WITH_LAKE[name](frame, bound, lake)
     if name in POSTPROCESS_WITH_PARAMS:
         return POSTPROCESS[name](frame, bound)
     return POSTPROCESS[name](frame) if name in POSTPROCESS else frame

@@ -70,9 +70,11 @@ def test_failure_weeks_add_up_to_the_lot(lake):
 
 
 def test_failing_parts_are_those_of_the_failing_reducers(lake):
-    every = run_query(lake, "failing_parts", {"all_parts": True})
+    from pipelines.query_causes import with_causes
+
+    every = with_causes(lake, "failing_parts", run_query(lake, "failing_parts", {"all_parts": True}), {"all_parts": True})
     assert set(every["serial"]) == {"G-A003", "G-A007", "G-A012"} and every.height == 3 * 14
-    df = run_query(lake, "failing_parts")  # only the features outside their zones (issue 22.6)
+    df = with_causes(lake, "failing_parts", run_query(lake, "failing_parts"))  # only those outside (issue 22.6)
     assert set(df["serial"]) == {"G-A003", "G-A007", "G-A012"} and 0 < df.height < every.height
     assert (df["deviation_um"].abs() > df["zone_um"]).all()
     pin7 = df.filter((df["serial"] == BIG_PIN_REDUCER) & (df["position"] == 7))

@@ -10,6 +10,7 @@ import typer
 from ..jsonable import json_ready
 from ..lake import Lake, LakeError
 from ..queries import QUERIES_DIR, QueryError, load_query, parse_query, run_query
+from ..query_causes import with_causes
 from .common import LakeOption, fail
 
 
@@ -105,7 +106,8 @@ def query_command(
             if name != "runs":
                 fail(f"--history: only with the runs query, not {name!r}")
             values["history"] = "true"
-        df = run_query(Lake(lake).require(), name, values)
+        the_lake = Lake(lake).require()
+        df = with_causes(the_lake, name, run_query(the_lake, name, values), values)
         brief = [c for c in load_query(name).brief if c in df.columns]
         if history and "replaced_utc" in df.columns:
             brief.append("replaced_utc")
