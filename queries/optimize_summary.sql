@@ -40,7 +40,7 @@ SELECT
     o.n_ke_failures::BIGINT AS optimisation_ke_failures,          -- at the optimum, of Ns
     o.n_backlash_failures::BIGINT AS optimisation_backlash_failures,
     o.wall_seconds::DOUBLE AS optimisation_wall_seconds,
-    CASE WHEN v.recorded_by = 'optimize' THEN 'optimisation' WHEN v.recorded_by IS NOT NULL THEN 'cyclo verify'
+    CASE WHEN v.recorded_by = 'optimize' THEN 'optimisation' WHEN v.recorded_by IS NOT NULL THEN 'verify run'
          END::VARCHAR AS verification_recorded_by,                -- the optimisation's repair attempt or a later check
     v.run_id::VARCHAR AS verification_run_id,
     v.attempt::BIGINT AS verification_attempt,                   -- fresh stream index

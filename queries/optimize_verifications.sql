@@ -20,7 +20,7 @@ v AS (
 SELECT
     v.optimize_run_id::VARCHAR AS optimize_run_id,               -- the optimisation whose design was verified
     v.run_id::VARCHAR AS run_id,                                 -- the run holding the row (optimize or verify)
-    CASE WHEN v.recorded_by = 'optimize' THEN 'optimisation' ELSE 'cyclo verify' END::VARCHAR AS recorded_by,
+    CASE WHEN v.recorded_by = 'optimize' THEN 'optimisation' ELSE 'verify run' END::VARCHAR AS recorded_by,  -- verify run: `cyclo verify` or the nightly's gate
     v.attempt::BIGINT AS attempt,                                -- fresh stream index (repair 0, 1, ...; cyclo verify 1000, ...)
     v.seed::BIGINT AS seed,                                      -- seed of the fresh draws
     v.objective_mm::DOUBLE AS objective_mm,                      -- f = sum(w * TZ) of the verified zones

@@ -97,7 +97,7 @@ def test_optimize_json_then_verify_gate(tmp_path):
     q = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]})
     assert q.height == 4  # the optimisation's own verification and the three `cyclo verify` runs
     assert q["objective_mm"].to_list() == [r["objective_mm"]] * 4
-    assert q["verification_recorded_by"].to_list() == ["optimisation"] + ["cyclo verify"] * 3
+    assert q["verification_recorded_by"].to_list() == ["optimisation"] + ["verify run"] * 3
     assert q["verification_attempt"].to_list() == [0, 1000, 1001, 1002]
     assert q["verification_acceptance_number"].to_list() == [16] * 4
     assert q["pooled_samples"][0] == sum(q["verification_samples"])
