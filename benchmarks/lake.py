@@ -108,7 +108,7 @@ def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliabili
     import io
     from contextlib import redirect_stdout
 
-    from pipelines.commands.query import _print_table
+    from pipelines.table_text import print_table
     from pipelines.queries import run_query
 
     t = time.perf_counter()
@@ -122,7 +122,7 @@ def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliabili
     def query_runs():
         df = run_query(Lake(root), "runs")
         with redirect_stdout(io.StringIO()):
-            _print_table(df.select(["run_id", "kind", "lot", "created_utc", "seed"]))
+            print_table(df.select(["run_id", "kind", "lot", "created_utc", "seed"]))
         assert df.height == runs, df.height
 
     def reliability():

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import Design, Modification, tooth_angles
+from .profile_foot import _nominal, foot_parameters  # noqa: F401 (foot_parameters re-exported)
 
 #: fewest points per tooth a trace may have
 MIN_POINTS_PER_TOOTH = 30
@@ -64,30 +65,6 @@ class MeasuredProfile:
     def kernel_args(self) -> tuple:
         """``(knots, count, coef_x, coef_y)``, the profile arguments of the measured kernels."""
         return self.knots, self.count, self.coef_x, self.coef_y
-
-
-def _nominal(design: Design, modification: Modification | None):
-    modification = modification or Modification()
-    return design.Rp + modification.dRp, design.Rrp + modification.dRrp, design.e
-
-
-def foot_parameters(points_mm: np.ndarray, tooth: int, design: Design, modification=None):
-    """Local trochoid parameter u and normal deviation (mm, + outside the disk) of a tooth's points."""
-    from .profile_numba import trochoid_foot
-
-    Rg, rg, eg = _nominal(design, modification)
-    nc = design.nc
-    psi = np.arctan2(points_mm[:, 1], points_mm[:, 0])
-    guess = np.unwrap(-nc * psi, period=2.0 * np.pi)
-    centre = 2.0 * np.pi * tooth + np.pi
-    guess += 2.0 * np.pi * np.round((centre - np.median(guess)) / (2.0 * np.pi))
-    u = np.empty(len(points_mm))
-    dev = np.empty(len(points_mm))
-    for i, (x, y) in enumerate(points_mm):
-        phi, d, _, _, _ = trochoid_foot(float(x), float(y), float(guess[i]), Rg, eg, nc)
-        u[i] = phi - 2.0 * np.pi * tooth
-        dev[i] = d + rg
-    return u, dev
 
 
 def _uncovered_rad(u: np.ndarray) -> tuple[float, float, float]:

@@ -16,7 +16,7 @@ import numpy as np
 
 from .accelerate import njit
 from .geometry import Design, Modification
-from .measured_profile import foot_parameters
+from .profile_foot import foot_parameters
 from .profile_numba import trochoid_foot
 
 

@@ -12,6 +12,7 @@ from ..jsonable import json_ready
 from ..config import ConfigError
 from ..lake import Lake, LakeError
 from ..progress import optimize_progress
+from .recommendation_text import drawing_lines, plan_lines
 from .common import checked_run_id, EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
@@ -72,15 +73,6 @@ def drawing_form(c, tol) -> list[dict]:
     return [d.as_dict() for d in drawing_callouts(tol.as_dict(), c.design, c.registry, c.assembly)]
 
 
-def drawing_lines(callouts: list[dict]) -> list[str]:
-    """The drawing form for the terminal: each zone ± µm around nominal, its callout, the warnings."""
-    out = ["  as a drawing states them (each zone ±TZ/2 around nominal):"]
-    for d in callouts:
-        out.append(f"    {d['zone']:<22} {d['callout']}")
-    out += [f"  warning: {d['warning']}" for d in callouts if d["warning"]]
-    return out
-
-
 def _arcsec(v) -> str:
     return "n/a" if v is None else f"{v:.1f}″"
 
@@ -115,7 +107,6 @@ def print_summary(s: dict, lake_opt: str) -> None:
         lines += drawing_lines(r["drawing"])
         lines.append(f"  modification: dRp {r['dRp_mm']:.4f} mm, dRrp {r['dRrp_mm']:.4f} mm")
         if r.get("plan"):
-            from .verify import plan_lines
 
             lines += plan_lines(r["plan"])
         for v in r["verifications"]:

@@ -9,6 +9,7 @@ import typer
 from ..config import ConfigError
 from ..jsonable import json_ready
 from ..lake import Lake, LakeError
+from .recommendation_text import drawing_lines, history_lines, plan_lines
 from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
@@ -16,33 +17,7 @@ def _num(v) -> str:
     return "n/a" if v is None or v != v else f"{v:.1f}"
 
 
-def plan_lines(plan: dict) -> list[str]:
-    """The plan and its operating characteristic, as a quality engineer reads them (ISO 2859-1 terms)."""
-    return [f"  plan (single sampling by attributes, per failure mode): n = {plan['n']:,}, c = {plan['c']} — "
-            f"accept a mode when at most {plan['c']} of {plan['n']:,} fresh reducers fail it",
-            f"  AQL {plan['aql']:.3g} (margin·Pc): P(accept) = {plan['p_accept_at_aql']:.3f} "
-            f"(producer's risk α = {plan['producer_risk']:.3g})",
-            f"  LTPD {plan['ltpd']:.3g} (Pc): P(accept) = {plan['p_accept_at_ltpd']:.4f} "
-            f"(consumer's risk β = {plan['consumer_risk']:.3g} for this attempt)"]
-
-
-def history_lines(history: list[dict], pooled: dict) -> list[str]:
-    """Every recorded verification of the run, then the pooled count (information only)."""
-    out = [f"  every verification of this recommendation's run ({len(history)}):"]
-    for r in history:
-        out.append(f"    {r['recorded_by']:<13} attempt {r['attempt']:>5}: n {r['plan_samples'] or r['samples']:>9,}"
-                   f", c {'—' if r['acceptance_number'] is None else r['acceptance_number']}, judged "
-                   f"{r['samples']:,}{' (curtailed)' if r['is_curtailed'] else ''}: KE {r['ke_failures']}, "
-                   f"backlash {r['backlash_failures']}: {r['verdict']}")
-    out.append(f"  pooled over the {pooled['verifications']} fresh streams (information, not a verdict): "
-               f"KE {pooled['ke_failures']}, backlash {pooled['backlash_failures']} failures of "
-               f"{pooled['samples']:,}; {pooled['passes']} of {pooled['verifications']} passed")
-    return out
-
-
 def print_table(s: dict) -> None:
-    from .optimize import drawing_lines
-
     v = s["verification"]
     o = s["optimisation"]
     lines = [

@@ -198,3 +198,33 @@ def evaluations_from_lake(table, samples: int) -> list[tuple[Evaluation, float]]
             backlash_bound=_nan(r.get("backlash_failure_bound")),
         ), r["merit"]))
     return out
+
+
+# --- the optimisation's fresh verifications (rows of optimize_verifications) ------------------------
+def verification_row(config: OptimizeConfig, optimize_run_id: str, v: Verification, step_deg: float) -> dict:
+    """The ``optimize_verifications`` row of verification ``v`` of ``optimize_run_id``'s design."""
+    p = v.plan
+    row = {"optimize_run_id": optimize_run_id, "sample_run_id": None, "results_run_id": None, "seed": v.seed,
+           "optimize_seed": config.seed, "samples": v.n, "step_deg": step_deg, "objective_mm": v.objective_mm,
+           "n_ke_failures": v.ke.failures, "n_backlash_failures": v.backlash.failures,
+           "n_interfering": v.n_interfering, "wall_seconds": v.seconds, "maxima_method": v.method,
+           "attempt": v.attempt, "max_failure_rate": config.max_failure_rate, "confidence": v.ke.confidence,
+           "ke_failure_lower": v.ke.lower, "ke_failure_bound": v.ke.upper,
+           "backlash_failure_lower": v.backlash.lower, "backlash_failure_bound": v.backlash.upper,
+           "verdict": v.verdict, "is_curtailed": v.is_curtailed,
+           "recommended_zones": list(v.zones) or None,
+           "dRp_mm": v.modification[0] if v.modification else None,
+           "dRrp_mm": v.modification[1] if v.modification else None}
+    if p is not None:
+        row |= {"plan_samples": p.n, "acceptance_number": p.c, "aql": p.aql, "ltpd": p.ltpd,
+                "producer_risk": p.producer_risk, "consumer_risk": p.consumer_risk,
+                "max_attempts": config.verify_max_attempts}
+    return row
+
+
+def verification_table(config: OptimizeConfig, optimize_run_id: str, verifications) -> pa.Table:
+    """Rows of an optimize run's own verifications (its repair attempts), in attempt order."""
+    schema = file_schema("optimize_verifications")
+    step = config.verify_step_deg
+    rows = [verification_row(config, optimize_run_id, v, step) for v in verifications]
+    return pa.Table.from_pylist([{f.name: r.get(f.name) for f in schema} for r in rows], schema=schema)

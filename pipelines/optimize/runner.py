@@ -22,7 +22,7 @@ from .driver import MeritRule, run_direct
 from .problem import Evaluation, ToleranceProblem, maxima_method, split_design_vector
 from .repair import Recommendation, recommend
 from ..lake.schema import file_schema
-from .recorder import Journal, evaluation_rows, evaluations_from_lake
+from .recorder import Journal, evaluation_rows, evaluations_from_lake, verification_table
 
 RUN_KIND = "optimize"
 
@@ -204,8 +204,6 @@ def write_run(lake: Lake, result: OptimizeResult) -> None:
         run.write("optimize_results", result_row(result))
         rec = result.recommendation
         if rec is not None and rec.verifications:  # every fresh verification of the run, failed ones too
-            from .verify import verification_table
-
             run.write("optimize_verifications", verification_table(c, result.run_id, rec.verifications))
 
 
