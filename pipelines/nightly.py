@@ -41,6 +41,22 @@ class StageFailed(Exception):
         self.stage, self.message, self.exit_code = stage, message, exit_code
 
 
+def stage_error(exc: Exception) -> tuple[str, int]:
+    """(message, exit code) of a stage's own error, in words (no class names): 2 for bad input and for a
+    stage another process holds (a concurrent nightly), 1 for anything else."""
+    from .lake.store import RunConflict
+    from .optimize.recorder import JournalBusy
+
+    text = str(exc) or type(exc).__name__
+    if isinstance(exc, JournalBusy):
+        return (f"{text}: another process (a concurrent nightly?) is running the same optimisation; "
+                "nothing of this stage was written: run the nightly again once it is done"), 2
+    if isinstance(exc, RunConflict):
+        return (f"{text} (another process, e.g. a concurrent nightly, committed it meanwhile; nothing of this "
+                "stage was written: run the nightly again)"), 2
+    return text, 2 if isinstance(exc, ValueError) else 1
+
+
 def _key(*parts) -> str:
     return hashlib.sha256(canonical_json(list(parts)).encode()).hexdigest()
 
@@ -115,9 +131,8 @@ class Nightly:
             self._fail(stage, lot, key, t0, "interrupted")
             raise
         except Exception as exc:  # a stage's own error: record it, stop the chain
-            message = f"{type(exc).__name__}: {exc}"
+            message, code = stage_error(exc)
             self._fail(stage, lot, key, t0, message)
-            code = 2 if isinstance(exc, ValueError) else 1
             raise StageFailed(stage if not lot else f"{stage} ({lot})", message, code) from exc
         self.records.append(rec)
         self.prior[(stage, key)] = (rec.output_run_id, rec.summary)

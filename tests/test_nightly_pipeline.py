@@ -156,3 +156,16 @@ def test_nightly__recommendation_failing_its_fresh_verification_is_exit_3_with_v
     v = Lake(lake).read("optimize_verifications").row(0, named=True)
     assert v["verdict"] == "FAIL" and v["is_curtailed"]  # stopped once a mode exceeded c
     assert v["n_ke_failures"] > v["acceptance_number"] or v["n_backlash_failures"] > v["acceptance_number"]
+
+
+def test_a_stage_held_by_a_concurrent_nightly_is_said_in_words_exit_2():
+    """Issue 23.10: two concurrent nightlies: the loser exits 2 with a sentence, never 1 with class names."""
+    from pipelines.ingest.lake_io import AlreadyIngested
+    from pipelines.nightly import stage_error
+    from pipelines.optimize.recorder import JournalBusy
+
+    for exc in (JournalBusy("optimisation journal data/lake/_optimize/x.jsonl is in use"),
+                AlreadyIngested("already ingested as run ingest-1", "ingest-1")):
+        message, code = stage_error(exc)
+        assert code == 2 and "concurrent nightly" in message and type(exc).__name__ not in message
+    assert stage_error(RuntimeError("disk on fire")) == ("disk on fire", 1)
