@@ -35,7 +35,7 @@ from .sampling import Tolerances, tolerances_class
 #: section name -> dataclass, in declaration order
 SECTIONS: dict[str, type] = {}
 
-DRIVERS = ("scipy-direct", "scipy-direct-l", "nlopt-orig-direct")
+DRIVERS = ("margin", "scipy-direct", "scipy-direct-l", "nlopt-orig-direct")
 INFEASIBLE_MODES = ("penalty", "hidden")
 EXECUTOR_KINDS = ("local", "dask")
 #: how each reducer's maxima are obtained (pipelines.reliability.screened)
@@ -279,7 +279,8 @@ class OptimizeSection:
     problem_class: int = _help("1: fixed [modification]; 2: dRp and dRrp − dRp optimised too", default=1)
     evaluations: int = _help("DIRECT budget, Monte Carlo passes (thesis: 500 class 1, 1000 class 2)", default=500)
     max_failure_rate: float = _help("Pc: allowed N_f/Ns for KE and for backlash (Eq. 4.1–4.2)", default=0.0001)
-    driver: str = _help("scipy-direct | scipy-direct-l | nlopt-orig-direct", default="scipy-direct")
+    driver: str = _help("margin (margin-guided search on the zone grid, single-disk reducer) | scipy-direct | "
+                        "scipy-direct-l | nlopt-orig-direct", default="scipy-direct")
     infeasible: str = _help("penalty (exact L1, graded) | hidden (no value where infeasible)", default="penalty")
     penalty_mm_per_failure: float = _help("L1 penalty weight μ, mm per failing sample beyond Pc·Ns", default=1.0)
     samples: Any = _help("N, common-random-number reducers per point: \"auto\" = the fewest that can "

@@ -34,17 +34,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from engine.analysis import input_grid_deg
 from engine.errors import ERRORS, Registry
 from engine.geometry import Modification, PinBasis, ReducerGeometry, build_geometry
 
 from ..executor.local import LocalExecutor
 from ..reliability.bounds import max_allowed_failures
+from ..reliability.plan import SamplingPlan
 from ..reliability.assembly_flags import assembly_mode_flags
 from ..reliability.screened import MaximaMethod, ModeFlags, mode_flags
 from ..reliability.sequential import FIRST_CHUNK, MAX_CHUNK, UNDECIDED, SequentialPass, chunk_schedule
 from ..sampling import Tolerances, errors_from_draws, standard_draws, tolerances_class
 from .assembly import AssemblyDraws
 from .config import OptimizeConfig, check_undercut
+from .fresh import Verification
 
 
 
@@ -200,3 +203,146 @@ class ToleranceProblem:
             failed_samples=rec.failed_indices, seconds=time.perf_counter() - t0, samples=c.samples,
             n_refined=n_refined, ke_bound=rec.ke_bound, backlash_bound=rec.backlash_bound,
         )
+
+
+# --- the reducer as a limit state of the margin-guided search (pipelines.optimize.margin) ---------
+#: grid of the margin models' finite differences (the decisions use ``[sampling] maxima``)
+MODEL_STEP_DEG = 5.0
+#: finite-difference step of each variable, share of its box
+MODEL_FD_SHARE = 0.15
+#: ranking scale of the min clearance, mm (KE and backlash margins are scaled by their limits)
+CLEARANCE_SCALE_MM = 0.002
+
+
+@dataclass(frozen=True)
+class PlanVerification(Verification):
+    """A fresh verification judged by a single sampling plan (n, c): PASS when every mode has at most
+    c failures among the plan's n (``ke``/``backlash`` keep the Clopper–Pearson intervals as information)."""
+
+    plan: SamplingPlan | None = None
+
+    @property
+    def passed(self) -> bool:
+        p = self.plan
+        return self.n == p.n and self.ke.failures <= p.c and self.backlash.failures <= p.c
+
+    def as_dict(self) -> dict:
+        return {**super().as_dict(), "verdict": self.verdict, "plan": self.plan.as_dict()}
+
+
+class StreamLimitState:
+    """``ToleranceProblem`` as the limit state of :func:`pipelines.optimize.margin.sound_optimize`.
+
+    Margins per reducer: min clearance + the interference tolerance (mm), KE limit − max KE and
+    backlash limit − max backlash (arcsec); the KE mode fails when the first or second is < 0, the
+    backlash mode the first or third (``engine.errors.is_failure``). ``decide`` is the problem's exact,
+    screened decision (``pipelines.reliability.screened.mode_flags``); ``models`` finite differences
+    of the grid maxima (``MODEL_STEP_DEG``) at x and x + h·e_j, h = ``MODEL_FD_SHARE`` of the box
+    (backward at the upper bound). Fresh attempt a draws the reducers of ``fresh.verification_seed(seed, a)``.
+    """
+
+    modes = ((0, 1), (0, 2))
+
+    def __init__(self, problem: "ToleranceProblem"):
+        c = problem.config
+        if problem.assemblies is not None:
+            raise ValueError("driver margin: covers the single-disk reducer; use a DIRECT driver for an [assembly]")
+        self.problem, self.config = problem, c
+        self.lower, self.upper = problem.lower, problem.upper
+        self.weights = np.zeros(self.lower.size)
+        self.weights[:len(problem.weights)] = problem.weights
+        self.step = np.full(self.lower.size, c.zone_step_mm)
+        self.n_stream = c.samples
+        self.margin_scales = np.array([CLEARANCE_SCALE_MM, c.ke_limit_arcsec, c.backlash_limit_arcsec])
+        self.model_grid = input_grid_deg(c.input.start_deg, c.input.stop_deg, min(MODEL_STEP_DEG, c.input.step_deg))
+        self.n_interfering = 0
+
+    def _margins(self, clearance, ke, bl) -> np.ndarray:
+        from engine.exact_numba import INTERFERENCE_TOL_MM
+
+        c = self.config
+        m = np.stack([np.asarray(clearance, float) + INTERFERENCE_TOL_MM, c.ke_limit_arcsec - np.asarray(ke, float),
+                      c.backlash_limit_arcsec - np.asarray(bl, float)], axis=1)
+        # an interfering reducer's KE and backlash (over its clear stretches) are no margins: NaN there,
+        # the clearance column fails it (and a model takes no slope from them)
+        m[m[:, 0] < 0, 1:] = np.nan
+        return m
+
+    def decide(self, x, idx):
+        f = self.problem.flags(x, np.asarray(idx, np.int64))
+        self.n_interfering = int(f.interfering.sum())
+        return (np.stack([f.ke, f.backlash], axis=1), self._margins(f.min_clearance_mm, f.max_ke_arcsec,
+                                                                     f.max_backlash_arcsec), f.n_refined)
+
+    def _grid_margins(self, geometry) -> np.ndarray:
+        r = self.problem.executor.evaluate(geometry, self.model_grid, self.config.solver)
+        return self._margins(r["min_clearance_mm"], r["max_ke_arcsec"], r["max_backlash_arcsec"])
+
+    def _fd(self, x, geometry_at) -> tuple[np.ndarray, np.ndarray]:
+        x = np.asarray(x, float)
+        base = self._grid_margins(geometry_at(x))
+        grad = np.empty(base.shape + (x.size,))
+        span = self.upper - self.lower
+        for j in range(x.size):
+            if span[j] <= 0:
+                grad[:, :, j] = 0.0
+                continue
+            h = MODEL_FD_SHARE * span[j]
+            if x[j] + h > self.upper[j]:
+                h = -h
+            xj = x.copy()
+            xj[j] += h
+            grad[:, :, j] = (self._grid_margins(geometry_at(xj)) - base) / h
+        return base, grad
+
+    def models(self, x, idx):
+        idx = np.asarray(idx, np.int64)
+        return self._fd(x, lambda xx: self.problem.geometry(xx, idx))
+
+    def _fresh_seed(self, attempt: int) -> int:
+        from .fresh import verification_seed
+
+        return verification_seed(self.config.seed, attempt)
+
+    def fresh(self, x, attempt: int, plan: SamplingPlan):
+        from ..reliability.bounds import rate_claim
+        from .fresh import verification_method
+        from .margin import FreshCount, curtailed_count
+
+        c = self.config
+        t0 = time.perf_counter()
+        tol, mod = self.problem.split(x)
+        seed = self._fresh_seed(attempt)
+        how = verification_method(c)
+        ex = self.problem.executor
+        stats = {"interfering": 0, "ke": math.nan, "bl": math.nan}
+
+        def judge(lo, hi):
+            g = ex.sample_geometry(c.design, mod, tol, seed, lo, hi - lo)
+            f = mode_flags(ex, g, how, c.ke_limit_arcsec, c.backlash_limit_arcsec)
+            stats["interfering"] += int(f.interfering.sum())
+            stats["ke"] = np.nanmax([stats["ke"], f.worst_ke_arcsec])
+            stats["bl"] = np.nanmax([stats["bl"], f.worst_backlash_arcsec])
+            return np.stack([f.ke, f.backlash], axis=1)
+
+        seen, failures, failed = curtailed_count(plan, 2, chunk_schedule(plan.n, FIRST_CHUNK, MAX_CHUNK), judge)
+        seconds = time.perf_counter() - t0
+        pc, conf = c.max_failure_rate, c.confidence
+        v = PlanVerification(seed, attempt, seen, stats["interfering"], rate_claim("KE", failures[0], seen, pc, conf),
+                             rate_claim("backlash", failures[1], seen, pc, conf), how.label, seconds,
+                             float(stats["ke"]), float(stats["bl"]), plan)
+        return FreshCount(attempt, seed, plan, seen, failures, failed, seconds, {"verification": v})
+
+    def fresh_models(self, x, attempt: int, idx):
+        from ..sampling import sample_geometry
+
+        seed = self._fresh_seed(attempt)
+        idx = np.asarray(idx, np.int64)
+        blocks = [standard_draws(seed, int(i), 1, self.config.design.np) for i in idx]
+        draws = {k: np.concatenate([b[k] for b in blocks]) for k in blocks[0]}
+
+        def geometry_at(xx):
+            tol, mod = self.problem.split(xx)
+            return sample_geometry(self.config.design, mod, tol, seed, draws=draws)
+
+        return self._fd(x, geometry_at)

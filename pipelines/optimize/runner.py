@@ -21,6 +21,7 @@ from .config import OptimizeConfig
 from .driver import MeritRule, run_direct
 from .problem import Evaluation, ToleranceProblem, maxima_method, split_design_vector
 from .repair import Recommendation, recommend
+from ..reliability.plan import SamplingPlan, choose_plan, split_consumer_risk
 from ..lake.schema import file_schema
 from .recorder import Journal, evaluation_rows, evaluations_from_lake
 
@@ -57,6 +58,9 @@ class OptimizeResult:
     driver_message: str
     committed: bool
     recommendation: Recommendation | None = None
+    plan: SamplingPlan | None = None  # margin driver: the plan of each fresh verification attempt
+    attempts: int | None = None  # margin driver: the declared maximum of attempts (β split over them)
+    stream_allowance: int | None = None  # margin driver: failures per mode accepted on the stream
 
     @property
     def n_feasible(self) -> int:
@@ -160,6 +164,8 @@ def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=No
     An interrupted run of the same problem (same fingerprint) is resumed from its journal
     unless ``fresh``. ``KeyboardInterrupt`` propagates after the journal is closed (resumable).
     """
+    if config.driver == MARGIN_DRIVER:
+        return optimize_margin(config, lake, on_progress=on_progress, run_id=run_id, commit=commit, executor=executor)
     t0 = time.perf_counter()
     problem = ToleranceProblem(config, executor=executor)
     rule = make_rule(problem)
@@ -193,6 +199,91 @@ def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=No
                 result.committed = True
         finally:
             journal.close(delete=result.committed)
+    return result
+
+
+# --- the margin-guided driver (pipelines.optimize.margin) ---------------------------------------
+MARGIN_DRIVER = "margin"
+#: the declared maximum of fresh verification attempts of one optimisation (β is split over them)
+MAX_ATTEMPTS = 3
+
+
+def verification_plan(config: OptimizeConfig) -> tuple[SamplingPlan, int]:
+    """The plan of each fresh verification attempt (β split over the attempts) and the attempts.
+
+    The one call site of the plan: the defaults (margin 0.5, α 10 %, β 5 %) until the ``[verify]``
+    keys (margin, producer_risk, consumer_risk, max_attempts) are the config's.
+    """
+    attempts = int(getattr(config, "verify_max_attempts", MAX_ATTEMPTS))
+    return choose_plan(config.max_failure_rate, consumer_risk=split_consumer_risk(0.05, attempts)), attempts
+
+
+def _evaluation(p, problem: ToleranceProblem, ls) -> Evaluation:
+    """The recorder row of one exact pass of the margin-guided search."""
+    from ..reliability.bounds import upper_bound
+
+    n = problem.config.samples
+    failed = tuple(sorted(set(int(i) for f in p.failed for i in f)))
+    return Evaluation(
+        x=tuple(float(v) for v in p.x), objective_mm=problem.objective_mm(p.x), is_feasible=p.accepted,
+        n_ke_failures=int(p.failures[0]), n_backlash_failures=int(p.failures[1]), n_interfering=0,
+        n_samples_evaluated=p.n_seen, is_count_partial=not p.complete, worst_ke_arcsec=math.nan,
+        worst_backlash_arcsec=math.nan, failed_samples=failed, seconds=p.seconds, samples=n, n_refined=p.n_refined,
+        ke_bound=upper_bound(int(p.failures[0]), n, problem.config.confidence),
+        backlash_bound=upper_bound(int(p.failures[1]), n, problem.config.confidence))
+
+
+def optimize_margin(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=None, run_id: str | None = None,
+                    commit: bool = True, executor=None) -> OptimizeResult:
+    """The margin-guided search (:func:`pipelines.optimize.margin.sound_optimize`) on a stream of at
+    least the plan's n reducers, then :func:`~pipelines.optimize.margin.verify_and_repair` with the
+    plan of :func:`verification_plan`. Not journalled (an interrupted run starts over)."""
+    from dataclasses import replace
+
+    from .margin import sound_optimize, verify_and_repair
+    from .problem import StreamLimitState
+
+    t0 = time.perf_counter()
+    plan, attempts = verification_plan(config)
+    config = replace(config, samples=max(config.samples, plan.n))
+    problem = ToleranceProblem(config, executor=executor)
+    ls = StreamLimitState(problem)
+    started = datetime.now(timezone.utc)
+    run_id = run_id or make_run_id(RUN_KIND, config.as_dict(), config.seed, started)
+    records: list = []
+
+    def on_pass(p):
+        e = _evaluation(p, problem, ls)
+        merit = -e.objective_mm if e.is_feasible else -e.objective_mm + config.penalty_mm_per_failure
+        records.append((e, merit, False))
+        if on_progress is not None:
+            feasible = [r[0] for r in records if r[0].is_feasible]
+            best = max(feasible, key=lambda r: r.objective_mm) if feasible else None
+            on_progress(Progress(len(records), config.evaluations, len(feasible), best, e, False,
+                                 time.perf_counter() - t0, len(records)))
+
+    outcome = sound_optimize(ls, plan, on_pass=on_pass)
+    best_i, best = best_feasible(records)
+    recommendation = None
+    if outcome.feasible:
+        tol, mod = problem.split(outcome.x)
+        objective = problem.objective_mm(outcome.x)
+        if config.verify:
+            r = verify_and_repair(ls, outcome.x, plan, attempts, outcome.allowed)
+            tol, mod = problem.split(r.x)
+            objective = problem.objective_mm(r.x)
+            recommendation = Recommendation(tol, mod, objective, len(r.counts) - 1,
+                                            [c.extra["verification"] for c in r.counts])
+        else:
+            recommendation = Recommendation(tol, mod, objective, 0)
+    message = (f"margin-guided search, stream allowance {outcome.allowed} per mode of {config.samples} "
+               f"(plan n = {plan.n}, c = {plan.c} per attempt, {attempts} attempts): {outcome.message}")
+    result = OptimizeResult(run_id, config, best, best_i, records, 0, time.perf_counter() - t0, message,
+                            committed=False, recommendation=recommendation)
+    result.plan, result.attempts, result.stream_allowance = plan, attempts, outcome.allowed
+    if lake is not None and commit:
+        write_run(lake, result)
+        result.committed = True
     return result
 
 

@@ -55,6 +55,12 @@ class ModeFlags:
     n_refined: int  # reducers refined (not decided by bounds alone); grid: every reducer
     worst_ke_arcsec: float  # largest max KE found among non-interfering reducers (NaN if none)
     worst_backlash_arcsec: float
+    #: per reducer, for ranking and margin models: the refined extrema, or for a reducer decided by its
+    #: bounds alone the best values its coarse grid found (grid: the grid's extrema); NaN KE/backlash
+    #: where every angle interferes
+    min_clearance_mm: np.ndarray | None = None
+    max_ke_arcsec: np.ndarray | None = None
+    max_backlash_arcsec: np.ndarray | None = None
 
 
 def _worst(values: np.ndarray, ok: np.ndarray) -> float:
@@ -72,7 +78,8 @@ def mode_flags(executor, geometry, how: MaximaMethod, ke_limit_arcsec: float,
         bl = is_failure(interf, r["max_backlash_arcsec"], backlash_limit_arcsec)
         ok = ~interf
         return ModeFlags(ke, bl, interf, geometry.n, _worst(r["max_ke_arcsec"], ok),
-                         _worst(r["max_backlash_arcsec"], ok))
+                         _worst(r["max_backlash_arcsec"], ok), np.asarray(r["min_clearance_mm"], float),
+                         np.asarray(r["max_ke_arcsec"], float), np.asarray(r["max_backlash_arcsec"], float))
     from engine.exact_numba import INTERFERENCE_TOL_MM
 
     r = executor.maxima(geometry, how.start_deg, how.stop_deg, ke_limit_arcsec=ke_limit_arcsec,
@@ -80,6 +87,7 @@ def mode_flags(executor, geometry, how: MaximaMethod, ke_limit_arcsec: float,
     interf = np.asarray(r["is_interfering"], bool).copy()
     bounded = np.asarray(r["is_bounded_only"], bool)
     ke_val, bl_val = r["max_ke_arcsec"].copy(), r["max_backlash_arcsec"].copy()
+    clearance = np.asarray(r["min_clearance_mm"], float).copy()
     with np.errstate(invalid="ignore"):
         clear_proven = r["min_clearance_bound_mm"] >= -INTERFERENCE_TOL_MM
         ke_fail_proven = interf | (ke_val > ke_limit_arcsec)
@@ -93,6 +101,7 @@ def mode_flags(executor, geometry, how: MaximaMethod, ke_limit_arcsec: float,
         full = executor.maxima(geometry[idx], how.start_deg, how.stop_deg)
         interf[idx] = full["is_interfering"]
         ke_val[idx], bl_val[idx] = full["max_ke_arcsec"], full["max_backlash_arcsec"]
+        clearance[idx] = full["min_clearance_mm"]
         bounded = bounded.copy()
         bounded[idx] = False
         n_refined += idx.size
@@ -100,4 +109,5 @@ def mode_flags(executor, geometry, how: MaximaMethod, ke_limit_arcsec: float,
     ke = np.where(bounded, ke_fail_proven, is_failure(interf, ke_val, ke_limit_arcsec))
     bl = np.where(bounded, bl_fail_proven, is_failure(interf, bl_val, backlash_limit_arcsec))
     ok = ~interf
-    return ModeFlags(ke.astype(bool), bl.astype(bool), interf, n_refined, _worst(ke_val, ok), _worst(bl_val, ok))
+    return ModeFlags(ke.astype(bool), bl.astype(bool), interf, n_refined, _worst(ke_val, ok), _worst(bl_val, ok),
+                     clearance, ke_val, bl_val)
