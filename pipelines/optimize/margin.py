@@ -36,8 +36,9 @@ p ≤ AQL at 95 % leaves about 1.6 such deviations of room before the selected p
 reaches AQL, where the plan still accepts with probability ≥ 1 − α, and the plan's gap AQL → LTPD
 beyond that. The consumer's risk does not rest on this rule: it rests on the fresh verifications.
 
-**Search** (:func:`sound_optimize`). From the lower corner (exact pass over the whole stream: it
-gives every reducer's margin estimate), the ``n_critical`` most critical reducers (:func:`priority`) get linear models at the incumbent; a greedy search on the zone grid
+**Search** (:func:`sound_optimize`). From the lower corner (a limit state with a cheap
+``estimate(x) -> margins (n, M)`` screens every reducer there, the reducer's a 20° grid; otherwise
+an exact pass over the whole stream: either gives every reducer's margin estimate), the ``n_critical`` most critical reducers (:func:`priority`) get linear models at the incumbent; a greedy search on the zone grid
 (:func:`model_search`: single and pairwise moves of 1, 2, 4, 8 steps within a trust region, the
 largest gain in f whose modelled failures stay within the allowance; the trust region halves after
 a failed candidate and grows by half after an accepted one) proposes a candidate; the exact
@@ -46,8 +47,8 @@ the allowance. A failed candidate's failing reducers and the most critical reduc
 just made) get cutting planes at the candidate (a reducer's model is the minimum of its linear cuts: for margins concave in
 the zones each cut is an outer approximation of that reducer's feasible set); an accepted one
 becomes the incumbent and the models are rebuilt there. It ends when the model finds no gain, or
-after ``max_passes`` exact passes (``max_complete`` complete ones). No point accepted (the lower
-corner fails): :attr:`SearchOutcome.feasible` is False, and the caller says so.
+after ``max_passes`` exact passes (``max_complete`` accepted ones); when no candidate was accepted
+the start is decided exactly. No point accepted (the lower corner fails): :attr:`SearchOutcome.feasible` is False, and the caller says so.
 
 **Verification and repair** (:func:`verify_and_repair`). Attempt a uses fresh stream a and the plan
 whose consumer's risk is β / A (``split_consumer_risk``, A the declared maximum attempts), so the
@@ -147,16 +148,33 @@ class MarginModels:
         self.x_ref = np.concatenate([self.x_ref, np.broadcast_to(np.asarray(x, float), (idx.size, self.x_ref.shape[1]))])
         self.base = np.concatenate([self.base, base])
         self.grad = np.concatenate([self.grad, grad])
+        self._cache = None
+
+    def _prepared(self):
+        """Cuts sorted by reducer as m = offset + slope·x (offset = base − grad·x_ref)."""
+        if getattr(self, "_cache", None) is None:
+            order = np.argsort(self.idx, kind="stable")
+            idx = self.idx[order]
+            starts = np.flatnonzero(np.r_[True, idx[1:] != idx[:-1]])
+            grad = self.grad[order]
+            offset = self.base[order] - np.einsum("qmd,qd->qm", grad, self.x_ref[order])
+            q, M, d = grad.shape
+            row = np.cumsum(np.r_[False, idx[1:] != idx[:-1]])  # the reducer of each cut
+            slot = np.arange(q) - starts[row]  # its cut number
+            self._cache = (offset.reshape(q * M), grad.reshape(q * M, d), row, slot, idx[starts], q, M,
+                           int(slot.max()) + 1)
+        return self._cache
 
     def margins(self, X) -> tuple[np.ndarray, np.ndarray]:
         """Model margins (B, R, M) at the B points X for the R modelled reducers (``reducers`` order)."""
         X = np.atleast_2d(np.asarray(X, float))
-        order = np.argsort(self.idx, kind="stable")
-        idx = self.idx[order]
-        starts = np.flatnonzero(np.r_[True, idx[1:] != idx[:-1]])
-        dx = X[:, None, :] - self.x_ref[order][None, :, :]  # (B, Q, d)
-        m = self.base[order][None] + np.einsum("qmd,bqd->bqm", self.grad[order], dx)
-        return np.minimum.reduceat(m, starts, axis=1), idx[starts]
+        offset, slope, row, slot, reducers, q, M, n_cuts = self._prepared()
+        m = (X @ slope.T + offset).reshape(X.shape[0], q, M)
+        if n_cuts == 1:
+            return m, reducers
+        full = np.full((X.shape[0], reducers.size, n_cuts, M), np.inf)
+        full[:, row, slot, :] = m
+        return full.min(axis=2), reducers
 
     def failures(self, X) -> np.ndarray:
         """Modelled failures per mode (B, K) at the points X."""
@@ -268,10 +286,10 @@ def priority(margins: np.ndarray) -> np.ndarray:
     (ranks, not scaled values: a reducer with little clearance has much backlash margin, so a
     minimum of scaled values would rank it safe). A NaN margin ranks first, +inf (not seen) last."""
     m = np.asarray(margins, float)
-    m = np.where(np.isnan(m), -np.inf, m)
-    ranks = np.argsort(np.argsort(m, axis=0, kind="stable"), axis=0, kind="stable")
+    nan = np.isnan(m).any(axis=1)
+    ranks = np.argsort(np.argsort(np.where(np.isnan(m), -np.inf, m), axis=0, kind="stable"), axis=0, kind="stable")
     best = ranks.min(axis=1)
-    best = np.where(np.isposinf(m).all(axis=1), m.shape[0] + best, best)
+    best = np.where(nan, -1, np.where(np.isposinf(m).all(axis=1), m.shape[0] + best, best))
     return np.argsort(best, kind="stable")
 
 
@@ -309,11 +327,15 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
             on_pass(p)
         return p
 
-    p = run(x_inc, np.arange(n), PASS_CHUNK)
-    if not p.accepted:
-        return SearchOutcome(None, passes, allowed,
-                             f"no point accepted: the lower corner fails {p.failures.tolist()} of {p.n_seen} "
-                             f"(allowance {allowed} per mode)")
+    x_lo = x_inc.copy()
+    n_complete = 0
+    if hasattr(ls, "estimate"):  # a cheap screen of every reducer at the start (ranking only)
+        estimates[:] = ls.estimate(x_inc)
+    else:
+        p = run(x_inc, np.arange(n), PASS_CHUNK)
+        if not p.accepted:
+            return _nothing(passes, allowed, p)
+        n_complete = 1
     models = MarginModels(M, grid.step.size, ls.modes, ls.margin_scales)
 
     def remodel(x):
@@ -323,7 +345,7 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
         models.add(crit, x, base, grad)
 
     remodel(x_inc)
-    n_complete, message = 1, "the margin models find no larger f"
+    message = "the margin models find no larger f"
     trust = TRUST_SHARE
     while True:
         if len(passes) >= max_passes or n_complete >= max_complete:
@@ -351,7 +373,18 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
             cut = np.sort(np.concatenate([bad, near]))
             base, grad = ls.models(x_c, cut)
             models.add(cut, x_c, base, grad)
+    if n_complete == 0:  # only screened so far: the start itself, exactly
+        p = run(x_lo, priority(estimates), PASS_CHUNK)
+        if not p.accepted:
+            return _nothing(passes, allowed, p)
+        x_inc = x_lo
     return SearchOutcome(x_inc, passes, allowed, message)
+
+
+def _nothing(passes, allowed, p) -> SearchOutcome:
+    return SearchOutcome(None, passes, allowed,
+                         f"no point accepted: the start (the lower corner) has {p.failures.tolist()} failures per "
+                         f"mode of {p.n_seen} reducers (allowance {allowed})")
 
 
 # --- verification with a plan and the repair -----------------------------------------------------
@@ -426,7 +459,7 @@ def back_off(ls, x, count: FreshCount, allowed: int) -> np.ndarray:
     t_lo, t_hi = 0.0, 1.0
     if remaining(1.0) > keep:
         t_lo = t_hi = 1.0
-    for _ in range(30):
+    for _ in range(14):
         if t_hi - t_lo < 1e-4:
             break
         mid = 0.5 * (t_lo + t_hi)
@@ -511,7 +544,7 @@ class LinearGaussianLimitState:
         Z = self._draws(1 + attempt, plan.n)
         g = self._g(Z, x)
         seen, failures, failed = curtailed_count(
-            plan, 1, ((lo, min(lo + 64, plan.n)) for lo in range(0, plan.n, 64)),
+            plan, 1, ((lo, min(lo + 256, plan.n)) for lo in range(0, plan.n, 256)),
             lambda lo, hi: (g[lo:hi] < 0)[:, None])
         return FreshCount(attempt, self.seed, plan, seen, failures, failed)
 

@@ -208,6 +208,8 @@ class ToleranceProblem:
 # --- the reducer as a limit state of the margin-guided search (pipelines.optimize.margin) ---------
 #: grid of the margin models' finite differences (the decisions use ``[sampling] maxima``)
 MODEL_STEP_DEG = 5.0
+#: grid of the screen that ranks every stream reducer at the start of the search
+SCREEN_STEP_DEG = 20.0
 #: finite-difference step of each variable, share of its box
 MODEL_FD_SHARE = 0.15
 #: ranking scale of the min clearance, mm (KE and backlash margins are scaled by their limits)
@@ -294,6 +296,16 @@ class StreamLimitState:
             xj[j] += h
             grad[:, :, j] = (self._grid_margins(geometry_at(xj)) - base) / h
         return base, grad
+
+    def estimate(self, x) -> np.ndarray:
+        """Every stream reducer's margins on a ``SCREEN_STEP_DEG`` grid (ranking only, not a decision)."""
+        out = np.empty((self.n_stream, 3))
+        grid = input_grid_deg(self.config.input.start_deg, self.config.input.stop_deg, SCREEN_STEP_DEG)
+        for lo in range(0, self.n_stream, 16384):
+            idx = np.arange(lo, min(lo + 16384, self.n_stream), dtype=np.int64)
+            r = self.problem.executor.evaluate(self.problem.geometry(x, idx), grid, self.config.solver)
+            out[idx] = self._margins(r["min_clearance_mm"], r["max_ke_arcsec"], r["max_backlash_arcsec"])
+        return out
 
     def models(self, x, idx):
         idx = np.asarray(idx, np.int64)

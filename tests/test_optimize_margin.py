@@ -1,0 +1,152 @@
+"""The margin-guided optimise-then-verify procedure on a limit state with a closed-form failure rate.
+
+``LinearGaussianLimitState``: g = a − Σ b_j·x_j·Z_j, P(fail | x) = Φ(−a/‖b∘x‖). The procedure
+(``sound_optimize`` then ``verify_and_repair``, repair steps included) is the one the reducer runs
+(``pipelines.optimize.runner.optimize_margin``); only the limit state differs. Risks are checked by
+repeating it with independent seeds: an observed acceptance count is refused when an exact binomial
+test at the declared risk rejects it at level 1e-3 (the Monte Carlo error).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.special import ndtr, ndtri
+from scipy.stats import binom
+
+from pipelines.optimize.margin import (DesignGrid, LinearGaussianLimitState, MarginModels, back_off, priority,
+                                       sound_optimize, stream_allowance, verify_and_repair)
+from pipelines.reliability.bounds import upper_bound
+from pipelines.reliability.plan import choose_plan, split_consumer_risk
+
+PC, MARGIN, ALPHA, BETA, ATTEMPTS = 0.05, 0.5, 0.10, 0.05, 3
+PLAN = choose_plan(PC, MARGIN, ALPHA, split_consumer_risk(BETA, ATTEMPTS))
+B = np.array([1.0, 2.0, 3.0])
+LO, HI, W, STEP = np.full(3, 0.1), np.ones(3), np.array([1.0, 1.0, 2.0]), 0.05
+LEVEL = 1e-3  # the binomial test's level: a correct procedure fails this test once in 1000 runs
+
+
+def a_for(p: float, x) -> float:
+    """The a that gives failure rate p at design x."""
+    return -ndtri(p) * math.sqrt(float(np.sum((B * np.asarray(x)) ** 2)))
+
+
+def limit_state(p_at, x_at, seed, n_stream=PLAN.n):
+    return LinearGaussianLimitState(a_for(p_at, x_at), B, LO, HI, W, STEP, n_stream, seed)
+
+
+def procedure(ls):
+    """Optimise, then verify with repair: (accepted, design, its true failure rate)."""
+    o = sound_optimize(ls, PLAN)
+    if not o.feasible:
+        return False, None, None
+    r = verify_and_repair(ls, o.x, PLAN, ATTEMPTS, o.allowed)
+    return r.passed, r.x, ls.p_fail(r.x)
+
+
+def test_plan_and_stream_allowance__as_documented():
+    assert (PLAN.n, PLAN.c) == (681, 22)
+    k = stream_allowance(PLAN.n, PLAN)
+    assert upper_bound(k, PLAN.n) <= PLAN.aql < upper_bound(k + 1, PLAN.n)
+    assert 0 <= k < PLAN.c
+
+
+def test_margin_models__exact_for_a_linear_limit_state_and_the_minimum_of_their_cuts():
+    ls = limit_state(0.01, HI, seed=1)
+    idx = np.arange(50)
+    x0, x1 = np.array([0.2, 0.3, 0.4]), np.array([0.5, 0.1, 0.9])
+    models = MarginModels(1, 3, ls.modes, ls.margin_scales)
+    base, grad = ls.models(x0, idx)
+    models.add(idx, x0, base, grad)
+    m, reducers = models.margins(x1)
+    np.testing.assert_allclose(m[0, :, 0], ls.decide(x1, idx)[1][:, 0], rtol=1e-12, atol=1e-12)
+    assert np.array_equal(reducers, idx)
+    models.add(idx[:10], x1, base[:10] - 1.0, grad[:10])  # a tighter cut on ten reducers
+    m2, _ = models.margins(x0)
+    np.testing.assert_allclose(m2[0, :10, 0], np.minimum(base[:10, 0], base[:10, 0] - 1.0 + grad[:10, 0] @ (x0 - x1)))
+    np.testing.assert_allclose(m2[0, 10:, 0], base[10:, 0])
+
+
+def test_priority__ranks_by_each_margin_column_not_by_a_scaled_minimum():
+    # reducer 0 has the least clearance though the most backlash margin; reducer 3 unseen
+    m = np.array([[0.001, 400.0], [0.009, 10.0], [0.005, 200.0], [np.inf, np.inf], [np.nan, 300.0]])
+    order = priority(m)
+    assert order[0] == 4 and set(order[1:3]) == {0, 1} and order[-1] == 3
+
+
+def test_design_grid__multiples_of_the_step_inside_the_box():
+    g = DesignGrid.of([0.001, 0.01], [0.0104, 0.05], 0.001)
+    assert g.x(g.k_lo).tolist() == [0.001, 0.01] and g.x(g.k_hi).tolist() == [0.01, 0.05]
+    assert g.x(g.k_down([0.00549, 0.2])).tolist() == [0.005, 0.05]
+
+
+def test_back_off__shrinks_the_zone_of_most_margin_per_unit_weight_first():
+    # zone 2 (b = 3, weight 2: 1.5 margin per unit weight) and zone 1 (2, 1: 2.0) against zone 0 (1, 1: 1.0)
+    ls = LinearGaussianLimitState(a_for(0.2, HI), B, LO, HI, W, STEP, PLAN.n, seed=3)
+    x = HI.copy()
+    c = ls.fresh(x, 0, PLAN)
+    assert not c.passed
+    x2 = back_off(ls, x, c, stream_allowance(PLAN.n, PLAN))
+    cut = (x - x2) / (x - LO)
+    assert (x2 <= x).all() and W @ x2 < W @ x
+    assert cut[1] > cut[0] and cut[2] > cut[0]
+    assert ls.p_fail(x2) < ls.p_fail(x)
+
+
+def test_verify_and_repair__designs_at_the_ltpd_pass_at_most_beta_over_all_attempts():
+    """Every design the repair can reach fails at ≥ Pc (the lower corner exactly Pc): all three
+    attempts run, each on its own fresh stream with β/3; P(accept) ≤ β."""
+    runs = 3000
+    accepted = 0
+    for seed in range(runs):
+        ls = limit_state(PC, LO, seed, n_stream=1)
+        r = verify_and_repair(ls, LO + 2 * STEP, PLAN, ATTEMPTS, stream_allowance(PLAN.n, PLAN))
+        assert all(ls.p_fail(x) >= PC - 1e-12 for x in r.designs)
+        accepted += r.passed
+    assert binom.sf(accepted - 1, runs, BETA) >= LEVEL, f"{accepted} of {runs} bad designs accepted"
+    assert accepted > 0  # the bound is sharp: attempts do get accepted at rate ~β
+
+
+def test_verify_and_repair__a_design_at_the_aql_passes_with_at_least_one_minus_alpha():
+    runs = 1000
+    accepted = sum(verify_and_repair(limit_state(PC * MARGIN, HI, seed, n_stream=1), HI, PLAN, ATTEMPTS,
+                                     stream_allowance(PLAN.n, PLAN)).passed for seed in range(runs))
+    assert binom.cdf(accepted, runs, 1 - ALPHA) >= LEVEL, f"only {accepted} of {runs} good designs accepted"
+
+
+@pytest.mark.slow
+def test_whole_procedure__every_design_at_or_above_pc__accepts_at_most_beta():
+    """Optimise then verify with repair, the box's best design (lower corner) failing at exactly Pc."""
+    runs = 150
+    outcomes = [procedure(limit_state(PC, LO, 1000 + s)) for s in range(runs)]
+    accepted = sum(a for a, _, _ in outcomes)
+    assert all(p >= PC - 1e-12 for a, _, p in outcomes if a)
+    assert binom.sf(accepted - 1, runs, BETA) >= LEVEL, f"{accepted} of {runs} accepted"
+
+
+@pytest.mark.slow
+def test_whole_procedure__every_design_at_or_below_aql__accepts_at_least_one_minus_alpha():
+    """The box's worst design (upper corner) fails at exactly AQL: the procedure accepts ≥ 1 − α."""
+    runs = 150
+    outcomes = [procedure(limit_state(PC * MARGIN, HI, 2000 + s)) for s in range(runs)]
+    accepted = sum(a for a, _, _ in outcomes)
+    assert binom.cdf(accepted, runs, 1 - ALPHA) >= LEVEL, f"only {accepted} of {runs} accepted"
+
+
+@pytest.mark.slow
+def test_whole_procedure__boundary_inside_the_box__accepts_good_designs_near_the_true_optimum():
+    """Pc reached at the box centre: accepted designs fail at ≥ Pc at most β of the runs, the
+    procedure accepts ≥ 1 − α of them, and f is within 10 % of the best grid point of rate ≤ AQL."""
+    runs = 150
+    xc = 0.5 * (LO + HI)
+    a = a_for(PC, xc)
+    outcomes = [procedure(LinearGaussianLimitState(a, B, LO, HI, W, STEP, PLAN.n, 3000 + s)) for s in range(runs)]
+    accepted = [x for ok, x, _ in outcomes if ok]
+    bad = sum(1 for ok, _, p in outcomes if ok and p >= PC)
+    assert binom.sf(bad - 1, runs, BETA) >= LEVEL
+    assert binom.cdf(len(accepted), runs, 1 - ALPHA) >= LEVEL
+    grid = np.stack(np.meshgrid(*[np.arange(0.1, 1.0001, STEP)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    p = ndtr(-a / np.sqrt(((B * grid) ** 2).sum(axis=1)))
+    best = (grid[p <= PC * MARGIN] @ W).max()
+    assert np.median([W @ x for x in accepted]) >= 0.9 * best
