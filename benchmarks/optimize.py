@@ -1,78 +1,71 @@
-"""Benchmark of the sound tolerance optimisation (class 1 set 1 at Pc = 1e-4, 2 cores).
+"""Benchmark of the sound tolerance optimisation: the four bundled class 1/2 problems (2 cores).
 
-Targets (issue: trustworthy recommendations): ``optimize_class1_sound_s`` ≤ 600 s (DIRECT with the
-Clopper–Pearson constraint over N = 29 956 CRN reducers, refined maxima, fresh verification and
-repair), ``verify_30k_s`` ≤ 60 s (one fresh verification of 29 956 reducers), and the saving
-factor of each device, measured in the same run:
+Each problem runs as bundled (``driver = "margin"``, Pc = 1e-4, refined maxima): the margin-guided
+search on a stream of the plan's n reducers, the fresh verification under the plan (β split over
+the declared attempts) and its repair steps. Targets (issue 18): every ``optimize_<problem>_s`` ≤
+600 s on 2 cores; ``optimize_class1_set1_objective_mm`` ≥ 0.080 and
+``optimize_class1_set3_objective_mm`` ≥ 0.073 with ``..._verdict`` PASS. Per problem: f, the zones,
+the plan (n, c), the stream allowance, the exact passes and the reducers they evaluated, the
+attempts and the verdict. ``load_1min`` is the machine's load average when each problem ended
+(the timings of a shared machine are inflated by it).
 
-- ``saving_sequential_x``: reducers a full pass at every point would evaluate / reducers evaluated;
-- ``saving_screening_x``: time of fully refined maxima / time of maxima screened by proven bounds,
-  on the same 2000 reducers of the recommendation (``screened_decided_share``: reducers decided by
-  bounds alone there).
+``quick``: class 1 set 1 only, at Pc = 1e-3 (plan n 35 562).
 """
 from __future__ import annotations
 
 import dataclasses
-import tempfile
+import os
 import time
 from pathlib import Path
 
-from pipelines.executor import LocalExecutor
-from pipelines.lake import Lake
 from pipelines.optimize.config import load_optimize_config
-from pipelines.optimize.fresh import fresh_verification
-from pipelines.optimize.problem import maxima_method
 from pipelines.optimize.runner import optimize
-from pipelines.reliability.screened import mode_flags
-from pipelines.sampling import sample_geometry
 
-CONFIG = Path(__file__).resolve().parents[1] / "data" / "examples" / "optimize_class1_set1.toml"
-SCREEN_SAMPLE = 2000
+EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"
+PROBLEMS = {"class1_set1": "optimize_class1_set1.toml", "class1_set2": "optimize_class1_set2.toml",
+            "class1_set3": "optimize_class1_set3.toml", "class2": "optimize_class2.toml"}
+
+
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+
+
+def bench_problem(name: str, sets: list[str]) -> dict:
+    _, config = load_optimize_config(EXAMPLES / PROBLEMS[name], ["optimize.threads=2", *sets])
+    t0 = time.perf_counter()
+    result = optimize(config, lake=None)
+    seconds = time.perf_counter() - t0
+    rec = result.recommendation
+    records = [e for e, _, _ in result.records]
+    key = f"optimize_{name}"
+    out = {
+        f"{key}_s": seconds,
+        f"{key}_driver": result.config.driver,
+        f"{key}_stream_reducers": result.config.samples,
+        f"{key}_exact_passes": len(records),
+        f"{key}_reducers_evaluated": sum(e.n_samples_evaluated for e in records),
+        f"{key}_found_feasible": result.best is not None,
+        f"{key}_objective_mm": None if rec is None else rec.objective_mm,
+        f"{key}_zones_mm": None if rec is None else rec.tolerances.as_dict(),
+        f"{key}_verdict": None if rec is None else rec.verdict,
+        f"{key}_attempts": None if rec is None else len(rec.verifications),
+        f"{key}_load_1min": _load(),
+    }
+    if result.plan is not None:
+        out |= {f"{key}_plan_n": result.plan.n, f"{key}_plan_c": result.plan.c,
+                f"{key}_stream_allowance": result.stream_allowance}
+    if rec is not None and rec.verifications:
+        out[f"{key}_fresh_failures"] = [(v.ke.failures, v.backlash.failures) for v in rec.verifications]
+    return out
 
 
 def bench_optimize(quick: bool) -> dict:
-    """Full: the example config (Pc 1e-4, 500 evaluations). ``quick``: Pc 1e-3 (N 2995), 100 evaluations."""
-    sets = ["optimize.threads=2"] + (["optimize.max_failure_rate=0.001", "optimize.evaluations=100"] if quick else [])
-    _, config = load_optimize_config(CONFIG, sets)
-    optimize(dataclasses.replace(config, samples=config.samples, evaluations=2, verify=False), lake=None)  # JIT
-    with tempfile.TemporaryDirectory() as root:
-        t0 = time.perf_counter()
-        result = optimize(config, Lake(root))
-        seconds = time.perf_counter() - t0
-    records = [e for e, _, _ in result.records]
-    seen = sum(e.n_samples_evaluated for e in records)
-    rec = result.recommendation
-    out = {
-        "optimize_class1_sound_s": seconds,
-        "optimize_class1_samples": config.samples,
-        "optimize_class1_evaluations": len(records),
-        "optimize_class1_n_feasible": result.n_feasible,
-        "optimize_class1_reducers_evaluated": seen,
-        "optimize_class1_reducers_refined": sum(e.n_refined for e in records),
-        "optimize_class1_objective_mm": None if rec is None else rec.objective_mm,
-        "optimize_class1_repair_steps": None if rec is None else rec.steps,
-        "optimize_class1_verdict": None if rec is None else rec.verdict,
-        "saving_sequential_x": config.samples * len(records) / max(seen, 1),
-    }
-    if rec is None:
-        return out
-    how = maxima_method(config)
-    g = sample_geometry(config.design, rec.modification, rec.tolerances, config.seed, count=SCREEN_SAMPLE)
-    with LocalExecutor(2) as ex:
-        t0 = time.perf_counter()
-        screened = mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
-        t_screened = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        ex.maxima(g, how.start_deg, how.stop_deg)
-        t_full = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        v = fresh_verification(config, rec.tolerances, rec.modification, attempt=999, executor=ex)
-        t_verify = time.perf_counter() - t0
-    out |= {
-        "saving_screening_x": t_full / t_screened,
-        "screened_decided_share": 1 - screened.n_refined / g.n,
-        "verify_30k_s": t_verify,
-        "verify_30k_samples": v.n,
-        "verify_30k_verdict": v.verdict,
-    }
+    """Full: the four bundled problems as bundled. ``quick``: class 1 set 1 at Pc = 1e-3."""
+    _, config = load_optimize_config(EXAMPLES / PROBLEMS["class1_set1"], ["optimize.max_failure_rate=0.01"])
+    optimize(dataclasses.replace(config, verify=False), lake=None)  # JIT warm-up on a small plan
+    if quick:
+        return bench_problem("class1_set1", ["optimize.max_failure_rate=0.001"])
+    out: dict = {}
+    for name in PROBLEMS:
+        out |= bench_problem(name, [])
     return out

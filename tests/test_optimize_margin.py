@@ -150,3 +150,48 @@ def test_whole_procedure__boundary_inside_the_box__accepts_good_designs_near_the
     p = ndtr(-a / np.sqrt(((B * grid) ** 2).sum(axis=1)))
     best = (grid[p <= PC * MARGIN] @ W).max()
     assert np.median([W @ x for x in accepted]) >= 0.9 * best
+
+
+# --- the same procedure on the reducer, through the CLI -------------------------------------------
+def _cyclo(*args, code=0):
+    from typer.testing import CliRunner
+
+    from pipelines.cli import app
+
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    assert result.exit_code == code, (result.stdout, result.stderr)
+    return result
+
+
+EXAMPLE = "data/examples/optimize_class1_set1.toml"
+SMALL = ["--set", "optimize.max_failure_rate=0.05", "--set", "optimize_bounds.D_A=[0.01,0.03]",
+         "--set", "optimize_bounds.Fp=[0.01,0.03]"]
+
+
+@pytest.mark.slow
+def test_margin_driver__reducer_recommendation_verified_under_the_plan_and_recorded(tmp_path):
+    import json
+
+    from pipelines.lake import Lake
+
+    lake = tmp_path / "lake"
+    s = json.loads(_cyclo("optimize", "--config", EXAMPLE, *SMALL, "--lake", lake, "--json").stdout)
+    plan = choose_plan(0.05, consumer_risk=split_consumer_risk(0.05, 3))
+    assert s["driver"] == "margin" and s["samples"] >= plan.n
+    assert (s["plan"]["n"], s["plan"]["c"]) == (plan.n, plan.c) and s["stream_allowance"] == stream_allowance(s["samples"], plan)
+    assert s["optimum"] is not None
+    r = s["recommendation"]
+    v = r["verifications"][-1]
+    assert r["verdict"] == "PASS" == v["verdict"] and v["n"] == plan.n and v["plan"]["n"] == plan.n
+    assert v["ke"]["failures"] <= plan.c and v["backlash"]["failures"] <= plan.c
+    seeds = [w["seed"] for w in r["verifications"]]
+    assert len(set(seeds)) == len(seeds)  # every attempt its own fresh stream
+    assert abs(r["objective_mm"] - sum(W * v for W, v in zip([10, 1, 1, 2, 2, 3], r["tolerance_zones_mm"].values()))) < 1e-9
+    rows = Lake(lake).read("optimize_evaluations", s["run_id"])
+    assert rows.height == s["evaluations"] and rows["is_feasible"].any()
+
+
+def test_margin_driver__nothing_feasible_says_so_and_exits_3(tmp_path):
+    out = _cyclo("optimize", "--config", EXAMPLE, *SMALL, "--set", "limits.backlash_arcsec=50", "--lake",
+                 tmp_path / "lake", code=3).stdout
+    assert "no feasible point found" in out

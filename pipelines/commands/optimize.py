@@ -45,6 +45,9 @@ def result_summary(result) -> dict:
             "worst_max_ke_arcsec": json_ready(best.worst_ke_arcsec),
             "worst_max_backlash_arcsec": json_ready(best.worst_backlash_arcsec),
         }
+    if getattr(result, "plan", None) is not None:
+        out["plan"] = result.plan.as_dict()
+        out["attempts"], out["stream_allowance"] = result.attempts, result.stream_allowance
     rec = result.recommendation
     if rec is not None:
         v = rec.verification
@@ -77,13 +80,23 @@ def print_summary(s: dict, lake_opt: str) -> None:
              + (f" ({s['n_hot_start']} from the journal of an interrupted run)" if s["n_hot_start"] else "")]
     if a is not None:
         lines.append(f"  assembly: {a['disks']} disk(s), " + (f"{a['nw']} output pins" if a["nw"] else "ideal output"))
-    lines.append(f"  feasible = each mode's {100 * s['confidence']:g} % Clopper–Pearson bound ≤ Pc = "
-                 f"{s['max_failure_rate']:g} (≤ {s['allowed_failures']} failures of {s['samples']})")
+    if s.get("plan") is None:
+        lines.append(f"  feasible = each mode's {100 * s['confidence']:g} % Clopper–Pearson bound ≤ Pc = "
+                     f"{s['max_failure_rate']:g} (≤ {s['allowed_failures']} failures of {s['samples']})")
     lines.append(f"  feasible points {s['n_feasible']}, reducers evaluated {s['n_samples_evaluated']} "
                  f"(of {s['evaluations'] * s['samples']} in full passes), refined {s['n_refined']}")
+    if s.get("plan") is not None:
+        p = s["plan"]
+        lines.append(f"  verification plan per attempt: n = {p['n']}, c = {p['c']} (AQL {p['aql']:g}, LTPD {p['ltpd']:g}, "
+                     f"α {p['producer_risk']:g}, β {p['consumer_risk']:.3g} = 5 % over {s['attempts']} attempts); "
+                     f"accepted on the stream: ≤ {s['stream_allowance']} failures per mode")
     o = s["optimum"]
-    if o is None:
-        lines.append("  no feasible point found on the N reducers: the repair starts from the least infeasible point")
+    if o is None and s["driver"] == "margin":
+        lines.append("  no feasible point found: not even the lower corner of the box meets the stream allowance; "
+                     "nothing to recommend")
+    elif o is None:
+        lines.append("  no feasible point found on the N reducers (exit 3): the repair starts from the least "
+                     "infeasible point, for information only")
     else:
         lines.append(f"  driver's optimum (evaluation {o['evaluation_index']}): f = Σ w·TZ = {o['objective_mm']:.4f} mm "
                      f"(thesis prints −f)")
@@ -138,7 +151,7 @@ def optimize_command(
     samples: Annotated[Optional[int], typer.Option(min=1, help="N, reducers per point (overrides optimize.samples; must be able to demonstrate Pc).")] = None,
     maxima: Annotated[Optional[str], typer.Option(help="refined (default) or grid (the thesis's, of sampling.step_deg) (overrides sampling.maxima).")] = None,
     seed: Annotated[Optional[int], typer.Option(min=0, help="Seed of the common random numbers (overrides sampling.seed). Same config + seed = same optimum.")] = None,
-    driver: Annotated[Optional[str], typer.Option(help="scipy-direct (default), scipy-direct-l or nlopt-orig-direct.")] = None,
+    driver: Annotated[Optional[str], typer.Option(help="margin (margin-guided search on the zone grid, verified under a sampling plan; the bundled class 1/2 examples), scipy-direct (default), scipy-direct-l or nlopt-orig-direct.")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="Ignore the journal of an interrupted run of this problem and start over (default: resume it without recomputing).")] = False,
     replay_run: Annotated[Optional[str], typer.Option("--replay", help="Re-run the driver over a committed run's recorded evaluations, computing nothing, and check the same optimum comes out.")] = None,
     run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Id of the run to write (default optimize-<UTC time>-<hash>); an existing run of that id is replaced.")] = None,
@@ -153,9 +166,11 @@ def optimize_command(
 
     A point is feasible only when the one-sided Clopper–Pearson upper bound of each failure rate (KE counting interference; backlash) over N common-random-number reducers is ≤ Pc ([optimize] samples = "auto": N = 29 956 for Pc = 1e-4); the pass stops as soon as a point is decided. The optimum is rounded down to [optimize] zone_step_mm, verified on fresh reducers and backed off until it passes; the run's optimize_results row is that recommendation (`cyclo verify RUN` checks it again).
 
+    driver = "margin": the stream has at least the verification plan's n reducers (n, c from Pc, margin 0.5, α 10 %, β 5 % split over 3 attempts: n = 355 674, c = 23 at Pc = 1e-4); a point is accepted when each mode has at most the failures with which the stream alone shows p ≤ AQL at 95 % (room for the selection bias). The search steers with per-reducer margin models (min clearance, KE and backlash margins, linear in the zones) and judges with exact decisions, most critical reducers first. Each verification attempt draws its own fresh stream; a FAIL backs off along the failing reducers' margin gradient per unit weight (docs: pipelines/optimize/margin.py). Not journalled.
+
     Each evaluation is journalled as it completes: after a crash or Ctrl-C, the same command resumes without recomputing. The run is committed to the lake at the end; --json prints its run id.
 
-    Exit codes: 0 recommendation passed; 3 no feasible point, or no recommendation passed fresh verification; 2 bad input; 130 interrupted.
+    Exit codes: 0 recommendation passed; 3 no feasible point found (said so, whatever a back-off from the least infeasible point gives), or no recommendation passed fresh verification; 2 bad input; 130 interrupted.
     """
     from ..optimize.config import load_optimize_config
     from ..optimize.recorder import JournalBusy
@@ -195,5 +210,5 @@ def optimize_command(
     else:
         print_summary(s, lake_opt)
     rec = result.recommendation
-    if rec is None or rec.verdict == "FAIL" or (rec.verdict is None and result.best is None):
+    if rec is None or rec.verdict == "FAIL" or result.best is None:
         raise typer.Exit(EXIT_TARGET_NOT_MET)

@@ -36,7 +36,8 @@ p ≤ AQL at 95 % leaves about 1.6 such deviations of room before the selected p
 reaches AQL, where the plan still accepts with probability ≥ 1 − α, and the plan's gap AQL → LTPD
 beyond that. The consumer's risk does not rest on this rule: it rests on the fresh verifications.
 
-**Search** (:func:`sound_optimize`). From the lower corner (a limit state with a cheap
+**Search** (:func:`sound_optimize`). From the lower corner (variables outside f, the class-2
+modification, at their box's centre; a limit state with a cheap
 ``estimate(x) -> margins (n, M)`` screens every reducer there, the reducer's a 20° grid; otherwise
 an exact pass over the whole stream: either gives every reducer's margin estimate), the ``n_critical`` most critical reducers (:func:`priority`) get linear models at the incumbent; a greedy search on the zone grid
 (:func:`model_search`: single and pairwise moves of 1, 2, 4, 8 steps within a trust region, the
@@ -315,7 +316,10 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
     if allowed < 0:
         return SearchOutcome(None, [], allowed, f"the stream of {n} reducers cannot demonstrate AQL {plan.aql:g}")
     estimates = np.full((n, M), np.inf)
-    k_inc = grid.k_down(ls.lower) if x_start is None else grid.k_down(x_start)
+    if x_start is None:  # the lowest zones; a variable outside f (the modification) at its box's centre
+        w = np.asarray(ls.weights, float)
+        x_start = np.where(w > 0, ls.lower, 0.5 * (np.asarray(ls.lower) + np.asarray(ls.upper)))
+    k_inc = grid.k_down(x_start)
     k_inc = np.maximum(k_inc, grid.k_lo)
     x_inc = grid.x(k_inc)
     passes = []
