@@ -47,7 +47,8 @@ pass checks it, most critical reducers first (by model margin), and stops at the
 the allowance. A failed candidate's failing reducers and the most critical reducers there (by the estimates the pass
 just made) get cutting planes at the candidate (a reducer's model is the minimum of its linear cuts: for margins concave in
 the zones each cut is an outer approximation of that reducer's feasible set); an accepted one
-becomes the incumbent and the models are rebuilt there. It ends when the model finds no gain, or
+becomes the incumbent and the models are rebuilt there. It ends when the model finds no gain (or, from an accepted incumbent, less than ``MIN_GAIN_SHARE``
+of f), or
 after ``max_passes`` exact passes (``max_complete`` accepted ones); when no candidate was accepted
 the start is decided exactly. No point accepted (the lower corner fails): :attr:`SearchOutcome.feasible` is False, and the caller says so.
 
@@ -69,7 +70,7 @@ import numpy as np
 from scipy.special import ndtr
 
 from ..reliability.bounds import max_allowed_failures
-from ..reliability.plan import SamplingPlan
+from ..reliability.plan import SamplingPlan, choose_plan, split_consumer_risk
 
 #: one-sided confidence at which the optimisation stream alone must demonstrate p ≤ AQL
 SELECTION_CONFIDENCE = 0.95
@@ -77,12 +78,28 @@ SELECTION_CONFIDENCE = 0.95
 N_CRITICAL = 1000
 #: exact passes at most (complete ones: accepted points) in one search
 MAX_PASSES = 10
-MAX_COMPLETE = 4
+MAX_COMPLETE = 3
+#: an accepted incumbent is not worth another exact pass for a candidate gaining less than this share of f
+MIN_GAIN_SHARE = 0.01
 #: move sizes (grid steps) of the model search, and the trust region (share of each variable's grid)
 MOVE_STEPS = (1, 2, 4, 8)
 TRUST_SHARE = 0.35
 #: reducers per chunk of an exact pass after the critical ones
 PASS_CHUNK = 8192
+
+
+#: the declared maximum of fresh verification attempts of one optimisation (β is split over them)
+MAX_ATTEMPTS = 3
+
+
+def verification_plan(config) -> tuple[SamplingPlan, int]:
+    """The plan of each fresh verification attempt (β split over the attempts) and the attempts.
+
+    The one call site of the plan: the defaults (margin 0.5, α 10 %, β 5 %) until the ``[verify]``
+    keys (margin, producer_risk, consumer_risk, max_attempts) are the config's.
+    """
+    attempts = int(getattr(config, "verify_max_attempts", MAX_ATTEMPTS))
+    return choose_plan(config.max_failure_rate, consumer_risk=split_consumer_risk(0.05, attempts)), attempts
 
 
 def stream_allowance(n_stream: int, plan: SamplingPlan, confidence: float = SELECTION_CONFIDENCE) -> int:
@@ -359,6 +376,10 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
         if np.array_equal(k_c, k_inc):
             break
         x_c = grid.x(k_c)
+        f_inc, f_c = float(np.dot(ls.weights, x_inc)), float(np.dot(ls.weights, x_c))
+        if n_complete and f_c - f_inc < MIN_GAIN_SHARE * f_inc:
+            message = f"the margin models find no gain of {MIN_GAIN_SHARE:.0%} in f (best {f_c:.4g})"
+            break
         crit = models.criticality(x_c)
         rest = priority(estimates)
         rest = rest[~np.isin(rest, crit)]

@@ -1,5 +1,9 @@
 """From the driver's optimum to a recommendation that passed a fresh verification.
 
+A single-disk problem: :func:`plan_recommendation` (the verification plan, attempts on fresh
+streams with β split over them, the margin-gradient back-off of :mod:`pipelines.optimize.margin`).
+An assembly (no margin models yet) keeps the older rule below.
+
 The optimum was selected as the best of many points on the same N draws, so it can fail fresh
 ones (DESIGN.md §8). ``recommend``: round the zones down to the manufacturable step
 (``[optimize] zone_step_mm``), verify on fresh stream attempt 0; while it fails, back off —
@@ -44,9 +48,32 @@ class Recommendation:
         return None if self.verification is None else self.verification.verdict
 
 
+def plan_recommendation(problem, x) -> Recommendation:
+    """The single-disk recommendation: ``x`` rounded down to the grid, then
+    :func:`pipelines.optimize.margin.verify_and_repair` (the plan of ``verification_plan``, each
+    attempt its own fresh stream, β split over the declared attempts, back-off along the failing
+    reducers' margin gradient per unit weight)."""
+    from .margin import DesignGrid, stream_allowance, verification_plan, verify_and_repair
+    from .problem import StreamLimitState
+
+    ls = StreamLimitState(problem)
+    plan, attempts = verification_plan(problem.config)
+    grid = DesignGrid.of(ls.lower, ls.upper, ls.step)
+    x0 = np.asarray(x, float).copy()
+    zones = ls.weights > 0
+    x0[zones] = grid.x(grid.k_down(x0))[zones]
+    r = verify_and_repair(ls, x0, plan, attempts, stream_allowance(ls.n_stream, plan))
+    tol, mod = problem.split(r.x)
+    return Recommendation(tol, mod, problem.objective_mm(r.x), len(r.counts) - 1,
+                          [c.extra["verification"] for c in r.counts])
+
+
 def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
-    """Round, verify and (while it fails) back off from design vector ``x`` of ``problem``."""
+    """Round, verify and (while it fails) back off from design vector ``x`` of ``problem``: a single-disk
+    problem by :func:`plan_recommendation`; an assembly by the uniform back-off below."""
     c = problem.config
+    if (c.verify if verify is None else verify) and c.assembly is None:
+        return plan_recommendation(problem, x)
     k = len(problem.zone_names)
     x = np.asarray(x, dtype=float).copy()
     lo = problem.lower[:k]

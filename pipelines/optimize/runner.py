@@ -21,7 +21,8 @@ from .config import OptimizeConfig
 from .driver import MeritRule, run_direct
 from .problem import Evaluation, ToleranceProblem, maxima_method, split_design_vector
 from .repair import Recommendation, recommend
-from ..reliability.plan import SamplingPlan, choose_plan, split_consumer_risk
+from ..reliability.plan import SamplingPlan
+from .margin import verification_plan
 from ..lake.schema import file_schema
 from .recorder import Journal, evaluation_rows, evaluations_from_lake
 
@@ -204,18 +205,6 @@ def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=No
 
 # --- the margin-guided driver (pipelines.optimize.margin) ---------------------------------------
 MARGIN_DRIVER = "margin"
-#: the declared maximum of fresh verification attempts of one optimisation (β is split over them)
-MAX_ATTEMPTS = 3
-
-
-def verification_plan(config: OptimizeConfig) -> tuple[SamplingPlan, int]:
-    """The plan of each fresh verification attempt (β split over the attempts) and the attempts.
-
-    The one call site of the plan: the defaults (margin 0.5, α 10 %, β 5 %) until the ``[verify]``
-    keys (margin, producer_risk, consumer_risk, max_attempts) are the config's.
-    """
-    attempts = int(getattr(config, "verify_max_attempts", MAX_ATTEMPTS))
-    return choose_plan(config.max_failure_rate, consumer_risk=split_consumer_risk(0.05, attempts)), attempts
 
 
 def _evaluation(p, problem: ToleranceProblem, ls) -> Evaluation:
