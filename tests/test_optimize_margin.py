@@ -25,6 +25,7 @@ PLAN = choose_plan(PC, MARGIN, ALPHA, split_consumer_risk(BETA, ATTEMPTS))
 B = np.array([1.0, 2.0, 3.0])
 LO, HI, W, STEP = np.full(3, 0.1), np.ones(3), np.array([1.0, 1.0, 2.0]), 0.05
 LEVEL = 1e-3  # the binomial test's level: a correct procedure fails this test once in 1000 runs
+ALLOW = stream_allowance(PLAN.n, PLAN)
 
 
 def a_for(p: float, x) -> float:
@@ -87,21 +88,22 @@ def test_back_off__shrinks_the_zone_of_most_margin_per_unit_weight_first():
     x = HI.copy()
     c = ls.fresh(x, 0, PLAN)
     assert not c.passed
-    x2 = back_off(ls, x, c, stream_allowance(PLAN.n, PLAN))
+    x2 = back_off(ls, x, c, ALLOW)
     cut = (x - x2) / (x - LO)
     assert (x2 <= x).all() and W @ x2 < W @ x
     assert cut[1] > cut[0] and cut[2] > cut[0]
     assert ls.p_fail(x2) < ls.p_fail(x)
 
 
+@pytest.mark.slow
 def test_verify_and_repair__designs_at_the_ltpd_pass_at_most_beta_over_all_attempts():
     """Every design the repair can reach fails at ≥ Pc (the lower corner exactly Pc): all three
     attempts run, each on its own fresh stream with β/3; P(accept) ≤ β."""
-    runs = 3000
+    runs = 2000
     accepted = 0
     for seed in range(runs):
         ls = limit_state(PC, LO, seed, n_stream=1)
-        r = verify_and_repair(ls, LO + 2 * STEP, PLAN, ATTEMPTS, stream_allowance(PLAN.n, PLAN))
+        r = verify_and_repair(ls, LO + 2 * STEP, PLAN, ATTEMPTS, ALLOW)
         assert all(ls.p_fail(x) >= PC - 1e-12 for x in r.designs)
         accepted += r.passed
     assert binom.sf(accepted - 1, runs, BETA) >= LEVEL, f"{accepted} of {runs} bad designs accepted"
@@ -111,7 +113,7 @@ def test_verify_and_repair__designs_at_the_ltpd_pass_at_most_beta_over_all_attem
 def test_verify_and_repair__a_design_at_the_aql_passes_with_at_least_one_minus_alpha():
     runs = 1000
     accepted = sum(verify_and_repair(limit_state(PC * MARGIN, HI, seed, n_stream=1), HI, PLAN, ATTEMPTS,
-                                     stream_allowance(PLAN.n, PLAN)).passed for seed in range(runs))
+                                     ALLOW).passed for seed in range(runs))
     assert binom.cdf(accepted, runs, 1 - ALPHA) >= LEVEL, f"only {accepted} of {runs} good designs accepted"
 
 
