@@ -272,7 +272,8 @@ class ExactPass:
         return self.complete and bool((self.failures <= self.allowed).all())
 
 
-def exact_pass(ls, x, order: np.ndarray, allowed: int, estimates: np.ndarray, first_chunk: int) -> ExactPass:
+def exact_pass(ls, x, order: np.ndarray, allowed: int, estimates: np.ndarray, first_chunk: int,
+               stamp: np.ndarray | None = None, stamp_value: int = 0) -> ExactPass:
     """Decide x on the stream in ``order`` (chunks: ``first_chunk``, then ``PASS_CHUNK``), stopping once
     a mode is over ``allowed``; every reducer's margin estimate at x goes into ``estimates``."""
     t0 = time.perf_counter()
@@ -289,6 +290,8 @@ def exact_pass(ls, x, order: np.ndarray, allowed: int, estimates: np.ndarray, fi
         idx = np.sort(order[lo:hi])
         fail, margins, n_ref = ls.decide(x, idx)
         estimates[idx] = margins
+        if stamp is not None:
+            stamp[idx] = stamp_value
         refined += n_ref
         seen += idx.size
         for k in range(K):
@@ -341,8 +344,10 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
     x_inc = grid.x(k_inc)
     passes = []
 
+    stamp = np.full(n, -1, np.int64)  # the pass whose x each estimate is at
+
     def run(x, order, first):
-        p = exact_pass(ls, x, order, allowed, estimates, first)
+        p = exact_pass(ls, x, order, allowed, estimates, first, stamp, len(passes))
         passes.append(p)
         if on_pass is not None:
             on_pass(p)
@@ -359,15 +364,26 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
         n_complete = 1
     models = MarginModels(M, grid.step.size, ls.modes, ls.margin_scales)
 
+    def cut(x, idx, failed=()):
+        """Cuts at x for reducers idx: the model's margins, never above the exact pass's estimates at x
+        (a grid model underestimates maxima), and failing every mode the exact pass failed."""
+        base, grad = ls.models(x, idx)
+        current = (stamp[idx] == len(passes) - 1)[:, None]  # estimates the last pass made, at x
+        base = np.where(current, np.fmin(base, estimates[idx]), base)
+        for k, bad in enumerate(failed):
+            cols = list(ls.modes[k])
+            rows = np.flatnonzero(np.isin(idx, bad))
+            ok = ~(base[np.ix_(rows, cols)] < 0).any(axis=1)
+            base[rows[ok], cols[-1]] = -1e-9 * abs(ls.margin_scales[cols[-1]])
+        models.add(idx, x, base, grad)
+
     def remodel(x):
-        crit = priority(estimates)[:n_critical]
-        crit = np.sort(crit)
-        base, grad = ls.models(x, crit)
-        models.add(crit, x, base, grad)
+        cut(x, np.sort(priority(estimates)[:n_critical]))
 
     remodel(x_inc)
     message = "the margin models find no larger f"
     trust = TRUST_SHARE
+    tried: set = set()
     while True:
         if len(passes) >= max_passes or n_complete >= max_complete:
             message = f"{len(passes)} exact passes ({n_complete} accepted points): the budget"
@@ -375,6 +391,13 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
         k_c = model_search(models, grid, ls.weights, k_inc, allowed, trust_share=trust)
         if np.array_equal(k_c, k_inc):
             break
+        if tuple(k_c) in tried:  # the cuts did not exclude a failed candidate: a smaller region
+            trust *= 0.5
+            if trust < 1e-3:
+                message = "the margin models keep proposing a failed candidate"
+                break
+            continue
+        tried.add(tuple(k_c))
         x_c = grid.x(k_c)
         f_inc, f_c = float(np.dot(ls.weights, x_inc)), float(np.dot(ls.weights, x_c))
         if n_complete and f_c - f_inc < MIN_GAIN_SHARE * f_inc:
@@ -395,9 +418,7 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
             bad = np.unique(np.concatenate(p.failed))
             near = priority(estimates)
             near = near[~np.isin(near, bad)][:max(0, n_critical - bad.size)]
-            cut = np.sort(np.concatenate([bad, near]))
-            base, grad = ls.models(x_c, cut)
-            models.add(cut, x_c, base, grad)
+            cut(x_c, np.sort(np.concatenate([bad, near])), p.failed)
     if n_complete == 0:  # only screened so far: the start itself, exactly
         p = run(x_lo, priority(estimates), PASS_CHUNK)
         if not p.accepted:
