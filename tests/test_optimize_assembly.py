@@ -98,10 +98,12 @@ def test_one_disk_ideal_output_through_the_assembly_path__optimises_exactly_like
            [(e.x, e.objective_mm, e.decision, e.n_ke_failures, e.n_backlash_failures, e.failed_samples)
             for e, _, _ in assembly.records]
     assert single.best_index == assembly.best_index and any(e.is_feasible for e, _, _ in single.records)
+    # the recommendations differ on purpose: the single disk's is verified under the sampling plan with
+    # the margin-gradient back-off (pipelines.optimize.repair.plan_recommendation); an assembly keeps the
+    # older uniform back-off until it has margin models
     a, b = single.recommendation, assembly.recommendation
-    assert a.tolerances.as_dict() == b.tolerances.as_dict() and a.objective_mm == b.objective_mm
-    assert [v.as_dict() | {"seconds": 0} for v in a.verifications] == [v.as_dict() | {"seconds": 0}
-                                                                       for v in b.verifications]
+    assert a.verifications[0].plan is not None and not hasattr(b.verifications[0], "plan")
+    assert a.objective_mm <= single.best.objective_mm + 1e-12 and b.objective_mm <= assembly.best.objective_mm + 1e-12
 
 
 def test_two_disk_output_pins__feasible_verified_recommendation_whose_counts_recompute_independently():
