@@ -1,5 +1,4 @@
-"""The recommendation is sound: screened flags equal full refinement; repair ends with a fresh PASS."""
-import dataclasses
+"""The recommendation is sound: screened flags equal full refinement; the plan-verified repair (attempts on fresh streams)."""
 
 import numpy as np
 import pytest
