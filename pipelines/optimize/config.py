@@ -99,7 +99,7 @@ class OptimizeConfig:
     verify_margin: float = 0.5
     verify_producer_risk: float = 0.10
     verify_consumer_risk: float = 0.05
-    verify_max_attempts: int = 1
+    verify_max_attempts: int = 3
 
     @property
     def verify_ltpd(self) -> float:

@@ -77,6 +77,7 @@ class Verification:
     zones: tuple = ()  # the judged design's zones, in the config's zone order (each in its error's unit)
     modification: tuple = ()  # (dRp, dRrp) mm
     objective_mm: float = float("nan")  # f = Σ w·TZ of the judged zones
+    failed: tuple = ()  # with collect_failed: per mode (KE, backlash) the failing indices of the stream
 
     @property
     def is_curtailed(self) -> bool:
@@ -129,13 +130,14 @@ def verification_method(config: OptimizeConfig, maxima: str | None = None, step_
 def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modification, *, attempt: int,
                        samples: int | None = None, how: MaximaMethod | None = None, seed: int | None = None,
                        executor=None, stop_on_fail: bool = True, plan: SamplingPlan | None = None,
-                       on_chunk=None) -> Verification:
+                       on_chunk=None, collect_failed: bool = False) -> Verification:
     """Judge fresh reducers of (tol, mod) by the verification plan (``config.verification_plan()``).
 
     ``samples``: n (default: the plan's; a larger n keeps the LTPD and risks with its own c, a smaller
     one raises ``ValueError``: it cannot demonstrate the claim). ``plan``: a plan to use instead
     (e.g. one of ``config.verification_plan(attempts=...)``). ``stop_on_fail`` (curtailment, on by
     default): stop after the chunk where a mode exceeds c. ``on_chunk(done, n)``: progress.
+    ``collect_failed``: keep the failing reducers' indices per mode (the repair's back-off uses them).
     """
     t0 = time.perf_counter()
     plan = plan or config.verification_plan(samples=samples)
@@ -145,6 +147,7 @@ def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modificatio
     how = how or verification_method(config)
     seed = verification_seed(config.seed, attempt) if seed is None else int(seed)
     n_ke = n_bl = n_int = done = 0
+    failed_ke, failed_bl = [], []
     worst_ke = worst_bl = float("nan")
     with executor_or_local(executor, config.threads) as ex:
         for start, stop in chunk_schedule(n, FIRST_CHUNK if stop_on_fail else CHUNK, CHUNK):
@@ -160,6 +163,9 @@ def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modificatio
                 f = assembly_mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
             n_ke += int(f.ke.sum())
             n_bl += int(f.backlash.sum())
+            if collect_failed:
+                failed_ke.extend((start + np.flatnonzero(f.ke)).tolist())
+                failed_bl.extend((start + np.flatnonzero(f.backlash)).tolist())
             n_int += int(f.interfering.sum())
             worst_ke = np.nanmax([worst_ke, f.worst_ke_arcsec]) if not np.isnan(f.worst_ke_arcsec) else worst_ke
             worst_bl = (np.nanmax([worst_bl, f.worst_backlash_arcsec]) if not np.isnan(f.worst_backlash_arcsec)
@@ -172,4 +178,5 @@ def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modificatio
                         rate_claim("backlash", n_bl, done, ltpd, conf), how.label, time.perf_counter() - t0,
                         float(worst_ke), float(worst_bl), plan, tuple(float(z) for z in zones),
                         (float(mod.dRp), float(mod.dRrp)),
-                        float(sum(config.weights[k] * z for k, z in zip(config.zone_names, zones))))
+                        float(sum(config.weights[k] * z for k, z in zip(config.zone_names, zones))),
+                        (np.array(failed_ke, np.int64), np.array(failed_bl, np.int64)) if collect_failed else ())
