@@ -216,7 +216,6 @@ MODEL_FD_SHARE = 0.15
 CLEARANCE_SCALE_MM = 0.002
 
 
-@dataclass(frozen=True)
 class StreamLimitState:
     """``ToleranceProblem`` as the limit state of :func:`pipelines.optimize.margin.sound_optimize`.
 
