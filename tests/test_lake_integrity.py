@@ -252,7 +252,7 @@ def test_bad_paths_and_values__one_line_errors_exit_2(tmp_path, lot):
     r = cyclo("sample", "--samples", 3, "--lake", a_file, code=2)
     assert f"lake {a_file}: is a file" in _one_line_error(r.stderr)
     r = cyclo("sample", "-c", tmp_path, "--lake", tmp_path / "lake", code=2)
-    assert f"{tmp_path}: config file is a directory" in _one_line_error(r.stderr)
+    assert f"{tmp_path}: is a directory, not a config file" in _one_line_error(r.stderr)
     for bad in ("inf", "1e999"):
         r = cyclo("ingest", lot, "-c", lot / "cyclo.toml", "--max-deviation-mm", bad, "--lake", tmp_path / "lake",
                   code=2)
