@@ -135,7 +135,7 @@ def test_nightly__verify_stage_is_a_fresh_verification_of_its_own_and_prints_the
     own = the_lake.read("optimize_verifications", opt)
     assert row["optimize_run_id"] == opt and row["attempt"] >= 1000
     assert row["seed"] not in set(own["seed"].to_list())  # a new stream
-    assert (row["plan_samples"], row["acceptance_number"]) == (239, 16)  # Pc 0.1 with the default risks
+    assert (row["plan_samples"], row["acceptance_number"]) == (326, 21)  # Pc 0.1, default risks, β over 3 attempts
     # unchanged: the recorded verification is reused, nothing is redrawn
     again = runner.invoke(app, ["nightly", "--config", str(config), "--lake", str(lake)])
     assert again.exit_code == 0 and again.stdout.splitlines()[-1] == "verdict: PASS"

@@ -102,7 +102,7 @@ def test_one_disk_ideal_output_through_the_assembly_path__optimises_exactly_like
     # the margin-gradient back-off (pipelines.optimize.repair.plan_recommendation); an assembly keeps the
     # older uniform back-off until it has margin models
     a, b = single.recommendation, assembly.recommendation
-    assert a.verifications[0].plan is not None and not hasattr(b.verifications[0], "plan")
+    assert a.verifications[0].plan is not None and b.verifications[0].plan is not None  # both judged by the plan
     assert a.objective_mm <= single.best.objective_mm + 1e-12 and b.objective_mm <= assembly.best.objective_mm + 1e-12
 
 

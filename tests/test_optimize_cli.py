@@ -72,21 +72,21 @@ def test_optimize_json_then_verify_gate(tmp_path):
     v = json.loads(result.stdout)
     assert result.exit_code == (0 if v["verdict"] == "PASS" else 3)
     plan = v["plan"]  # Pc = 0.1, margin 0.5, α 10 %, β 5 %: the smallest single sampling plan
-    assert (plan["n"], plan["c"], plan["ltpd"], plan["aql"]) == (239, 16, 0.1, 0.05)
-    assert plan["producer_risk"] == 0.1 and plan["consumer_risk"] == 0.05
+    assert (plan["n"], plan["c"], plan["ltpd"], plan["aql"]) == (326, 21, 0.1, 0.05)
+    assert plan["producer_risk"] == 0.1 and plan["consumer_risk"] == pytest.approx(0.05 / 3)  # β over 3 attempts
     assert plan["p_accept_at_aql"] >= 0.9 and plan["p_accept_at_ltpd"] <= 0.05
-    assert v["samples"] == 239 or v["verification"]["is_curtailed"]
+    assert v["samples"] == 326 or v["verification"]["is_curtailed"]
     assert v["maxima_method"] == "refined"
     assert v["seed"] not in {s["seed"], *(w["seed"] for w in r["verifications"])}  # a fresh stream
     again = json.loads(runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"]).stdout)
     assert again["seed"] != v["seed"]  # every verification draws a new stream
     # 5 reducers cannot demonstrate LTPD 0.1 at the declared risks: said so (exit 2), not a silent FAIL
     bad = cyclo("verify", s["run_id"], "--samples", 5, "--lake", lake, code=2)
-    assert "--samples 5: 5 fresh reducers cannot demonstrate LTPD 0.1" in bad.stderr and "n = 239" in bad.stderr
+    assert "--samples 5: 5 fresh reducers cannot demonstrate LTPD 0.1" in bad.stderr and "n = 326" in bad.stderr
     text = cyclo("verify", s["run_id"], "--lake", lake, code=None).stdout
     lines = text.splitlines()
     assert lines[-1] in ("verdict: PASS", "verdict: FAIL")
-    assert "n = 239, c = 16" in text and "P(accept) = " in text and "Clopper–Pearson interval" in text
+    assert "n = 326, c = 21" in text and "P(accept) = " in text and "Clopper–Pearson interval" in text
     assert "pin diameter Ø6 ±" in text and "position ⌖ Ø" in text  # the zones in drawing form
     assert [d["zone"] for d in v["drawing"]] == list(r["tolerance_zones_mm"])
     assert {d["zone"]: d["it_grade"] for d in r["drawing"] if d["kind"] == "size"} == r["it_grades"]
@@ -130,8 +130,9 @@ def test_verification_plan__from_the_verify_keys_with_the_consumer_risk_split_ov
     one = c.verification_plan(attempts=1)
     assert one.consumer_risk == 0.05 and one.n < plan.n
     path.write_text("[optimize]\nmax_failure_rate = 0.01\n[verify]\nmax_failure_rate = 0.001\n")
-    assert load_optimize_config(path)[1].verification_plan().n == 25_495  # the [verify] LTPD wins
-    assert load_optimize_config(None)[1].verification_plan().n == 254_989  # Pc = 1e-4 defaults
+    assert load_optimize_config(path)[1].verification_plan().n == 35_562  # the [verify] LTPD wins (β over 3 attempts)
+    assert load_optimize_config(None)[1].verification_plan().n == 355_674  # Pc = 1e-4 defaults
+    assert load_optimize_config(None)[1].verification_plan(attempts=1).n == 254_989  # one attempt: all of β
 
 
 def test_verify_help__documents_the_exit_codes():

@@ -268,10 +268,10 @@ def check_sizes(c: OptimizeConfig, source=None) -> None:
     lowest = {}
     for k in c.zone_names:
         lo = c.bounds_mm[k][0]
-        unit = c.registry[k].unit
-        lo_mm = lo if unit == "mm" else lo * c.design.e  # an eccentric phase zone rounds by its arc at e
-        if lo_mm > 0:
-            lowest[k] = lo_mm
+        if c.registry[k].unit != "mm":  # an eccentric phase zone rounds by its arc at e (the registry's lower
+            continue                    # bound, 0.5 mrad, is 0.55 µm of arc): not a size the step must fit
+        if lo > 0:
+            lowest[k] = lo
     if lowest:
         name = min(lowest, key=lowest.get)
         if c.zone_step_mm > lowest[name] + 1e-12:
