@@ -65,8 +65,8 @@ def test_optimize_then_verify_an_assembly__recorded_with_its_zones_and_grid_maxi
     result = runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--json"])
     assert result.exit_code in (0, 3), result.stderr  # a new stream: PASS or FAIL, never an error
     v = json.loads(result.stdout)
-    assert v["verification"]["method"] == "grid 30°" and v["plan"]["n"] == 506  # Pc 0.05: the plan's n
-    assert v["samples"] == 506 or v["verification"]["is_curtailed"]
+    assert v["verification"]["method"] == "grid 30°" and v["plan"]["n"] == 681  # Pc 0.05: the plan's n (β over 3 attempts)
+    assert v["samples"] == 681 or v["verification"]["is_curtailed"]
     assert (v["verdict"] == "PASS") == (result.exit_code == 0)
     assert Lake(lake).read("optimize_verifications", v["run_id"]).row(0, named=True)["verdict"] == v["verdict"]
 
@@ -80,7 +80,7 @@ def test_verify_an_assembly__refuses_subset_simulation_and_verifies_on_refined_m
                                  "--json"])
     assert result.exit_code in (0, 3), result.stderr
     v = json.loads(result.stdout)
-    assert v["verification"]["method"] == "refined" and v["plan"]["n"] == 506
+    assert v["verification"]["method"] == "refined" and v["plan"]["n"] == 681
     grid = json.loads(runner.invoke(app, ["verify", s["run_id"], "--lake", str(lake), "--maxima", "grid",
                                           "--seed", "7", "--json"]).stdout)
     # the same fresh assemblies (curtailment can stop the two at different chunks): a supremum is never

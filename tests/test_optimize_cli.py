@@ -99,7 +99,7 @@ def test_optimize_json_then_verify_gate(tmp_path):
     assert q["objective_mm"].to_list() == [r["objective_mm"]] * 4
     assert q["verification_recorded_by"].to_list() == ["optimisation"] + ["verify run"] * 3
     assert q["verification_attempt"].to_list() == [0, 1000, 1001, 1002]
-    assert q["verification_acceptance_number"].to_list() == [16] * 4
+    assert q["verification_acceptance_number"].to_list() == [21] * 4
     assert q["pooled_samples"][0] == sum(q["verification_samples"])
     assert q["n_verifications"][0] == 4
     history = run_query(Lake(lake), "optimize_history", {"run_id": s["run_id"]})
