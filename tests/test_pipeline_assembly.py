@@ -117,6 +117,9 @@ def test_lakes_written_before_the_assembly_columns_stay_readable(tmp_path):
         pq.write_table(pq.read_table(f).drop_columns(list(new)), f)
     for f in lake.files("results", first):
         pq.write_table(pq.read_table(f).drop_columns(["is_binding", "max_binding_overlap_arcsec"]), f)
+    # a lake written before these columns was also written before the run index: it is built from the files
+    (lake.root / "_index.parquet").unlink()
+    lake = Lake(lake.root)
     assert lake.read("samples", run)["disks"].null_count() == 24
     assert lake.read("results", first)["is_binding"].null_count() == 24
     again = evaluate_run(lake, run, EvaluationSettings(step_deg=10.0), threads=1)["run_id"]
