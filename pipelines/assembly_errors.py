@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.assembly import AssemblyGeometry, OutputDesign
-from engine.geometry import Design, ReducerGeometry, errors_from_geometry
+from engine.geometry import Design, ReducerGeometry
 
 
 def disk_geometry(g: AssemblyGeometry, d: int) -> ReducerGeometry:
@@ -28,22 +28,11 @@ def nominal_output(g: AssemblyGeometry) -> OutputDesign:
 
 
 def errors_from_assembly(g: AssemblyGeometry, design: Design, output: OutputDesign | None) -> dict[str, np.ndarray]:
-    """Error values read back from the geometry of assemblies (measured parts, or any run)."""
-    ring = errors_from_geometry(disk_geometry(g, 0), design)
-    out = {k: ring[k] for k in ("A_Rrp", "A_Rp", "Re_t", "Re_r")}
-    per_disk = [errors_from_geometry(disk_geometry(g, d), design) for d in range(g.disks)]
-    for k in ("D_A", "Fp", "A_A"):
-        out[k] = np.stack([p[k] for p in per_disk], axis=1)
-    out["crank_phase_error_rad"] = g.crank_offset_rad - 2.0 * np.pi * np.arange(g.disks)[None, :] / g.disks
-    if g.has_output:
-        if output is None:  # no recorded nominal: the medians of the parts
-            output = nominal_output(g)
-        chi = output.angles_rad
-        cos, sin = np.cos(chi), np.sin(chi)
-        out["A_Rw"] = g.output_pin_x_mm * cos + g.output_pin_y_mm * sin - output.Rw
-        out["A_Tw"] = -g.output_pin_x_mm * sin + g.output_pin_y_mm * cos
-        out["A_rw"] = g.output_pin_radius_mm - output.rw
-        out["A_Rh"] = g.hole_x_mm * cos + g.hole_y_mm * sin - output.Rw
-        out["A_Th"] = -g.hole_x_mm * sin + g.hole_y_mm * cos
-        out["A_rh"] = g.hole_radius_mm - output.rh
-    return out
+    """Error values read back from the geometry of assemblies (measured parts, or any run):
+    :func:`engine.assembly.errors_from_assemblies`, against the medians of the parts where no nominal
+    output was recorded."""
+    from engine.assembly import errors_from_assemblies
+
+    if g.has_output and output is None:  # no recorded nominal: the medians of the parts
+        output = nominal_output(g)
+    return errors_from_assemblies(g, design, output)
