@@ -69,6 +69,12 @@ def test_assembly_keys_in_optimize_sections__only_where_they_are_design_variable
     assert c.bounds_mm["A_rh"] == (0.002, 0.01) and c.weights["A_rh"] == 5.0
 
 
+def test_margin_driver_on_an_assembly__is_a_config_error_naming_the_key():
+    # it raised a ValueError (a traceback) from inside the search before any work was refused
+    with pytest.raises(ConfigError, match=r"\[optimize\] driver: 'margin' covers the single-disk"):
+        _config("assembly.disks=2", "optimize.driver=margin")
+
+
 def test_single_disk_config__records_no_assembly_key():
     cfg = load_config(assignments=["optimize.max_failure_rate=0.05"])
     assert set(cfg.as_dict()["optimize_bounds"]) == {*ERRORS.zone_names, "dRp", "dRrp_minus_dRp"}

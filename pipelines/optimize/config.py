@@ -197,6 +197,10 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
 
     spec = _assembly_spec(cfg)
     o, s, v = cfg["optimize"], cfg["sampling"], cfg["verify"]
+    if spec is not None and o.driver == "margin":
+        loc = f"{cfg.source}: " if cfg.source else ""
+        raise ConfigError(f"{loc}[optimize] driver: 'margin' covers the single-disk reducer for now; "
+                          "use a DIRECT driver (scipy-direct) for an [assembly]")
     zone_names = ERRORS.zone_names if spec is None else spec.registry.zone_names
     bound_names = tuple(f.name for f in fields(OptimizeBoundsSection)
                         if f.name in zone_names or f.name not in ASSEMBLY_ERRORS)
