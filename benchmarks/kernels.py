@@ -7,9 +7,12 @@ from __future__ import annotations
 
 import json
 import os
+import resource
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -33,6 +36,15 @@ def _median_ms(fn, repeat: int) -> float:
     return statistics.median(times) * 1e3
 
 
+def _cpu_ms(fn, repeat: int) -> float:
+    """Mean CPU ms of ``fn`` on this process (after a warm-up)."""
+    fn()
+    t = time.process_time()
+    for _ in range(repeat):
+        fn()
+    return (time.process_time() - t) / repeat * 1e3
+
+
 def _process_start_seconds(case: Path) -> dict:
     """Wall time of two fresh `cyclo analyze` processes, one after the other (both load the JIT cache
     written by the warm-up above): start-up, imports, cache load and one 361-angle analysis."""
@@ -43,6 +55,26 @@ def _process_start_seconds(case: Path) -> dict:
         subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, "NUMBA_NUM_THREADS": "1"})
         out[key] = time.perf_counter() - t
     return out
+
+
+def _analyze_dir_per_case_ms(case: Path, cases: int = 200) -> float:
+    """CPU ms per case of ``cyclo analyze --case DIR --json --maxima grid`` (issue 19, item 7): a directory
+    of ``cases`` copies of ``case`` less a directory of one, both in fresh processes (start-up cancels)."""
+    def run(folder: Path) -> float:  # CPU seconds of the process (wall time is load-sensitive here)
+        cmd = [sys.executable, "-m", "pipelines.cli", "analyze", "--case", str(folder), "--json", "--maxima", "grid"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env={**os.environ, "NUMBA_NUM_THREADS": "1"})
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+    with tempfile.TemporaryDirectory(prefix="cyclo-bench-cases-") as tmp:
+        one, many = Path(tmp, "one"), Path(tmp, "many")
+        one.mkdir(), many.mkdir()
+        shutil.copy(case, one / "c0.json")
+        for i in range(cases + 1):
+            shutil.copy(case, many / f"c{i}.json")
+        run(one)  # the JIT cache is warm before either is timed
+        return (min(run(many) for _ in range(2)) - min(run(one) for _ in range(2))) / cases * 1e3
 
 
 def bench_kernels(case_path: Path = EXAMPLE_CASE, repeat: int = 30) -> dict:
@@ -67,6 +99,10 @@ def bench_kernels(case_path: Path = EXAMPLE_CASE, repeat: int = 30) -> dict:
     result["speedup_exact_vs_fsolve"] = result["fsolve_tca_360_ms"] / result["exact_360_ms"]
     result["speedup_tpdpm_vs_fsolve"] = result["fsolve_tca_360_ms"] / result["tpdpm_360_ms"]
     result.update(_process_start_seconds(case_path))
+    # a directory of cases is kernel-bound when its CPU time per case is close to one analysis (<= 1.5x)
+    kernel_cpu_ms = _cpu_ms(lambda: analyze(g, grid_1, "exact"), repeat)
+    result["analyze_dir_per_case_cpu_ms"] = _analyze_dir_per_case_ms(case_path)
+    result["analyze_dir_per_case_vs_kernel"] = result["analyze_dir_per_case_cpu_ms"] / kernel_cpu_ms
     return result
 
 

@@ -20,6 +20,8 @@ import os
 import stat
 from pathlib import Path
 
+import numpy as np
+
 #: largest case file read, bytes: a trace of 10 teeth × 20 000 points is about 8 MB
 MAX_CASE_BYTES = 32 * 2 ** 20
 #: largest TOML config read, bytes
@@ -134,19 +136,18 @@ class _TooLong(ValueError):
     pass
 
 
+_OPENERS = np.frombuffer(b"[{", dtype=np.uint8)
+_CLOSERS = np.frombuffer(b"]}", dtype=np.uint8)
+
+
 def _depth(text: str) -> int:
     """Deepest nesting of ``[``/``{`` outside strings (a linear scan; strings removed first)."""
     import re
 
     stripped = re.sub(r'"(?:[^"\\]|\\.)*"', "", text)
-    depth = deepest = 0
-    for ch in re.sub(r"[^\[\]{}]", "", stripped):
-        if ch in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        else:
-            depth -= 1
-    return deepest
+    codes = np.frombuffer(stripped.encode("utf-8", "surrogatepass"), dtype=np.uint8)
+    step = np.isin(codes, _OPENERS).astype(np.int64) - np.isin(codes, _CLOSERS)
+    return int(np.cumsum(step).max(initial=0))  # the running depth, as a scan of the brackets counts it
 
 
 def parse_user_json(path, text: str, what: str = "case file"):

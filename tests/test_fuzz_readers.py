@@ -183,3 +183,43 @@ def test_fuzz_inspection_files(tmp_path_factory, name, data):
     shutil.copytree(EXAMPLES / "inspection" / "csv", lot)
     (lot / name).write_bytes(data)
     clean_outcome(["ingest", lot, "-c", lot / "cyclo.toml", "--check"], d, {"lot"})
+
+
+# ------------------------------------------------------------------ the nesting scan of user JSON
+def _depth_by_scan(text: str) -> int:
+    """The plain character scan the vectorised ``engine.userfiles._depth`` replaced (strings removed)."""
+    import re
+
+    depth = deepest = 0
+    for ch in re.sub(r'"(?:[^"\\]|\\.)*"', "", text):
+        if ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def _json_depth(value) -> int:
+    if isinstance(value, dict):
+        return 1 + max((_json_depth(v) for v in value.values()), default=0)
+    if isinstance(value, list):
+        return 1 + max((_json_depth(v) for v in value), default=0)
+    return 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(json_values)
+def test_depth_of_user_json__is_its_nesting(value):
+    from engine.userfiles import _depth
+
+    text = json.dumps(value)
+    assert _depth(text) == _json_depth(value) == _depth_by_scan(text)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=60))
+def test_depth_of_any_text__equals_the_character_scan(text):
+    from engine.userfiles import _depth
+
+    assert _depth(text) == _depth_by_scan(text)
