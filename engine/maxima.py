@@ -41,11 +41,13 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
            full_cycle: bool = False, grid_step_deg: float | None = None,
            tol_arcsec: float = DEFAULT_TOL_ARCSEC, tol_mm: float = DEFAULT_TOL_MM,
            ke_limit_arcsec: float | None = None, backlash_limit_arcsec: float | None = None,
-           chunk: int = 64) -> dict:
+           refine: bool = True, chunk: int = 64) -> dict:
     """Extrema of KE, backlash and clearance of every reducer over φ1 ∈ [start_deg, stop_deg].
 
     ``stop_deg`` defaults to 360° (or 360·nc° with ``full_cycle``). With both limits given, a reducer
-    whose grid bounds already decide pass/fail (fail: value > limit or interference) is not refined.
+    whose grid bounds already decide pass/fail (fail: value > limit or interference) is not refined;
+    with ``refine=False`` neither is one they leave undecided (``passes_limits`` −1, bounded only: a
+    screen, for a finer grid or a full refinement to take up).
     ``grid_step_deg`` is the coarse grid (default 5°, or 10° with limits); ``tol_*`` the refinement
     tolerance on each extremum. Runs on the calling thread, ``chunk`` reducers per kernel call
     (spreading work over cores is the executor's job: ``pipelines.executor.Executor.maxima``).
@@ -82,7 +84,7 @@ def maxima(geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | 
     for lo in range(0, n, max(1, int(chunk))):
         s = slice(lo, min(lo + max(1, int(chunk)), n))
         maxima_batch(single_disk_batch(g, s), grid, float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm),
-                     Limits(use_limits, ke_lim, bl_lim), res[s])
+                     Limits(use_limits, ke_lim, bl_lim, bool(refine)), res[s])
 
     best, arg, upper = res[:, 0:4], res[:, 4:8], res[:, 8:12]
     with np.errstate(invalid="ignore"):

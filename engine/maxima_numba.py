@@ -69,8 +69,10 @@ MAX_REFINE_POINTS = 5000
 #: the evaluated angles of one reducer: angle ``x`` (cap,), objective values, slopes and branch ids
 #: (cap, N_OBJ), every pin's clearance, its slope and the tooth it faces (cap, np)
 Points = namedtuple("Points", ["x", "val", "der", "br", "g", "dg", "k"])
-#: limits against which a reducer may be decided on its grid bounds: (use them, KE rad, backlash rad)
-Limits = namedtuple("Limits", ["use", "ke_rad", "backlash_rad"])
+#: limits against which a reducer may be decided on its grid bounds: (use them, KE rad, backlash rad,
+#: refine a reducer they leave undecided: with False it is returned bounded only, decision −1, for a
+#: finer screen to take up)
+Limits = namedtuple("Limits", ["use", "ke_rad", "backlash_rad", "refine"])
 
 
 @njit
@@ -270,7 +272,7 @@ def reducer_maxima(prof, ring, ea, grid_rad, tol_rad, tol_mm, limits, result):
                 and upper[2] <= bl_limit_rad:
             decision = 0.0
     n_pts = m
-    bounded_only = decision >= 0.0
+    bounded_only = decision >= 0.0 or (use_limits and not limits.refine)
     if not bounded_only:
         while top > 0:
             top -= 1
@@ -292,6 +294,7 @@ def reducer_maxima(prof, ring, ea, grid_rad, tol_rad, tol_mm, limits, result):
                 continue
             if n_pts == cap:
                 bounded_only = True
+                top += 1  # the interval just popped stays on the stack: it bounds the maxima too
                 break
             c = n_pts
             n_pts += 1
@@ -317,7 +320,7 @@ def reducer_maxima(prof, ring, ea, grid_rad, tol_rad, tol_mm, limits, result):
         if bounded_only:
             # what is left on the stack bounds the maxima
             upper[:] = best
-            for s in range(top + 1):
+            for s in range(top):
                 _bounds_of(pt, st_a[s], st_b[s], K, K_pin, ub, at)
                 for o in range(N_OBJ):
                     upper[o] = max(upper[o], ub[o])

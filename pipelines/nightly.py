@@ -204,14 +204,15 @@ class Nightly:
 
     def optimize(self) -> StageRecord:
         from .optimize.config import optimize_config
-        from .optimize.runner import optimize
+        from .optimize.runner import optimize, progress_budget
 
         problem = optimize_config(self.cfg)
 
         def work():
             from .progress import optimize_progress
 
-            with optimize_progress(self.progress, problem.evaluations, "optimize") as update:
+            budget, unit = progress_budget(problem)
+            with optimize_progress(self.progress, budget, "optimize", unit) as update:
                 result = optimize(problem, self.lake, on_progress=update, executor=self.executor())
             if result.recommendation is None or (result.best is None and result.recommendation.verdict is None):
                 raise StageFailed("optimize", f"no feasible point in {problem.evaluations} evaluations "
@@ -224,9 +225,10 @@ class Nightly:
             if rec.verdict == "FAIL":
                 raise StageFailed("optimize", f"no recommendation passed fresh verification in {rec.steps} repair "
                                   f"steps (run {result.run_id} is recorded)", 3)
-            return result.run_id, s, (f"recommendation f = {rec.objective_mm:.4f} mm (optimum "
-                                      f"{optimum:.4f}, {rec.steps} repair steps), fresh "
-                                      f"verification {rec.verdict} -> {result.run_id}")
+            path = rec.objective_path(optimum if result.best is not None else None, problem.zone_step_mm)
+            s |= {"rounded_objective_mm": rec.rounded_objective_mm, "stream": result.stream_note}
+            return result.run_id, s, (f"recommendation f = {rec.objective_mm:.4f} mm ({path}), fresh "
+                                      f"verification {rec.verdict}; {result.stream_note} -> {result.run_id}")
 
         def committed(_key_value):
             """An optimize run of this exact problem committed outside the nightly (cyclo optimize)."""

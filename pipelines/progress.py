@@ -101,14 +101,15 @@ def progress_bar(enabled: bool, description: str, total: int):
 
 
 @contextmanager
-def optimize_progress(enabled: bool, budget: int, label: str):
-    """Live display on stderr: evaluations, best feasible objective, feasible count, rate (progress
-    lines off a terminal; nothing when ``enabled`` is false or ``--quiet``)."""
+def optimize_progress(enabled: bool, budget: int, label: str, unit: str = "evals"):
+    """Live display on stderr: evaluations (``unit``: what the budget counts, e.g. the margin driver's
+    exact passes), best feasible objective, feasible count, rate (progress lines off a terminal;
+    nothing when ``enabled`` is false or ``--quiet``)."""
     if not enabled or _VERBOSITY == 0:
         yield None
         return
     if _lines_wanted():
-        lines = LineProgress(label, budget, "evals")
+        lines = LineProgress(label, budget, unit)
 
         def update_line(p) -> None:
             best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
@@ -124,7 +125,7 @@ def optimize_progress(enabled: bool, budget: int, label: str):
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     # compact enough for an 80-column terminal: rich truncates (and drops the count) when it overflows
-    columns = (TextColumn("{task.description} {task.completed}/{task.total} evals,"), TextColumn("{task.fields[status]}"),
+    columns = (TextColumn("{task.description} {task.completed}/{task.total} " + unit + ","), TextColumn("{task.fields[status]}"),
                BarColumn(bar_width=None), TimeElapsedColumn())
     with _rich_progress(columns, label, budget, status="") as (progress, task):
 

@@ -33,6 +33,7 @@ def result_summary(result) -> dict:
         "maxima_method": maxima_method(c).label, "max_failure_rate": c.max_failure_rate,
         "confidence": c.confidence, "allowed_failures": max_allowed_failures(c.samples, c.max_failure_rate, c.confidence),
         "n_refined": sum(e.n_refined for e, _, _ in result.records), "recommendation": None,
+        "stream": result.stream_note,
     }
     if c.assembly is not None:
         out["assembly"] = {"disks": c.assembly.disks, "nw": c.assembly.nw,
@@ -56,7 +57,8 @@ def result_summary(result) -> dict:
             "objective_mm": rec.objective_mm, "tolerance_zones_mm": rec.tolerances.as_dict(),
             "dRp_mm": rec.modification.dRp, "dRrp_mm": rec.modification.dRrp, "zone_step_mm": c.zone_step_mm,
             "it_grades": it_grades(c, rec.tolerances), "drawing": drawing_form(c, rec.tolerances),
-            "repair_steps": rec.steps,
+            "repair_steps": rec.steps, "rounded_objective_mm": rec.rounded_objective_mm,
+            "objective_path": rec.objective_path(None if best is None else best.objective_mm, c.zone_step_mm),
             "verdict": rec.verdict, "verifications": [w.as_dict() for w in rec.verifications],
             "plan": None if v is None or v.plan is None else v.plan.as_dict(),
             "claims": [] if v is None else [v.mode_text(v.ke), v.mode_text(v.backlash)],
@@ -90,6 +92,7 @@ def print_summary(s: dict, lake_opt: str) -> None:
     if s.get("plan") is None:
         lines.append(f"  feasible = each mode's {100 * s['confidence']:g} % Clopper–Pearson bound ≤ Pc = "
                      f"{s['max_failure_rate']:g} (≤ {s['allowed_failures']} failures of {s['samples']})")
+    lines.append(f"  {s['stream']}")
     lines.append(f"  feasible points {s['n_feasible']}, reducers evaluated {s['n_samples_evaluated']} "
                  f"(of {s['evaluations'] * s['samples']} in full passes), refined {s['n_refined']}")
     if s.get("plan") is not None:
@@ -109,8 +112,7 @@ def print_summary(s: dict, lake_opt: str) -> None:
                      f"(thesis prints −f)")
     r = s["recommendation"]
     if r is not None:
-        lines.append(f"  recommendation (rounded down to {r['zone_step_mm']:g} mm, {r['repair_steps']} repair steps): "
-                     f"f = {r['objective_mm']:.4f} mm")
+        lines.append(f"  recommendation f = {r['objective_mm']:.4f} mm ({r['objective_path']})")
         units = s.get("assembly", {}).get("zone_units", {})
         lines.append("  tolerance zones, mm: " + ", ".join(f"{k} {v:.4f}" for k, v in r["tolerance_zones_mm"].items()
                                                            if units.get(k, "mm") == "mm"))
@@ -185,7 +187,7 @@ def optimize_command(
     """
     from ..optimize.config import load_optimize_config
     from ..optimize.recorder import JournalBusy
-    from ..optimize.runner import HotStartMismatch, optimize
+    from ..optimize.runner import HotStartMismatch, optimize, progress_budget
 
     the_lake = Lake(lake)
     lake_opt = f" --lake {lake}" if lake else ""
@@ -210,9 +212,10 @@ def optimize_command(
             _report_identical(the_lake, earlier, as_json, lake_opt)
             return
     label = f"optimize class {problem.problem_class}"
+    budget, unit = progress_budget(problem)
     try:
         with cli_executor(cfg, executor, scheduler, problem.threads) as ex, \
-                optimize_progress(not as_json, problem.evaluations, label) as update:
+                optimize_progress(not as_json, budget, label, unit) as update:
             result = optimize(problem, the_lake, on_progress=update, fresh=fresh, run_id=run_id, executor=ex)
     except JournalBusy as exc:
         fail(str(exc))

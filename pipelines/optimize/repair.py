@@ -17,6 +17,7 @@ from the point of best merit (the least infeasible): the fresh verification is t
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,6 +47,28 @@ class Recommendation:
     @property
     def verdict(self) -> str | None:
         return None if self.verification is None else self.verification.verdict
+
+    @property
+    def rounded_objective_mm(self) -> float:
+        """f of the design first verified (the optimum rounded down to the zone grid, before any repair)."""
+        return self.verifications[0].objective_mm if self.verifications else self.objective_mm
+
+    def objective_path(self, optimum_mm: float | None, zone_step_mm: float) -> str:
+        """Where f went from the driver's optimum to the recommendation, and why: the rounding down
+        to the zone grid (a DIRECT optimum lies off the grid; each zone loses up to one step times its
+        weight), then the repair steps (each after a failed fresh verification)."""
+        rounded, final = self.rounded_objective_mm, self.objective_mm
+        parts = []
+        if optimum_mm is not None and math.isfinite(optimum_mm):
+            parts.append(f"optimum f = {optimum_mm:.4f} mm")
+            if abs(rounded - optimum_mm) > 1e-12:
+                parts.append(f"rounded down to the {1000 * zone_step_mm:g} µm zone grid: f = {rounded:.4f} mm "
+                             f"({rounded - optimum_mm:+.4f} mm, {100 * (rounded - optimum_mm) / optimum_mm:+.1f} %)")
+            else:
+                parts.append("on the zone grid")
+        parts.append(f"{self.steps} repair step{'s' if self.steps != 1 else ''}"
+                     + (f": f = {final:.4f} mm ({final - rounded:+.4f} mm)" if self.steps else ""))
+        return "; ".join(parts)
 
 
 def plan_recommendation(problem, x) -> Recommendation:

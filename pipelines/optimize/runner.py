@@ -67,6 +67,29 @@ class OptimizeResult:
     def n_feasible(self) -> int:
         return sum(1 for e, _, _ in self.records if e.is_feasible)
 
+    @property
+    def stream_note(self) -> str:
+        """The optimisation stream's size and why it is that size."""
+        from ..sections import samples_needed
+
+        c = self.config
+        if self.plan is not None:
+            return (f"stream of N = {c.samples:,} reducers: at least the verification plan's n = {self.plan.n:,} "
+                    f"(common random numbers: every point rescales the same draws); a point is accepted with at "
+                    f"most {self.stream_allowance} failures per mode there, the most whose one-sided 95 % "
+                    f"Clopper–Pearson bound is ≤ AQL {self.plan.aql:g} (the plan's c = {self.plan.c}: the rest is "
+                    f"room for the selection bias of the best of many points on one stream)")
+        auto = samples_needed(c.max_failure_rate, c.confidence)
+        why = (f"the fewest that can show Pc = {c.max_failure_rate:g} at {100 * c.confidence:g} % with no failure "
+               f"([optimize] samples = \"auto\")" if c.samples == auto else "[optimize] samples as set")
+        note = f"stream of N = {c.samples:,} reducers: {why}"
+        if c.verify:
+            n = c.verification_plan().n
+            if n > c.samples:
+                note += (f"; the DIRECT drivers take N as given, below the verification plan's n = {n:,}, so the "
+                         f"claim rests on the fresh verification alone (the margin driver uses at least the plan's n)")
+        return note
+
 
 def best_feasible(records) -> tuple[int | None, Evaluation | None]:
     best_i, best = None, None
@@ -207,6 +230,16 @@ def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=No
 MARGIN_DRIVER = "margin"
 
 
+def progress_budget(config: OptimizeConfig) -> tuple[int, str]:
+    """What a progress display counts for ``config``'s driver: DIRECT's evaluation budget, or the
+    margin driver's exact passes at most (``pipelines.optimize.margin.MAX_PASSES``)."""
+    if config.driver == MARGIN_DRIVER:
+        from .margin import MAX_PASSES
+
+        return MAX_PASSES, "exact passes"
+    return config.evaluations, "evals"
+
+
 def _evaluation(p, problem: ToleranceProblem, ls) -> Evaluation:
     """The recorder row of one exact pass of the margin-guided search."""
     from ..reliability.bounds import upper_bound
@@ -248,7 +281,7 @@ def optimize_margin(config: OptimizeConfig, lake: Lake | None = None, *, on_prog
         if on_progress is not None:
             feasible = [r[0] for r in records if r[0].is_feasible]
             best = max(feasible, key=lambda r: r.objective_mm) if feasible else None
-            on_progress(Progress(len(records), config.evaluations, len(feasible), best, e, False,
+            on_progress(Progress(len(records), progress_budget(config)[0], len(feasible), best, e, False,
                                  time.perf_counter() - t0, len(records)))
 
     outcome = sound_optimize(ls, plan, on_pass=on_pass)

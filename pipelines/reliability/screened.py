@@ -21,6 +21,12 @@ from engine.analysis import input_grid_deg
 from engine.errors import is_failure
 
 METHODS = ("refined", "grid")
+#: the staged screen of refined maxima (measured, docs/recommendations_measured.md): a 15° grid
+#: (25 exact solves) decides most reducers of a design near its optimum; the few it leaves open get
+#: the 10° grid (37 solves), then full refinement. Not coarser: on a 30° grid the backlash bound
+#: falls below the refined maximum (the curvature estimate from so few intervals is too small; at 20°
+#: the worst of 1000 reducers kept only 0.18″ of room), at 15° it held on every reducer checked
+SCREEN_STEPS_DEG = (15.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,9 @@ class MaximaMethod:
     stop_deg: float = 360.0
     step_deg: float = 10.0
     solver: str = "exact"
+    #: refined maxima: the coarse grids of the limits screen, coarsest first (each screens only the
+    #: reducers the previous one left open; the last is ``engine.maxima.DEFAULT_SCREEN_STEP_DEG``)
+    screen_steps_deg: tuple = SCREEN_STEPS_DEG
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -63,6 +72,26 @@ class ModeFlags:
     max_backlash_arcsec: np.ndarray | None = None
 
 
+def _proven(r: dict, ke_limit_arcsec: float, backlash_limit_arcsec: float):
+    """Per mode, what the bounds of a limits screen prove: (KE fails, backlash fails, KE passes, backlash passes)."""
+    from engine.exact_numba import INTERFERENCE_TOL_MM
+
+    interf = np.asarray(r["is_interfering"], bool)
+    with np.errstate(invalid="ignore"):
+        clear_proven = r["min_clearance_bound_mm"] >= -INTERFERENCE_TOL_MM
+        ke_fail = interf | (r["max_ke_arcsec"] > ke_limit_arcsec)
+        bl_fail = interf | (r["max_backlash_arcsec"] > backlash_limit_arcsec)
+        ke_pass = ~interf & clear_proven & (r["max_ke_bound_arcsec"] <= ke_limit_arcsec)
+        bl_pass = ~interf & clear_proven & (r["max_backlash_bound_arcsec"] <= backlash_limit_arcsec)
+    return ke_fail, bl_fail, ke_pass, bl_pass
+
+
+def _open(r: dict, ke_limit_arcsec: float, backlash_limit_arcsec: float) -> np.ndarray:
+    """Reducers of a limits screen with a mode its bounds do not decide (a refined reducer is decided)."""
+    ke_fail, bl_fail, ke_pass, bl_pass = _proven(r, ke_limit_arcsec, backlash_limit_arcsec)
+    return np.asarray(r["is_bounded_only"], bool) & ~((ke_fail | ke_pass) & (bl_fail | bl_pass))
+
+
 def _worst(values: np.ndarray, ok: np.ndarray) -> float:
     v = values[ok & np.isfinite(values)]
     return float(v.max()) if v.size else math.nan
@@ -80,21 +109,24 @@ def mode_flags(executor, geometry, how: MaximaMethod, ke_limit_arcsec: float,
         return ModeFlags(ke, bl, interf, geometry.n, _worst(r["max_ke_arcsec"], ok),
                          _worst(r["max_backlash_arcsec"], ok), np.asarray(r["min_clearance_mm"], float),
                          np.asarray(r["max_ke_arcsec"], float), np.asarray(r["max_backlash_arcsec"], float))
-    from engine.exact_numba import INTERFERENCE_TOL_MM
-
-    r = executor.maxima(geometry, how.start_deg, how.stop_deg, ke_limit_arcsec=ke_limit_arcsec,
-                        backlash_limit_arcsec=backlash_limit_arcsec)
+    limits = dict(ke_limit_arcsec=ke_limit_arcsec, backlash_limit_arcsec=backlash_limit_arcsec, refine=False)
+    # the screen: the coarsest grid first; a reducer it leaves open is screened again on the next grid,
+    # and one the last grid leaves open is refined in full below
+    r = executor.maxima(geometry, how.start_deg, how.stop_deg, grid_step_deg=how.screen_steps_deg[0], **limits)
+    r = {k: np.array(v, copy=True) for k, v in r.items() if k != "method"}
+    for step in how.screen_steps_deg[1:]:
+        idx = np.flatnonzero(_open(r, ke_limit_arcsec, backlash_limit_arcsec))
+        if idx.size == 0:
+            break
+        finer = executor.maxima(geometry[idx], how.start_deg, how.stop_deg, grid_step_deg=step, **limits)
+        for k, v in r.items():
+            v[idx] = finer[k]
     interf = np.asarray(r["is_interfering"], bool).copy()
     bounded = np.asarray(r["is_bounded_only"], bool)
     ke_val, bl_val = r["max_ke_arcsec"].copy(), r["max_backlash_arcsec"].copy()
     clearance = np.asarray(r["min_clearance_mm"], float).copy()
-    with np.errstate(invalid="ignore"):
-        clear_proven = r["min_clearance_bound_mm"] >= -INTERFERENCE_TOL_MM
-        ke_fail_proven = interf | (ke_val > ke_limit_arcsec)
-        bl_fail_proven = interf | (bl_val > backlash_limit_arcsec)
-        ke_pass_proven = ~interf & clear_proven & (r["max_ke_bound_arcsec"] <= ke_limit_arcsec)
-        bl_pass_proven = ~interf & clear_proven & (r["max_backlash_bound_arcsec"] <= backlash_limit_arcsec)
-    open_ = bounded & ~((ke_fail_proven | ke_pass_proven) & (bl_fail_proven | bl_pass_proven))
+    ke_fail_proven, bl_fail_proven, _, _ = _proven(r, ke_limit_arcsec, backlash_limit_arcsec)
+    open_ = _open(r, ke_limit_arcsec, backlash_limit_arcsec)
     n_refined = int((~bounded).sum())
     if open_.any():
         idx = np.flatnonzero(open_)
