@@ -293,7 +293,8 @@ class OptimizeSection:
                                  default=0.9)
     max_repairs: int = _help("repair: back-off steps at most before giving up", default=30)
     it_grade: int = _help("0: the [optimize_bounds] box as given; 1..18: the upper bounds of the size-type zones "
-                          "A_Rrp, A_Rp at most half the ISO 286 IT grade's diameter tolerance (thesis §5.2 item 4)",
+                          "(the pin radius A_Rrp; an assembly's pin and hole radii; not the position zones such as A_Rp) at most "
+                          "half the ISO 286 IT grade's diameter tolerance (thesis §5.2 item 4)",
                           default=0)
     threads: int = _help("engine threads", default=2)
 

@@ -169,5 +169,5 @@ def test_it_grade__caps_the_size_type_zones_and_the_output_names_the_grades():
 
     c = load_optimize_config(None, ["optimize.it_grade=6"])[1]
     assert c.bounds_mm["A_Rrp"] == (0.001, 0.004)  # IT6 at 6 mm: 8 µm on the diameter
-    assert c.bounds_mm["A_Rp"] == (0.001, 0.0095)  # IT6 at 60 mm: 19 µm
+    assert c.bounds_mm["A_Rp"] == (0.001, 0.01)  # a radial position of the pin centre, not a size
     assert c.bounds_mm["Re"] == (0.001, 0.01)  # not a size

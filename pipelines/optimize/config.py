@@ -218,7 +218,7 @@ def optimize_config(cfg: Config) -> OptimizeConfig:
     )
     bounds = {k: c.bounds_mm[k] for k in c.variable_names}
     if o.it_grade:
-        bounds = it_grade_bounds(bounds, c.design, o.it_grade, cfg.source)
+        bounds = it_grade_bounds(bounds, c.design, o.it_grade, cfg.source, c.assembly)
     c = OptimizeConfig(**{**c.__dict__, "bounds_mm": bounds})
     if c.verify:
         loc = f"{cfg.source}: " if cfg.source else ""
@@ -281,17 +281,19 @@ def check_sizes(c: OptimizeConfig, source=None) -> None:
 
 
 #: size-type zones (a radius) and their nominal diameter for ISO 286: zone ≤ IT(grade, 2R) / 2
-SIZE_ZONES = {"A_Rrp": lambda d: 2 * d.Rrp, "A_Rp": lambda d: 2 * d.Rp}
-
-
-def it_grade_bounds(bounds: dict, design: Design, grade: int, source=None) -> dict:
-    """``bounds`` with the upper bound of each size-type zone capped at half the IT ``grade`` tolerance."""
+def it_grade_bounds(bounds: dict, design: Design, grade: int, source=None, assembly=None) -> dict:
+    """``bounds`` with the upper bound of each size-type zone capped at half the IT ``grade`` tolerance
+    (the diameter tolerance 2·TZ within the grade). Sizes only (``pipelines.reliability.drawing``: the
+    pin radius, an assembly's output-pin and hole radii); a position zone such as A_Rp is no IT size."""
+    from ..reliability.drawing import size_nominals
     from ..reliability.rounding import it_tolerance_mm
 
     out = dict(bounds)
-    for name, nominal in SIZE_ZONES.items():
+    for name, nominal in size_nominals(design, assembly).items():
+        if name not in out:
+            continue
         lo, hi = out[name]
-        cap = it_tolerance_mm(grade, nominal(design)) / 2
+        cap = it_tolerance_mm(grade, nominal) / 2
         if cap < lo:
             loc = f"{source}: " if source else ""
             raise ConfigError(f"{loc}[optimize] it_grade: IT{grade} gives {name} at most {cap:g} mm, below its "

@@ -155,6 +155,13 @@ def _nominals(design, assembly) -> dict:
     return out
 
 
+def size_nominals(design, assembly=None) -> dict:
+    """Zone name -> nominal diameter (mm) of every zone that is a *size* (ISO 286-1 applies), the
+    zones of ``assembly`` included: the only zones an IT grade describes."""
+    nominals = _nominals(design, assembly)
+    return {k: nominals[k] for k, (kind, _) in CALLOUTS.items() if kind == "size" and k in nominals}
+
+
 def callout(zone: str, tz: float, unit: str = "mm", nominal_mm: float | None = None) -> Callout:
     """The drawing form of zone ``zone`` of width ``tz`` (``unit``); ``nominal_mm``: a size's nominal diameter."""
     if not (math.isfinite(tz) and tz >= 0):
