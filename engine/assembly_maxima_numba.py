@@ -53,13 +53,18 @@ GOLD = 0.3819660112501051
 XTOL_RAD = 1e-10
 #: golden-section steps per candidate at most (from a 20° bracket to XTOL_RAD takes about 45)
 MAX_STEPS = 80
-#: extra columns of a refined row after the N_SUMMARY grid-style columns: evaluations beyond the grid
-N_REFINED = N_SUMMARY + 1
+#: a refined row: the N_SUMMARY grid-style columns, the evaluations beyond the grid (column N_SUMMARY),
+#: then where the first four objectives peak (input angles, rad; NaN where undefined): the lag's maximum,
+#: its minimum, the backlash's maximum and the clearance's minimum
+N_REFINED = N_SUMMARY + 1 + 4
+#: the first column of the angles
+ARG_COLUMN = N_SUMMARY + 1
 
 #: what every evaluation of a refinement needs: the (prepared) reducer, the solver, the single-angle
-#: scratch, the objective values at the angle (N_OBJ,), the best values so far (N_OBJ,) and the flags
-#: (interference seen, hole interference seen, binding seen, evaluations)
-Refinement = namedtuple("Refinement", ["reducer", "use_tpdpm", "work", "vals", "best", "flags"])
+#: scratch, the objective values at the angle (N_OBJ,), the best values so far (N_OBJ,), the angles where
+#: they were found (N_OBJ,) and the flags (interference seen, hole interference seen, binding seen,
+#: evaluations)
+Refinement = namedtuple("Refinement", ["reducer", "use_tpdpm", "work", "vals", "best", "arg", "flags"])
 
 
 @njit
@@ -77,12 +82,12 @@ def objectives(lag, lead, state, gmin, vals):
 def _evaluate(phi1, ctx):
     """Objectives at φ1 into ``ctx.vals``; raise ``ctx.best``; flags[0] interference seen, [1] hole
     interference seen, [2] binding seen, [3] evaluations (``ctx``: a :data:`Refinement`)."""
-    vals, best, flags = ctx.vals, ctx.best, ctx.flags
+    vals, best, arg, flags = ctx.vals, ctx.best, ctx.arg, ctx.flags
     lag, lead, st, gmin = assembly_angle(ctx.reducer, phi1, ctx.use_tpdpm, ctx.work)
     objectives(lag, lead, st, gmin, vals)
     for o in range(N_OBJ):
         if vals[o] > best[o]:
-            best[o] = vals[o]
+            best[o], arg[o] = vals[o], phi1
     if st == INTERFERING or st == HOLE_INTERFERING:
         flags[0] = 1
     if st == HOLE_INTERFERING:
@@ -205,8 +210,8 @@ def refine_assembly(reducer, x, grid, disk_clearance, lag_branch, lead_branch, u
 
     ``reducer`` prepared (:func:`engine.contact_numba.prepare`); ``grid``: its
     :data:`engine.records.OutputCurves` on the grid ``x`` (lag, lead, state used); ``disk_clearance``
-    (N, m). Columns as :func:`engine.assembly_numba.grid_summary`, then the evaluations beyond the grid.
-    ``lag_branch, lead_branch`` (m,): the contact (disk, pin) that sets the lag and lead at each grid
+    (N, m). Columns as :func:`engine.assembly_numba.grid_summary`, then the evaluations beyond the grid,
+    then the angles of the extrema (:data:`N_REFINED`). ``lag_branch, lead_branch`` (m,): the contact (disk, pin) that sets the lag and lead at each grid
     angle (−1 where none), whose changes mark the kinks of −δ− and of the backlash.
     Interference, hole interference or binding met only between grid angles count as one angle.
     """
@@ -216,6 +221,7 @@ def refine_assembly(reducer, x, grid, disk_clearance, lag_branch, lead_branch, u
     vals = np.empty(N_OBJ)
     F = np.empty((N_OBJ, m))
     best = np.full(N_OBJ, -math.inf)
+    arg = np.full(N_OBJ, math.nan)
     for i in range(m):
         gmin = math.inf
         for d in range(n_disks):
@@ -223,9 +229,10 @@ def refine_assembly(reducer, x, grid, disk_clearance, lag_branch, lead_branch, u
         objectives(lag[i], lead[i], state[i], gmin, vals)
         for o in range(N_OBJ):
             F[o, i] = vals[o]
-            best[o] = max(best[o], vals[o])
+            if vals[o] > best[o]:
+                best[o], arg[o] = vals[o], x[i]
     flags = np.zeros(4, np.int64)
-    ctx = Refinement(reducer, use_tpdpm, new_angle_work(npins, n_disks), vals, best, flags)
+    ctx = Refinement(reducer, use_tpdpm, new_angle_work(npins, n_disks), vals, best, arg, flags)
     tols = (tol_rad, tol_rad, tol_rad, tol_mm, tol_rad)
     untracked = np.full(m, -1, np.int64)
     both = np.empty(m, np.int64)
@@ -251,6 +258,8 @@ def refine_assembly(reducer, x, grid, disk_clearance, lag_branch, lead_branch, u
     if row[4] > 0:
         row[5] = best[4] * RAD_TO_ARCSEC
     row[N_SUMMARY] = flags[3]
+    for o in range(4):
+        row[ARG_COLUMN + o] = arg[o]
 
 
 @njit

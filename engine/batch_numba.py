@@ -7,13 +7,10 @@ those of the single-disk thesis API (``engine.batch.evaluate``).
 import numpy as np
 
 from .accelerate import njit
-from .assembly_maxima_numba import contact_branches, refine_assembly
+from .assembly_maxima_numba import N_REFINED, contact_branches, refine_assembly  # noqa: F401 (N_REFINED re-exported)
 from .assembly_numba import N_SUMMARY, assembly_curves, grid_summary
 from .contact_numba import reducer_at
 from .records import DiskCurves, OutputCurves
-
-#: columns of a refined row: the grid summary's, then the evaluations beyond the grid
-N_REFINED = N_SUMMARY + 1
 
 
 @njit

@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from engine import Design, Modification, analyze, geometry_from_errors, input_grid_deg
 from engine.maxima import maxima
-from engine.measured_maxima import DEFAULT_TOL_ARCSEC, measured_maxima
+from engine.measured_maxima import DEFAULT_TOL_ARCSEC, DEFAULT_TOL_MM, measured_maxima
 from engine.measured_profile import measured_profile, synthetic_trace
 
 DESIGN, MOD = Design(nc=10, Rp=30.0, Rrp=3.0, e=1.1), Modification(0.02, 0.03)
@@ -43,7 +43,8 @@ def test_refined_maxima_bound_a_dense_scan(amplitude_um, waves, phase, offset_um
         assert got[key] >= ref - 2 * DEFAULT_TOL_ARCSEC, key
         assert got[key] <= ref + 0.1, key
         assert got[key] >= (grid.max_ke_arcsec if key == "max_ke_arcsec" else grid.max_backlash_arcsec) - 1e-9
-    assert got["min_clearance_mm"] <= dense.min_clearance_mm + 1e-10
+    # within the refinement's clearance tolerance of the dense scan's minimum (1e-7 mm)
+    assert got["min_clearance_mm"] <= dense.min_clearance_mm + DEFAULT_TOL_MM
     assert got["min_clearance_mm"] >= dense.min_clearance_mm - 1e-5
     # where it says the extrema lie, the kernel gives them back
     at = analyze(geometry, [got["backlash_argmax_deg"]], "exact", profile=profile)
