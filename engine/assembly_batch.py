@@ -24,7 +24,7 @@ REFINE_GRID_STEP_DEG = 1.0
 
 def evaluate_assemblies(geometry: AssemblyGeometry, input_deg, solver: str = "exact", *, refine: bool = False,
                         tol_arcsec: float = DEFAULT_TOL_ARCSEC, tol_mm: float = DEFAULT_TOL_MM,
-                        profiles=None) -> dict[str, np.ndarray]:
+                        profiles=None, row_profiles=None) -> dict[str, np.ndarray]:
     """Per-assembly summaries over ``input_deg`` (degrees), on the calling thread (one compiled kernel).
 
     Returns arrays of length n: :data:`SUMMARY_COLUMNS` (maxima NaN when no angle is free), and
@@ -43,7 +43,9 @@ def evaluate_assemblies(geometry: AssemblyGeometry, input_deg, solver: str = "ex
 
     ``profiles``: per disk a traced profile (``engine.measured_profile.MeasuredProfile``, the disk's
     profile in every assembly of the batch) or None (its parametric profile); absent, every disk is
-    parametric. Traced disks run through the same kernels (engine/contact_numba.py). With ``refine``
+    parametric. ``row_profiles`` instead: per assembly such a list (each assembly its own traces; None
+    for an assembly whose disks are all parametric), one table of the traces the batch references.
+    Traced disks run through the same kernels (engine/contact_numba.py). With ``refine``
     the result also has ``n_evaluations`` (single-angle evaluations beyond the grid).
     """
     if solver not in SOLVERS:
@@ -57,15 +59,22 @@ def evaluate_assemblies(geometry: AssemblyGeometry, input_deg, solver: str = "ex
     from .records import assembly_batch, traces_of
 
     g = geometry
-    profiles = [None] * g.disks if profiles is None else list(profiles)
-    if len(profiles) != g.disks:
-        raise ValueError(f"profiles: needs {g.disks} entries (one per disk, None for parametric), got {len(profiles)}")
-    traces, rows = traces_of(profiles, g.nc)
+    if row_profiles is not None:
+        if profiles is not None:
+            raise ValueError("give profiles (per disk) or row_profiles (per assembly), not both")
+        if len(row_profiles) != g.n:
+            raise ValueError(f"row_profiles: needs {g.n} entries (one per assembly), got {len(row_profiles)}")
+        flat = [p for row in row_profiles for p in ([None] * g.disks if row is None else _per_disk(row, g.disks))]
+        traces, rows = traces_of(flat, g.nc)
+        rows = rows.reshape(g.n, g.disks)
+    else:
+        traces, rows = traces_of(_per_disk([None] * g.disks if profiles is None else profiles, g.disks), g.nc)
+        rows = rows[None]
     res = np.empty((g.n, N_REFINED if refine else N_SUMMARY))
     if g.n:
-        evaluate_batch(assembly_batch(g, slice(None), traces, rows[None]), rad, solver == "tpdpm", bool(refine), float(tol_arcsec) / RAD_TO_ARCSEC,
-                       float(tol_mm), res)
-    out = {c: np.ascontiguousarray(res[:, k]) for k, c in enumerate(SUMMARY_COLUMNS)}
+        evaluate_batch(assembly_batch(g, slice(None), traces, rows), rad, solver == "tpdpm", bool(refine),
+                       float(tol_arcsec) / RAD_TO_ARCSEC, float(tol_mm), res)
+    out = {c: np.ascontiguousarray(res[:, k]) for k, c in enumerate(SUMMARY_COLUMNS)}  # the refined row's angles are left out
     for c in ("n_interfering_angles", "n_hole_interfering_angles", "n_binding_angles"):
         out[c] = out[c].astype(np.int64)
     out["is_interfering"] = out["n_interfering_angles"] > 0
@@ -73,3 +82,10 @@ def evaluate_assemblies(geometry: AssemblyGeometry, input_deg, solver: str = "ex
     if refine:
         out["n_evaluations"] = res[:, N_SUMMARY].astype(np.int64)
     return out
+
+
+def _per_disk(profiles, disks: int) -> list:
+    profiles = list(profiles)
+    if len(profiles) != disks:
+        raise ValueError(f"profiles: needs {disks} entries (one per disk, None for parametric), got {len(profiles)}")
+    return profiles

@@ -21,8 +21,13 @@ def default_threads() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk: int = 256) -> dict[str, np.ndarray]:
+def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk: int = 256,
+             profiles=None) -> dict[str, np.ndarray]:
     """Per-reducer summaries of ``geometry`` over ``input_deg`` (degrees).
+
+    ``profiles``: per reducer its disk's measured profile (``engine.measured_profile.MeasuredProfile``)
+    or None (its parametric profile); absent, every disk is parametric. A traced disk is a profile
+    record of the same kernels (engine/records.py): one call evaluates both kinds, each once.
 
     Returns numpy arrays of length n: ``max_ke_arcsec`` and ``max_backlash_arcsec`` (NaN when every
     angle interferes), ``n_interfering_angles``, ``min_clearance_mm`` and ``is_interfering``
@@ -32,17 +37,24 @@ def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk:
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     from .batch_numba import evaluate_batch
-    from .records import single_disk_batch
+    from .records import single_disk_batch, traces_of
 
     g = geometry
     n = g.n
+    if profiles is not None and len(profiles) != n:
+        raise ValueError(f"profiles: needs {n} entries (one per reducer, None for parametric), got {len(profiles)}")
     input_rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
     use_tpdpm = solver == "tpdpm"
     rows = np.empty((n, N_SUMMARY))
     chunk = max(1, int(chunk))
     for lo in range(0, n, chunk):
         s = slice(lo, min(lo + chunk, n))
-        evaluate_batch(single_disk_batch(g, s), input_rad, use_tpdpm, False, 0.0, 0.0, rows[s])
+        if profiles is None:
+            batch = single_disk_batch(g, s)
+        else:
+            traces, trace = traces_of(profiles[s], int(g.nc))
+            batch = single_disk_batch(g, s, trace[:, None], traces)
+        evaluate_batch(batch, input_rad, use_tpdpm, False, 0.0, 0.0, rows[s])
     # the one-disk reducer's summary row (engine.assembly_numba.grid_summary): columns 0, 1, 2 and 6
     out = {c: np.ascontiguousarray(rows[:, k]) for c, k in zip(SUMMARY_COLUMNS, (0, 1, 2, 6))}
     out["n_interfering_angles"] = out["n_interfering_angles"].astype(np.int64)

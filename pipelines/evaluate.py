@@ -23,8 +23,7 @@ from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.convert import results_to_table, table_to_geometry
 from .lake.store import ROW_GROUP_ROWS
 from .form_deviation import registrations_frame
-from .measured_eval import (assembly_profiles, evaluate_measured, evaluate_measured_assemblies, measured_profiles,
-                            profile_models_frame)
+from .measured_eval import assembly_profiles, measured_profiles, profile_models, profile_models_frame
 from .progress import progress_bar
 
 #: reducers per executor slot (thread or Dask worker) evaluated between two progress-bar updates
@@ -139,40 +138,46 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             counts["n_interfering"] += int(np.count_nonzero(out["is_interfering"]))
             for key, col in (("n_ke_failures", "is_ke_failure"), ("n_backlash_failures", "is_backlash_failure")):
                 counts[key] += int(pc.sum(table.column(col).cast("int64")).as_py() or 0)
+        # one partition type for every reducer kind: traced reducers go through the executor with the
+        # parametric ones, each partition carrying the measured profiles its rows reference, so each
+        # reducer is evaluated once, on its own profile, by the same task on threads and on Dask
         for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
+            index = np.asarray(batch.column("sample_index"), dtype=np.int64)
             if is_assembly_table(batch):  # the output's maxima (engine.assembly_batch), per chunk of assemblies
                 assemblies = table_to_assembly(batch)
+                row_profiles = [traced_assemblies.get(int(i)) for i in index] if traced_assemblies else None
                 a_step = ASSEMBLY_PROGRESS_ROWS * executor.slots
                 parts = []
                 for lo in range(0, assemblies.n, a_step):
                     part = assemblies[lo:lo + a_step]
-                    parts.append(executor.evaluate_assemblies(part, assembly_grid, settings.solver, refine=refine))
+                    chunk = None if row_profiles is None else row_profiles[lo:lo + a_step]
+                    parts.append(executor.evaluate_assemblies(part, assembly_grid, settings.solver, refine=refine,
+                                                              profiles=chunk))
                     advance(part.n)
                 out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-                if traced_assemblies:  # traced disks on their traces, maxima refined as the others
-                    models = evaluate_measured_assemblies(out, assemblies, batch.column("sample_index"),
-                                                          traced_assemblies, assembly_grid, settings.solver, refine)
-                    run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
+                if traced_assemblies:  # which rows ran on a trace
+                    run.write("result_profiles", profile_models_frame(index, profile_models(row_profiles)))
                 write_results(out, batch, assembly_method)
                 continue
             geometry = table_to_geometry(batch)
+            row_profiles = [profiles.get(int(i)) for i in index] if profiles else None
+            if row_profiles is not None and not any(p is not None for p in row_profiles):
+                row_profiles = None
             parts = []
             for lo in range(0, geometry.n, step):
                 part = geometry[lo:lo + step] if geometry.n > step else geometry
+                chunk = None if row_profiles is None else row_profiles[lo:lo + step]
                 if settings.maxima == "refined":
-                    parts.append(executor.maxima(part, settings.start_deg, settings.stop_deg))
+                    parts.append(executor.maxima(part, settings.start_deg, settings.stop_deg, profiles=chunk))
                 else:
-                    parts.append(executor.evaluate(part, grid, settings.solver))
+                    parts.append(executor.evaluate(part, grid, settings.solver, profiles=chunk))
                 advance(part.n)
             keys = [k for k in parts[0] if k != "method"]
             out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
-            method = settings.maxima_method
-            if profiles:  # reducers on their measured profile, maxima as the settings say
-                refined = (settings.start_deg, settings.stop_deg) if settings.maxima == "refined" else None
-                models = evaluate_measured(out, geometry, batch.column("sample_index"), profiles, grid,
-                                           settings.solver, refined_deg=refined)
-                run.write("result_profiles", profile_models_frame(batch.column("sample_index"), models))
-            write_results(out, batch, method)
+            if profiles:  # which rows ran on their measured profile
+                rp = row_profiles if row_profiles is not None else [None] * geometry.n
+                run.write("result_profiles", profile_models_frame(index, profile_models(rp)))
+            write_results(out, batch, settings.maxima_method)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,
             "input_angles": int(grid.size), "maxima_method": settings.maxima_method, "elapsed_s": elapsed, "reducers_per_s": counts["n_samples"] / elapsed}

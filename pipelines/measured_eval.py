@@ -1,22 +1,21 @@
 """Evaluation of reducers whose disk has a measured profile trace (docs/measured-profiles.md).
 
 An ingest run with trace files holds ``disk_traces``; its reducers whose disk has a trace are
-evaluated on the trace (a traced profile record of the engine's one solver, engine/contact_numba.py) instead of the parametric profile of the fitted
-D_A and pitch — maxima over the evaluation grid, or over the continuous input angle
-(``engine.measured_maxima``) when the evaluation's maxima are refined — and the evaluate run records,
-per sample, which profile model gave its result (``result_profiles``: ``measured`` or ``parametric``).
-An assembly's traced disks are each evaluated on their trace, the others on their parametric
-profile (engine/assembly_measured.py); its ``result_profiles`` row says ``measured`` if any disk was.
+evaluated on the trace (a traced profile record of the engine's one solver, engine/contact_numba.py)
+instead of the parametric profile of the fitted D_A and pitch — maxima over the evaluation grid, or
+over the continuous input angle (``engine.measured_maxima``) when the evaluation's maxima are refined.
+Here: the profiles per sample; the evaluation (pipelines/evaluate.py) hands them to the executor with
+the partitions that reference them, so each reducer is evaluated once, through the executor. The
+evaluate run records, per sample, which profile model gave its result (``result_profiles``:
+``measured`` or ``parametric``). An assembly's traced disks are each evaluated on their trace, the
+others on their parametric profile; its ``result_profiles`` row says ``measured`` if any disk was.
 """
 from __future__ import annotations
 
 import numpy as np
 import polars as pl
 
-from engine.analysis import analyze
-from engine.assembly_measured import measured_assembly_maxima
 from engine.geometry import Design, Modification
-from engine.measured_maxima import measured_maxima
 from engine.measured_profile import measured_profile
 
 PROFILE_MODELS = ("parametric", "measured")
@@ -100,61 +99,17 @@ def measured_profiles(lake, sample_run_id: str) -> dict:
     return out
 
 
-def evaluate_measured(out: dict, geometry, sample_index, profiles: dict, grid_deg, solver: str,
-                      refined_deg: tuple[float, float] | None = None) -> np.ndarray:
-    """Replace, in the batch summaries ``out``, the rows of reducers with a measured profile by their
-    evaluation on it; returns each row's profile model (an array of PROFILE_MODELS names).
+def profile_models(row_profiles) -> np.ndarray:
+    """Each row's profile model (PROFILE_MODELS names) from what its partition carried: per reducer its
+    disk's measured profile or None, per assembly a list per disk (``measured`` if any disk is traced)."""
+    def model(p) -> str:
+        if p is None:
+            return "parametric"
+        if isinstance(p, (list, tuple)):
+            return "measured" if any(q is not None for q in p) else "parametric"
+        return "measured"
 
-    ``refined_deg``: (start, stop) — maxima over the continuous input angle on the measured exact
-    kernel (``engine.measured_maxima``, as ``[sampling] maxima = "refined"`` does for parametric
-    rows); None: maxima over ``grid_deg`` with ``solver``.
-    """
-    index = np.asarray(sample_index, dtype=np.int64)
-    models = np.full(index.size, "parametric", dtype=object)
-    if any(int(i) in profiles for i in index):
-        for key in ("max_ke_arcsec", "max_backlash_arcsec", "n_interfering_angles", "min_clearance_mm", "is_interfering"):
-            out[key] = np.array(out[key])  # writable copies
-    for row, i in enumerate(index):
-        profile = profiles.get(int(i))
-        if profile is None:
-            continue
-        if refined_deg is not None:
-            m = measured_maxima(geometry[row], profile, *refined_deg)
-            for key in ("max_ke_arcsec", "max_backlash_arcsec", "n_interfering_angles", "min_clearance_mm",
-                        "is_interfering"):
-                out[key][row] = m[key]
-            models[row] = "measured"
-            continue
-        a = analyze(geometry[row], grid_deg, solver, profile=profile)
-        out["max_ke_arcsec"][row] = np.nan if a.max_ke_arcsec is None else a.max_ke_arcsec
-        out["max_backlash_arcsec"][row] = np.nan if a.max_backlash_arcsec is None else a.max_backlash_arcsec
-        out["n_interfering_angles"][row] = a.n_interfering_angles
-        out["min_clearance_mm"][row] = a.min_clearance_mm
-        out["is_interfering"][row] = a.interference
-        models[row] = "measured"
-    return models
-
-
-def evaluate_measured_assemblies(out: dict, assemblies, sample_index, profiles: dict, grid_deg, solver: str,
-                                 refine: bool) -> np.ndarray:
-    """Replace, in the assembly summaries ``out`` (``engine.assembly_batch.evaluate_assemblies``), the
-    rows of assemblies with a traced disk by their evaluation with each traced disk on its trace
-    (``engine.assembly_measured.measured_assembly_maxima``, refined as the parametric rows are when
-    ``refine``); returns each row's profile model ("measured" if any disk was measured)."""
-    index = np.asarray(sample_index, dtype=np.int64)
-    models = np.full(index.size, "parametric", dtype=object)
-    rows = [row for row, i in enumerate(index) if int(i) in profiles]
-    if not rows:
-        return models
-    for key in out:
-        out[key] = np.array(out[key])  # writable copies
-    for row in rows:
-        m = measured_assembly_maxima(assemblies[row:row + 1], profiles[int(index[row])], grid_deg, solver,
-                                     refine=refine)
-        for key in out:
-            out[key][row] = m[key]
-        models[row] = "measured"
-    return models
+    return np.array([model(p) for p in row_profiles], dtype=object)
 
 
 def profile_models_frame(sample_index, models) -> pl.DataFrame:

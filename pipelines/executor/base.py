@@ -24,6 +24,11 @@ from .partition import concat_geometry, concat_summaries, partition_rows_for, ra
 ASSEMBLY_MIN_PARTITION_ROWS = 4
 
 
+def _check_profiles(profiles, n: int) -> None:
+    if profiles is not None and len(profiles) != n:
+        raise ValueError(f"profiles: needs {n} entries (one per reducer), got {len(profiles)}")
+
+
 class ExecutorError(RuntimeError):
     """The executor failed while running (a worker or the scheduler was lost); nothing was committed."""
 
@@ -67,40 +72,58 @@ class Executor:
         return partition_rows_for(n, self.slots, self.partition_rows, self.min_partition_rows)
 
     # -- cyclo work ------------------------------------------------------------------------------
-    def evaluate(self, geometry: ReducerGeometry, input_deg, solver: str = "exact") -> dict[str, np.ndarray]:
-        """Same output as ``engine.batch.evaluate(geometry, input_deg, solver)``, bit for bit."""
+    # Every reducer kind is one partition type: a partition carries the measured profiles its reducers
+    # reference (``profiles``, per reducer; per assembly a list per disk), so local threads and Dask
+    # workers run the same task on it and each reducer, traced or not, is evaluated once.
+    @staticmethod
+    def _with(profiles, lo: int, count: int) -> tuple:
+        """The partition's slice of ``profiles`` as a trailing task argument (none when absent)."""
+        return () if profiles is None else (list(profiles[lo:lo + count]),)
+
+    def evaluate(self, geometry: ReducerGeometry, input_deg, solver: str = "exact", profiles=None) -> dict[str, np.ndarray]:
+        """Same output as ``engine.batch.evaluate(geometry, input_deg, solver, profiles=profiles)``, bit for bit."""
         grid = np.asarray(input_deg, dtype=float)
         n = geometry.n
+        _check_profiles(profiles, n)
         if n == 0:
             return tasks.evaluate_partition(geometry, grid, solver)
         rows = self._rows_for(n)
-        parts = ((geometry[lo:lo + count], grid, solver) for lo, count in ranges(0, n, rows))
+        parts = ((geometry[lo:lo + count], grid, solver, *self._with(profiles, lo, count))
+                 for lo, count in ranges(0, n, rows))
         return concat_summaries(list(self.map(self.evaluate_task, parts)))
 
     def maxima(self, geometry: ReducerGeometry, start_deg: float = 0.0, stop_deg: float | None = None,
-               **options) -> dict:
-        """Same output as ``engine.maxima.maxima(geometry, start_deg, stop_deg, **options)``, bit for bit.
+               profiles=None, **options) -> dict:
+        """Same output as ``engine.maxima.maxima(geometry, start_deg, stop_deg, **options)``, bit for bit;
+        reducers with a measured profile in ``profiles`` are refined on it
+        (:func:`pipelines.executor.tasks.maxima_partition`).
 
         Each reducer is refined independently, so partitions change only speed.
         """
         from engine.maxima import METHOD
 
         n = geometry.n
+        _check_profiles(profiles, n)
         if n == 0:
             return tasks.maxima_partition(geometry, start_deg, stop_deg, options) | {"method": METHOD}
         rows = self._rows_for(n)
-        parts = ((geometry[lo:lo + count], start_deg, stop_deg, options) for lo, count in ranges(0, n, rows))
+        parts = ((geometry[lo:lo + count], start_deg, stop_deg, options, *self._with(profiles, lo, count))
+                 for lo, count in ranges(0, n, rows))
         return concat_summaries(list(self.map(self.maxima_task, parts))) | {"method": METHOD}
 
-    def evaluate_assemblies(self, geometry, input_deg, solver: str = "exact", *, refine: bool = False) -> dict:
-        """Same output as ``engine.assembly_batch.evaluate_assemblies(geometry, input_deg, solver, refine=refine)``,
-        bit for bit: each assembly is evaluated (and refined) on its own, so partitions change only speed."""
+    def evaluate_assemblies(self, geometry, input_deg, solver: str = "exact", *, refine: bool = False,
+                            profiles=None) -> dict:
+        """Same output as ``engine.assembly_batch.evaluate_assemblies(geometry, input_deg, solver, refine=refine,
+        row_profiles=profiles)``, bit for bit: each assembly is evaluated (and refined) on its own, so
+        partitions change only speed. ``profiles``: per assembly, per disk a measured profile or None."""
         grid = np.asarray(input_deg, dtype=float)
         n = geometry.n
+        _check_profiles(profiles, n)
         if n == 0:
             return tasks.assembly_partition(geometry, grid, solver, refine)
         rows = partition_rows_for(n, self.slots, self.partition_rows, ASSEMBLY_MIN_PARTITION_ROWS)
-        parts = ((geometry[lo:lo + count], grid, solver, refine) for lo, count in ranges(0, n, rows))
+        parts = ((geometry[lo:lo + count], grid, solver, refine, *self._with(profiles, lo, count))
+                 for lo, count in ranges(0, n, rows))
         return concat_summaries(list(self.map(self.assembly_task, parts)))
 
     def sample_geometry(self, design: Design, modification: Modification, tolerances, seed: int,

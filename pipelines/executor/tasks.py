@@ -21,29 +21,62 @@ def _one_numba_thread() -> None:
         numba.set_num_threads(1)
 
 
-def evaluate_partition(geometry: ReducerGeometry, input_deg: np.ndarray, solver: str) -> dict[str, np.ndarray]:
-    """``engine.batch.evaluate`` of one partition on the calling thread."""
+def evaluate_partition(geometry: ReducerGeometry, input_deg: np.ndarray, solver: str,
+                       profiles=None) -> dict[str, np.ndarray]:
+    """``engine.batch.evaluate`` of one partition on the calling thread (``profiles``: per reducer its
+    measured disk profile or None, carried by the partition)."""
     from engine.batch import evaluate
 
     _one_numba_thread()
-    return evaluate(geometry, input_deg, solver, chunk=max(1, geometry.n))
+    return evaluate(geometry, input_deg, solver, chunk=max(1, geometry.n), profiles=profiles)
 
 
-def assembly_partition(geometry, input_deg: np.ndarray, solver: str, refine: bool) -> dict[str, np.ndarray]:
-    """``engine.assembly_batch.evaluate_assemblies`` of one partition of assemblies on the calling thread."""
+def assembly_partition(geometry, input_deg: np.ndarray, solver: str, refine: bool,
+                       profiles=None) -> dict[str, np.ndarray]:
+    """``engine.assembly_batch.evaluate_assemblies`` of one partition of assemblies on the calling thread
+    (``profiles``: per assembly, per disk its measured profile or None, carried by the partition)."""
     from engine.assembly_batch import evaluate_assemblies
 
-    return evaluate_assemblies(geometry, input_deg, solver, refine=refine)
+    return evaluate_assemblies(geometry, input_deg, solver, refine=refine, row_profiles=profiles)
 
 
 def maxima_partition(geometry: ReducerGeometry, start_deg: float, stop_deg: float | None,
-                     options: dict) -> dict[str, np.ndarray]:
-    """``engine.maxima.maxima`` of one partition on the calling thread (without its ``method`` string)."""
-    from engine.maxima import maxima
+                     options: dict, profiles=None) -> dict[str, np.ndarray]:
+    """``engine.maxima.maxima`` of one partition on the calling thread (without its ``method`` string).
 
-    out = maxima(geometry, start_deg, stop_deg, **options)
+    ``profiles`` (per reducer a measured disk profile or None): the reducers with one are refined on
+    their trace (``engine.measured_maxima.traced_maxima``, on the exact solver as ``maxima`` is) and
+    the others by ``maxima``, each once; the bounds of a traced reducer are unknown (NaN), it is never
+    bounded only, and its limit decision is −1.
+    """
+    from engine.maxima import maxima
+    from engine.measured_maxima import traced_maxima
+
+    traced = np.zeros(geometry.n, dtype=bool) if profiles is None else np.array([p is not None for p in profiles],
+                                                                                dtype=bool)
+    if not traced.any():
+        out = maxima(geometry, start_deg, stop_deg, **options)
+        out.pop("method")
+        return out
+    plain = np.flatnonzero(~traced)
+    out = maxima(geometry[plain], start_deg, stop_deg, **options)
     out.pop("method")
-    return out
+    full = {k: np.empty(geometry.n, dtype=v.dtype) for k, v in out.items()}
+    for k, v in out.items():
+        full[k][plain] = v
+    rows = np.flatnonzero(traced)
+    stop = stop_deg if stop_deg is not None else 360.0 * (geometry.nc if options.get("full_cycle") else 1)
+    got = traced_maxima(geometry[rows], [profiles[int(i)] for i in rows], start_deg, stop)
+    for k in full:
+        if k in got:
+            full[k][rows] = got[k]
+        elif full[k].dtype == bool:
+            full[k][rows] = False
+        elif k == "passes_limits":
+            full[k][rows] = -1
+        else:  # the bounds: unknown on a trace
+            full[k][rows] = np.nan
+    return full
 
 
 def sample_partition(design: Design, modification: Modification, tolerances, seed: int, start: int,
