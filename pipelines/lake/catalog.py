@@ -29,9 +29,12 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 INDEX_FILE = "_index.parquet"
-INDEX_FORMAT = "cyclo-lake-index/1"
+INDEX_FORMAT = "cyclo-lake-index/2"  # /2: segments (compacted runs, compact.py)
 _MANIFEST = "manifest.parquet"
 _PREFIX = "run_id="
+SEGMENTS_DIR = "segments"
+SEGMENT_PREFIX = "segment="
+POINTER_FILE = "_segment"  # in a compacted run's directory: the id of the segment holding its rows
 _STAT_THREADS = 8
 
 _FILE = pa.struct([("table", pa.string()), ("name", pa.string()), ("size", pa.int64()), ("mtime_ns", pa.int64()),
@@ -48,6 +51,7 @@ INDEX_SCHEMA = pa.schema([
     ("manifest_size", pa.int64()), ("manifest_mtime_ns", pa.int64()),
     ("table_dirs", pa.list_(_DIR)), ("files", pa.list_(_FILE)),
     ("problem", pa.string()),  # what was wrong when the run was indexed (null: consistent)
+    ("segment", pa.string()),  # compacted: the segment holding its rows (its own table dirs are then ignored)
 ])
 
 
@@ -66,7 +70,7 @@ def scan_run(run_dir: Path) -> dict | None:
         return None
     row: dict = {"run_id": run_dir.name[len(_PREFIX):], "inode": st.st_ino, "manifest_size": mst.st_size,
                  "manifest_mtime_ns": mst.st_mtime_ns, "table_dirs": [], "files": [], "problem": None,
-                 **{c: None for c in MANIFEST_COLUMNS}}
+                 "segment": read_pointer(run_dir), **{c: None for c in MANIFEST_COLUMNS}}
     problems: list[str] = []
     declared = None
     manifest = run_dir / _MANIFEST
@@ -82,6 +86,9 @@ def scan_run(run_dir: Path) -> dict | None:
             raise ValueError("tables_json is not an object")
     except (pa.ArrowException, OSError, ValueError, KeyError, TypeError) as exc:
         problems.append(f"{manifest}: {_one_line(exc)}")
+    if row["segment"] is not None:  # compacted: its rows are checked with its segment's (verify)
+        row["problem"] = problems[0] if problems else None
+        return row
     found: dict[str, int] = {}
     try:
         entries = sorted(os.scandir(run_dir), key=lambda e: e.name)
@@ -125,6 +132,76 @@ def scan_run(run_dir: Path) -> dict | None:
     return row
 
 
+def read_pointer(run_dir: Path) -> str | None:
+    """The segment id a compacted run's directory points at, or None (its rows are its own files)."""
+    try:
+        text = (Path(run_dir) / POINTER_FILE).read_text()
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except OSError:
+        return "?"  # unreadable: no segment of that name, so the run is reported damaged
+    return text.strip() or "?"
+
+
+def scan_segment(seg_dir: Path) -> dict | None:
+    """The index entry of one segment directory read from disk (its manifest of member runs, every
+    file's footer), or None if it holds no manifest. ``problem`` names the first mismatch: each
+    table's rows must be the sum of its members' rows (their ``tables_json``)."""
+    try:
+        st = os.stat(seg_dir)
+        mst = os.stat(seg_dir / _MANIFEST)
+    except FileNotFoundError:
+        return None
+    entry: dict = {"segment": seg_dir.name[len(SEGMENT_PREFIX):], "inode": st.st_ino,
+                   "manifest_size": mst.st_size, "manifest_mtime_ns": mst.st_mtime_ns,
+                   "members": [], "tables": {}, "table_dirs": [], "files": [], "problem": None}
+    problems: list[str] = []
+    declared: dict[str, int] = {}
+    try:
+        t = pq.read_table(seg_dir / _MANIFEST, columns=["run_id", "tables_json"])
+        entry["members"] = t.column("run_id").to_pylist()
+        for text in t.column("tables_json").to_pylist():
+            for table, rows in json.loads(text).items():
+                declared[table] = declared.get(table, 0) + int(rows)
+    except (pa.ArrowException, OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        problems.append(f"{seg_dir / _MANIFEST}: {_one_line(exc)}")
+        declared = None
+    entry["tables"] = declared or {}
+    found: dict[str, int] = {}
+    try:
+        entries = sorted(os.scandir(seg_dir), key=lambda e: e.name)
+    except OSError as exc:
+        entries = []
+        problems.append(f"{seg_dir}: {_one_line(exc)}")
+    for e in entries:
+        if e.name == _MANIFEST:
+            continue
+        if not e.is_dir(follow_symlinks=False):
+            problems.append(f"{e.path}: a file the segment's manifest does not list")
+            continue
+        entry["table_dirs"].append({"table": e.name, "mtime_ns": os.stat(e.path).st_mtime_ns})
+        total = 0
+        for f in sorted(os.scandir(e.path), key=lambda x: x.name):
+            fst = os.stat(f.path)
+            try:
+                meta = pq.read_metadata(f.path)
+                rows, names = meta.num_rows, meta.schema.to_arrow_schema().names
+            except (pa.ArrowException, OSError) as exc:
+                problems.append(f"{f.path}: {_one_line(exc)}")
+                rows, names = -1, []
+            total += max(rows, 0)
+            entry["files"].append({"table": e.name, "name": f.name, "size": fst.st_size, "mtime_ns": fst.st_mtime_ns,
+                                   "rows": rows, "columns": ",".join(names)})
+        found[e.name] = total
+    if declared is not None:
+        for table in sorted(set(declared) | set(found)):
+            if declared.get(table, 0) != found.get(table, 0) or (table in declared) != (table in found):
+                problems.append(f"{seg_dir / table}: the segment's runs list {declared.get(table, 0)} rows of {table}, "
+                                f"the files hold {found.get(table, 0)}")
+    entry["problem"] = problems[0] if problems else None
+    return entry
+
+
 def read_index(root: Path) -> tuple[pa.Table, dict] | None:
     """The stored index and its metadata, or None if missing, unreadable or of another format."""
     path = root / INDEX_FILE
@@ -137,13 +214,20 @@ def read_index(root: Path) -> tuple[pa.Table, dict] | None:
     meta = {k.decode(): v.decode() for k, v in (t.schema.metadata or {}).items()}
     if meta.get("format") != INDEX_FORMAT or not t.schema.remove_metadata().equals(INDEX_SCHEMA):
         return None
+    try:
+        meta["segments"] = json.loads(meta.get("segments") or "[]")
+    except ValueError:
+        return None
     return t, meta
 
 
-def write_index(root: Path, rows: pa.Table, runs_key: str) -> None:
-    """Replace the index atomically (call under the lake's lock)."""
+def write_index(root: Path, rows: pa.Table, runs_key: str, segments: list[dict] | None = None,
+                segments_key: str = "-") -> None:
+    """Replace the index atomically (call under the lake's lock). ``segments``: the entries of
+    :func:`scan_segment` (a few per lake), kept in the file's metadata."""
     table = rows.select(INDEX_SCHEMA.names).cast(INDEX_SCHEMA).replace_schema_metadata(
-        {"format": INDEX_FORMAT, "runs_key": runs_key})
+        {"format": INDEX_FORMAT, "runs_key": runs_key, "segments_key": segments_key,
+         "segments": json.dumps(segments or [], separators=(",", ":"))})
     tmp = root / f"{INDEX_FILE}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
     try:
         pq.write_table(table, tmp, compression="zstd")
@@ -178,8 +262,12 @@ def _runs_key(path: Path) -> str:
         return "-"
 
 
+COMPACT_JOURNAL = ".compact"
+
+
 def journaled_runs(staging: Path) -> set[str]:
-    """Run ids named by unfinished commit journals (their directories may be mid-swap)."""
+    """Run ids named by unfinished commit journals (their directories may be mid-swap) and by
+    unfinished compactions (``*.compact``: JSON with the ``runs`` being moved into or out of a segment)."""
     out = set()
     try:
         names = os.listdir(staging)
@@ -191,29 +279,39 @@ def journaled_runs(staging: Path) -> set[str]:
                 out.add((staging / n).read_text())
             except OSError:
                 continue
+        elif n.endswith(COMPACT_JOURNAL):
+            try:
+                out |= set(json.loads((staging / n).read_text()).get("runs", {}))
+            except (OSError, ValueError, AttributeError):
+                out.add("?")  # torn: still a journal (recovery removes it)
     return out
 
 
 @dataclass
 class Reconciled:
-    """The index as it stands on disk: ``table`` (rows of every committed run directory), whether it
-    differs from the stored one (``changed``), and the mtime of ``runs/`` it was checked against."""
+    """The index as it stands on disk: ``table`` (rows of every committed run directory), ``segments``
+    (entries of every segment directory), whether they differ from the stored ones (``changed``),
+    and the keys of ``runs/`` and ``segments/`` they were checked against."""
 
     table: pa.Table
     changed: bool
     runs_key: str
+    segments: list = field(default_factory=list)
+    segments_key: str = "-"
 
 
 def reconcile(root: Path, *, force_listing: bool = False) -> Reconciled:
-    """The stored index brought up to date with ``runs/`` (new or renamed-in directories read from disk,
-    vanished ones dropped). Lists ``runs/`` only if its mtime moved, a journal is pending, the index is
-    missing, or ``force_listing`` (writers, under the lock)."""
+    """The stored index brought up to date with ``runs/`` and ``segments/`` (new or renamed-in
+    directories read from disk, vanished ones dropped). Lists them only if their mtime moved, a
+    journal is pending, the index is missing, or ``force_listing`` (writers, under the lock)."""
     runs_dir = root / "runs"
     runs_key = _runs_key(runs_dir)
+    segments_key = _runs_key(root / SEGMENTS_DIR)
     stored = read_index(root)
     journaled = journaled_runs(root / "_staging")
-    if stored is not None and not force_listing and not journaled and stored[1].get("runs_key") == runs_key:
-        return Reconciled(stored[0], False, runs_key)
+    if (stored is not None and not force_listing and not journaled and stored[1].get("runs_key") == runs_key
+            and stored[1].get("segments_key", "-") == segments_key):
+        return Reconciled(stored[0], False, runs_key, stored[1]["segments"], segments_key)
     table = stored[0] if stored is not None else INDEX_SCHEMA.empty_table()
     known = dict(zip(table.column("run_id").to_pylist(), table.column("inode").to_pylist()))
     try:
@@ -234,43 +332,89 @@ def reconcile(root: Path, *, force_listing: bool = False) -> Reconciled:
     out = table.take(pa.array(keep, pa.int64())) if len(keep) != table.num_rows else table
     if fresh:
         out = pa.concat_tables([out, rows_table(fresh)])
-    changed = stored is None or len(keep) != table.num_rows or bool(fresh) or stored[1].get("runs_key") != runs_key
-    return Reconciled(out, changed, runs_key)
+    old_segments = {e["segment"]: e for e in (stored[1]["segments"] if stored is not None else [])}
+    try:
+        seg_listing = {e.name[len(SEGMENT_PREFIX):]: e.inode() for e in os.scandir(root / SEGMENTS_DIR)
+                       if e.name.startswith(SEGMENT_PREFIX) and e.is_dir(follow_symlinks=False)}
+    except (FileNotFoundError, NotADirectoryError):
+        seg_listing = {}
+    segments, seg_changed = [], len(old_segments) != len(seg_listing)
+    for sid in sorted(seg_listing):
+        old = old_segments.get(sid)
+        if old is not None and old.get("inode") == seg_listing[sid]:
+            segments.append(old)
+            continue
+        entry = scan_segment(root / SEGMENTS_DIR / f"{SEGMENT_PREFIX}{sid}")
+        seg_changed = True
+        if entry is not None:
+            segments.append(entry)
+    changed = (stored is None or len(keep) != table.num_rows or bool(fresh) or stored[1].get("runs_key") != runs_key
+               or seg_changed or stored[1].get("segments_key", "-") != segments_key)
+    return Reconciled(out, changed, runs_key, segments, segments_key)
 
 
 @dataclass
 class Snapshot:
-    """The committed runs as verified now: ``healthy`` index rows, ``damaged`` run -> the problem."""
+    """The committed runs as verified now: ``healthy`` index rows, ``damaged`` run -> the problem,
+    ``segments`` the healthy segments' entries (compacted runs' rows; see :mod:`.compact`)."""
 
     index: pa.Table
     healthy: pa.Table
     damaged: dict[str, str] = field(default_factory=dict)
+    segments: list = field(default_factory=list)
+
+    def __post_init__(self):
+        seg = self.healthy.column("segment")
+        self.classic = self.healthy.filter(pc.is_null(seg)) if seg.null_count != len(seg) else self.healthy
+        live: dict[str, set] = {}
+        if seg.null_count != len(seg):
+            for rid, sid in zip(self.healthy.column("run_id").to_pylist(), seg.to_pylist()):
+                if sid is not None:
+                    live.setdefault(sid, set()).add(rid)
+        self.segments = [e for e in self.segments if e["segment"] in live]
+        #: rows of a healthy segment that belong to no healthy run pointing at it (replaced, quarantined)
+        self.excluded = {e["segment"]: sorted(set(e["members"]) - live[e["segment"]]) for e in self.segments}
 
     def files(self, runs_dir: Path, table: str) -> list[Path]:
-        """Files of ``table`` over the healthy runs, run by run, in part order."""
+        """Files of ``table`` over the healthy runs that hold their own files, run by run, in part order."""
         return [Path(f) for f in self.file_names(runs_dir, table)]
 
     def file_names(self, runs_dir: Path, table: str) -> list[str]:
         """:meth:`files` as absolute path strings (no Path object per file)."""
         base = f"{os.path.abspath(runs_dir)}{os.sep}{_PREFIX}"
         out = []
-        for rid, files in zip(self.healthy.column("run_id").to_pylist(), _files_of(self.healthy, table)):
+        for rid, files in zip(self.classic.column("run_id").to_pylist(), _files_of(self.classic, table)):
             out += [f"{base}{rid}{os.sep}{table}{os.sep}{n}" for n in files]
         return out
 
+    def segment_files(self, root: Path, table: str) -> list[tuple[str, str, list[str]]]:
+        """(segment, absolute path, run ids whose rows must be left out) of every file of ``table``
+        in the healthy segments."""
+        base = f"{os.path.abspath(root)}{os.sep}{SEGMENTS_DIR}{os.sep}{SEGMENT_PREFIX}"
+        return [(e["segment"], f"{base}{e['segment']}{os.sep}{table}{os.sep}{f['name']}", self.excluded[e["segment"]])
+                for e in self.segments for f in e["files"] if f["table"] == table]
+
     def tables(self) -> set[str]:
-        flat = pc.list_flatten(self.healthy.column("files"))
-        return set(pc.unique(flat.combine_chunks().field("table") if flat.num_chunks else
-                                     pa.array([], pa.string())).to_pylist()) if len(flat) else set()
+        out = {f["table"] for e in self.segments for f in e["files"]}
+        flat = pc.list_flatten(self.classic.column("files"))
+        if len(flat):
+            out |= set(pc.unique(flat.combine_chunks().field("table")).to_pylist())
+        return out
 
     def columns(self, table: str) -> list[set[str]]:
-        """The distinct column sets of the files of ``table`` (healthy runs)."""
-        flat = pc.list_flatten(self.healthy.column("files")).combine_chunks()
-        if not len(flat):
-            return []
-        mask = pc.equal(flat.field("table"), table)
-        cols = pc.unique(pc.filter(flat.field("columns"), mask)).to_pylist()
-        return [set(c.split(",")) if c else set() for c in cols]
+        """The distinct column sets of the files of ``table`` (healthy runs; a segment's run_id column left out)."""
+        out = []
+        flat = pc.list_flatten(self.classic.column("files")).combine_chunks()
+        if len(flat):
+            mask = pc.equal(flat.field("table"), table)
+            out = [set(c.split(",")) if c else set() for c in pc.unique(pc.filter(flat.field("columns"), mask)).to_pylist()]
+        for e in self.segments:
+            for f in e["files"]:
+                if f["table"] == table:
+                    cols = set(f["columns"].split(",")) - {"run_id"} if f["columns"] else set()
+                    if cols not in out:
+                        out.append(cols)
+        return out
 
 
 def _files_of(t: pa.Table, table: str) -> list[list[str]]:
@@ -285,9 +429,55 @@ def _files_of(t: pa.Table, table: str) -> list[list[str]]:
     return [[names[j] for j in range(offsets[i], offsets[i + 1]) if tables[j] == table] for i in range(len(t))]
 
 
-def verify(runs_dir: Path, index: pa.Table) -> dict[str, str]:
+def verify_segment(seg_dir: Path, entry: dict) -> tuple[str | None, bool]:
+    """(the problem of one indexed segment, whether it is consistent but its stats moved: to re-index).
+    One ``stat`` per manifest, table directory and file; footers and listings only where one differs."""
+    if entry.get("problem"):
+        return entry["problem"], False
+    stale = False
+    checks = [(seg_dir / _MANIFEST, entry["manifest_size"], entry["manifest_mtime_ns"], "manifest")]
+    checks += [(seg_dir / d["table"], None, d["mtime_ns"], d["table"]) for d in entry["table_dirs"]]
+    checks += [(seg_dir / f["table"] / f["name"], f["size"], f["mtime_ns"], f["rows"]) for f in entry["files"]]
+    for path, size, mtime, extra in checks:
+        try:
+            st = os.stat(path)
+        except OSError:
+            return f"{path}: missing (the segment's manifest lists it)", False
+        if st.st_mtime_ns == mtime and (size is None or st.st_size == size):
+            continue
+        if extra == "manifest":
+            fresh = scan_segment(seg_dir)
+            if fresh is None or fresh["members"] != entry["members"] or fresh["tables"] != entry["tables"]:
+                return f"{path}: the segment's manifest changed since it was written", False
+        elif size is None:
+            want = {f["name"] for f in entry["files"] if f["table"] == extra}
+            try:
+                have = set(os.listdir(path))
+            except OSError as exc:
+                return f"{path}: {_one_line(exc)}", False
+            if have - want:
+                return f"{path / sorted(have - want)[0]}: a file the segment's manifest does not list", False
+            if want - have:
+                return f"{path / sorted(want - have)[0]}: missing (the segment's manifest lists it)", False
+        else:
+            try:
+                rows = pq.read_metadata(path).num_rows
+            except (pa.ArrowException, OSError) as exc:
+                return f"{path}: {_one_line(exc)}", False
+            if rows != extra:
+                return f"{path}: {rows} rows, the segment committed {extra}", False
+        stale = True
+    return None, stale
+
+
+def verify(runs_dir: Path, index: pa.Table, segments: list | None = None,
+           stale: list | None = None) -> dict[str, str]:
     """Run id -> problem for every indexed run whose files differ from the index (one stat per file,
-    manifest and table directory; footers and listings only where a stat differs)."""
+    manifest and table directory of each run holding its own files, and of each segment; footers
+    and listings only where a stat differs). A compacted run is damaged when its segment is.
+    ``stale`` (a list) receives the run ids and ``segment=<id>`` names whose files changed on disk
+    but still match (a file rewritten in place with the same rows): their index entries are to be
+    read again."""
     n = index.num_rows
     damaged: dict[str, str] = {}
     if n == 0:
@@ -296,17 +486,47 @@ def verify(runs_dir: Path, index: pa.Table) -> dict[str, str]:
     for rid, problem in zip(run_ids, index.column("problem").to_pylist()):
         if problem is not None:
             damaged[rid] = problem
-    bases = [f"{runs_dir}{os.sep}{_PREFIX}{rid}{os.sep}" for rid in run_ids]
+    seg_col = index.column("segment")
+    if seg_col.null_count != n:
+        by_id = {e["segment"]: e for e in (segments or [])}
+        root = runs_dir.parent
+        seg_problem: dict[str, str | None] = {}
+        for sid, e in by_id.items():
+            problem, moved = verify_segment(root / SEGMENTS_DIR / f"{SEGMENT_PREFIX}{sid}", e)
+            seg_problem[sid] = problem
+            if moved and stale is not None:
+                stale.append(f"{SEGMENT_PREFIX}{sid}")
+        members = {sid: set(e["members"]) for sid, e in by_id.items()}
+        for rid, sid in zip(run_ids, seg_col.to_pylist()):
+            if sid is None or rid in damaged:
+                continue
+            where = f"{runs_dir}{os.sep}{_PREFIX}{rid}"
+            if sid not in by_id:
+                damaged[rid] = f"{where}: its rows are in segment {sid}, which is not in {root / SEGMENTS_DIR}"
+            elif rid not in members[sid]:
+                damaged[rid] = f"{where}: segment {sid} does not hold its rows"
+            elif seg_problem[sid] is not None:
+                damaged[rid] = f"{seg_problem[sid]} (segment {sid} holds the rows of this run)"
+        classic = pc.is_null(seg_col)
+        positions = pc.indices_nonzero(classic).to_pylist()
+        sub = index.filter(classic)
+    else:
+        positions, sub = None, index
+    n = sub.num_rows
+    if n == 0:
+        return damaged
+    sub_ids = sub.column("run_id").to_pylist()
+    bases = [f"{runs_dir}{os.sep}{_PREFIX}{rid}{os.sep}" for rid in sub_ids]
     checks: list[tuple] = []  # (run index, path, expected size or None for a dir, expected mtime, extra)
-    msize = index.column("manifest_size").to_pylist()
-    mmtime = index.column("manifest_mtime_ns").to_pylist()
+    msize = sub.column("manifest_size").to_pylist()
+    mmtime = sub.column("manifest_mtime_ns").to_pylist()
     for i in range(n):
         checks.append((i, bases[i] + _MANIFEST, msize[i], mmtime[i], "manifest"))
-    dirs = index.column("table_dirs").combine_chunks()
+    dirs = sub.column("table_dirs").combine_chunks()
     d_off = dirs.offsets.to_pylist()
     d_table = dirs.values.field("table").to_pylist()
     d_mtime = dirs.values.field("mtime_ns").to_pylist()
-    files = index.column("files").combine_chunks()
+    files = sub.column("files").combine_chunks()
     f_off = files.offsets.to_pylist()
     fv = files.values
     f_table, f_name = fv.field("table").to_pylist(), fv.field("name").to_pylist()
@@ -337,13 +557,18 @@ def verify(runs_dir: Path, index: pa.Table) -> dict[str, str]:
     else:
         with ThreadPoolExecutor(_STAT_THREADS) as ex:
             differing = [d for part in ex.map(stat_chunk, chunks) for d in part]
+    moved = set()
     for (i, path, size_, _, extra), s in differing:
-        rid = run_ids[i]
+        rid = sub_ids[i]
         if rid in damaged:
             continue
-        problem = _explain(path, size_, extra, s, index, i, f_off, f_table, f_name)
+        problem = _explain(path, size_, extra, s, sub, i, f_off, f_table, f_name)
         if problem is not None:
             damaged[rid] = problem
+        else:
+            moved.add(rid)
+    if stale is not None:
+        stale += sorted(moved - set(damaged))
     return damaged
 
 

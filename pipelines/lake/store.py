@@ -327,7 +327,8 @@ class Lake:
         self.allow_replace = allow_replace
         self.on_damaged = on_damaged
         self._warned: set[str] = set()
-        self._cached: tuple | None = None  # (key, Snapshot) of the last verification
+        self._cached: tuple | None = None  # (key, Snapshot, when) of the last verification
+        self._rec_cache: tuple | None = None  # (key, Reconciled, when) of the last index read
 
     # -- layout ---------------------------------------------------------------------------------
     @property
@@ -345,39 +346,50 @@ class Lake:
     def history_dir(self) -> Path:
         return self.root / HISTORY_DIR
 
+    @property
+    def segments_dir(self) -> Path:
+        return self.root / catalog.SEGMENTS_DIR
+
     def _all_run_dirs(self) -> list[Path]:
         if not self.runs_dir.is_dir():
             return []
         return sorted(p for p in self.runs_dir.iterdir() if p.name.startswith(PARTITION_COLUMN + "=")
                       and (p / MANIFEST_FILE).is_file())
 
+    def _key(self) -> tuple:
+        return (catalog._mtime(self.runs_dir), catalog._mtime(self.root / catalog.INDEX_FILE),
+                catalog._mtime(self.segments_dir), tuple(sorted(catalog.journaled_runs(self.staging_dir))))
+
     def snapshot(self) -> "catalog.Snapshot":
         """The committed runs, verified against the index (see :mod:`.catalog`); each damaged run is
         reported once (``on_damaged``) and left out of ``healthy``."""
-        key = (catalog._mtime(self.runs_dir), catalog._mtime(self.root / catalog.INDEX_FILE),
-               tuple(sorted(catalog.journaled_runs(self.staging_dir))))
+        key = self._key()
         if self._cached is not None and self._cached[0] == key and time.monotonic() - self._cached[2] < 2.0:
             snap = self._cached[1]
         else:
-            if key[2] and self.runs_dir.is_dir():  # a commit was cut short: finish it now if nobody is writing (a crash left it)
+            if key[3] and self.runs_dir.is_dir():  # a commit was cut short: finish it now if nobody is writing (a crash left it)
                 self._if_lock_free(self._recover_locked)
             rec = catalog.reconcile(self.root)
             if rec.changed and self.runs_dir.is_dir():
                 rec = self._if_lock_free(self._store_index) or rec
-            damaged = catalog.verify(self.runs_dir, rec.table)
+            stale: list[str] = []
+            damaged = catalog.verify(self.runs_dir, rec.table, rec.segments, stale)
+            if stale:  # files rewritten in place, still consistent: their entries read again (footers)
+                rec = self._if_lock_free(lambda: self._store_index(refresh=stale)) or rec
             healthy = rec.table
             if damaged:
                 mask = pa.array([r not in damaged for r in rec.table.column("run_id").to_pylist()])
                 healthy = rec.table.filter(mask)
             order = pc.sort_indices(healthy, sort_keys=[("created_at_utc", "ascending"), ("run_id", "ascending")])
-            snap = catalog.Snapshot(rec.table, healthy.take(order), damaged)
-            self._cached = (key, snap, time.monotonic())
+            snap = catalog.Snapshot(rec.table, healthy.take(order), damaged, rec.segments)
+            self._cached = (self._key(), snap, time.monotonic())
         for rid, problem in sorted(snap.damaged.items()):
             self._warn(rid, problem)
         return snap
 
     def _invalidate(self) -> None:
         self._cached = None
+        self._rec_cache = None
 
     def _if_lock_free(self, fn):
         """``fn()`` under the lake's lock if this process may write the lake and nobody holds the lock,
@@ -400,16 +412,27 @@ class Lake:
             finally:
                 fcntl.flock(fh, fcntl.LOCK_UN)
 
-    def _store_index(self) -> "catalog.Reconciled":
+    def _store_index(self, refresh: list[str] = ()) -> "catalog.Reconciled":
+        """Rewrite the index from the stored one, ``runs/`` and ``segments/`` (under the lock);
+        ``refresh``: run ids and ``segment=<id>`` names whose entries are read from disk again."""
         fresh = catalog.reconcile(self.root, force_listing=True)
-        catalog.write_index(self.root, fresh.table, fresh.runs_key)
+        runs = {r for r in refresh if not r.startswith(catalog.SEGMENT_PREFIX)}
+        segs = {r[len(catalog.SEGMENT_PREFIX):] for r in refresh if r.startswith(catalog.SEGMENT_PREFIX)}
+        if runs:
+            ids = fresh.table.column("run_id").to_pylist()
+            rows = [catalog.scan_run(self.runs_dir / f"{PARTITION_COLUMN}={r}") for r in sorted(runs & set(ids))]
+            mask = pa.array([r not in runs for r in ids], pa.bool_())
+            fresh.table = pa.concat_tables([fresh.table.filter(mask), catalog.rows_table([r for r in rows if r])])
+        if segs:
+            fresh.segments = [catalog.scan_segment(self.segments_dir / f"{catalog.SEGMENT_PREFIX}{e['segment']}") or e
+                              if e["segment"] in segs else e for e in fresh.segments]
+        catalog.write_index(self.root, fresh.table, fresh.runs_key, fresh.segments, fresh.segments_key)
+        self._invalidate()
         return fresh
 
     def _write_index(self) -> None:
         """Rewrite the index from the stored one and ``runs/`` (under the lock)."""
-        rec = catalog.reconcile(self.root, force_listing=True)
-        catalog.write_index(self.root, rec.table, rec.runs_key)
-        self._invalidate()
+        self._store_index()
 
     def _run_dirs(self) -> list[Path]:
         """Committed runs whose files match their manifest; each damaged one is reported once and left out."""
@@ -537,9 +560,19 @@ class Lake:
                 raise RunConflict(f"run id {run_id!r}: another command (pid {pid}) is writing run {run_id} now; "
                                   "nothing was written: wait for it to finish, or choose another run id", run_id)
 
+    def _reconciled(self) -> "catalog.Reconciled":
+        """The index brought up to date with ``runs/`` and ``segments/`` (not verified), cached while
+        neither they, the index nor the journals change."""
+        key = self._key()
+        if self._rec_cache is not None and self._rec_cache[0] == key and time.monotonic() - self._rec_cache[2] < 2.0:
+            return self._rec_cache[1]
+        rec = catalog.reconcile(self.root)
+        self._rec_cache = (key, rec, time.monotonic())
+        return rec
+
     def _indexed(self) -> pa.Table:
         """The index brought up to date with ``runs/`` (not verified: manifests only)."""
-        return catalog.reconcile(self.root).table
+        return self._reconciled().table
 
     def derived_from(self, run_id: str) -> list[str]:
         """Committed runs whose parameters name ``run_id`` as an input."""
@@ -670,6 +703,8 @@ class Lake:
             return
         for journal in sorted(staging_root.glob("*.commit")):
             self._roll_forward(journal)
+        for journal in sorted(staging_root.glob(f"*{catalog.COMPACT_JOURNAL}")):
+            roll_compaction(self, journal)
         for d in staging_root.iterdir():
             if d.is_dir() and staging_is_dead(d):
                 shutil.rmtree(d, ignore_errors=True)
@@ -682,32 +717,79 @@ class Lake:
 
     def damage(self, run_id: str) -> str | None:
         """What makes committed run ``run_id`` unreadable or inconsistent with its manifest (file and
-        reason), or None: its files against the index where it is indexed, else read from disk."""
+        reason), or None: its files (or its segment's) against the index where it is indexed, else
+        read from disk."""
         d = self.run_dir(run_id)
         inode = _inode(d)
         if inode is None:
             return None
-        t = self._indexed()
+        rec = self._reconciled()
+        t = rec.table
         hit = t.filter(pc.equal(t.column("run_id"), run_id))
         if hit.num_rows == 1 and hit.column("inode")[0].as_py() == inode:
-            return catalog.verify(self.runs_dir, hit).get(run_id)
+            return catalog.verify(self.runs_dir, hit, rec.segments).get(run_id)
         row = catalog.scan_run(d)
-        return None if row is None else row["problem"]
+        if row is None:
+            return None
+        return catalog.verify(self.runs_dir, catalog.rows_table([row]), catalog.reconcile(self.root).segments).get(run_id)
+
+    def _segment_of(self, run_id: str) -> dict | None:
+        """The index entry of the segment holding ``run_id``'s rows, or None (it holds its own files)."""
+        sid = catalog.read_pointer(self.run_dir(run_id))
+        if sid is None:
+            return None
+        for e in self._reconciled().segments:
+            if e["segment"] == sid:
+                return e
+        raise LakeError(f"run {run_id} is damaged ({self.run_dir(run_id)}: its rows are in segment {sid}, which is "
+                        f"not in {self.segments_dir}); see `cyclo lake check`")
+
+    def _segment_paths(self, entry: dict, table_name: str) -> list[Path]:
+        d = self.segments_dir / f"{catalog.SEGMENT_PREFIX}{entry['segment']}" / table_name
+        return [d / f["name"] for f in entry["files"] if f["table"] == table_name]
 
     def files(self, table_name: str, run_id: str | None = None) -> list[Path]:
-        """Parquet files of ``table_name`` in committed runs (one run if ``run_id``)."""
+        """Parquet files of ``table_name`` in committed runs (one run if ``run_id``). A compacted run's
+        rows are in its segment's files (with a ``run_id`` column and other runs' rows):
+        :meth:`read` and :meth:`iter_batches` select them."""
         table_schema(table_name)
         if run_id is not None:
-            dirs = [self.run_dir(run_id)] if self.has_run(run_id) else []
+            if not self.has_run(run_id):
+                return []
+            if table_name != "runs":
+                entry = self._segment_of(run_id)
+                if entry is not None:
+                    return self._segment_paths(entry, table_name)
+            dirs = [self.run_dir(run_id)]
         else:
             snap = self.snapshot()
             if table_name == "runs":
                 return [self.runs_dir / f"{PARTITION_COLUMN}={r}" / MANIFEST_FILE
                         for r in snap.healthy.column("run_id").to_pylist()]
-            return snap.files(self.runs_dir, table_name)
+            return snap.files(self.runs_dir, table_name) + [Path(p) for _, p, _ in snap.segment_files(self.root, table_name)]
         if table_name == "runs":
             return [d / MANIFEST_FILE for d in dirs]
         return [f for d in dirs for f in sorted((d / table_name).glob("part-*.parquet"))]
+
+    def _read_file(self, f: Path, schema: pa.Schema, file_names: list[str], run_id: str | None = None,
+                   exclude: list[str] = ()) -> pa.Table:
+        """One lake file's declared columns (a nullable column it lacks as nulls); a segment's file
+        (``run_id`` given or ``exclude``) keeps its ``run_id`` column, filtered to ``run_id`` or
+        without the ``exclude``d runs."""
+        with _reading(f):
+            present = set(pq.read_schema(f).names)
+            segment = PARTITION_COLUMN in present
+            want = [n for n in file_names if n in present] + ([PARTITION_COLUMN] if segment else [])
+            if segment and run_id is not None:
+                t = pq.read_table(f, columns=want, filters=[(PARTITION_COLUMN, "=", run_id)])
+            else:
+                t = pq.read_table(f, columns=want)
+        if segment and exclude:
+            t = t.filter(pc.invert(pc.is_in(t.column(PARTITION_COLUMN), pa.array(exclude, pa.string()))))
+        for name in file_names:  # a nullable column declared after the file was written (assemblies)
+            if name not in present and schema.field(name).nullable:
+                t = t.append_column(schema.field(name), pa.nulls(t.num_rows, schema.field(name).type))
+        return t
 
     def read(self, table_name: str, run_id: str | None = None, columns: list[str] | None = None) -> pl.DataFrame:
         """Rows of ``table_name`` from committed runs (all, or ``run_id``), declared column order."""
@@ -725,20 +807,30 @@ class Lake:
                                 "`cyclo lake repair` to quarantine the run")
         file_names = [n for n in names if n != PARTITION_COLUMN]
         parts = []
-        for f in self.files(table_name, run_id):
-            with _reading(f):
-                present = set(pq.read_schema(f).names)
-                t = pq.read_table(f, columns=[n for n in file_names if n in present])
-            for name in file_names:  # a nullable column declared after the file was written (assemblies)
-                if name not in present and schema.field(name).nullable:
-                    t = t.append_column(schema.field(name), pa.nulls(t.num_rows, schema.field(name).type))
-            rid = f.parent.name if table_name == "runs" else f.parent.parent.name
-            rid = rid.split("=", 1)[1]
-            parts.append(t.append_column(PARTITION_COLUMN, pa.array([rid] * t.num_rows, pa.string())))
+        if run_id is None and table_name != "runs":
+            snap = self.snapshot()
+            files = snap.files(self.runs_dir, table_name)
+            segment_files = snap.segment_files(self.root, table_name)
+        else:
+            files, segment_files = self.files(table_name, run_id), []
+        for f in files:
+            t = self._read_file(f, schema, file_names, run_id)
+            if PARTITION_COLUMN not in t.column_names:
+                rid = f.parent.name if table_name == "runs" else f.parent.parent.name
+                rid = rid.split("=", 1)[1]
+                t = t.append_column(PARTITION_COLUMN, pa.array([rid] * t.num_rows, pa.string()))
+            parts.append(t.select([*file_names, PARTITION_COLUMN]))
+        for _, f, exclude in segment_files:
+            parts.append(self._read_file(Path(f), schema, file_names, exclude=exclude).select([*file_names, PARTITION_COLUMN]))
         if parts:
             table = pa.concat_tables(parts, promote_options="permissive")
         else:
             table = schema.empty_table()
+        if segment_files:  # run by run in the order of the runs (as without segments)
+            order = snap.healthy.column("run_id")
+            rank = pc.index_in(table.column(PARTITION_COLUMN), value_set=order)
+            table = table.take(pc.sort_indices(pa.table({"r": rank, "i": pa.array(range(table.num_rows))}),
+                                               sort_keys=[("r", "ascending"), ("i", "ascending")]))
         return pl.from_arrow(table.select(names))
 
     def runs(self, kind: str | None = None) -> pl.DataFrame:
@@ -755,7 +847,9 @@ class Lake:
         return info
 
     def count(self, table_name: str, run_id: str) -> int:
-        """Rows of ``table_name`` in ``run_id`` (from parquet metadata, reads no data)."""
+        """Rows of ``table_name`` in ``run_id`` (from parquet metadata, or a compacted run's manifest: reads no data)."""
+        if table_name != "runs" and self.has_run(run_id) and self._segment_of(run_id) is not None:
+            return int(json.loads(self.run_info(run_id)["tables_json"]).get(table_name, 0))
         total = 0
         for f in self.files(table_name, run_id):
             with _reading(f):
@@ -771,14 +865,25 @@ class Lake:
         if problem is not None:
             raise LakeError(f"run {run_id} is damaged ({problem}); see `cyclo lake check`, and "
                             "`cyclo lake repair` to quarantine the run")
+        segment = table_name != "runs" and self._segment_of(run_id) is not None
         for f in self.files(table_name, run_id):
             # One row group at a time (iter_batches' read-ahead holds far more than one batch).
             with _reading(f):
                 pf = pq.ParquetFile(f, pre_buffer=False)
             with pf:
-                for i in range(pf.num_row_groups):
+                groups = range(pf.num_row_groups)
+                if segment:  # a segment is sorted by run id: only the row groups that hold the run
+                    k = pf.schema_arrow.get_field_index(PARTITION_COLUMN)
+                    groups = [i for i in groups if _may_hold(pf.metadata.row_group(i).column(k).statistics, run_id)]
+                    want = None if columns is None else [*columns, PARTITION_COLUMN]
+                for i in groups:
                     with _reading(f):
-                        group = pf.read_row_group(i, columns=columns, use_threads=False)
+                        group = pf.read_row_group(i, columns=want if segment else columns, use_threads=False)
+                    if segment:
+                        group = group.filter(pc.equal(group.column(PARTITION_COLUMN), run_id)).drop_columns(
+                            [PARTITION_COLUMN])
+                        if columns is None:
+                            group = group.select(file_schema(table_name).names)
                     for start in range(0, group.num_rows, batch_rows):
                         yield group.slice(start, batch_rows)
                     del group
@@ -811,17 +916,27 @@ class Lake:
             if name == "runs" or (tables is not None and name not in tables):
                 continue
             files = snap.file_names(self.runs_dir, name) if name in found else []
+            segment_files = snap.segment_files(self.root, name) if name in found else []
             schema = TABLES.get(name)
-            if files:
+            if files or segment_files:
                 column_sets = snap.columns(name)
-                listing = ", ".join(_sql_string(f) for f in files)
                 union = ", union_by_name = true" if len(column_sets) > 1 else ""
-                source = (f"read_parquet([{listing}], hive_partitioning = true, "
-                          f"hive_types = {{'run_id': VARCHAR}}{union})")
                 present = set().union(*column_sets) | {PARTITION_COLUMN}
                 select = _select_declared(schema, present) if schema is not None \
                     else "run_id, * EXCLUDE (run_id)"  # a table no module registered: as stored
-                con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {select} FROM {source}")
+                sources = []
+                if files:  # runs holding their own files: run_id from the directory name
+                    listing = ", ".join(_sql_string(f) for f in files)
+                    sources.append(f"SELECT {select} FROM read_parquet([{listing}], hive_partitioning = true, "
+                                   f"hive_types = {{'run_id': VARCHAR}}{union})")
+                if segment_files:  # compacted runs: one segment's files hold many runs (a run_id column)
+                    listing = ", ".join(_sql_string(f) for _, f, _ in segment_files)
+                    excluded = sorted({r for _, _, ex in segment_files for r in ex})
+                    where = (" WHERE run_id NOT IN (" + ", ".join(_sql_string(r) for r in excluded) + ")"
+                             if excluded else "")
+                    sources.append(f"SELECT {select} FROM read_parquet([{listing}], hive_partitioning = false"
+                                   f"{union}){where}")
+                con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS " + " UNION ALL ".join(sources))
             elif schema is not None:
                 cols = ", ".join(f"CAST(NULL AS {_duck_type(f.type)}) AS {_quote(f.name)}" for f in schema)
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {cols} LIMIT 0")
@@ -891,16 +1006,120 @@ class Lake:
                 if when < cutoff:
                     shutil.rmtree(d)
                     gone.append(d)
+            self._recover_locked()
             trash = self.root / "_trash"
             if trash.is_dir():
                 gone += sorted(trash.iterdir())
                 shutil.rmtree(trash, ignore_errors=True)
+            unused = self.unused_segments()
+            for d in unused:
+                shutil.rmtree(d)
+            gone += unused
+            if unused:
+                self._write_index()
         return gone
+
+    def unused_segments(self) -> list[Path]:
+        """Segments (:mod:`.compact`) that no run in ``runs/`` nor in ``_history`` names."""
+        if not self.segments_dir.is_dir():
+            return []
+        named = set()
+        for base in (self.runs_dir, self.history_dir):
+            if base.is_dir():
+                for d in os.scandir(base):
+                    sid = catalog.read_pointer(Path(d.path)) if d.is_dir() else None
+                    if sid is not None:
+                        named.add(sid)
+        return sorted(d for d in self.segments_dir.iterdir()
+                      if d.name.startswith(catalog.SEGMENT_PREFIX) and d.name[len(catalog.SEGMENT_PREFIX):] not in named)
 
 
 _REPLACED_SCHEMA = pa.schema([*[f.with_nullable(True) for f in TABLES["runs"]],
                               pa.field("replaced_at_utc", pa.timestamp("us", tz="UTC")),
                               pa.field("history_path", pa.string())])
+
+
+def _write_pointer(run_dir: Path, segment: str) -> None:
+    tmp = run_dir / f"{catalog.POINTER_FILE}.tmp"
+    tmp.write_text(segment)
+    _fsync(tmp)
+    os.rename(tmp, run_dir / catalog.POINTER_FILE)
+
+
+def _move_own_tables(lake: "Lake", run_dir: Path, segment: str) -> None:
+    """A compacted run's own table directories (ignored once it names its segment) into ``_trash``."""
+    tables = [e for e in os.scandir(run_dir) if e.is_dir(follow_symlinks=False)]
+    if not tables:
+        return
+    target = lake.root / "_trash" / f"compacted-{segment}" / run_dir.name
+    target.mkdir(parents=True, exist_ok=True)
+    for e in tables:
+        dest = target / e.name
+        if dest.exists():
+            shutil.rmtree(dest)
+        os.rename(e.path, dest)
+    (run_dir / f"{catalog.POINTER_FILE}.tmp").unlink(missing_ok=True)
+
+
+def roll_compaction(lake: "Lake", journal: Path) -> None:
+    """Finish (or, before its segment is in place, drop) a journaled compaction or uncompaction of
+    :mod:`.compact` (under the lock)."""
+    try:
+        plan = json.loads(journal.read_text())
+        op, runs = plan["op"], plan["runs"]
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError, KeyError, TypeError):
+        journal.unlink(missing_ok=True)  # torn while being written: nothing after it happened
+        lake._write_index()
+        return
+    if op == "uncompact":
+        for rid in runs:
+            d = lake.runs_dir / f"{PARTITION_COLUMN}={rid}"
+            if catalog.read_pointer(d) is not None and d.is_dir():  # not switched yet: drop what was written back
+                for e in os.scandir(d):
+                    if e.is_dir(follow_symlinks=False):
+                        shutil.rmtree(e.path)
+    else:
+        sid = plan["segment"]
+        seg_dir = lake.segments_dir / f"{catalog.SEGMENT_PREFIX}{sid}"
+        staging = lake.staging_dir / plan.get("staging", "-")
+        if not seg_dir.is_dir():
+            if staging.is_dir():
+                (staging / "_writer.json").unlink(missing_ok=True)
+                seg_dir.parent.mkdir(exist_ok=True)
+                os.rename(staging, seg_dir)
+                _fsync(seg_dir.parent)
+                _step("segment renamed into place")
+            else:  # nothing to roll forward: the runs still hold their own files
+                journal.unlink()
+                lake._write_index()
+                return
+        first = True
+        for rid, inode in runs.items():
+            d = lake.runs_dir / f"{PARTITION_COLUMN}={rid}"
+            if _inode(d) != inode:
+                continue  # replaced or quarantined since: the segment's rows of it are left out
+            if catalog.read_pointer(d) is None:
+                _write_pointer(d, sid)
+                if first:
+                    _step("first run points at its segment")
+            _move_own_tables(lake, d, sid)
+            if first:
+                _step("first run's own files moved")
+                first = False
+    lake._write_index()
+    _step("index written")
+    journal.unlink()
+    lake._invalidate()
+
+
+
+def _may_hold(stats, run_id: str) -> bool:
+    """Whether a row group with these ``run_id`` statistics may hold rows of ``run_id``."""
+    if stats is None or not stats.has_min_max:
+        return True
+    return stats.min <= run_id <= stats.max
 
 
 def _inode(path: Path) -> int | None:

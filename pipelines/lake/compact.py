@@ -1,0 +1,274 @@
+"""Compaction: many small committed runs into a few large files (a *segment*), every run still a run.
+
+A lake of a year of nights holds thousands of runs of a few thousand rows each: one file per table
+per run makes every query open thousands of files (a reliability query over 10^7 rows of 10 000
+runs read 10 000 footers). :func:`compact` moves the rows of the small runs into segments::
+
+    <root>/segments/segment=<id>/manifest.parquet        the member runs' manifest rows (with run_id)
+    <root>/segments/segment=<id>/<table>/part-00000.parquet  their rows, sorted by run_id, with a run_id column
+    <root>/runs/run_id=<id>/manifest.parquet              each run keeps its directory and manifest ...
+    <root>/runs/run_id=<id>/_segment                      ... and names the segment holding its rows
+
+So every run stays addressable by its id (``has_run``, ``read``, ``iter_batches``, ``-p run_id=``),
+is replaced, kept in ``_history``, restored or quarantined as before (its directory moves; the
+segment's rows of a run whose directory no longer names it are left out of every read), and is
+damaged when a file of its segment is (checked against the index like a run's own files).
+The rows are the same values in the same order per run, so every query gives the same table
+before and after (tests/test_lake_compact.py); :func:`uncompact` writes runs back as their own files.
+
+Crash safety (each step a ``_step`` the tests kill a real process at): the segment is written and
+fsynced in ``_staging``, then a journal ``_staging/compact-<id>.compact`` names it and the runs with
+their directory inodes, then the segment is renamed into ``segments/``, then each run gets its
+``_segment`` file (written and renamed: atomic), its own table directories moved to
+``_trash/`` (deleted by ``cyclo lake gc``: a query already reading them keeps working), then
+the index is rewritten and the journal removed. A run's state is always whole: before its
+``_segment`` file it reads its own files, after it the segment's (its table directories, if
+still there, are ignored). The next writer (or a reader when the lock is free) rolls an
+unfinished compaction forward, or removes its staging if the segment was not yet in place.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import uuid
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from . import catalog, store
+from .schema import PARTITION_COLUMN, TABLES, file_schema
+
+#: a run is compacted when it holds at most this many rows in all (the runs of a night)
+SMALL_RUN_ROWS = store.ROW_GROUP_ROWS
+#: rows of the largest table of one segment
+SEGMENT_ROWS = 8 * store.FILE_ROWS
+
+
+def _segment_schema(table: str) -> pa.Schema:
+    return pa.schema([pa.field(PARTITION_COLUMN, pa.string(), nullable=False), *file_schema(table)])
+
+
+def _eligible(snap: "catalog.Snapshot", max_run_rows: int) -> list[dict]:
+    """Healthy runs holding their own files, small, every table registered with the declared columns."""
+    out = []
+    for row in snap.classic.select(["run_id", "tables_json", "files", "segment"]).to_pylist():
+        try:
+            tables = json.loads(row["tables_json"])
+        except (TypeError, ValueError):
+            continue
+        if not tables or sum(tables.values()) > max_run_rows:
+            continue
+        ok = True
+        for f in row["files"]:
+            schema = TABLES.get(f["table"])
+            if schema is None or f["table"] == "runs":
+                ok = False
+                break
+            have = set(f["columns"].split(",")) if f["columns"] else set()
+            want = file_schema(f["table"])
+            if have - set(want.names) or any(not fld.nullable for fld in want if fld.name not in have):
+                ok = False  # old-schema columns, or a table written under another schema: left as it is
+                break
+        if ok and set(tables) == {f["table"] for f in row["files"]}:
+            out.append({"run_id": row["run_id"], "tables": tables, "files": row["files"]})
+    return sorted(out, key=lambda r: r["run_id"])
+
+
+def _groups(runs: list[dict], segment_rows: int) -> list[list[dict]]:
+    groups, current, rows = [], [], {}
+    for r in runs:
+        grown = {t: rows.get(t, 0) + n for t, n in r["tables"].items()}
+        if current and max(grown.values()) > segment_rows:
+            groups.append(current)
+            current, grown = [], dict(r["tables"])
+        current.append(r)
+        rows = grown
+    if current:
+        groups.append(current)
+    return groups
+
+
+def _read_run_table(lake: "store.Lake", run_id: str, table: str, files: list[dict]) -> pa.Table:
+    schema = file_schema(table)
+    parts = []
+    for f in sorted((f for f in files if f["table"] == table), key=lambda f: f["name"]):
+        path = lake.run_dir(run_id) / table / f["name"]
+        with store._reading(path):
+            t = pq.read_table(path)
+        for fld in schema:
+            if fld.name not in t.column_names:
+                t = t.append_column(fld, pa.nulls(t.num_rows, fld.type))
+        parts.append(t.select(schema.names).cast(schema))
+    t = pa.concat_tables(parts) if parts else schema.empty_table()
+    return t.add_column(0, _segment_schema(table).field(0), pa.array([run_id] * t.num_rows, pa.string()))
+
+
+def _write_segment(lake: "store.Lake", group: list[dict], manifest: pa.Table, staging: Path) -> None:
+    """The segment of ``group`` (runs sorted by id) in ``staging``: every table, the manifest; fsynced."""
+    tables = sorted({t for r in group for t in r["tables"]})
+    written: list[Path] = []
+    for table in tables:
+        schema = _segment_schema(table)
+        (staging / table).mkdir(parents=True)
+        part, in_part, writer = 0, 0, None
+        counts = {}
+        for r in group:
+            if table not in r["tables"]:
+                continue
+            t = _read_run_table(lake, r["run_id"], table, r["files"])
+            counts[r["run_id"]] = t.num_rows
+            offset = 0
+            while offset < t.num_rows or writer is None:
+                if writer is None or in_part >= store.FILE_ROWS:
+                    if writer is not None:
+                        writer.close()
+                        part += 1
+                    path = staging / table / store._PART.format(part)
+                    writer = pq.ParquetWriter(path, schema, compression="zstd", write_statistics=True)
+                    written.append(path)
+                    in_part = 0
+                take = min(t.num_rows - offset, store.FILE_ROWS - in_part)
+                if take:
+                    writer.write_table(t.slice(offset, take), row_group_size=store.ROW_GROUP_ROWS)
+                offset += take
+                in_part += take
+        if writer is not None:
+            writer.close()
+        for r in group:  # the rows read are the rows the manifest lists (else nothing is compacted)
+            if table in r["tables"] and counts.get(r["run_id"]) != r["tables"][table]:
+                raise store.LakeError(f"run {r['run_id']}: {counts.get(r['run_id'])} rows of {table} read, its manifest "
+                                      f"lists {r['tables'][table]}; nothing was compacted")
+    pq.write_table(manifest, staging / store.MANIFEST_FILE, compression="zstd")
+    written.append(staging / store.MANIFEST_FILE)
+    for p in written:
+        store._fsync(p)
+    for d in {p.parent for p in written} | {staging}:
+        store._fsync(d)
+
+
+def _manifest_rows(snap: "catalog.Snapshot", run_ids: list[str]) -> pa.Table:
+    schema = store.TABLES["runs"]
+    t = snap.classic.filter(pc.is_in(snap.classic.column("run_id"), pa.array(run_ids, pa.string())))
+    t = t.select(schema.names).cast(schema)
+    return t.take(pc.sort_indices(t, sort_keys=[("run_id", "ascending")]))
+
+
+def compact(lake: "store.Lake", max_run_rows: int = SMALL_RUN_ROWS, segment_rows: int = SEGMENT_ROWS,
+            min_runs: int = 2) -> list[tuple[str, list[str]]]:
+    """Move the rows of every healthy run of at most ``max_run_rows`` rows into segments of at most
+    ``segment_rows`` rows per table (fewer than ``min_runs`` such runs: nothing to do). Returns
+    (segment id, its run ids) per segment written. Damaged runs, runs of tables no module declares
+    and old-schema runs are left as they are."""
+    if max_run_rows < 1 or segment_rows < 1:
+        raise store.LakeError("compact: max_run_rows and segment_rows must be >= 1")
+    lake.require()
+    done = []
+    with lake._lock():
+        lake._recover_locked()
+        lake._invalidate()
+        rec = catalog.reconcile(lake.root, force_listing=True)
+        damaged = catalog.verify(lake.runs_dir, rec.table, rec.segments)
+        healthy = rec.table.filter(pa.array([r not in damaged for r in rec.table.column("run_id").to_pylist()],
+                                            pa.bool_()))
+        snap = catalog.Snapshot(rec.table, healthy, damaged, rec.segments)
+        runs = _eligible(snap, max_run_rows)
+        if len(runs) < min_runs:
+            return []
+        inodes = dict(zip(rec.table.column("run_id").to_pylist(), rec.table.column("inode").to_pylist()))
+        lake.segments_dir.mkdir(exist_ok=True)
+        for group in _groups(runs, segment_rows):
+            now = datetime.now(timezone.utc)
+            sid = f"{now:%Y%m%dT%H%M%S%f}-{uuid.uuid4().hex[:8]}"
+            ids = [r["run_id"] for r in group]
+            staging = lake.staging_dir / f"{catalog.SEGMENT_PREFIX}{sid}.{os.getpid()}.{uuid.uuid4().hex[:8]}"
+            staging.mkdir(parents=True)
+            (staging / "_writer.json").write_text(json.dumps(
+                {"segment": sid, "pid": os.getpid(), "host": socket.gethostname(),
+                 "start": store._process_start(os.getpid())}))
+            try:
+                _write_segment(lake, group, _manifest_rows(snap, ids), staging)
+            except OSError as exc:
+                shutil.rmtree(staging, ignore_errors=True)
+                raise store._io_error(exc, staging, f"writing segment {sid}") from exc
+            except BaseException:
+                shutil.rmtree(staging, ignore_errors=True)
+                raise
+            store._step("segment written")
+            journal = lake.staging_dir / f"compact-{sid}{catalog.COMPACT_JOURNAL}"
+            journal.write_text(json.dumps({"op": "compact", "segment": sid, "staging": staging.name,
+                                           "runs": {rid: inodes[rid] for rid in ids}}))
+            store._fsync(journal)
+            store._fsync(lake.staging_dir)
+            store._step("compaction journal written")
+            store.roll_compaction(lake, journal)
+            done.append((sid, ids))
+    return done
+
+
+def uncompact(lake: "store.Lake", run_ids: list[str] | None = None) -> list[str]:
+    """Write compacted runs (all, or ``run_ids``) back as their own files, the rows read from their
+    segments; returns the run ids. Undoes :func:`compact` (the segments stay until ``cyclo lake gc``)."""
+    lake.require()
+    with lake._lock():
+        lake._recover_locked()
+        lake._invalidate()
+        rec = catalog.reconcile(lake.root, force_listing=True)
+        t = rec.table.filter(pc.invert(pc.is_null(rec.table.column("segment"))))
+        rows = {r["run_id"]: r for r in t.select(["run_id", "segment", "tables_json"]).to_pylist()}
+        if run_ids is not None:
+            unknown = [r for r in run_ids if r not in rows]
+            if unknown:
+                raise store.LakeError(f"run {unknown[0]!r} is not a compacted run of the lake at {lake.root}")
+            rows = {r: rows[r] for r in run_ids}
+        if not rows:
+            return []
+        damaged = catalog.verify(lake.runs_dir, t, rec.segments)
+        bad = sorted(set(rows) & set(damaged))
+        if bad:
+            raise store.LakeError(f"run {bad[0]} is damaged ({damaged[bad[0]]}); nothing was written back")
+        journal = lake.staging_dir / f"uncompact-{uuid.uuid4().hex[:8]}{catalog.COMPACT_JOURNAL}"
+        lake.staging_dir.mkdir(parents=True, exist_ok=True)
+        journal.write_text(json.dumps({"op": "uncompact", "runs": {r: rows[r]["segment"] for r in sorted(rows)}}))
+        store._fsync(journal)
+        first = True
+        for rid in sorted(rows):
+            d = lake.run_dir(rid)
+            for table, n in sorted(json.loads(rows[rid]["tables_json"]).items()):
+                target = d / table
+                if target.exists():
+                    shutil.rmtree(target)
+                target.mkdir()
+                part, written, writer = 0, 0, None
+                for batch in lake.iter_batches(table, rid):
+                    if writer is None or written >= store.FILE_ROWS * (part + 1):
+                        if writer is not None:
+                            writer.close()
+                            part += 1
+                        writer = pq.ParquetWriter(target / store._PART.format(part), file_schema(table),
+                                                  compression="zstd", write_statistics=True)
+                    writer.write_table(batch, row_group_size=store.ROW_GROUP_ROWS)
+                    written += batch.num_rows
+                if writer is None:
+                    writer = pq.ParquetWriter(target / store._PART.format(0), file_schema(table), compression="zstd")
+                writer.close()
+                if written != n:
+                    raise store.LakeError(f"run {rid}: {written} rows of {table} in its segment, its manifest lists {n}")
+                for p in target.iterdir():
+                    store._fsync(p)
+                store._fsync(target)
+            if first:
+                store._step("first run's files written back")
+            (d / catalog.POINTER_FILE).unlink()
+            store._fsync(d)
+            if first:
+                store._step("first run holds its own files again")
+                first = False
+        lake._write_index()
+        journal.unlink()
+        lake._invalidate()
+        return sorted(rows)
