@@ -6,6 +6,7 @@ stderr. Exit codes: 0 ok, 1 unexpected, 2 bad input, 3 a reliability target not 
 from typing import Annotated
 
 import typer
+from typer.core import TyperGroup
 
 from .commands import analyze as _analyze
 from .commands import bench as _bench
@@ -24,7 +25,25 @@ from .commands import sensitivity as _sensitivity
 from .commands import show as _show
 from .commands import verify as _verify
 
+#: options of every command that may also follow the command's name (``cyclo report RUN -q``)
+GLOBAL_FLAGS = ("-q", "--quiet", "-v", "--verbose")
+
+
+class _Cyclo(TyperGroup):
+    """``cyclo``: its own flags ``-q``/``-v`` are accepted after the command too (moved before it); a
+    ``--`` ends the options, and nothing after it moves."""
+
+    def parse_args(self, ctx, args):
+        if args and not args[0].startswith("-"):
+            end = args.index("--") if "--" in args else len(args)
+            moved = [a for a in args[1:end] if a in GLOBAL_FLAGS]
+            if moved:
+                args = moved + [args[0]] + [a for a in args[1:end] if a not in GLOBAL_FLAGS] + args[end:]
+        return super().parse_args(ctx, args)
+
+
 app = typer.Typer(
+    cls=_Cyclo,
     name="cyclo",
     help="Kinematic error, backlash, reliability and tolerance design of cycloidal speed reducers.\n\n"
          "Exit codes: 0 ok, 1 unexpected failure, 2 bad input (one line on stderr naming the file or field), "

@@ -35,7 +35,7 @@ import polars as pl
 
 from engine.geometry import nominal_pin_angles
 
-from .lake import Lake
+from .lake import Lake, LakeError
 from .lake.assembly_convert import is_assembly_table, table_to_assembly
 from .lake.schema import GEOMETRY_COLUMNS
 from .queries import run_query
@@ -67,9 +67,11 @@ class Nominal:
     zones_source: str = "defaults"  # where the zones come from (the lot's config file, or the defaults)
 
     @classmethod
-    def of_run(cls, lake: Lake, sample_run: str) -> "Nominal":
+    def of_run(cls, lake: Lake, sample_run: str, results_run: str | None = None) -> "Nominal":
         """The design row of ``sample_run`` and the zones of its recorded ``[tolerances]`` and
-        ``[assembly]`` (else defaults)."""
+        ``[assembly]`` (else defaults); or, when the evaluation ``results_run`` was asked to judge the lot
+        against a recommendation (``cyclo evaluate --zones RUN``: its ``zones_run`` parameter), that
+        optimize run's recommended zones."""
         from .config import load_config
 
         d = lake.read("designs", sample_run).row(0, named=True)
@@ -89,8 +91,44 @@ class Nominal:
             source = f"the zones of samples run {sample_run} ([tolerances] of its config)"
         else:
             source = params.get("zones_source") or "the config recorded with the ingest run (its source was not recorded)"
+        zones_run = lake.run_info(results_run)["parameters"].get("zones_run") \
+            if results_run and lake.has_run(results_run) else None
+        if zones_run:
+            zones.update(recommended_zones(lake, zones_run, d))
+            source = f"the recommendation of optimize run {zones_run} (cyclo evaluate --zones)"
         return cls(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"], zones,
                    config.assembly.output() if recorded.get("assembly") else None, config.form.profile_pv_mm, source)
+
+
+class ZonesError(LakeError):
+    """``--zones RUN`` names no recommendation that can judge this lot."""
+
+
+def recommended_zones(lake: Lake, optimize_run: str, design_row: dict | None = None) -> dict[str, float]:
+    """The zones (full widths, mm; rad for the eccentric phase) an optimize run recommends, for
+    ``cyclo evaluate --zones RUN``. :class:`ZonesError` for a run that is no optimize run, found
+    nothing feasible, or was made for another design than ``design_row``'s (nc, Rp, Rrp, e)."""
+    if not lake.has_run(optimize_run):
+        raise ZonesError(f"--zones {optimize_run!r}: no committed run of that id in the lake at {lake.root}")
+    kind = lake.run_info(optimize_run)["kind"]
+    if kind != "optimize":
+        raise ZonesError(f"--zones {optimize_run!r}: is a {kind!r} run, not an optimize run (whose recommendation "
+                         "judges the parts)")
+    from .optimize.runner import load_run
+
+    config, _, result = load_run(lake, optimize_run)
+    if result.get("objective_mm") is None:
+        raise ZonesError(f"--zones {optimize_run!r}: that optimisation found no feasible point: it recommends no zones")
+    if design_row is not None:
+        mine = (design_row["nc"], design_row["Rp_mm"], design_row["Rrp_mm"], design_row["e_mm"])
+        theirs = (config.design.nc, config.design.Rp, config.design.Rrp, config.design.e)
+        if any(abs(a - b) > 1e-12 for a, b in zip(mine, theirs)):
+            raise ZonesError(f"--zones {optimize_run!r}: recommends zones for the design nc={theirs[0]} Rp={theirs[1]:g} "
+                             f"Rrp={theirs[2]:g} e={theirs[3]:g} mm; this lot is nc={mine[0]} Rp={mine[1]:g} "
+                             f"Rrp={mine[2]:g} e={mine[3]:g} mm")
+    if config.assembly is None:
+        return {k: float(result[f"tz_{k}_mm"]) for k in config.zone_names if result.get(f"tz_{k}_mm") is not None}
+    return {k: float(v) for k, v in zip(config.zone_names, result["recommended_zones"]) if v is not None}
 
 
 def _assembly_rows(row: pl.DataFrame, parts: dict, nom: Nominal) -> list[tuple]:
@@ -197,7 +235,7 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
     With ``results_run``, each traced disk's residual form as that evaluation registered it
     (:func:`form_rows`) is one more deviation, so waviness can be the cause of a failure.
     """
-    nom = Nominal.of_run(lake, sample_run)
+    nom = Nominal.of_run(lake, sample_run, results_run)
     cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", GEOMETRY_COLUMNS["profile_eg_mm"],
             "crank_eccentricity_mm", "tooth_angle_rad"]
     samples = lake.read("samples", sample_run, columns=[*cols, "disks"])

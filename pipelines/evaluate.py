@@ -81,8 +81,11 @@ def assembly_grid_deg(settings: EvaluationSettings) -> np.ndarray:
 
 def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *, threads: int | None = None,
                  batch_rows: int = ROW_GROUP_ROWS, run_id: str | None = None, progress: bool = False,
-                 executor=None) -> dict:
+                 executor=None, zones_run: str | None = None) -> dict:
     """Evaluate every sample of ``sample_run_id``; returns a summary with the new ``run_id``.
+
+    ``zones_run``: an optimize run whose recommended zones judge the parts (recorded as the run's
+    ``zones_run`` parameter; ``pipelines.diagnose.Nominal.of_run`` reads it), instead of the lot's own.
 
     The results do not depend on ``threads``, ``batch_rows`` or ``executor`` (a
     ``pipelines.executor.Executor``, e.g. Dask workers; None: a local one of ``threads`` threads), so
@@ -99,6 +102,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         raise LakeError(f"run {sample_run_id!r} has no samples to evaluate{hint}")
     grid = settings.grid_deg()
     parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
+    if zones_run:
+        parameters["zones_run"] = zones_run
     refine = settings.maxima == "refined"
     assembly_grid = assembly_grid_deg(settings)
     assembly_method = settings.maxima_method

@@ -32,8 +32,12 @@ class ReducerNotFound(LakeError):
     """No reducer of that serial or ``RUN:INDEX`` in the lake."""
 
 
-def locate(lake: Lake, ref: str) -> tuple[str, int, str | None]:
-    """(samples run, sample index, serial) of ``ref``: a serial or ``RUN:INDEX``."""
+def locate(lake: Lake, ref: str, lot: str | None = None) -> tuple[str, int, str | None]:
+    """(samples run, sample index, serial) of ``ref``: a serial or ``RUN:INDEX``.
+
+    A serial held by several runs (the same reducers in two lots) is the newest one's, or that of
+    ``lot`` (a lot name or its ingest run id).
+    """
     run, sep, index = ref.rpartition(":")
     if sep and run and index.isdigit() and lake.has_run(run):
         if not lake.count("samples", run):  # a results run: its samples run
@@ -46,13 +50,30 @@ def locate(lake: Lake, ref: str) -> tuple[str, int, str | None]:
         if found.height == 0:
             raise ReducerNotFound(f"{ref}: run {run} has no sample index {index}")
         return run, int(index), found["serial"][0]
-    con = lake.connect()
-    rows = con.execute("SELECT s.run_id, s.sample_index FROM samples AS s JOIN runs AS m ON m.run_id = s.run_id "
-                       "WHERE s.serial = $s ORDER BY m.committed_at_utc DESC, s.run_id DESC", {"s": ref}).fetchall()
+    rows = holders(lake, ref)
     if not rows:
         raise ReducerNotFound(f"reducer {ref!r}: no reducer of that serial in the lake at {lake.root} "
                               "(give a serial, or RUN:INDEX)")
-    return rows[0][0], int(rows[0][1]), ref
+    if lot is not None:
+        chosen = [r for r in rows if lot in (r["lot"], r["run_id"])]
+        if not chosen:
+            raise ReducerNotFound(f"reducer {ref!r}: not in lot {lot!r}; it is in " + held_text(rows))
+        rows = chosen
+    return rows[0]["run_id"], rows[0]["sample_index"], ref
+
+
+def holders(lake: Lake, serial: str) -> list[dict]:
+    """Every samples run holding a reducer of this serial, newest first: run_id, sample_index, lot (or None)."""
+    con = lake.connect()
+    rows = con.execute("SELECT s.run_id, s.sample_index, json_extract_string(m.parameters_json, '$.lot') "
+                       "FROM samples AS s JOIN runs AS m ON m.run_id = s.run_id "
+                       "WHERE s.serial = $s ORDER BY m.committed_at_utc DESC, s.run_id DESC", {"s": serial}).fetchall()
+    return [{"run_id": r[0], "sample_index": int(r[1]), "lot": r[2]} for r in rows]
+
+
+def held_text(rows: list[dict]) -> str:
+    """``lot 'A' (run R), lot 'B' (run S)``: where a serial is held."""
+    return ", ".join((f"lot {r['lot']!r}" if r["lot"] else "no lot") + f" (run {r['run_id']})" for r in rows)
 
 
 def newest_results(lake: Lake, sample_run: str, index: int) -> dict | None:
@@ -87,14 +108,16 @@ def _suprema(method: str, grid, solver: str, **model) -> dict | None:
     return {k: np.array([values[k]]) for k in SUPREMA_KEYS}
 
 
-def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | None = None) -> dict:
+def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | None = None,
+          lot: str | None = None) -> dict:
     """Everything ``cyclo show`` prints: identity, maxima, part deviations, recomputed curves.
 
     The curves use the grid and solver of the newest evaluation (1° steps if there is none),
     ``step_deg`` / ``solver`` override them, and the disk's measured trace where it has one. The maxima are recomputed the way the evaluation
     obtained them (``maxima_method``): over the continuous input angle when it was ``refined``.
     """
-    sample_run, index, serial = locate(lake, ref)
+    sample_run, index, serial = locate(lake, ref, lot)
+    held = holders(lake, serial) if serial else []
     result = newest_results(lake, sample_run, index)
     grid = (result["start_deg"], result["stop_deg"], result["step_deg"]) if result else (0.0, 360.0, 1.0)
     if step_deg is not None:
@@ -124,10 +147,11 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     deviations = part_deviations(lake, sample_run, [index], results_run=(result or {}).get("run_id")) \
         .sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
+            "held_by": held,
             "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,
             "profile_model": "parametric" if profile is None else "measured",
-            "deviations": deviations, "zones_source": Nominal.of_run(lake, sample_run).zones_source,
+            "deviations": deviations, "zones_source": Nominal.of_run(lake, sample_run, (result or {}).get("run_id")).zones_source,
             "assembly": None if assembly is None else {"disks": assembly.disks, "nw": assembly.nw, "limits": limits}}
 
 
@@ -146,7 +170,7 @@ def _case_errors(geometry, design: Design, modification: Modification) -> dict:
             "A_A": float(geometry.crank_eccentricity_mm[0] - design.e)}
 
 
-def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, float]:
+def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9, lot: str | None = None) -> tuple[dict, float]:
     """The case file (a dict) of one reducer and the largest difference (mm) of its rebuilt geometry.
 
     Per-tooth pitch deviations that do not follow the thesis's Fp model (Eq. 3.2) cannot be written
@@ -154,7 +178,7 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9) -> tuple[dict, flo
     A reducer whose disk has a measured trace gets it as ``profile.teeth`` (D_A and Fp 0: the trace
     holds them), so the case analyses as the evaluation did.
     """
-    sample_run, index, serial = locate(lake, ref)
+    sample_run, index, serial = locate(lake, ref, lot)
     d = lake.read("designs", sample_run).row(0, named=True)
     design = Design(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"])
     modification = Modification(d["dRp_mm"], d["dRrp_mm"])

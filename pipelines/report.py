@@ -214,12 +214,12 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
     lot = lot_of(lake, run_id)
     if lot is not None:
         run_rows.insert(0, ("lot", lot))
-        run_rows += zones_rows(lake, rel["sample_run_id"])
+        run_rows += zones_rows(lake, rel["sample_run_id"], run_id)
         extra_html = pareto_section(lake, run_id) + extra_html
     sections = [verdict_section(lake, run_id, rel),
                 f'<div class="grid"><div><h2>Reliability</h2>{reliability}</div>'
                 f"<div><h2>Run</h2>{_table(run_rows)}<h2>Design</h2>{design_html}</div></div>",
                 f"<h2>Distributions (thesis Fig. 4-3 / 4-4)</h2>{imgs}{interfering_note(lake, run_id)}", extra_html]
-    what = f"lot {lot} ({run_id})" if lot else run_id
+    what = f"lot {lot} ({run_id} of ingest {rel['sample_run_id']})" if lot else run_id  # one page per lot, never two alike
     return render_page(f"cyclo reliability report, {what}", f"Reliability of {what}", sections, lead=lead,
                        parameters=params, parameters_title="Parameters of the evaluation")

@@ -71,11 +71,11 @@ def capability_warning(rel: dict, target: float = 1.33) -> str:
             "no reducer of this lot fails.</p>")
 
 
-def zones_rows(lake: Lake, sample_run: str) -> list[tuple[str, str]]:
+def zones_rows(lake: Lake, sample_run: str, results_run: str | None = None) -> list[tuple[str, str]]:
     """Rows of the Run table: where the zones judging the parts come from, and the zones (± µm)."""
     from .diagnose import Nominal
 
-    nom = Nominal.of_run(lake, sample_run)
+    nom = Nominal.of_run(lake, sample_run, results_run)
     zones = ", ".join(f"{k} ±{v * 1e3 / 2:.2f} µm" for k, v in nom.zones_mm.items()
                       if k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A"))
     return [("parts judged against the zones of", nom.zones_source), ("zones (±TZ/2)", zones),

@@ -329,13 +329,13 @@ class OptimizeSection:
             raise SettingError("it_grade", f"must be 0 (off) or an ISO 286 grade 1..18, got {self.it_grade}")
         if self.max_repairs < 0:
             raise SettingError("max_repairs", f"must be >= 0, got {self.max_repairs}")
+        if self.threads < 1:  # issue 23.10: this check sat after a return
+            raise SettingError("threads", f"must be >= 1, got {self.threads}")
 
     @property
     def resolved_samples(self) -> int:
         """N: ``samples``, or for \"auto\" the fewest reducers that can demonstrate Pc."""
         return samples_needed(self.max_failure_rate, self.confidence) if self.samples == "auto" else self.samples
-        if self.threads < 1:
-            raise SettingError("threads", f"must be >= 1, got {self.threads}")
 
 
 def _bound(text: str, lo: float, hi: float):

@@ -1,9 +1,10 @@
 -- name: failure_weeks
--- grain: one row per (lot, ISO week of measurement) of the newest evaluation of each inspected lot
+-- grain: one row per (lot, ISO week of measurement) of the newest evaluation of each inspected lot; a lot is
+--   its ingest run (ingest_run_id), so two lots of one name in an older lake are never merged
 -- description: failure rate per week of measurement: a reducer's week is that of its parts' latest
 --   measured_at (reducers without one fall in week null). Counts per mode; the two-sided 95 %
 --   Clopper-Pearson intervals (*_rate_lower/_upper) are added in Python (pipelines/query_extras.py).
--- brief: lot, week, n_reducers, n_ke_failures, n_backlash_failures, n_interfering
+-- brief: lot, ingest_run_id, week, n_reducers, n_ke_failures, n_backlash_failures, n_interfering
 -- parameters:
 --   $lot  VARCHAR = NULL  only this lot (NULL: every lot)
 WITH params AS (
@@ -22,7 +23,7 @@ evaluations AS (
     FROM runs WHERE kind = 'evaluate'
 ),
 judged AS (
-    SELECT json_extract_string(s.parameters_json, '$.lot') AS lot, w.week, r.*
+    SELECT json_extract_string(s.parameters_json, '$.lot') AS lot, s.run_id AS ingest_run_id, w.week, r.*
     FROM evaluations AS e
     JOIN runs AS s ON s.run_id = e.sample_run_id AND s.kind = 'ingest'
     JOIN results AS r ON r.run_id = e.run_id
@@ -31,6 +32,7 @@ judged AS (
 )
 SELECT
     j.lot::VARCHAR AS lot,
+    j.ingest_run_id::VARCHAR AS ingest_run_id,                   -- the lot's ingest run
     strftime(j.week, '%G-W%V')::VARCHAR AS week,                 -- ISO week of measurement
     count(*)::BIGINT AS n_reducers,
     count_if(j.is_ke_failure)::BIGINT AS n_ke_failures,
@@ -40,5 +42,5 @@ SELECT
 FROM judged AS j
 CROSS JOIN params AS p
 WHERE p.lot IS NULL OR j.lot = p.lot
-GROUP BY j.lot, j.week
-ORDER BY j.lot, j.week
+GROUP BY j.lot, j.ingest_run_id, j.week
+ORDER BY j.lot, j.ingest_run_id, j.week

@@ -45,9 +45,16 @@ def test_ingest_evaluate_show_and_report_name_the_source_of_the_zones(tmp_path, 
     assert "Pareto of out-of-zone features" in page
 
 
-def test_a_lot_name_on_an_already_ingested_lot_is_said_not_to_apply(tmp_path):
+def test_a_lot_name_on_an_already_ingested_lot_is_refused(tmp_path):
+    """Issue 22.5: a re-ingest under another lot name is refused (exit 2, nothing written), not a quiet no-op."""
     lake = tmp_path / "lake"
     cli("ingest", CSV_LOT, "-c", CSV_LOT / "cyclo.toml", "--lake", lake)
-    again = cli("ingest", CSV_LOT, "-c", CSV_LOT / "cyclo.toml", "--lake", lake, "--lot", "A-2024-03")
-    assert "already ingested" in again.output and "lot 'csv'" in again.output
-    assert "the lot name 'A-2024-03' is not applied: the lot stays 'csv'" in again.output
+    again = cli("ingest", CSV_LOT, "-c", CSV_LOT / "cyclo.toml", "--lake", lake, "--lot", "A-2024-03", code=2)
+    assert again.output.startswith("error: these files are already ingested as run ") and "lot 'csv'" in again.output
+    assert "the lot name 'A-2024-03' is not applied and nothing was written" in again.output
+    assert len(again.output.strip().splitlines()) == 1
+    same = cli("ingest", CSV_LOT, "-c", CSV_LOT / "cyclo.toml", "--lake", lake, "--lot", "csv")  # its own name: a no-op
+    assert "already ingested" in same.output
+    from pipelines.lake import Lake
+
+    assert Lake(lake).runs(kind="ingest").height == 1

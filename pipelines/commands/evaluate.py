@@ -30,6 +30,7 @@ def evaluate_command(
     executor: ExecutorOption = None,
     scheduler: SchedulerOption = None,
     batch_rows: Annotated[int, typer.Option(min=1, help="Reducers per streamed batch (memory bound; results do not depend on it).")] = ROW_GROUP_ROWS,
+    zones: Annotated[Optional[str], typer.Option("--zones", help="Judge the parts (causes, out-of-zone counts, Pareto) against the zones recommended by this optimize run instead of the lot's own \\[tolerances]; recorded with the evaluation, so `cyclo show` and `cyclo report` of it use them too and say so. The maxima do not depend on it.")] = None,
     run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Id of the results run (default evaluate-<UTC time>-<hash>); an existing evaluate run of that id that no run was derived from is replaced (never RUN itself).")] = None,
     replace: ReplaceOption = False,
     lake: LakeOption = None,
@@ -57,14 +58,19 @@ def evaluate_command(
                  "limits.backlash_arcsec": backlash_limit_arcsec, "sampling.maxima": maxima}
     cfg = load_config(config, overrides, set_ or [], base=recorded)
     settings = EvaluationSettings.from_config(cfg)
+    if zones is not None:  # before any work: a run that recommends zones for this design
+        from ..diagnose import recommended_zones
+
+        designs = the_lake.read("designs", run)
+        recommended_zones(the_lake, zones, designs.row(0, named=True) if designs.height else None)
     with cli_executor(cfg, executor, scheduler, threads) as ex:
         summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
-                               progress=not as_json, executor=ex)
+                               progress=not as_json, executor=ex, zones_run=zones)
         summary["executor"] = ex.describe()
     from ..diagnose import Nominal, explain, summary_lines
 
     explained = explain(the_lake, summary["run_id"])
-    summary["zones_source"] = Nominal.of_run(the_lake, run).zones_source
+    summary["zones_source"] = Nominal.of_run(the_lake, run, summary["run_id"]).zones_source
     if as_json:
         from ..jsonable import json_ready
 

@@ -28,7 +28,7 @@ def ingest_command(
     check: Annotated[bool, typer.Option("--check", help="Only read and check the files (part files alone are fine: no assembly table needed); write nothing to the lake.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Ingest again even if these files (same normalised contents, design and modification) were already ingested, or their reducer serials are in the lake from other input.")] = False,
     plot: Annotated[Optional[Path], typer.Option(help="Write a PNG of the measured deviations against the \\[tolerances] zones.")] = None,
-    lot: Annotated[Optional[str], typer.Option("--lot", help="Lot name stored with the run (shown by `cyclo query runs`, `cyclo query lots`, reports). Default: \\[ingest] lot, else the name of the input folder.")] = None,
+    lot: Annotated[Optional[str], typer.Option("--lot", help="Lot name stored with the run (shown by `cyclo query runs`, `cyclo query lots`, reports). Default: \\[ingest] lot, else the name of the input folder. Lot names are unique in a lake: a name given here or in \\[ingest] that another lot carries is refused, a folder's name that is taken becomes NAME-2 (said so); a lot already ingested keeps its name (another --lot is refused).")] = None,
     run_id: Annotated[Optional[str], typer.Option(callback=checked_run_id, help="Run id to write (default ingest-<UTC time>-<hash>); an existing ingest run of that id that no run was derived from is replaced.")] = None,
     replace: ReplaceOption = False,
     lake: LakeOption = None,
@@ -85,6 +85,7 @@ def ingest_command(
     from ..ingest.lake_io import default_lot
 
     summary["lot"] = cfg["ingest"].lot or default_lot(paths)
+    lot_given = bool(cfg["ingest"].lot)  # --lot or [ingest] lot: a taken name is refused, not renamed
     summary["zones_source"] = cfg.zones_source()
     if plot is not None:
         from ..ingest.plot import plot_inspection
@@ -107,11 +108,20 @@ def ingest_command(
             limits = (cfg.limits.ke_arcsec, cfg.limits.backlash_arcsec)
             summary["run_id"] = write_inspection(the_lake, inspection, cfg.as_dict(), max_deviation_mm,
                                                  run_id=run_id, limits=limits, force=force,
-                                                 lot=summary["lot"], zones_source=cfg.zones_source())
+                                                 lot=summary["lot"], zones_source=cfg.zones_source(),
+                                                 lot_given=lot_given)
             summary["status"] = "ingested"
+            named = the_lake.run_info(summary["run_id"])["parameters"].get("lot")
+            if named != summary["lot"]:  # the folder's name was taken by another lot: qualified
+                summary["lot_renamed_from"], summary["lot"] = summary["lot"], named
         except AlreadyIngested as exc:
             summary.update(status="already_ingested", run_id=exc.existing,
                            existing_lot=the_lake.run_info(exc.existing)["parameters"].get("lot"))
+            if lot_given and summary["existing_lot"] != summary["lot"]:
+                fail(f"these files are already ingested as run {exc.existing}, lot {summary['existing_lot']!r} (same "
+                     f"contents, design and modification): the lot name {summary['lot']!r} is not applied and nothing "
+                     "was written (a lot keeps its name; leave out --lot, or add --force to ingest a second copy "
+                     "under the new name)")
         except LakeError as exc:
             fail(str(exc))
         except KeyboardInterrupt:
@@ -140,14 +150,15 @@ def _report(summary: dict, as_json: bool, lake) -> None:
     if summary["status"] == "already_ingested":
         lines.append(f"already ingested as run {summary['run_id']} (lot {summary.get('existing_lot')!r}; same file "
                      "contents, design and modification); nothing written (use --force to ingest again)")
-        if summary.get("existing_lot") != summary["lot"]:
-            lines.append(f"  the lot name {summary['lot']!r} is not applied: the lot stays {summary.get('existing_lot')!r}")
     else:
         head = ("checked, nothing written" if summary["status"] == "checked"
                 else f"{summary['run_id']}: ingested lot {summary['lot']}")
         n_files = len(summary["files"])
         lines.append(f"{head}: {summary['reducers']} reducers from {n_files} file{'s' if n_files != 1 else ''} ({parts}"
                      + (f"; {spare} measured parts in no reducer" if spare else "") + ")")
+        if summary.get("lot_renamed_from"):
+            lines.append(f"  lot named {summary['lot']!r}: {summary['lot_renamed_from']!r} is the name of another lot in "
+                         "this lake (lot names are unique; --lot NAME to choose one)")
     lines.append(f"  design nc={d['nc']} Rp={d['Rp']:g} Rrp={d['Rrp']:g} e={d['e']:g} mm, "
                  f"modification dRp={m['dRp']:g} dRrp={m['dRrp']:g} mm")
     if "assembly" in summary:

@@ -17,7 +17,8 @@ def _finite(v) -> float | None:
     return v if v == v and abs(v) != float("inf") else None
 
 
-REF_HELP = "Reducer serial (the newest run holding it), or RUN:INDEX (sample index in a samples or results run)."
+REF_HELP = "Reducer serial (the newest run holding it, or that of --lot), or RUN:INDEX (sample index in a samples or results run)."
+LOT_HELP = "The lot (its name, or its ingest run id) whose reducer of this serial to take, when several lots hold it."
 
 
 def _num(v, fmt=".1f") -> str:
@@ -30,6 +31,7 @@ def show_command(
     plot: Annotated[Optional[Path], typer.Option(help="Write the recomputed KE and backlash curves to this PNG.")] = None,
     step_deg: Annotated[Optional[float], typer.Option(help="Input step of the recomputed curves, deg (default: that of the newest evaluation, else 1).")] = None,
     all_parts: Annotated[bool, typer.Option("--all", help="List every part deviation, not only those outside or nearest their zones.")] = False,
+    lot: Annotated[Optional[str], typer.Option("--lot", help=LOT_HELP)] = None,
     lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON object: identity, maxima, deviations and curves.")] = False,
 ) -> None:
@@ -43,7 +45,7 @@ def show_command(
 
     if plot is not None:  # before any work; a name without .png would get one appended by matplotlib
         check_output_file(plot, "--plot", suffix=".png", make_folders=True)
-    s = story(Lake(lake).require(), reducer, step_deg=step_deg)
+    s = story(Lake(lake).require(), reducer, step_deg=step_deg, lot=lot)
     a, devs = s["analysis"], s["deviations"]
     if plot is not None:
         from ..plots import plot_curves
@@ -57,7 +59,7 @@ def show_command(
                                                    maxima=maxima), "--plot")
     if as_json:
         out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg", "profile_model",
-                                 "zones_source")}
+                                 "zones_source", "held_by")}
         out["results"] = json_ready(s["results"])
         ref = s["refined"]
         out["recomputed"] = {"maxima_method": s["maxima_method"],
@@ -80,6 +82,11 @@ def show_command(
     name = s["serial"] or reducer
     lines = [f"reducer {name}" + (f", lot {s['lot']}" if s["lot"] else "")
              + f" (sample {s['sample_index']} of {s['sample_run_id']})"]
+    if len(s["held_by"]) > 1:  # the same serial in several lots: say which one this is, and how to take another
+        from ..reducer_story import held_text
+
+        lines.append(f"  this serial is in {len(s['held_by'])} runs: {held_text(s['held_by'])}; shown: "
+                     + ("the one of --lot" if lot else "the newest") + " (--lot NAME or --lot RUN to choose)")
     if r:
         verdict = "FAIL" if r["is_ke_failure"] or r["is_backlash_failure"] else "PASS"
         lines.append(f"  {verdict} in {r['run_id']}: max KE {_num(r['max_ke_arcsec'])}″ (limit "
@@ -133,6 +140,7 @@ def show_command(
 def export_case_command(
     reducer: Annotated[str, typer.Argument(help=REF_HELP)],
     out: Annotated[str, typer.Option("--out", "-o", help="Case file to write (JSON, README's case-file layout).")] = "case.json",
+    lot: Annotated[Optional[str], typer.Option("--lot", help=LOT_HELP)] = None,
     lake: LakeOption = None,
 ) -> None:
     """Write one reducer as a case file that `cyclo analyze --case` reads (same geometry to 1e-9 mm).
@@ -145,7 +153,7 @@ def export_case_command(
 
     check_output_file(out, "--out", make_folders=True)  # text, not a Path: "" must not become "."
     out = Path(out)
-    case, diff = case_of(Lake(lake).require(), reducer)
+    case, diff = case_of(Lake(lake).require(), reducer, lot=lot)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_output(out, lambda tmp: tmp.write_text(json.dumps(case, indent=1) + "\n", encoding="utf-8"), "--out")
     typer.echo(f"{out}: case of reducer {case['name']} (geometry rebuilt to {diff:.1g} mm); "

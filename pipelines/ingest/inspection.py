@@ -14,6 +14,7 @@ from pathlib import Path
 import polars as pl
 
 from engine.geometry import Design, Modification
+from engine.userfiles import MAX_CSV_BYTES, UserFileError, read_user_bytes
 
 from .aqdef_map import read_aqdef_file
 from .assemble import Reducers, assemble
@@ -94,13 +95,27 @@ def discover(paths: list[str | Path], problems: Problems) -> list[Source]:
                 problems.add(Loc(str(p)), "directory holds no inspection files (.csv, .dfq, .dfd + .dfx)")
         elif p.is_file():
             add(p, explicit=True)
-        else:
-            problems.add(Loc(str(p)), "not found")
+        else:  # a FIFO, device, socket or link loop is not "not found" (issue 23 leftover)
+            problems.add(Loc(str(p)), _unreadable(p))
     return out
 
 
+def _unreadable(p: Path) -> str:
+    """Why ``p``, neither a directory nor a regular file, cannot be an inspection file."""
+    try:
+        read_user_bytes(p, "inspection file", 0)
+    except UserFileError as exc:
+        return exc.message
+    return "not found"
+
+
 def read_source(src: Source) -> ParsedFile:
-    blobs = [(str(p), p.read_bytes()) for p in src.paths]
+    try:  # the one guarded reader of user files: regular files only, never blocking, at most MAX_CSV_BYTES
+        blobs = [(str(p), read_user_bytes(p, "inspection file", MAX_CSV_BYTES)) for p in src.paths]
+    except UserFileError as exc:
+        out = ParsedFile(path=str(src.paths[0]), sha256="", format=src.format, incomplete=True)
+        out.problems.add(Loc(exc.path), exc.message)
+        return out
     digest = "+".join(hashlib.sha256(b).hexdigest() for _, b in blobs)
     for path, data in blobs:
         encoding = utf16_problem(data)

@@ -40,6 +40,48 @@ class AlreadyIngested(RunConflict):
     """This lot is in the lake already (``existing``: its ingest run)."""
 
 
+class LotNameTaken(LakeError):
+    """An explicitly given lot name is already the name of another ingest run (``existing``)."""
+
+    def __init__(self, message: str, existing: str):
+        super().__init__(message)
+        self.existing = existing
+
+
+def lot_names(lake: Lake, skip_input_sha256: str | None = None) -> dict[str, str]:
+    """Lot name -> the committed ingest run that carries it (the oldest, if an older lake has two).
+
+    Runs whose ``input_sha256`` is ``skip_input_sha256`` (this very lot, which is then a no-op) do not count.
+    """
+    runs = lake.runs(kind="ingest").sort("created_at_utc", descending=True)
+    out: dict[str, str] = {}
+    for run_id, parameters in zip(runs["run_id"], runs["parameters_json"]):
+        p = json.loads(parameters)
+        if p.get("lot") is not None and not (skip_input_sha256 and p.get("input_sha256") == skip_input_sha256):
+            out[p["lot"]] = run_id
+    return out
+
+
+def available_lot(lake: Lake, lot: str, given: bool, input_sha256: str | None = None) -> str:
+    """The name this lot will carry: lot names are unique in a lake (issue 22.5: two lots called ``csv``
+    were merged by queries and listed twice on index.html).
+
+    A name the user gave (``--lot``, ``[ingest] lot``) that another ingest run carries raises
+    :class:`LotNameTaken`; a default name (the folder's) that is taken becomes ``<name>-2``, ``-3``, ...
+    ``input_sha256``: this lot's identity (its own earlier ingest does not take the name).
+    """
+    taken = lot_names(lake, input_sha256)
+    if lot not in taken:
+        return lot
+    if given:
+        raise LotNameTaken(f"lot name {lot!r} is already the name of ingest run {taken[lot]} (other input): lot names "
+                           "are unique in a lake; choose another --lot", taken[lot])
+    k = 2
+    while f"{lot}-{k}" in taken:
+        k += 1
+    return f"{lot}-{k}"
+
+
 def serials_in_lake(lake: Lake, serials: list[str], content_sha256: str | None = None) -> dict[str, str]:
     """Of ``serials``, those that are reducers of a committed ingest run of other content: serial -> run id.
 
@@ -57,14 +99,19 @@ def serials_in_lake(lake: Lake, serials: list[str], content_sha256: str | None =
     return found
 
 
-def ingest_guard(inspection: Inspection, force: bool = False):
+def ingest_guard(inspection: Inspection, force: bool = False, lot: str | None = None):
     """The check run under the lake's lock before the ingest run is staged and again at its commit.
 
     Raises :class:`AlreadyIngested` (``existing`` = the earlier run) if this lot was ingested already,
     and :class:`LakeError` if some of its reducer serials are in another ingest run; ``force``
-    skips both.
+    skips both. :class:`LotNameTaken` if ``lot`` is the name of another ingest run (also with ``force``).
     """
     def guard(lake: Lake) -> None:
+        if lot is not None:  # unique names, --force or not (a concurrent ingest may have taken it since)
+            taken = lot_names(lake, None if force else inspection.input_sha256)
+            if lot in taken:
+                raise LotNameTaken(f"lot name {lot!r} was taken meanwhile by ingest run {taken[lot]}: lot names are "
+                                   "unique in a lake; run the ingest again (or choose another --lot)", taken[lot])
         if force:
             return
         earlier = find_ingest(lake, inspection.input_sha256)
@@ -106,15 +153,22 @@ def ingest_need(inspection: Inspection) -> Need:
 
 def write_inspection(lake: Lake, inspection: Inspection, config: dict, max_deviation_mm: float,
                      run_id: str | None = None, limits: tuple[float | None, float | None] = (None, None),
-                     force: bool = False, lot: str | None = None, zones_source: str | None = None) -> str:
+                     force: bool = False, lot: str | None = None, zones_source: str | None = None,
+                     lot_given: bool = False) -> str:
     """Commit ``inspection`` as a new ``ingest`` run; returns its run id (nothing visible on error).
 
-    ``lot`` names the lot (the run's ``lot`` parameter and its one row of the ``lots`` table).
+    ``lot`` names the lot (the run's ``lot`` parameter and its one row of the ``lots`` table), made
+    unique by :func:`available_lot` (``lot_given``: the user chose it, so a taken name is refused).
     Unless ``force``, refuses (see :func:`ingest_guard`) a lot already in the lake, whatever its name.
     """
+    if lot is not None:
+        earlier = None if force else find_ingest(lake, inspection.input_sha256)
+        if earlier is not None:
+            raise AlreadyIngested(f"already ingested as run {earlier}", earlier)
+        lot = available_lot(lake, lot, lot_given, None if force else inspection.input_sha256)
     parameters = run_parameters(inspection, config, max_deviation_mm, lot, zones_source)
     check_fits(ingest_need(inspection), lake.root)  # before any writing
-    with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force)) as run:
+    with lake.run("ingest", parameters, seed=None, run_id=run_id, guard=ingest_guard(inspection, force, lot)) as run:
         run.write("designs", design_to_table(inspection.design, inspection.modification, None, *limits))
         run.write("inspections", inspection.inspections_frame())
         run.write("assemblies", inspection.assemblies_frame())
