@@ -5,8 +5,10 @@ stderr. Exit codes: 0 ok, 1 unexpected, 2 bad input, 3 a reliability target not 
 """
 from typing import Annotated
 
+import re
+
 import typer
-from typer.core import TyperGroup
+from typer.core import TyperArgument, TyperGroup, TyperOption
 
 from .commands import analyze as _analyze
 from .commands import bench as _bench
@@ -29,9 +31,74 @@ from .commands import verify as _verify
 GLOBAL_FLAGS = ("-q", "--quiet", "-v", "--verbose")
 
 
+def _paragraphs(text: str | None) -> str | None:
+    """Help text as paragraphs: a docstring's line breaks inside a paragraph joined (no ragged wrapping),
+    source backticks dropped (``cyclo query runs`` reads as a command, not as markup)."""
+    if not text:
+        return text
+    paras = [" ".join(line.strip() for line in p.splitlines()) for p in text.split("\n\n")]
+    return "\n\n".join(paras).replace("`", "")
+
+
+def _type_label(label: str | None) -> str | None:
+    """``<list[str]>`` -> ``<str>``, ``<float range>`` -> ``<float>`` (the range follows in brackets)."""
+    if label is None:
+        return None
+    return re.sub(r"<list\[(\w+)\]>", lambda m: f"<{m.group(1).lower()}>", label).replace(" range>", ">")
+
+
+def _tidy(command) -> None:
+    """Once per command: paragraphs in its help and its options' help; flags without a type."""
+    if getattr(command, "_cyclo_tidy", False):
+        return
+    command._cyclo_tidy = True
+    command.help = _paragraphs(command.help)
+    for param in command.params:
+        if getattr(param, "help", None):
+            param.help = _paragraphs(param.help)
+    for sub in getattr(command, "commands", {}).values():
+        _tidy(sub)
+
+
+_OPTION_TYPE, _ARGUMENT_TYPE = TyperOption.display_type_rich, TyperArgument.display_type_rich
+
+
+def _option_type(self, ctx):
+    if self.is_flag and not self.count:  # a flag takes no value: no "<bool>" after it
+        return None
+    return _type_label(_OPTION_TYPE(self, ctx))
+
+
+def _argument_type(self, ctx):
+    label = _type_label(_ARGUMENT_TYPE(self, ctx))
+    return label if label is None or self.nargs == 1 or label.endswith("...") else label + "..."
+
+
+def _argument_usage(self, ctx):
+    """``RUN``, ``[NAME]``, ``PATHS...`` on the usage line (not ``{run}``)."""
+    name = (self.display_name_raw or "").upper()
+    return [(name if self.required else f"[{name}]") + ("..." if self.nargs != 1 else "")]
+
+
+# cyclo's help everywhere (its commands, groups and -h options): flags without "<bool>", plain types
+TyperOption.display_type_rich = _option_type
+TyperArgument.display_type_rich = _argument_type
+TyperArgument.get_usage_pieces = _argument_usage
+
+
 class _Cyclo(TyperGroup):
     """``cyclo``: its own flags ``-q``/``-v`` are accepted after the command too (moved before it); a
-    ``--`` ends the options, and nothing after it moves."""
+    ``--`` ends the options, and nothing after it moves. Help is tidied (:func:`_tidy`)."""
+
+    def get_command(self, ctx, cmd_name):
+        command = super().get_command(ctx, cmd_name)
+        if command is not None:
+            _tidy(command)
+        return command
+
+    def format_help(self, ctx, formatter):
+        self.help = _paragraphs(self.help)
+        return super().format_help(ctx, formatter)
 
     def parse_args(self, ctx, args):
         if args and not args[0].startswith("-"):

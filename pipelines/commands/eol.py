@@ -20,7 +20,14 @@ def eol_command(
     lake: LakeOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print only a JSON summary on stdout.")] = False,
 ) -> None:
-    """Store end-of-line test results (an ``eol`` run) and compare them with cyclo's predictions."""
+    """Store end-of-line test results (an eol run) and compare them with cyclo's predictions.
+
+    The same results stored again are a no-op naming the earlier run. --report writes the
+    predicted-vs-measured page (bias and spread of KE and backlash, per reducer).
+
+    Exit codes: 0 stored, already stored or page written; 2 bad file, value or option, or no tested reducer with a
+    prediction (nothing written); 1 unexpected failure.
+    """
     from ..eol import AlreadyStored, comparison_page, comparison_stats, read_eol_csv, write_eol
     from ..outputs import OutputError, check_output_file
     from ..queries import QueryError, run_query

@@ -21,7 +21,12 @@ def register_command(
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per disk per line on stdout, nothing else.")] = False,
 ) -> None:
     """Registration of measured disks: centre offset, rotation, D_A (eg − e) and per-tooth pitch by least
-    squares over all teeth, and each tooth's residual form deviation (peak-to-valley, RMS, µm)."""
+    squares over all teeth, and each tooth's residual form deviation (peak-to-valley, RMS, µm).
+
+    One line per disk as it is registered (--json: one JSON object per disk); nothing is written to the lake.
+
+    Exit codes: 0 registered, 2 bad trace file, config or --plot folder (one line naming it), 1 unexpected failure.
+    """
     from engine.registration import filter_trace, register
 
     if filter_cutoff_mm is not None and not filter_cutoff_mm > 0:
