@@ -14,6 +14,8 @@ only place a kernel learns which profile it holds:
   the parametric profile restarts from the previous foot;
 - :func:`uses_contact_newton` — the exact solver's first root of a pin by the joint Newton on the
   trochoid's contact equations (parametric), or by the bracketed 1-D search alone (traced);
+- :func:`profile_curvature` — the disk profile's signed curvature at a foot (the loaded analysis's
+  Hertz contact, engine/loaded_numba.py);
 - the curvature bound of the exact solver (:func:`prepare_disks`): the trochoid's largest curvature,
   × CURVATURE_MARGIN for a traced disk (the nominal trochoid stands in for the trace).
 
@@ -23,9 +25,9 @@ refinements — is written once, for every reducer (docs/ARCHITECTURE.md).
 import math
 
 from .accelerate import njit
-from .profile_numba import pin_clearance, profile_point, tooth_of, trochoid
+from .profile_numba import TWO_PI, pin_clearance, profile_point, tooth_of, trochoid
 from .records import PARAMETRIC, TRACED, Disks, Output, Profile, Reducer, Ring
-from .spline_numba import spline_clearance, spline_profile_point
+from .spline_numba import spline_clearance, spline_point, spline_profile_point
 
 #: margin on the nominal trochoid curvature in the exact solver's bound, for a traced disk
 CURVATURE_MARGIN = 1.25
@@ -135,3 +137,17 @@ def follows_foot(prof):
 def uses_contact_newton(prof):
     """The first root of a pin comes from the joint Newton on the trochoid's contact equations."""
     return prof.kind == PARAMETRIC
+
+
+@njit
+def profile_curvature(prof, phi):
+    """Signed curvature (1/mm, > 0 convex) of the disk profile at the foot φ of a pin (from
+    :func:`clearance`): the parallel curve at rg of the trochoid, κ = κ_T / (1 − rg·κ_T); a traced
+    disk's spline curve at φ directly (both parametrised along increasing φ)."""
+    if prof.kind == TRACED:
+        q = math.floor(phi / TWO_PI)
+        _, _, dx, dy, ddx, ddy = spline_point(prof, int(q) % prof.nc, phi - TWO_PI * q)
+        return -(dx * ddy - dy * ddx) / math.hypot(dx, dy) ** 3
+    _, _, dx, dy, ddx, ddy = trochoid(phi, prof.Rg, prof.eg, prof.nc)
+    kt = -(dx * ddy - dy * ddx) / math.hypot(dx, dy) ** 3
+    return kt / (1.0 - prof.rg * kt)
