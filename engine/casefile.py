@@ -23,7 +23,7 @@ from .case_parts import CASE_FIELDS, CaseFileError, _block, _number, _profile  #
 from .measured_profile import MeasuredProfile
 
 TOP_KEYS = {"design", "modification", "errors", "input", "name", "description", "source", "profile", "profiles",
-            "output"}
+            "output", "loaded"}
 DESIGN_KEYS = {"nc", "np", "Rp", "Rrp", "e", "disks"}
 INPUT_KEYS = {"start_deg", "stop_deg", "step_deg"}
 DEFAULT_INPUT = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
@@ -44,6 +44,8 @@ class Case:
     #: the assembly's disk profiles (``profiles``, or ``profile`` for one disk): per disk a
     #: MeasuredProfile or None (parametric); None for the single-disk, ideal-output reducer
     profiles: tuple | None = None
+    #: the loaded analysis's settings (``"loaded"``, engine/loaded.py), None when absent
+    loaded: object = None
 
     # the one dispatch over the case's model (one disk or an assembly, parametric or traced disks): the
     # commands ask the case, never test its kind
@@ -66,6 +68,29 @@ class Case:
                                    step_deg=step_deg, solver=solver)
         return reducer_suprema(start_deg, stop_deg, assembly=self.assembly, profiles=self.profiles,
                                step_deg=step_deg, solver=solver)
+
+    def reducer(self):
+        """The kernels' record of this reducer (engine/records.py), any kind: one disk or N, parametric or
+        traced disks, ideal output or output pins."""
+        from .records import assembly_batch, one, single_disk_batch, traces_of
+
+        if self.assembly is None:
+            traces, rows = traces_of([self.profile], self.geometry.nc)
+            return one(single_disk_batch(self.geometry, slice(0, 1), rows[0], traces))
+        traces, rows = traces_of(self.profiles, self.geometry.nc)
+        return one(assembly_batch(self.assembly, slice(0, 1), traces, rows[None]))
+
+    def analyze_loaded(self, input_deg, refine: bool = True):
+        """The loaded analysis (:func:`engine.loaded.analyze_loaded`) with the case's ``loaded`` settings."""
+        from .loaded import analyze_loaded
+
+        return analyze_loaded(self.reducer(), input_deg, self.loaded, self.design.Rp, refine=refine)
+
+    def hysteresis(self, input_deg: float, points: int = 20) -> dict:
+        """θ(T) at one input angle (:func:`engine.loaded.hysteresis`)."""
+        from .loaded import hysteresis
+
+        return hysteresis(self.reducer(), input_deg, self.loaded, self.design.Rp, points)
 
     @property
     def profile_fields(self) -> dict:
@@ -147,9 +172,17 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
                             "output); give the single disk's trace in profile.teeth")
     elif raw.get("profile") is not None:
         profile = _profile(path, raw, design, modification, errors, registered=True)
+    loaded = None
+    if raw.get("loaded") is not None:
+        from .loaded import LoadedSpecError, loaded_spec
+
+        try:
+            loaded = loaded_spec(raw["loaded"])
+        except LoadedSpecError as exc:
+            raise CaseFileError(path, exc.field, exc.message) from None
     name = raw.get("name") or path.stem
     return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
-                profile, assembly, profiles)
+                profile, assembly, profiles, loaded)
 
 
 def load_case(path: str | Path) -> Case:

@@ -98,7 +98,7 @@ def analyze_command(
         cases = [load_case(p) for path in case for p in case_paths(path)]
     except CaseFileError as exc:
         fail(str(exc))
-    results = {}
+    results, loaded_results = {}, {}
     for c in cases:
         grid = dict(c.input)
         for key, value in (("start_deg", start_deg), ("stop_deg", stop_deg), ("step_deg", step_deg)):
@@ -113,14 +113,26 @@ def analyze_command(
         refined = None
         if maxima == "refined":
             refined = c.suprema(float(angles[0]), float(angles[-1]), grid.get("step_deg", 1.0), solver)
+        loaded = None
+        if c.loaded is not None:  # the case's "loaded" block: the loaded analysis beside the kinematic one
+            loaded = c.analyze_loaded(angles, refine=maxima == "refined")
+            loaded_results[c.name] = (loaded, c.hysteresis(float(angles[0])))
         if as_json:
             record = assembly_record(c.name, a) if isinstance(a, AssemblyAnalysis) else analysis_record(c.name, a)
             if refined is not None:
                 record["refined"] = {k: (null_if_nan(v) if isinstance(v, float) else v) for k, v in refined.items()}
             record.update(c.profile_fields)
+            if loaded is not None:
+                from ..loaded_output import loaded_record
+
+                record["loaded"] = loaded_record(*loaded_results[c.name])
             typer.echo(json.dumps(record))
         else:
             _print_summary(c.name, c.path, a, refined)
+            if loaded is not None:
+                from ..loaded_output import summary_lines
+
+                typer.echo("\n".join(summary_lines(loaded)))
     if plot is not None:
         from ..plots import plot_curves
 
@@ -129,10 +141,17 @@ def analyze_command(
         try:
             Path(plot).parent.mkdir(parents=True, exist_ok=True)
             path = write_output(plot, lambda tmp: plot_curves(results, tmp), "--plot")
+            if loaded_results:
+                from ..loaded_output import loaded_plot_path, plot_loaded
+
+                loaded_path = write_output(loaded_plot_path(Path(plot)), lambda tmp: plot_loaded(loaded_results, tmp),
+                                           "--plot")
         except OutputError as exc:
             fail(str(exc))
         if not as_json:
             typer.echo(f"plot written to {path}")
+            if loaded_results:
+                typer.echo(f"loaded plot written to {loaded_path}")
 
 
 def _print_summary(name: str, path: Path, a: Analysis, refined: dict | None = None) -> None:
