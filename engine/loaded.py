@@ -23,8 +23,8 @@ MATERIAL_KEYS = ("E_MPa", "nu")
 STEEL = {"E_MPa": 206000.0, "nu": 0.3}
 #: torque levels of the datasheet sweep, as fractions of the rated torque (x is the test fraction)
 #: order: 0, +x, +0.5, +1, −x, −0.5, −1
-#: torque balance: |Σ τ − T| ≤ TORQUE_TOL · T_r
-TORQUE_TOL = 1e-9
+#: torque balance: |Σ τ − T| ≤ TORQUE_TOL · |T| (≥ engine.loaded_numba.ABS_TOL_NMM; T = 0 at the floor)
+TORQUE_TOL = 1e-10
 #: a pin counts as loaded when F > 0 and, for the second count, F > LOADED_FRACTION·F_max
 LOADED_FRACTION = 0.01
 
@@ -136,8 +136,7 @@ def solve_levels(reducer: Reducer, input_rad, torques_Nm, spec: LoadedSpec, Rp_m
     out = LoadedCurves(np.empty((m, L)), np.empty((m, L)), np.empty((m, L, N, n_pins)), np.empty((m, L, N, n_pins)),
                        np.empty((m, L, N, n_pins)), np.empty(m), np.empty(m), np.empty(m, np.int64),
                        np.zeros((m, L), np.bool_))
-    tol = TORQUE_TOL * spec.rated_torque_Nm * 1000.0
-    loaded_curves(reducer, rad, T, contact_law(spec, Rp_mm), tol, out)
+    solve_levels.last_clearances = int(loaded_curves(reducer, rad, T, contact_law(spec, Rp_mm), TORQUE_TOL, out))
     return out
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from .accelerate import njit
 from .assembly_numba import BINDING, FREE, HOLE_INTERFERING, assembly_angle, hole_interval, new_angle_work
 from .contact_numba import clearance, disk_profile, prepare, profile_curvature
+from .exact_numba import LARGE_OFFSET_MM
 from .profile_numba import nominal_contact_parameter
 
 #: contact laws (:data:`ContactLaw` ``kind``)
@@ -38,11 +39,18 @@ ContactLaw = namedtuple("ContactLaw", ["kind", "face_width_mm", "c_pin", "c_disk
 LoadedCurves = namedtuple("LoadedCurves", ["rotation", "residual", "force", "p0", "half_width", "lag", "lead",
                                            "state", "ok"])
 #: scratch of one angle: the feet per disk per pin, forces, p0, half-widths at the last evaluation,
-#: the kinematic solver's work
-LoadedWork = namedtuple("LoadedWork", ["feet", "force", "p0", "half_width", "angle"])
+#: the kinematic solver's work, each pin's last evaluated disk coordinate and clearance (the skip
+#: bound of :func:`disk_torque`) and the count of clearance evaluations
+LoadedWork = namedtuple("LoadedWork", ["feet", "force", "p0", "half_width", "angle", "x_ref", "g_ref", "count"])
+#: the probe step where the starting point has no contact stiffness (rad, ~2″)
+PROBE_RAD = 1e-5
 #: first bracket step (rad, ~0.2″) and the widest rotation searched (rad, ~6°)
 FIRST_STEP_RAD = 1e-6
 MAX_ROTATION_RAD = 0.1
+#: a pin is skipped while its clearance is bounded above this (mm)
+SKIP_MARGIN_MM = 1e-6
+#: the torque residual's floor (N·mm), the T = 0 equilibrium's tolerance
+ABS_TOL_NMM = 1e-9
 #: the bracket is converged below this width (rad)
 ROTATION_TOL_RAD = 1e-15
 
@@ -109,10 +117,21 @@ def disk_torque(reducer, d, phi1, x, law, work, record):
     cap = law.log_radius_cap_mm
     tau, dtau = 0.0, 0.0
     feet = work.feet[d]
+    kappa_max = prof.kappa
     for j in range(ring.x.shape[0]):
         r = ring.r[j]
+        # a pin that cannot touch yet: g(x) ≥ g(x_ref) − |c|·|Δx| − ½·M·Δx² (the exact solver's bound)
+        dx = abs(x - work.x_ref[d, j])
+        radius = math.hypot(ring.x[j] - ocx, ring.y[j] - ocy)
+        M = radius + radius * radius * kappa_max / max(1.0 - kappa_max * LARGE_OFFSET_MM, 0.1)
+        if work.g_ref[d, j] - radius * dx - 0.5 * M * dx * dx > SKIP_MARGIN_MM:
+            if record:
+                work.force[d, j], work.p0[d, j], work.half_width[d, j] = 0.0, 0.0, 0.0
+            continue
+        work.count[0] += 1
         g, phi, _, dg = clearance(prof, ring.x[j], ring.y[j], r, ocx, ocy, out0 + x, feet[j])
         feet[j] = phi
+        work.x_ref[d, j], work.g_ref[d, j] = x, g
         F, k, p0, a = 0.0, 0.0, 0.0, 0.0
         if g < 0.0:
             kappa = profile_curvature(prof, phi)
@@ -191,14 +210,20 @@ def output_torque(reducer, phi1, y, law, work, record):
 
 @njit
 def solve_rotation(reducer, phi1, T, y0, law, tol, work):
-    """The output rotation y (rad) with Σ τ_d(y) = T (N·mm), from ``y0``: a bracket grown from y0 by
+    """The output rotation y (rad) with Σ τ_d(y) = T (N·mm) to |residual| ≤ tol·|T| (≥ ABS_TOL_NMM), from ``y0``: a bracket grown from y0 by
     doubling steps, then Newton steps kept inside it (bisection otherwise). Returns (y, residual N·mm,
     ok); ``work`` holds each pin's force, p0 and half-width at y."""
+    tol = max(tol * abs(T), ABS_TOL_NMM)  # relative to T; absolute at T = 0 (preload)
     t0, dt0 = output_torque(reducer, phi1, y0, law, work, False)
     if math.isnan(t0):
         return math.nan, math.nan, False
     up = t0 > T  # τ decreases with y: the root lies above y0
-    h = abs(t0 - T) / -dt0 if dt0 < 0.0 else FIRST_STEP_RAD
+    if dt0 < 0.0:
+        h = abs(t0 - T) / -dt0
+    else:  # no contact stiffness at y0 (a contact just closing): a probe, and τ ~ h^1.1 beyond it
+        tp, _ = output_torque(reducer, phi1, y0 + PROBE_RAD if up else y0 - PROBE_RAD, law, work, False)
+        dtp = abs(tp - t0)
+        h = PROBE_RAD * (abs(T - t0) / dtp) ** (1.0 / 1.1) if dtp > 0.0 else FIRST_STEP_RAD
     h = min(max(h, FIRST_STEP_RAD), MAX_ROTATION_RAD)
     a, ta = y0, t0
     b, tb = y0, t0
@@ -252,6 +277,7 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
         phi_d = phi1 + reducer.disks.crank_offset[d]
         for j in range(npins):
             work.feet[d, j] = nominal_contact_parameter(reducer.ring.x[j], reducer.ring.y[j], phi_d, reducer.ring.nc)
+            work.g_ref[d, j] = -math.inf
     lag, lead, st, _ = assembly_angle(reducer, phi1, False, work.angle)
     out.lag[i], out.lead[i], out.state[i] = lag, lead, st
     free = st == FREE
@@ -302,13 +328,16 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
 @njit
 def new_loaded_work(disks, npins):
     return LoadedWork(np.empty((disks, npins)), np.zeros((disks, npins)), np.zeros((disks, npins)),
-                      np.zeros((disks, npins)), new_angle_work(npins, disks))
+                      np.zeros((disks, npins)), new_angle_work(npins, disks), np.zeros((disks, npins)),
+                      np.full((disks, npins), -math.inf), np.zeros(1, np.int64))
 
 
 @njit
 def loaded_curves(reducer, input_rad, torques, law, tol, out):
-    """:func:`loaded_angle` at every input angle (rad) of one reducer (prepared here)."""
+    """:func:`loaded_angle` at every input angle (rad) of one reducer (prepared here); returns the
+    number of pin clearances evaluated."""
     prepare(reducer)
     work = new_loaded_work(reducer.disks.Rg.shape[0], reducer.ring.x.shape[0])
     for i in range(input_rad.shape[0]):
         loaded_angle(reducer, input_rad[i], torques, law, tol, work, out, i)
+    return work.count[0]
