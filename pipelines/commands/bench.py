@@ -23,6 +23,7 @@ BENCHMARKS = {
     "verify": ("benchmarks.verify:bench_verify", {"quick": False}, {"quick": True}),
     "dask": ("benchmarks.dask_bench:bench_dask", {"quick": False}, {"quick": True}),
     "measured": ("benchmarks.measured:bench_measured", {}, {"repeat": 5}),
+    "loaded": ("benchmarks.loaded:bench_loaded", {}, {"rounds": 2}),
     "lake": ("benchmarks.lake:bench_lake", {"runs": 10_000, "rows": 1_000}, {"runs": 1_000, "rows": 1_000}),
 }
 

@@ -1,0 +1,47 @@
+"""Loaded-analysis benchmark (docs/loaded.md): the datasheet sweep (T = 0, ±3 %, ±50 %, ±100 % of T_r at 361
+input angles) per disk, single thread, after JIT warm-up, best of ``rounds``; the issue's target is ≤ 20 ms
+per disk on 2 cores.
+
+Keys: ``loaded_sweep_<case>_ms`` (the sweep's wall time, best round), ``loaded_sweep_<case>_per_disk_ms``,
+``loaded_sweep_<case>_clearances_per_solve`` (pin clearances evaluated per torque level and angle: the
+solver's work, independent of the machine's load), and the kinematic 361-angle analysis of the same case
+(``loaded_kinematic_<case>_ms``) for a ratio measured under the same load.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from engine.casefile import load_case
+from engine.loaded import solve_levels, sweep_fractions
+
+CASES = Path(__file__).resolve().parents[1] / "data" / "examples" / "loaded"
+NAMES = ("nominal_loaded", "appendix1_set1_loaded", "preload_dRrp_-2um", "two_disk_output_pins_loaded")
+
+
+def bench_loaded(rounds: int = 5) -> dict:
+    result = {}
+    grid = np.arange(0.0, 361.0)
+    rad = np.deg2rad(grid)
+    for name in NAMES:
+        c = load_case(CASES / f"{name}.json")
+        red = c.reducer()
+        levels = sweep_fractions(c.loaded.test_torque_fraction) * c.loaded.rated_torque_Nm
+        solve_levels(red, rad[:2], levels, c.loaded, c.design.Rp)
+        c.analyze(grid[:2])
+        best, best_kin = float("inf"), float("inf")
+        for _ in range(rounds):
+            t = time.perf_counter()
+            solve_levels(red, rad, levels, c.loaded, c.design.Rp)
+            best = min(best, time.perf_counter() - t)
+            t = time.perf_counter()
+            c.analyze(grid)
+            best_kin = min(best_kin, time.perf_counter() - t)
+        disks = int(red.disks.Rg.shape[0])
+        result[f"loaded_sweep_{name}_ms"] = best * 1e3
+        result[f"loaded_sweep_{name}_per_disk_ms"] = best * 1e3 / disks
+        result[f"loaded_sweep_{name}_clearances_per_solve"] = solve_levels.last_clearances / (grid.size * (levels.size - 1))
+        result[f"loaded_kinematic_{name}_ms"] = best_kin * 1e3
+    return result
