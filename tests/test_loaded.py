@@ -234,3 +234,41 @@ def test_analyze__bad_loaded_block_exits_2_with_one_line(tmp_path):
     r = CliRunner().invoke(app, ["analyze", "--case", str(path)])
     assert r.exit_code == 2
     assert r.output.strip().splitlines() == [f"error: {path}: loaded.face_width_mm: must be > 0, got 0"]
+
+
+def test_loaded__a_trace_of_the_parametric_profile_gives_the_parametric_result():
+    """The traced profile through the same kernel (its own spline curvature in the Hertz contact)."""
+    from engine.measured_profile import measured_profile, synthetic_trace
+    from engine.records import traces_of
+
+    mod = Modification(0.0, 0.01)
+    g = geometry_from_errors(DESIGN, mod)
+    traces, rows = traces_of([measured_profile(synthetic_trace(DESIGN, mod, points_per_tooth=200), DESIGN, mod)], 10)
+    traced = one(single_disk_batch(g, slice(0, 1), rows[0], traces))
+    parametric = one(single_disk_batch(g, slice(0, 1)))
+    deg = [0.0, 7.0, 19.0]
+    a = analyze_loaded(traced, deg, SPEC, 30.0, refine=False)
+    b = analyze_loaded(parametric, deg, SPEC, 30.0, refine=False)
+    assert np.allclose(a.lost_motion_arcmin, b.lost_motion_arcmin, rtol=0, atol=0.05 / 60)
+    assert np.allclose(a.rigidity_Nm_per_arcmin, b.rigidity_Nm_per_arcmin, rtol=1e-3)
+    assert np.allclose(a.max_hertz_pressure_MPa, b.max_hertz_pressure_MPa, rtol=1e-3)
+    assert np.array_equal(a.n_loaded_pins(), b.n_loaded_pins())
+
+
+def test_loaded__output_pins_lost_motion_tends_to_the_kinematic_backlash():
+    """Two disks in the output-pin holes: at a vanishing test torque LM is the kinematic backlash."""
+    from pathlib import Path
+
+    from engine.casefile import load_case
+
+    c = load_case(Path(__file__).resolve().parents[1] / "data/examples/loaded/two_disk_output_pins_loaded.json")
+    red = c.reducer()
+    deg = np.array([0.0, 101.0, 226.0])
+    small = solve_levels(red, np.deg2rad(deg), [5e-6, -5e-6], c.loaded, 30.0)
+    kin = c.analyze(deg)
+    lm = (small.rotation[:, 1] - small.rotation[:, 0]) * RAD_TO_ARCSEC
+    assert np.all(lm >= kin.backlash_arcsec - 1e-6)
+    assert np.all(lm - kin.backlash_arcsec < 1e-3)
+    full = analyze_loaded(red, deg, c.loaded, 30.0, refine=False)
+    assert np.all(full.lost_motion_arcmin * 60 > kin.backlash_arcsec)
+    assert full.is_solved_at.all()
