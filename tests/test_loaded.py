@@ -272,3 +272,24 @@ def test_loaded__output_pins_lost_motion_tends_to_the_kinematic_backlash():
     full = analyze_loaded(red, deg, c.loaded, 30.0, refine=False)
     assert np.all(full.lost_motion_arcmin * 60 > kin.backlash_arcsec)
     assert full.is_solved_at.all()
+
+
+_json_values = st.recursive(st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=True)
+                            | st.text(max_size=5), lambda kids: st.lists(kids, max_size=3)
+                            | st.dictionaries(st.sampled_from(["E_MPa", "nu", "x"]), kids, max_size=3), max_leaves=6)
+
+
+@settings(max_examples=300, deadline=None)
+@given(block=st.dictionaries(st.sampled_from(["rated_torque_Nm", "face_width_mm", "test_torque_fraction",
+                                              "contact_law", "pin", "disk", "allowable_hertz_MPa", "other"]),
+                             _json_values, max_size=6))
+def test_loaded_spec__any_block_is_a_spec_or_one_error_naming_a_loaded_field(block):
+    from engine.loaded import LoadedSpecError
+
+    try:
+        spec = loaded_spec(block)
+    except LoadedSpecError as exc:
+        assert exc.field.startswith("loaded")
+        return
+    assert spec.rated_torque_Nm > 0 and spec.face_width_mm > 0 and 0 < spec.test_torque_fraction < 0.5
+    assert 0 < spec.pin.nu < 0.5 and spec.disk.E_MPa > 0
