@@ -209,14 +209,15 @@ def output_torque(reducer, phi1, y, law, work, record):
 
 
 @njit
-def solve_rotation(reducer, phi1, T, y0, law, tol, work):
+def solve_rotation(reducer, phi1, T, y0, law, tol, work, t0, dt0, known):
     """The output rotation y (rad) with Σ τ_d(y) = T (N·mm) to |residual| ≤ tol·|T| (≥ ABS_TOL_NMM), from ``y0``: a bracket grown from y0 by
-    doubling steps, then Newton steps kept inside it (bisection otherwise). Returns (y, residual N·mm,
-    ok); ``work`` holds each pin's force, p0 and half-width at y."""
+    doubling steps, then Newton steps kept inside it (bisection otherwise); with ``known`` the torque
+    ``t0`` and tangent ``dt0`` at y0 are given. Returns (y, residual N·mm, tangent at y, ok); ``work`` holds each pin's force, p0 and half-width at y."""
     tol = max(tol * abs(T), ABS_TOL_NMM)  # relative to T; absolute at T = 0 (preload)
-    t0, dt0 = output_torque(reducer, phi1, y0, law, work, False)
+    if not known:  # else ``t0, dt0``: τ and its tangent at y0 (a previous level's solution, or 0 at a contact)
+        t0, dt0 = output_torque(reducer, phi1, y0, law, work, False)
     if math.isnan(t0):
-        return math.nan, math.nan, False
+        return math.nan, math.nan, 0.0, False
     up = t0 > T  # τ decreases with y: the root lies above y0
     if dt0 < 0.0:
         h = abs(t0 - T) / -dt0
@@ -232,14 +233,14 @@ def solve_rotation(reducer, phi1, T, y0, law, tol, work):
         b = y0 + h if up else y0 - h
         tb, _ = output_torque(reducer, phi1, b, law, work, False)
         if math.isnan(tb):
-            return math.nan, math.nan, False
+            return math.nan, math.nan, 0.0, False
         if (tb <= T) if up else (tb >= T):
             found = True
             break
         a, ta = b, tb
         h *= 2.0
     if not found:
-        return math.nan, math.nan, False
+        return math.nan, math.nan, 0.0, False
     lo, hi = (a, b) if up else (b, a)  # τ(lo) > T ≥ τ(hi)
     y = b
     t, dt = tb, 0.0
@@ -247,7 +248,7 @@ def solve_rotation(reducer, phi1, T, y0, law, tol, work):
     for _ in range(200):
         t, dt = output_torque(reducer, phi1, y, law, work, False)
         if math.isnan(t):
-            return math.nan, math.nan, False
+            return math.nan, math.nan, 0.0, False
         if abs(t - T) <= tol:
             break
         if t > T:
@@ -260,8 +261,8 @@ def solve_rotation(reducer, phi1, T, y0, law, tol, work):
         if not (lo < yn < hi):
             yn = 0.5 * (lo + hi)
         y = yn
-    t, _ = output_torque(reducer, phi1, y, law, work, True)
-    return y, t - T, True
+    t, dt = output_torque(reducer, phi1, y, law, work, True)
+    return y, t - T, dt, True
 
 
 @njit
@@ -282,6 +283,9 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
     out.lag[i], out.lead[i], out.state[i] = lag, lead, st
     free = st == FREE
     y_pos, y_neg = lag, lead
+    # τ and its tangent at each side's start: 0 at a free reducer's contact (Johnson: no stiffness yet)
+    t_pos, dt_pos, t_neg, dt_neg = 0.0, 0.0, 0.0, 0.0
+    known_pos, known_neg = free, free
     if not free:
         y_mid = 0.0
         if st == BINDING:
@@ -290,9 +294,11 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
             y_mid = math.nan
         y_pos, y_neg = y_mid, y_mid
         if y_mid == y_mid:
-            y0, _, ok0 = solve_rotation(reducer, phi1, 0.0, y_mid, law, tol, work)
+            y0, r0, d0, ok0 = solve_rotation(reducer, phi1, 0.0, y_mid, law, tol, work, 0.0, 0.0, False)
             if ok0:
                 y_pos, y_neg = y0, y0
+                t_pos, dt_pos, t_neg, dt_neg = r0, d0, r0, d0
+                known_pos, known_neg = True, True
     for k in range(torques.shape[0]):
         T = torques[k]
         fields_nan = False
@@ -307,14 +313,17 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
             fields_nan = True
             y, res, ok = math.nan, math.nan, False
         else:
-            y, res, ok = solve_rotation(reducer, phi1, T, start, law, tol, work)
+            if T >= 0.0:
+                y, res, dt, ok = solve_rotation(reducer, phi1, T, start, law, tol, work, t_pos, dt_pos, known_pos)
+            else:
+                y, res, dt, ok = solve_rotation(reducer, phi1, T, start, law, tol, work, t_neg, dt_neg, known_neg)
             fields_nan = not ok
         out.rotation[i, k], out.residual[i, k], out.ok[i, k] = y, res, ok
         if ok:
             if T > 0.0:
-                y_pos = y
+                y_pos, t_pos, dt_pos, known_pos = y, T + res, dt, True
             elif T < 0.0:
-                y_neg = y
+                y_neg, t_neg, dt_neg, known_neg = y, T + res, dt, True
         for d in range(n_disks):
             for j in range(npins):
                 if fields_nan:
