@@ -137,8 +137,14 @@ def _print_version(value: bool) -> None:
         raise typer.Exit()
 
 
+#: commands that run the numba kernels (the first of them after an install compiles them)
+COMPUTING = {"analyze", "bench", "sample", "evaluate", "optimize", "verify", "nightly", "sensitivity", "show",
+             "register", "export-case"}
+
+
 @app.callback()
 def _options(
+    ctx: typer.Context,
     version: Annotated[bool, typer.Option("--version", callback=_print_version, is_eager=True, help="Print the version and exit.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display on stderr.")] = False,
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Progress lines every second when stderr is not a terminal (default: every 10 s).")] = False,
@@ -147,6 +153,10 @@ def _options(
     from .progress import set_verbosity
 
     set_verbosity(0 if quiet else 2 if verbose else 1)
+    if ctx.invoked_subcommand in COMPUTING and not ctx.resilient_parsing:
+        from .progress import compile_notice
+
+        compile_notice()
 
 app.command("analyze")(_analyze.analyze_command)
 app.command("bench")(_bench.bench_command)

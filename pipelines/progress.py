@@ -136,3 +136,42 @@ def optimize_progress(enabled: bool, budget: int, label: str):
                             status=f"best f {best}, {p.n_feasible} feasible, {rate:.1f}/s{hot}")
 
         yield update
+
+
+def kernels_cached() -> bool:
+    """Whether this install's numba cache (``engine.accelerate``: one directory per engine source hash)
+    holds compiled kernels already."""
+    from pathlib import Path
+
+    import numba
+
+    import engine.accelerate  # noqa: F401  (sets numba.config.CACHE_DIR)
+
+    d = Path(numba.config.CACHE_DIR)
+    return d.is_dir() and next(d.rglob("*.nbi"), None) is not None
+
+
+def compile_notice(stream=None) -> bool:
+    """One line on stderr before the first compilation of the kernels (nothing with ``--quiet`` or once
+    they are cached): a first run is otherwise silent for tens of seconds. True if printed."""
+    if _VERBOSITY == 0 or kernels_cached():
+        return False
+    import numba
+
+    print(f"compiling cyclo's kernels, once per install or engine change (about 10 s to a minute; cached in "
+          f"{numba.config.CACHE_DIR})", file=stream or sys.stderr, flush=True)
+    return True
+
+
+class Steps:
+    """Progress of work made of a few named steps (a report's figures, a registration per disk): one
+    line per step on stderr, ``report R: histograms (0:02)``, on a terminal and in a log alike;
+    nothing when disabled or with ``--quiet``. ``steps("histograms")`` announces the step begun."""
+
+    def __init__(self, enabled: bool, what: str, stream=None, clock=time.monotonic):
+        self.enabled, self.what, self.stream, self.clock = enabled, what, stream, clock
+        self.t0 = clock()
+
+    def __call__(self, step: str) -> None:
+        if self.enabled and _VERBOSITY > 0:
+            print(f"{self.what}: {step} ({_fmt_s(self.clock() - self.t0)})", file=self.stream or sys.stderr, flush=True)

@@ -82,9 +82,15 @@ def _table(rows: list[tuple[str, object]]) -> str:
     return f"<table>{body}</table>"
 
 
-def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -> dict:
-    """Write ``max_ke_hist.png``, ``max_backlash_hist.png`` and ``report.html`` into ``out_dir/<run>``."""
+def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30, progress: bool = False) -> dict:
+    """Write ``max_ke_hist.png``, ``max_backlash_hist.png`` and ``report.html`` into ``out_dir/<run>``.
+
+    ``progress``: a line on stderr per step (:class:`pipelines.progress.Steps`)."""
     from .plots import plot_distribution
+    from .progress import Steps
+
+    step = Steps(progress, f"report {run_id}")
+    step("reading the run")
 
     if lake.has_run(run_id) and lake.run_info(run_id)["kind"] == "optimize":  # the recommendation's page
         from .report_recommendation import build_recommendation_report
@@ -104,6 +110,7 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
     out.mkdir(parents=True, exist_ok=True)
     n = rel["n_samples"]
     figures = {}
+    step("histograms")
     for metric, (quantity, filename, limit_key, fail_key) in FIGURES.items():
         d = dist.filter(pl.col("metric") == metric)
         tmp = out / f".{filename}.{os.getpid()}.tmp.png"
@@ -124,6 +131,7 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
     if lake.has_run(sample_run) and lake.run_info(sample_run)["kind"] == "ingest":  # a measured lot
         from .report_verdict import control_chart_section
 
+        step("control charts")
         chart_html, chart_png = control_chart_section(lake, results_run, rel, out)
         extra_html = chart_html + extra_html
         extra_pngs = [*extra_pngs, *([chart_png] if chart_png else [])]
@@ -131,6 +139,7 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30) -
 
     form_html, form_png = form_deviation_section(lake, results_run, out)  # only runs with measured profiles
     extra_html, extra_pngs = extra_html + form_html, [*extra_pngs, *([form_png] if form_png else [])]
+    step("verdict, causes and page")
     page = _page(lake, results_run, info, rel, ver, design, figures, extra_html, grid=_grid_text(con, results_run))
     _atomic_write(out / "report.html", page.encode("utf-8"))
     from .report_index import write_index

@@ -41,7 +41,12 @@ def register_command(
         frame, _ = load_traces(paths, design, modification)
     except (ConfigError, IngestError, OutputError) as exc:
         fail(str(exc))
-    for (serial,), rows in frame.group_by(["disk_serial"], maintain_order=True):
+    from ..progress import Steps
+
+    step = Steps(not as_json, "register")
+    n_disks = frame["disk_serial"].n_unique()
+    for k, ((serial,), rows) in enumerate(frame.group_by(["disk_serial"], maintain_order=True), start=1):
+        step(f"disk {serial} ({k} of {n_disks})")
         teeth = [rows.filter(rows["tooth"] == k).select("x_mm", "y_mm").to_numpy() for k in range(1, design.nc + 1)]
         if filter_cutoff_mm is not None:
             teeth = filter_trace(teeth, design, modification, filter_cutoff_mm)

@@ -31,7 +31,7 @@ def report_command(
 
     try:
         check_output_dir(out, "--out")  # text, not a Path: "" must not become "." (the working directory)
-        paths = build_report(Lake(lake).require(), run, Path(out), bins=bins)
+        paths = build_report(Lake(lake).require(), run, Path(out), bins=bins, progress=not as_json)
     except (LakeError, QueryError, OutputError) as exc:
         fail(str(exc))
     except OSError as exc:

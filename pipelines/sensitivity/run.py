@@ -11,7 +11,6 @@ maxima, as ``cyclo analyze`` of a case file), followed by their one-disk twins
 """
 from __future__ import annotations
 
-from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +21,7 @@ from pipelines.executor import Executor, executor_or_local
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import assembly_to_table
 from pipelines.lake.convert import design_to_table, geometry_to_table, results_to_table
+from pipelines.progress import progress_bar
 
 from .assembly import take
 from .points import SweepPoints, expand
@@ -87,16 +87,6 @@ def run_parameters(specs: list[SweepSpec], override: InputOverride) -> dict:
     return out
 
 
-def _progress(enabled: bool, total: int):
-    if not enabled:
-        return nullcontext(None)
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), console=Console(stderr=True), transient=False)
-
-
 def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
                override: InputOverride = InputOverride(), threads: int | None = None,
                progress: bool = True, executor: Executor | None = None) -> str:
@@ -124,13 +114,12 @@ def run_sweeps(lake: Lake, specs: list[SweepSpec], *, run_id: str | None = None,
         start += points.geometry.n
     designs = {(s.base.design, s.base.modification) for s in specs}
     with executor_or_local(executor, threads) as executor, \
-            lake.run(RUN_KIND, run_parameters(given, override), run_id=run_id) as run, \
-            _progress(progress, start) as bar:
+            lake.run(RUN_KIND, run_parameters(given, override), run_id=run_id) as run:
         for spec, points, angles, grid, solver in prepared:
-            task = bar.add_task(f"{spec.name} ({solver}, {angles.size} angles)", total=points.geometry.n) \
-                if bar is not None else None
-            out = evaluate_points(points, angles, solver, executor,
-                                  (lambda k, t=task: bar.advance(t, k)) if bar is not None else None)
+            # pipelines.progress: a bar on a terminal, a line every 10 s in a log, nothing with --quiet
+            with progress_bar(progress, f"sweep {spec.name} ({solver}, {angles.size} angles)",
+                              points.geometry.n) as advance:
+                out = evaluate_points(points, angles, solver, executor, advance if progress else None)
             n = points.geometry.n
             run.write("samples", assembly_to_table(points.geometry, start_index=int(points.sample_index[0]))
                       if points.is_assembly else geometry_to_table(points.geometry, sample_index=points.sample_index))
