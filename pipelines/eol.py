@@ -165,9 +165,12 @@ def comparison_stats(frame: pl.DataFrame) -> dict:
 
 
 def comparison_page(frame: pl.DataFrame, path, title: str = "Predicted vs measured") -> Path:
-    """HTML page: per metric a scatter of measured against predicted with the 1:1 line, bias, spread."""
+    """HTML page: per metric a scatter of measured against predicted with the 1:1 line and the limit,
+    bias and spread in a table, the runs the predictions and tests come from, and one row per reducer
+    under readable headings (it fits a 1280 px window)."""
     import base64
     import io
+    from html import escape
 
     import matplotlib
 
@@ -181,10 +184,14 @@ def comparison_page(frame: pl.DataFrame, path, title: str = "Predicted vs measur
     for ax, m, label in zip(axes, ("max_ke", "max_backlash"), ("max KE (transmission error p-p)", "max backlash (lost motion)")):
         x, y = frame[f"predicted_{m}_arcsec"].to_numpy(), frame[f"measured_{m}_arcsec"].to_numpy()
         ok = np.isfinite(x) & np.isfinite(y)
-        ax.scatter(x[ok], y[ok], s=14)
+        ax.scatter(x[ok], y[ok], s=14, label="reducer")
         if ok.any():
             lo, hi = min(x[ok].min(), y[ok].min()), max(x[ok].max(), y[ok].max())
             ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="1:1")
+        limit = _limit(frame, "ke" if m == "max_ke" else "backlash")
+        if limit is not None:  # the specification: a reducer right of it is predicted to fail, above it measured to
+            ax.axvline(limit, color="tab:red", lw=1.2, label=f"limit {limit:g}″")
+            ax.axhline(limit, color="tab:red", lw=1.2)
         bias, spread = stats[f"{m}_bias_arcsec"], stats[f"{m}_spread_arcsec"]
         ax.set_title(f"{label}\nbias {bias:+.2f}″, spread {spread:.2f}″ (n = {int(ok.sum())})" if spread is not None
                      else label, fontsize=9)
@@ -197,24 +204,56 @@ def comparison_page(frame: pl.DataFrame, path, title: str = "Predicted vs measur
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
     png = base64.b64encode(buf.getvalue()).decode()
-    table = _html_table(frame)
+
+    def num(v, spec=".2f"):
+        return "—" if v is None else format(v, spec)
+
+    stats_rows = [("reducers compared", str(stats["n"])),
+                  ("max KE: bias (mean measured − predicted)", f"{num(stats['max_ke_bias_arcsec'], '+.2f')}″"),
+                  ("max KE: spread (standard deviation)", f"{num(stats['max_ke_spread_arcsec'])}″"),
+                  ("max backlash: bias", f"{num(stats['max_backlash_bias_arcsec'], '+.2f')}″"),
+                  ("max backlash: spread", f"{num(stats['max_backlash_spread_arcsec'])}″")]
+    runs = [("predictions: results run", ", ".join(sorted(set(frame["results_run_id"].drop_nulls())))),
+            ("end-of-line tests: eol run", ", ".join(sorted(set(frame["eol_run_id"].drop_nulls())))),
+            ("profile model of the predictions", ", ".join(sorted(set(frame["profile_model"].drop_nulls())))),
+            ("solver", ", ".join(sorted(set(frame["solver"].drop_nulls()))))]
+    if "ke_limit_arcsec" in frame.columns:
+        runs.append(("limits (of the predictions)", f"KE {num(_limit(frame, 'ke'), 'g')}″, backlash "
+                                                     f"{num(_limit(frame, 'backlash'), 'g')}″"))
+    kv = "".join(f"<tr><th>{escape(k)}</th><td>{escape(v)}</td></tr>" for k, v in stats_rows + runs)
     sections = [f'<img alt="predicted vs measured" src="data:image/png;base64,{png}">',
-                "<p>bias = mean(measured − predicted); spread = standard deviation of measured − predicted.</p>",
-                table]
+                f'<div class="grid"><div><h2>Statistics and sources</h2><table>{kv}</table></div></div>',
+                "<p>bias = mean(measured − predicted); spread = standard deviation of measured − predicted. "
+                "The red lines are the limits: a reducer right of one is predicted to fail, above it measured to.</p>",
+                "<h2>Every tested reducer</h2>" + _html_table(frame)]
     from .outputs import write_output
 
-    page = render_page(title, title, sections, parameters=stats, parameters_title="Statistics")
+    page = render_page(title, title, sections)
     return write_output(Path(path), lambda tmp: tmp.write_text(page, encoding="utf-8"), "--report")
+
+
+def _limit(frame: pl.DataFrame, mode: str) -> float | None:
+    col = f"{mode}_limit_arcsec"
+    if col not in frame.columns or frame[col].drop_nulls().len() == 0:
+        return None
+    return float(frame[col].drop_nulls().max())
+
+
+#: the table's columns: (column, heading)
+TABLE_COLUMNS = (("serial", "reducer"), ("predicted_max_ke_arcsec", "KE predicted ″"),
+                 ("measured_max_ke_arcsec", "KE measured ″"), ("ke_difference_arcsec", "KE meas. − pred. ″"),
+                 ("predicted_max_backlash_arcsec", "backlash predicted ″"),
+                 ("measured_max_backlash_arcsec", "backlash measured ″"),
+                 ("backlash_difference_arcsec", "backlash meas. − pred. ″"), ("test_rig", "rig"))
 
 
 def _html_table(frame: pl.DataFrame) -> str:
     from html import escape
 
-    cols = ["serial", "predicted_max_ke_arcsec", "measured_max_ke_arcsec", "predicted_max_backlash_arcsec",
-            "measured_max_backlash_arcsec", "test_rig"]
-    head = "".join(f"<th>{escape(c)}</th>" for c in cols)
+    cols = [(c, h) for c, h in TABLE_COLUMNS if c in frame.columns]
+    head = "".join(f"<th>{escape(h)}</th>" for _, h in cols)
     body = []
-    for row in frame.select(cols).iter_rows():
-        body.append("<tr>" + "".join(f"<td>{v:.2f}</td>" if isinstance(v, float) else f"<td>{escape(str(v))}</td>"
-                                     for v in row) + "</tr>")
-    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+    for row in frame.select([c for c, _ in cols]).iter_rows():
+        body.append("<tr>" + "".join(f"<td>{v:.2f}</td>" if isinstance(v, float) else
+                                     f"<td>{'—' if v is None else escape(str(v))}</td>" for v in row) + "</tr>")
+    return f'<div style="overflow-x: auto"><table><tr>{head}</tr>{"".join(body)}</table></div>'

@@ -13,6 +13,7 @@ WITH params AS (
 predicted AS (
     SELECT
         r.run_id, r.serial, r.sample_index, r.max_ke_arcsec, r.max_backlash_arcsec, r.solver, r.step_deg,
+        r.ke_limit_arcsec, r.backlash_limit_arcsec,
         row_number() OVER (PARTITION BY r.serial ORDER BY runs.created_at_utc DESC, r.run_id DESC) AS recency
     FROM results AS r
     JOIN runs ON runs.run_id = r.run_id
@@ -36,7 +37,9 @@ SELECT
     t.measured_max_backlash_arcsec::DOUBLE                          AS measured_max_backlash_arcsec,
     (t.measured_max_backlash_arcsec - p.max_backlash_arcsec)::DOUBLE AS backlash_difference_arcsec,
     t.test_rig::VARCHAR                                             AS test_rig,
-    t.tested_at_utc                                                 AS tested_at_utc
+    t.tested_at_utc                                                 AS tested_at_utc,
+    p.ke_limit_arcsec::DOUBLE                                       AS ke_limit_arcsec,       -- of the prediction
+    p.backlash_limit_arcsec::DOUBLE                                 AS backlash_limit_arcsec
 FROM tested AS t
 JOIN predicted AS p ON p.serial = t.serial AND p.recency = 1
 LEFT JOIN result_profiles AS rp ON rp.run_id = p.run_id AND rp.sample_index = p.sample_index

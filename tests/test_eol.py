@@ -42,6 +42,14 @@ def test_predicted_vs_measured_bias_and_spread(tmp_path):
     assert summary["max_backlash_spread_arcsec"] == pytest.approx(1.0, abs=0.05)
     text = page.read_text()
     assert "data:image/png;base64," in text and "G-A001" in text
+    # issue 22.8: readable headings (no raw column names), statistics as a table (no raw JSON), the source runs,
+    # the limits, a table that scrolls rather than being cut off
+    assert "predicted_max_ke_arcsec" not in text and "KE measured − pred." not in text
+    assert "KE meas. − pred. ″" in text and "<th>reducer</th>" in text
+    assert "max_ke_bias_arcsec" not in text and "max KE: bias (mean measured − predicted)" in text
+    assert f"<th>predictions: results run</th><td>{evaluated}</td>" in text
+    assert "limits (of the predictions)</th><td>KE 150″, backlash 500″" in text
+    assert '<div style="overflow-x: auto"><table>' in text
 
 
 @pytest.mark.parametrize("body, words", [
