@@ -334,13 +334,14 @@ def decimals_apart(value: float, zone: float, at_least: int = 1, at_most: int = 
 def cause_text(part: dict) -> str:
     """'pin P-C0007 (hole 7) radius − Rrp +15.0 µm, zone ±1.25 µm' — a part deviation in words."""
     where = f" (hole {part['position']})" if part["part_kind"] == "pin" else ""
-    serial = part["part_serial"] or "(no serial)"
+    # a Monte Carlo sample has no parts: its sampled value, named by the feature alone ("pin (hole 7) radius")
+    serial = f" {part['part_serial']}" if part["part_serial"] else ""
     if part["error"] == "form":  # a p-p against the whole zone (ISO 1101 profile of a line)
-        return (f"{part['part_kind']} {serial} {part['quantity']} {part['deviation_um']:.1f} µm, "
+        return (f"{part['part_kind']}{serial} {part['quantity']} {part['deviation_um']:.1f} µm, "
                 f"form zone {part['zone_half_um']:.1f} µm")
     d = decimals_apart(part["deviation_um"], part["zone_half_um"])
     z = max(2, d)
-    return (f"{part['part_kind']} {serial}{where} {part['quantity']} {part['deviation_um']:+.{d}f} µm, "
+    return (f"{part['part_kind']}{serial}{where} {part['quantity']} {part['deviation_um']:+.{d}f} µm, "
             f"zone ±{part['zone_half_um']:.{z}f} µm")
 
 

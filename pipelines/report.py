@@ -148,6 +148,27 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30, p
             "figures": {**{k: str(v) for k, v in figures.items()}, **{Path(p).stem: str(p) for p in extra_pngs}}}
 
 
+def _assembly_rows(lake: Lake, sample_run: str) -> list[tuple[str, object]]:
+    """The Design table's rows of an assembly (docs/assemblies.md): its disks and output mechanism, as
+    recorded with the samples ([assembly]); none for one disk with the ideal output."""
+    if not lake.has_run(sample_run):
+        return []
+    recorded = (lake.run_info(sample_run)["parameters"].get("config") or {}).get("assembly")
+    if not recorded:
+        return []
+    from .config import load_config
+
+    a = load_config(None, {}, [], base={"assembly": recorded}).assembly
+    rows: list[tuple[str, object]] = [("assembly: disks", a.disks)]
+    o = a.output()
+    if o is None:
+        rows.append(("output", "ideal (no output pins)"))
+    else:
+        rows += [("output pins nw", o.nw), ("output pin circle Rw_mm", o.Rw), ("output pin radius rw_mm", o.rw),
+                 ("disk hole radius rh_mm", o.rh)]
+    return rows
+
+
 def _grid_text(con, results_run: str) -> str:
     """Input grid of the results as recorded row by row (sensitivity sweeps may differ per sweep)."""
     grids = con.execute("SELECT DISTINCT start_deg, stop_deg, step_deg FROM results WHERE run_id = $r "
@@ -209,7 +230,9 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
                 ("solver", rel["solver"]),
                 ("input grid (deg)", grid or f"{params.get('start_deg')} .. {params.get('stop_deg')} step {params.get('step_deg')}"),
                 ("created (UTC)", info["created_at_utc"]), ("code version", info["code_version"])]
-    design_html = _table(list(design.drop("run_id").row(0, named=True).items())) if design.height else "<p>—</p>"
+    design_rows = list(design.drop("run_id").row(0, named=True).items()) if design.height else []
+    design_rows += _assembly_rows(lake, rel["sample_run_id"])
+    design_html = _table(design_rows) if design_rows else "<p>—</p>"
     imgs = "".join(
         f'<figure><img alt="{html.escape(m)} histogram" src="data:image/png;base64,'
         f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(m)}</figcaption></figure>'

@@ -33,6 +33,17 @@ def verdict_section(lake: Lake, results_run: str, rel: dict, shown: int = 50) ->
             f"interferes or exceeds a limit)</p>") + capability_warning(rel)
     if not items:
         return head
+    sampled = all(i["serial"] is None for i in items)  # Monte Carlo: no parts, no serials
+    near_only = ""
+    if sampled:  # list the failing samples; the near-limit ones are a count (no part to look at)
+        near = len(items) - len(failing)
+        items = failing
+        if near:
+            near_only = (f"<p>{plural(near, 'sample')} pass{'es' if near == 1 else ''} above "
+                         f"{100 * NEAR_FRACTION:.0f} % of a limit (not listed: Monte Carlo samples have no parts; "
+                         f"cyclo query failing -p run_id={html.escape(results_run)} lists them).</p>")
+        if not items:
+            return head + near_only
     rows = []
     for item in items[:shown]:
         why = "; ".join(html.escape(cause_text(c)) for c in item["causes"])
@@ -48,6 +59,12 @@ def verdict_section(lake: Lake, results_run: str, rel: dict, shown: int = 50) ->
                     f"<td>{_num(item['min_clearance_mm'], 1e3)}</td><td>{why}</td></tr>")
     more = f"<p>and {len(items) - shown} more (cyclo query failing -p run_id={html.escape(results_run)})</p>" \
         if len(items) > shown else ""
+    if sampled:
+        return (f"{head}<h2>Failing samples</h2>{near_only}<p>Causes: the sampled errors outside their tolerance "
+                "zones (±TZ/2), largest relative to its zone first.</p>"
+                "<table><tr><th>verdict</th><th>sample</th><th>fails on</th><th>max KE (″)</th>"
+                "<th>max backlash (″)</th><th>interfering angles</th><th>min clearance (µm)</th>"
+                f"<th>causes: errors outside their zones</th></tr>{''.join(rows)}</table>{more}")
     return (f"{head}<h2>Failing and near-limit reducers</h2><p>Near: passing, above "
             f"{100 * NEAR_FRACTION:.0f} % of a limit. Causes: the parts outside their tolerance zones "
             "(±TZ/2), largest deviation relative to its zone first.</p>"

@@ -75,6 +75,7 @@ def ingest_command(
         "parts": inspection.part_counts(), "unassembled_parts": inspection.unassembled(),
         "files": [f.path for f in inspection.files], "input_sha256": inspection.input_sha256,
         "ignored_characteristics": list(inspection.ignored),
+        "warnings": list(inspection.warnings),
         "design": {"nc": design.nc, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
         "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
     }
@@ -168,6 +169,7 @@ def _report(summary: dict, as_json: bool, lake) -> None:
     lines.append(f"  parts judged against the tolerance zones of: {summary['zones_source']}")
     if summary["ignored_characteristics"]:
         lines.append(f"  ignored AQDEF characteristics (no naming convention): {', '.join(summary['ignored_characteristics'])}")
+    lines += [f"  warning: {w}" for w in summary.get("warnings", [])]
     if "plot" in summary:
         lines.append(f"  plot written to {summary['plot']}")
     if summary["run_id"]:

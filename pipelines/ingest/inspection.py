@@ -202,6 +202,8 @@ class Inspection:
     traces: TraceSet | None = None
     #: ``[assembly]``: disks and output mechanism (a one-disk, ideal-output reducer by default)
     layout: Layout = field(default=Layout())
+    #: what the user should know though nothing is wrong (a traced assembly disk turned from its datum)
+    warnings: tuple[str, ...] = field(default=())
 
     @property
     def geometry(self):
@@ -348,6 +350,11 @@ def load_inspection(paths: list[str | Path], design: Design, modification: Modif
     content = content_sha256(measurements, rows)
     if traces is not None:
         content = hashlib.sha256(f"{content}+traces:{traces.content_sha256()}".encode()).hexdigest()
+    warnings = ()
+    if traces is not None and layout.is_assembly:
+        from .traces import rotation_warnings
+
+        warnings = tuple(rotation_warnings(traces, design, {s for r in rows for s in r.disk_serials}))
     return Inspection(design, modification, tuple(files), tuple(measurements), parts, reducers,
                       input_sha256(content, design, modification, layout), tuple(i for f in files for i in f.ignored),
-                      content, traces, layout)
+                      content, traces, layout, warnings)

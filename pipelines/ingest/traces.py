@@ -211,6 +211,8 @@ class TraceSet:
     measurements: list
     locs: dict  # serial -> Loc of its first row
     sha256: dict  # file path -> sha256 of its bytes
+    #: serial -> the disk rotation its registration fits (rad; tooth 1 against the nominal datum)
+    rotations_rad: dict = field(default_factory=dict)
 
     def content_sha256(self) -> str:
         """Identity of the traces: serials, teeth, points and coordinates to 1 nm, sorted."""
@@ -246,13 +248,35 @@ def read_trace_set(paths, design: Design, modification: Modification | None, pro
     profiles = check_traces(traces, design, modification, local, max_deviation_mm) if not local else {}
     problems.extend(local)
     measurements = []
+    rotations = {}
     for serial in sorted(profiles):
-        if serial in measured_disks:
-            continue
         teeth = [traces.points[serial][k] for k in range(1, design.nc + 1)]
         fit = register(teeth, design, modification)
+        rotations[serial] = float(fit.rotation_rad)
+        if serial in measured_disks:
+            continue
         loc = traces.first_loc[serial]
         measurements.append(Measurement("disk", serial, "profile_form_deviation", None, fit.D_A_mm, "mm", loc))
         measurements += [Measurement("disk", serial, "cumulative_pitch_deviation", k, float(v), "mm", loc)
                          for k, v in enumerate(fit.pitch_deviation_mm, start=1)]
-    return TraceSet(traces_frame(traces), profiles, measurements, dict(traces.first_loc), sha)
+    return TraceSet(traces_frame(traces), profiles, measurements, dict(traces.first_loc), sha, rotations)
+
+
+#: an assembly's trace turned more than this arc at Rp (µm) from the nominal datum is said (issue 23.7)
+ROTATION_WARNING_UM = 2.0
+
+
+def rotation_warnings(traces: TraceSet, design: Design, serials_in_assemblies: set | None = None) -> list[str]:
+    """One line per traced disk of an assembly whose trace's fitted rotation, as an arc at Rp, exceeds
+    :data:`ROTATION_WARNING_UM`: an assembly keeps its traces' frame (the holes fix each disk's angle),
+    so a datum error of the measuring frame enters its KE and backlash (0.001 rad, 30 µm at Rp 30,
+    turns a passing reducer into an interfering one). A single disk with the ideal output is evaluated
+    in the registered frame and needs no such word."""
+    out = []
+    for serial, rho in sorted(traces.rotations_rad.items()):
+        arc_um = abs(rho) * design.Rp * 1e3
+        if arc_um > ROTATION_WARNING_UM and (serials_in_assemblies is None or serial in serials_in_assemblies):
+            out.append(f"disk {serial}: its trace is turned {rho:+.2e} rad ({arc_um:.1f} µm at Rp) from the nominal "
+                       "datum (tooth 1); an assembly keeps its traces' frame, so a datum error of the measuring "
+                       "frame enters its KE and backlash: check the trace's tooth-1 reference")
+    return out
