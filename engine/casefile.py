@@ -101,6 +101,29 @@ def _errors(path, block: dict, np_: int) -> dict:
     return errors
 
 
+#: the case file's per-tooth pitch (one disk): each tooth's cumulative pitch deviation, tooth 1 first, mm as an
+#: arc at Rp − Rrp (what a CMM reports; ``cyclo export-case`` writes it for pitch that the Fp model cannot express)
+PITCH_KEY = "tooth_pitch_deviation_mm"
+
+
+def _with_tooth_pitch(path, geometry, block: dict, errors: dict, design):
+    """``geometry`` with its teeth turned by ``errors.tooth_pitch_deviation_mm`` (instead of Fp's Eq. 3.2)."""
+    import dataclasses
+
+    v = block[PITCH_KEY]
+    if not isinstance(v, list) or len(v) != design.nc:
+        raise CaseFileError(path, f"errors.{PITCH_KEY}", f"must be a list of {design.nc} numbers (one per tooth, "
+                            "tooth 1 first)")
+    if errors.get("Fp"):
+        raise CaseFileError(path, f"errors.{PITCH_KEY}", "give either the per-tooth pitch or Fp (its model), not both")
+    arc = np.array([_number(path, f"errors.{PITCH_KEY}[{k + 1}]", x) for k, x in enumerate(v)])
+    if np.any(np.abs(arc) > 0.1 * (design.Rp - design.Rrp)):
+        raise CaseFileError(path, f"errors.{PITCH_KEY}", "a tooth turned by more than 10 % of Rp − Rrp is no "
+                            "pitch deviation (mm expected)")
+    theta = (arc / (design.Rp - design.Rrp))[None, :]
+    return dataclasses.replace(geometry, tooth_angle_rad=np.ascontiguousarray(theta))
+
+
 def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     """Validate a decoded case object and build its geometry."""
     path = Path(path)
@@ -120,7 +143,7 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     values = {k: _number(path, f"design.{k}", d[k]) for k in ("Rp", "Rrp", "e")}
     m = _block(path, raw, "modification", {"dRp", "dRrp"})
     mod = {k: _number(path, f"modification.{k}", m.get(k) or 0.0) for k in ("dRp", "dRrp")}
-    errors_block = _block(path, raw, "errors", set(ERRORS) | {"disk"})
+    errors_block = _block(path, raw, "errors", set(ERRORS) | {"disk", PITCH_KEY})
     errors = _errors(path, errors_block, nc + 1)
     _check_offsets(path, "errors", errors, _number(path, "design.e", d["e"]))
     inp = _block(path, raw, "input", INPUT_KEYS)
@@ -134,10 +157,16 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         modification = Modification(**mod)
         check_design_space(design, modification)
         geometry = geometry_from_errors(design, modification, **errors)
+        if errors_block.get(PITCH_KEY) is not None:  # measured per-tooth pitch instead of the Fp model
+            geometry = _with_tooth_pitch(path, geometry, errors_block, errors, design)
         geometry.validate()
     except GeometryError as exc:
         raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
     assembly, profiles, profile = None, None, None
+    if errors_block.get(PITCH_KEY) is not None and (d.get("disks", 1) != 1 or "disk" in errors_block
+                                                    or raw.get("output") is not None or raw.get("profile") is not None):
+        raise CaseFileError(path, f"errors.{PITCH_KEY}", "is for one disk with the ideal output and a parametric "
+                            "profile (a traced profile holds its own pitch)")
     if d.get("disks", 1) != 1 or "disk" in errors_block or raw.get("output") is not None:
         assembly = parse_assembly(path, raw, d, errors_block, errors, design, modification)
         geometry = assembly.disk(0)

@@ -18,6 +18,7 @@ import numpy as np
 import polars as pl
 
 from engine.analysis import analyze, input_grid_deg
+from engine.casefile import PITCH_KEY
 from engine.suprema import KEYS as SUPREMA_KEYS, reducer_suprema
 from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
 
@@ -197,13 +198,17 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9, lot: str | None = 
         if teeth is not None:  # the disk's measured trace holds its form and pitch (docs/measured-profiles.md)
             errors.update(D_A=0.0, Fp=0.0)
         elif k + 1 not in disk_teeth:
-            pitch = max(pitch, float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad)))
-                        * (design.Rp - design.Rrp))
+            off = float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad))) * (design.Rp - design.Rrp)
+            if off > tolerance_mm and assembly is None:  # measured per-tooth pitch (a CMM's output): as it is
+                errors["Fp"] = 0.0
+                errors[PITCH_KEY] = [float(v) for v in geometry.tooth_angle_rad[0] * (design.Rp - design.Rrp)]
+            else:
+                pitch = max(pitch, off)
         per_disk.append(errors)
         if pitch > tolerance_mm:
-            which = f"disk {k + 1}'s" if assembly is not None else "its disk's"
-            raise ValueError(f"reducer {serial or ref}: {which} per-tooth pitch deviations do not follow the Fp "
-                             f"model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp)")
+            raise ValueError(f"reducer {serial or ref}: disk {k + 1}'s per-tooth pitch deviations do not follow the "
+                             f"Fp model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp), and "
+                             "an assembly's case file has no per-tooth pitch yet")
     errors = per_disk[0]
     result = newest_results(lake, sample_run, index)
     grid = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}

@@ -145,8 +145,11 @@ def export_case_command(
 ) -> None:
     """Write one reducer as a case file that `cyclo analyze --case` reads (same geometry to 1e-9 mm).
 
-    Exit codes: 0 written, 2 unknown reducer, or a disk whose per-tooth pitch the case file's Fp
-    model cannot express.
+    A disk whose measured per-tooth pitch the Fp model (Eq. 3.2) cannot express is written as its
+    per-tooth pitch (errors.tooth_pitch_deviation_mm).
+
+    Exit codes: 0 written, 2 unknown reducer, or an assembly disk whose per-tooth pitch the Fp model
+    cannot express.
     """
     from ..outputs import check_output_file, write_output
     from ..reducer_story import case_of

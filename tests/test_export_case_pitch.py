@@ -1,0 +1,69 @@
+"""export-case of a disk with measured per-tooth pitch (issue 22.8): written as its per-tooth pitch
+(errors.tooth_pitch_deviation_mm), read back by analyze to the same geometry and the same maxima."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from engine.casefile import CaseFileError, parse_case
+from pipelines.cli import app
+from pipelines.lake import Lake
+
+from fault_lot import make_fault_lot
+
+runner = CliRunner()
+
+
+def cli(*args, code=0):
+    r = runner.invoke(app, [str(a) for a in args])
+    assert r.exit_code == code, r.output
+    return r
+
+
+@pytest.fixture(scope="module")
+def lake(tmp_path_factory):
+    root = tmp_path_factory.mktemp("pitch")
+    make_fault_lot(root / "lot")
+    lake = root / "lake"
+    cli("ingest", root / "lot", "-c", root / "lot" / "cyclo.toml", "--lake", lake, "--run-id", "lot")
+    cli("evaluate", "lot", "--lake", lake, "--step-deg", "10", "--maxima", "grid", "--run-id", "ev")
+    return lake
+
+
+def test_every_reducer_of_the_lot_exports_and_per_tooth_pitch_is_kept(lake, tmp_path):
+    serials = Lake(lake).read("samples", "lot", columns=["serial"])["serial"].to_list()
+    with_pitch = []
+    for serial in serials:  # before: 5 of the 20 refused (their per-tooth pitch is not Fp's Eq. 3.2)
+        out = tmp_path / f"{serial}.json"
+        cli("export-case", serial, "--lake", lake, "-o", out)
+        if "tooth_pitch_deviation_mm" in json.loads(out.read_text())["errors"]:
+            with_pitch.append(serial)
+    assert len(with_pitch) >= 1
+    serial = with_pitch[0]
+    case = json.loads((tmp_path / f"{serial}.json").read_text())
+    arc = np.array(case["errors"]["tooth_pitch_deviation_mm"])
+    assert case["errors"]["Fp"] == 0.0 and len(arc) == 10 and np.abs(arc).max() > 0
+    samples = Lake(lake).read("samples", "lot")
+    stored = samples.filter(samples["serial"] == serial)
+    rebuilt = parse_case(case).geometry
+    assert np.max(np.abs(rebuilt.tooth_angle_rad[0] - np.asarray(stored["tooth_angle_rad"][0]))) < 1e-12
+    analysed = json.loads(cli("analyze", "--case", tmp_path / f"{serial}.json", "--step-deg", "10",
+                              "--maxima", "grid", "--json").stdout.splitlines()[0])
+    results = Lake(lake).read("results", "ev")
+    result = results.filter(results["serial"] == serial).row(0, named=True)
+    assert analysed["max_ke_arcsec"] == pytest.approx(result["max_ke_arcsec"], abs=1e-6)
+    assert analysed["max_backlash_arcsec"] == pytest.approx(result["max_backlash_arcsec"], abs=1e-6)
+
+
+def test_a_bad_per_tooth_pitch_names_its_field():
+    base = {"design": {"nc": 10, "Rp": 30.0, "Rrp": 3.0, "e": 1.1}, "modification": {"dRp": 0.02, "dRrp": 0.03}}
+    for errors, words in (({"tooth_pitch_deviation_mm": [0.0] * 9}, "list of 10 numbers"),
+                          ({"tooth_pitch_deviation_mm": [0.0] * 10, "Fp": 0.01}, "not both"),
+                          ({"tooth_pitch_deviation_mm": [5.0] + [0.0] * 9}, "no pitch deviation")):
+        with pytest.raises(CaseFileError, match=words) as info:
+            parse_case({**base, "errors": errors})
+        assert "errors.tooth_pitch_deviation_mm" in str(info.value)
