@@ -169,6 +169,7 @@ class Nightly:
             name = default_lot([path])
             run_id = write_inspection(self.lake, insp, cfg.as_dict(), DEFAULT_MAX_DEVIATION_MM, limits=limits,
                                       lot=name)
+            name = self.lake.run_info(run_id)["parameters"].get("lot") or name  # NAME-2 if the folder's was taken
             return run_id, {"reducers": len(insp.serials), "lot": name}, \
                 f"lot {name}: {len(insp.serials)} reducers -> {run_id}"
 
