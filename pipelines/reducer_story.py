@@ -36,8 +36,8 @@ class ReducerNotFound(LakeError):
 def locate(lake: Lake, ref: str, lot: str | None = None) -> tuple[str, int, str | None]:
     """(samples run, sample index, serial) of ``ref``: a serial or ``RUN:INDEX``.
 
-    A serial held by several runs (the same reducers in two lots) is the newest one's, or that of
-    ``lot`` (a lot name or its ingest run id).
+    A serial held by several runs (the same reducers in two lots) is that of ``lot`` (a lot name or its
+    ingest run id), else of the newest run that was evaluated, else of the newest.
     """
     run, sep, index = ref.rpartition(":")
     if sep and run and index.isdigit() and lake.has_run(run):
@@ -60,6 +60,9 @@ def locate(lake: Lake, ref: str, lot: str | None = None) -> tuple[str, int, str 
         if not chosen:
             raise ReducerNotFound(f"reducer {ref!r}: not in lot {lot!r}; it is in " + held_text(rows))
         rows = chosen
+    if len(rows) > 1:  # several lots hold it: the newest that was evaluated, else the newest
+        evaluated = [r for r in rows if newest_results(lake, r["run_id"], r["sample_index"]) is not None]
+        rows = evaluated or rows
     return rows[0]["run_id"], rows[0]["sample_index"], ref
 
 

@@ -17,7 +17,7 @@ def _finite(v) -> float | None:
     return v if v == v and abs(v) != float("inf") else None
 
 
-REF_HELP = "Reducer serial (the newest run holding it, or that of --lot), or RUN:INDEX (sample index in a samples or results run)."
+REF_HELP = "Reducer serial (that of --lot, else the newest evaluated run holding it, else the newest), or RUN:INDEX (sample index in a samples or results run)."
 LOT_HELP = "The lot (its name, or its ingest run id) whose reducer of this serial to take, when several lots hold it."
 
 
@@ -86,7 +86,7 @@ def show_command(
         from ..reducer_story import held_text
 
         lines.append(f"  this serial is in {len(s['held_by'])} runs: {held_text(s['held_by'])}; shown: "
-                     + ("the one of --lot" if lot else "the newest") + " (--lot NAME or --lot RUN to choose)")
+                     + ("the one of --lot" if lot else "the newest evaluated") + " (--lot NAME or --lot RUN to choose)")
     if r:
         verdict = "FAIL" if r["is_ke_failure"] or r["is_backlash_failure"] else "PASS"
         lines.append(f"  {verdict} in {r['run_id']}: max KE {_num(r['max_ke_arcsec'])}″ (limit "
