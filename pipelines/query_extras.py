@@ -36,18 +36,17 @@ def reliability_clopper_pearson(frame: pl.DataFrame, params: dict | None = None)
     Clopper–Pearson bounds at the level of its ``$z`` (95 % by default), from the counts."""
     from scipy.stats import norm
 
-    from .reliability.bounds import clopper_pearson_interval
+    from .reliability.bounds import clopper_pearson_arrays
 
     z = float((params or {}).get("z") or 1.959963984540054)
     level = 2.0 * norm.cdf(z) - 1.0
-    n = frame["n_samples"].to_list()
+    n = frame["n_samples"].cast(pl.Float64).to_numpy()
     columns = []
     for mode in ("ke", "backlash"):
-        k = frame[f"n_{mode}_failures"].to_list()
-        bounds = [(None, None) if ki is None or not ni else clopper_pearson_interval(int(ki), int(ni), level)
-                  for ki, ni in zip(k, n)]
-        columns += [pl.Series(f"{mode}_failure_rate_lower", [b[0] for b in bounds], pl.Float64),
-                    pl.Series(f"{mode}_failure_rate_upper", [b[1] for b in bounds], pl.Float64)]
+        k = frame[f"n_{mode}_failures"].cast(pl.Float64).to_numpy()  # a null count: NaN, no bound
+        lower, upper = clopper_pearson_arrays(k, n, level)  # one call per column, not one per run
+        columns += [pl.Series(f"{mode}_failure_rate_lower", lower, pl.Float64, nan_to_null=True),
+                    pl.Series(f"{mode}_failure_rate_upper", upper, pl.Float64, nan_to_null=True)]
     return frame.with_columns(columns)
 
 

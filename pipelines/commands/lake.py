@@ -126,3 +126,42 @@ def gc_command(
         typer.echo(f"deleted {p}")
     typer.echo(f"{len(gone)} replaced run(s) older than {days:g} days deleted" if gone
                else f"nothing older than {days:g} days to delete")
+
+
+@app.command("compact")
+def compact_command(
+    lake: Annotated[Optional[Path], typer.Option(help=_LAKE_HELP)] = None,
+    undo: Annotated[bool, typer.Option("--undo", help="Write compacted runs back as their own files.")] = False,
+    run_ids: Annotated[Optional[list[str]], typer.Option("--run-id", help="With --undo: only this run (repeatable).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only JSON: the segments written (or the runs written back).")] = False,
+) -> None:
+    """Move the rows of the lake's small runs (at most 65 536 rows each) into a few large files, segments
+    under <lake>/segments/, so that a query over thousands of runs opens a few files. Every run keeps
+    its id, manifest and directory (which names its segment); every query gives the same table; a
+    crash at any point loses nothing (the next command finishes or drops it). `--undo` writes the
+    runs back as their own files; `cyclo lake gc` deletes segments no run names any more.
+
+    Exit codes: 0 done (or nothing to do), 2 no lake there.
+    """
+    from ..lake.compact import compact, uncompact
+
+    if run_ids and not undo:
+        fail("--run-id: only with --undo (compaction takes every small run)")
+    try:
+        target = Lake(lake).require()
+        done = uncompact(target, run_ids or None) if undo else compact(target)
+    except LakeError as exc:
+        fail(str(exc))
+    if undo:
+        if as_json:
+            typer.echo(json.dumps(done))
+            return
+        typer.echo(f"{len(done)} run(s) written back as their own files" if done else "no compacted run")
+        return
+    if as_json:
+        typer.echo(json.dumps([{"segment": sid, "run_ids": ids} for sid, ids in done]))
+        return
+    for sid, ids in done:
+        typer.echo(f"segment {sid}: {len(ids)} run(s)")
+    typer.echo(f"{sum(len(i) for _, i in done)} run(s) compacted into {len(done)} segment(s)" if done
+               else "nothing to compact (fewer than 2 small runs hold their own files)")

@@ -108,6 +108,47 @@ def _read_run_table(lake: "store.Lake", run_id: str, table: str, files: list[dic
     return t.add_column(0, _segment_schema(table).field(0), pa.array([run_id] * t.num_rows, pa.string()))
 
 
+class _PartWriter:
+    """Rows appended in order into ``part-NNNNN.parquet`` files of at most ``FILE_ROWS`` rows, in row
+    groups of ``ROW_GROUP_ROWS`` rows (many small runs' rows buffered into one row group: a reader's
+    cost grows with the number of row groups)."""
+
+    def __init__(self, directory: Path, schema: pa.Schema, written: list[Path]):
+        self.directory, self.schema, self.written = directory, schema, written
+        self.pending: list[pa.Table] = []
+        self.pending_rows = 0
+        self.part, self.in_part, self.writer = -1, 0, None
+
+    def add(self, t: pa.Table) -> None:
+        self.pending.append(t)
+        self.pending_rows += t.num_rows
+        while self.pending_rows >= store.ROW_GROUP_ROWS:
+            self._flush(store.ROW_GROUP_ROWS)
+
+    def _flush(self, rows: int) -> None:
+        buf = pa.concat_tables(self.pending) if self.pending else self.schema.empty_table()
+        if self.writer is None or self.in_part >= store.FILE_ROWS:
+            if self.writer is not None:
+                self.writer.close()
+            self.part += 1
+            path = self.directory / store._PART.format(self.part)
+            self.writer = pq.ParquetWriter(path, self.schema, compression="zstd", write_statistics=True)
+            self.written.append(path)
+            self.in_part = 0
+        rows = min(rows, buf.num_rows, store.FILE_ROWS - self.in_part)
+        if rows:
+            self.writer.write_table(buf.slice(0, rows), row_group_size=store.ROW_GROUP_ROWS)
+        self.in_part += rows
+        rest = buf.slice(rows)
+        self.pending = [rest] if rest.num_rows else []
+        self.pending_rows = rest.num_rows
+
+    def close(self) -> None:
+        while self.pending_rows or self.writer is None:
+            self._flush(store.ROW_GROUP_ROWS)
+        self.writer.close()
+
+
 def _write_segment(lake: "store.Lake", group: list[dict], manifest: pa.Table, staging: Path) -> None:
     """The segment of ``group`` (runs sorted by id) in ``staging``: every table, the manifest; fsynced."""
     tables = sorted({t for r in group for t in r["tables"]})
@@ -115,30 +156,14 @@ def _write_segment(lake: "store.Lake", group: list[dict], manifest: pa.Table, st
     for table in tables:
         schema = _segment_schema(table)
         (staging / table).mkdir(parents=True)
-        part, in_part, writer = 0, 0, None
+        out = _PartWriter(staging / table, schema, written)
         counts = {}
         for r in group:
-            if table not in r["tables"]:
-                continue
-            t = _read_run_table(lake, r["run_id"], table, r["files"])
-            counts[r["run_id"]] = t.num_rows
-            offset = 0
-            while offset < t.num_rows or writer is None:
-                if writer is None or in_part >= store.FILE_ROWS:
-                    if writer is not None:
-                        writer.close()
-                        part += 1
-                    path = staging / table / store._PART.format(part)
-                    writer = pq.ParquetWriter(path, schema, compression="zstd", write_statistics=True)
-                    written.append(path)
-                    in_part = 0
-                take = min(t.num_rows - offset, store.FILE_ROWS - in_part)
-                if take:
-                    writer.write_table(t.slice(offset, take), row_group_size=store.ROW_GROUP_ROWS)
-                offset += take
-                in_part += take
-        if writer is not None:
-            writer.close()
+            if table in r["tables"]:
+                t = _read_run_table(lake, r["run_id"], table, r["files"])
+                counts[r["run_id"]] = t.num_rows
+                out.add(t)
+        out.close()
         for r in group:  # the rows read are the rows the manifest lists (else nothing is compacted)
             if table in r["tables"] and counts.get(r["run_id"]) != r["tables"][table]:
                 raise store.LakeError(f"run {r['run_id']}: {counts.get(r['run_id'])} rows of {table} read, its manifest "

@@ -50,6 +50,29 @@ def clopper_pearson_interval(k: int, n: int, level: float = 0.95) -> tuple[float
     return lower_bound(k, n, one_sided), upper_bound(k, n, one_sided)
 
 
+def clopper_pearson_arrays(k, n, level: float = 0.95):
+    """:func:`clopper_pearson_interval` of many (k, n) at once (numpy arrays; the same values, one
+    vectorised quantile call instead of one per row). Rows with a null k or an n < 1 give NaN."""
+    import numpy as np
+
+    _check_level("level", level)
+    k = np.asarray(k, dtype=float)
+    n = np.asarray(n, dtype=float)
+    ok = np.isfinite(k) & np.isfinite(n) & (n >= 1)
+    if np.any(ok & ((k < 0) | (k > n) | (k != np.floor(k)) | (n != np.floor(n)))):
+        raise ValueError("k, n: every k must be an integer in 0..n and every n an integer >= 1")
+    one_sided = (1.0 + level) / 2.0
+    lower = np.full(k.shape, np.nan)
+    upper = np.full(k.shape, np.nan)
+    lo = ok & (k > 0)
+    lower[ok & (k == 0)] = 0.0
+    lower[lo] = beta.ppf(1.0 - one_sided, k[lo], n[lo] - k[lo] + 1)
+    up = ok & (k < n)
+    upper[ok & (k == n)] = 1.0
+    upper[up] = beta.ppf(one_sided, k[up] + 1, n[up] - k[up])
+    return lower, upper
+
+
 def max_allowed_failures(n: int, pc: float, confidence: float = 0.95) -> int:
     """Largest k whose upper bound in ``n`` trials is ≤ ``pc``; −1 when even k = 0 is not enough."""
     _check(0, n)
