@@ -15,10 +15,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from .schema import LEGACY_COLUMNS, PARTITION_COLUMN
-from .catalog import INDEX_FILE
+from .catalog import COMPACT_JOURNAL, INDEX_FILE, POINTER_FILE, SEGMENT_PREFIX, SEGMENTS_DIR, read_pointer, scan_segment
 from .store import MANIFEST_FILE, Lake, _one_line, staging_is_dead
 
 QUARANTINE = "_quarantine"
@@ -55,8 +56,35 @@ def _legacy_columns(table: str, path: Path) -> list[str]:
     return [n for n in pq.read_schema(path).names if n in old] if old else []
 
 
-def check_run(run_dir: Path, quick: bool = False) -> list[Finding]:
-    """Problems of one directory under ``runs/``."""
+def _segment_counts(seg_dir: Path, quick: bool) -> tuple[dict, list[Finding]]:
+    """(run id -> table -> rows) of one segment read from its files (every row group unless
+    ``quick``: then only the run_id column), and its problems."""
+    counts: dict[str, dict[str, int]] = {}
+    out = []
+    entry = scan_segment(seg_dir)
+    if entry is None:
+        return counts, [Finding("leftover", seg_dir, "not a segment (no manifest)")]
+    if entry["problem"] is not None:
+        out.append(Finding("damaged", seg_dir, entry["problem"]))
+        return counts, out
+    for f in entry["files"]:
+        path = seg_dir / f["table"] / f["name"]
+        try:
+            if not quick:
+                _rows(path, quick=False)
+            ids = pq.read_table(path, columns=[PARTITION_COLUMN]).column(PARTITION_COLUMN)
+            for rid, n in zip(*(lambda vc: (vc.field("values").to_pylist(), vc.field("counts").to_pylist()))(
+                    pc.value_counts(ids))):
+                counts.setdefault(rid, {})[f["table"]] = counts.get(rid, {}).get(f["table"], 0) + n
+        except (pa.ArrowException, OSError, ValueError, KeyError) as exc:
+            out.append(Finding("damaged", path, f"unreadable ({_one_line(exc)})"))
+            return {}, out
+    return counts, out
+
+
+def check_run(run_dir: Path, quick: bool = False, segments: dict | None = None) -> list[Finding]:
+    """Problems of one directory under ``runs/`` (``segments``: segment id -> (run id -> table ->
+    rows) of the segments checked so far, for compacted runs)."""
     run_id = run_dir.name.split("=", 1)[1] if run_dir.name.startswith(PARTITION_COLUMN + "=") else None
     manifest = run_dir / MANIFEST_FILE
     if run_id is None or not manifest.is_file():
@@ -68,6 +96,26 @@ def check_run(run_dir: Path, quick: bool = False) -> list[Finding]:
         declared = json.loads(row[0]["tables_json"])
     except (pa.ArrowException, OSError, ValueError, KeyError, TypeError) as exc:
         return [Finding("damaged", manifest, f"unreadable manifest ({_one_line(exc)})", run_id)]
+    sid = read_pointer(run_dir)
+    if sid is not None:  # compacted: its rows in its segment, its own table directories left over
+        out = [Finding("leftover", p, "a compacted run's own files (the next compaction or `lake repair` moves them)")
+               for p in sorted(run_dir.iterdir()) if p.is_dir()]
+        seg_dir = run_dir.parent.parent / SEGMENTS_DIR / f"{SEGMENT_PREFIX}{sid}"
+        if segments is None:
+            segments = {}
+        if sid not in segments:
+            segments[sid] = _segment_counts(seg_dir, quick)[0] if seg_dir.is_dir() else None
+        counts = segments[sid]
+        if counts is None:
+            return out + [Finding("damaged", run_dir / POINTER_FILE, f"its segment {seg_dir} is missing", run_id)]
+        have = counts.get(run_id, {})
+        want = {t: n for t, n in declared.items() if n}
+        if not counts and seg_dir.is_dir():
+            return out + [Finding("damaged", run_dir / POINTER_FILE, f"its segment {seg_dir} is damaged", run_id)]
+        if have != want:
+            return out + [Finding("inconsistent", run_dir / POINTER_FILE,
+                                  f"the manifest lists {want} rows, its segment {seg_dir} holds {have}", run_id)]
+        return out
     out, old = [], []
     found = {}
     for table_dir in sorted(p for p in run_dir.iterdir() if p.is_dir()):
@@ -106,18 +154,30 @@ def check_lake(lake: Lake, quick: bool = False) -> list[Finding]:
     """Every problem of the lake (empty: all runs readable and consistent, nothing left over)."""
     lake.require()
     out = []
+    segments: dict = {}
+    if lake.segments_dir.is_dir():
+        for d in sorted(lake.segments_dir.iterdir()):
+            if d.is_dir() and d.name.startswith(SEGMENT_PREFIX):
+                counts, found = _segment_counts(d, quick)
+                segments[d.name[len(SEGMENT_PREFIX):]] = counts
+                out += found
+            else:
+                out.append(Finding("leftover", d, "not a segment"))
     if lake.runs_dir.is_dir():
         for d in sorted(lake.runs_dir.iterdir()):
-            out += check_run(d, quick) if d.is_dir() else [Finding("leftover", d, "a file among the runs")]
+            out += check_run(d, quick, segments) if d.is_dir() else [Finding("leftover", d, "a file among the runs")]
     if lake.staging_dir.is_dir():
         for p in sorted(lake.staging_dir.iterdir()):
             if p.name.endswith(".commit"):
                 out.append(Finding("leftover", p, "unfinished commit (the next write rolls it forward)"))
+            elif p.name.endswith(COMPACT_JOURNAL):
+                out.append(Finding("leftover", p, "unfinished compaction (the next write finishes it)"))
             elif not p.is_dir() or staging_is_dead(p):
                 out.append(Finding("leftover", p, "staging of a writer that is gone"))
     trash = lake.root / "_trash"
     if trash.is_dir():
-        out += [Finding("leftover", p, "replaced run not yet deleted") for p in sorted(trash.iterdir())]
+        out += [Finding("leftover", p, "replaced run not yet deleted") for p in sorted(trash.iterdir())
+                if not p.name.startswith("compacted-")]  # compacted runs' own files: `cyclo lake gc` deletes them
     for p in sorted(lake.root.glob(f"{INDEX_FILE}.*.tmp")):
         pid = p.name[len(INDEX_FILE) + 1:].split(".", 1)[0]
         if not pid.isdigit() or not os.path.exists(f"/proc/{pid}"):
@@ -155,7 +215,11 @@ def repair_lake(lake: Lake, quick: bool = False) -> list[tuple[Path, Path]]:
             if f.kind == "old-schema":
                 continue  # readable, only under older names: never quarantined
             path = f.path
-            if f.run_id is not None or path.parent == lake.runs_dir:
+            if f.kind == "leftover" and f.run_id is not None and path.parent.parent == lake.runs_dir:
+                pass  # a compacted run's own table directory: moved alone
+            elif path.is_relative_to(lake.segments_dir) and path != lake.segments_dir:
+                path = lake.segments_dir / path.relative_to(lake.segments_dir).parts[0]
+            elif f.run_id is not None or path.parent == lake.runs_dir:
                 path = lake.runs_dir / path.relative_to(lake.runs_dir).parts[0]
             if path not in done and path.exists():
                 done.add(path)

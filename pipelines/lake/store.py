@@ -727,7 +727,11 @@ class Lake:
         t = rec.table
         hit = t.filter(pc.equal(t.column("run_id"), run_id))
         if hit.num_rows == 1 and hit.column("inode")[0].as_py() == inode:
-            return catalog.verify(self.runs_dir, hit, rec.segments).get(run_id)
+            stale: list[str] = []
+            problem = catalog.verify(self.runs_dir, hit, rec.segments, stale).get(run_id)
+            if stale:  # rewritten in place with the same rows: its entry read again (once, not at every open)
+                self._if_lock_free(lambda: self._store_index(refresh=stale))
+            return problem
         row = catalog.scan_run(d)
         if row is None:
             return None
