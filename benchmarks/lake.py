@@ -4,8 +4,9 @@ The fixture (built once, then reused; ``CYCLO_BENCH_LAKE`` or ``~/.cache/cyclo/b
 is a lake of ``runs`` committed evaluate runs of ``rows`` results rows each (10 000 x 1 000 = 10^7
 rows). The first run is written through :meth:`Lake.run`; the others are its files hard-linked
 under their own run directories with their own manifests (the layout a year of nights leaves,
-written in seconds instead of hours). Timed, each the median of ``repeat`` fresh processes'
-worth of work in this one:
+written in seconds instead of hours), then compacted as ``cyclo lake compact`` does (segments of
+at most 8 Mi rows: 2 segments, 10 files; pipelines/lake/compact.py). Timed, each the median of
+``repeat`` fresh processes' worth of work in this one:
 
 * ``lake_index_read_10k_runs_s``: reading the index and checking it is current (O(1) in the runs);
 * ``lake_verify_10k_runs_s``: the damage check, one ``stat`` per manifest, table directory and file
@@ -28,8 +29,10 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from pipelines.lake.compact import compact
 from pipelines.lake.store import MANIFEST_FILE, Lake, canonical_json, code_version, make_run_id
 from pipelines.lake.schema import file_schema
 
@@ -62,7 +65,11 @@ def fixture_root(runs: int, rows: int) -> Path:
 def build_fixture(root: Path, runs: int = 10_000, rows: int = 1_000, seed: int = 21) -> Path:
     """A lake of ``runs`` evaluate runs of ``rows`` results rows each at ``root`` (reused if complete)."""
     done = root / "_fixture_complete"
-    if done.is_file() and done.read_text() == f"{runs} {rows}":
+    if done.is_file() and done.read_text() == f"{runs} {rows} compacted":
+        return root
+    if done.is_file() and done.read_text() == f"{runs} {rows}":  # built before compaction: compacted now
+        compact(Lake(root))
+        done.write_text(f"{runs} {rows} compacted")
         return root
     shutil.rmtree(root, ignore_errors=True)
     rng = np.random.default_rng(seed)
@@ -91,6 +98,8 @@ def build_fixture(root: Path, runs: int = 10_000, rows: int = 1_000, seed: int =
             schema=schema)
         pq.write_table(manifest, d / MANIFEST_FILE, compression="zstd")
     done.write_text(f"{runs} {rows}")
+    compact(Lake(root))  # what `cyclo lake compact` does to a year of nights: a few segments
+    done.write_text(f"{runs} {rows} compacted")
     return root
 
 
@@ -134,13 +143,16 @@ def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliabili
     def read_index():  # the O(1) part of opening: the index, runs/ and _staging
         catalog.reconcile(root)
 
-    index = catalog.reconcile(root).table
+    rec = catalog.reconcile(root)
+    index = rec.table
 
-    def verify():  # the damage check: one stat per manifest, table directory and file
-        assert not catalog.verify(root / "runs", index)
+    def verify():  # the damage check: one stat per file, table directory and manifest of runs holding their
+        assert not catalog.verify(root / "runs", index, rec.segments)  # own files, and of each segment
 
-    stats = index.num_rows + sum(len(d) + len(f) for d, f in zip(index.column("table_dirs").to_pylist(),
-                                                                  index.column("files").to_pylist()))
+    classic = index.filter(pc.is_null(index.column("segment")))
+    stats = classic.num_rows + sum(len(d) + len(f) for d, f in zip(classic.column("table_dirs").to_pylist(),
+                                                                    classic.column("files").to_pylist()))
+    stats += sum(1 + len(e["table_dirs"]) + len(e["files"]) for e in rec.segments)
     tag = f"{runs // 1000}k" if runs % 1000 == 0 else str(runs)
     return {
         f"lake_fixture_{tag}_runs_build_s": build_s,

@@ -500,18 +500,15 @@ def verify(runs_dir: Path, index: pa.Table, segments: list | None = None,
         for rid, sid in zip(run_ids, seg_col.to_pylist()):
             if sid is None or rid in damaged:
                 continue
-            where = f"{runs_dir}{os.sep}{_PREFIX}{rid}"
             if sid not in by_id:
-                damaged[rid] = f"{where}: its rows are in segment {sid}, which is not in {root / SEGMENTS_DIR}"
+                damaged[rid] = f"{runs_dir / (_PREFIX + rid)}: its rows are in segment {sid}, which is not in {root / SEGMENTS_DIR}"
             elif rid not in members[sid]:
-                damaged[rid] = f"{where}: segment {sid} does not hold its rows"
+                damaged[rid] = f"{runs_dir / (_PREFIX + rid)}: segment {sid} does not hold its rows"
             elif seg_problem[sid] is not None:
                 damaged[rid] = f"{seg_problem[sid]} (segment {sid} holds the rows of this run)"
-        classic = pc.is_null(seg_col)
-        positions = pc.indices_nonzero(classic).to_pylist()
-        sub = index.filter(classic)
+        sub = index.filter(pc.is_null(seg_col))
     else:
-        positions, sub = None, index
+        sub = index
     n = sub.num_rows
     if n == 0:
         return damaged
