@@ -259,3 +259,18 @@ def test_compact__sigkill_at_every_step_loses_nothing_and_the_next_command_finis
     again = _answers(lake)
     keys = [k for k in before if any(w in k for w in ("results", "reliability", "samples", "batches", "designs"))]
     assert [k for k in keys if again[k] != before[k]] == []
+
+
+def test_index__the_previous_versions_index_is_taken_over_without_reading_every_run(lake, monkeypatch):
+    Lake(lake).connect().close()
+    t = pq.read_table(lake / "_index.parquet")
+    meta = {k: v for k, v in t.schema.metadata.items() if k not in (b"segments", b"segments_key")}
+    meta[b"format"] = b"cyclo-lake-index/1"
+    pq.write_table(t.drop_columns(["segment"]).replace_schema_metadata(meta), lake / "_index.parquet")
+
+    def no_scan(run_dir):
+        raise AssertionError(f"{run_dir} read again")
+
+    monkeypatch.setattr(catalog, "scan_run", no_scan)
+    assert sorted(Lake(lake).runs()["run_id"].to_list()) == ["A", "B", "L", "S"]
+    assert catalog.read_index(lake)[1]["format"] == catalog.INDEX_FORMAT

@@ -212,6 +212,10 @@ def read_index(root: Path) -> tuple[pa.Table, dict] | None:
     except (pa.ArrowException, OSError):
         return None  # torn by hand or a foreign file: rebuilt from the runs
     meta = {k.decode(): v.decode() for k, v in (t.schema.metadata or {}).items()}
+    if meta.get("format") == "cyclo-lake-index/1" and "segment" not in t.column_names:
+        # the previous version's index (no segments yet): its rows as they are, not every run read again
+        t = t.append_column(INDEX_SCHEMA.field("segment"), pa.nulls(t.num_rows, pa.string()))
+        meta["format"] = INDEX_FORMAT
     if meta.get("format") != INDEX_FORMAT or not t.schema.remove_metadata().equals(INDEX_SCHEMA):
         return None
     try:
