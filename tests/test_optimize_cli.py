@@ -171,3 +171,28 @@ def test_it_grade__caps_the_size_type_zones_and_the_output_names_the_grades():
     assert c.bounds_mm["A_Rrp"] == (0.001, 0.004)  # IT6 at 6 mm: 8 µm on the diameter
     assert c.bounds_mm["A_Rp"] == (0.001, 0.01)  # a radial position of the pin centre, not a size
     assert c.bounds_mm["Re"] == (0.001, 0.01)  # not a size
+
+
+def test_optimize_output__says_the_stream_size_and_where_f_went(tmp_path):
+    """The stream's N and why (samples = "auto", below the plan's n for DIRECT); the optimum → rounded →
+    repaired path of f, so a drop from the optimum is never unexplained."""
+    s = json.loads(cyclo("optimize", *TINY, "--lake", tmp_path / "lake", "--json").stdout)
+    assert s["stream"].startswith("stream of N = 29 reducers: the fewest that can show Pc = 0.1 at 95 %")
+    assert "below the verification plan's n = 326" in s["stream"]
+    r, o = s["recommendation"], s["optimum"]
+    assert r["rounded_objective_mm"] == r["verifications"][0]["objective_mm"] <= o["objective_mm"]
+    assert r["objective_path"].startswith(f"optimum f = {o['objective_mm']:.4f} mm")
+    if abs(r["rounded_objective_mm"] - o["objective_mm"]) > 1e-12:  # a DIRECT optimum off the 1 µm grid
+        assert f"rounded down to the 1 µm zone grid: f = {r['rounded_objective_mm']:.4f} mm" in r["objective_path"]
+    assert f"{r['repair_steps']} repair step" in r["objective_path"]
+    text = cyclo("optimize", *TINY, "--lake", tmp_path / "lake2").stdout
+    assert "  stream of N = 29 reducers" in text and "recommendation f = " in text and "repair step" in text
+
+
+def test_margin_driver_progress__counts_exact_passes_not_the_direct_budget(tmp_path):
+    result = runner.invoke(app, ["optimize", *TINY, "--set", "optimize.driver=\"margin\"",
+                                 "--lake", str(tmp_path / "lake")], env={"COLUMNS": "100"})
+    assert result.exit_code in (0, 3), result.stderr
+    line = next(x for x in result.stderr.splitlines() if "optimize class 1" in x)
+    assert "/10 exact passes" in line and "/25 evals" not in line
+    assert "stream of N = 326 reducers: at least the verification plan's n = 326" in result.stdout
