@@ -24,8 +24,8 @@ METHODS = ("refined", "grid")
 #: the staged screen of refined maxima (measured, docs/recommendations_measured.md): a 15° grid
 #: (25 exact solves) decides most reducers of a design near its optimum; the few it leaves open get
 #: the 10° grid (37 solves), then full refinement. Not coarser: on a 30° grid the backlash bound
-#: falls below the refined maximum (the curvature estimate from so few intervals is too small; at 20°
-#: the worst of 1000 reducers kept only 0.18″ of room), at 15° it held on every reducer checked
+#: falls below the refined maximum on some reducers (the curvature estimate from so few intervals is
+#: too small); at 10°–20° it held on every reducer checked, and 15° keeps a factor two from 30°
 SCREEN_STEPS_DEG = (15.0, 10.0)
 
 
