@@ -1,8 +1,10 @@
 """Benchmark of one fresh verification by the default acceptance-sampling plan (Pc = 1e-4, 2 cores).
 
-Target (issue 18): ``verify_plan_s`` ≤ 120 s — the default plan (n = 254 989, c = 17: LTPD 1e-4,
-AQL 5e-5, α 10 %, β 5 %) on the class 1 set 1 recommendation of the README (f = 0.0700 mm), refined
-maxima screened by proven bounds, curtailed at c + 1 failures (here it runs to the end unless it fails).
+Target (issue 18): ``verify_plan_s`` ≤ 120 s — the default plan of one attempt (n = 355 674, c = 23:
+LTPD 1e-4, AQL 5e-5, α 10 %, β 5 % split over the default 3 attempts; 254 989, c = 17 with one) on the
+class 1 set 1 recommendation of the README (f = 0.0700 mm), refined maxima screened by proven bounds
+(the staged 15° → 10° screen of ``pipelines.reliability.screened``), curtailed at c + 1 failures (here
+it runs to the end unless it fails).
 ``--quick``: Pc = 1e-3 (n = 25 495).
 """
 from __future__ import annotations
