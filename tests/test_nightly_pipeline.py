@@ -127,6 +127,9 @@ def test_nightly__verify_stage_is_a_fresh_verification_of_its_own_and_prints_the
     result = runner.invoke(app, ["nightly", "--config", str(config), "--lake", str(lake)])
     assert result.exit_code == 0, (result.stdout, result.stderr)
     assert result.stdout.splitlines()[-1] == "verdict: PASS"
+    # the optimize stage says where f went from the optimum and the stream's size and why
+    stage = next(x for x in result.stdout.splitlines() if "recommendation f = " in x and "optimum f = " in x)
+    assert "repair step" in stage and "stream of N = " in stage, stage
     the_lake = Lake(lake)
     verify_runs = the_lake.runs(kind="verify")["run_id"].to_list()
     assert len(verify_runs) == 1  # its own run, not the optimisation's check restated
