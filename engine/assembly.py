@@ -131,6 +131,16 @@ class AssemblyGeometry:
                for f in dataclasses.fields(self)}
         return AssemblyGeometry(**cut)
 
+    @classmethod
+    def of_single_disk(cls, g: ReducerGeometry) -> "AssemblyGeometry":
+        """The single-disk reducers ``g`` as what they are: N = 1 assemblies with the ideal output (views
+        of ``g``'s arrays with a disk axis; no crank offset, no output shift). ``.disk(0, i)`` gives
+        reducer i of ``g`` back, and every kernel gives both the same results bit for bit."""
+        zero = np.zeros((g.n, 1))
+        return cls(g.nc, 1, g.pin_x_mm, g.pin_y_mm, g.pin_radius_mm, g.profile_Rg_mm[:, None], g.profile_rg_mm[:, None],
+                   g.profile_eg_mm[:, None], g.crank_eccentricity_mm[:, None], g.tooth_angle_rad[:, None, :], zero,
+                   zero)
+
     def disk(self, d: int, i: int = 0) -> ReducerGeometry:
         """Disk ``d`` (0-based) of assembly ``i`` as a single-disk reducer on the shared pin ring."""
         return ReducerGeometry(

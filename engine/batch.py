@@ -41,7 +41,8 @@ def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk:
 
     g = geometry
     n = g.n
-    if profiles is not None and len(profiles) != n:
+    profiles = [None] * n if profiles is None else list(profiles)
+    if len(profiles) != n:
         raise ValueError(f"profiles: needs {n} entries (one per reducer, None for parametric), got {len(profiles)}")
     input_rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
     use_tpdpm = solver == "tpdpm"
@@ -49,12 +50,8 @@ def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk:
     chunk = max(1, int(chunk))
     for lo in range(0, n, chunk):
         s = slice(lo, min(lo + chunk, n))
-        if profiles is None:
-            batch = single_disk_batch(g, s)
-        else:
-            traces, trace = traces_of(profiles[s], int(g.nc))
-            batch = single_disk_batch(g, s, trace[:, None], traces)
-        evaluate_batch(batch, input_rad, use_tpdpm, False, 0.0, 0.0, rows[s])
+        traces, trace = traces_of(profiles[s], int(g.nc))  # the placeholder table when none is traced
+        evaluate_batch(single_disk_batch(g, s, trace[:, None], traces), input_rad, use_tpdpm, False, 0.0, 0.0, rows[s])
     # the one-disk reducer's summary row (engine.assembly_numba.grid_summary): columns 0, 1, 2 and 6
     out = {c: np.ascontiguousarray(rows[:, k]) for c, k in zip(SUMMARY_COLUMNS, (0, 1, 2, 6))}
     out["n_interfering_angles"] = out["n_interfering_angles"].astype(np.int64)

@@ -61,11 +61,15 @@ class Case:
         """Maxima over the continuous input angle (:func:`engine.suprema.reducer_suprema`)."""
         from .suprema import reducer_suprema
 
+        return reducer_suprema(start_deg, stop_deg, **self.model, step_deg=step_deg, solver=solver)
+
+    @property
+    def model(self) -> dict:
+        """The reducer as the engine's functions take it, whatever its kind: ``geometry`` (and its disk's
+        ``profile``) for the single disk, ``assembly`` (and per-disk ``profiles``) otherwise."""
         if self.assembly is None:
-            return reducer_suprema(start_deg, stop_deg, geometry=self.geometry, profile=self.profile,
-                                   step_deg=step_deg, solver=solver)
-        return reducer_suprema(start_deg, stop_deg, assembly=self.assembly, profiles=self.profiles,
-                               step_deg=step_deg, solver=solver)
+            return {"geometry": self.geometry, "profile": self.profile}
+        return {"assembly": self.assembly, "profiles": self.profiles}
 
     @property
     def profile_fields(self) -> dict:

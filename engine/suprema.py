@@ -31,21 +31,20 @@ ARG_KEYS = ("lag_max_deg", "lag_min_deg", "backlash_argmax_deg", "clearance_argm
 
 
 def reducer_records(*, geometry=None, profile=None, assembly=None, profiles=None):
-    """The records (a batch of one, engine/records.py) of one reducer held as either type.
-
-    ``geometry``: a one-reducer ``ReducerGeometry`` (its disk on the measured ``profile`` if given);
-    ``assembly``: a one-assembly ``AssemblyGeometry`` (per disk a measured profile or None in
-    ``profiles``)."""
-    from .records import assembly_batch, single_disk_batch, traces_of
+    """The records (a batch of one, engine/records.py) of one reducer held as either type: a
+    one-reducer ``ReducerGeometry`` is the N = 1 assembly with the ideal output
+    (:meth:`engine.assembly.AssemblyGeometry.of_single_disk`, its disk on the measured ``profile`` if
+    given); a one-assembly ``AssemblyGeometry`` has per disk a measured profile or None in ``profiles``.
+    One builder for both."""
+    from .assembly import AssemblyGeometry
+    from .records import assembly_batch, traces_of
 
     if (geometry is None) == (assembly is None):
         raise ValueError("give exactly one of geometry and assembly")
-    g = geometry if assembly is None else assembly
-    if g.n != 1:
-        raise ValueError(f"the suprema are of one reducer, got {g.n}")
-    if assembly is None:
-        traces, rows = traces_of([profile], geometry.nc)
-        return single_disk_batch(geometry, slice(0, 1), rows[0], traces)
+    if geometry is not None:
+        assembly, profiles = AssemblyGeometry.of_single_disk(geometry), [profile]
+    if assembly.n != 1:
+        raise ValueError(f"the suprema are of one reducer, got {assembly.n}")
     profiles = [None] * assembly.disks if profiles is None else list(profiles)
     if len(profiles) != assembly.disks:
         raise ValueError(f"profiles: needs {assembly.disks} entries (one per disk, None for parametric), "

@@ -78,6 +78,17 @@ def assembly_grid_deg(settings: EvaluationSettings) -> np.ndarray:
     return input_grid_deg(settings.start_deg, settings.stop_deg, ASSEMBLY_REFINE_STEP_DEG)
 
 
+def _carried(by_index: dict, index) -> list | None:
+    """What a batch's partitions carry: per row its measured profile (per assembly, per disk; None:
+    parametric), or None when no row of the batch has one (the parametric tasks' arguments)."""
+    rows = [by_index.get(int(i)) for i in index]
+    return rows if any(p is not None for p in rows) else None
+
+
+def _cut(carried: list | None, lo: int, count: int) -> list | None:
+    return carried if carried is None else carried[lo:lo + count]
+
+
 def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *, threads: int | None = None,
                  batch_rows: int = ROW_GROUP_ROWS, run_id: str | None = None, progress: bool = False,
                  executor=None) -> dict:
@@ -145,28 +156,25 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             index = np.asarray(batch.column("sample_index"), dtype=np.int64)
             if is_assembly_table(batch):  # the output's maxima (engine.assembly_batch), per chunk of assemblies
                 assemblies = table_to_assembly(batch)
-                row_profiles = [traced_assemblies.get(int(i)) for i in index] if traced_assemblies else None
+                carried = _carried(traced_assemblies, index)
                 a_step = ASSEMBLY_PROGRESS_ROWS * executor.slots
                 parts = []
                 for lo in range(0, assemblies.n, a_step):
                     part = assemblies[lo:lo + a_step]
-                    chunk = None if row_profiles is None else row_profiles[lo:lo + a_step]
                     parts.append(executor.evaluate_assemblies(part, assembly_grid, settings.solver, refine=refine,
-                                                              profiles=chunk))
+                                                              profiles=_cut(carried, lo, a_step)))
                     advance(part.n)
                 out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
                 if traced_assemblies:  # which rows ran on a trace
-                    run.write("result_profiles", profile_models_frame(index, profile_models(row_profiles)))
+                    run.write("result_profiles", profile_models_frame(index, profile_models(carried or [None] * len(index))))
                 write_results(out, batch, assembly_method)
                 continue
             geometry = table_to_geometry(batch)
-            row_profiles = [profiles.get(int(i)) for i in index] if profiles else None
-            if row_profiles is not None and not any(p is not None for p in row_profiles):
-                row_profiles = None
+            carried = _carried(profiles, index)
             parts = []
             for lo in range(0, geometry.n, step):
                 part = geometry[lo:lo + step] if geometry.n > step else geometry
-                chunk = None if row_profiles is None else row_profiles[lo:lo + step]
+                chunk = _cut(carried, lo, step)
                 if settings.maxima == "refined":
                     parts.append(executor.maxima(part, settings.start_deg, settings.stop_deg, profiles=chunk))
                 else:
@@ -175,8 +183,7 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             keys = [k for k in parts[0] if k != "method"]
             out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
             if profiles:  # which rows ran on their measured profile
-                rp = row_profiles if row_profiles is not None else [None] * geometry.n
-                run.write("result_profiles", profile_models_frame(index, profile_models(rp)))
+                run.write("result_profiles", profile_models_frame(index, profile_models(carried or [None] * len(index))))
             write_results(out, batch, settings.maxima_method)
     elapsed = time.perf_counter() - started
     return {"run_id": run.run_id, "sample_run_id": sample_run_id, **counts, "solver": settings.solver,

@@ -77,3 +77,23 @@ def test_refined_maxima_are_never_below_the_grid_maxima(data, disks, solver, wit
         assert got["max_ke_arcsec"] >= grid.max_ke_arcsec
         assert got["max_backlash_arcsec"] >= grid.max_backlash_arcsec
     assert got["min_clearance_mm"] <= grid.min_clearance_mm
+
+
+def test_the_single_disk_is_the_one_disk_assembly_with_the_ideal_output():
+    """AssemblyGeometry.of_single_disk: a view with a disk axis; disk(0) gives the reducer back and the
+    grid curves are the single disk's bit for bit, both solvers."""
+    from engine.assembly import AssemblyGeometry
+
+    g = geometry_from_errors(THESIS, MOD, **DISK, **PINS)
+    a = AssemblyGeometry.of_single_disk(g)
+    assert a.disks == 1 and a.n == 1 and not a.has_output
+    back = a.disk(0)
+    for field in ("pin_x_mm", "pin_radius_mm", "profile_Rg_mm", "profile_eg_mm", "crank_eccentricity_mm",
+                  "tooth_angle_rad"):
+        assert np.array_equal(getattr(back, field), getattr(g, field)), field
+    grid = input_grid_deg(0.0, 360.0, 1.0)
+    for solver in ("exact", "tpdpm"):
+        one, asm = analyze(g, grid, solver), analyze_assembly(a, grid, solver)
+        assert np.array_equal(one.lag_arcsec, asm.lag_arcsec, equal_nan=True)
+        assert np.array_equal(one.lead_arcsec, asm.lead_arcsec, equal_nan=True)
+        assert one.min_clearance_mm == asm.min_clearance_mm

@@ -24,11 +24,6 @@ from .partition import concat_geometry, concat_summaries, partition_rows_for, ra
 ASSEMBLY_MIN_PARTITION_ROWS = 4
 
 
-def _check_profiles(profiles, n: int) -> None:
-    if profiles is not None and len(profiles) != n:
-        raise ValueError(f"profiles: needs {n} entries (one per reducer), got {len(profiles)}")
-
-
 class ExecutorError(RuntimeError):
     """The executor failed while running (a worker or the scheduler was lost); nothing was committed."""
 
@@ -77,14 +72,14 @@ class Executor:
     # workers run the same task on it and each reducer, traced or not, is evaluated once.
     @staticmethod
     def _with(profiles, lo: int, count: int) -> tuple:
-        """The partition's slice of ``profiles`` as a trailing task argument (none when absent)."""
+        """The partition's slice of ``profiles`` as a trailing task argument (none when absent; the
+        engine checks its length)."""
         return () if profiles is None else (list(profiles[lo:lo + count]),)
 
     def evaluate(self, geometry: ReducerGeometry, input_deg, solver: str = "exact", profiles=None) -> dict[str, np.ndarray]:
         """Same output as ``engine.batch.evaluate(geometry, input_deg, solver, profiles=profiles)``, bit for bit."""
         grid = np.asarray(input_deg, dtype=float)
         n = geometry.n
-        _check_profiles(profiles, n)
         if n == 0:
             return tasks.evaluate_partition(geometry, grid, solver)
         rows = self._rows_for(n)
@@ -103,7 +98,6 @@ class Executor:
         from engine.maxima import METHOD
 
         n = geometry.n
-        _check_profiles(profiles, n)
         if n == 0:
             return tasks.maxima_partition(geometry, start_deg, stop_deg, options) | {"method": METHOD}
         rows = self._rows_for(n)
@@ -118,7 +112,6 @@ class Executor:
         partitions change only speed. ``profiles``: per assembly, per disk a measured profile or None."""
         grid = np.asarray(input_deg, dtype=float)
         n = geometry.n
-        _check_profiles(profiles, n)
         if n == 0:
             return tasks.assembly_partition(geometry, grid, solver, refine)
         rows = partition_rows_for(n, self.slots, self.partition_rows, ASSEMBLY_MIN_PARTITION_ROWS)
