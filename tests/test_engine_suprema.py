@@ -6,6 +6,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from engine.analysis import analyze, input_grid_deg
+from engine.assembly_batch import evaluate_assemblies
+from engine.batch import evaluate
 from engine.assembly import OutputDesign, analyze_assembly, assembly_from_errors
 from engine.geometry import Design, GeometryError, Modification, geometry_from_errors
 from engine.measured_profile import measured_profile, synthetic_trace
@@ -54,7 +56,8 @@ def test_tpdpm_refines_on_tpdpm_for_one_disk_as_for_an_assembly():
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.data(), st.integers(1, 3), st.sampled_from(["exact", "tpdpm"]), st.booleans(), st.booleans())
 def test_refined_maxima_are_never_below_the_grid_maxima(data, disks, solver, with_output, as_single):
-    """Whatever the reducer kind: KE and backlash not below the 1° grid's, the clearance not above it."""
+    """Whatever the reducer kind: KE and backlash not below the 1° grid's, the clearance not above it
+    (the grid's summary as the kernels compute it: exactly, no slack)."""
     pin = lambda tz: np.array(data.draw(st.lists(st.floats(-tz / 2, tz / 2), min_size=11, max_size=11)))
     pins = dict(A_Rrp=pin(0.004), A_Rp=pin(0.003), Re=np.abs(pin(0.003)), Re_theta=np.abs(pin(12.0)))
     de = [dict(D_A=data.draw(st.floats(-0.006, 0.006)), Fp=data.draw(st.floats(-0.008, 0.008)),
@@ -65,18 +68,18 @@ def test_refined_maxima_are_never_below_the_grid_maxima(data, disks, solver, wit
         if as_single and disks == 1 and not with_output:
             g = geometry_from_errors(THESIS, mod, **de[0], **pins).validate()
             got = reducer_suprema(0.0, 360.0, geometry=g, solver=solver)
-            grid = analyze(g, grid_deg, solver)
+            grid = evaluate(g, grid_deg, solver)
         else:
             output = OutputDesign(6, 16.0, 2.0, 2.0 + 1.1 + 0.01) if with_output else None
             a = assembly_from_errors(THESIS, mod, disks=disks, disk_errors=de, output=output, **pins).validate()
             got = reducer_suprema(0.0, 360.0, assembly=a, solver=solver)
-            grid = analyze_assembly(a, grid_deg, solver)
+            grid = evaluate_assemblies(a, grid_deg, solver)
     except GeometryError:
         assume(False)
-    if grid.max_ke_arcsec is not None:
-        assert got["max_ke_arcsec"] >= grid.max_ke_arcsec
-        assert got["max_backlash_arcsec"] >= grid.max_backlash_arcsec
-    assert got["min_clearance_mm"] <= grid.min_clearance_mm
+    for key in ("max_ke_arcsec", "max_backlash_arcsec"):
+        if not np.isnan(grid[key][0]):
+            assert got[key] >= grid[key][0], key
+    assert got["min_clearance_mm"] <= grid["min_clearance_mm"][0]
 
 
 def test_the_single_disk_is_the_one_disk_assembly_with_the_ideal_output():
