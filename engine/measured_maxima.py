@@ -26,19 +26,22 @@ def traced_maxima(geometry, profiles, start_deg: float = 0.0, stop_deg: float = 
                   grid_step_deg: float = DEFAULT_GRID_STEP_DEG, tol_arcsec: float = DEFAULT_TOL_ARCSEC,
                   tol_mm: float = DEFAULT_TOL_MM, solver: str = "exact") -> dict:
     """Refined extrema of every reducer of ``geometry``, reducer i on ``profiles[i]`` (a
-    MeasuredProfile, or None for its parametric profile), φ1 ∈ [start, stop], in one compiled loop.
+    MeasuredProfile, or None for its parametric profile), φ1 between the ends of the inclusive grid
+    start, start + step, … ≤ stop (``engine.analysis.input_grid_deg``), in one compiled loop.
 
     Returns arrays of length n, :data:`KEYS`: ``max_ke_arcsec``, ``max_backlash_arcsec`` (NaN if every
     angle found interferes), ``min_clearance_mm``, ``n_interfering_angles`` (of the grid; at least 1
     when the refined min clearance interferes), ``is_interfering``, where the extrema lie (degrees)
     and ``n_evaluations`` (the grid's angles and the solves beyond them).
     """
-    from .maxima import _grid_rad
+    from .analysis import input_grid_deg
     from .records import single_disk_batch, traces_of
 
     if len(profiles) != geometry.n:
         raise ValueError(f"profiles: needs {geometry.n} entries (one per reducer), got {len(profiles)}")
-    grid = _grid_rad(float(start_deg), float(stop_deg), float(grid_step_deg))
+    # the grid of every reducer's suprema (engine.suprema.reducer_suprema, an assembly's refined maxima):
+    # the same reducer gets the same suprema here, in `cyclo show` and in `cyclo analyze`
+    grid = np.deg2rad(input_grid_deg(float(start_deg), float(stop_deg), float(grid_step_deg)))
     traces, rows = traces_of(list(profiles), int(geometry.nc))
     out = refined_rows(single_disk_batch(geometry, slice(None), rows[:, None], traces), grid, solver, tol_arcsec,
                        tol_mm)
