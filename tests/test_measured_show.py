@@ -26,8 +26,12 @@ def test_show_recomputes_the_recorded_maxima_on_the_trace(tmp_path):
         assert shown["profile_model"] == model
         recorded, again = shown["results"], shown["recomputed"]
         assert recorded["maxima_method"] == again["maxima_method"] == "refined"
+        # the traced reducer bit for bit (the one refinement, both ways); the parametric one within the
+        # refinement tolerance (KE 2e-4″): `cyclo evaluate` refines parametric single disks by the
+        # branch-and-bound of engine.maxima, `cyclo show` by the one refinement of engine.suprema
+        tol = 1e-9 if model == "measured" else 2e-4
         for key in ("max_ke_arcsec", "max_backlash_arcsec"):
-            assert again[key] == pytest.approx(recorded[key], abs=1e-9), (serial, key)
+            assert again[key] == pytest.approx(recorded[key], abs=tol), (serial, key)
 
 
 def test_export_case_of_a_traced_reducer_carries_its_trace(tmp_path):
