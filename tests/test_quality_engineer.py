@@ -134,7 +134,9 @@ def test_show_names_the_causing_part_and_recomputes_the_recorded_maxima(faulty, 
     assert (tmp_path / "g.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = cli("show", PITCH_REDUCER, "--lake", lake, "--json")
     s = json.loads(r.stdout)
-    assert s["recomputed"]["max_backlash_arcsec"] == pytest.approx(s["results"]["max_backlash_arcsec"], abs=1e-9)
+    # a parametric single disk: evaluate refines it by engine.maxima's branch-and-bound, show by the one
+    # refinement of engine.suprema; both within 1e-4″ of the supremum
+    assert s["recomputed"]["max_backlash_arcsec"] == pytest.approx(s["results"]["max_backlash_arcsec"], abs=2e-4)
     assert s["deviations"][0]["part_serial"] == PITCH_DISK and s["deviations"][0]["error"] == "Fp"
     assert len(s["recomputed"]["ke_arcsec"]) == 361
 
