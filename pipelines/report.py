@@ -89,14 +89,14 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30, p
     from .plots import plot_distribution
     from .progress import Steps
 
-    step = Steps(progress, f"report {run_id}")
-    step("reading the run")
+    step = Steps(progress, f"report {run_id}")  # the first step once the run is known: a bad id is one error line
 
     if lake.has_run(run_id) and lake.run_info(run_id)["kind"] == "optimize":  # the recommendation's page
         from .report_recommendation import build_recommendation_report
 
         return build_recommendation_report(lake, run_id, out_dir)
     results_run = resolve_results_run(lake, run_id)
+    step("reading the run")
     if lake.run_info(results_run)["kind"] == "sensitivity":  # sweep points are no lot: no rates, no histograms
         return _sensitivity_report(lake, results_run, Path(out_dir) / results_run)
     con = lake.connect()

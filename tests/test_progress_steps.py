@@ -32,6 +32,8 @@ def test_steps_print_one_line_each_and_nothing_when_quiet():
 
 
 def test_compile_notice_only_while_the_cache_is_empty(tmp_path, monkeypatch):
+    import engine.accelerate  # noqa: F401  (its import sets numba's cache folder: before the patch, not over it)
+
     monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "cold"))
     out = io.StringIO()
     assert progress.compile_notice(out) and out.getvalue().startswith("compiling cyclo's kernels, once")

@@ -162,10 +162,14 @@ def test_export_case_is_read_by_analyze_with_the_same_maxima(faulty, tmp_path):
     assert got["max_ke_arcsec"] == pytest.approx(shown["grid_max_ke_arcsec"], abs=1e-8)
 
 
-def test_export_case_refuses_a_per_tooth_pitch_the_fp_model_cannot_hold(faulty, tmp_path):
+def test_export_case_writes_a_per_tooth_pitch_the_fp_model_cannot_hold(faulty, tmp_path):
+    # it was refused (exit 2); a measured per-tooth pitch is a normal CMM output (issue 22): it is exported
+    # as errors.tooth_pitch_deviation_mm (tests/test_export_case_pitch.py checks the case reproduces the lot)
     lake, _, _, _, _ = faulty
     r = cli("export-case", "G-A016", "--lake", lake, "-o", tmp_path / "c.json")  # D-A16 has per-tooth pitch
-    assert r.exit_code == 2 and "per-tooth pitch" in r.output and not (tmp_path / "c.json").exists()
+    assert r.exit_code == 0, r.output
+    case = json.loads((tmp_path / "c.json").read_text())
+    assert len(case["errors"]["tooth_pitch_deviation_mm"]) == case["design"]["nc"]
 
 
 def test_report_opens_with_the_verdict_and_names_failing_reducers_and_causes(faulty, tmp_path):
