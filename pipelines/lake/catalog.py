@@ -89,36 +89,7 @@ def scan_run(run_dir: Path) -> dict | None:
     if row["segment"] is not None:  # compacted: its rows are checked with its segment's (verify)
         row["problem"] = problems[0] if problems else None
         return row
-    found: dict[str, int] = {}
-    try:
-        entries = sorted(os.scandir(run_dir), key=lambda e: e.name)
-    except OSError as exc:
-        entries = []
-        problems.append(f"{run_dir}: {_one_line(exc)}")
-    for entry in entries:
-        if entry.name == _MANIFEST:
-            continue
-        if not entry.is_dir(follow_symlinks=False):
-            problems.append(f"{entry.path}: a file the manifest does not list")
-            continue
-        table = entry.name
-        row["table_dirs"].append({"table": table, "mtime_ns": os.stat(entry.path).st_mtime_ns})
-        total = 0
-        for f in sorted(os.scandir(entry.path), key=lambda e: e.name):
-            if not (f.name.startswith("part-") and f.name.endswith(".parquet")) or not f.is_file():
-                problems.append(f"{f.path}: a file the manifest does not list")
-                continue
-            fst = os.stat(f.path)
-            try:
-                meta = pq.read_metadata(f.path)
-                rows, names = meta.num_rows, meta.schema.to_arrow_schema().names
-            except (pa.ArrowException, OSError) as exc:
-                problems.append(f"{f.path}: {_one_line(exc)}")
-                rows, names = -1, []
-            total += max(rows, 0)
-            row["files"].append({"table": table, "name": f.name, "size": fst.st_size, "mtime_ns": fst.st_mtime_ns,
-                                 "rows": rows, "columns": ",".join(names)})
-        found[table] = total
+    found = _scan_tables(run_dir, row, problems, "the manifest", part_files_only=True)
     if declared is not None:
         for table in sorted(set(declared) | set(found)):
             want, have = declared.get(table), found.get(table)
@@ -130,6 +101,43 @@ def scan_run(run_dir: Path) -> dict | None:
                 problems.append(f"{run_dir / table}: the manifest lists {want} rows of {table}, the files hold {have}")
     row["problem"] = problems[0] if problems else None
     return row
+
+
+def _scan_tables(folder: Path, record: dict, problems: list, listed_by: str, *, part_files_only: bool) -> dict:
+    """Rows per table folder of a run or segment ``folder``, reading each file's footer only: appends to
+    ``record["table_dirs"]`` and ``record["files"]`` and names what is wrong in ``problems`` (a stray file;
+    with ``part_files_only`` also one inside a table folder that is no ``part-*.parquet``)."""
+    found: dict[str, int] = {}
+    try:
+        entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    except OSError as exc:
+        entries = []
+        problems.append(f"{folder}: {_one_line(exc)}")
+    for entry in entries:
+        if entry.name == _MANIFEST:
+            continue
+        if not entry.is_dir(follow_symlinks=False):
+            problems.append(f"{entry.path}: a file {listed_by} does not list")
+            continue
+        table = entry.name
+        record["table_dirs"].append({"table": table, "mtime_ns": os.stat(entry.path).st_mtime_ns})
+        total = 0
+        for f in sorted(os.scandir(entry.path), key=lambda e: e.name):
+            if part_files_only and (not (f.name.startswith("part-") and f.name.endswith(".parquet")) or not f.is_file()):
+                problems.append(f"{f.path}: a file {listed_by} does not list")
+                continue
+            fst = os.stat(f.path)
+            try:
+                meta = pq.read_metadata(f.path)
+                rows, names = meta.num_rows, meta.schema.to_arrow_schema().names
+            except (pa.ArrowException, OSError) as exc:
+                problems.append(f"{f.path}: {_one_line(exc)}")
+                rows, names = -1, []
+            total += max(rows, 0)
+            record["files"].append({"table": table, "name": f.name, "size": fst.st_size, "mtime_ns": fst.st_mtime_ns,
+                                    "rows": rows, "columns": ",".join(names)})
+        found[table] = total
+    return found
 
 
 def read_pointer(run_dir: Path) -> str | None:
@@ -167,32 +175,7 @@ def scan_segment(seg_dir: Path) -> dict | None:
         problems.append(f"{seg_dir / _MANIFEST}: {_one_line(exc)}")
         declared = None
     entry["tables"] = declared or {}
-    found: dict[str, int] = {}
-    try:
-        entries = sorted(os.scandir(seg_dir), key=lambda e: e.name)
-    except OSError as exc:
-        entries = []
-        problems.append(f"{seg_dir}: {_one_line(exc)}")
-    for e in entries:
-        if e.name == _MANIFEST:
-            continue
-        if not e.is_dir(follow_symlinks=False):
-            problems.append(f"{e.path}: a file the segment's manifest does not list")
-            continue
-        entry["table_dirs"].append({"table": e.name, "mtime_ns": os.stat(e.path).st_mtime_ns})
-        total = 0
-        for f in sorted(os.scandir(e.path), key=lambda x: x.name):
-            fst = os.stat(f.path)
-            try:
-                meta = pq.read_metadata(f.path)
-                rows, names = meta.num_rows, meta.schema.to_arrow_schema().names
-            except (pa.ArrowException, OSError) as exc:
-                problems.append(f"{f.path}: {_one_line(exc)}")
-                rows, names = -1, []
-            total += max(rows, 0)
-            entry["files"].append({"table": e.name, "name": f.name, "size": fst.st_size, "mtime_ns": fst.st_mtime_ns,
-                                   "rows": rows, "columns": ",".join(names)})
-        found[e.name] = total
+    found = _scan_tables(seg_dir, entry, problems, "the segment's manifest", part_files_only=False)
     if declared is not None:
         for table in sorted(set(declared) | set(found)):
             if declared.get(table, 0) != found.get(table, 0) or (table in declared) != (table in found):
