@@ -136,7 +136,8 @@ def solve_levels(reducer: Reducer, input_rad, torques_Nm, spec: LoadedSpec, Rp_m
     out = LoadedCurves(np.empty((m, L)), np.empty((m, L)), np.empty((m, L, N, n_pins)), np.empty((m, L, N, n_pins)),
                        np.empty((m, L, N, n_pins)), np.empty(m), np.empty(m), np.empty(m, np.int64),
                        np.zeros((m, L), np.bool_))
-    solve_levels.last_clearances = int(loaded_curves(reducer, rad, T, contact_law(spec, Rp_mm), TORQUE_TOL, out))
+    counts = loaded_curves(reducer, rad, T, contact_law(spec, Rp_mm), TORQUE_TOL, out)
+    solve_levels.last_clearances, solve_levels.last_torque_evaluations = int(counts[0]), int(counts[1])
     return out
 
 

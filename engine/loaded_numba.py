@@ -21,10 +21,9 @@ from collections import namedtuple
 import numpy as np
 
 from .accelerate import njit
-from .assembly_numba import BINDING, FREE, HOLE_INTERFERING, assembly_angle, hole_interval, new_angle_work
+from .assembly_numba import BINDING, FREE, HOLE_INTERFERING, combine_angle, hole_interval, new_angle_work
 from .contact_numba import clearance, disk_profile, prepare, profile_curvature
-from .exact_numba import LARGE_OFFSET_MM
-from .profile_numba import nominal_contact_parameter
+from .exact_numba import LARGE_OFFSET_MM, WARM_START_MAX_STEP_RAD, ExactWork, exact_angle
 
 #: contact laws (:data:`ContactLaw` ``kind``)
 JOHNSON, PALMGREN = 0, 1
@@ -38,10 +37,14 @@ ContactLaw = namedtuple("ContactLaw", ["kind", "face_width_mm", "c_pin", "c_disk
 #: (rad) and state (engine.assembly_numba) at the angle; ``ok`` False where the level was not solved
 LoadedCurves = namedtuple("LoadedCurves", ["rotation", "residual", "force", "p0", "half_width", "lag", "lead",
                                            "state", "ok"])
-#: scratch of one angle: the feet per disk per pin, forces, p0, half-widths at the last evaluation,
-#: the kinematic solver's work, each pin's last evaluated disk coordinate and clearance (the skip
-#: bound of :func:`disk_torque`) and the count of clearance evaluations
-LoadedWork = namedtuple("LoadedWork", ["feet", "force", "p0", "half_width", "angle", "x_ref", "g_ref", "count"])
+#: scratch of one reducer: the feet per disk per pin, forces, p0, half-widths at the last evaluation,
+#: the kinematic combination's work, each pin's last evaluated disk coordinate and clearance (the skip
+#: bound of :func:`disk_torque`), the counts (pin clearances, torque evaluations), each pin's last
+#: ln P (Johnson's start), each disk's last hole offsets u−, u+, the exact solver's per-disk clearances,
+#: arms and feet at rest, each level's deflection at the two previous and this input angle and the
+#: previous angle's T = 0 equilibrium (the warm starts)
+LoadedWork = namedtuple("LoadedWork", ["feet", "force", "p0", "half_width", "angle", "x_ref", "g_ref", "count",
+                                       "log_p", "u_last", "g0", "dg0", "phi0", "s_prev2", "s_prev", "s_cur", "y_eq"])
 #: the probe step where the starting point has no contact stiffness (rad, ~2″)
 PROBE_RAD = 1e-5
 #: first bracket step (rad, ~0.2″) and the widest rotation searched (rad, ~6°)
@@ -56,18 +59,22 @@ ROTATION_TOL_RAD = 1e-15
 
 
 @njit
-def johnson_force(law, w, R, R1, R2):
-    """Force (N) and stiffness dF/dw (N/mm) of a line contact at approach ``w`` (mm, > 0).
+def johnson_force(law, w, R, R1, R2, q_guess):
+    """Force (N) and stiffness dF/dw (N/mm) of a line contact at approach ``w`` (mm, > 0), and ln P.
 
     Johnson eq. 4.45: w = P·[c1·(2 ln(4R1/a) − 1) + c2·(2 ln(4R2/a) − 1)], a² = 4PR/(πE*), P = F/L;
-    with q = ln P it is w = e^q·(B − s·q), s = c1 + c2, solved by Newton on q.
+    with q = ln P it is w = e^q·(B − s·q), s = c1 + c2, solved by Newton on q from ``q_guess`` (the
+    pin's last ln P; NaN: a first-order start).
     """
     c1, c2, es = law.c_pin, law.c_disk, law.e_star_MPa
     s = c1 + c2
     B = c1 * (2.0 * math.log(4.0 * R1) - 1.0) + c2 * (2.0 * math.log(4.0 * R2) - 1.0) - s * math.log(
         4.0 * R / (math.pi * es))
     lw = math.log(w)
-    q = lw - math.log(max(B - s * (lw - math.log(B)), s))
+    if q_guess == q_guess and B - s * q_guess > s:
+        q = q_guess
+    else:
+        q = lw - math.log(max(B - s * (lw - math.log(B)), s))
     for _ in range(50):
         m = B - s * q
         if m <= s:  # beyond the law's range (a half-width near 4R/e): clamp to its edge
@@ -81,19 +88,19 @@ def johnson_force(law, w, R, R1, R2):
     P = math.exp(q)
     dw_dP = B - s * q - s
     L = law.face_width_mm
-    return P * L, L / max(dw_dP, 1e-300)
+    return P * L, L / max(dw_dP, 1e-300), q
 
 
 @njit
-def contact_force(law, w, R, R1, R2):
-    """(F N, dF/dw N/mm) of the contact law at approach ``w`` mm; (0, 0) for w ≤ 0."""
+def contact_force(law, w, R, R1, R2, q_guess):
+    """(F N, dF/dw N/mm, ln P or NaN) of the contact law at approach ``w`` mm; (0, 0, NaN) for w ≤ 0."""
     if w <= 0.0:
-        return 0.0, 0.0
+        return 0.0, 0.0, math.nan
     if law.kind == PALMGREN:
         L = law.face_width_mm
         F = (w * L ** 0.8 / PALMGREN_C) ** (1.0 / 0.9)
-        return F, F / (0.9 * w)
-    return johnson_force(law, w, R, R1, R2)
+        return F, F / (0.9 * w), math.nan
+    return johnson_force(law, w, R, R1, R2, q_guess)
 
 
 @njit
@@ -106,9 +113,14 @@ def hertz(law, F, R):
 
 
 @njit
-def disk_torque(reducer, d, phi1, x, law, work, record):
-    """Torque τ_d (N·mm) of disk ``d`` at its own coordinate x (rad) and dτ_d/dx; with ``record`` each
-    pin's force, p0 and half-width go into ``work`` (row d)."""
+def disk_torque(reducer, d, phi1, x, law, work):
+    """Torque τ_d (N·mm) of disk ``d`` at its own coordinate x (rad) and its exact derivative dτ_d/dx;
+    each pin's force, p0 and half-width go into ``work`` (row d).
+
+    dτ/dx = Σ −k_i·(dc_i/dδ)² + F_i·d²c_i/dδ², with the distance function's second derivative
+    d²c/dδ² = (|c|² − c′²)·κ/(1 + κ·(c + r)) − √(|c|² − c′²) (κ the disk's curvature at the foot,
+    |c| the pin centre's distance to the disk centre; the profile is star-shaped about it).
+    """
     ring, disks = reducer.ring, reducer.disks
     prof = disk_profile(reducer, d)
     phi_d = phi1 + disks.crank_offset[d]
@@ -125,49 +137,53 @@ def disk_torque(reducer, d, phi1, x, law, work, record):
         radius = math.hypot(ring.x[j] - ocx, ring.y[j] - ocy)
         M = radius + radius * radius * kappa_max / max(1.0 - kappa_max * LARGE_OFFSET_MM, 0.1)
         if work.g_ref[d, j] - radius * dx - 0.5 * M * dx * dx > SKIP_MARGIN_MM:
-            if record:
-                work.force[d, j], work.p0[d, j], work.half_width[d, j] = 0.0, 0.0, 0.0
+            work.force[d, j], work.p0[d, j], work.half_width[d, j] = 0.0, 0.0, 0.0
             continue
         work.count[0] += 1
         g, phi, _, dg = clearance(prof, ring.x[j], ring.y[j], r, ocx, ocy, out0 + x, feet[j])
         feet[j] = phi
         work.x_ref[d, j], work.g_ref[d, j] = x, g
-        F, k, p0, a = 0.0, 0.0, 0.0, 0.0
+        F, p0, a = 0.0, 0.0, 0.0
         if g < 0.0:
             kappa = profile_curvature(prof, phi)
             inv_R = 1.0 / r + kappa
             R = 1.0 / inv_R if inv_R > 0.0 else cap
             R2 = min(1.0 / abs(kappa), cap) if kappa != 0.0 else cap
-            F, k = contact_force(law, -g, R, min(r, cap), R2)
-            if record:
-                p0, a = hertz(law, F, R)
+            F, k, q = contact_force(law, -g, R, min(r, cap), R2, work.log_p[d, j])
+            work.log_p[d, j] = q
+            p0, a = hertz(law, F, R)
+            t2 = max(radius * radius - dg * dg, 0.0)
+            ddg = t2 * kappa / (1.0 + kappa * (g + r)) - math.sqrt(t2)
             tau += F * dg
-            dtau -= k * dg * dg
-        if record:
-            work.force[d, j], work.p0[d, j], work.half_width[d, j] = F, p0, a
+            dtau += F * ddg - k * dg * dg
+        work.force[d, j], work.p0[d, j], work.half_width[d, j] = F, p0, a
     return tau, dtau
 
 
 @njit
-def _disk_at(reducer, d, phi1, y, upper):
+def _disk_at(reducer, d, phi1, y, upper, work):
     """Disk ``d``'s own coordinate when the output is at y (rad): the ideal output's y − shift, or with
-    output pins the solution of y = x + shift + u(x) (u = u− of the hole interval, u+ with ``upper``);
-    NaN when its holes cannot hold the pins."""
+    output pins the solution of y = x + shift + u(x) (u = u− of the hole interval, u+ with ``upper``;
+    the fixed point from the disk's last u, |du/dx| ~ 1e-4); NaN when its holes cannot hold the pins."""
     disks, output = reducer.disks, reducer.output
     shift = disks.output_shift[d]
     if not output.has_output:
         return y - shift
     phi_d = phi1 + disks.crank_offset[d]
     theta = phi1 / reducer.ring.nc
-    xo = y
-    for _ in range(8):
+    side = 1 if upper else 0
+    u_last = work.u_last[d, side]
+    xo = y - u_last if u_last == u_last else y
+    for _ in range(12):
         a = phi_d + theta + xo
         vx, vy = disks.ea[d] * math.cos(a), disks.ea[d] * math.sin(a)
         lo, hi, ok = hole_interval(output.wx, output.wy, output.w_len, output.w_arg, output.wr, output.hx[d],
                                    output.hy[d], output.hr[d], vx, vy)
         if not ok:
             return math.nan
-        xn = y - (hi if upper else lo)
+        u = hi if upper else lo
+        work.u_last[d, side] = u
+        xn = y - u
         if abs(xn - xo) < 1e-16:
             xo = xn
             break
@@ -176,117 +192,180 @@ def _disk_at(reducer, d, phi1, y, upper):
 
 
 @njit
-def output_torque(reducer, phi1, y, law, work, record):
+def _zero_row(work, d):
+    for j in range(work.force.shape[1]):
+        work.force[d, j], work.p0[d, j], work.half_width[d, j] = 0.0, 0.0, 0.0
+
+
+@njit
+def output_torque(reducer, phi1, y, law, work, lead_side):
     """Σ_d of each disk's transmitted torque (N·mm) at output rotation y (rad), and its y-derivative
-    (each disk's dτ_d/dx; du/dx neglected: a tangent, not the residual). NaN when a disk's holes
-    cannot hold their pins."""
+    (each disk's dτ_d/dx; du/dx ~ 1e-4 neglected: a tangent, not the residual); each pin's force, p0
+    and half-width in ``work``. NaN when a disk's holes cannot hold their pins. With output pins a
+    disk pushes on its holes from the lag side (τ(x⁻) > 0) or the lead side (τ(x⁺) < 0), or floats;
+    ``lead_side`` (T < 0) tries the lead side first (the same result: the sides exclude each other)."""
+    work.count[1] += 1
     total, dtotal = 0.0, 0.0
     has_output = reducer.output.has_output
     for d in range(reducer.disks.Rg.shape[0]):
-        x_lo = _disk_at(reducer, d, phi1, y, False)  # x⁻: the disk pushed to its lag side of the holes
-        if math.isnan(x_lo):
-            return math.nan, math.nan
-        t, dt = disk_torque(reducer, d, phi1, x_lo, law, work, record)
         if not has_output:
+            t, dt = disk_torque(reducer, d, phi1, _disk_at(reducer, d, phi1, y, False, work), law, work)
             total += t
             dtotal += dt
             continue
-        if t > 0.0:
-            total += t
-            dtotal += dt
-            continue
-        x_hi = _disk_at(reducer, d, phi1, y, True)
-        if math.isnan(x_hi):
-            return math.nan, math.nan
-        t, dt = disk_torque(reducer, d, phi1, x_hi, law, work, record)
-        if t < 0.0:
-            total += t
-            dtotal += dt
-        elif record:  # floating in its holes: no load
-            for j in range(work.force.shape[1]):
-                work.force[d, j], work.p0[d, j], work.half_width[d, j] = 0.0, 0.0, 0.0
+        first = lead_side
+        for side in range(2):
+            upper = first if side == 0 else not first
+            x = _disk_at(reducer, d, phi1, y, upper, work)
+            if math.isnan(x):
+                return math.nan, math.nan
+            t, dt = disk_torque(reducer, d, phi1, x, law, work)
+            if (t < 0.0) if upper else (t > 0.0):
+                total += t
+                dtotal += dt
+                break
+            if side == 1:  # floating in its holes: no load
+                _zero_row(work, d)
     return total, dtotal
 
 
 @njit
-def solve_rotation(reducer, phi1, T, y0, law, tol, work, t0, dt0, known):
-    """The output rotation y (rad) with Σ τ_d(y) = T (N·mm) to |residual| ≤ tol·|T| (≥ ABS_TOL_NMM), from ``y0``: a bracket grown from y0 by
-    doubling steps, then Newton steps kept inside it (bisection otherwise); with ``known`` the torque
-    ``t0`` and tangent ``dt0`` at y0 are given. Returns (y, residual N·mm, tangent at y, ok); ``work`` holds each pin's force, p0 and half-width at y."""
+def solve_rotation(reducer, phi1, T, y0, t0, dt0, known, y_zero, guess, law, tol, work):
+    """The output rotation y (rad) with Σ τ_d(y) = T (N·mm) to |residual| ≤ tol·|T| (≥ ABS_TOL_NMM).
+
+    ``y0``: a start whose torque ``t0`` and tangent ``dt0`` are given with ``known`` (a previous level's
+    solution, or 0 at a contact just closing), else evaluated; ``guess`` (NaN: none) the first point
+    tried (a prediction from the previous input angle). τ decreases with y; every evaluation narrows a
+    bracket [lo, hi] (τ(lo) > T ≥ τ(hi)); each step is Newton's on ln|τ| against ln|y − y_zero| when
+    ``y_zero`` (the side's unloaded rotation, τ = 0 there) is given, a power law matching τ and its
+    tangent (quadratic, and exact for τ ∝ s^p), else Newton's on τ; bisection where a step leaves the
+    bracket, a doubling search while one side is open. Returns (y, residual N·mm, tangent at y, ok);
+    ``work`` holds each pin's force, p0 and half-width at y (the last point evaluated).
+    """
     tol = max(tol * abs(T), ABS_TOL_NMM)  # relative to T; absolute at T = 0 (preload)
-    if not known:  # else ``t0, dt0``: τ and its tangent at y0 (a previous level's solution, or 0 at a contact)
-        t0, dt0 = output_torque(reducer, phi1, y0, law, work, False)
-    if math.isnan(t0):
-        return math.nan, math.nan, 0.0, False
-    up = t0 > T  # τ decreases with y: the root lies above y0
-    if dt0 < 0.0:
-        h = abs(t0 - T) / -dt0
-    else:  # no contact stiffness at y0 (a contact just closing): a probe, and τ ~ h^1.1 beyond it
-        tp, _ = output_torque(reducer, phi1, y0 + PROBE_RAD if up else y0 - PROBE_RAD, law, work, False)
-        dtp = abs(tp - t0)
-        h = PROBE_RAD * (abs(T - t0) / dtp) ** (1.0 / 1.1) if dtp > 0.0 else FIRST_STEP_RAD
-    h = min(max(h, FIRST_STEP_RAD), MAX_ROTATION_RAD)
-    a, ta = y0, t0
-    b, tb = y0, t0
-    found = False
-    while h <= 2.0 * MAX_ROTATION_RAD:
-        b = y0 + h if up else y0 - h
-        tb, _ = output_torque(reducer, phi1, b, law, work, False)
-        if math.isnan(tb):
+    lead_side = T < 0.0
+    if not known:
+        t0, dt0 = output_torque(reducer, phi1, y0, law, work, lead_side)
+        if math.isnan(t0):
             return math.nan, math.nan, 0.0, False
-        if (tb <= T) if up else (tb >= T):
-            found = True
-            break
-        a, ta = b, tb
-        h *= 2.0
-    if not found:
-        return math.nan, math.nan, 0.0, False
-    lo, hi = (a, b) if up else (b, a)  # τ(lo) > T ≥ τ(hi)
-    y = b
-    t, dt = tb, 0.0
-    y = lo + (hi - lo) * (ta - T) / (ta - tb) if ta != tb else 0.5 * (lo + hi)
+        if abs(t0 - T) <= tol:
+            return y0, t0 - T, dt0, True
+    lo, hi = -math.inf, math.inf
+    if t0 > T:
+        lo = y0
+    else:
+        hi = y0
+    # the first point: the guess, else a step from y0
+    y = guess if (guess == guess and lo < guess < hi) else _step(y0, t0, dt0, T, y_zero, lo, hi)
+    if y != y:  # no tangent at y0 (a contact just closing): a probe
+        y = y0 + PROBE_RAD if t0 > T else y0 - PROBE_RAD
+    t, dt = t0, dt0
     for _ in range(200):
-        t, dt = output_torque(reducer, phi1, y, law, work, False)
+        t, dt = output_torque(reducer, phi1, y, law, work, lead_side)
         if math.isnan(t):
             return math.nan, math.nan, 0.0, False
         if abs(t - T) <= tol:
-            break
+            return y, t - T, dt, True
         if t > T:
             lo = y
         else:
             hi = y
         if hi - lo < ROTATION_TOL_RAD:
-            break
-        yn = y - (t - T) / dt if dt < 0.0 else math.nan
+            return y, t - T, dt, True
+        yn = _step(y, t, dt, T, y_zero, lo, hi)
         if not (lo < yn < hi):
-            yn = 0.5 * (lo + hi)
+            if lo > -math.inf and hi < math.inf:
+                yn = 0.5 * (lo + hi)
+            else:  # one side open and no usable step: double the distance from y0
+                span = max(2.0 * abs(y - y0), FIRST_STEP_RAD)
+                if span > 2.0 * MAX_ROTATION_RAD:
+                    return math.nan, math.nan, 0.0, False
+                yn = y0 + span if t > T else y0 - span
         y = yn
-    t, dt = output_torque(reducer, phi1, y, law, work, True)
-    return y, t - T, dt, True
+    t, dt = output_torque(reducer, phi1, y, law, work, lead_side)
+    return y, t - T, dt, not math.isnan(t)
 
 
 @njit
-def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
+def _step(y, t, dt, T, y_zero, lo, hi):
+    """The next point from (y, τ, dτ/dy): the power-law step about ``y_zero`` where τ and T have one
+    sign beyond it, else Newton; NaN without a tangent."""
+    if not dt < 0.0:
+        return math.nan
+    if y_zero == y_zero and t * T > 0.0:
+        s = abs(y - y_zero)
+        if s > 0.0:
+            p = s * -dt / abs(t)
+            if 0.5 < p < 20.0:
+                sn = s * (T / t) ** (1.0 / p)
+                return y_zero + sn if y > y_zero else y_zero - sn
+    return y - (t - T) / dt
+
+
+@njit
+def _extrapolate(s2, s1):
+    """A deflection at this angle from the two previous angles' (linear; the last one alone when the
+    one before is missing or the line turns negative); NaN when the last is missing."""
+    if s2 == s2:
+        s = 2.0 * s1 - s2
+        if s > 0.0:
+            return s
+    return s1
+
+
+@njit
+def _kinematic(reducer, phi1, work, warm, dphi):
+    """The exact kinematic solution at φ1 (lag, lead, state), each disk with its own exact-solver work,
+    whose clearances at rest (disk coordinate 0) and feet seed the loaded solver's pins; ``warm``
+    moves the previous angle's feet by −Δφ1 (as the kinematic curves do)."""
+    ring, disks = reducer.ring, reducer.disks
+    n_disks, npins = disks.Rg.shape[0], ring.x.shape[0]
+    aw = work.angle
+    for d in range(n_disks):
+        ex = ExactWork(work.g0[d], work.dg0[d], work.phi0[d])
+        if warm:
+            for j in range(npins):
+                ex.phi0[j] -= dphi
+        a, b, _, _, _ = exact_angle(disk_profile(reducer, d), ring, disks.ea[d], phi1 + disks.crank_offset[d], ex, warm)
+        aw.disk_lag[d], aw.disk_lead[d] = a, b
+        for j in range(npins):
+            work.feet[d, j] = ex.phi0[j]
+            work.x_ref[d, j], work.g_ref[d, j] = 0.0, ex.g0[j]
+            work.log_p[d, j] = math.nan
+        work.u_last[d, 0], work.u_last[d, 1] = math.nan, math.nan
+    return combine_angle(reducer, phi1, aw.disk_lag, aw.disk_lead, aw.hole_lo, aw.hole_hi)
+
+
+@njit
+def loaded_angle(reducer, phi1, torques, law, tol, work, out, i, warm, dphi):
     """Every torque level at one input angle φ1 into row ``i`` of ``out`` (:data:`LoadedCurves`).
 
     ``reducer`` prepared; ``torques`` (L,) N·mm, any order, 0 allowed. Levels of one sign start from
     the last solved level of that sign, the first from the kinematic lag (T > 0) or lead (T < 0) when
-    the reducer is free there, else from the T = 0 equilibrium (preload, binding).
+    the reducer is free there, else from the T = 0 equilibrium (preload, binding). With ``warm`` (the
+    previous input angle Δφ1 = ``dphi`` before, solved in ``work``) each level's first point is its
+    deflection there from its side's unloaded rotation, scaled by this angle's change of the level it
+    starts from; the solution does not depend on it (the same tolerance).
     """
     n_disks, npins = reducer.disks.Rg.shape[0], reducer.ring.x.shape[0]
-    for d in range(n_disks):
-        phi_d = phi1 + reducer.disks.crank_offset[d]
-        for j in range(npins):
-            work.feet[d, j] = nominal_contact_parameter(reducer.ring.x[j], reducer.ring.y[j], phi_d, reducer.ring.nc)
-            work.g_ref[d, j] = -math.inf
-    lag, lead, st, _ = assembly_angle(reducer, phi1, False, work.angle)
+    lag, lead, st = _kinematic(reducer, phi1, work, warm, dphi)
     out.lag[i], out.lead[i], out.state[i] = lag, lead, st
     free = st == FREE
-    y_pos, y_neg = lag, lead
+    s_prev2, s_prev, s_cur = work.s_prev2, work.s_prev, work.s_cur
+    if warm:
+        s_prev2[:] = s_prev
+        s_prev[:] = s_cur
+    else:
+        s_prev2[:] = math.nan
+        s_prev[:] = math.nan
+    s_cur[:] = math.nan
+    z_pos, z_neg = lag, lead  # each side's unloaded rotation
     # τ and its tangent at each side's start: 0 at a free reducer's contact (Johnson: no stiffness yet)
     t_pos, dt_pos, t_neg, dt_neg = 0.0, 0.0, 0.0, 0.0
     known_pos, known_neg = free, free
+    k_pos, k_neg = -1, -1  # the level each side's start was solved at (−1: its unloaded rotation)
     if not free:
+        z_pos, z_neg = math.nan, math.nan
         y_mid = 0.0
         if st == BINDING:
             y_mid = 0.5 * (lag + lead)
@@ -294,11 +373,16 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
             y_mid = math.nan
         y_pos, y_neg = y_mid, y_mid
         if y_mid == y_mid:
-            y0, r0, d0, ok0 = solve_rotation(reducer, phi1, 0.0, y_mid, law, tol, work, 0.0, 0.0, False)
+            y_start = work.y_eq[0] if warm and work.y_eq[0] == work.y_eq[0] else y_mid
+            y0, r0, d0, ok0 = solve_rotation(reducer, phi1, 0.0, y_start, 0.0, 0.0, False, math.nan, math.nan, law,
+                                              tol, work)
             if ok0:
-                y_pos, y_neg = y0, y0
+                z_pos, z_neg, y_pos, y_neg = y0, y0, y0, y0
                 t_pos, dt_pos, t_neg, dt_neg = r0, d0, r0, d0
                 known_pos, known_neg = True, True
+        work.y_eq[0] = z_pos
+    else:
+        y_pos, y_neg = z_pos, z_neg
     for k in range(torques.shape[0]):
         T = torques[k]
         fields_nan = False
@@ -308,22 +392,45 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
                 for j in range(npins):
                     out.force[i, k, d, j], out.p0[i, k, d, j], out.half_width[i, k, d, j] = 0.0, 0.0, 0.0
             continue
-        start = y_pos if T >= 0.0 else y_neg
-        if start != start:
-            fields_nan = True
-            y, res, ok = math.nan, math.nan, False
-        else:
-            if T >= 0.0:
-                y, res, dt, ok = solve_rotation(reducer, phi1, T, start, law, tol, work, t_pos, dt_pos, known_pos)
+        if T == 0.0:  # the T = 0 equilibrium (solved above; the work holds it again after one evaluation)
+            if z_pos == z_pos:
+                y, res, _, ok = solve_rotation(reducer, phi1, 0.0, z_pos, 0.0, 0.0, False, math.nan, math.nan, law,
+                                               tol, work)
             else:
-                y, res, dt, ok = solve_rotation(reducer, phi1, T, start, law, tol, work, t_neg, dt_neg, known_neg)
+                y, res, ok = math.nan, math.nan, False
             fields_nan = not ok
+        else:
+            pos = T > 0.0
+            start = y_pos if pos else y_neg
+            zero = z_pos if pos else z_neg
+            kk = k_pos if pos else k_neg
+            if start != start:
+                fields_nan = True
+                y, res, ok = math.nan, math.nan, False
+            else:
+                guess = math.nan
+                if warm and s_prev[k] == s_prev[k]:
+                    scale = 1.0
+                    if kk >= 0:
+                        base = _extrapolate(s_prev2[kk], s_prev[kk])
+                        if base > 0.0:
+                            scale = s_cur[kk] / base
+                    sg = _extrapolate(s_prev2[k], s_prev[k]) * scale
+                    guess = zero - sg if pos else zero + sg
+                if pos:
+                    y, res, dt, ok = solve_rotation(reducer, phi1, T, start, t_pos, dt_pos, known_pos, zero, guess,
+                                                    law, tol, work)
+                else:
+                    y, res, dt, ok = solve_rotation(reducer, phi1, T, start, t_neg, dt_neg, known_neg, zero, guess,
+                                                    law, tol, work)
+                fields_nan = not ok
+                if ok:
+                    s_cur[k] = abs(y - zero)
+                    if pos:
+                        y_pos, t_pos, dt_pos, known_pos, k_pos = y, T + res, dt, True, k
+                    else:
+                        y_neg, t_neg, dt_neg, known_neg, k_neg = y, T + res, dt, True, k
         out.rotation[i, k], out.residual[i, k], out.ok[i, k] = y, res, ok
-        if ok:
-            if T > 0.0:
-                y_pos, t_pos, dt_pos, known_pos = y, T + res, dt, True
-            elif T < 0.0:
-                y_neg, t_neg, dt_neg, known_neg = y, T + res, dt, True
         for d in range(n_disks):
             for j in range(npins):
                 if fields_nan:
@@ -335,18 +442,23 @@ def loaded_angle(reducer, phi1, torques, law, tol, work, out, i):
 
 
 @njit
-def new_loaded_work(disks, npins):
-    return LoadedWork(np.empty((disks, npins)), np.zeros((disks, npins)), np.zeros((disks, npins)),
-                      np.zeros((disks, npins)), new_angle_work(npins, disks), np.zeros((disks, npins)),
-                      np.full((disks, npins), -math.inf), np.zeros(1, np.int64))
+def new_loaded_work(disks, npins, levels):
+    z = np.zeros((disks, npins))
+    return LoadedWork(np.empty((disks, npins)), z.copy(), z.copy(), z.copy(), new_angle_work(npins, disks),
+                      z.copy(), np.full((disks, npins), -math.inf), np.zeros(4, np.int64), np.full((disks, npins), math.nan),
+                      np.full((disks, 2), math.nan), z.copy(), z.copy(), z.copy(), np.full(levels, math.nan),
+                      np.full(levels, math.nan), np.full(levels, math.nan), np.full(1, math.nan))
 
 
 @njit
 def loaded_curves(reducer, input_rad, torques, law, tol, out):
-    """:func:`loaded_angle` at every input angle (rad) of one reducer (prepared here); returns the
-    number of pin clearances evaluated."""
+    """:func:`loaded_angle` at every input angle (rad) of one reducer (prepared here), each angle
+    warm-started from the previous one when it is within the kinematic curves' warm-start step; returns
+    the counts (pin clearances evaluated, torque evaluations)."""
     prepare(reducer)
-    work = new_loaded_work(reducer.disks.Rg.shape[0], reducer.ring.x.shape[0])
+    work = new_loaded_work(reducer.disks.Rg.shape[0], reducer.ring.x.shape[0], torques.shape[0])
     for i in range(input_rad.shape[0]):
-        loaded_angle(reducer, input_rad[i], torques, law, tol, work, out, i)
-    return work.count[0]
+        dphi = input_rad[i] - input_rad[i - 1] if i > 0 else 0.0
+        warm = i > 0 and abs(dphi) < WARM_START_MAX_STEP_RAD
+        loaded_angle(reducer, input_rad[i], torques, law, tol, work, out, i, warm, dphi)
+    return work.count
