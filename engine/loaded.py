@@ -62,6 +62,8 @@ def _num(prefix: str, key: str, value, *, positive=True) -> float:
     name = f"{prefix}.{key}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise LoadedSpecError(name, f"must be a number, got {value!r}")
+    if isinstance(value, int) and abs(value) > 2 ** 63:
+        raise LoadedSpecError(name, f"must be a number of sensible size, got an integer of {len(str(abs(value)))} digits")
     if not math.isfinite(value):
         raise LoadedSpecError(name, f"must be finite, got {value!r}")
     if positive and not value > 0:

@@ -52,9 +52,11 @@ class Config(Mapping):
     def as_dict(self) -> dict:
         """Plain nested dict (what goes into a run's manifest); sections whose class sets
         ``record_in_runs = False`` (e.g. ``[executor]``: where work runs, not what it computes) are left out;
-        a section with ``recorded()`` gives its own record (optional keys left unset are left out)."""
-        return {name: s.recorded() if hasattr(s, "recorded") else dataclasses.asdict(s)
-                for name, s in self._sections.items() if getattr(s, "record_in_runs", True)}
+        a section with ``recorded()`` gives its own record (optional keys left unset are left out; None: the
+        section is left out)."""
+        record = {name: s.recorded() if hasattr(s, "recorded") else dataclasses.asdict(s)
+                  for name, s in self._sections.items() if getattr(s, "record_in_runs", True)}
+        return {name: v for name, v in record.items() if v is not None}  # None: a section left out ([loaded])
 
 
 def _where(source, section: str, key: str | None = None) -> str:

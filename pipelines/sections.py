@@ -15,6 +15,7 @@ Sections (defaults: the thesis example, Table 2-1, and class-1 set 1 of §4.5, T
     [executor]          where the work runs (not recorded in run parameters)
     [ingest]            lot name of an inspection ingest (recorded as the run's ``lot`` parameter)
     [nightly]           the nightly pipeline
+    [loaded]            the loaded analysis: rated torque, face width, contact law, materials, limits
 
 Each section is a frozen dataclass whose every key has a default and a ``help`` text. A bad value
 raises :class:`SettingError` with the key, which :func:`pipelines.config.load_config` turns into a
@@ -563,6 +564,53 @@ class NightlySection:
             raise SettingError("report_dir", "must not be empty")
 
 
+
+
+@_section("loaded")
+@dataclass(frozen=True)
+class LoadedSection:
+    """The loaded analysis (docs/loaded.md): the keys of a case file's ``"loaded"`` block, with the limits
+    that judge it. Absent (every key at its default): no loaded analysis, and nothing is recorded."""
+
+    rated_torque_Nm: Optional[float] = _help("rated torque T_r, N·m (required with any other key)", default=None)
+    face_width_mm: Optional[float] = _help("face width L of the disk and pins, mm (required with any other key)",
+                                           default=None)
+    test_torque_fraction: float = _help("x: lost motion is θ(−x·T_r) − θ(+x·T_r), 0 < x < 0.5", default=0.03)
+    contact_law: str = _help("johnson (line contact, Johnson eq. 4.45) | palmgren", default="johnson")
+    pin: Any = _help("the pins' material, {E_MPa = 206000, nu = 0.3} (steel)", default=None)
+    disk: Any = _help("the disk's material, {E_MPa = 206000, nu = 0.3} (steel)", default=None)
+    allowable_hertz_MPa: Optional[float] = _help("limit: a reducer fails when its max Hertz pressure p0 exceeds it, MPa",
+                                                 default=None)
+    lost_motion_arcmin: Optional[float] = _help("limit: a reducer fails when its max lost motion exceeds it, arcmin",
+                                                default=None)
+    min_rigidity_Nm_per_arcmin: Optional[float] = _help("limit: a reducer fails when its min torsional rigidity is "
+                                                        "below it, N·m/arcmin", default=None)
+
+    def given(self) -> dict:
+        """The keys set to something other than their default (the ``"loaded"`` block they make)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) != f.default}
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self.given())
+
+    def spec(self):
+        """The :class:`engine.loaded.LoadedSpec`, or None without a ``[loaded]`` section."""
+        from engine.loaded import loaded_spec
+
+        return loaded_spec(self.given()) if self.enabled else None
+
+    def recorded(self):
+        """Run parameters: the keys given (None without a section, so a run without one records nothing)."""
+        return self.given() or None
+
+    def __post_init__(self):
+        from engine.loaded import LoadedSpecError
+
+        try:
+            self.spec()
+        except LoadedSpecError as exc:
+            raise SettingError(exc.field.split(".", 1)[1] if "." in exc.field else None, exc.message) from None
 
 
 @_section("lake")
