@@ -342,3 +342,32 @@ def hysteresis(reducer: Reducer, input_deg: float, spec: LoadedSpec, Rp_mm: floa
     curve = neg + mid + list(zip(pos, rot[1:1 + points]))
     return {"input_deg": float(input_deg), "torque_Nm": [float(t) for t, _ in curve],
             "rotation_arcsec": [float(r) for _, r in curve]}
+
+
+def loaded_summaries(batch: Reducer, input_deg, spec: LoadedSpec, Rp_mm: float, start: int = 0,
+                     count: int | None = None) -> dict[str, np.ndarray]:
+    """Per reducer ``start`` .. ``start + count − 1`` of ``batch`` (any kind) the grid summary of the
+    datasheet sweep over ``input_deg``: the columns of :data:`engine.loaded_numba.SUMMARY_COLUMNS`, the
+    values :meth:`LoadedAnalysis.summary` gives with ``refine=False`` (one compiled loop, no Python per
+    reducer or angle). ``is_preloaded`` bool, ``min_loaded_pins`` and ``n_unsolved_angles`` int."""
+    from .loaded_numba import SUMMARY_COLUMNS, LoadedCurves, loaded_batch_summary
+
+    n_all = int(batch.disks.Rg.shape[0])
+    count = n_all - start if count is None else int(count)
+    if not (0 <= start and start + count <= n_all):
+        raise ValueError(f"reducers {start}..{start + count - 1}: the batch holds {n_all}")
+    rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float).reshape(-1)))
+    T = sweep_fractions(spec.test_torque_fraction) * spec.rated_torque_Nm * 1000.0
+    m, L = rad.shape[0], T.shape[0]
+    N, n_pins = int(batch.disks.Rg.shape[1]), int(batch.ring.x.shape[1])
+    curves = LoadedCurves(np.empty((m, L)), np.empty((m, L)), np.empty((m, L, N, n_pins)), np.empty((m, L, N, n_pins)),
+                          np.empty((m, L, N, n_pins)), np.empty(m), np.empty(m), np.empty(m, np.int64),
+                          np.zeros((m, L), np.bool_))
+    rows = np.empty((count, len(SUMMARY_COLUMNS)))
+    loaded_batch_summary(batch, start, rad, T, contact_law(spec, Rp_mm), TORQUE_TOL, float(spec.rated_torque_Nm),
+                         RAD_TO_ARCMIN, curves, rows)
+    out = {k: rows[:, c] for c, k in enumerate(SUMMARY_COLUMNS)}
+    out["is_preloaded"] = out["is_preloaded"] > 0
+    out["min_loaded_pins"] = out["min_loaded_pins"].astype(np.int64)
+    out["n_unsolved_angles"] = out["n_unsolved_angles"].astype(np.int64)
+    return out

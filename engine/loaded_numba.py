@@ -22,7 +22,7 @@ import numpy as np
 
 from .accelerate import njit
 from .assembly_numba import BINDING, FREE, HOLE_INTERFERING, combine_angle, hole_interval, new_angle_work
-from .contact_numba import clearance, disk_profile, prepare, profile_curvature
+from .contact_numba import clearance, disk_profile, prepare, profile_curvature, reducer_at
 from .exact_numba import LARGE_OFFSET_MM, WARM_START_MAX_STEP_RAD, ExactWork, exact_angle
 
 #: contact laws (:data:`ContactLaw` ``kind``)
@@ -462,3 +462,67 @@ def loaded_curves(reducer, input_rad, torques, law, tol, out):
         warm = i > 0 and abs(dphi) < WARM_START_MAX_STEP_RAD
         loaded_angle(reducer, input_rad[i], torques, law, tol, work, out, i, warm, dphi)
     return work.count
+
+
+#: columns of :func:`loaded_batch_summary`'s rows (the grid values of engine.loaded.LoadedAnalysis.summary)
+SUMMARY_COLUMNS = ("max_lost_motion_arcmin", "min_rigidity_Nm_per_arcmin", "max_hertz_pressure_MPa",
+                   "max_contact_force_N", "min_loaded_pins", "is_preloaded", "preload_N", "n_unsolved_angles")
+#: the datasheet sweep's level indices (engine.loaded.sweep_fractions: 0, +x, +½, +1, −x, −½, −1)
+L_ZERO, L_PX, L_PH, L_P1, L_MX, L_MH, L_M1 = 0, 1, 2, 3, 4, 5, 6
+
+
+@njit
+def sweep_summary(curves, rated_Nm, rad_to_arcmin, row):
+    """Fill ``row`` (len(SUMMARY_COLUMNS),) from one reducer's datasheet sweep ``curves`` (m angles, the 7
+    levels of engine.loaded.sweep_fractions): the grid maxima and minima over the solved angles (NaN,
+    −1 pins, when none), the preload over every angle, the count of unsolved angles."""
+    m = curves.rotation.shape[0]
+    n_disks, npins = curves.force.shape[2], curves.force.shape[3]
+    lm, k_min, p_max, f_max = -math.inf, math.inf, -math.inf, -math.inf
+    pins_min, preload, unsolved, n_ok = 1 << 30, 0.0, 0, 0
+    for i in range(m):
+        for d in range(n_disks):
+            for j in range(npins):
+                f0 = curves.force[i, L_ZERO, d, j]
+                if f0 == f0 and f0 > preload:
+                    preload = f0
+        ok = True
+        for k in range(1, curves.rotation.shape[1]):
+            ok = ok and curves.ok[i, k]
+        if not ok:
+            unsolved += 1
+            continue
+        n_ok += 1
+        rot = curves.rotation[i]
+        lm = max(lm, (rot[L_MX] - rot[L_PX]) * rad_to_arcmin)
+        kp = 0.5 * rated_Nm / (abs(rot[L_P1] - rot[L_PH]) * rad_to_arcmin)
+        km = 0.5 * rated_Nm / (abs(rot[L_M1] - rot[L_MH]) * rad_to_arcmin)
+        k_min = min(k_min, 0.5 * (kp + km))
+        for k in (L_P1, L_M1):
+            count = 0
+            for d in range(n_disks):
+                for j in range(npins):
+                    f = curves.force[i, k, d, j]
+                    f_max = max(f_max, f)
+                    p_max = max(p_max, curves.p0[i, k, d, j])
+                    if f > 0.0:
+                        count += 1
+            pins_min = min(pins_min, count)
+    row[0] = lm if n_ok else math.nan
+    row[1] = k_min if n_ok else math.nan
+    row[2] = p_max if n_ok else math.nan
+    row[3] = f_max if n_ok else math.nan
+    row[4] = pins_min if n_ok else -1.0
+    row[5] = 1.0 if preload > 0.0 else 0.0
+    row[6] = preload
+    row[7] = unsolved
+
+
+@njit
+def loaded_batch_summary(batch, first, input_rad, torques, law, tol, rated_Nm, rad_to_arcmin, curves, rows):
+    """:func:`sweep_summary` of reducers ``first`` .. ``first + len(rows) − 1`` of ``batch`` (a reducer
+    batch, engine.records) into ``rows`` (n, len(SUMMARY_COLUMNS)); ``curves`` the scratch of one
+    reducer (m angles, 7 levels), reused. The same kernel per reducer as :func:`loaded_curves`."""
+    for r in range(rows.shape[0]):
+        loaded_curves(reducer_at(batch, first + r), input_rad, torques, law, tol, curves)
+        sweep_summary(curves, rated_Nm, rad_to_arcmin, rows[r])

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.loaded import LoadedSpec, analyze_loaded
-from engine.records import one, single_disk_batch
+from engine.loaded import LoadedSpec, loaded_summaries
+from engine.records import single_disk_batch
 
 from .reliability.bounds import clopper_pearson_interval
 from .sampling import sample_geometry
@@ -18,16 +18,12 @@ SUMMARY_KEYS = ("max_lost_motion_arcmin", "min_rigidity_Nm_per_arcmin", "max_her
 
 
 def loaded_monte_carlo(config, spec: LoadedSpec, samples: int, seed: int, input_deg) -> dict[str, np.ndarray]:
-    """Per reducer (samples 0..samples−1 of ``seed``) the loaded summary over ``input_deg`` (grid maxima)."""
+    """Per reducer (samples 0..samples−1 of ``seed``) the loaded summary over ``input_deg`` (grid maxima):
+    :func:`engine.loaded.loaded_summaries`, one compiled loop over the reducers."""
     design, mod, tol = config.design.engine(), config.modification.engine(), config.tolerances.engine()
     g = sample_geometry(design, mod, tol, seed, 0, samples)
-    batch = single_disk_batch(g)
-    rows = {k: [] for k in SUMMARY_KEYS}
-    for i in range(samples):
-        s = analyze_loaded(one(batch, i), input_deg, spec, design.Rp, refine=False).summary()
-        for k in SUMMARY_KEYS:
-            rows[k].append(np.nan if s[k] is None else s[k])
-    return {k: np.asarray(v) for k, v in rows.items()}
+    out = loaded_summaries(single_disk_batch(g), input_deg, spec, design.Rp)
+    return {k: out[k] for k in SUMMARY_KEYS}
 
 
 def loaded_rates(table: dict, *, lost_motion_arcmin=None, min_rigidity_Nm_per_arcmin=None,
