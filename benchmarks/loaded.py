@@ -5,7 +5,10 @@ per disk on 2 cores.
 Keys: ``loaded_sweep_<case>_ms`` (the sweep's wall time, best round), ``loaded_sweep_<case>_per_disk_ms``,
 ``loaded_sweep_<case>_clearances_per_solve`` (pin clearances evaluated per torque level and angle: the
 solver's work, independent of the machine's load), and the kinematic 361-angle analysis of the same case
-(``loaded_kinematic_<case>_ms``) for a ratio measured under the same load.
+(``loaded_kinematic_<case>_ms``) for a ratio measured under the same load; the Monte Carlo's grid summary
+(LM, K, p0,max ...: ``engine.loaded.loaded_summaries``, one compiled loop) of 200 class 1 set 1 reducers
+at 37 angles, single thread, in CPU time (``loaded_mc_37_angles_cpu_ms_per_reducer``) and that rate scaled
+to 10⁵ reducers on 2 cores (``loaded_mc_1e5_reducers_2_cores_estimate_s``; the issue's target ≤ 60 s).
 """
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from engine.casefile import load_case
-from engine.loaded import solve_levels, sweep_fractions
+from engine.loaded import loaded_spec, loaded_summaries, solve_levels, sweep_fractions
 
 CASES = Path(__file__).resolve().parents[1] / "data" / "examples" / "loaded"
 NAMES = ("nominal_loaded", "appendix1_set1_loaded", "preload_dRrp_-2um", "two_disk_output_pins_loaded")
@@ -44,4 +47,24 @@ def bench_loaded(rounds: int = 5) -> dict:
         result[f"loaded_sweep_{name}_per_disk_ms"] = best * 1e3 / disks
         result[f"loaded_sweep_{name}_clearances_per_solve"] = solve_levels.last_clearances / (grid.size * (levels.size - 1))
         result[f"loaded_kinematic_{name}_ms"] = best_kin * 1e3
+    result.update(bench_loaded_mc())
     return result
+
+
+def bench_loaded_mc(reducers: int = 200) -> dict:
+    from engine.records import single_disk_batch
+    from pipelines.config import load_config
+    from pipelines.sampling import sample_geometry
+
+    cfg = load_config(Path(__file__).resolve().parents[1] / "data" / "examples" / "thesis-class1-set1.toml")
+    design = cfg.design.engine()
+    g = sample_geometry(design, cfg.modification.engine(), cfg.tolerances.engine(), 2016, 0, reducers)
+    batch = single_disk_batch(g)
+    spec = loaded_spec({"rated_torque_Nm": 50, "face_width_mm": 10})
+    deg = np.arange(0.0, 361.0, 10.0)
+    loaded_summaries(batch, deg, spec, design.Rp, 0, 1)
+    t = time.process_time()
+    loaded_summaries(batch, deg, spec, design.Rp)
+    per = (time.process_time() - t) / reducers
+    return {"loaded_mc_37_angles_cpu_ms_per_reducer": per * 1e3,
+            "loaded_mc_1e5_reducers_2_cores_estimate_s": per * 1e5 / 2}
