@@ -58,23 +58,10 @@ flagged AS (
     FROM judged AS j
     LEFT JOIN measured AS m USING (sample_run_id, sample_index)
 ),
-subgroups AS (  -- per results run and week: size and variance of the non-interfering maxima
-    SELECT run_id, week, count(*) AS n_g, var_samp(max_ke_arcsec) AS ke_var, var_samp(max_backlash_arcsec) AS bl_var
-    FROM flagged
-    WHERE NOT is_interfering AND week IS NOT NULL
-    GROUP BY run_id, week
-),
-within AS (
-    SELECT run_id,
-           count_if(n_g >= 2) AS n_subgroups,
-           sqrt(sum((n_g - 1) * ke_var) FILTER (WHERE n_g >= 2) / sum(n_g - 1) FILTER (WHERE n_g >= 2)) AS ke_sd_within,
-           sqrt(sum((n_g - 1) * bl_var) FILTER (WHERE n_g >= 2) / sum(n_g - 1) FILTER (WHERE n_g >= 2)) AS bl_sd_within
-    FROM subgroups
-    GROUP BY run_id
-),
-counts AS (
+groups AS (  -- ONE scan of the results: per results run and week of measurement (NULL: none)
     SELECT
         run_id,
+        week,
         min(sample_run_id) AS sample_run_id,
         min(solver) AS solver,
         min(step_deg) AS step_deg,
@@ -88,12 +75,57 @@ counts AS (
         bool_and(is_backlash_failure IS NOT NULL) AS has_bl_limit,
         max(ke_limit_arcsec) AS ke_limit,
         max(backlash_limit_arcsec) AS bl_limit,
-        avg(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_mean,
-        stddev_samp(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_sd,
-        avg(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_mean,
-        stddev_samp(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_sd,
-        min(z) AS z
+        min(z) AS z,
+        -- the non-interfering maxima: count, sum and variance (combined per run below)
+        count(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_n,
+        sum(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_sum,
+        var_samp(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_var,
+        count(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_n,
+        sum(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_sum,
+        var_samp(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_var,
+        count(*) FILTER (WHERE NOT is_interfering) AS n_g  -- subgroup size (weeks only)
     FROM flagged
+    GROUP BY run_id, week
+),
+pooled AS (  -- per results run: the weeks' counts summed, mean and overall sd by the exact
+             -- pooling of group means and variances (M2 = sum (n_g - 1) var_g + n_g (mean_g - mean)^2)
+    SELECT
+        g.*,
+        sum(ke_sum) OVER w / nullif(sum(ke_n) OVER w, 0) AS ke_mean,
+        sum(bl_sum) OVER w / nullif(sum(bl_n) OVER w, 0) AS bl_mean
+    FROM groups AS g
+    WINDOW w AS (PARTITION BY run_id)
+),
+counts AS (
+    SELECT
+        run_id,
+        min(sample_run_id) AS sample_run_id,
+        min(solver) AS solver,
+        min(step_deg) AS step_deg,
+        sum(n)::BIGINT AS n,
+        sum(k_ke)::BIGINT AS k_ke,
+        sum(k_bl)::BIGINT AS k_bl,
+        sum(k_any)::BIGINT AS k_any,
+        sum(k_int)::BIGINT AS k_int,
+        sum(k_bind)::BIGINT AS k_bind,
+        bool_and(has_ke_limit) AS has_ke_limit,
+        bool_and(has_bl_limit) AS has_bl_limit,
+        max(ke_limit) AS ke_limit,
+        max(bl_limit) AS bl_limit,
+        min(ke_mean) AS ke_mean,
+        sqrt(sum(coalesce((ke_n - 1) * ke_var, 0) + ke_n * (ke_sum / nullif(ke_n, 0) - ke_mean) ^ 2) FILTER (WHERE ke_n > 0)
+             / nullif(sum(ke_n) - 1, 0)) AS ke_sd,
+        min(bl_mean) AS bl_mean,
+        sqrt(sum(coalesce((bl_n - 1) * bl_var, 0) + bl_n * (bl_sum / nullif(bl_n, 0) - bl_mean) ^ 2) FILTER (WHERE bl_n > 0)
+             / nullif(sum(bl_n) - 1, 0)) AS bl_sd,
+        min(z) AS z,
+        -- within rational subgroups (weeks of measurement with two or more non-interfering reducers)
+        count_if(week IS NOT NULL AND n_g >= 2) AS n_subgroups,
+        sqrt(sum((n_g - 1) * ke_var) FILTER (WHERE week IS NOT NULL AND n_g >= 2)
+             / sum(n_g - 1) FILTER (WHERE week IS NOT NULL AND n_g >= 2)) AS ke_sd_within,
+        sqrt(sum((n_g - 1) * bl_var) FILTER (WHERE week IS NOT NULL AND n_g >= 2)
+             / sum(n_g - 1) FILTER (WHERE week IS NOT NULL AND n_g >= 2)) AS bl_sd_within
+    FROM pooled
     GROUP BY run_id
 ),
 rates AS (
@@ -101,13 +133,12 @@ rates AS (
         *,
         (ke_limit - ke_mean) / (3 * nullif(ke_sd, 0)) AS ppk_ke_value,
         (bl_limit - bl_mean) / (3 * nullif(bl_sd, 0)) AS ppk_bl_value,
-        CASE WHEN w.n_subgroups >= 2 THEN (ke_limit - ke_mean) / (3 * nullif(w.ke_sd_within, 0)) END AS cpk_ke_value,
-        CASE WHEN w.n_subgroups >= 2 THEN (bl_limit - bl_mean) / (3 * nullif(w.bl_sd_within, 0)) END AS cpk_bl_value,
+        CASE WHEN n_subgroups >= 2 THEN (ke_limit - ke_mean) / (3 * nullif(ke_sd_within, 0)) END AS cpk_ke_value,
+        CASE WHEN n_subgroups >= 2 THEN (bl_limit - bl_mean) / (3 * nullif(bl_sd_within, 0)) END AS cpk_bl_value,
         CASE WHEN has_ke_limit THEN k_ke / n END AS p_ke,
         CASE WHEN has_bl_limit THEN k_bl / n END AS p_bl,
         z * z / n AS z2n
-    FROM counts AS c
-    LEFT JOIN within AS w USING (run_id)
+    FROM counts
 )
 SELECT
     run_id::VARCHAR AS run_id,                                   -- results run
