@@ -16,14 +16,7 @@
 --   $ke_limit_arcsec        DOUBLE  = NULL  KE limit, arcsec (NULL: the limit recorded with the results)
 --   $backlash_limit_arcsec  DOUBLE  = NULL  backlash limit, arcsec (NULL: the recorded limit)
 --   $z                      DOUBLE  = 1.959963984540054  normal quantile of the two-sided interval (95 %) (in [0.01, 10])
-WITH params AS (
-    SELECT
-        CAST($run_id AS VARCHAR) AS run_id,
-        CAST($ke_limit_arcsec AS DOUBLE) AS ke_limit_arcsec,
-        CAST($backlash_limit_arcsec AS DOUBLE) AS backlash_limit_arcsec,
-        CAST($z AS DOUBLE) AS z
-),
-judged AS (
+WITH judged AS (  -- the parameters are constants of the scan (no join with a parameter row)
     SELECT
         r.run_id,
         r.sample_run_id,
@@ -34,12 +27,10 @@ judged AS (
         r.is_binding,
         r.max_ke_arcsec,
         r.max_backlash_arcsec,
-        COALESCE(p.ke_limit_arcsec, r.ke_limit_arcsec) AS ke_limit_arcsec,
-        COALESCE(p.backlash_limit_arcsec, r.backlash_limit_arcsec) AS backlash_limit_arcsec,
-        p.z
+        COALESCE(CAST($ke_limit_arcsec AS DOUBLE), r.ke_limit_arcsec) AS ke_limit_arcsec,
+        COALESCE(CAST($backlash_limit_arcsec AS DOUBLE), r.backlash_limit_arcsec) AS backlash_limit_arcsec
     FROM results AS r
-    CROSS JOIN params AS p
-    WHERE p.run_id IS NULL OR r.run_id = p.run_id
+    WHERE CAST($run_id AS VARCHAR) IS NULL OR r.run_id = CAST($run_id AS VARCHAR)
 ),
 measured AS (  -- week of measurement of each measured reducer (its parts' latest measurement)
     SELECT a.run_id AS sample_run_id, a.sample_index, date_trunc('week', max(i.measured_at_utc)) AS week
@@ -54,7 +45,9 @@ flagged AS (
         cyclo_is_failure(is_interfering, max_ke_arcsec, ke_limit_arcsec,
                          is_binding := is_binding) AS is_ke_failure,  -- pipelines/failure.py
         cyclo_is_failure(is_interfering, max_backlash_arcsec, backlash_limit_arcsec,
-                         is_binding := is_binding) AS is_backlash_failure
+                         is_binding := is_binding) AS is_backlash_failure,
+        CASE WHEN NOT is_interfering THEN max_ke_arcsec END AS ke_ok,  -- the maxima of non-interfering reducers
+        CASE WHEN NOT is_interfering THEN max_backlash_arcsec END AS bl_ok
     FROM judged AS j
     LEFT JOIN measured AS m USING (sample_run_id, sample_index)
 ),
@@ -71,19 +64,18 @@ groups AS (  -- ONE scan of the results: per results run and week of measurement
         count_if(is_ke_failure OR is_backlash_failure) AS k_any,
         count_if(is_interfering) AS k_int,
         count_if(COALESCE(is_binding, FALSE)) AS k_bind,
-        bool_and(is_ke_failure IS NOT NULL) AS has_ke_limit,
-        bool_and(is_backlash_failure IS NOT NULL) AS has_bl_limit,
+        count(ke_limit_arcsec) AS n_ke_limit,  -- the failure rule is null exactly where the limit is
+        count(backlash_limit_arcsec) AS n_bl_limit,
         max(ke_limit_arcsec) AS ke_limit,
         max(backlash_limit_arcsec) AS bl_limit,
-        min(z) AS z,
         -- the non-interfering maxima: count, sum and variance (combined per run below)
-        count(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_n,
-        sum(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_sum,
-        var_samp(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_var,
-        count(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_n,
-        sum(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_sum,
-        var_samp(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_var,
-        count(*) FILTER (WHERE NOT is_interfering) AS n_g  -- subgroup size (weeks only)
+        count(ke_ok) AS ke_n,
+        sum(ke_ok) AS ke_sum,
+        var_samp(ke_ok) AS ke_var,
+        count(bl_ok) AS bl_n,
+        sum(bl_ok) AS bl_sum,
+        var_samp(bl_ok) AS bl_var,
+        count_if(NOT is_interfering) AS n_g  -- subgroup size (weeks only)
     FROM flagged
     GROUP BY run_id, week
 ),
@@ -108,8 +100,8 @@ counts AS (
         sum(k_any)::BIGINT AS k_any,
         sum(k_int)::BIGINT AS k_int,
         sum(k_bind)::BIGINT AS k_bind,
-        bool_and(has_ke_limit) AS has_ke_limit,
-        bool_and(has_bl_limit) AS has_bl_limit,
+        sum(n_ke_limit) = sum(n) AS has_ke_limit,
+        sum(n_bl_limit) = sum(n) AS has_bl_limit,
         max(ke_limit) AS ke_limit,
         max(bl_limit) AS bl_limit,
         min(ke_mean) AS ke_mean,
@@ -118,7 +110,7 @@ counts AS (
         min(bl_mean) AS bl_mean,
         sqrt(sum(coalesce((bl_n - 1) * bl_var, 0) + bl_n * (bl_sum / nullif(bl_n, 0) - bl_mean) ^ 2) FILTER (WHERE bl_n > 0)
              / nullif(sum(bl_n) - 1, 0)) AS bl_sd,
-        min(z) AS z,
+        CAST($z AS DOUBLE) AS z,
         -- within rational subgroups (weeks of measurement with two or more non-interfering reducers)
         count_if(week IS NOT NULL AND n_g >= 2) AS n_subgroups,
         sqrt(sum((n_g - 1) * ke_var) FILTER (WHERE week IS NOT NULL AND n_g >= 2)
