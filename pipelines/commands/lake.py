@@ -165,3 +165,43 @@ def compact_command(
         typer.echo(f"segment {sid}: {len(ids)} run(s)")
     typer.echo(f"{sum(len(i) for _, i in done)} run(s) compacted into {len(done)} segment(s)" if done
                else "nothing to compact (fewer than 2 small runs hold their own files)")
+
+
+@app.command("views")
+def views_command(
+    lake: Annotated[Optional[Path], typer.Option(help=_LAKE_HELP)] = None,
+    sql: Annotated[bool, typer.Option("--sql", help="Print the CREATE VIEW statements (paste into duckdb, or `duckdb -c`).")] = False,
+    db: Annotated[Optional[Path], typer.Option("--db", help="Write the views into this DuckDB database file (created or updated).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="With --db: print only a JSON object of the file and its views.")] = False,
+) -> None:
+    """Views for plain DuckDB: one per table over the lake's runs AND segments. `read_parquet` over
+    runs/*/<table>/*.parquet misses the rows of compacted runs (`cyclo lake compact`); these views read
+    them from segments/ (each run from the segment its directory names), and read globs, so runs
+    committed later are seen; write them again when a new kind of table appears. They do not leave out
+    damaged runs: `cyclo lake check`.
+
+    Example: cyclo lake views --db lake.duckdb; duckdb lake.duckdb -c "SELECT count(*) FROM results"
+
+    Exit codes: 0 written, 2 no lake there, neither --sql nor --db, or the file cannot be written.
+    """
+    import duckdb
+
+    from ..lake.views import plain_views_sql, write_views_database
+
+    if not sql and db is None:
+        fail("give --sql (print the CREATE VIEW statements) or --db FILE (a DuckDB file with the views)")
+    try:
+        target = Lake(lake).require()
+        if sql:
+            typer.echo(plain_views_sql(target), nl=False)
+        if db is not None:
+            names = write_views_database(target, db)
+    except LakeError as exc:
+        fail(str(exc))
+    except (duckdb.Error, OSError) as exc:
+        fail(f"{db}: cannot write the views: {str(exc).splitlines()[0]}")
+    if db is not None:
+        if as_json:
+            typer.echo(json.dumps({"database": str(db), "views": names}))
+        elif not sql:
+            typer.echo(f"{db}: {len(names)} view(s): {', '.join(names)}")
