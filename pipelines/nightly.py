@@ -26,7 +26,7 @@ from typing import Callable
 import pyarrow as pa
 
 from .config import Config
-from .lake import Lake, make_run_id
+from .lake import Lake, LakeError, make_run_id
 from .lake.find import runs_with
 from .lake.schema import file_schema
 from .lake.store import canonical_json
@@ -340,6 +340,22 @@ def nightly_verdict(records: list[StageRecord]) -> str | None:
     return None
 
 
+def _compact_small_runs(lake: Lake, echo) -> list[dict]:
+    """The nightly's last step: the lake's small runs and segments compacted once past the thresholds
+    of :func:`pipelines.lake.compact.auto_compact` (atomic; a failure leaves every run as it was and
+    is a warning, not the night's verdict)."""
+    from .lake.compact import auto_compact
+
+    try:
+        done = auto_compact(lake)
+    except (LakeError, OSError) as exc:
+        echo(f"warning: lake compaction skipped: {exc}")
+        return []
+    if done:
+        echo(f"lake: {sum(len(ids) for _, ids in done)} small run(s) compacted into {len(done)} segment(s)")
+    return [{"segment": sid, "run_ids": ids} for sid, ids in done]
+
+
 def run_nightly(lake: Lake, cfg: Config, *, progress: bool = False, echo=print, executor=None) -> dict:
     """Run the chain and record it; raises :class:`StageFailed` (after recording) if a stage fails.
 
@@ -354,9 +370,10 @@ def run_nightly(lake: Lake, cfg: Config, *, progress: bool = False, echo=print, 
         failure = exc
     finally:
         run_id = n.commit() if n.records else None
+    compacted = _compact_small_runs(lake, echo)
     summary = {"run_id": run_id, "seconds": time.perf_counter() - t0,
                "stages": [{**asdict(r)} for r in n.records], "failed": failure is not None,
-               "verdict": nightly_verdict(n.records)}
+               "verdict": nightly_verdict(n.records), "compacted": compacted}
     if failure is not None:
         failure.summary = summary
         raise failure

@@ -222,7 +222,7 @@ def test_the_same_end_of_line_results_twice_make_one_run(tmp_path):
     lake = tmp_path / "lake"
     first = json.loads(ok(["eol", _eol(tmp_path), "--json", "--lake", lake]).stdout)
     again = json.loads(ok(["eol", _eol(tmp_path, name="copy.csv"), "--json", "--lake", lake]).stdout)
-    assert again["eol_run_id"] == first["eol_run_id"] and again["status"].startswith("already_stored")
+    assert again["run_id"] == first["run_id"] and (first["status"], again["status"]) == ("stored", "already_stored")
     assert len(list((lake / "runs").iterdir())) == 1
 
 

@@ -35,7 +35,13 @@ def test_predicted_vs_measured_bias_and_spread(tmp_path):
     eol.write_text("\n".join(lines) + "\n")
     page = tmp_path / "pvm.html"
     summary = json.loads(_cli("eol", eol, "--lake", lake, "--report", page, "--json").stdout)
-    assert summary["n"] == results.height == summary["reducers"]
+    assert summary["n_compared"] == results.height == summary["reducers"]
+    # issue 22.6: the keys of ingest's and evaluate's --json (status, run_id), all documented in -h
+    assert set(summary) == {"status", "run_id", "reducers", "n_compared", "max_ke_bias_arcsec",
+                            "max_ke_spread_arcsec", "max_backlash_bias_arcsec", "max_backlash_spread_arcsec", "report"}
+    assert summary["status"] == "stored" and summary["run_id"].startswith("eol-")
+    help_text = " ".join(_cli("eol", "--help").stdout.split())
+    assert all(key in help_text for key in summary)
     assert summary["max_ke_bias_arcsec"] == pytest.approx(3.0, abs=1e-5)
     assert summary["max_ke_spread_arcsec"] == pytest.approx(0.0, abs=1e-5)
     assert summary["max_backlash_bias_arcsec"] == pytest.approx(0.0, abs=0.11)

@@ -274,3 +274,92 @@ def test_index__the_previous_versions_index_is_taken_over_without_reading_every_
     monkeypatch.setattr(catalog, "scan_run", no_scan)
     assert sorted(Lake(lake).runs()["run_id"].to_list()) == ["A", "B", "L", "S"]
     assert catalog.read_index(lake)[1]["format"] == catalog.INDEX_FORMAT
+
+
+# -- merging small segments, automatic compaction (the nightly's end) --------------------------------
+def _live_segments(root: Path) -> set[str]:
+    return set(_compacted_runs(root).values())
+
+
+def _three_segments(lake: Path) -> None:
+    """A, B, L, S compacted into one segment, then two more segments of two new runs each (no merge)."""
+    compact(Lake(lake), merge_below_rows=0)
+    for batch in (("N1", "N2"), ("N3", "N4")):
+        for rid in batch:
+            _lots_run(Lake(lake), rid, f"lot-{rid}")
+        compact(Lake(lake), merge_below_rows=0)
+    assert len(_live_segments(lake)) == 3
+
+
+def test_compact__small_segments_are_merged_into_one_and_every_query_is_the_same(lake):
+    _three_segments(lake)
+    before = _answers(lake)
+    old = _live_segments(lake)
+    done = compact(Lake(lake))
+    assert len(done) == 1 and sorted(done[0][1]) == ["A", "B", "L", "N1", "N2", "N3", "N4", "S"]
+    assert _live_segments(lake) == {done[0][0]} and not old & _live_segments(lake)
+    assert _answers(lake) == before
+    assert check_lake(Lake(lake)) == []
+    assert compact(Lake(lake)) == []  # one small segment alone: nothing to do
+    gone = Lake(lake).gc()
+    assert {p.name for p in gone} >= {f"segment={s}" for s in old}  # the merged segments, no run names them
+    assert _answers(lake) == before
+
+
+def test_auto_compact__only_past_its_thresholds(lake):
+    from pipelines.lake.compact import auto_compact
+
+    assert auto_compact(Lake(lake), runs=5) == []  # 4 small runs hold their own files
+    assert _compacted_runs(lake) == {}
+    assert len(auto_compact(Lake(lake), runs=4)) == 1
+    for rid in ("N1", "N2"):
+        _lots_run(Lake(lake), rid, f"lot-{rid}")
+    compact(Lake(lake), merge_below_rows=0)
+    assert auto_compact(Lake(lake), runs=100, segments=3) == []  # two small segments
+    _lots_run(Lake(lake), "N3", "lot-N3")
+    _lots_run(Lake(lake), "N4", "lot-N4")
+    compact(Lake(lake), merge_below_rows=0)
+    before = _answers(lake)
+    assert len(auto_compact(Lake(lake), runs=100, segments=3)) == 1
+    assert len(_live_segments(lake)) == 1 and _answers(lake) == before
+
+
+MERGE_STEPS = ["segment written", "compaction journal written", "segment renamed into place",
+               "first run points at its segment", "first run's own files moved", "index written"]
+_MERGE_CRASH = textwrap.dedent("""
+    import os, signal, sys
+    from pipelines.lake import Lake, store
+    from pipelines.lake.compact import auto_compact
+    root, step = sys.argv[1], sys.argv[2]
+    def die(name):
+        if name == step:
+            os.kill(os.getpid(), signal.SIGKILL)
+    store._step = die
+    auto_compact(Lake(root), runs=100, segments=3)
+""")
+
+
+@pytest.mark.parametrize("step", MERGE_STEPS)
+def test_auto_compact__sigkill_at_every_step_of_a_merge_loses_nothing(lake, tmp_path, step):
+    _three_segments(lake)
+    before = _answers(lake)
+    old = _live_segments(lake)
+    script = tmp_path / "crash.py"
+    script.write_text(_MERGE_CRASH)
+    proc = subprocess.run([sys.executable, str(script), str(lake), step], cwd=REPO, env=_env(),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    assert _answers(lake) == before  # a reader (which finishes the work when the lock is free)
+    _lots_run(Lake(lake), "N", "next")  # the next command that writes
+    after = Lake(lake)
+    assert check_lake(after) == [], check_lake(after)
+    assert not list((lake / "_staging").iterdir())
+    live = _live_segments(lake)
+    if MERGE_STEPS.index(step) >= MERGE_STEPS.index("compaction journal written"):
+        assert len(live) == 1 and not live & old  # rolled forward: every run in the merged segment
+    else:
+        assert live == old  # dropped: the three segments as they were
+    assert {k: v for k, v in _answers(lake).items() if "lots" not in k and "runs" not in k} == \
+        {k: v for k, v in before.items() if "lots" not in k and "runs" not in k}
+    after.gc()
+    assert check_lake(Lake(lake)) == [] and _answers(lake)["read results A"] == before["read results A"]

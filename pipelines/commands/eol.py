@@ -25,6 +25,12 @@ def eol_command(
     The same results stored again are a no-op naming the earlier run. --report writes the
     predicted-vs-measured page (bias and spread of KE and backlash, per reducer).
 
+    --json keys (as ingest's and evaluate's): status ("stored", "already_stored" or, with --report
+    alone, "compared"), run_id (the eol run, null with --report alone), reducers (tested reducers
+    in the files), and with --report: n_compared (tested reducers with a prediction),
+    max_ke_bias_arcsec, max_ke_spread_arcsec, max_backlash_bias_arcsec, max_backlash_spread_arcsec
+    (bias = mean measured − predicted, spread = its sample standard deviation), report (the page).
+
     Exit codes: 0 stored, already stored or page written; 2 bad file, value or option, or no tested reducer with a
     prediction (nothing written); 1 unexpected failure.
     """
@@ -34,7 +40,7 @@ def eol_command(
 
     if not paths and report is None:
         fail("give end-of-line CSV files, --report PAGE.html, or both")
-    summary: dict = {}
+    summary: dict = {"status": "compared", "run_id": None}
     try:
         if report is not None:
             check_output_file(report, "--report")
@@ -42,16 +48,23 @@ def eol_command(
         if paths:
             frame = read_eol_csv(paths)
             try:
-                summary["eol_run_id"] = write_eol(store, frame, [str(p) for p in paths])
+                summary.update(status="stored", run_id=write_eol(store, frame, [str(p) for p in paths]))
             except AlreadyStored as exc:
-                summary["eol_run_id"], summary["status"] = exc.run_id, "already_stored (nothing written)"
+                summary.update(status="already_stored", run_id=exc.run_id)
             summary["reducers"] = frame.height
         if report is not None:
             rows = run_query(store, "predicted_vs_measured", {"results_run_id": results})
             if rows.height == 0:
                 fail("no tested reducer has a prediction: evaluate its ingest run first (cyclo evaluate RUN)")
-            summary.update(comparison_stats(rows))
+            stats = comparison_stats(rows)
+            summary["n_compared"] = stats.pop("n")
+            summary.update(stats)
             summary["report"] = str(comparison_page(rows, Path(report)))
     except (IngestError, LakeError, QueryError, OutputError) as exc:
         fail(str(exc))
-    typer.echo(json.dumps(json_ready(summary)) if as_json else "\n".join(f"{k}: {v}" for k, v in summary.items()))
+    if as_json:
+        typer.echo(json.dumps(json_ready(summary)))
+        return
+    text = {"stored": "stored as run {run_id}", "already_stored": "already stored as run {run_id} (nothing written)",
+            "compared": "compared with the predictions"}[summary["status"]].format(**summary)
+    typer.echo("\n".join([f"eol: {text}", *(f"{k}: {v}" for k, v in summary.items() if k not in ("status", "run_id"))]))

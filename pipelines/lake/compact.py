@@ -35,6 +35,7 @@ import socket
 import uuid
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable
 
 import pyarrow as pa
 import pyarrow.compute as pc
@@ -47,6 +48,12 @@ from .schema import PARTITION_COLUMN, TABLES, file_schema
 SMALL_RUN_ROWS = store.ROW_GROUP_ROWS
 #: rows of the largest table of one segment
 SEGMENT_ROWS = 8 * store.FILE_ROWS
+#: a segment whose largest table holds fewer rows is merged with the other small ones (and small runs)
+SMALL_SEGMENT_ROWS = SEGMENT_ROWS // 2
+#: :func:`auto_compact` (the nightly's end) compacts once this many small runs hold their own files ...
+AUTO_COMPACT_RUNS = 64
+#: ... or this many small segments are in the lake (a year of nights: a few segments, not 365)
+AUTO_MERGE_SEGMENTS = 8
 
 
 def _segment_schema(table: str) -> pa.Schema:
@@ -79,6 +86,21 @@ def _eligible(snap: "catalog.Snapshot", max_run_rows: int) -> list[dict]:
     return sorted(out, key=lambda r: r["run_id"])
 
 
+def _small_segments(snap: "catalog.Snapshot", below_rows: int) -> set[str]:
+    """Healthy segments whose largest table holds fewer than ``below_rows`` rows."""
+    return {e["segment"] for e in snap.segments if max(e["tables"].values(), default=0) < below_rows}
+
+
+def _segment_members(snap: "catalog.Snapshot", segments: set[str]) -> list[dict]:
+    """The healthy runs whose rows are in ``segments`` (read back through :meth:`Lake.iter_batches`)."""
+    out = []
+    for row in snap.healthy.select(["run_id", "tables_json", "segment"]).to_pylist():
+        if row["segment"] in segments:
+            out.append({"run_id": row["run_id"], "tables": json.loads(row["tables_json"]), "files": None,
+                        "segment": row["segment"]})
+    return out
+
+
 def _groups(runs: list[dict], segment_rows: int) -> list[list[dict]]:
     groups, current, rows = [], [], {}
     for r in runs:
@@ -93,9 +115,15 @@ def _groups(runs: list[dict], segment_rows: int) -> list[list[dict]]:
     return groups
 
 
-def _read_run_table(lake: "store.Lake", run_id: str, table: str, files: list[dict]) -> pa.Table:
+def _read_run_table(lake: "store.Lake", run_id: str, table: str, files: list[dict] | None) -> pa.Table:
+    """One run's rows of ``table`` with a leading run_id column: from its own ``files``, or (None) from
+    the segment holding them."""
     schema = file_schema(table)
     parts = []
+    if files is None:
+        parts = [pa.Table.from_batches([b]) if isinstance(b, pa.RecordBatch) else b
+                 for b in lake.iter_batches(table, run_id)]
+        files = []
     for f in sorted((f for f in files if f["table"] == table), key=lambda f: f["name"]):
         path = lake.run_dir(run_id) / table / f["name"]
         with store._reading(path):
@@ -178,17 +206,22 @@ def _write_segment(lake: "store.Lake", group: list[dict], manifest: pa.Table, st
 
 def _manifest_rows(snap: "catalog.Snapshot", run_ids: list[str]) -> pa.Table:
     schema = store.TABLES["runs"]
-    t = snap.classic.filter(pc.is_in(snap.classic.column("run_id"), pa.array(run_ids, pa.string())))
+    t = snap.healthy.filter(pc.is_in(snap.healthy.column("run_id"), pa.array(run_ids, pa.string())))
     t = t.select(schema.names).cast(schema)
     return t.take(pc.sort_indices(t, sort_keys=[("run_id", "ascending")]))
 
 
 def compact(lake: "store.Lake", max_run_rows: int = SMALL_RUN_ROWS, segment_rows: int = SEGMENT_ROWS,
-            min_runs: int = 2) -> list[tuple[str, list[str]]]:
-    """Move the rows of every healthy run of at most ``max_run_rows`` rows into segments of at most
-    ``segment_rows`` rows per table (fewer than ``min_runs`` such runs: nothing to do). Returns
-    (segment id, its run ids) per segment written. Damaged runs, runs of tables no module declares
-    and old-schema runs are left as they are."""
+            min_runs: int = 2, merge_below_rows: int = SMALL_SEGMENT_ROWS, merge_segments: int = 2,
+            due: "Callable[[int, int], bool] | None" = None) -> list[tuple[str, list[str]]]:
+    """Move the rows of every healthy run of at most ``max_run_rows`` rows, and those of the segments
+    smaller than ``merge_below_rows`` rows when there are at least ``merge_segments`` of them (merged:
+    their runs point at the new segment, the old ones are left for ``cyclo lake gc``), into segments
+    of at most ``segment_rows`` rows per table (fewer than ``min_runs`` small runs and no segments to
+    merge: nothing to do).
+    ``due(small runs, small segments)``: compact only if it returns True (checked under the lock).
+    Returns (segment id, its run ids) per segment written. Damaged runs, runs of tables no module
+    declares and old-schema runs are left as they are."""
     if max_run_rows < 1 or segment_rows < 1:
         raise store.LakeError("compact: max_run_rows and segment_rows must be >= 1")
     lake.require()
@@ -202,8 +235,14 @@ def compact(lake: "store.Lake", max_run_rows: int = SMALL_RUN_ROWS, segment_rows
                                             pa.bool_()))
         snap = catalog.Snapshot(rec.table, healthy, damaged, rec.segments)
         runs = _eligible(snap, max_run_rows)
-        if len(runs) < min_runs:
+        small = _small_segments(snap, merge_below_rows) if merge_below_rows > 0 else set()
+        if due is not None and not due(len(runs), len(small)):
             return []
+        if len(small) < max(2, merge_segments):
+            small = set()  # too few small segments to merge: the small runs alone
+        if not small and len(runs) < min_runs:
+            return []
+        runs = sorted(runs + _segment_members(snap, small), key=lambda r: r["run_id"])
         inodes = dict(zip(rec.table.column("run_id").to_pylist(), rec.table.column("inode").to_pylist()))
         lake.segments_dir.mkdir(exist_ok=True)
         for group in _groups(runs, segment_rows):
@@ -297,3 +336,14 @@ def uncompact(lake: "store.Lake", run_ids: list[str] | None = None) -> list[str]
         journal.unlink()
         lake._invalidate()
         return sorted(rows)
+
+
+def auto_compact(lake: "store.Lake", runs: int = AUTO_COMPACT_RUNS, segments: int = AUTO_MERGE_SEGMENTS
+                 ) -> list[tuple[str, list[str]]]:
+    """:func:`compact` when at least ``runs`` small runs hold their own files or ``segments`` small
+    segments are in the lake (run at the nightly's end: a year of nights stays a few segments);
+    else nothing. Atomic and crash-safe as :func:`compact` is."""
+    if runs < 1 or segments < 2:
+        raise store.LakeError("auto_compact: runs must be >= 1 and segments >= 2")
+    return compact(lake, merge_segments=segments,
+                   due=lambda n_runs, n_segments: n_runs >= runs or n_segments >= segments)

@@ -1104,7 +1104,7 @@ def roll_compaction(lake: "Lake", journal: Path) -> None:
             d = lake.runs_dir / f"{PARTITION_COLUMN}={rid}"
             if _inode(d) != inode:
                 continue  # replaced or quarantined since: the segment's rows of it are left out
-            if catalog.read_pointer(d) is None:
+            if catalog.read_pointer(d) != sid:  # none yet, or a merged segment's: atomic rename
                 _write_pointer(d, sid)
                 if first:
                     _step("first run points at its segment")
