@@ -23,6 +23,17 @@ def _fmt(v, spec: str = ".6g") -> str:
     return html.escape(format(v, spec) if isinstance(v, float) else str(v))
 
 
+#: ISO 1101's position symbol (U+2316 ⌖), drawn: the system fonts of many browsers lack the character
+POSITION_SVG = ('<svg class="sym" viewBox="0 0 16 16" width="0.9em" height="0.9em" role="img" aria-label="position">'
+                '<title>position (ISO 1101)</title><circle cx="8" cy="8" r="4.6" fill="none" stroke="currentColor" '
+                'stroke-width="1.4"/><path d="M8 0.8v14.4M0.8 8h14.4" stroke="currentColor" stroke-width="1.4"/></svg>')
+
+
+def _callout(text: str) -> "Markup":
+    """A drawing callout as page HTML: escaped, the position sign drawn."""
+    return Markup(html.escape(text).replace("\u2316", POSITION_SVG))
+
+
 def _rows(header: list[str], rows: list[list]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{c if isinstance(c, Markup) else _fmt(c)}</td>" for c in r) + "</tr>"
@@ -66,9 +77,9 @@ def recommendation_page(lake: Lake, run_id: str) -> str:
         callouts = drawing_callouts(zones, config.design, config.registry, config.assembly)
         rows = [[c.zone, c.feature, c.tz, c.unit,
                  "—" if c.plus_minus_um is None else f"±{c.plus_minus_um:.3g} µm",
-                 c.callout, c.standard, "—" if c.kind != "size" else (f"IT{c.it_grade}" if c.it_grade else "< IT1")]
+                 _callout(c.callout), c.standard, "—" if c.kind != "size" else (f"IT{c.it_grade}" if c.it_grade else "< IT1")]
                 for c in callouts]
-        warn = "".join(f'<p class="warning">warning: {html.escape(c.warning)}</p>' for c in callouts if c.warning)
+        warn = "".join(f'<p class="warning">warning: {_callout(c.warning)}</p>' for c in callouts if c.warning)
         sections.append(
             f"<h2>Recommendation (f = Σ w·TZ = {result['objective_mm']:.4f} mm)</h2>"
             "<p>Each zone TZ holds its error within ±TZ/2 (3σ) around nominal; sizes carry their ISO 286-1 grade "
@@ -88,17 +99,24 @@ def recommendation_page(lake: Lake, run_id: str) -> str:
                     [[plan.n, plan.c, plan.aql, plan.p_accept(plan.aql), plan.producer_risk, plan.ltpd,
                       plan.p_accept(plan.ltpd), plan.consumer_risk, config.verify_max_attempts]]))
     if history:
-        rows = [[h["recorded_by"], h["attempt"], h["run_id"], h["objective_mm"], h["plan_samples"],
-                 h["acceptance_number"], h["samples"], "yes" if h["is_curtailed"] else "no", h["ke_failures"],
-                 h["backlash_failures"],
-                 f"{_fmt(h['ke_failure_lower'], '.2e')}–{_fmt(h['ke_failure_upper'], '.2e')}",
-                 f"{_fmt(h['backlash_failure_lower'], '.2e')}–{_fmt(h['backlash_failure_upper'], '.2e')}",
+        def failures(k, low, high):
+            return Markup(f"{_fmt(k)}<br><small>{_fmt(low, '.2e')}–{_fmt(high, '.2e')}</small>")
+
+        rows = [[Markup(f"{_fmt(h['recorded_by'])}<br><small>attempt {_fmt(h['attempt'])}</small>"),
+                 Markup(f'<span class="id">{_fmt(h["run_id"])}</span>'), h["objective_mm"],
+                 f"{h['plan_samples']:,} / {h['acceptance_number']}",
+                 f"{h['samples']:,}" + (" (curtailed)" if h["is_curtailed"] else ""),
+                 failures(h["ke_failures"], h["ke_failure_lower"], h["ke_failure_upper"]),
+                 failures(h["backlash_failures"], h["backlash_failure_lower"], h["backlash_failure_upper"]),
                  h["verdict"]] for h in history]
         p = pooled(history)
         sections.append(
             f"<h2>Every verification of this run ({len(history)})</h2>"
-            + _rows(["recorded by", "attempt", "run", "f (mm)", "n", "c", "judged", "curtailed", "KE failures",
-                     "backlash failures", "KE interval", "backlash interval", "verdict"], rows)
+            + "<p>Failures with their two-sided 95 % Clopper–Pearson interval of the failure rate; n / c: the "
+              "plan's sample size and acceptance number; judged: reducers judged before the verdict was "
+              "certain (curtailed: stopped once a mode exceeded c).</p>"
+            + _rows(["recorded by", "run", "f (mm)", "plan n / c", "judged", "KE failures",
+                     "backlash failures", "verdict"], rows)
             + f"<p>Pooled over the {p['verifications']} fresh streams (information, not a verdict): KE "
               f"{p['ke_failures']}, backlash {p['backlash_failures']} failures of {p['samples']:,}; "
               f"{p['passes']} of {p['verifications']} passed.</p>")

@@ -113,7 +113,7 @@ def test_optimize_json_then_verify_gate(tmp_path):
     # `cyclo report` of the optimize run: the recommendation's page, linked from index.html
     cyclo("report", s["run_id"], "--lake", lake, "-o", tmp_path / "rep")
     page = (tmp_path / "rep" / s["run_id"] / "report.html").read_text()
-    assert "pin diameter Ø6 ±" in page and "ISO 286-1" in page and "position ⌖ Ø" in page  # drawing form
+    assert "pin diameter Ø6 ±" in page and "ISO 286-1" in page and "position <svg class=\"sym\"" in page  # drawing form (⌖ drawn)
     assert "Every verification of this run (4)" in page and "Pooled over the 4 fresh streams" in page
     assert f'href="{s["run_id"]}/report.html"' in (tmp_path / "rep" / "index.html").read_text()
     assert s["run_id"] in cyclo("query", "optimize_summary", "-p", f"run_id={s['run_id']}", "--lake", lake).stdout

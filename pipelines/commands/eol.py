@@ -60,6 +60,10 @@ def eol_command(
             summary["n_compared"] = stats.pop("n")
             summary.update(stats)
             summary["report"] = str(comparison_page(rows, Path(report)))
+            if (Path(report).parent / "index.html").is_file():  # a reports folder: its index links the page
+                from ..report_index import write_index
+
+                write_index(Path(report).parent)
     except (IngestError, LakeError, QueryError, OutputError) as exc:
         fail(str(exc))
     if as_json:
