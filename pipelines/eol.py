@@ -255,5 +255,5 @@ def _html_table(frame: pl.DataFrame) -> str:
     body = []
     for row in frame.select([c for c, _ in cols]).iter_rows():
         body.append("<tr>" + "".join(f"<td>{v:.2f}</td>" if isinstance(v, float) else
-                                     f"<td>{'—' if v is None else escape(str(v))}</td>" for v in row) + "</tr>")
+                                     f"<td style=\"white-space: nowrap\">{'—' if v is None else escape(str(v))}</td>" for v in row) + "</tr>")
     return f'<div style="overflow-x: auto"><table><tr>{head}</tr>{"".join(body)}</table></div>'

@@ -20,7 +20,8 @@ INDEX = "index.html"
 
 
 def _kind(title: str) -> str:
-    for word, kind in (("sensitivity", "Sensitivity"), ("verification", "Verification"),
+    for word, kind in (("predicted vs measured", "End-of-line tests"), ("sensitivity", "Sensitivity"),
+                       ("verification", "Verification"),
                        ("optimi", "Optimisation"), ("lot ", "Inspection lots")):
         if word in title.lower():
             return kind
@@ -46,7 +47,7 @@ def write_index(report_dir: str | Path) -> Path:
         verdict = f' <span class="badge {v.group(1).lower()}">{v.group(1)}</span>' if v else ""
         href = html.escape(page.relative_to(report_dir).as_posix())
         groups.setdefault(_kind(title), []).append(f'<li><a href="{href}">{html.escape(title)}</a>{verdict}</li>')
-    order = ["Inspection lots", "Monte Carlo runs", "Optimisation", "Verification", "Sensitivity"]
+    order = ["Inspection lots", "End-of-line tests", "Monte Carlo runs", "Optimisation", "Verification", "Sensitivity"]
     sections = [f"<h2>{k}</h2><ul>{''.join(groups[k])}</ul>" for k in order if k in groups] or ["<p>No reports yet.</p>"]
     page = render_page("cyclo reports", "cyclo reports", sections,
                        lead="Every report page in this directory, newest first; each page is one self-contained file.")

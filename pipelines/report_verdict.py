@@ -20,6 +20,20 @@ def _num(v, scale: float = 1.0) -> str:
     return "—" if v is None or v != v else f"{scale * v:.1f}"
 
 
+def _interfering_cell(item: dict) -> str:
+    """'no', or the count of interfering angles with the grid it was counted on (issue 22.1)."""
+    if not item["is_interfering"]:
+        return "no"
+    n = int(item["n_interfering_angles"] or 0)
+    step = item.get("step_deg")
+    if (item.get("maxima_method") or "grid") == "refined" or step is None:
+        return f"{n} <small>of the refinement's screening grid</small>"
+    from engine.analysis import input_angle_count
+
+    total = input_angle_count(item["start_deg"], item["stop_deg"], step)
+    return f"{n} of {total} <small>({step:g}° grid)</small>"
+
+
 def verdict_section(lake: Lake, results_run: str, rel: dict, shown: int = 50) -> str:
     """HTML: the verdict line, then a table of failing and near-limit reducers with their causes."""
     items = explain(lake, results_run, causes=5)
@@ -55,7 +69,7 @@ def verdict_section(lake: Lake, results_run: str, rel: dict, shown: int = 50) ->
         rows.append(f"<tr><td>{item['verdict']}</td><td>{html.escape(name)}</td>"
                     f"<td>{html.escape(item['failure_modes'] or 'near a limit')}</td>"
                     f"<td>{_num(item['max_ke_arcsec'])}</td><td>{_num(item['max_backlash_arcsec'])}</td>"
-                    f"<td>{item['n_interfering_angles'] if item['is_interfering'] else 'no'}</td>"
+                    f"<td>{_interfering_cell(item)}</td>"
                     f"<td>{_num(item['min_clearance_mm'], 1e3)}</td><td>{why}</td></tr>")
     more = f"<p>and {len(items) - shown} more (cyclo query failing -p run_id={html.escape(results_run)})</p>" \
         if len(items) > shown else ""

@@ -92,3 +92,7 @@ def test_the_index_links_every_report_page(pages):
     for page, kind in listing:
         if kind != "index":
             assert f'href="{page.relative_to(out).as_posix()}"' in index, kind
+    # each under its own heading (the predicted-vs-measured page was listed under Monte Carlo runs)
+    assert '<h2>End-of-line tests</h2><ul><li><a href="predicted-vs-measured.html">' in index
+    for heading in ("Inspection lots", "Monte Carlo runs", "Optimisation"):
+        assert f"<h2>{heading}</h2>" in index
