@@ -99,7 +99,7 @@ def capability_warning(rel: dict, target: float = 1.33) -> str:
         return ""
     return (f'<p class="warning capability" id="capability-warning">Capability below {target:g}: '
             f"{html.escape(', '.join(low))}: the process is not capable against the upper limit even where "
-            "no reducer of this lot fails.</p>")
+            "none of these reducers fails.</p>")
 
 
 def zones_rows(lake: Lake, sample_run: str, results_run: str | None = None) -> list[tuple[str, str]]:
