@@ -16,14 +16,7 @@
 --   $ke_limit_arcsec        DOUBLE  = NULL  KE limit, arcsec (NULL: the limit recorded with the results)
 --   $backlash_limit_arcsec  DOUBLE  = NULL  backlash limit, arcsec (NULL: the recorded limit)
 --   $z                      DOUBLE  = 1.959963984540054  normal quantile of the two-sided interval (95 %) (in [0.01, 10])
-WITH params AS (
-    SELECT
-        CAST($run_id AS VARCHAR) AS run_id,
-        CAST($ke_limit_arcsec AS DOUBLE) AS ke_limit_arcsec,
-        CAST($backlash_limit_arcsec AS DOUBLE) AS backlash_limit_arcsec,
-        CAST($z AS DOUBLE) AS z
-),
-judged AS (
+WITH judged AS (  -- the parameters are constants of the scan (no join with a parameter row)
     SELECT
         r.run_id,
         r.sample_run_id,
@@ -34,12 +27,10 @@ judged AS (
         r.is_binding,
         r.max_ke_arcsec,
         r.max_backlash_arcsec,
-        COALESCE(p.ke_limit_arcsec, r.ke_limit_arcsec) AS ke_limit_arcsec,
-        COALESCE(p.backlash_limit_arcsec, r.backlash_limit_arcsec) AS backlash_limit_arcsec,
-        p.z
+        COALESCE(CAST($ke_limit_arcsec AS DOUBLE), r.ke_limit_arcsec) AS ke_limit_arcsec,
+        COALESCE(CAST($backlash_limit_arcsec AS DOUBLE), r.backlash_limit_arcsec) AS backlash_limit_arcsec
     FROM results AS r
-    CROSS JOIN params AS p
-    WHERE p.run_id IS NULL OR r.run_id = p.run_id
+    WHERE CAST($run_id AS VARCHAR) IS NULL OR r.run_id = CAST($run_id AS VARCHAR)
 ),
 measured AS (  -- week of measurement of each measured reducer (its parts' latest measurement)
     SELECT a.run_id AS sample_run_id, a.sample_index, date_trunc('week', max(i.measured_at_utc)) AS week
@@ -54,27 +45,16 @@ flagged AS (
         cyclo_is_failure(is_interfering, max_ke_arcsec, ke_limit_arcsec,
                          is_binding := is_binding) AS is_ke_failure,  -- pipelines/failure.py
         cyclo_is_failure(is_interfering, max_backlash_arcsec, backlash_limit_arcsec,
-                         is_binding := is_binding) AS is_backlash_failure
+                         is_binding := is_binding) AS is_backlash_failure,
+        CASE WHEN NOT is_interfering THEN max_ke_arcsec END AS ke_ok,  -- the maxima of non-interfering reducers
+        CASE WHEN NOT is_interfering THEN max_backlash_arcsec END AS bl_ok
     FROM judged AS j
     LEFT JOIN measured AS m USING (sample_run_id, sample_index)
 ),
-subgroups AS (  -- per results run and week: size and variance of the non-interfering maxima
-    SELECT run_id, week, count(*) AS n_g, var_samp(max_ke_arcsec) AS ke_var, var_samp(max_backlash_arcsec) AS bl_var
-    FROM flagged
-    WHERE NOT is_interfering AND week IS NOT NULL
-    GROUP BY run_id, week
-),
-within AS (
-    SELECT run_id,
-           count_if(n_g >= 2) AS n_subgroups,
-           sqrt(sum((n_g - 1) * ke_var) FILTER (WHERE n_g >= 2) / sum(n_g - 1) FILTER (WHERE n_g >= 2)) AS ke_sd_within,
-           sqrt(sum((n_g - 1) * bl_var) FILTER (WHERE n_g >= 2) / sum(n_g - 1) FILTER (WHERE n_g >= 2)) AS bl_sd_within
-    FROM subgroups
-    GROUP BY run_id
-),
-counts AS (
+groups AS (  -- ONE scan of the results: per results run and week of measurement (NULL: none)
     SELECT
         run_id,
+        week,
         min(sample_run_id) AS sample_run_id,
         min(solver) AS solver,
         min(step_deg) AS step_deg,
@@ -84,16 +64,60 @@ counts AS (
         count_if(is_ke_failure OR is_backlash_failure) AS k_any,
         count_if(is_interfering) AS k_int,
         count_if(COALESCE(is_binding, FALSE)) AS k_bind,
-        bool_and(is_ke_failure IS NOT NULL) AS has_ke_limit,
-        bool_and(is_backlash_failure IS NOT NULL) AS has_bl_limit,
+        count(ke_limit_arcsec) AS n_ke_limit,  -- the failure rule is null exactly where the limit is
+        count(backlash_limit_arcsec) AS n_bl_limit,
         max(ke_limit_arcsec) AS ke_limit,
         max(backlash_limit_arcsec) AS bl_limit,
-        avg(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_mean,
-        stddev_samp(max_ke_arcsec) FILTER (WHERE NOT is_interfering) AS ke_sd,
-        avg(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_mean,
-        stddev_samp(max_backlash_arcsec) FILTER (WHERE NOT is_interfering) AS bl_sd,
-        min(z) AS z
+        -- the non-interfering maxima: count, sum and variance (combined per run below)
+        count(ke_ok) AS ke_n,
+        sum(ke_ok) AS ke_sum,
+        var_samp(ke_ok) AS ke_var,
+        count(bl_ok) AS bl_n,
+        sum(bl_ok) AS bl_sum,
+        var_samp(bl_ok) AS bl_var,
+        count_if(NOT is_interfering) AS n_g  -- subgroup size (weeks only)
     FROM flagged
+    GROUP BY run_id, week
+),
+pooled AS (  -- per results run: the weeks' counts summed, mean and overall sd by the exact
+             -- pooling of group means and variances (M2 = sum (n_g - 1) var_g + n_g (mean_g - mean)^2)
+    SELECT
+        g.*,
+        sum(ke_sum) OVER w / nullif(sum(ke_n) OVER w, 0) AS ke_mean,
+        sum(bl_sum) OVER w / nullif(sum(bl_n) OVER w, 0) AS bl_mean
+    FROM groups AS g
+    WINDOW w AS (PARTITION BY run_id)
+),
+counts AS (
+    SELECT
+        run_id,
+        min(sample_run_id) AS sample_run_id,
+        min(solver) AS solver,
+        min(step_deg) AS step_deg,
+        sum(n)::BIGINT AS n,
+        sum(k_ke)::BIGINT AS k_ke,
+        sum(k_bl)::BIGINT AS k_bl,
+        sum(k_any)::BIGINT AS k_any,
+        sum(k_int)::BIGINT AS k_int,
+        sum(k_bind)::BIGINT AS k_bind,
+        sum(n_ke_limit) = sum(n) AS has_ke_limit,
+        sum(n_bl_limit) = sum(n) AS has_bl_limit,
+        max(ke_limit) AS ke_limit,
+        max(bl_limit) AS bl_limit,
+        min(ke_mean) AS ke_mean,
+        sqrt(sum(coalesce((ke_n - 1) * ke_var, 0) + ke_n * (ke_sum / nullif(ke_n, 0) - ke_mean) ^ 2) FILTER (WHERE ke_n > 0)
+             / nullif(sum(ke_n) - 1, 0)) AS ke_sd,
+        min(bl_mean) AS bl_mean,
+        sqrt(sum(coalesce((bl_n - 1) * bl_var, 0) + bl_n * (bl_sum / nullif(bl_n, 0) - bl_mean) ^ 2) FILTER (WHERE bl_n > 0)
+             / nullif(sum(bl_n) - 1, 0)) AS bl_sd,
+        CAST($z AS DOUBLE) AS z,
+        -- within rational subgroups (weeks of measurement with two or more non-interfering reducers)
+        count_if(week IS NOT NULL AND n_g >= 2) AS n_subgroups,
+        sqrt(sum((n_g - 1) * ke_var) FILTER (WHERE week IS NOT NULL AND n_g >= 2)
+             / sum(n_g - 1) FILTER (WHERE week IS NOT NULL AND n_g >= 2)) AS ke_sd_within,
+        sqrt(sum((n_g - 1) * bl_var) FILTER (WHERE week IS NOT NULL AND n_g >= 2)
+             / sum(n_g - 1) FILTER (WHERE week IS NOT NULL AND n_g >= 2)) AS bl_sd_within
+    FROM pooled
     GROUP BY run_id
 ),
 rates AS (
@@ -101,13 +125,12 @@ rates AS (
         *,
         (ke_limit - ke_mean) / (3 * nullif(ke_sd, 0)) AS ppk_ke_value,
         (bl_limit - bl_mean) / (3 * nullif(bl_sd, 0)) AS ppk_bl_value,
-        CASE WHEN w.n_subgroups >= 2 THEN (ke_limit - ke_mean) / (3 * nullif(w.ke_sd_within, 0)) END AS cpk_ke_value,
-        CASE WHEN w.n_subgroups >= 2 THEN (bl_limit - bl_mean) / (3 * nullif(w.bl_sd_within, 0)) END AS cpk_bl_value,
+        CASE WHEN n_subgroups >= 2 THEN (ke_limit - ke_mean) / (3 * nullif(ke_sd_within, 0)) END AS cpk_ke_value,
+        CASE WHEN n_subgroups >= 2 THEN (bl_limit - bl_mean) / (3 * nullif(bl_sd_within, 0)) END AS cpk_bl_value,
         CASE WHEN has_ke_limit THEN k_ke / n END AS p_ke,
         CASE WHEN has_bl_limit THEN k_bl / n END AS p_bl,
         z * z / n AS z2n
-    FROM counts AS c
-    LEFT JOIN within AS w USING (run_id)
+    FROM counts
 )
 SELECT
     run_id::VARCHAR AS run_id,                                   -- results run
