@@ -15,8 +15,8 @@ import pytest
 from scipy.special import ndtr, ndtri
 from scipy.stats import binom
 
-from pipelines.optimize.margin import (DesignGrid, LinearGaussianLimitState, MarginModels, back_off, priority,
-                                       sound_optimize, stream_allowance, verify_and_repair)
+from pipelines.optimize.margin import (DesignGrid, LinearGaussianLimitState, MarginModels, MemoryStore, back_off,
+                                       choose_start, priority, sound_optimize, stream_allowance, verify_and_repair)
 from pipelines.reliability.bounds import upper_bound
 from pipelines.reliability.plan import choose_plan, split_consumer_risk
 
@@ -154,6 +154,90 @@ def test_whole_procedure__boundary_inside_the_box__accepts_good_designs_near_the
     assert np.median([W @ x for x in accepted]) >= 0.9 * best
 
 
+class ModifiedLimitState(LinearGaussianLimitState):
+    """The linear-Gaussian limit state with a fourth variable outside f (weight 0, like the class-2
+    modification): g = a − Σ b_j·x_j·Z_j − k·x_3. At x_3's box centre every reducer fails; at its
+    lower end the problem is the plain one."""
+
+    def __init__(self, a, k, seed, n_stream=PLAN.n):
+        super().__init__(a, B, np.r_[LO, 0.0], np.r_[HI, 1.0], np.r_[W, 0.0], STEP, n_stream, seed)
+        self.k = float(k)
+
+    def p_fail(self, x) -> float:
+        x = np.asarray(x, float)
+        return float(ndtr(-(self.a - self.k * x[3]) / math.sqrt(float(np.sum((self.b * x[:3]) ** 2)))))
+
+    def _g(self, Z, x):
+        x = np.asarray(x, float)
+        return self.a - Z @ (self.b * x[:3]) - self.k * x[3]
+
+    def _grad(self, Z):
+        return np.concatenate([-Z * self.b, np.full((Z.shape[0], 1), -self.k)], axis=1)[:, None, :]
+
+    def models(self, x, idx):
+        Z = self.Z[idx]
+        return self._g(Z, x)[:, None], self._grad(Z)
+
+    def fresh_models(self, x, attempt: int, idx):
+        Z = self._draws(1 + attempt, int(np.max(idx)) + 1)[idx]
+        return self._g(Z, x)[:, None], self._grad(Z)
+
+
+def test_start__a_weight_zero_variable_whose_box_centre_fails_everything__starts_where_it_does_not():
+    """The class-2 defect: the modification at its box centre failed every reducer, so the search
+    returned "no point accepted" at once. The start screen picks the weight-0 value of fewest failures."""
+    a = a_for(PC * MARGIN, HI)
+    ls = ModifiedLimitState(a, k=4 * a, seed=5)
+    assert ls.p_fail(np.r_[LO, 0.5]) > 0.5  # the old start: the box centre of x_3
+    grid = DesignGrid.of(ls.lower, ls.upper, ls.step)
+    x0, note = choose_start(ls, grid, ALLOW)
+    assert x0[3] == 0.0 and np.array_equal(x0[:3], LO) and "fewest estimated failures" in note
+    o = sound_optimize(ls, PLAN)
+    assert o.feasible, o.message
+    assert ls.p_fail(o.x) <= PC and W @ o.x[:3] > W @ LO
+    r = verify_and_repair(ls, o.x, PLAN, ATTEMPTS, o.allowed)
+    assert r.passed
+
+
+class Interrupted(Exception):
+    pass
+
+
+def test_journal__an_interrupted_search_resumes_from_its_last_completed_pass_to_the_same_result():
+    def search(store, stop_after=None, computed=None):
+        ls = limit_state(PC, 0.5 * (LO + HI), seed=11)
+        decide = ls.decide
+
+        def counted(x, idx):
+            computed.append(tuple(x))
+            return decide(x, idx)
+
+        if computed is not None:
+            ls.decide = counted
+
+        def on_pass(p):
+            if stop_after is not None and len(passes) == stop_after:
+                raise Interrupted
+            passes.append(p)
+
+        passes = []
+        return sound_optimize(ls, PLAN, on_pass=on_pass, store=store), passes
+
+    whole, whole_passes = search(None)
+    assert whole.feasible and len(whole.passes) >= 3
+    store = MemoryStore()
+    with pytest.raises(Interrupted):
+        search(store, stop_after=2)
+    assert {"pass-0", "pass-1", "pass-2"} <= set(store.saved)  # saved before the interruption
+    computed = []
+    again, again_passes = search(store, computed=computed)
+    assert np.array_equal(again.x, whole.x) and again.message == whole.message
+    assert [p.x.tolist() for p in again.passes] == [p.x.tolist() for p in whole.passes]
+    assert [p.failures.tolist() for p in again.passes] == [p.failures.tolist() for p in whole.passes]
+    assert [p.replayed for p in again.passes[:3]] == [True] * 3 and not any(p.replayed for p in again.passes[3:])
+    assert {tuple(x) for x in computed} == {tuple(p.x) for p in whole.passes[3:]}  # the three not recomputed
+
+
 # --- the same procedure on the reducer, through the CLI -------------------------------------------
 def _cyclo(*args, code=0):
     from typer.testing import CliRunner
@@ -197,3 +281,58 @@ def test_margin_driver__nothing_feasible_says_so_and_exits_3(tmp_path):
     out = _cyclo("optimize", "--config", EXAMPLE, *SMALL, "--set", "limits.backlash_arcsec=50", "--lake",
                  tmp_path / "lake", code=3).stdout
     assert "no feasible point found" in out
+
+
+CLASS2 = "data/examples/optimize_class2.toml"
+
+
+@pytest.mark.slow
+def test_margin_driver__class2_whose_modification_box_centre_fails_every_reducer__finds_a_feasible_point(tmp_path):
+    """The defect of docs/recommendations_measured.md §2: at the box centre of the modification
+    (dRrp − dRp = 0.016 mm) every reducer fails backlash, and the driver said "no feasible point"."""
+    import json
+
+    lake = tmp_path / "lake"
+    s = json.loads(_cyclo("optimize", "--config", CLASS2, *SMALL, "--lake", lake, "--json").stdout)
+    assert s["optimum"] is not None and s["recommendation"]["verdict"] == "PASS"
+    assert "start: the lowest zones with dRp" in s["driver_message"]
+    r = s["recommendation"]
+    assert r["dRrp_mm"] - r["dRp_mm"] < 0.016  # not the box centre's clearance
+
+
+def _margin_config(tmp_path):
+    from pipelines.optimize.config import load_optimize_config
+
+    return load_optimize_config(EXAMPLE, [o for o in SMALL if o != "--set"])[1]
+
+
+class Stop(Exception):
+    pass
+
+
+@pytest.mark.slow
+def test_margin_driver__interrupted_run_resumes_from_its_journal_to_the_same_result(tmp_path):
+    from pipelines.lake import Lake
+    from pipelines.optimize.recorder import PassStore
+    from pipelines.optimize.runner import optimize
+
+    config = _margin_config(tmp_path)
+    whole = optimize(config, Lake(tmp_path / "whole"))
+    assert len(whole.records) >= 2
+
+    def stop_after_first(progress):
+        if progress.done == 1:
+            raise Stop
+
+    lake = Lake(tmp_path / "lake")
+    with pytest.raises(Stop):
+        optimize(config, lake, on_progress=stop_after_first)
+    journal = [p for p in (lake.root / "_journal").glob("margin-*") if p.is_dir()]
+    assert len(journal) == 1 and "pass-0" in PassStore(journal[0]).keys()
+    again = optimize(config, lake)
+    assert again.n_hot_start == 1 and [r[2] for r in again.records][:1] == [True]
+    assert [r[0].x for r in again.records] == [r[0].x for r in whole.records]
+    assert [(r[0].n_ke_failures, r[0].n_backlash_failures) for r in again.records] == \
+        [(r[0].n_ke_failures, r[0].n_backlash_failures) for r in whole.records]
+    assert again.recommendation.objective_mm == whole.recommendation.objective_mm
+    assert again.committed and not list((lake.root / "_journal").glob("margin-*/*.npz"))  # removed once committed

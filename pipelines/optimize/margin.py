@@ -86,6 +86,10 @@ MOVE_STEPS = (1, 2, 4, 8)
 TRUST_SHARE = 0.35
 #: reducers per chunk of an exact pass after the critical ones
 PASS_CHUNK = 8192
+#: the start's weight-0 variables (the class-2 modification): grid values per variable tried, and the
+#: stream reducers screened at each (:func:`choose_start`)
+START_POINTS = 5
+START_SCREEN = 8192
 
 
 #: the declared maximum of fresh verification attempts of one optimisation (β is split over them)
@@ -262,6 +266,7 @@ class ExactPass:
     allowed: int
     seconds: float
     n_refined: int = 0
+    replayed: bool = False  # answered from the run's journal (computed by an interrupted process)
 
     @property
     def complete(self) -> bool:
@@ -326,9 +331,75 @@ class SearchOutcome:
         return self.x is not None
 
 
+def _mode_margins(ls, margins: np.ndarray) -> np.ndarray:
+    """Each reducer's scaled margin per mode (n, K): the smallest scaled column of the mode (NaN fails)."""
+    scaled = np.nan_to_num(np.asarray(margins, float) / np.asarray(ls.margin_scales, float), nan=-np.inf)
+    return np.stack([scaled[:, list(cols)].min(axis=1) for cols in ls.modes], axis=1)
+
+
+def start_screen(ls, x, idx: np.ndarray) -> np.ndarray:
+    """Margin estimates of stream reducers ``idx`` at x for choosing the start: the limit state's cheap
+    ``estimate(x, idx)`` where it has one (the reducer's: a coarse grid), else its exact ``decide``."""
+    if hasattr(ls, "estimate"):
+        return ls.estimate(x, idx)
+    return ls.decide(x, idx)[1]
+
+
+def start_candidates(ls, grid: DesignGrid, points: int = START_POINTS) -> np.ndarray:
+    """Start candidates (grid indices, one row each): the lowest zones, and each variable outside f (the
+    class-2 modification) at ``points`` evenly spaced grid values of its box, every combination."""
+    w = np.asarray(ls.weights, float)
+    free = np.flatnonzero((w <= 0) & (grid.k_hi > grid.k_lo))
+    k0 = np.where(w > 0, grid.k_lo, (grid.k_lo + grid.k_hi) // 2)
+    if free.size == 0:
+        return k0[None, :]
+    axes = [np.unique(np.round(np.linspace(grid.k_lo[j], grid.k_hi[j], points)).astype(np.int64)) for j in free]
+    mesh = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, free.size)
+    cand = np.repeat(k0[None, :], mesh.shape[0], axis=0)
+    cand[:, free] = mesh
+    return cand
+
+
+def choose_start(ls, grid: DesignGrid, allowed: int, n_screen: int = START_SCREEN, store=None):
+    """The start of the search and a line saying how it was chosen: the lowest zones, and for variables
+    outside f (the modification, weight 0) the candidate of :func:`start_candidates` whose screened
+    reducers (the first ``n_screen`` of the stream, :func:`start_screen`) show the fewest estimated
+    failures in the worse mode; ties go to the most room (the scaled mode margin of the
+    (allowance + 1)-th most critical screened reducer, the worse mode), then the earlier candidate.
+    The box centre of the modification is not a safe start: there a clearance far too large fails
+    every reducer's backlash whatever the zones."""
+    cand = start_candidates(ls, grid)
+    if cand.shape[0] == 1:
+        return grid.x(cand[0]), ""
+    key = "start"
+    saved = store.load(key) if store is not None else None
+    if saved is not None and np.array_equal(saved["candidates"], cand):
+        fails, room = saved["failures"], saved["room"]
+    else:
+        idx = np.arange(min(int(n_screen), ls.n_stream), dtype=np.int64)
+        fails = np.zeros(cand.shape[0], np.int64)
+        room = np.zeros(cand.shape[0])
+        q = min(max(allowed, 0), idx.size - 1)
+        for i, k in enumerate(cand):
+            m = _mode_margins(ls, start_screen(ls, grid.x(k), idx))
+            fails[i] = int((m < 0).sum(axis=0).max())
+            room[i] = float(np.partition(m, q, axis=0)[q].min())
+        if store is not None:
+            store.save(key, {"candidates": cand, "failures": fails, "room": room})
+    best = min(range(cand.shape[0]), key=lambda i: (fails[i], -room[i], i))
+    free = np.flatnonzero(np.asarray(ls.weights, float) <= 0)
+    x = grid.x(cand[best])
+    names = getattr(ls, "names", None) or [f"x{j}" for j in range(x.size)]
+    note = (f"start: the lowest zones with {', '.join(f'{names[j]} = {x[j]:.4g}' for j in free)} (fewest estimated "
+            f"failures, {int(fails[best])} in the worse mode of the first {min(int(n_screen), ls.n_stream):,} "
+            f"reducers, of {cand.shape[0]} candidates of the weight-0 box; its centre: "
+            f"{int(fails[np.argmin(np.abs(cand[:, free] - (grid.k_lo[free] + grid.k_hi[free]) // 2).sum(axis=1))])})")
+    return x, note
+
+
 def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_CRITICAL,
                    max_passes: int = MAX_PASSES, max_complete: int = MAX_COMPLETE,
-                   on_pass=None) -> SearchOutcome:
+                   on_pass=None, store=None) -> SearchOutcome:
     """The largest-f grid point accepted on the stream (the module docstring's search)."""
     grid = DesignGrid.of(ls.lower, ls.upper, ls.step)
     allowed = stream_allowance(ls.n_stream, plan)
@@ -336,18 +407,45 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
     if allowed < 0:
         return SearchOutcome(None, [], allowed, f"the stream of {n} reducers cannot demonstrate AQL {plan.aql:g}")
     estimates = np.full((n, M), np.inf)
-    if x_start is None:  # the lowest zones; a variable outside f (the modification) at its box's centre
-        w = np.asarray(ls.weights, float)
-        x_start = np.where(w > 0, ls.lower, 0.5 * (np.asarray(ls.lower) + np.asarray(ls.upper)))
+    start_note = ""
+    if x_start is None:  # the lowest zones; a variable outside f (the modification) by the start screen
+        x_start, start_note = choose_start(ls, grid, allowed, store=store)
     k_inc = grid.k_down(x_start)
     k_inc = np.maximum(k_inc, grid.k_lo)
     x_inc = grid.x(k_inc)
     passes = []
 
     stamp = np.full(n, -1, np.int64)  # the pass whose x each estimate is at
+    replay = [store is not None]  # still answering from the store (stops at its first miss or mismatch)
+
+    def recalled(key, x):
+        if not replay[0]:
+            return None
+        saved = store.load(key)
+        if saved is None or not np.array_equal(saved["x"], np.asarray(x, float)):
+            replay[0] = False  # from here on every step is computed (and saved over what was there)
+            return None
+        return saved
 
     def run(x, order, first):
-        p = exact_pass(ls, x, order, allowed, estimates, first, stamp, len(passes))
+        k = len(passes)
+        saved = recalled(f"pass-{k}", x)
+        if saved is not None:
+            seen = saved["seen"]
+            estimates[seen] = saved["margins"]
+            stamp[seen] = k
+            K = len(ls.modes)
+            p = ExactPass(np.asarray(x, float), float(saved["objective_mm"]), saved["failures"].astype(np.int64),
+                          [saved[f"failed_{j}"].astype(np.int64) for j in range(K)], int(saved["n_seen"]),
+                          ls.n_stream, allowed, float(saved["seconds"]), int(saved["n_refined"]), replayed=True)
+        else:
+            p = exact_pass(ls, x, order, allowed, estimates, first, stamp, k)
+            if store is not None:
+                seen = np.asarray(order[:p.n_seen], np.int64)
+                store.save(f"pass-{k}", {"x": p.x, "objective_mm": p.objective_mm, "failures": p.failures,
+                                         **{f"failed_{j}": f for j, f in enumerate(p.failed)}, "n_seen": p.n_seen,
+                                         "seconds": p.seconds, "n_refined": p.n_refined, "seen": seen,
+                                         "margins": estimates[seen]})
         passes.append(p)
         if on_pass is not None:
             on_pass(p)
@@ -356,11 +454,17 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
     x_lo = x_inc.copy()
     n_complete = 0
     if hasattr(ls, "estimate"):  # a cheap screen of every reducer at the start (ranking only)
-        estimates[:] = ls.estimate(x_inc)
+        saved = recalled("screen", x_inc)
+        if saved is not None:
+            estimates[:] = saved["margins"]
+        else:
+            estimates[:] = ls.estimate(x_inc)
+            if store is not None:
+                store.save("screen", {"x": x_inc, "margins": estimates})
     else:
         p = run(x_inc, np.arange(n), PASS_CHUNK)
         if not p.accepted:
-            return _nothing(passes, allowed, p)
+            return _nothing(passes, allowed, p, start_note)
         n_complete = 1
     models = MarginModels(M, grid.step.size, ls.modes, ls.margin_scales)
 
@@ -422,15 +526,31 @@ def sound_optimize(ls, plan: SamplingPlan, *, x_start=None, n_critical: int = N_
     if n_complete == 0:  # only screened so far: the start itself, exactly
         p = run(x_lo, priority(estimates), PASS_CHUNK)
         if not p.accepted:
-            return _nothing(passes, allowed, p)
+            return _nothing(passes, allowed, p, start_note)
         x_inc = x_lo
-    return SearchOutcome(x_inc, passes, allowed, message)
+    return SearchOutcome(x_inc, passes, allowed, "; ".join(filter(None, [start_note, message])))
 
 
-def _nothing(passes, allowed, p) -> SearchOutcome:
+def _nothing(passes, allowed, p, start_note: str = "") -> SearchOutcome:
     return SearchOutcome(None, passes, allowed,
-                         f"no point accepted: the start (the lower corner) has {p.failures.tolist()} failures per "
-                         f"mode of {p.n_seen} reducers (allowance {allowed})")
+                         "; ".join(filter(None, [start_note, f"no point accepted: the start (the lower corner) has "
+                                                 f"{p.failures.tolist()} failures per mode of {p.n_seen} reducers "
+                                                 f"(allowance {allowed})"])))
+
+
+class MemoryStore:
+    """A journal of the search's steps in memory (tests; ``pipelines.optimize.recorder.PassStore`` is the
+    lake's, on disk): ``save(key, arrays)``, ``load(key) -> arrays or None``."""
+
+    def __init__(self):
+        self.saved: dict = {}
+
+    def save(self, key: str, arrays: dict) -> None:
+        self.saved[key] = {k: np.array(v, copy=True) for k, v in arrays.items()}
+
+    def load(self, key: str):
+        d = self.saved.get(key)
+        return None if d is None else {k: v.copy() for k, v in d.items()}
 
 
 # --- verification with a plan and the repair -----------------------------------------------------

@@ -235,6 +235,7 @@ class StreamLimitState:
             raise ValueError("driver margin: covers the single-disk reducer; use a DIRECT driver for an [assembly]")
         self.problem, self.config = problem, c
         self.lower, self.upper = problem.lower, problem.upper
+        self.names = list(problem.names)
         self.weights = np.zeros(self.lower.size)
         self.weights[:len(problem.weights)] = problem.weights
         self.step = np.full(self.lower.size, c.zone_step_mm)
@@ -281,14 +282,16 @@ class StreamLimitState:
             grad[:, :, j] = (self._grid_margins(geometry_at(xj)) - base) / h
         return base, grad
 
-    def estimate(self, x) -> np.ndarray:
-        """Every stream reducer's margins on a ``SCREEN_STEP_DEG`` grid (ranking only, not a decision)."""
-        out = np.empty((self.n_stream, 3))
+    def estimate(self, x, idx=None) -> np.ndarray:
+        """Stream reducers' margins (``idx``, default every one) on a ``SCREEN_STEP_DEG`` grid (ranking
+        and the start's choice only, not a decision)."""
+        idx = np.arange(self.n_stream, dtype=np.int64) if idx is None else np.asarray(idx, np.int64)
+        out = np.empty((idx.size, 3))
         grid = input_grid_deg(self.config.input.start_deg, self.config.input.stop_deg, SCREEN_STEP_DEG)
-        for lo in range(0, self.n_stream, 16384):
-            idx = np.arange(lo, min(lo + 16384, self.n_stream), dtype=np.int64)
-            r = self.problem.executor.evaluate(self.problem.geometry(x, idx), grid, self.config.solver)
-            out[idx] = self._margins(r["min_clearance_mm"], r["max_ke_arcsec"], r["max_backlash_arcsec"])
+        for lo in range(0, idx.size, 16384):
+            part = idx[lo:lo + 16384]
+            r = self.problem.executor.evaluate(self.problem.geometry(x, part), grid, self.config.solver)
+            out[lo:lo + part.size] = self._margins(r["min_clearance_mm"], r["max_ke_arcsec"], r["max_backlash_arcsec"])
         return out
 
     def models(self, x, idx):

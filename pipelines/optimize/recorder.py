@@ -228,3 +228,104 @@ def verification_table(config: OptimizeConfig, optimize_run_id: str, verificatio
     step = config.verify_step_deg
     rows = [verification_row(config, optimize_run_id, v, step) for v in verifications]
     return pa.Table.from_pylist([{f.name: r.get(f.name) for f in schema} for r in rows], schema=schema)
+
+
+# --- the margin driver's journal: its exact passes, resumable -------------------------------------------
+MARGIN_JOURNAL_FORMAT = "cyclo-margin-journal/1"
+
+
+class PassStore:
+    """The margin-guided search's journal (:func:`pipelines.optimize.margin.sound_optimize` ``store``):
+    ``<lake>/_journal/margin-<fingerprint>/``, one ``<key>.npz`` per completed step (the start screen,
+    each exact pass: its point, counts, failing reducers and the margins it found), written to a
+    temporary file, fsynced and renamed (a crash loses at most the step in flight), and a
+    ``header.json`` naming the problem. An interrupted run of the same problem resumes from its last
+    completed pass; the directory is removed once the run is committed. Exclusive while open (a
+    sibling ``.lock`` file, as :class:`Journal`)."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._lock = None
+
+    @staticmethod
+    def path_for(lake_root: Path, fingerprint: str) -> Path:
+        return Path(lake_root) / "_journal" / f"margin-{fingerprint[:20]}"
+
+    def open(self, header: dict, fresh: bool = False) -> dict:
+        """Lock and open the journal; returns its header (an existing journal's, with its run id)."""
+        import shutil
+
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            lock = open(self.path.with_name(self.path.name + ".lock"), "a")
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                lock.close()
+                raise JournalBusy(f"another 'cyclo optimize' is running this problem (journal {self.path} is "
+                                  f"locked)") from None
+            self._lock = lock
+            head = self.path / "header.json"
+            if self.path.exists() and (fresh or not head.exists()):
+                shutil.rmtree(self.path)
+            if head.exists():
+                try:
+                    old = json.loads(head.read_text(encoding="utf-8"))
+                except json.JSONDecodeError:
+                    old = None
+                if (not isinstance(old, dict) or old.get("format") != MARGIN_JOURNAL_FORMAT
+                        or old.get("fingerprint") != header["fingerprint"]):
+                    self.close()
+                    raise JournalError(f"{self.path}: not a journal of this problem; delete it or use --fresh")
+                return old
+            self.path.mkdir(parents=True, exist_ok=True)
+            self._write(head, json.dumps(header, allow_nan=False).encode())
+            return header
+        except OSError as exc:
+            self.close()
+            raise JournalError(str(_io_error(exc, self.path, "writing the optimisation journal"))) from None
+
+    @staticmethod
+    def _write(path: Path, data: bytes) -> None:
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as out:
+            out.write(data)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, path)
+
+    def keys(self) -> list[str]:
+        return sorted(p.stem for p in self.path.glob("*.npz")) if self.path.exists() else []
+
+    def save(self, key: str, arrays: dict) -> None:
+        import io
+
+        import numpy as np
+
+        buf = io.BytesIO()
+        np.savez(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+        try:
+            self._write(self.path / f"{key}.npz", buf.getvalue())
+        except OSError as exc:
+            raise JournalError(str(_io_error(exc, self.path, "journalling an exact pass"))) from None
+
+    def load(self, key: str):
+        import numpy as np
+
+        path = self.path / f"{key}.npz"
+        if not path.exists():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except (OSError, ValueError, KeyError):  # torn or unreadable: recomputed
+            return None
+
+    def close(self, delete: bool = False) -> None:
+        if delete and self.path.exists():
+            import shutil
+
+            shutil.rmtree(self.path, ignore_errors=True)
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None

@@ -189,7 +189,8 @@ def optimize(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=No
     unless ``fresh``. ``KeyboardInterrupt`` propagates after the journal is closed (resumable).
     """
     if config.driver == MARGIN_DRIVER:
-        return optimize_margin(config, lake, on_progress=on_progress, run_id=run_id, commit=commit, executor=executor)
+        return optimize_margin(config, lake, on_progress=on_progress, run_id=run_id, commit=commit, executor=executor,
+                               fresh=fresh)
     t0 = time.perf_counter()
     problem = ToleranceProblem(config, executor=executor)
     rule = make_rule(problem)
@@ -256,13 +257,16 @@ def _evaluation(p, problem: ToleranceProblem, ls) -> Evaluation:
 
 
 def optimize_margin(config: OptimizeConfig, lake: Lake | None = None, *, on_progress=None, run_id: str | None = None,
-                    commit: bool = True, executor=None) -> OptimizeResult:
+                    commit: bool = True, executor=None, fresh: bool = False) -> OptimizeResult:
     """The margin-guided search (:func:`pipelines.optimize.margin.sound_optimize`) on a stream of at
     least the plan's n reducers, then :func:`~pipelines.optimize.margin.verify_and_repair` with the
-    plan of :func:`verification_plan`. Not journalled (an interrupted run starts over)."""
+    plan of :func:`verification_plan`. With a lake every completed step of the search (the start
+    screen, each exact pass) is journalled (:class:`pipelines.optimize.recorder.PassStore`): an
+    interrupted run of the same problem resumes from its last completed pass (unless ``fresh``),
+    the same result as an uninterrupted one; the fresh verifications are run again."""
     from dataclasses import replace
 
-    from .margin import sound_optimize, verify_and_repair
+    from .margin import sound_optimize
     from .problem import StreamLimitState
 
     t0 = time.perf_counter()
@@ -272,19 +276,39 @@ def optimize_margin(config: OptimizeConfig, lake: Lake | None = None, *, on_prog
     ls = StreamLimitState(problem)
     started = datetime.now(timezone.utc)
     run_id = run_id or make_run_id(RUN_KIND, config.as_dict(), config.seed, started)
+    store = None
+    if lake is not None:
+        from .recorder import PassStore
+
+        fingerprint = config.fingerprint()
+        store = PassStore(PassStore.path_for(lake.root, fingerprint))
+        header = store.open({"format": "cyclo-margin-journal/1", "fingerprint": fingerprint, "run_id": run_id,
+                             "started_at_utc": started.isoformat()}, fresh=fresh)
+        run_id = header["run_id"]
     records: list = []
 
     def on_pass(p):
         e = _evaluation(p, problem, ls)
         merit = -e.objective_mm if e.is_feasible else -e.objective_mm + config.penalty_mm_per_failure
-        records.append((e, merit, False))
+        records.append((e, merit, p.replayed))
         if on_progress is not None:
             feasible = [r[0] for r in records if r[0].is_feasible]
             best = max(feasible, key=lambda r: r.objective_mm) if feasible else None
             on_progress(Progress(len(records), progress_budget(config)[0], len(feasible), best, e, False,
                                  time.perf_counter() - t0, len(records)))
 
-    outcome = sound_optimize(ls, plan, on_pass=on_pass)
+    try:
+        outcome = sound_optimize(ls, plan, on_pass=on_pass, store=store)
+        return _margin_result(config, lake, problem, ls, plan, attempts, outcome, records, run_id, t0, commit, store)
+    finally:
+        if store is not None:
+            store.close()  # the lock; a committed run's journal was removed by _margin_result
+
+
+def _margin_result(config, lake, problem, ls, plan, attempts, outcome, records, run_id, t0, commit, store):
+    """Verify and repair the search's outcome, and commit the run (then its journal goes)."""
+    from .margin import verify_and_repair
+
     best_i, best = best_feasible(records)
     recommendation = None
     if outcome.feasible:
@@ -300,12 +324,14 @@ def optimize_margin(config: OptimizeConfig, lake: Lake | None = None, *, on_prog
             recommendation = Recommendation(tol, mod, objective, 0)
     message = (f"margin-guided search, stream allowance {outcome.allowed} per mode of {config.samples} "
                f"(plan n = {plan.n}, c = {plan.c} per attempt, {attempts} attempts): {outcome.message}")
-    result = OptimizeResult(run_id, config, best, best_i, records, 0, time.perf_counter() - t0, message,
-                            committed=False, recommendation=recommendation)
+    result = OptimizeResult(run_id, config, best, best_i, records, sum(1 for r in records if r[2]),
+                            time.perf_counter() - t0, message, committed=False, recommendation=recommendation)
     result.plan, result.attempts, result.stream_allowance = plan, attempts, outcome.allowed
     if lake is not None and commit:
         write_run(lake, result)
         result.committed = True
+        if store is not None:
+            store.close(delete=True)
     return result
 
 
