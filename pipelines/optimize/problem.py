@@ -243,6 +243,9 @@ class StreamLimitState:
         self.margin_scales = np.array([CLEARANCE_SCALE_MM, c.ke_limit_arcsec, c.backlash_limit_arcsec])
         self.model_grid = input_grid_deg(c.input.start_deg, c.input.stop_deg, min(MODEL_STEP_DEG, c.input.step_deg))
         self.n_interfering = 0
+        #: the run's journal (``pipelines.optimize.recorder.PassStore``): fresh attempts are saved there and
+        #: an interrupted run's are answered from it
+        self.store = None
 
     def _margins(self, clearance, ke, bl) -> np.ndarray:
         from engine.exact_numba import INTERFERENCE_TOL_MM
@@ -310,10 +313,40 @@ class StreamLimitState:
         from .margin import FreshCount
 
         tol, mod = self.problem.split(x)
-        v = fresh_verification(self.config, tol, mod, attempt=attempt, plan=plan, executor=self.problem.executor,
-                               collect_failed=True)
+        v = self._recalled_fresh(x, attempt, plan)
+        if v is None:
+            v = fresh_verification(self.config, tol, mod, attempt=attempt, plan=plan, executor=self.problem.executor,
+                                   collect_failed=True)
+            if self.store is not None:
+                self.store.save(f"fresh-{attempt}", {
+                    "x": np.asarray(x, float), "plan": np.array([plan.n, plan.c]), "seed": v.seed, "n": v.n,
+                    "n_interfering": v.n_interfering, "failures": np.array([v.ke.failures, v.backlash.failures]),
+                    "method": np.array(v.method), "seconds": v.seconds,
+                    "worst": np.array([v.worst_ke_arcsec, v.worst_backlash_arcsec]),
+                    "failed_0": v.failed[0], "failed_1": v.failed[1]})
         return FreshCount(attempt, v.seed, plan, v.n, (v.ke.failures, v.backlash.failures), v.failed, v.seconds,
                           {"verification": v})
+
+    def _recalled_fresh(self, x, attempt: int, plan: SamplingPlan):
+        """Attempt ``attempt``'s verification from the run's journal (``store``: an interrupted run's), or None."""
+        if self.store is None:
+            return None
+        d = self.store.load(f"fresh-{attempt}")
+        if d is None or not np.array_equal(d["x"], np.asarray(x, float)) or d["plan"].tolist() != [plan.n, plan.c]:
+            return None
+        from ..reliability.bounds import rate_claim
+        from .fresh import Verification
+
+        tol, mod = self.problem.split(x)
+        n, (ke, bl) = int(d["n"]), d["failures"].tolist()
+        conf = 1.0 - plan.consumer_risk
+        zones = [tol.as_dict()[k] for k in self.config.zone_names]
+        return Verification(int(d["seed"]), attempt, n, int(d["n_interfering"]), rate_claim("KE", ke, n, plan.ltpd, conf),
+                            rate_claim("backlash", bl, n, plan.ltpd, conf), str(d["method"]), float(d["seconds"]),
+                            float(d["worst"][0]), float(d["worst"][1]), plan, tuple(float(z) for z in zones),
+                            (float(mod.dRp), float(mod.dRrp)),
+                            float(sum(self.config.weights[k] * z for k, z in zip(self.config.zone_names, zones))),
+                            (d["failed_0"].astype(np.int64), d["failed_1"].astype(np.int64)))
 
     def fresh_models(self, x, attempt: int, idx):
         from ..sampling import sample_geometry

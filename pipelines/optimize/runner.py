@@ -263,7 +263,7 @@ def optimize_margin(config: OptimizeConfig, lake: Lake | None = None, *, on_prog
     plan of :func:`verification_plan`. With a lake every completed step of the search (the start
     screen, each exact pass) is journalled (:class:`pipelines.optimize.recorder.PassStore`): an
     interrupted run of the same problem resumes from its last completed pass (unless ``fresh``),
-    the same result as an uninterrupted one; the fresh verifications are run again."""
+    the same result as an uninterrupted one; so do completed fresh verification attempts."""
     from dataclasses import replace
 
     from .margin import sound_optimize
@@ -297,6 +297,7 @@ def optimize_margin(config: OptimizeConfig, lake: Lake | None = None, *, on_prog
             on_progress(Progress(len(records), progress_budget(config)[0], len(feasible), best, e, False,
                                  time.perf_counter() - t0, len(records)))
 
+    ls.store = store
     try:
         outcome = sound_optimize(ls, plan, on_pass=on_pass, store=store)
         return _margin_result(config, lake, problem, ls, plan, attempts, outcome, records, run_id, t0, commit, store)
