@@ -18,6 +18,7 @@ from pipelines.optimize.config import OptimizeConfig, optimize_config
 from pipelines.optimize.fresh import verification_seed
 from pipelines.optimize.problem import ToleranceProblem, split_design_vector
 from pipelines.optimize.runner import optimize
+from pipelines.optimize.repair import MARGIN_BACK_OFF, UNIFORM_BACK_OFF
 
 OUTPUT = ["assembly.nw=8", "assembly.Rw=18.0", "assembly.rw=3.0", "assembly.rh=4.11"]
 OUTPUT_ZONES = ("A_Rw", "A_Tw", "A_rw", "A_Rh", "A_Th", "A_rh")
@@ -110,6 +111,20 @@ def test_one_disk_ideal_output_through_the_assembly_path__optimises_exactly_like
     a, b = single.recommendation, assembly.recommendation
     assert a.verifications[0].plan is not None and b.verifications[0].plan is not None  # both judged by the plan
     assert a.objective_mm <= single.best.objective_mm + 1e-12 and b.objective_mm <= assembly.best.objective_mm + 1e-12
+    assert a.back_off == MARGIN_BACK_OFF and b.back_off == UNIFORM_BACK_OFF  # and the output says which
+
+
+def test_assembly_repair_step__the_output_states_that_the_back_off_is_uniform():
+    from engine.geometry import Modification
+    from pipelines.optimize.repair import Recommendation
+    from pipelines.sampling import Tolerances
+
+    tol = Tolerances.from_vector([0.001] * 6)
+    path = Recommendation(tol, Modification(0.02, 0.03), 0.05, 1, back_off=UNIFORM_BACK_OFF).objective_path(0.06, 0.001)
+    assert "1 repair step" in path and "uniform back-off" in path and "no margin models" in path
+    path = Recommendation(tol, Modification(0.02, 0.03), 0.05, 1).objective_path(0.06, 0.001)
+    assert "margin gradient per unit weight" in path and "uniform" not in path
+    assert "back-off" not in Recommendation(tol, Modification(0.02, 0.03), 0.06, 0).objective_path(0.06, 0.001)
 
 
 def test_two_disk_output_pins__feasible_verified_recommendation_whose_counts_recompute_independently():

@@ -30,6 +30,12 @@ from .assembly import round_zones_down
 from .fresh import Verification, fresh_verification
 
 
+#: the back-off rules, as the output states them
+MARGIN_BACK_OFF = "back-off along the failing reducers' margin gradient per unit weight"
+UNIFORM_BACK_OFF = ("uniform back-off: every zone TZ <- TZ_lo + r*(TZ - TZ_lo) alike, r = [optimize] repair_factor "
+                    "(an assembly has no margin models: the back-off does not follow the failing assemblies' margins)")
+
+
 @dataclass
 class Recommendation:
     """The recommended zones and modification and the verifications that led to them."""
@@ -39,6 +45,8 @@ class Recommendation:
     objective_mm: float
     steps: int  # back-off steps taken
     verifications: list[Verification] = field(default_factory=list)
+    #: how a failed verification changed the design (said with every repair step)
+    back_off: str = MARGIN_BACK_OFF
 
     @property
     def verification(self) -> Verification | None:
@@ -67,7 +75,7 @@ class Recommendation:
             else:
                 parts.append("on the zone grid")
         parts.append(f"{self.steps} repair step{'s' if self.steps != 1 else ''}"
-                     + (f": f = {final:.4f} mm ({final - rounded:+.4f} mm)" if self.steps else ""))
+                     + (f": f = {final:.4f} mm ({final - rounded:+.4f} mm; {self.back_off})" if self.steps else ""))
         return "; ".join(parts)
 
 
@@ -109,10 +117,10 @@ def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
                else round_zones_down(tol0, c.zone_step_mm, c.design))
         objective = float(np.dot(weights, list(tol.as_dict().values())))
         if not verify:
-            return Recommendation(tol, mod, objective, 0)
+            return Recommendation(tol, mod, objective, 0, back_off=UNIFORM_BACK_OFF)
         v = fresh_verification(c, tol, mod, attempt=step, executor=problem.executor, stop_on_fail=True)
         verifications.append(v)
         if v.passed or step == c.max_repairs:
             break
         x[:k] = lo + c.repair_factor * (x[:k] - lo)
-    return Recommendation(tol, mod, objective, len(verifications) - 1, verifications)
+    return Recommendation(tol, mod, objective, len(verifications) - 1, verifications, back_off=UNIFORM_BACK_OFF)
