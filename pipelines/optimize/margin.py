@@ -37,7 +37,9 @@ reaches AQL, where the plan still accepts with probability ≥ 1 − α, and the
 beyond that. The consumer's risk does not rest on this rule: it rests on the fresh verifications.
 
 **Search** (:func:`sound_optimize`). From the lower corner (variables outside f, the class-2
-modification, at their box's centre; a limit state with a cheap
+modification, where the start screen finds the fewest failures: :func:`choose_start` tries a
+small grid of their box at the lowest zones on the first ``START_SCREEN`` stream reducers — not the
+box centre, where a clearance far too large fails every reducer; a limit state with a cheap
 ``estimate(x) -> margins (n, M)`` screens every reducer there, the reducer's a 20° grid; otherwise
 an exact pass over the whole stream: either gives every reducer's margin estimate), the ``n_critical`` most critical reducers (:func:`priority`) get linear models at the incumbent; a greedy search on the zone grid
 (:func:`model_search`: single and pairwise moves of 1, 2, 4, 8 steps within a trust region, the
@@ -51,6 +53,13 @@ becomes the incumbent and the models are rebuilt there. It ends when the model f
 of f), or
 after ``max_passes`` exact passes (``max_complete`` accepted ones); when no candidate was accepted
 the start is decided exactly. No point accepted (the lower corner fails): :attr:`SearchOutcome.feasible` is False, and the caller says so.
+
+**Journal** (``store``: :class:`MemoryStore`, or the lake's ``pipelines.optimize.recorder.PassStore``).
+Every completed step is saved as it ends: the start screen, each exact pass (its point, counts,
+failing reducers, and the margins it found for the reducers it saw), each fresh attempt (the
+reducer's limit state). A rerun answers the steps from the store while they match (same point, in
+the same order: the search is deterministic) and computes from the first one that does not, so an
+interrupted run resumes from its last completed pass with the result of an uninterrupted one.
 
 **Verification and repair** (:func:`verify_and_repair`). Attempt a uses fresh stream a and the plan
 whose consumer's risk is β / A (``split_consumer_risk``, A the declared maximum attempts), so the
