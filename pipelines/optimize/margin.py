@@ -28,7 +28,7 @@ column, for ranking), and
 plan's (common random numbers: every x only rescales the same draws). A point is accepted when
 every mode has at most ``stream_allowance`` = the largest k whose one-sided 95 % Clopper–Pearson
 upper bound over ``n_stream`` is ≤ AQL (for the 1e-4 plan with β split over 3 attempts,
-n = 355 674, AQL 5e-5: k = 11, the plan's c = 23). Why not the plan's c: the recommendation is
+n = 355 674, AQL 5e-5: k = 10, the plan's c = 23). Why not the plan's c: the recommendation is
 the best of many points compared on one stream, so its count there is optimistic (selection bias:
 among correlated neighbours the search keeps the one the stream happens to favour, typically 1–2
 standard deviations √(n·AQL) ≈ 4 of the count). Requiring the stream alone to demonstrate
