@@ -336,3 +336,29 @@ def test_margin_driver__interrupted_run_resumes_from_its_journal_to_the_same_res
         [(r[0].n_ke_failures, r[0].n_backlash_failures) for r in whole.records]
     assert again.recommendation.objective_mm == whole.recommendation.objective_mm
     assert again.committed and not list((lake.root / "_journal").glob("margin-*/*.npz"))  # removed once committed
+
+
+@pytest.mark.slow
+def test_margin_driver__an_uncommitted_run_is_answered_from_its_journal_fresh_verifications_included(tmp_path, monkeypatch):
+    import pipelines.optimize.fresh as fresh
+    from pipelines.lake import Lake
+    from pipelines.optimize.runner import optimize
+
+    config = _margin_config(tmp_path)
+    lake = Lake(tmp_path / "lake")
+    first = optimize(config, lake, commit=False)  # not committed: the journal stays
+    assert first.n_hot_start == 0 and first.recommendation.verifications
+
+    def no_fresh(*args, **kwargs):
+        raise AssertionError("a journalled fresh verification was computed again")
+
+    monkeypatch.setattr(fresh, "fresh_verification", no_fresh)
+    again = optimize(config, lake)
+    assert again.run_id == first.run_id and again.n_hot_start == len(again.records) == len(first.records)
+    a, b = first.recommendation, again.recommendation
+    assert (a.objective_mm, a.tolerances, a.modification) == (b.objective_mm, b.tolerances, b.modification)
+    assert [(v.seed, v.n, v.ke.failures, v.backlash.failures, v.verdict, v.failed[0].tolist(), v.failed[1].tolist())
+            for v in a.verifications] == \
+        [(v.seed, v.n, v.ke.failures, v.backlash.failures, v.verdict, v.failed[0].tolist(), v.failed[1].tolist())
+         for v in b.verifications]
+    assert again.committed
