@@ -235,6 +235,7 @@ class StreamLimitState:
             raise ValueError("driver margin: covers the single-disk reducer; use a DIRECT driver for an [assembly]")
         self.problem, self.config = problem, c
         self.lower, self.upper = problem.lower, problem.upper
+        self.names = list(problem.names)
         self.weights = np.zeros(self.lower.size)
         self.weights[:len(problem.weights)] = problem.weights
         self.step = np.full(self.lower.size, c.zone_step_mm)
@@ -242,6 +243,9 @@ class StreamLimitState:
         self.margin_scales = np.array([CLEARANCE_SCALE_MM, c.ke_limit_arcsec, c.backlash_limit_arcsec])
         self.model_grid = input_grid_deg(c.input.start_deg, c.input.stop_deg, min(MODEL_STEP_DEG, c.input.step_deg))
         self.n_interfering = 0
+        #: the run's journal (``pipelines.optimize.recorder.PassStore``): fresh attempts are saved there and
+        #: an interrupted run's are answered from it
+        self.store = None
 
     def _margins(self, clearance, ke, bl) -> np.ndarray:
         from engine.exact_numba import INTERFERENCE_TOL_MM
@@ -281,14 +285,16 @@ class StreamLimitState:
             grad[:, :, j] = (self._grid_margins(geometry_at(xj)) - base) / h
         return base, grad
 
-    def estimate(self, x) -> np.ndarray:
-        """Every stream reducer's margins on a ``SCREEN_STEP_DEG`` grid (ranking only, not a decision)."""
-        out = np.empty((self.n_stream, 3))
+    def estimate(self, x, idx=None) -> np.ndarray:
+        """Stream reducers' margins (``idx``, default every one) on a ``SCREEN_STEP_DEG`` grid (ranking
+        and the start's choice only, not a decision)."""
+        idx = np.arange(self.n_stream, dtype=np.int64) if idx is None else np.asarray(idx, np.int64)
+        out = np.empty((idx.size, 3))
         grid = input_grid_deg(self.config.input.start_deg, self.config.input.stop_deg, SCREEN_STEP_DEG)
-        for lo in range(0, self.n_stream, 16384):
-            idx = np.arange(lo, min(lo + 16384, self.n_stream), dtype=np.int64)
-            r = self.problem.executor.evaluate(self.problem.geometry(x, idx), grid, self.config.solver)
-            out[idx] = self._margins(r["min_clearance_mm"], r["max_ke_arcsec"], r["max_backlash_arcsec"])
+        for lo in range(0, idx.size, 16384):
+            part = idx[lo:lo + 16384]
+            r = self.problem.executor.evaluate(self.problem.geometry(x, part), grid, self.config.solver)
+            out[lo:lo + part.size] = self._margins(r["min_clearance_mm"], r["max_ke_arcsec"], r["max_backlash_arcsec"])
         return out
 
     def models(self, x, idx):
@@ -307,10 +313,40 @@ class StreamLimitState:
         from .margin import FreshCount
 
         tol, mod = self.problem.split(x)
-        v = fresh_verification(self.config, tol, mod, attempt=attempt, plan=plan, executor=self.problem.executor,
-                               collect_failed=True)
+        v = self._recalled_fresh(x, attempt, plan)
+        if v is None:
+            v = fresh_verification(self.config, tol, mod, attempt=attempt, plan=plan, executor=self.problem.executor,
+                                   collect_failed=True)
+            if self.store is not None:
+                self.store.save(f"fresh-{attempt}", {
+                    "x": np.asarray(x, float), "plan": np.array([plan.n, plan.c]), "seed": v.seed, "n": v.n,
+                    "n_interfering": v.n_interfering, "failures": np.array([v.ke.failures, v.backlash.failures]),
+                    "method": np.array(v.method), "seconds": v.seconds,
+                    "worst": np.array([v.worst_ke_arcsec, v.worst_backlash_arcsec]),
+                    "failed_0": v.failed[0], "failed_1": v.failed[1]})
         return FreshCount(attempt, v.seed, plan, v.n, (v.ke.failures, v.backlash.failures), v.failed, v.seconds,
                           {"verification": v})
+
+    def _recalled_fresh(self, x, attempt: int, plan: SamplingPlan):
+        """Attempt ``attempt``'s verification from the run's journal (``store``: an interrupted run's), or None."""
+        if self.store is None:
+            return None
+        d = self.store.load(f"fresh-{attempt}")
+        if d is None or not np.array_equal(d["x"], np.asarray(x, float)) or d["plan"].tolist() != [plan.n, plan.c]:
+            return None
+        from ..reliability.bounds import rate_claim
+        from .fresh import Verification
+
+        tol, mod = self.problem.split(x)
+        n, (ke, bl) = int(d["n"]), d["failures"].tolist()
+        conf = 1.0 - plan.consumer_risk
+        zones = [tol.as_dict()[k] for k in self.config.zone_names]
+        return Verification(int(d["seed"]), attempt, n, int(d["n_interfering"]), rate_claim("KE", ke, n, plan.ltpd, conf),
+                            rate_claim("backlash", bl, n, plan.ltpd, conf), str(d["method"]), float(d["seconds"]),
+                            float(d["worst"][0]), float(d["worst"][1]), plan, tuple(float(z) for z in zones),
+                            (float(mod.dRp), float(mod.dRrp)),
+                            float(sum(self.config.weights[k] * z for k, z in zip(self.config.zone_names, zones))),
+                            (d["failed_0"].astype(np.int64), d["failed_1"].astype(np.int64)))
 
     def fresh_models(self, x, attempt: int, idx):
         from ..sampling import sample_geometry
