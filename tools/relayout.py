@@ -123,6 +123,8 @@ TEXT_SUFFIXES = {".py", ".md", ".toml", ".txt", ".cfg", ".ini", ".sql", ".yaml",
 SKIP_PREFIXES = (".git/", ".venv/")
 #: this script (its mapping names the old modules on purpose)
 SELF = "tools/relayout.py"
+#: a file holding this line names old modules on purpose (tests of this script): left as it is
+KEEP_MARK = "relayout: leave this file as it is"
 
 _DOTTED = re.compile(r"(?<![\w.])pipelines(?:\.\w+)+")
 _PATH = re.compile(r"(?<![\w.])pipelines(?:/\w+)+(?:\.py\b|/)?")
@@ -425,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             text = raw.decode("utf-8")
         except (OSError, UnicodeDecodeError):
+            continue
+        if KEEP_MARK in text:
             continue
         new = text
         n_imp = n_names = n_par = 0
