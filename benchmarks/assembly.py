@@ -95,8 +95,8 @@ EXAMPLE_CONFIG = Path(__file__).resolve().parents[1] / "data" / "examples" / "tw
 
 def example_assemblies(count: int):
     """The first ``count`` Monte Carlo assemblies of the bundled two-disk, output-pin config."""
-    from pipelines.assembly_sampling import sample_assemblies
-    from pipelines.config import load_config
+    from pipelines.model.assembly_sampling import sample_assemblies
+    from pipelines.settings.config import load_config
 
     c = load_config(EXAMPLE_CONFIG)
     a = c.assembly

@@ -18,7 +18,7 @@ def bench_dask(quick: bool = False, workers: int = 2, repeat: int = 2) -> dict:
     """``dask_evaluate_reducers_per_s`` and ``local_evaluate_reducers_per_s`` on the same samples."""
     from engine.geometry import Design, Modification
 
-    from pipelines.sampling import Tolerances, sample_geometry
+    from pipelines.model.sampling import Tolerances, sample_geometry
     from pipelines.executor import DaskExecutor
     from pipelines.executor import LocalExecutor
 

@@ -17,9 +17,9 @@ from pathlib import Path
 
 _RSS_SCRIPT = """
 import json, resource, sys, time
-from pipelines.sample import write_samples
-from pipelines.config import load_config
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.jobs.sample import write_samples
+from pipelines.settings.config import load_config
+from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
 root, n, threads = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 lake = Lake(root)
@@ -47,9 +47,9 @@ def measure_peak_rss(samples: int, threads: int = 2, root: str | Path | None = N
 
 def bench_evaluate(reducers: int = 20_000, rss_samples: int = 1_000_000, threads: int = 2) -> dict:
     """Throughput on ``reducers`` reducers and peak RSS on ``rss_samples`` (set 0 to skip)."""
-    from pipelines.sample import write_samples
-    from pipelines.config import load_config
-    from pipelines.evaluate import EvaluationSettings, evaluate_run
+    from pipelines.jobs.sample import write_samples
+    from pipelines.settings.config import load_config
+    from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
     from pipelines.lake import Lake
 
     settings = EvaluationSettings("exact", 0.0, 360.0, 10.0, 150.0, 500.0)

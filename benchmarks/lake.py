@@ -117,8 +117,8 @@ def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliabili
     import io
     from contextlib import redirect_stdout
 
-    from pipelines.table_text import print_table
-    from pipelines.queries import run_query
+    from pipelines.views.table_text import print_table
+    from pipelines.lake.queries import run_query
 
     t = time.perf_counter()
     root = build_fixture(fixture_root(runs, rows), runs, rows)

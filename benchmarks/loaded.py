@@ -53,8 +53,8 @@ def bench_loaded(rounds: int = 5) -> dict:
 
 def bench_loaded_mc(reducers: int = 200) -> dict:
     from engine.records import single_disk_batch
-    from pipelines.config import load_config
-    from pipelines.sampling import sample_geometry
+    from pipelines.settings.config import load_config
+    from pipelines.model.sampling import sample_geometry
 
     cfg = load_config(Path(__file__).resolve().parents[1] / "data" / "examples" / "thesis-class1-set1.toml")
     design = cfg.design.engine()

@@ -20,7 +20,7 @@ from engine.analysis import analyze, input_grid_deg
 from engine.batch import evaluate
 from engine.geometry import Design, Modification
 from engine.maxima import maxima
-from pipelines.sampling import Tolerances, sample_geometry
+from pipelines.model.sampling import Tolerances, sample_geometry
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)
 MODIFICATION = Modification(0.02, 0.03)

@@ -18,8 +18,8 @@ import os
 import time
 from pathlib import Path
 
-from pipelines.optimize.config import load_optimize_config
-from pipelines.optimize.runner import optimize
+from pipelines.jobs.optimize.config import load_optimize_config
+from pipelines.jobs.optimize.runner import optimize
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"
 PROBLEMS = {"class1_set1": "optimize_class1_set1.toml", "class1_set2": "optimize_class1_set2.toml",

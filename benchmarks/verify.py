@@ -3,7 +3,7 @@
 Target (issue 18): ``verify_plan_s`` ≤ 120 s — the default plan of one attempt (n = 355 674, c = 23:
 LTPD 1e-4, AQL 5e-5, α 10 %, β 5 % split over the default 3 attempts; 254 989, c = 17 with one) on the
 class 1 set 1 recommendation of the README (f = 0.0700 mm), refined maxima screened by proven bounds
-(the staged 15° → 10° screen of ``pipelines.reliability.screened``), curtailed at c + 1 failures (here
+(the staged 15° → 10° screen of ``pipelines.jobs.reliability.screened``), curtailed at c + 1 failures (here
 it runs to the end unless it fails).
 ``--quick``: Pc = 1e-3 (n = 25 495).
 """
@@ -16,9 +16,9 @@ from pathlib import Path
 
 from engine.geometry import Modification
 from pipelines.executor import LocalExecutor
-from pipelines.optimize.config import load_optimize_config
-from pipelines.optimize.fresh import fresh_verification
-from pipelines.sampling import Tolerances
+from pipelines.jobs.optimize.config import load_optimize_config
+from pipelines.jobs.optimize.fresh import fresh_verification
+from pipelines.model.sampling import Tolerances
 
 CONFIG = Path(__file__).resolve().parents[1] / "data" / "examples" / "optimize_class1_set1.toml"
 #: the README's class 1 set 1 recommendation, mm

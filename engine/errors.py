@@ -55,7 +55,7 @@ class ErrorSpec:
     thesis : str
         Where the thesis defines it.
     stream_id : int
-        Common-random-number stream of its standard draws (``pipelines.sampling``); never reuse one.
+        Common-random-number stream of its standard draws (``pipelines.model.sampling``); never reuse one.
     law : str
         ``normal`` N(0, TZ/6), ``half_normal`` |N(0, TZ/6)|, ``uniform_angle`` U(0, 2π) (no zone).
     geometry : str

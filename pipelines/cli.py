@@ -150,11 +150,11 @@ def _options(
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Progress lines every second when stderr is not a terminal (default: every 10 s).")] = False,
 ) -> None:
     """Options of every command: the version, and how much progress goes to stderr."""
-    from .progress import set_verbosity
+    from .support.progress import set_verbosity
 
     set_verbosity(0 if quiet else 2 if verbose else 1)
     if ctx.invoked_subcommand in COMPUTING and not ctx.resilient_parsing:
-        from .progress import compile_notice
+        from .support.progress import compile_notice
 
         compile_notice()
 

@@ -5,7 +5,7 @@
 --   $run_id         VARCHAR  contribution run (NULL: every contribution run)
 -- description: each error's share of the variance of max KE and of max backlash (first-order
 --   group Sobol index estimated by cross-fitted additive least squares on the run's own samples,
---   pipelines/sensitivity/contribution.py), sorted largest first with the interactions row last,
+--   pipelines/jobs/sensitivity/contribution.py), sorted largest first with the interactions row last,
 --   and the cumulative share of the errors ahead of it (the Pareto line). Rows come from the
 --   contributions table written by `cyclo sensitivity --contribution RUN`.
 SELECT

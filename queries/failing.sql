@@ -1,10 +1,10 @@
 -- name: failing
 -- grain: one row per failing or near-limit reducer of one results run, worst first
 -- description: the reducers of a results run that fail (interference, binding of an assembly's
---   disks, or max KE / max backlash above its limit; pipelines/failure.py) or come within the fraction $near of a limit, with
+--   disks, or max KE / max backlash above its limit; pipelines/model/failure.py) or come within the fraction $near of a limit, with
 --   serial, maxima, interference and the smallest clearance. Worst first: interfering, then by the
 --   larger of max KE / KE limit and max backlash / backlash limit. `cyclo query failing` adds each
---   reducer's causes after the SQL (pipelines/query_extras.py): cause_part, cause_feature,
+--   reducer's causes after the SQL (pipelines/lake/query_extras.py): cause_part, cause_feature,
 --   cause_deviation_um, cause_zone_um (the part outside its zone by the largest ratio),
 --   n_parts_outside and causes (every such feature in words).
 -- brief: serial, verdict, max_ke_arcsec, max_backlash_arcsec, is_interfering, cause_part, cause_feature

@@ -2,7 +2,7 @@
 -- grain: one row per feature outside its tolerance zone of a part of a failing reducer (newest
 --   evaluation of each inspected lot); with $all_parts, one row per part of a failing reducer
 -- description: the parts of failing reducers whose deviation lies outside its zone, with the
---   feature, deviation and zone (computed by pipelines/diagnose.py after the SQL: plain DuckDB gets
+--   feature, deviation and zone (computed by pipelines/views/diagnose.py after the SQL: plain DuckDB gets
 --   every part of the failing reducers, as with $all_parts), the reducer, its failure modes and lot.
 -- brief: lot, serial, part_kind, part_serial, position, feature, deviation_um, zone_um
 -- parameters:

@@ -3,7 +3,7 @@
 --   its ingest run (ingest_run_id), so two lots of one name in an older lake are never merged
 -- description: failure rate per week of measurement: a reducer's week is that of its parts' latest
 --   measured_at (reducers without one fall in week null). Counts per mode; the two-sided 95 %
---   Clopper-Pearson intervals (*_rate_lower/_upper) are added in Python (pipelines/query_extras.py).
+--   Clopper-Pearson intervals (*_rate_lower/_upper) are added in Python (pipelines/lake/query_extras.py).
 -- brief: lot, ingest_run_id, week, n_reducers, n_ke_failures, n_backlash_failures, n_interfering
 -- parameters:
 --   $lot  VARCHAR = NULL  only this lot (NULL: every lot)

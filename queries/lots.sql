@@ -3,8 +3,8 @@
 -- description: per lot, the reducers, the failures per mode (KE, backlash, interference) and the
 --   worst reducers (interfering first, then by the larger of max KE / KE limit and max backlash /
 --   backlash limit). DuckDB has no beta quantile, so the two-sided 95 % Clopper-Pearson intervals
---   of the failure rates (columns *_rate_lower/_upper, pipelines/reliability/bounds.py) are added
---   in Python after the query (pipelines/query_extras.py); plain SQL users get the counts.
+--   of the failure rates (columns *_rate_lower/_upper, pipelines/model/bounds.py) are added
+--   in Python after the query (pipelines/lake/query_extras.py); plain SQL users get the counts.
 -- brief: lot, n_reducers, n_ke_failures, n_backlash_failures, n_interfering, worst_reducers
 -- parameters:
 --   $lot    VARCHAR = NULL  only this lot (NULL: every lot)

@@ -3,7 +3,7 @@
 -- description: reliability of a Monte Carlo or inspected lot against the KE and backlash limits
 --   (thesis §4.4, Eq. 4.1-4.2; DESIGN.md §5): failure counts, failure rates with two-sided
 --   intervals (here Wilson score bounds, as DuckDB has no beta quantile; `cyclo query` and every
---   cyclo page replace them by exact Clopper-Pearson bounds, pipelines/query_extras.py), ppm, and one-sided capability of max KE and max backlash against their limits.
+--   cyclo page replace them by exact Clopper-Pearson bounds, pipelines/lake/query_extras.py), ppm, and one-sided capability of max KE and max backlash against their limits.
 --   A sample fails on KE if it interferes, its disks bind (assemblies, docs/assemblies.md) or
 --   max KE > limit (likewise backlash). Max KE and max
 --   backlash have an upper limit only, so there is no Cp: Ppk = PPU = (limit - mean) / (3 sd) with
@@ -43,7 +43,7 @@ flagged AS (
         j.*,
         m.week,
         cyclo_is_failure(is_interfering, max_ke_arcsec, ke_limit_arcsec,
-                         is_binding := is_binding) AS is_ke_failure,  -- pipelines/failure.py
+                         is_binding := is_binding) AS is_ke_failure,  -- pipelines/model/failure.py
         cyclo_is_failure(is_interfering, max_backlash_arcsec, backlash_limit_arcsec,
                          is_binding := is_binding) AS is_backlash_failure,
         CASE WHEN NOT is_interfering THEN max_ke_arcsec END AS ke_ok,  -- the maxima of non-interfering reducers

@@ -6,8 +6,8 @@ from engine.assembly import OutputDesign, analyze_assembly, assembly_from_errors
 from engine.assembly_batch import build_assemblies, evaluate_assemblies
 from engine.batch import evaluate
 from engine.geometry import Design, Modification
-from pipelines.assembly_sampling import assembly_standard_draws, sample_assemblies
-from pipelines.sampling import Tolerances, sample_geometry
+from pipelines.model.assembly_sampling import assembly_standard_draws, sample_assemblies
+from pipelines.model.sampling import Tolerances, sample_geometry
 
 DESIGN, MOD = Design(10, 30.0, 3.0, 1.1), Modification(0.01, 0.03)
 OUT = OutputDesign(8, 18.0, 3.0, 4.11)

@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 from engine.geometry import Design, Modification
 from engine.measured_profile import foot_parameters, synthetic_trace
 from pipelines.cli import app
-from pipelines.ingest.traces import write_trace_csv
+from pipelines.jobs.ingest.traces import write_trace_csv
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[1]
@@ -355,7 +355,7 @@ def test_output_paths_that_cannot_be_written_are_refused_before_any_work(tmp_pat
 def test_a_full_disk_leaves_no_partial_output(tmp_path, results_lake, monkeypatch):
     import errno
 
-    from pipelines import outputs
+    from pipelines.support import outputs
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")

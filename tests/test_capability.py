@@ -64,7 +64,7 @@ def test_cpk_is_null_without_two_subgroups(tmp_path):
 
 
 def test_imr_limits_are_the_standard_ones():
-    from pipelines.control_chart import imr_limits
+    from pipelines.views.control_chart import imr_limits
 
     x = np.array([10.0, 12.0, 11.0, 15.0, 9.0])
     lim = imr_limits(x)

@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pipelines.cli import app
-from pipelines.progress import LineProgress, progress_bar, set_verbosity
+from pipelines.support.progress import LineProgress, progress_bar, set_verbosity
 
 runner = CliRunner()
 COMMANDS = ["analyze", "bench", "sample", "evaluate", "ingest", "query", "nightly", "report", "sensitivity",

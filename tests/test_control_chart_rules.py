@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelines.control_chart import TESTS, IMRLimits, imr_limits, signals_html, special_causes
-from pipelines.report_verdict import capability_warning
+from pipelines.views.control_chart import TESTS, IMRLimits, imr_limits, signals_html, special_causes
+from pipelines.views.report_verdict import capability_warning
 
 # zones with centre 0 and sigma 1 (the limits are given, so each pattern is judged against known zones)
 UNIT = IMRLimits(centre=0.0, lower=-3.0, upper=3.0, mr_centre=1.128, mr_upper=3.685, sigma=1.0)

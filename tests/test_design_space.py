@@ -15,8 +15,8 @@ from engine.geometry import (Design, GeometryError, Modification, check_design_s
                              min_convex_curvature_radius)
 from engine.profile_numba import trochoid
 from pipelines.cli import app
-from pipelines.config import ConfigError, load_config
-from pipelines.optimize.config import load_optimize_config
+from pipelines.settings.config import ConfigError, load_config
+from pipelines.jobs.optimize.config import load_optimize_config
 
 runner = CliRunner()
 MOD = Modification(0.02, 0.03)

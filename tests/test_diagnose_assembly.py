@@ -13,15 +13,15 @@ from typer.testing import CliRunner
 
 from engine.assembly import analyze_assembly
 from engine.casefile import load_case, parse_case
-from pipelines import guards
-from pipelines.assembly_limits import limiting_output_pin, limits
+from pipelines.jobs import guards
+from pipelines.model.assembly_limits import limiting_output_pin, limits
 from pipelines.cli import app
-from pipelines.config import load_config
-from pipelines.diagnose import explain, part_deviations, summary_lines
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.settings.config import load_config
+from pipelines.views.diagnose import explain, part_deviations, summary_lines
+from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
-from pipelines.reducer_story import case_of, story
-from pipelines.sample import write_samples
+from pipelines.views.reducer_story import case_of, story
+from pipelines.jobs.sample import write_samples
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "data" / "examples" / "cases" / "two_disk_output_pins.json"

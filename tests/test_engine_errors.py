@@ -8,20 +8,20 @@ import pytest
 import engine
 import engine.errors
 import engine.geometry
-import pipelines.jsonable
+import pipelines.support.jsonable
 from engine.errors import ERRORS, ErrorSpec, Registry, allowed_failures, is_failure
 from engine.geometry import Design, Modification, geometry_from_errors
-from pipelines.optimize.config import OptimizeConfig, design_variable_names
-from pipelines.sections import bounds_section, tolerances_section, weights_section
-from pipelines.optimize.problem import split_design_vector
-from pipelines.sampling import (
+from pipelines.jobs.optimize.config import OptimizeConfig, design_variable_names
+from pipelines.settings.sections import bounds_section, tolerances_section, weights_section
+from pipelines.jobs.optimize.problem import split_design_vector
+from pipelines.model.sampling import (
     Tolerances,
     errors_from_draws,
     sample_geometry,
     standard_draws,
     tolerances_class,
 )
-from pipelines.sensitivity.contribution import error_features
+from pipelines.jobs.sensitivity.contribution import error_features
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)
 DUMMY = ErrorSpec("Z_dummy", "reducer", "mm", "dummy error", "none", 99, "normal", "no geometry", 0.004, (0.001, 0.008),
@@ -93,7 +93,7 @@ def test_failure_rule():
     assert allowed_failures(0.0001, 1000) == 0 and allowed_failures(0.01, 1000) == 10
 
 
-@pytest.mark.parametrize("module", [engine, engine.errors, engine.geometry, pipelines.jsonable])
+@pytest.mark.parametrize("module", [engine, engine.errors, engine.geometry, pipelines.support.jsonable])
 def test_docstring_examples_run(module):
     result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.failed == 0 and result.attempted > 0

@@ -7,8 +7,8 @@ import pytest
 from typer.testing import CliRunner
 
 from pipelines.cli import app
-from pipelines.eol import read_eol_csv
-from pipelines.ingest.problems import IngestError
+from pipelines.jobs.eol import read_eol_csv
+from pipelines.jobs.ingest.problems import IngestError
 from pipelines.lake import Lake
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection" / "csv"

@@ -11,7 +11,7 @@ from pipelines.executor import DaskExecutor, ExecutorSection, ExecutorSetupError
 from pipelines.executor.dask_executor import start_local_cluster  # noqa: E402
 from pipelines.lake import Lake  # noqa: E402
 from pipelines.lake.convert import geometry_to_table, results_to_table  # noqa: E402
-from pipelines.sampling import Tolerances, sample_geometry  # noqa: E402
+from pipelines.model.sampling import Tolerances, sample_geometry  # noqa: E402
 
 DESIGN, MOD = Design(10, 30.0, 3.0, 1.1), Modification(0.02, 0.03)
 TOL = Tolerances(0.0025, 0.0015, 0.0015, 0.0122, 0.0167, 0.0043)
@@ -88,9 +88,9 @@ def test_connect__scheduler_without_workers_is_an_error():
 
 
 def test_evaluate_run__lake_run_identical_to_local_path(dask_ex, tmp_path):
-    from pipelines.sample import write_samples
-    from pipelines.config import load_config
-    from pipelines.evaluate import EvaluationSettings, evaluate_run
+    from pipelines.jobs.sample import write_samples
+    from pipelines.settings.config import load_config
+    from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 
     lake = Lake(tmp_path)
     write_samples(lake, load_config(assignments=["sampling.samples=1500", "sampling.seed=4"]), run_id="s")
@@ -115,8 +115,8 @@ def test_connect__refuses_workers_with_other_kernels(dask_ex, monkeypatch):
 
 
 def test_optimize_pass__dask_evaluation_equals_local(dask_ex):
-    from pipelines.optimize.config import load_optimize_config
-    from pipelines.optimize.problem import ToleranceProblem
+    from pipelines.jobs.optimize.config import load_optimize_config
+    from pipelines.jobs.optimize.problem import ToleranceProblem
 
     _, config = load_optimize_config(assignments=["optimize.max_failure_rate=0.01", "optimize.samples=400",
                                                   "sampling.seed=3"])

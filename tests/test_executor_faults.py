@@ -21,7 +21,7 @@ from pipelines.executor.dask_executor import start_local_cluster  # noqa: E402
 from pipelines.executor.tasks import evaluate_partition  # noqa: E402
 from pipelines.lake import Lake  # noqa: E402
 from pipelines.lake.convert import results_to_table  # noqa: E402
-from pipelines.sampling import Tolerances, sample_geometry  # noqa: E402
+from pipelines.model.sampling import Tolerances, sample_geometry  # noqa: E402
 
 cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers cannot import tests/
 

@@ -6,10 +6,10 @@ import pytest
 
 from engine.batch import evaluate
 from engine.geometry import ARRAY_FIELDS, Design, Modification
-from pipelines.config import ConfigError, load_config
+from pipelines.settings.config import ConfigError, load_config
 from pipelines.executor import ExecutorSection, ExecutorSetupError, LocalExecutor, open_executor, resolve
 from pipelines.executor.partition import partition_rows_for, ranges
-from pipelines.sampling import Tolerances, sample_geometry
+from pipelines.model.sampling import Tolerances, sample_geometry
 
 DESIGN, MOD = Design(10, 30.0, 3.0, 1.1), Modification(0.02, 0.03)
 TOL = Tolerances(0.0025, 0.0015, 0.0015, 0.0122, 0.0167, 0.0043)
@@ -154,10 +154,10 @@ def test_engine_batch__runs_on_the_calling_thread_only(monkeypatch):
 
 
 def test_library_calls_without_an_executor__run_on_a_local_executor(tmp_path, monkeypatch):
-    from pipelines.config import load_config
-    from pipelines.evaluate import EvaluationSettings, evaluate_run
+    from pipelines.settings.config import load_config
+    from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
     from pipelines.lake import Lake
-    from pipelines.sample import write_samples
+    from pipelines.jobs.sample import write_samples
 
     calls = []
     for name in ("evaluate", "sample_geometry"):
@@ -172,8 +172,8 @@ def test_library_calls_without_an_executor__run_on_a_local_executor(tmp_path, mo
 
 def test_sensitivity_sweeps__run_on_the_given_executor(tmp_path):
     from pipelines.lake import Lake
-    from pipelines.sensitivity.run import InputOverride, run_sweeps
-    from pipelines.sensitivity.thesis import thesis_sweeps
+    from pipelines.jobs.sensitivity.run import InputOverride, run_sweeps
+    from pipelines.jobs.sensitivity.thesis import thesis_sweeps
 
     calls = []
 

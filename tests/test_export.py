@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from fault_lot import PITCH_REDUCER, make_fault_lot
 from pipelines.cli import app
-from pipelines.ingest.aqdef import read_aqdef
+from pipelines.jobs.ingest.aqdef import read_aqdef
 from pipelines.lake import Lake
 
 runner = CliRunner()

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelines.failure import FAILURE_MACRO_SQL, allowed_failures, is_failure
+from pipelines.model.failure import FAILURE_MACRO_SQL, allowed_failures, is_failure
 
 _maxima = st.one_of(st.just(math.nan), st.floats(0.0, 1000.0, allow_nan=False))
 

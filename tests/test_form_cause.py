@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pipelines.cli import app
-from pipelines.diagnose import explain, part_deviations
+from pipelines.views.diagnose import explain, part_deviations
 from pipelines.lake import Lake
 
 INSPECTION = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection"

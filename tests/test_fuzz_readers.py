@@ -19,8 +19,8 @@ from typer.testing import CliRunner
 from engine.geometry import Design, Modification
 from engine.measured_profile import synthetic_trace
 from pipelines.cli import app
-from pipelines.ingest.traces import write_trace_csv
-from pipelines.sections import SECTIONS
+from pipelines.jobs.ingest.traces import write_trace_csv
+from pipelines.settings.sections import SECTIONS
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[1]

@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 
 from engine.geometry import geometry_from_errors
 from pipelines.cli import app
-from pipelines.ingest import IngestError, load_inspection
-from pipelines.ingest.aqdef_map import read_aqdef_file
+from pipelines.jobs.ingest import IngestError, load_inspection
+from pipelines.jobs.ingest.aqdef_map import read_aqdef_file
 from test_ingest_geometry import assert_same_geometry
 from test_ingest_sets import DESIGN, MODIFICATION, hole_centres, known_errors, write_set
 

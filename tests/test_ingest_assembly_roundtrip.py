@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from engine.assembly import OutputDesign
 from engine.assembly_batch import build_assemblies
 from engine.geometry import Design, Modification
-from pipelines.ingest import Layout, load_inspection
+from pipelines.jobs.ingest import Layout, load_inspection
 from pipelines.lake.assembly_convert import assembly_to_table, table_to_assembly
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection"))

@@ -9,7 +9,7 @@ import string
 import hypothesis.strategies as st
 from hypothesis import given, settings
 
-from pipelines.ingest.csv_reader import read_csv
+from pipelines.jobs.ingest.csv_reader import read_csv
 
 UNITS = {"mm": 1.0, "um": 1e-3, "µm": 1e-3, "in": 25.4}
 serials = st.text(alphabet=string.ascii_letters + string.digits + "-_./ ", min_size=1, max_size=12) \

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from engine.geometry import ARRAY_FIELDS, geometry_from_errors
-from pipelines.ingest import load_inspection
+from pipelines.jobs.ingest import load_inspection
 from test_ingest_sets import DESIGN, MODIFICATION, hole_centres, known_errors, write_set
 
 

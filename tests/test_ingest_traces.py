@@ -5,8 +5,8 @@ import pytest
 from engine import Design, Modification
 from engine.measured_profile import synthetic_trace
 from engine.registration import register
-from pipelines.ingest.problems import IngestError
-from pipelines.ingest.traces import is_trace_header, load_traces, write_trace_csv
+from pipelines.jobs.ingest.problems import IngestError
+from pipelines.jobs.ingest.traces import is_trace_header, load_traces, write_trace_csv
 
 DESIGN, MOD = Design(nc=10, Rp=30.0, Rrp=3.0, e=1.1), Modification(0.01, 0.03)
 

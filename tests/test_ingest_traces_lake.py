@@ -12,7 +12,7 @@ from engine.geometry import tooth_angles
 from engine.measured_profile import synthetic_trace
 from pipelines.cli import app
 from pipelines.lake import Lake
-from pipelines.ingest.traces import write_trace_csv
+from pipelines.jobs.ingest.traces import write_trace_csv
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection" / "csv"
 DESIGN, MOD = Design(nc=10, Rp=30.0, Rrp=3.0, e=1.1), Modification(0.02, 0.03)

@@ -23,7 +23,7 @@ from pipelines.cli import app
 from pipelines.lake import Lake, LakeError, catalog
 from pipelines.lake.check import check_lake
 from pipelines.lake.compact import compact, uncompact
-from pipelines.queries import QueryError, list_queries, run_query
+from pipelines.lake.queries import QueryError, list_queries, run_query
 
 REPO = Path(__file__).resolve().parents[1]
 runner = CliRunner()

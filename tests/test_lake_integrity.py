@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 
 from pipelines.cli import app
 from pipelines.lake import Lake, LakeError
-from pipelines.ingest.source import iter_physical_lines, physical_lines
+from pipelines.jobs.ingest.source import iter_physical_lines, physical_lines
 from pipelines.lake import store
 from test_ingest_sets import known_errors, replace_cell, write_set
 
@@ -371,7 +371,7 @@ def test_physical_lines__one_at_a_time_equals_the_list(text):
 
 
 def test_ingest_too_large_for_the_memory__refused_before_reading(tmp_path, lot, monkeypatch):
-    from pipelines.ingest import budget
+    from pipelines.jobs.ingest import budget
 
     need = sum(p.stat().st_size for p in lot.glob("*.csv")) * budget.BYTES_PER_INPUT_BYTE
     monkeypatch.setattr(budget, "available_bytes", lambda: need // 2)

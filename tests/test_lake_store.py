@@ -22,7 +22,7 @@ from engine.geometry import Design, Modification
 from pipelines.lake import Lake, LakeError
 from pipelines.lake.convert import design_to_table, geometry_to_table, table_to_geometry
 from pipelines.lake.schema import TABLES, file_schema
-from pipelines.sampling import Tolerances, sample_geometry
+from pipelines.model.sampling import Tolerances, sample_geometry
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)
 MOD = Modification(0.02, 0.03)
@@ -164,7 +164,7 @@ _KILLED_WRITER = textwrap.dedent("""
     import sys, time
     from pipelines.lake import Lake
     from pipelines.lake.convert import geometry_to_table
-    from pipelines.sampling import Tolerances, sample_geometry
+    from pipelines.model.sampling import Tolerances, sample_geometry
     from engine.geometry import Design, Modification
     g = sample_geometry(Design(10, 30.0, 3.0, 1.1), Modification(0.02, 0.03),
                         Tolerances(0.0025, 0.0015, 0.0015, 0.0122, 0.0167, 0.0043), 1, count=200)

@@ -1,4 +1,4 @@
-"""The TOML ``[loaded]`` section (pipelines/sections.py): the case file's ``"loaded"`` keys and the limits,
+"""The TOML ``[loaded]`` section (pipelines/settings/sections.py): the case file's ``"loaded"`` keys and the limits,
 bad values refused naming ``[loaded] key`` (exit 2, one line), nothing recorded in a run without it."""
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from engine.loaded import loaded_spec
 from pipelines.cli import app
-from pipelines.config import ConfigError, load_config
+from pipelines.settings.config import ConfigError, load_config
 
 
 def _cfg(tmp_path, text):

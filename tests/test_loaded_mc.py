@@ -1,9 +1,9 @@
-"""The loaded Monte Carlo over a config's zones (pipelines/loaded_mc.py)."""
+"""The loaded Monte Carlo over a config's zones (pipelines/jobs/loaded_mc.py)."""
 import numpy as np
 
 from engine.loaded import loaded_spec
-from pipelines.config import load_config
-from pipelines.loaded_mc import loaded_monte_carlo, loaded_rates
+from pipelines.settings.config import load_config
+from pipelines.jobs.loaded_mc import loaded_monte_carlo, loaded_rates
 
 SPEC = loaded_spec({"rated_torque_Nm": 50, "face_width_mm": 10})
 
@@ -31,7 +31,7 @@ def test_loaded_summaries__one_compiled_loop_gives_each_reducers_own_summary():
     from engine.casefile import load_case
     from engine.loaded import analyze_loaded, loaded_summaries
     from engine.records import one, single_disk_batch
-    from pipelines.sampling import sample_geometry
+    from pipelines.model.sampling import sample_geometry
 
     cfg = load_config("data/examples/thesis-class1-set1.toml")
     design = cfg.design.engine()

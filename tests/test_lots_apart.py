@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from pipelines.cli import app
 from pipelines.lake import Lake
-from pipelines.queries import run_query
+from pipelines.lake.queries import run_query
 
 from fault_lot import BIG_PIN_REDUCER, make_fault_lot
 
@@ -75,7 +75,7 @@ def test_show_of_a_serial_in_several_lots_lists_them_and_takes_lot(two_lots):
 
 def test_failure_weeks_never_merge_two_lots_of_one_name(tmp_path, monkeypatch):
     """A lake written before names were unique may hold two lots called csv: counted apart, by ingest run."""
-    from pipelines.ingest import lake_io
+    from pipelines.jobs.ingest import lake_io
 
     lake = tmp_path / "lake"
     make_fault_lot(tmp_path / "c" / "csv")

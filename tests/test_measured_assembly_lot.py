@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from engine import Design, Modification
 from engine.measured_profile import synthetic_trace
 from pipelines.cli import app
-from pipelines.ingest.traces import write_trace_csv
+from pipelines.jobs.ingest.traces import write_trace_csv
 from pipelines.lake import Lake
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection" / "two_disk"

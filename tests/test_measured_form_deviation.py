@@ -1,4 +1,4 @@
-"""Form deviation against failures (queries/form_deviation.sql, pipelines/form_deviation.py) on the
+"""Form deviation against failures (queries/form_deviation.sql, pipelines/jobs/form_deviation.py) on the
 bundled SYNTHETIC traced lot: the query equals a direct registration of the traces, the report shows
 the section only for runs with measured profiles, and `cyclo sensitivity --form-deviation` prints it."""
 import json
@@ -14,8 +14,8 @@ from browser import browser, render
 from engine import Design, Modification
 from engine.registration import register
 from pipelines.cli import app
-from pipelines.form_deviation import form_deviation
-from pipelines.ingest.traces import load_traces
+from pipelines.jobs.form_deviation import form_deviation
+from pipelines.jobs.ingest.traces import load_traces
 from pipelines.lake import Lake
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection"

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pipelines.cli import app
-from pipelines.config import ConfigError, load_config
+from pipelines.settings.config import ConfigError, load_config
 
 runner = CliRunner()
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection"

@@ -109,9 +109,9 @@ def test_nightly__bad_config_is_exit_2_before_any_stage(site):
 
 
 def test_nightly__reuses_an_optimize_run_of_the_same_problem(site):
-    from pipelines.config import load_config
-    from pipelines.optimize.config import optimize_config
-    from pipelines.optimize.runner import optimize
+    from pipelines.settings.config import load_config
+    from pipelines.jobs.optimize.config import optimize_config
+    from pipelines.jobs.optimize.runner import optimize
 
     root, write = site
     config, lake = write([]), root / "lake"
@@ -163,9 +163,9 @@ def test_nightly__recommendation_failing_its_fresh_verification_is_exit_3_with_v
 
 def test_a_stage_held_by_a_concurrent_nightly_is_said_in_words_exit_2():
     """Issue 23.10: two concurrent nightlies: the loser exits 2 with a sentence, never 1 with class names."""
-    from pipelines.ingest.lake_io import AlreadyIngested
-    from pipelines.nightly import stage_error
-    from pipelines.optimize.recorder import JournalBusy
+    from pipelines.jobs.ingest.lake_io import AlreadyIngested
+    from pipelines.flows.nightly import stage_error
+    from pipelines.jobs.optimize.recorder import JournalBusy
 
     for exc in (JournalBusy("optimisation journal data/lake/_optimize/x.jsonl is in use"),
                 AlreadyIngested("already ingested as run ingest-1", "ingest-1")):

@@ -11,14 +11,14 @@ from hypothesis import strategies as st
 from engine.analysis import input_grid_deg
 from engine.assembly_batch import evaluate_assemblies
 from engine.errors import ASSEMBLY_ERRORS, ERRORS, is_failure
-from pipelines.assembly_sampling import sample_assemblies
-from pipelines.config import ConfigError, load_config
-from pipelines.optimize.assembly import AssemblySpec, round_zones_down
-from pipelines.optimize.config import OptimizeConfig, optimize_config
-from pipelines.optimize.fresh import verification_seed
-from pipelines.optimize.problem import ToleranceProblem, split_design_vector
-from pipelines.optimize.runner import optimize
-from pipelines.optimize.repair import MARGIN_BACK_OFF, UNIFORM_BACK_OFF
+from pipelines.model.assembly_sampling import sample_assemblies
+from pipelines.settings.config import ConfigError, load_config
+from pipelines.jobs.optimize.assembly import AssemblySpec, round_zones_down
+from pipelines.jobs.optimize.config import OptimizeConfig, optimize_config
+from pipelines.jobs.optimize.fresh import verification_seed
+from pipelines.jobs.optimize.problem import ToleranceProblem, split_design_vector
+from pipelines.jobs.optimize.runner import optimize
+from pipelines.jobs.optimize.repair import MARGIN_BACK_OFF, UNIFORM_BACK_OFF
 
 OUTPUT = ["assembly.nw=8", "assembly.Rw=18.0", "assembly.rw=3.0", "assembly.rh=4.11"]
 OUTPUT_ZONES = ("A_Rw", "A_Tw", "A_rw", "A_Rh", "A_Th", "A_rh")
@@ -106,7 +106,7 @@ def test_one_disk_ideal_output_through_the_assembly_path__optimises_exactly_like
             for e, _, _ in assembly.records]
     assert single.best_index == assembly.best_index and any(e.is_feasible for e, _, _ in single.records)
     # the recommendations differ on purpose: the single disk's is verified under the sampling plan with
-    # the margin-gradient back-off (pipelines.optimize.repair.plan_recommendation); an assembly keeps the
+    # the margin-gradient back-off (pipelines.jobs.optimize.repair.plan_recommendation); an assembly keeps the
     # older uniform back-off until it has margin models
     a, b = single.recommendation, assembly.recommendation
     assert a.verifications[0].plan is not None and b.verifications[0].plan is not None  # both judged by the plan
@@ -116,8 +116,8 @@ def test_one_disk_ideal_output_through_the_assembly_path__optimises_exactly_like
 
 def test_assembly_repair_step__the_output_states_that_the_back_off_is_uniform():
     from engine.geometry import Modification
-    from pipelines.optimize.repair import Recommendation
-    from pipelines.sampling import Tolerances
+    from pipelines.jobs.optimize.repair import Recommendation
+    from pipelines.model.sampling import Tolerances
 
     tol = Tolerances.from_vector([0.001] * 6)
     path = Recommendation(tol, Modification(0.02, 0.03), 0.05, 1, back_off=UNIFORM_BACK_OFF).objective_path(0.06, 0.001)

@@ -92,7 +92,7 @@ def test_optimize_json_then_verify_gate(tmp_path):
     assert {d["zone"]: d["it_grade"] for d in r["drawing"] if d["kind"] == "size"} == r["it_grades"]
     assert not any("\u4e00" <= ch <= "\u9fff" for ch in text)  # no thesis labels in Chinese
     assert "every verification of this recommendation's run (4)" in text and "pooled over the 4" in text
-    from pipelines.queries import run_query
+    from pipelines.lake.queries import run_query
 
     q = run_query(Lake(lake), "optimize_summary", {"run_id": s["run_id"]})
     assert q.height == 4  # the optimisation's own verification and the three `cyclo verify` runs
@@ -120,7 +120,7 @@ def test_optimize_json_then_verify_gate(tmp_path):
 
 
 def test_verification_plan__from_the_verify_keys_with_the_consumer_risk_split_over_attempts(tmp_path):
-    from pipelines.optimize.config import load_optimize_config
+    from pipelines.jobs.optimize.config import load_optimize_config
 
     path = tmp_path / "v.toml"
     path.write_text("[optimize]\nmax_failure_rate = 0.01\n[verify]\nmargin = 0.3\nmax_attempts = 5\n")
@@ -165,7 +165,7 @@ def test_optimize_help__explains_every_option():
 
 
 def test_it_grade__caps_the_size_type_zones_and_the_output_names_the_grades():
-    from pipelines.optimize.config import load_optimize_config
+    from pipelines.jobs.optimize.config import load_optimize_config
 
     c = load_optimize_config(None, ["optimize.it_grade=6"])[1]
     assert c.bounds_mm["A_Rrp"] == (0.001, 0.004)  # IT6 at 6 mm: 8 µm on the diameter

@@ -4,10 +4,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipelines.optimize.config import OptimizeConfig, load_optimize_config
-from pipelines.optimize.driver import MeritRule, run_direct
-from pipelines.optimize.problem import ToleranceProblem
-from pipelines.optimize.runner import optimize
+from pipelines.jobs.optimize.config import OptimizeConfig, load_optimize_config
+from pipelines.jobs.optimize.driver import MeritRule, run_direct
+from pipelines.jobs.optimize.problem import ToleranceProblem
+from pipelines.jobs.optimize.runner import optimize
 
 FIXED = {"A_Rp": 0.001, "Re": 0.001, "D_A": 0.01, "Fp": 0.01, "A_A": 0.001}
 

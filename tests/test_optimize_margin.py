@@ -2,7 +2,7 @@
 
 ``LinearGaussianLimitState``: g = a − Σ b_j·x_j·Z_j, P(fail | x) = Φ(−a/‖b∘x‖). The procedure
 (``sound_optimize`` then ``verify_and_repair``, repair steps included) is the one the reducer runs
-(``pipelines.optimize.runner.optimize_margin``); only the limit state differs. Risks are checked by
+(``pipelines.jobs.optimize.runner.optimize_margin``); only the limit state differs. Risks are checked by
 repeating it with independent seeds: an observed acceptance count is refused when an exact binomial
 test at the declared risk rejects it at level 1e-3 (the Monte Carlo error).
 """
@@ -15,10 +15,10 @@ import pytest
 from scipy.special import ndtr, ndtri
 from scipy.stats import binom
 
-from pipelines.optimize.margin import (DesignGrid, LinearGaussianLimitState, MarginModels, MemoryStore, back_off,
+from pipelines.jobs.optimize.margin import (DesignGrid, LinearGaussianLimitState, MarginModels, MemoryStore, back_off,
                                        choose_start, priority, sound_optimize, stream_allowance, verify_and_repair)
-from pipelines.reliability.bounds import upper_bound
-from pipelines.reliability.plan import choose_plan, split_consumer_risk
+from pipelines.model.bounds import upper_bound
+from pipelines.jobs.reliability.plan import choose_plan, split_consumer_risk
 
 PC, MARGIN, ALPHA, BETA, ATTEMPTS = 0.05, 0.5, 0.10, 0.05, 3
 PLAN = choose_plan(PC, MARGIN, ALPHA, split_consumer_risk(BETA, ATTEMPTS))
@@ -301,7 +301,7 @@ def test_margin_driver__class2_whose_modification_box_centre_fails_every_reducer
 
 
 def _margin_config(tmp_path):
-    from pipelines.optimize.config import load_optimize_config
+    from pipelines.jobs.optimize.config import load_optimize_config
 
     return load_optimize_config(EXAMPLE, [o for o in SMALL if o != "--set"])[1]
 
@@ -313,8 +313,8 @@ class Stop(Exception):
 @pytest.mark.slow
 def test_margin_driver__interrupted_run_resumes_from_its_journal_to_the_same_result(tmp_path):
     from pipelines.lake import Lake
-    from pipelines.optimize.recorder import PassStore
-    from pipelines.optimize.runner import optimize
+    from pipelines.jobs.optimize.recorder import PassStore
+    from pipelines.jobs.optimize.runner import optimize
 
     config = _margin_config(tmp_path)
     whole = optimize(config, Lake(tmp_path / "whole"))
@@ -340,9 +340,9 @@ def test_margin_driver__interrupted_run_resumes_from_its_journal_to_the_same_res
 
 @pytest.mark.slow
 def test_margin_driver__an_uncommitted_run_is_answered_from_its_journal_fresh_verifications_included(tmp_path, monkeypatch):
-    import pipelines.optimize.fresh as fresh
+    import pipelines.jobs.optimize.fresh as fresh
     from pipelines.lake import Lake
-    from pipelines.optimize.runner import optimize
+    from pipelines.jobs.optimize.runner import optimize
 
     config = _margin_config(tmp_path)
     lake = Lake(tmp_path / "lake")

@@ -2,8 +2,8 @@
 from dataclasses import replace
 
 from engine.errors import ERRORS
-from pipelines.optimize import rare
-from pipelines.optimize.config import OptimizeConfig
+from pipelines.jobs.optimize import rare
+from pipelines.jobs.optimize.config import OptimizeConfig
 
 
 class FakeClaim:

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from engine.maxima import maxima
-from pipelines.reliability.bounds import max_allowed_failures
+from pipelines.model.bounds import max_allowed_failures
 from pipelines.lake import Lake
-from pipelines.optimize.config import load_optimize_config
-from pipelines.optimize.problem import ToleranceProblem
-from pipelines.optimize.recorder import Journal
-from pipelines.optimize.runner import load_run, optimize, replay
-from pipelines.sampling import sample_geometry
+from pipelines.jobs.optimize.config import load_optimize_config
+from pipelines.jobs.optimize.problem import ToleranceProblem
+from pipelines.jobs.optimize.recorder import Journal
+from pipelines.jobs.optimize.runner import load_run, optimize, replay
+from pipelines.model.sampling import sample_geometry
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +122,7 @@ def test_journal__of_another_problem_is_refused(config, tmp_path):
 
 
 def test_journal__second_process_on_the_same_problem_is_refused(config, tmp_path):
-    from pipelines.optimize.recorder import JournalBusy
+    from pipelines.jobs.optimize.recorder import JournalBusy
 
     header = {"format": "cyclo-optimize-journal/1", "fingerprint": config.fingerprint(), "run_id": "optimize-x"}
     first = Journal(Journal.path_for(tmp_path, config.fingerprint()))

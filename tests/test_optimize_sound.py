@@ -8,12 +8,12 @@ from engine.geometry import Design, Modification
 from engine.maxima import maxima
 from pipelines.executor import LocalExecutor
 from pipelines.lake import Lake
-from pipelines.optimize.config import load_optimize_config
-from pipelines.optimize.problem import ToleranceProblem
-from pipelines.optimize.repair import recommend
-from pipelines.optimize.runner import optimize
-from pipelines.reliability.screened import MaximaMethod, mode_flags
-from pipelines.sampling import Tolerances, sample_geometry
+from pipelines.jobs.optimize.config import load_optimize_config
+from pipelines.jobs.optimize.problem import ToleranceProblem
+from pipelines.jobs.optimize.repair import recommend
+from pipelines.jobs.optimize.runner import optimize
+from pipelines.jobs.reliability.screened import MaximaMethod, mode_flags
+from pipelines.model.sampling import Tolerances, sample_geometry
 
 WIDE = Tolerances(A_Rrp=0.0075, A_Rp=0.0045, Re=0.0045, D_A=0.0366, Fp=0.05, A_A=0.0129)  # 3× the thesis's
 
@@ -40,7 +40,7 @@ def test_repair__backs_off_along_the_margin_gradient_with_a_fresh_stream_and_spl
     """Replaces the uniform ×r back-off verified until it passes (a lottery over up to 30 redraws): at
     most the declared attempts, each on its own stream under the plan whose β is split over them, and
     a back-off that cuts the zones by different shares (the failing reducers' margin per unit weight)."""
-    from pipelines.optimize.margin import verification_plan
+    from pipelines.jobs.optimize.margin import verification_plan
 
     c = _small()
     problem = ToleranceProblem(c)
@@ -62,7 +62,7 @@ def test_repair__backs_off_along_the_margin_gradient_with_a_fresh_stream_and_spl
 
 def test_optimize__the_direct_optimum_is_verified_under_the_plan_and_every_attempt_recorded(tmp_path):
     """Pc 0.05 on N = 59 CRN reducers (DIRECT): the recommendation's attempts are recorded with the plan."""
-    from pipelines.optimize.margin import verification_plan
+    from pipelines.jobs.optimize.margin import verification_plan
 
     c = _small("optimize.max_failure_rate=0.05", "optimize.evaluations=300", "sampling.seed=3")
     plan, attempts = verification_plan(c)

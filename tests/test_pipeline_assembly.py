@@ -7,16 +7,16 @@ import pytest
 
 from engine.assembly_batch import evaluate_assemblies
 from engine.errors import is_failure
-from pipelines.assembly_sampling import sample_assemblies
-from pipelines.config import ConfigError, load_config
-from pipelines.evaluate import EvaluationSettings, assembly_grid_deg, evaluate_run
-from pipelines.optimize.config import load_optimize_config
+from pipelines.model.assembly_sampling import sample_assemblies
+from pipelines.settings.config import ConfigError, load_config
+from pipelines.jobs.evaluate import EvaluationSettings, assembly_grid_deg, evaluate_run
+from pipelines.jobs.optimize.config import load_optimize_config
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
 from pipelines.lake.schema import ASSEMBLY_COLUMNS
-from pipelines.queries import run_query
-from pipelines.sample import write_samples
-from pipelines.sampling import sample_geometry
+from pipelines.lake.queries import run_query
+from pipelines.jobs.sample import write_samples
+from pipelines.model.sampling import sample_geometry
 
 OUTPUT = ["assembly.nw=8", "assembly.Rw=18.0", "assembly.rw=3.0", "assembly.rh=4.11"]
 

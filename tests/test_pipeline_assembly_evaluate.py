@@ -5,14 +5,14 @@ from contextlib import contextmanager
 
 import numpy as np
 
-import pipelines.evaluate as evaluate_module
+import pipelines.jobs.evaluate as evaluate_module
 from engine.assembly_batch import evaluate_assemblies
-from pipelines.config import load_config
-from pipelines.evaluate import EvaluationSettings, assembly_grid_deg, evaluate_run
+from pipelines.settings.config import load_config
+from pipelines.jobs.evaluate import EvaluationSettings, assembly_grid_deg, evaluate_run
 from pipelines.executor import LocalExecutor
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
-from pipelines.sample import write_samples
+from pipelines.jobs.sample import write_samples
 
 CONFIG = ["sampling.samples=20", "sampling.step_deg=10.0", "assembly.disks=2", "assembly.nw=8", "assembly.Rw=18.0",
           "assembly.rw=3.0", "assembly.rh=4.11"]

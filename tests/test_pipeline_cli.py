@@ -214,7 +214,7 @@ def test_evaluate__progress_steps_do_not_change_the_results(evaluated, monkeypat
     """The progress bar advances every PROGRESS_ROWS reducers inside a batch; files stay identical."""
     import shutil
 
-    import pipelines.evaluate as ev
+    import pipelines.jobs.evaluate as ev
 
     shared, s, e = evaluated
     lake = tmp_path / "lake"  # a copy: the module's lake keeps one evaluation, whatever the test order

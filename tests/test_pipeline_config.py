@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelines.config import SECTIONS, ConfigError, load_config, parse_assignment
+from pipelines.settings.config import SECTIONS, ConfigError, load_config, parse_assignment
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"
 
@@ -47,7 +47,7 @@ def test_every_example_config_loads_with_every_value_it_states(path):
 
 @pytest.mark.parametrize("path", [EXAMPLES / "nightly.toml", EXAMPLES / "optimize_class2.toml"], ids=lambda p: p.name)
 def test_load_config_in_a_fresh_interpreter__knows_every_section(path):
-    code = ("import sys; from pipelines.config import load_config; "
+    code = ("import sys; from pipelines.settings.config import load_config; "
             "c = load_config(sys.argv[1]); print(' '.join(c))")
     out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1])

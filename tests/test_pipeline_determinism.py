@@ -4,9 +4,9 @@ from __future__ import annotations
 import pyarrow.parquet as pq
 import pytest
 
-from pipelines.sample import write_samples
-from pipelines.config import load_config
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.jobs.sample import write_samples
+from pipelines.settings.config import load_config
+from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
 
 CFG = ["sampling.samples=130", "sampling.seed=8", "modification.dRp=0.005", "modification.dRrp=0.01"]

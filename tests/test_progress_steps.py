@@ -1,5 +1,5 @@
 """Progress on long work as a log shows it (issue 22.8): report steps, register per disk, sensitivity sweeps
-through pipelines.progress (lines off a terminal, nothing with -q), and a word before the first compilation."""
+through pipelines.support.progress (lines off a terminal, nothing with -q), and a word before the first compilation."""
 from __future__ import annotations
 
 import io
@@ -8,7 +8,7 @@ from pathlib import Path
 import numba
 from typer.testing import CliRunner
 
-from pipelines import progress
+from pipelines.support import progress
 from pipelines.cli import app
 
 runner = CliRunner()

@@ -106,7 +106,7 @@ def test_query_lots_counts_failures_per_mode_with_intervals(faulty):
     worst = row["worst_reducers"].split()  # interfering first (every angle, then some), then by limit ratio
     assert worst == [BIG_PIN_REDUCER, PITCH_REDUCER, SMALL_PINS_REDUCER]
     assert row["backlash_failure_rate_lower"] < 3 / 20 < row["backlash_failure_rate_upper"]
-    from pipelines.reliability.bounds import clopper_pearson_interval
+    from pipelines.model.bounds import clopper_pearson_interval
 
     assert (row["ke_failure_rate_lower"], row["ke_failure_rate_upper"]) == pytest.approx(
         clopper_pearson_interval(row["n_ke_failures"], 20))

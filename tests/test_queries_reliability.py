@@ -9,12 +9,12 @@ import scipy.stats
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelines.config import load_config
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.settings.config import load_config
+from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
 from pipelines.lake.convert import results_to_table
-from pipelines.queries import QueryError, bind, convert_value, list_queries, load_query, run_query
-from pipelines.sample import write_samples
+from pipelines.lake.queries import QueryError, bind, convert_value, list_queries, load_query, run_query
+from pipelines.jobs.sample import write_samples
 
 
 
@@ -49,7 +49,7 @@ def lake(tmp_path_factory):
 
 
 def _clopper_pearson(k, n, level=0.95):
-    """Exact two-sided interval, independently of pipelines.reliability (scipy's binomtest)."""
+    """Exact two-sided interval, independently of pipelines.jobs.reliability (scipy's binomtest)."""
     ci = scipy.stats.binomtest(k, n).proportion_ci(confidence_level=level, method="exact")
     return ci.low, ci.high
 
@@ -200,7 +200,7 @@ def test_every_query_runs_on_a_lake_without_its_runs_in_every_format(tmp_path):
 import json, sys
 from typer.testing import CliRunner
 from pipelines.cli import app
-from pipelines.queries import list_queries
+from pipelines.lake.queries import list_queries
 out = {}
 for name, q in list_queries().items():
     params = [a for p in q.params if p.required for a in ("-p", f"{p.name}=nothing")]

@@ -15,12 +15,12 @@ import pyarrow as pa
 import pytest
 from polars.testing import assert_frame_equal
 
-from pipelines.failure import FAILURE_MACRO_SQL
+from pipelines.model.failure import FAILURE_MACRO_SQL
 from pipelines.lake import Lake
 from pipelines.lake.compact import compact
 from pipelines.lake.convert import results_to_table
 from pipelines.lake.schema import file_schema
-from pipelines.queries import bind, load_query
+from pipelines.lake.queries import bind, load_query
 
 OLD_SQL = (Path(__file__).parent / "data" / "queries" / "reliability_two_scans.sql").read_text()
 NEW = load_query("reliability")

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 from engine import Design, Modification
 from engine.measured_profile import synthetic_trace
 from engine.registration import filter_trace, gaussian_filter, register
-from pipelines.measured_plots import plot_form_deviation
+from pipelines.views.measured_plots import plot_form_deviation
 
 DESIGNS = {10: Design(nc=10, Rp=30.0, Rrp=3.0, e=1.1), 14: Design(nc=14, Rp=40.0, Rrp=3.0, e=1.0)}
 

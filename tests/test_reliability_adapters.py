@@ -5,13 +5,13 @@ import pytest
 from engine.analysis import input_grid_deg
 from engine.batch import evaluate
 from engine.geometry import Design, Modification
-from pipelines.optimize.config import load_optimize_config
-from pipelines.optimize.problem import ToleranceProblem
-from pipelines.reliability.adapters import draws_evaluator, failure_flags, problem_evaluator
-from pipelines.reliability.bounds import upper_bound
-from pipelines.reliability.sequential import full_pass_decision, run_sequential
-from pipelines.reliability.subset import ReducerLimitState
-from pipelines.sampling import Tolerances, sample_geometry, standard_draws
+from pipelines.jobs.optimize.config import load_optimize_config
+from pipelines.jobs.optimize.problem import ToleranceProblem
+from pipelines.jobs.reliability.adapters import draws_evaluator, failure_flags, problem_evaluator
+from pipelines.model.bounds import upper_bound
+from pipelines.jobs.reliability.sequential import full_pass_decision, run_sequential
+from pipelines.jobs.reliability.subset import ReducerLimitState
+from pipelines.model.sampling import Tolerances, sample_geometry, standard_draws
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)
 MOD = Modification(0.02, 0.03)

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import binomtest
 
-from pipelines.reliability.bounds import (
+from pipelines.model.bounds import (
     clopper_pearson_interval, max_allowed_failures, rate_claim, samples_to_demonstrate, upper_bound,
 )
 
@@ -90,6 +90,6 @@ def test_bad_counts_refused(k, n):
 @pytest.mark.parametrize("pc", [1e-4, 1.3e-3, 1e-3, 0.05, 0.1, 0.3])
 @pytest.mark.parametrize("confidence", [0.9, 0.95, 0.99])
 def test_samples_needed_of_the_config__equals_samples_to_demonstrate(pc, confidence):
-    from pipelines.sections import samples_needed
+    from pipelines.settings.sections import samples_needed
 
     assert samples_needed(pc, confidence) == samples_to_demonstrate(pc, 0, confidence)

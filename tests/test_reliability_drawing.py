@@ -6,7 +6,7 @@ from hypothesis import given, strategies as st
 
 from engine.errors import ASSEMBLY_ERRORS, ERRORS
 from engine.geometry import Design
-from pipelines.reliability.drawing import (CALLOUTS, IT_TABLE_UM, callout, drawing_callouts, it_grade_of,
+from pipelines.jobs.reliability.drawing import (CALLOUTS, IT_TABLE_UM, callout, drawing_callouts, it_grade_of,
                                            it_tolerance_mm)
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)

@@ -6,7 +6,7 @@ import math
 import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
-from pipelines.reliability.plan import SamplingPlan, choose_plan, plan_for_samples, split_consumer_risk
+from pipelines.jobs.reliability.plan import SamplingPlan, choose_plan, plan_for_samples, split_consumer_risk
 
 
 def binomial_cdf(c: int, n: int, p: float) -> float:

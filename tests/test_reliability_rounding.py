@@ -5,11 +5,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelines.reliability.rounding import (
+from pipelines.jobs.reliability.rounding import (
     GRADE_MULTIPLIERS, GRADES, IT_TABLE_UM, SIZE_RANGE_ENDS_MM, it_grade_of, it_tolerance_mm, round_down_mm,
     round_tolerances_down, standard_tolerance_factor_um,
 )
-from pipelines.sampling import Tolerances
+from pipelines.model.sampling import Tolerances
 
 
 @settings(max_examples=300, deadline=None)

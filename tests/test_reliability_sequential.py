@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipelines.reliability.bounds import max_allowed_failures, upper_bound
-from pipelines.reliability.sequential import (
+from pipelines.model.bounds import max_allowed_failures, upper_bound
+from pipelines.jobs.reliability.sequential import (
     FEASIBLE, INFEASIBLE, UNDECIDED, SequentialPass, chunk_schedule, full_pass_decision, run_sequential,
 )
 

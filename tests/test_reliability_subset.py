@@ -6,12 +6,12 @@ from scipy.stats import norm
 from engine.analysis import input_grid_deg
 from engine.batch import evaluate
 from engine.geometry import Design, Modification
-from pipelines.reliability.bounds import clopper_pearson_interval
-from pipelines.reliability.subset import (
+from pipelines.model.bounds import clopper_pearson_interval
+from pipelines.jobs.reliability.subset import (
     ReducerLimitState, draws_from_normals, input_dimension, lognormal_interval, monte_carlo_failure_rate,
     normals_from_draws, reducer_failure_rate, subset_failure_rate,
 )
-from pipelines.sampling import Tolerances, sample_geometry, standard_draws
+from pipelines.model.sampling import Tolerances, sample_geometry, standard_draws
 
 DESIGN = Design(10, 30.0, 3.0, 1.1)
 MOD = Modification(0.02, 0.03)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from pipelines.cli import app
-from pipelines.diagnose import cause_text
+from pipelines.views.diagnose import cause_text
 
 runner = CliRunner()
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"

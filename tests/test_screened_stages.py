@@ -7,9 +7,9 @@ from engine.errors import is_failure
 from engine.geometry import Modification
 from engine.maxima import maxima
 from pipelines.executor import LocalExecutor
-from pipelines.optimize.config import OptimizeConfig
-from pipelines.reliability.screened import SCREEN_STEPS_DEG, MaximaMethod, mode_flags
-from pipelines.sampling import Tolerances, sample_geometry
+from pipelines.jobs.optimize.config import OptimizeConfig
+from pipelines.jobs.reliability.screened import SCREEN_STEPS_DEG, MaximaMethod, mode_flags
+from pipelines.model.sampling import Tolerances, sample_geometry
 
 KE, BL = 150.0, 500.0
 

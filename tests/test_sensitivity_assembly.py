@@ -15,10 +15,10 @@ from typer.testing import CliRunner
 
 from pipelines.cli import app
 from pipelines.lake import Lake
-from pipelines.sensitivity.points import expand
-from pipelines.sensitivity.queries import run_query
-from pipelines.sensitivity.run import run_sweeps
-from pipelines.sensitivity.spec import SweepError, load_sweep_files, parse_sweep, parse_sweeps
+from pipelines.jobs.sensitivity.points import expand
+from pipelines.jobs.sensitivity.queries import run_query
+from pipelines.jobs.sensitivity.run import run_sweeps
+from pipelines.jobs.sensitivity.spec import SweepError, load_sweep_files, parse_sweep, parse_sweeps
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "data" / "examples" / "cases" / "two_disk_output_pins.json"
@@ -106,7 +106,7 @@ def test_disk_2_sets_both_ends_so_disk_1_backlash_slopes_vanish_and_relative_rot
 
 def test_the_twin_is_disk_1_alone_with_the_same_output_pins(tmp_path):
     spec = next(s for s in load_sweep_files(BUNDLED) if s.name == "A_rh_disk2")
-    from pipelines.sensitivity.spec import one_disk_twin
+    from pipelines.jobs.sensitivity.spec import one_disk_twin
 
     twin = one_disk_twin(spec)
     assert twin.assembly.disks == 1 and twin.one_disk_of == "A_rh_disk2"
@@ -122,7 +122,7 @@ def test_the_twin_is_disk_1_alone_with_the_same_output_pins(tmp_path):
         case["output"]["errors"][k] = case["output"]["errors"][k][:1]
     from engine.assembly_batch import evaluate_assemblies
     from engine.casefile import parse_case
-    from pipelines.sensitivity.assembly import take
+    from pipelines.jobs.sensitivity.assembly import take
 
     grid = np.arange(0.0, 361.0)
     mid = evaluate_assemblies(take(g, slice(2, 3)), grid)

@@ -5,15 +5,15 @@ import numpy as np
 import pytest
 
 from engine.geometry import Design
-from pipelines.config import load_config
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.settings.config import load_config
+from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
-from pipelines.sample import write_samples
-from pipelines.sensitivity.contribution import contribution_run, contribution_table
-from pipelines.assembly_errors import errors_from_assembly
-from pipelines.sensitivity.contribution_assembly import assembly_errors_from_draws
-from pipelines.sensitivity.queries import run_query
+from pipelines.jobs.sample import write_samples
+from pipelines.jobs.sensitivity.contribution import contribution_run, contribution_table
+from pipelines.model.assembly_errors import errors_from_assembly
+from pipelines.jobs.sensitivity.contribution_assembly import assembly_errors_from_draws
+from pipelines.jobs.sensitivity.queries import run_query
 
 OUTPUT = ["assembly.disks=2", "assembly.nw=8", "assembly.Rw=18.0", "assembly.rw=3.0", "assembly.rh=4.11"]
 TINY = [f"tolerances.{k}=0.0005" for k in ("A_Rrp", "A_Rp", "Re", "D_A", "Fp", "A_A")] + [

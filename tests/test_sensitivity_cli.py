@@ -9,9 +9,9 @@ from typer.testing import CliRunner
 
 from pipelines.cli import app
 from pipelines.lake import Lake
-from pipelines.sensitivity.plots import sensitivity_report_section
-from pipelines.sensitivity.run import InputOverride, run_sweeps
-from pipelines.sensitivity.thesis import thesis_sweep, thesis_sweeps
+from pipelines.views.sensitivity_plots import sensitivity_report_section
+from pipelines.jobs.sensitivity.run import InputOverride, run_sweeps
+from pipelines.jobs.sensitivity.thesis import thesis_sweep, thesis_sweeps
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples" / "sweeps"
 

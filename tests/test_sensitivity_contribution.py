@@ -8,14 +8,14 @@ import pytest
 
 from engine.batch import evaluate
 from engine.geometry import Design, Modification, geometry_from_errors
-from pipelines.sample import write_samples
-from pipelines.config import load_config
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.jobs.sample import write_samples
+from pipelines.settings.config import load_config
+from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.lake import Lake
 from pipelines.lake.convert import design_to_table
-from pipelines.sampling import Tolerances, errors_from_draws, standard_draws
-from pipelines.sensitivity.contribution import ERRORS, contribution_run, contribution_table, errors_from_geometry
-from pipelines.sensitivity.queries import run_query
+from pipelines.model.sampling import Tolerances, errors_from_draws, standard_draws
+from pipelines.jobs.sensitivity.contribution import ERRORS, contribution_run, contribution_table, errors_from_geometry
+from pipelines.jobs.sensitivity.queries import run_query
 
 N = 1000
 SEED = 5

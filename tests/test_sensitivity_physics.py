@@ -14,10 +14,10 @@ from engine.analysis import RAD_TO_ARCSEC, analyze, input_grid_deg
 from engine.batch import evaluate
 from engine.geometry import Design, Modification, geometry_from_errors
 from pipelines.lake import Lake
-from pipelines.sensitivity.queries import run_query
-from pipelines.sensitivity.run import run_sweeps
-from pipelines.sensitivity.spec import load_sweep_file
-from pipelines.sensitivity.thesis import MODIFIED, thesis_sweep, thesis_sweeps
+from pipelines.jobs.sensitivity.queries import run_query
+from pipelines.jobs.sensitivity.run import run_sweeps
+from pipelines.jobs.sensitivity.spec import load_sweep_file
+from pipelines.jobs.sensitivity.thesis import MODIFIED, thesis_sweep, thesis_sweeps
 
 REPO_EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples" / "sweeps"
 DESIGN = Design(10, 30.0, 3.0, 1.1)
@@ -169,7 +169,7 @@ def test_equal_shift_of_every_pin_is_a_rigid_turn(tmp_path, lake_run):
 
 
 def test_the_built_in_and_the_example_file_are_the_same_sweep():
-    from pipelines.sensitivity.points import expand
+    from pipelines.jobs.sensitivity.points import expand
 
     for file, name in (("thesis_table3-9_pitch_error.toml", "pitch_error"),
                        ("thesis_table3-7_position_degree_class1.toml", "position_degree_1")):

@@ -10,9 +10,9 @@ from typer.testing import CliRunner
 
 from pipelines.cli import app
 from pipelines.lake import Lake
-from pipelines.sensitivity.points import expand
-from pipelines.sensitivity.spec import SweepError, load_sweep_file, load_sweep_files, parse_sweep
-from pipelines.sensitivity.thesis import POSITION_DEGREE_CLASSES, THESIS_DEFINITIONS, thesis_sweep
+from pipelines.jobs.sensitivity.points import expand
+from pipelines.jobs.sensitivity.spec import SweepError, load_sweep_file, load_sweep_files, parse_sweep
+from pipelines.jobs.sensitivity.thesis import POSITION_DEGREE_CLASSES, THESIS_DEFINITIONS, thesis_sweep
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples" / "sweeps"
 GOOD = """

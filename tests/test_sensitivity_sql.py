@@ -6,10 +6,10 @@ import polars as pl
 import pytest
 
 from pipelines.lake import Lake
-from pipelines.sensitivity.queries import run_query
-from pipelines.sensitivity.run import InputOverride, run_sweeps
-from pipelines.sensitivity.spec import parse_sweep
-from pipelines.sensitivity.thesis import thesis_sweep
+from pipelines.jobs.sensitivity.queries import run_query
+from pipelines.jobs.sensitivity.run import InputOverride, run_sweeps
+from pipelines.jobs.sensitivity.spec import parse_sweep
+from pipelines.jobs.sensitivity.thesis import thesis_sweep
 
 COARSE = InputOverride(step_deg=5.0)
 

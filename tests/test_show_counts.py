@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from engine.analysis import Analysis
-from pipelines.diagnose import decimals_apart, interference_text
-from pipelines.plots import _runs_of, plot_curves
+from pipelines.views.diagnose import decimals_apart, interference_text
+from pipelines.views.plots import _runs_of, plot_curves
 
 
 def test_a_grid_count_names_its_grid_and_total():

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from engine.analysis import MAX_INPUT_ANGLES, input_angle_count, input_grid_deg
-from pipelines import guards
+from pipelines.jobs import guards
 from pipelines.cli import app
 
 runner = CliRunner()

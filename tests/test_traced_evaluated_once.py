@@ -16,12 +16,12 @@ import engine.maxima_numba
 from engine import Design, Modification, analyze
 from engine.measured_maxima import measured_maxima
 from engine.measured_profile import synthetic_trace
-from pipelines.evaluate import EvaluationSettings, evaluate_run
+from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.executor import LocalExecutor
-from pipelines.ingest.traces import write_trace_csv
+from pipelines.jobs.ingest.traces import write_trace_csv
 from pipelines.lake import Lake
 from pipelines.lake.convert import table_to_geometry
-from pipelines.measured_eval import measured_profiles
+from pipelines.model.measured_eval import measured_profiles
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection" / "csv"
 DESIGN, MOD = Design(nc=10, Rp=30.0, Rrp=3.0, e=1.1), Modification(0.02, 0.03)

@@ -13,7 +13,7 @@ from fault_lot import BIG_PIN_REDUCER, make_fault_lot
 from pipelines.cli import app
 from pipelines.lake import Lake
 from pipelines.lake.schema import COLUMNS, TABLE_COLUMNS
-from pipelines.queries import run_query
+from pipelines.lake.queries import run_query
 
 runner = CliRunner()
 EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"
@@ -70,7 +70,7 @@ def test_failure_weeks_add_up_to_the_lot(lake):
 
 
 def test_failing_parts_are_those_of_the_failing_reducers(lake):
-    from pipelines.query_causes import with_causes
+    from pipelines.views.query_causes import with_causes
 
     every = with_causes(lake, "failing_parts", run_query(lake, "failing_parts", {"all_parts": True}), {"all_parts": True})
     assert set(every["serial"]) == {"G-A003", "G-A007", "G-A012"} and every.height == 3 * 14
@@ -88,7 +88,7 @@ def test_inspection_features_read_the_same_for_csv_and_aqdef_lots(lake):
     assert set(rings.filter(rings["lot"] == "C")["raw_feature"]) == {"hole_x,hole_y"}
     assert set(rings.filter(rings["lot"] == "B")["raw_feature"]) == {"hole_radial_deviation", "hole_angular_deviation"}
     # the derived radial deviation is the one the engine's geometry holds (samples)
-    from pipelines.diagnose import part_deviations
+    from pipelines.views.diagnose import part_deviations
 
     ingest = rings.filter(rings["lot"] == "C")["ingest_run_id"][0]
     devs = part_deviations(lake, ingest)

@@ -13,7 +13,7 @@ from engine.assembly import AssemblyAnalysis
 from engine.casefile import CaseFileError, case_paths, load_case
 from .common import fail
 
-from ..jsonable import list_with_nulls, null_if_nan
+from ..support.jsonable import list_with_nulls, null_if_nan
 
 
 def json_line(record: dict) -> str:
@@ -94,7 +94,7 @@ def analyze_command(
     if maxima not in ("refined", "grid"):
         fail(f"--maxima: must be refined or grid, got {maxima!r}")
     if plot is not None:
-        from ..outputs import OutputError, check_output_file
+        from ..support.outputs import OutputError, check_output_file
 
         try:  # before any work; a name without .png would get one appended by matplotlib
             check_output_file(plot, "--plot", suffix=".png", make_folders=True)
@@ -130,26 +130,26 @@ def analyze_command(
                 record["refined"] = {k: (null_if_nan(v) if isinstance(v, float) else v) for k, v in refined.items()}
             record.update(c.profile_fields)
             if loaded is not None:
-                from ..loaded_output import loaded_record
+                from ..views.loaded_output import loaded_record
 
                 record["loaded"] = loaded_record(*loaded_results[c.name])
             typer.echo(json_line(record))
         else:
             _print_summary(c.name, c.path, a, refined)
             if loaded is not None:
-                from ..loaded_output import summary_lines
+                from ..views.loaded_output import summary_lines
 
                 typer.echo("\n".join(summary_lines(loaded)))
     if plot is not None:
-        from ..plots import plot_curves
+        from ..views.plots import plot_curves
 
-        from ..outputs import OutputError, write_output
+        from ..support.outputs import OutputError, write_output
 
         try:
             Path(plot).parent.mkdir(parents=True, exist_ok=True)
             path = write_output(plot, lambda tmp: plot_curves(results, tmp), "--plot")
             if loaded_results:
-                from ..loaded_output import loaded_plot_path, plot_loaded
+                from ..views.loaded_output import loaded_plot_path, plot_loaded
 
                 loaded_path = write_output(loaded_plot_path(Path(plot)), lambda tmp: plot_loaded(loaded_results, tmp),
                                            "--plot")

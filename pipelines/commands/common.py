@@ -20,7 +20,7 @@ import typer
 from ..executor.base import Executor, ExecutorError
 from ..executor.dask_executor import ExecutorSetupError
 from ..executor.settings import open_executor, resolve
-from ..ingest.problems import printable
+from ..jobs.ingest.problems import printable
 from ..lake.store import LakeError, check_run_id
 
 EXIT_BAD_INPUT = 2

@@ -7,9 +7,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..ingest import IngestError
+from ..jobs.ingest import IngestError
 from ..lake import Lake, LakeError
-from ..jsonable import json_ready
+from ..support.jsonable import json_ready
 from .common import LakeOption, fail
 
 
@@ -34,9 +34,9 @@ def eol_command(
     Exit codes: 0 stored, already stored or page written; 2 bad file, value or option, or no tested reducer with a
     prediction (nothing written); 1 unexpected failure.
     """
-    from ..eol import AlreadyStored, comparison_page, comparison_stats, read_eol_csv, write_eol
-    from ..outputs import OutputError, check_output_file
-    from ..queries import QueryError, run_query
+    from ..jobs.eol import AlreadyStored, comparison_page, comparison_stats, read_eol_csv, write_eol
+    from ..support.outputs import OutputError, check_output_file
+    from ..lake.queries import QueryError, run_query
 
     if not paths and report is None:
         fail("give end-of-line CSV files, --report PAGE.html, or both")
@@ -61,7 +61,7 @@ def eol_command(
             summary.update(stats)
             summary["report"] = str(comparison_page(rows, Path(report)))
             if (Path(report).parent / "index.html").is_file():  # a reports folder: its index links the page
-                from ..report_index import write_index
+                from ..views.report_index import write_index
 
                 write_index(Path(report).parent)
     except (IngestError, LakeError, QueryError, OutputError) as exc:

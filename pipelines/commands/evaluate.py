@@ -7,8 +7,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..config import ConfigError, load_config
-from ..evaluate import EvaluationSettings, evaluate_run
+from ..settings.config import ConfigError, load_config
+from ..jobs.evaluate import EvaluationSettings, evaluate_run
 from ..lake import Lake, LakeError
 from ..lake.store import ROW_GROUP_ROWS
 from .common import checked_run_id, ExecutorOption, LakeOption, ReplaceOption, SchedulerOption, bad_input_exits, cli_executor, fail
@@ -59,7 +59,7 @@ def evaluate_command(
     cfg = load_config(config, overrides, set_ or [], base=recorded)
     settings = EvaluationSettings.from_config(cfg)
     if zones is not None:  # before any work: a run that recommends zones for this design
-        from ..diagnose import recommended_zones
+        from ..views.diagnose import recommended_zones
 
         designs = the_lake.read("designs", run)
         recommended_zones(the_lake, zones, designs.row(0, named=True) if designs.height else None)
@@ -67,12 +67,12 @@ def evaluate_command(
         summary = evaluate_run(the_lake, run, settings, threads=threads, batch_rows=batch_rows, run_id=run_id,
                                progress=not as_json, executor=ex, zones_run=zones)
         summary["executor"] = ex.describe()
-    from ..diagnose import Nominal, explain, summary_lines
+    from ..views.diagnose import Nominal, explain, summary_lines
 
     explained = explain(the_lake, summary["run_id"])
     summary["zones_source"] = Nominal.of_run(the_lake, run, summary["run_id"]).zones_source
     if as_json:
-        from ..jsonable import json_ready
+        from ..support.jsonable import json_ready
 
         summary["failing"] = [json_ready({k: v for k, v in i.items() if k != "sample_run_id"}) for i in explained]
         typer.echo(json.dumps(summary))

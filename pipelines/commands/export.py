@@ -7,9 +7,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..export import write_aqdef, write_pareto_csv, write_workbook
+from ..views.export import write_aqdef, write_pareto_csv, write_workbook
 from ..lake import Lake, LakeError
-from ..queries import QueryError
+from ..lake.queries import QueryError
 from .common import LakeOption, bad_input_exits, fail
 
 

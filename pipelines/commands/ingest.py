@@ -8,8 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..config import ConfigError, load_config
-from ..ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, Layout, load_inspection
+from ..settings.config import ConfigError, load_config
+from ..jobs.ingest import DEFAULT_MAX_DEVIATION_MM, IngestError, Layout, load_inspection
 from ..lake import Lake, LakeError
 from .common import checked_run_id, LakeOption, ReplaceOption, fail
 
@@ -43,14 +43,14 @@ def ingest_command(
     if not math.isfinite(max_deviation_mm):
         fail(f"--max-deviation-mm: must be a finite number of mm, got {max_deviation_mm}")
     if lot is not None:  # refused as --lot, not as the config file's [ingest] lot; shown escaped
-        from ..sections import IngestSection, SettingError
+        from ..settings.sections import IngestSection, SettingError
 
         try:
             IngestSection(lot=lot)
         except SettingError as exc:
             fail(f"--lot {ascii(lot)[:80]}: {exc.message}")
     if plot is not None:  # before any work; a name without .png would get one appended by matplotlib
-        from ..outputs import OutputError, check_output_file
+        from ..support.outputs import OutputError, check_output_file
 
         try:
             check_output_file(plot, "--plot", suffix=".png", make_folders=True)
@@ -83,15 +83,15 @@ def ingest_command(
         o = layout.output
         summary["assembly"] = {"disks": layout.disks, "nw": layout.nw, **({} if o is None else
                                                                            {"Rw": o.Rw, "rw": o.rw, "rh": o.rh})}
-    from ..ingest.lake_io import default_lot
+    from ..jobs.ingest.lake_io import default_lot
 
     summary["lot"] = cfg["ingest"].lot or default_lot(paths)
     lot_given = bool(cfg["ingest"].lot)  # --lot or [ingest] lot: a taken name is refused, not renamed
     summary["zones_source"] = cfg.zones_source()
     if plot is not None:
-        from ..ingest.plot import plot_inspection
+        from ..views.inspection_plot import plot_inspection
 
-        from ..outputs import OutputError, write_output
+        from ..support.outputs import OutputError, write_output
 
         try:
             Path(plot).parent.mkdir(parents=True, exist_ok=True)
@@ -101,7 +101,7 @@ def ingest_command(
         except OutputError as exc:
             fail(str(exc))
     if not check:
-        from ..ingest.lake_io import AlreadyIngested, write_inspection
+        from ..jobs.ingest.lake_io import AlreadyIngested, write_inspection
 
         try:
             the_lake = Lake(lake, allow_replace=replace)

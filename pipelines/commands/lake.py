@@ -110,7 +110,7 @@ def gc_command(
 
     Exit codes: 0 done (or nothing to delete), 2 bad value, no lake there.
     """
-    from ..config import ConfigError, load_config
+    from ..settings.config import ConfigError, load_config
 
     try:
         days = keep_days

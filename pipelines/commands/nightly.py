@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..config import ConfigError, load_config
+from ..settings.config import ConfigError, load_config
 from ..lake import Lake, LakeError
 from .common import ExecutorOption, LakeOption, SchedulerOption, fail
 
@@ -27,11 +27,11 @@ def nightly_command(
     from contextlib import ExitStack
 
     from ..executor.settings import open_executor, resolve
-    from ..nightly import StageFailed, run_nightly
+    from ..flows.nightly import StageFailed, run_nightly
 
     try:
         cfg = load_config(config, assignments=set_ or [])
-        from ..optimize.config import optimize_config
+        from ..jobs.optimize.config import optimize_config
 
         optimize_config(cfg)  # every section checked before any stage runs
         ex_settings = resolve(cfg.get("executor"), executor, scheduler)

@@ -8,18 +8,18 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..jsonable import json_ready
-from ..config import ConfigError
+from ..support.jsonable import json_ready
+from ..settings.config import ConfigError
 from ..lake import Lake, LakeError
-from ..progress import optimize_progress
+from ..support.progress import optimize_progress
 from .recommendation_text import drawing_lines, plan_lines
 from .common import checked_run_id, EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
 
 
 def result_summary(result) -> dict:
     """The JSON summary of a run (also what the text summary prints)."""
-    from ..optimize.problem import maxima_method, split_design_vector
-    from ..reliability.bounds import max_allowed_failures
+    from ..jobs.optimize.problem import maxima_method, split_design_vector
+    from ..model.bounds import max_allowed_failures
 
     c, best = result.config, result.best
     out = {
@@ -72,8 +72,8 @@ def it_grades(c, tol) -> dict:
 
 
 def drawing_form(c, tol) -> list[dict]:
-    """Every zone of ``tol`` as a drawing states it (``pipelines.reliability.drawing``)."""
-    from ..reliability.drawing import drawing_callouts
+    """Every zone of ``tol`` as a drawing states it (``pipelines.jobs.reliability.drawing``)."""
+    from ..jobs.reliability.drawing import drawing_callouts
 
     return [d.as_dict() for d in drawing_callouts(tol.as_dict(), c.design, c.registry, c.assembly)]
 
@@ -138,7 +138,7 @@ def print_summary(s: dict, lake_opt: str) -> None:
 
 def _replay(the_lake: Lake, replay_run: str, as_json: bool) -> None:
     """``--replay RUN``: re-drive over RUN's recorded evaluations; exit 1 unless the optimum is the same."""
-    from ..optimize.runner import HotStartMismatch, replay
+    from ..jobs.optimize.runner import HotStartMismatch, replay
 
     try:
         original = the_lake.read("optimize_results", replay_run).to_dicts()
@@ -179,15 +179,15 @@ def optimize_command(
 
     A point is feasible only when the one-sided Clopper–Pearson upper bound of each failure rate (KE counting interference; backlash) over N common-random-number reducers is ≤ Pc ([optimize] samples = "auto": N = 29 956 for Pc = 1e-4); the pass stops as soon as a point is decided. The optimum is rounded down to [optimize] zone_step_mm, verified on fresh reducers and backed off until it passes; the run's optimize_results row is that recommendation (`cyclo verify RUN` checks it again).
 
-    driver = "margin": the stream has at least the verification plan's n reducers (n, c from Pc, margin 0.5, α 10 %, β 5 % split over 3 attempts: n = 355 674, c = 23 at Pc = 1e-4); a point is accepted when each mode has at most the failures with which the stream alone shows p ≤ AQL at 95 % (room for the selection bias). The search steers with per-reducer margin models (min clearance, KE and backlash margins, linear in the zones) and judges with exact decisions, most critical reducers first. Each verification attempt draws its own fresh stream; a FAIL backs off along the failing reducers' margin gradient per unit weight (docs: pipelines/optimize/margin.py). Journalled: an interrupted run resumes from its last completed exact pass (--fresh: start over).
+    driver = "margin": the stream has at least the verification plan's n reducers (n, c from Pc, margin 0.5, α 10 %, β 5 % split over 3 attempts: n = 355 674, c = 23 at Pc = 1e-4); a point is accepted when each mode has at most the failures with which the stream alone shows p ≤ AQL at 95 % (room for the selection bias). The search steers with per-reducer margin models (min clearance, KE and backlash margins, linear in the zones) and judges with exact decisions, most critical reducers first. Each verification attempt draws its own fresh stream; a FAIL backs off along the failing reducers' margin gradient per unit weight (docs: pipelines/jobs/optimize/margin.py). Journalled: an interrupted run resumes from its last completed exact pass (--fresh: start over).
 
     Each evaluation is journalled as it completes: after a crash or Ctrl-C, the same command resumes without recomputing. The run is committed to the lake at the end; --json prints its run id.
 
     Exit codes: 0 recommendation passed; 3 no feasible point found (said so, whatever a back-off from the least infeasible point gives), or no recommendation passed fresh verification; 2 bad input; 130 interrupted.
     """
-    from ..optimize.config import load_optimize_config
-    from ..optimize.recorder import JournalBusy
-    from ..optimize.runner import HotStartMismatch, optimize, progress_budget
+    from ..jobs.optimize.config import load_optimize_config
+    from ..jobs.optimize.recorder import JournalBusy
+    from ..jobs.optimize.runner import HotStartMismatch, optimize, progress_budget
 
     the_lake = Lake(lake)
     lake_opt = f" --lake {lake}" if lake else ""
@@ -238,7 +238,7 @@ def optimize_command(
 
 def _identical_run(lake: Lake, problem) -> str | None:
     """The committed optimize run of exactly this config and seed (its rerun would write the same rows)."""
-    from ..optimize.runner import RUN_KIND
+    from ..jobs.optimize.runner import RUN_KIND
 
     if not lake.runs_dir.is_dir():
         return None

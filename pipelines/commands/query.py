@@ -6,11 +6,11 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..jsonable import json_ready
+from ..support.jsonable import json_ready
 from ..lake import Lake, LakeError
-from ..queries import QUERIES_DIR, QueryError, load_query, parse_query, run_query
-from ..query_causes import with_causes
-from ..table_text import print_table
+from ..lake.queries import QUERIES_DIR, QueryError, load_query, parse_query, run_query
+from ..views.query_causes import with_causes
+from ..views.table_text import print_table
 from .common import LakeOption, fail
 
 

@@ -7,9 +7,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..config import ConfigError, load_config
-from ..ingest import IngestError
-from ..ingest.traces import load_traces
+from ..settings.config import ConfigError, load_config
+from ..jobs.ingest import IngestError
+from ..jobs.ingest.traces import load_traces
 from .common import fail
 
 
@@ -31,7 +31,7 @@ def register_command(
 
     if filter_cutoff_mm is not None and not filter_cutoff_mm > 0:
         fail(f"--filter-cutoff-mm: must be a positive number of mm, got {filter_cutoff_mm}")
-    from ..outputs import OutputError, check_output_dir
+    from ..support.outputs import OutputError, check_output_dir
 
     try:
         if plot is not None:
@@ -41,7 +41,7 @@ def register_command(
         frame, _ = load_traces(paths, design, modification)
     except (ConfigError, IngestError, OutputError) as exc:
         fail(str(exc))
-    from ..progress import Steps
+    from ..support.progress import Steps
 
     step = Steps(not as_json, "register")
     n_disks = frame["disk_serial"].n_unique()
@@ -59,9 +59,9 @@ def register_command(
             "filter_cutoff_mm": filter_cutoff_mm,
         }
         if plot is not None:
-            from ..measured_plots import plot_form_deviation
+            from ..views.measured_plots import plot_form_deviation
 
-            from ..outputs import write_output
+            from ..support.outputs import write_output
 
             title = f"{serial}: D_A = {fit.D_A_mm * 1e3:.2f} µm, Fp = {fit.Fp_mm * 1e3:.2f} µm"
             try:

@@ -8,8 +8,8 @@ from typing import Annotated
 import typer
 
 from ..lake import Lake, LakeError
-from ..queries import QueryError
-from ..report import build_report
+from ..lake.queries import QueryError
+from ..views.report import build_report
 from .common import LakeOption, fail
 
 
@@ -27,7 +27,7 @@ def report_command(
 
     Exit codes: 0 written, 2 unknown run or a run without results.
     """
-    from ..outputs import OutputError, check_output_dir
+    from ..support.outputs import OutputError, check_output_dir
 
     try:
         check_output_dir(out, "--out")  # text, not a Path: "" must not become "." (the working directory)

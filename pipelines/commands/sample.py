@@ -9,9 +9,9 @@ import typer
 
 from engine.geometry import GeometryError
 
-from ..config import ConfigError, load_config
+from ..settings.config import ConfigError, load_config
 from ..lake import Lake, LakeError
-from ..sample import write_samples
+from ..jobs.sample import write_samples
 from .common import checked_run_id, ExecutorOption, LakeOption, ReplaceOption, SchedulerOption, cli_executor, fail
 
 def sample_command(

@@ -8,14 +8,14 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..jsonable import json_ready
+from ..support.jsonable import json_ready
 from ..lake import Lake, LakeError
 from .common import checked_run_id, ExecutorOption, LakeOption, SchedulerOption, bad_input_exits, cli_executor, fail
 
 
 def _list_text() -> str:
-    from ..sensitivity.parameters import PARAMETERS
-    from ..sensitivity.thesis import THESIS_DEFINITIONS, thesis_sweep
+    from ..jobs.sensitivity.parameters import PARAMETERS
+    from ..jobs.sensitivity.thesis import THESIS_DEFINITIONS, thesis_sweep
 
     lines = ["Built-in sweeps (thesis §3.3; --thesis NAME, or --all for every one):"]
     for name in THESIS_DEFINITIONS:
@@ -32,8 +32,8 @@ def _list_text() -> str:
 
 
 def _specs(all_: bool, thesis: list[str], sweep_files: list[Path]):
-    from ..sensitivity.spec import load_sweep_files
-    from ..sensitivity.thesis import THESIS_DEFINITIONS, thesis_sweep, thesis_sweeps
+    from ..jobs.sensitivity.spec import load_sweep_files
+    from ..jobs.sensitivity.thesis import THESIS_DEFINITIONS, thesis_sweep, thesis_sweeps
 
     specs = thesis_sweeps() if all_ else []
     for name in thesis:
@@ -123,7 +123,7 @@ def _print_contribution(contrib) -> None:
 
 def _show_run(lake: Lake, rid: str, as_json: bool) -> dict:
     """The summary entry of a sensitivity or contribution run (printed unless ``as_json``)."""
-    from ..sensitivity.queries import run_query
+    from ..jobs.sensitivity.queries import run_query
 
     kind = lake.run_info(rid)["kind"]
     entry = {"run_id": rid, "kind": kind}
@@ -145,7 +145,7 @@ def _show_run(lake: Lake, rid: str, as_json: bool) -> dict:
             typer.echo(f"contribution run {rid}")
             _print_contribution(contrib)
     else:
-        from ..diagnose import with_article
+        from ..views.diagnose import with_article
 
         fail(f"--run: {rid!r} is {with_article(kind)} run; give a sensitivity or contribution run "
              f"(for a Monte Carlo run use --contribution {rid})")
@@ -187,9 +187,9 @@ def sensitivity_command(
 
     Exit codes: 0 done, 2 bad sweep, config or option, 130 interrupted.
     """
-    from ..sensitivity.contribution import contribution_run
-    from ..sensitivity.report import write_report
-    from ..sensitivity.run import InputOverride, run_sweeps
+    from ..jobs.sensitivity.contribution import contribution_run
+    from ..views.sensitivity_report import write_report
+    from ..jobs.sensitivity.run import InputOverride, run_sweeps
 
     if list_:
         typer.echo(_list_text())
@@ -218,8 +218,8 @@ def sensitivity_command(
     summary: dict = {"lake": str(the_lake.root),
                      "runs": [_show_run(the_lake, rid, as_json) for rid in [*new_runs, *run]]}
     if form_deviation is not None:
-        from ..form_deviation import form_deviation_summary, form_deviation_text
-        from ..report import resolve_results_run
+        from ..jobs.form_deviation import form_deviation_summary, form_deviation_text
+        from ..views.report import resolve_results_run
 
         if not the_lake.has_run(form_deviation):
             fail(f"--form-deviation: run {form_deviation!r} is not in the lake at {the_lake.root}")

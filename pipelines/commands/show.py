@@ -7,8 +7,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..diagnose import decimals_apart, interference_text
-from ..jsonable import json_ready, list_with_nulls
+from ..views.diagnose import decimals_apart, interference_text
+from ..support.jsonable import json_ready, list_with_nulls
 from ..lake import Lake, LakeError
 from .common import LakeOption, bad_input_exits, fail
 
@@ -40,15 +40,15 @@ def show_command(
 
     Exit codes: 0 shown, 2 unknown reducer or bad option.
     """
-    from ..outputs import check_output_file, write_output
-    from ..reducer_story import story
+    from ..support.outputs import check_output_file, write_output
+    from ..views.reducer_story import story
 
     if plot is not None:  # before any work; a name without .png would get one appended by matplotlib
         check_output_file(plot, "--plot", suffix=".png", make_folders=True)
     s = story(Lake(lake).require(), reducer, step_deg=step_deg, lot=lot)
     a, devs = s["analysis"], s["deviations"]
     if plot is not None:
-        from ..plots import plot_curves
+        from ..views.plots import plot_curves
 
         name, ref, r = s["serial"] or reducer, s["refined"], s["results"] or {}
         maxima = None if ref is None else {name: (_finite(ref["max_ke_arcsec"][0]), _finite(ref["max_backlash_arcsec"][0]),
@@ -83,7 +83,7 @@ def show_command(
     lines = [f"reducer {name}" + (f", lot {s['lot']}" if s["lot"] else "")
              + f" (sample {s['sample_index']} of {s['sample_run_id']})"]
     if len(s["held_by"]) > 1:  # the same serial in several lots: say which one this is, and how to take another
-        from ..reducer_story import held_text
+        from ..views.reducer_story import held_text
 
         lines.append(f"  this serial is in {len(s['held_by'])} runs: {held_text(s['held_by'])}; shown: "
                      + ("the one of --lot" if lot else "the newest evaluated") + " (--lot NAME or --lot RUN to choose)")
@@ -109,7 +109,7 @@ def show_command(
                      f"max backlash {_num(float(ref['max_backlash_arcsec'][0]))}″, "
                      f"min clearance {_num(1e3 * float(ref['min_clearance_mm'][0]))} µm")
     if s.get("assembly") is not None:
-        from ..assembly_limits import limits_text
+        from ..model.assembly_limits import limits_text
 
         asm = s["assembly"]
         lines.append(f"  assembly of {asm['disks']} disks" + (f", {asm['nw']} output pins" if asm["nw"] else
@@ -151,8 +151,8 @@ def export_case_command(
     Exit codes: 0 written, 2 unknown reducer, or an assembly disk whose per-tooth pitch the Fp model
     cannot express.
     """
-    from ..outputs import check_output_file, write_output
-    from ..reducer_story import case_of
+    from ..support.outputs import check_output_file, write_output
+    from ..views.reducer_story import case_of
 
     check_output_file(out, "--out", make_folders=True)  # text, not a Path: "" must not become "."
     out = Path(out)

@@ -6,8 +6,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..config import ConfigError
-from ..jsonable import json_ready
+from ..settings.config import ConfigError
+from ..support.jsonable import json_ready
 from ..lake import Lake, LakeError
 from .recommendation_text import drawing_lines, history_lines, plan_lines
 from .common import EXIT_TARGET_NOT_MET, ExecutorOption, LakeOption, SchedulerOption, cli_executor, fail
@@ -59,7 +59,7 @@ def verify_command(
 
     Exit codes: 0 PASS; 3 FAIL (the target is not demonstrated); 2 bad input; 130 interrupted.
     """
-    from ..optimize.verify import verify
+    from ..jobs.optimize.verify import verify
 
     the_lake = Lake(lake)
     try:
@@ -67,7 +67,7 @@ def verify_command(
             fail(f"RUN {run!r}: no committed run of that id in the lake at {the_lake.root} (see `cyclo query runs`)")
         with cli_executor(None, executor, scheduler, threads) as ex:
             if method == "subset":
-                from ..optimize.rare import subset_verify
+                from ..jobs.optimize.rare import subset_verify
 
                 s = subset_verify(the_lake, run, seed=seed, maxima=maxima, step_deg=step_deg, executor=ex)
             elif method == "mc":

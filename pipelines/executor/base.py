@@ -121,7 +121,7 @@ class Executor:
 
     def sample_geometry(self, design: Design, modification: Modification, tolerances, seed: int,
                         start: int = 0, count: int = 1000) -> ReducerGeometry:
-        """Same output as ``pipelines.sampling.sample_geometry`` (draws are partition-independent)."""
+        """Same output as ``pipelines.model.sampling.sample_geometry`` (draws are partition-independent)."""
         if count <= 0:
             return tasks.sample_partition(design, modification, tolerances, seed, start, count)
         rows = self._rows_for(count)

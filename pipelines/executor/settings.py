@@ -10,8 +10,8 @@ import dataclasses
 import os
 from typing import Mapping
 
-from ..sections import EXECUTOR_KINDS
-from ..sections import ExecutorSection
+from ..settings.sections import EXECUTOR_KINDS
+from ..settings.sections import ExecutorSection
 from .base import Executor
 from .dask_executor import DaskExecutor, ExecutorSetupError
 from .local import LocalExecutor

@@ -82,7 +82,7 @@ def maxima_partition(geometry: ReducerGeometry, start_deg: float, stop_deg: floa
 def sample_partition(design: Design, modification: Modification, tolerances, seed: int, start: int,
                      count: int) -> ReducerGeometry:
     """Monte Carlo geometry of samples start..start+count−1 (partition-independent draws)."""
-    from ..sampling import sample_geometry
+    from ..model.sampling import sample_geometry
 
     return sample_geometry(design, modification, tolerances, seed, start=start, count=count)
 

@@ -7,8 +7,8 @@ import pyarrow.compute as pc
 
 from engine.geometry import Design, Modification, ReducerGeometry
 
-from ..failure import is_failure
-from ..sampling import TOLERANCE_NAMES
+from ..model.failure import is_failure
+from ..model.sampling import TOLERANCE_NAMES
 from .schema import ASSEMBLY_COLUMNS, GEOMETRY_COLUMNS, file_schema
 from .store import LakeError
 
@@ -93,7 +93,7 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
                      maxima_method: str | None = None) -> pa.Table:
     """Results rows (file schema) from ``engine.batch.evaluate`` output; NaN maxima become null.
 
-    Failure columns: :func:`pipelines.failure.is_failure` against each limit (null: no limit).
+    Failure columns: :func:`pipelines.model.failure.is_failure` against each limit (null: no limit).
     """
     n = len(out["max_ke_arcsec"])
     interfering = np.asarray(out["is_interfering"], dtype=bool)

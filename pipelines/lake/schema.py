@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import pyarrow as pa
 
-from pipelines.sampling import TOLERANCE_NAMES
+from pipelines.model.sampling import TOLERANCE_NAMES
 
 PARTITION_COLUMN = "run_id"
 
@@ -146,7 +146,7 @@ _COLUMNS = [
     Column("registered_D_A_mm", _f64, "mm", "registered profile form deviation of the disk, eg − e"),
     Column("centre_x_mm", _f64, "mm", "registered centre of the trace's profile in the disk frame (bore offset), x"),
     Column("centre_y_mm", _f64, "mm", "registered centre of the trace's profile in the disk frame (bore offset), y"),
-    # end-of-line tests of assembled reducers (pipelines/eol.py)
+    # end-of-line tests of assembled reducers (pipelines/jobs/eol.py)
     Column("measured_max_ke_arcsec", _f64, "arcsec", "transmission error peak-to-peak measured on the test rig"),
     Column("measured_max_backlash_arcsec", _f64, "arcsec", "lost motion or backlash measured on the test rig"),
     Column("test_rig", _str, "", "test rig that measured the reducer"),
@@ -159,7 +159,7 @@ _COLUMNS = [
     Column("axis", _i32, "", "1 or 2: the sweep axis the target belongs to"),
     Column("axis_name", _str, "", "axis label, e.g. 'angle step'"),
     Column("step_index", _i32, "", "0-based position of the point along the axis"),
-    Column("parameter", _str, "", "swept parameter (pipelines/sensitivity/parameters.py)"),
+    Column("parameter", _str, "", "swept parameter (pipelines/jobs/sensitivity/parameters.py)"),
     Column("target", _str, "", "parameter with its pins, e.g. 'Re_theta_deg[pin 1]'"),
     Column("pins", pa.list_(pa.int32()), "", "1-based pins the parameter was set on; null if per reducer"),
     Column("base_value", _f64, "", "value of the parameter in the base case (null if it differs by pin)"),
@@ -173,7 +173,7 @@ _COLUMNS = [
     Column("n_samples", _i64, "", "non-interfering samples used"),
     Column("n_interfering_excluded", _i64, "", "interfering samples left out (no max KE/BL)"),
     Column("response_std_arcsec", _f64, "arcsec", "standard deviation of the response over the samples"),
-    Column("method", _str, "", "estimator (see pipelines/sensitivity/contribution.py)"),
+    Column("method", _str, "", "estimator (see pipelines/jobs/sensitivity/contribution.py)"),
     # optimisation
     Column("evaluation_index", _i64, "", "0-based order in which the driver asked for the point"),
     Column("design_vector", _list_f64, "", "x exactly as the driver gave it (variable order in the manifest)"),

@@ -6,7 +6,7 @@ Thesis design (Table 2-1: nc = 10, Rp = 30, Rrp = 3, e = 1.1 mm), class-1 set-1 
 dRp = 0.02, dRrp = 0.03 mm, two disks on eccentrics 180° apart and the output-pin mechanism of the
 bundled two-disk example (docs/assemblies.md): nw = 8 output pins rw = 3 mm on Rw = 18 mm in holes
 rh = 4.11 mm (10 µm clearance). Part errors are drawn by the Monte Carlo sampler
-(``pipelines.assembly_sampling``, σ = TZ/6) with the set-1 zones of thesis Table 4-3 for the pin ring
+(``pipelines.model.assembly_sampling``, σ = TZ/6) with the set-1 zones of thesis Table 4-3 for the pin ring
 and each disk and the registry's default zones of the assembly errors (``engine.errors.ASSEMBLY_ERRORS``),
 then written as a CMM reports them: lengths to 0.1 µm, phases to 0.001″ (arcsec) or 1e-6°.
 Deterministic: seed SEED below; re-running rewrites the same bytes.
@@ -83,7 +83,7 @@ profile_pv_mm = 0.005
 def draw_errors(seed: int, n: int, disks: int = DISKS, nw: int = NW) -> dict:
     """Errors of n assemblies (the scopes of ``engine.errors.ASSEMBLY_ERRORS``) from the Monte Carlo sampler."""
     from engine.errors import ASSEMBLY_ERRORS
-    from pipelines.assembly_sampling import assembly_standard_draws
+    from pipelines.model.assembly_sampling import assembly_standard_draws
 
     draws = assembly_standard_draws(seed, 0, n, NC + 1, disks, nw)
     return {name: ASSEMBLY_ERRORS[name].scale(d, ZONES.get(name, ASSEMBLY_ERRORS[name].default_zone_mm))

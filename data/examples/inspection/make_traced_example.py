@@ -22,8 +22,8 @@ from engine import Design, Modification
 from engine.maxima import maxima
 from engine.measured_maxima import measured_maxima
 from engine.measured_profile import synthetic_trace
-from pipelines.ingest import load_inspection
-from pipelines.ingest.traces import write_trace_csv
+from pipelines.jobs.ingest import load_inspection
+from pipelines.jobs.ingest.traces import write_trace_csv
 
 SEED = 20261216
 HERE = Path(__file__).resolve().parent

@@ -1,0 +1,2 @@
+"""Pipelines of jobs and views in sequence (the nightly): above the views, below the commands.
+"""

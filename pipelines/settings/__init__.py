@@ -1,0 +1,3 @@
+"""The TOML configuration: every section declared once (``sections``), loaded and merged
+with the command line (``config``).
+"""

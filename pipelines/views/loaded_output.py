@@ -1,0 +1,110 @@
+"""What ``cyclo analyze`` says of a case's loaded analysis (engine/loaded.py, docs/loaded.md): the
+``--json`` ``"loaded"`` object, the summary lines, and the hysteresis / pin-force / LM and K panels."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..support.jsonable import json_ready, list_with_nulls
+
+
+def loaded_record(a, hysteresis: dict) -> dict:
+    """The ``"loaded"`` object: settings, ``per_angle`` lists over the grid, ``summary``, ``hysteresis``."""
+    s = a.spec
+    forces = a.curves.force[:, 3]  # +T_r: (m, N, np)
+    return json_ready({
+        "settings": {"rated_torque_Nm": s.rated_torque_Nm, "test_torque_fraction": s.test_torque_fraction,
+                     "face_width_mm": s.face_width_mm, "contact_law": s.contact_law,
+                     "pin": {"E_MPa": s.pin.E_MPa, "nu": s.pin.nu}, "disk": {"E_MPa": s.disk.E_MPa, "nu": s.disk.nu}},
+        "per_angle": {
+            "input_deg": a.input_deg.tolist(),
+            "lost_motion_arcmin": list_with_nulls(a.lost_motion_arcmin),
+            "rigidity_Nm_per_arcmin": list_with_nulls(a.rigidity_Nm_per_arcmin),
+            "rigidity_plus_Nm_per_arcmin": list_with_nulls(a.rigidity_plus_Nm_per_arcmin),
+            "rigidity_minus_Nm_per_arcmin": list_with_nulls(a.rigidity_minus_Nm_per_arcmin),
+            "windup_arcmin": list_with_nulls(a.windup_arcmin),
+            "loaded_te_arcsec": list_with_nulls(a.loaded_te_arcsec),
+            "max_contact_force_N": list_with_nulls(a.max_contact_force_N),
+            "max_hertz_pressure_MPa": list_with_nulls(a.max_hertz_pressure_MPa),
+            "n_loaded_pins": a.n_loaded_pins().tolist(),
+            "preload_N": a.preload_N.tolist(),
+            "pin_forces_N": [[list_with_nulls(forces[i, d]) for d in range(forces.shape[1])]
+                             for i in range(forces.shape[0])],
+        },
+        "summary": a.summary(),
+        "hysteresis": hysteresis,
+    })
+
+
+def summary_lines(a) -> list[str]:
+    s = a.summary()
+    spec = a.spec
+
+    def f(v, fmt):
+        return "n/a" if v is None or v != v else format(v, fmt)
+
+    at = s["max_contact_force_at"] or {}
+    pat = s["max_hertz_pressure_at"] or {}
+    lines = [
+        f"  loaded ({spec.contact_law}, T_r {spec.rated_torque_Nm:g} N·m, L {spec.face_width_mm:g} mm, frictionless):",
+        f"    lost motion ±{spec.test_torque_fraction * 100:g} % : max {f(s['max_lost_motion_arcmin'], '.4f')} arcmin "
+        f"({s['max_lost_motion_method']}), min {f(s['min_lost_motion_arcmin'], '.4f')}",
+        f"    rigidity        : min {f(s['min_rigidity_Nm_per_arcmin'], '.3f')}, mean "
+        f"{f(s['mean_rigidity_Nm_per_arcmin'], '.3f')} N·m/arcmin (50–100 % of T_r)",
+        f"    max pin force   : {f(s['max_contact_force_N'], '.1f')} N (disk {at.get('disk')}, pin {at.get('pin')}, "
+        f"{at.get('input_deg')} deg)",
+        f"    max Hertz p0    : {f(s['max_hertz_pressure_MPa'], '.0f')} MPa (disk {pat.get('disk')}, pin {pat.get('pin')}, "
+        f"{pat.get('input_deg')} deg)",
+        f"    loaded pins     : min {s['min_loaded_pins']} at ±T_r; loaded TE p-p {f(s['loaded_te_p2p_arcsec'], '.3f')} arcsec",
+        f"    preload         : {'YES, up to ' + format(s['preload_N'], '.1f') + ' N at ' + str(s['n_preloaded_angles']) + ' angles' if s['is_preloaded'] else 'no'}",
+    ]
+    if s["n_unsolved_angles"]:
+        lines.append(f"    unsolved        : {s['n_unsolved_angles']} angles (output pins that cannot enter their holes)")
+    return lines
+
+
+def loaded_plot_path(plot: Path) -> Path:
+    """Where ``--plot X.png`` puts the loaded panels: ``X-loaded.png`` beside it."""
+    return plot.with_name(f"{plot.stem}-loaded{plot.suffix}")
+
+
+def plot_loaded(results: dict, path) -> Path:
+    """Per case: the hysteresis curve, the pin forces at +T_r over the crank angle, LM and K."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(results)
+    fig, axes = plt.subplots(n, 3, figsize=(15, 4.2 * n), squeeze=False, constrained_layout=True)
+    for row, (name, (a, hyst)) in enumerate(results.items()):
+        ax_h, ax_f, ax_k = axes[row]
+        ax_h.plot(np.asarray(hyst["rotation_arcsec"]) / 60.0, hyst["torque_Nm"], "-o", ms=2.5)
+        ax_h.set_xlabel("output rotation, arcmin")
+        ax_h.set_ylabel("output torque, N·m")
+        ax_h.set_title(f"{name}: hysteresis at {hyst['input_deg']:g}° (frictionless)")
+        ax_h.axhline(0, color="0.7", lw=0.6)
+        f = a.curves.force[:, 3]
+        for d in range(f.shape[1]):
+            for j in range(f.shape[2]):
+                ax_f.plot(a.input_deg, f[:, d, j], lw=0.9, ls="-" if d == 0 else "--",
+                          label=f"d{d + 1} p{j + 1}" if f.shape[1] > 1 else f"pin {j + 1}")
+        ax_f.set_xlabel("input crank angle, deg")
+        ax_f.set_ylabel(f"pin force at +{a.spec.rated_torque_Nm:g} N·m, N")
+        ax_f.legend(fontsize=6, ncol=4)
+        s = a.summary()
+        ax_k.plot(a.input_deg, a.lost_motion_arcmin, color="C0",
+                  label=f"LM ±{a.spec.test_torque_fraction * 100:g} %, max {s['max_lost_motion_arcmin']:.3f}′")
+        ax_k.set_xlabel("input crank angle, deg")
+        ax_k.set_ylabel("lost motion, arcmin")
+        ax2 = ax_k.twinx()
+        ax2.plot(a.input_deg, a.rigidity_Nm_per_arcmin, color="C3",
+                 label=f"K, min {s['min_rigidity_Nm_per_arcmin']:.2f} N·m/′")
+        ax2.set_ylabel("torsional rigidity, N·m/arcmin")
+        h1, l1 = ax_k.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax_k.legend(h1 + h2, l1 + l2, fontsize=7)
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,275 @@
+"""One reducer's story (``cyclo show``): its parts and their deviations against the zones, its
+recorded maxima, its KE / backlash curves recomputed from the stored part dimensions, and the same
+reducer as a case file for ``cyclo analyze`` (``cyclo export-case``).
+
+A reducer is named by its serial (the newest run holding it) or ``RUN:INDEX`` (sample index of a
+samples or results run).
+
+An assembly (docs/assemblies.md) is analysed as one (``engine.assembly.analyze_assembly``, grid
+maxima as its evaluation); its story adds each disk's and the output's parts and which disk, ring
+pin and output pin set its max KE and max backlash (:mod:`pipelines.model.assembly_limits`), and its case
+file has ``design.disks``, ``errors.disk`` and the ``output`` section.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import polars as pl
+
+from engine.analysis import analyze, input_grid_deg
+from engine.casefile import PITCH_KEY
+from engine.suprema import KEYS as SUPREMA_KEYS, reducer_suprema
+from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
+
+from .diagnose import Nominal, part_deviations
+from ..lake import Lake, LakeError
+from ..lake.assembly_convert import is_assembly_table, table_to_assembly
+from ..lake.convert import table_to_geometry
+from ..model.measured_eval import assembly_profiles, assembly_trace_teeth, measured_profiles, trace_teeth
+
+
+class ReducerNotFound(LakeError):
+    """No reducer of that serial or ``RUN:INDEX`` in the lake."""
+
+
+def locate(lake: Lake, ref: str, lot: str | None = None) -> tuple[str, int, str | None]:
+    """(samples run, sample index, serial) of ``ref``: a serial or ``RUN:INDEX``.
+
+    A serial held by several runs (the same reducers in two lots) is that of ``lot`` (a lot name or its
+    ingest run id), else of the newest run that was evaluated, else of the newest.
+    """
+    run, sep, index = ref.rpartition(":")
+    if sep and run and index.isdigit() and lake.has_run(run):
+        if not lake.count("samples", run):  # a results run: its samples run
+            rows = lake.read("results", run, columns=["sample_run_id"])
+            if rows.height == 0:
+                raise ReducerNotFound(f"{ref}: run {run} holds neither samples nor results")
+            run = rows["sample_run_id"][0]
+        found = lake.read("samples", run, columns=["sample_index", "serial"]).filter(
+            pl.col("sample_index") == int(index))
+        if found.height == 0:
+            raise ReducerNotFound(f"{ref}: run {run} has no sample index {index}")
+        return run, int(index), found["serial"][0]
+    rows = holders(lake, ref)
+    if not rows:
+        raise ReducerNotFound(f"reducer {ref!r}: no reducer of that serial in the lake at {lake.root} "
+                              "(give a serial, or RUN:INDEX)")
+    if lot is not None:
+        chosen = [r for r in rows if lot in (r["lot"], r["run_id"])]
+        if not chosen:
+            raise ReducerNotFound(f"reducer {ref!r}: not in lot {lot!r}; it is in " + held_text(rows))
+        rows = chosen
+    if len(rows) > 1:  # several lots hold it: the newest that was evaluated, else the newest
+        evaluated = [r for r in rows if newest_results(lake, r["run_id"], r["sample_index"]) is not None]
+        rows = evaluated or rows
+    return rows[0]["run_id"], rows[0]["sample_index"], ref
+
+
+def holders(lake: Lake, serial: str) -> list[dict]:
+    """Every samples run holding a reducer of this serial, newest first: run_id, sample_index, lot (or None)."""
+    con = lake.connect()
+    rows = con.execute("SELECT s.run_id, s.sample_index, json_extract_string(m.parameters_json, '$.lot') "
+                       "FROM samples AS s JOIN runs AS m ON m.run_id = s.run_id "
+                       "WHERE s.serial = $s ORDER BY m.committed_at_utc DESC, s.run_id DESC", {"s": serial}).fetchall()
+    return [{"run_id": r[0], "sample_index": int(r[1]), "lot": r[2]} for r in rows]
+
+
+def held_text(rows: list[dict]) -> str:
+    """``lot 'A' (run R), lot 'B' (run S)``: where a serial is held."""
+    return ", ".join((f"lot {r['lot']!r}" if r["lot"] else "no lot") + f" (run {r['run_id']})" for r in rows)
+
+
+def newest_results(lake: Lake, sample_run: str, index: int) -> dict | None:
+    """The results row of the reducer in the newest evaluation of ``sample_run`` (None if never evaluated)."""
+    con = lake.connect()
+    rows = con.execute("SELECT r.* FROM results AS r JOIN runs AS m ON m.run_id = r.run_id "
+                       "WHERE r.sample_run_id = $s AND r.sample_index = $i AND m.kind = 'evaluate' "
+                       "ORDER BY m.committed_at_utc DESC, r.run_id DESC LIMIT 1",
+                       {"s": sample_run, "i": index})
+    names = [d[0] for d in rows.description]
+    row = rows.fetchone()
+    return dict(zip(names, row)) if row else None
+
+
+def reducer_geometry(lake: Lake, sample_run: str, index: int):
+    """The reducer's geometry: its disk 1 on the pin ring (``ReducerGeometry``; an assembly's disk 1)."""
+    table = lake.read("samples", sample_run).filter(pl.col("sample_index") == index)
+    return table_to_geometry(table.drop("run_id"))
+
+
+def reducer_assembly(lake: Lake, sample_run: str, index: int):
+    """The reducer's ``AssemblyGeometry`` when it is an assembly, else None."""
+    table = lake.read("samples", sample_run).filter(pl.col("sample_index") == index).drop("run_id").to_arrow()
+    return table_to_assembly(table) if is_assembly_table(table) else None
+
+
+def _suprema(method: str, grid, solver: str, **model) -> dict | None:
+    """The maxima over the continuous angle (as 1-element arrays) when the evaluation refined them."""
+    if method != "refined":
+        return None
+    values = reducer_suprema(grid[0], grid[1], step_deg=grid[2], solver=solver, **model)
+    return {k: np.array([values[k]]) for k in SUPREMA_KEYS}
+
+
+def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | None = None,
+          lot: str | None = None) -> dict:
+    """Everything ``cyclo show`` prints: identity, maxima, part deviations, recomputed curves.
+
+    The curves use the grid and solver of the newest evaluation (1° steps if there is none),
+    ``step_deg`` / ``solver`` override them, and the disk's measured trace where it has one. The maxima are recomputed the way the evaluation
+    obtained them (``maxima_method``): over the continuous input angle when it was ``refined``.
+    """
+    sample_run, index, serial = locate(lake, ref, lot)
+    held = holders(lake, serial) if serial else []
+    result = newest_results(lake, sample_run, index)
+    grid = (result["start_deg"], result["stop_deg"], result["step_deg"]) if result else (0.0, 360.0, 1.0)
+    if step_deg is not None:
+        grid = (grid[0], grid[1], step_deg)
+    solver = solver or (result["solver"] if result else "exact")
+    assembly = reducer_assembly(lake, sample_run, index)
+    limits = None
+    profile = None
+    if assembly is not None:  # the output's maxima, obtained as its evaluation obtained them
+        from engine.assembly import analyze_assembly
+
+        from ..model.assembly_limits import limits as assembly_limits
+
+        profiles = assembly_profiles(lake, sample_run).get(index)  # its traced disks, as the evaluation used them
+        profile = profiles  # with a traced disk the result is the measured model's
+        analysis = analyze_assembly(assembly, input_grid_deg(*grid), solver, profiles=profiles)
+        method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
+        refined = _suprema(method, grid, solver, assembly=assembly, profiles=profiles)
+        limits = assembly_limits(assembly, analysis)
+    else:
+        geometry = reducer_geometry(lake, sample_run, index)
+        profile = measured_profiles(lake, sample_run).get(index)  # its disk's trace, as the evaluation used it
+        analysis = analyze(geometry, input_grid_deg(*grid), solver, profile=profile)
+        method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
+        refined = _suprema(method, grid, solver, geometry=geometry, profile=profile)
+    params = lake.run_info(sample_run)["parameters"]
+    deviations = part_deviations(lake, sample_run, [index], results_run=(result or {}).get("run_id")) \
+        .sort("zone_ratio", descending=True)
+    return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
+            "held_by": held,
+            "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
+            "maxima_method": method, "refined": refined,
+            "profile_model": "parametric" if profile is None else "measured",
+            "deviations": deviations, "zones_source": Nominal.of_run(lake, sample_run, (result or {}).get("run_id")).zones_source,
+            "assembly": None if assembly is None else {"disks": assembly.disks, "nw": assembly.nw, "limits": limits}}
+
+
+def _case_errors(geometry, design: Design, modification: Modification) -> dict:
+    """The case-file errors that rebuild ``geometry`` exactly (one reducer)."""
+    psi = nominal_pin_angles(design.np)
+    x, y = geometry.pin_x_mm[0], geometry.pin_y_mm[0]
+    radial = x * np.cos(psi) + y * np.sin(psi) - design.Rp
+    tangential = -x * np.sin(psi) + y * np.cos(psi)
+    multiple = tooth_angles(design.nc, 1.0, design.Rp, design.Rrp)[0]
+    teeth = geometry.tooth_angle_rad[0]
+    Fp = float(teeth @ multiple / (multiple @ multiple)) if multiple.any() else 0.0
+    return {"A_Rrp": (geometry.pin_radius_mm[0] - design.Rrp).tolist(), "A_Rp": radial.tolist(),
+            "Re": np.abs(tangential).tolist(), "Re_theta": np.where(tangential < 0, math.pi, 0.0).tolist(),
+            "D_A": float(geometry.profile_eg_mm[0] - design.e), "Fp": Fp,
+            "A_A": float(geometry.crank_eccentricity_mm[0] - design.e)}
+
+
+def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9, lot: str | None = None) -> tuple[dict, float]:
+    """The case file (a dict) of one reducer and the largest difference (mm) of its rebuilt geometry.
+
+    Per-tooth pitch deviations that do not follow the thesis's Fp model (Eq. 3.2) cannot be written
+    as a case file; the difference then exceeds ``tolerance_mm`` and :class:`ValueError` names it.
+    A reducer whose disk has a measured trace gets it as ``profile.teeth`` (D_A and Fp 0: the trace
+    holds them), so the case analyses as the evaluation did.
+    """
+    sample_run, index, serial = locate(lake, ref, lot)
+    d = lake.read("designs", sample_run).row(0, named=True)
+    design = Design(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"])
+    modification = Modification(d["dRp_mm"], d["dRrp_mm"])
+    assembly = reducer_assembly(lake, sample_run, index)
+    disks = [reducer_geometry(lake, sample_run, index)] if assembly is None else \
+        [_disk_of(assembly, k) for k in range(assembly.disks)]
+    teeth = trace_teeth(lake, sample_run).get(index) if assembly is None else None
+    disk_teeth = assembly_trace_teeth(lake, sample_run)[0].get(index, {}) if assembly is not None else {}
+    diff = pitch = 0.0
+    per_disk = []
+    for k, geometry in enumerate(disks):
+        errors = _case_errors(geometry, design, modification)
+        rebuilt = geometry_from_errors(design, modification, **errors)
+        diff = max(diff, *(float(np.max(np.abs(np.asarray(getattr(rebuilt, f)) - np.asarray(getattr(geometry, f)))))
+                           for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm")))
+        if teeth is not None:  # the disk's measured trace holds its form and pitch (docs/measured-profiles.md)
+            errors.update(D_A=0.0, Fp=0.0)
+        elif k + 1 not in disk_teeth:
+            off = float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad))) * (design.Rp - design.Rrp)
+            if off > tolerance_mm and assembly is None:  # measured per-tooth pitch (a CMM's output): as it is
+                errors["Fp"] = 0.0
+                errors[PITCH_KEY] = [float(v) for v in geometry.tooth_angle_rad[0] * (design.Rp - design.Rrp)]
+            else:
+                pitch = max(pitch, off)
+        per_disk.append(errors)
+        if pitch > tolerance_mm:
+            raise ValueError(f"reducer {serial or ref}: disk {k + 1}'s per-tooth pitch deviations do not follow the "
+                             f"Fp model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp), and "
+                             "an assembly's case file has no per-tooth pitch yet")
+    errors = per_disk[0]
+    result = newest_results(lake, sample_run, index)
+    grid = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
+    if result:
+        grid = {k: result[k] for k in grid}
+    case = {"name": serial or f"{sample_run}:{index}",
+            "description": f"reducer {serial or index} of run {sample_run} (cyclo export-case)",
+            "design": {"nc": design.nc, "np": design.np, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
+            "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
+            "errors": errors, "input": grid}
+    if teeth is not None:
+        case["profile"] = {"teeth": [t.tolist() for t in teeth]}
+    if assembly is not None:
+        case, more = _assembly_case(case, assembly, per_disk, design, modification, lake, sample_run)
+        diff = max(diff, more)
+        if disk_teeth:  # traced disks: their traces, D_A and Fp 0 (docs/assemblies.md, measured disk profiles)
+            for d in disk_teeth:
+                case["errors"]["disk"][d - 1].update(D_A=0.0, Fp=0.0)
+            case["profiles"] = [None if d not in disk_teeth else {"teeth": [t.tolist() for t in disk_teeth[d]]}
+                                for d in range(1, assembly.disks + 1)]
+    return case, max(diff, pitch)
+
+
+def _disk_of(g, d: int):
+    from ..model.assembly_errors import disk_geometry
+
+    return disk_geometry(g, d)
+
+
+def _assembly_case(case: dict, g, per_disk: list[dict], design: Design, modification: Modification, lake: Lake,
+                   sample_run: str) -> tuple[dict, float]:
+    """The case file of an assembly (``design.disks``, ``errors.disk``, ``output``) and the largest
+    difference (mm) of the geometry it rebuilds."""
+    from engine.assembly import assembly_from_errors
+
+    from ..model.assembly_errors import errors_from_assembly
+    from .diagnose import Nominal
+
+    output = Nominal.of_run(lake, sample_run).output
+    e = errors_from_assembly(g, design, output)
+    if g.has_output and output is None:
+        from ..model.assembly_errors import nominal_output
+
+        output = nominal_output(g)
+    errors = {k: v for k, v in per_disk[0].items() if k not in ("D_A", "Fp", "A_A")}
+    errors["disk"] = [{"D_A": p["D_A"], "Fp": p["Fp"], "A_A": p["A_A"],
+                       "crank_phase_error_rad": float(e["crank_phase_error_rad"][0, k])} for k, p in enumerate(per_disk)]
+    case = {**case, "design": {**case["design"], "disks": g.disks}, "errors": errors}
+    output_errors = None
+    if g.has_output:
+        output_errors = {k: e[k][0].tolist() for k in ("A_Rw", "A_Tw", "A_rw", "A_Rh", "A_Th", "A_rh")}
+        case["output"] = {"nw": output.nw, "Rw": output.Rw, "rw": output.rw, "rh": output.rh, "errors": output_errors}
+    ring = {k: v for k, v in errors.items() if k != "disk"}
+    rebuilt = assembly_from_errors(design, modification, disks=g.disks, disk_errors=errors["disk"],
+                                   output=output if g.has_output else None, output_errors=output_errors, **ring)
+    fields = ["pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm", "crank_offset_rad"]
+    if g.has_output:
+        fields += ["output_pin_x_mm", "output_pin_y_mm", "output_pin_radius_mm", "hole_x_mm", "hole_y_mm",
+                   "hole_radius_mm"]
+    diff = max(float(np.max(np.abs(getattr(rebuilt, f) - getattr(g, f)))) for f in fields)
+    return case, diff
