@@ -12,6 +12,9 @@ from .geometry import ReducerGeometry
 from .records import RAD_TO_ARCSEC, Reducer, disk_curves, one, output_curves, single_disk_batch, traces_of
 
 SOLVERS = ("exact", "tpdpm")
+#: how a reducer's maxima are obtained: "refined" over the continuous input angle (engine.maxima,
+#: engine.suprema), "grid" on the input grid only (the thesis); the one list every option and setting checks
+MAXIMA_METHODS = ("refined", "grid")
 
 
 #: most input angles per reducer (1° steps over a turn are 361; 10^6 is a 0.00036° step over a turn,

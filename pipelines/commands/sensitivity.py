@@ -8,6 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
+from engine.analysis import SOLVERS
+
 from ..support.jsonable import json_ready
 from ..lake import Lake, LakeError
 from .common import checked_run_id, ExecutorOption, LakeOption, SchedulerOption, bad_input_exits, cli_executor, fail
@@ -195,8 +197,8 @@ def sensitivity_command(
         typer.echo(_list_text())
         return
     thesis, sweep, contribution, run = thesis or [], sweep or [], contribution or [], run or []
-    if solver is not None and solver not in ("exact", "tpdpm"):
-        fail(f"--solver: must be exact or tpdpm, got {solver!r}")
+    if solver is not None and solver not in SOLVERS:
+        fail(f"--solver: must be {' or '.join(SOLVERS)}, got {solver!r}")
     if threads is not None and threads < 1:
         fail(f"--threads: must be >= 1, got {threads}")
     if not (all_ or thesis or sweep or contribution or run or form_deviation):

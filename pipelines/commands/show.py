@@ -8,13 +8,9 @@ from typing import Annotated, Optional
 import typer
 
 from ..views.diagnose import decimals_apart, interference_text
-from ..support.jsonable import json_ready, list_with_nulls
+from ..support.jsonable import json_ready
 from ..lake import Lake, LakeError
 from .common import LakeOption, bad_input_exits, fail
-
-def _finite(v) -> float | None:
-    v = float(v)
-    return v if v == v and abs(v) != float("inf") else None
 
 
 REF_HELP = "Reducer serial (that of --lot, else the newest evaluated run holding it, else the newest), or RUN:INDEX (sample index in a samples or results run)."
@@ -41,7 +37,7 @@ def show_command(
     Exit codes: 0 shown, 2 unknown reducer or bad option.
     """
     from ..support.outputs import check_output_file, write_output
-    from ..views.reducer_story import story
+    from ..views.reducer_story import recomputed_maxima, refined_marks, story
 
     if plot is not None:  # before any work; a name without .png would get one appended by matplotlib
         check_output_file(plot, "--plot", suffix=".png", make_folders=True)
@@ -50,9 +46,8 @@ def show_command(
     if plot is not None:
         from ..views.plots import plot_curves
 
-        name, ref, r = s["serial"] or reducer, s["refined"], s["results"] or {}
-        maxima = None if ref is None else {name: (_finite(ref["max_ke_arcsec"][0]), _finite(ref["max_backlash_arcsec"][0]),
-                                                  "over every angle, refined")}
+        name, r = s["serial"] or reducer, s["results"] or {}
+        maxima = refined_marks(s, name)
         Path(plot).parent.mkdir(parents=True, exist_ok=True)
         write_output(plot, lambda tmp: plot_curves({name: a}, tmp, limits_arcsec=(r.get("ke_limit_arcsec"),
                                                                                  r.get("backlash_limit_arcsec")),
@@ -61,16 +56,7 @@ def show_command(
         out = {k: s[k] for k in ("serial", "sample_run_id", "sample_index", "lot", "solver", "grid_deg", "profile_model",
                                  "zones_source", "held_by")}
         out["results"] = json_ready(s["results"])
-        ref = s["refined"]
-        out["recomputed"] = {"maxima_method": s["maxima_method"],
-                             "max_ke_arcsec": a.max_ke_arcsec if ref is None else float(ref["max_ke_arcsec"][0]),
-                             "max_backlash_arcsec": a.max_backlash_arcsec if ref is None
-                             else float(ref["max_backlash_arcsec"][0]),
-                             "grid_max_ke_arcsec": a.max_ke_arcsec, "grid_max_backlash_arcsec": a.max_backlash_arcsec,
-                             "interference": a.interference, "n_interfering_angles": a.n_interfering_angles,
-                             "min_clearance_mm": a.min_clearance_mm, "input_deg": a.input_deg.tolist(),
-                             "ke_arcsec": list_with_nulls(a.ke_arcsec),
-                             "backlash_arcsec": list_with_nulls(a.backlash_arcsec)}
+        out["recomputed"] = recomputed_maxima(s)
         out["deviations"] = json_ready(devs.drop("sample_index", "serial").to_dicts())
         if s.get("assembly") is not None:
             out["assembly"] = json_ready(s["assembly"])
@@ -88,8 +74,7 @@ def show_command(
         lines.append(f"  this serial is in {len(s['held_by'])} runs: {held_text(s['held_by'])}; shown: "
                      + ("the one of --lot" if lot else "the newest evaluated") + " (--lot NAME or --lot RUN to choose)")
     if r:
-        verdict = "FAIL" if r["is_ke_failure"] or r["is_backlash_failure"] else "PASS"
-        lines.append(f"  {verdict} in {r['run_id']}: max KE {_num(r['max_ke_arcsec'])}″ (limit "
+        lines.append(f"  {s['verdict']} in {r['run_id']}: max KE {_num(r['max_ke_arcsec'])}″ (limit "
                      f"{_num(r['ke_limit_arcsec'], 'g')}), max backlash {_num(r['max_backlash_arcsec'])}″ (limit "
                      f"{_num(r['backlash_limit_arcsec'], 'g')}), "
                      + interference_text(r)

@@ -9,6 +9,7 @@ import asyncio
 
 import numpy as np
 
+from engine.analysis import SOLVERS
 from engine.geometry import Design, Modification, ReducerGeometry
 
 
@@ -107,7 +108,7 @@ def warm_kernels() -> dict[str, str]:
 
     g = geometry_from_errors(Design(10, 30.0, 3.0, 1.1), Modification(0.01, 0.03))
     grid = np.array([0.0, 10.0])
-    for solver in ("exact", "tpdpm"):
+    for solver in SOLVERS:
         evaluate_partition(g, grid, solver)
     return software_versions()
 

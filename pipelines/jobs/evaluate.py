@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pyarrow.compute as pc
 
-from engine.analysis import SOLVERS, input_grid_deg
+from engine.analysis import MAXIMA_METHODS, SOLVERS, input_grid_deg
 from engine.assembly_batch import REFINE_GRID_STEP_DEG
 
 from ..executor import executor_or_local
@@ -50,8 +50,8 @@ class EvaluationSettings:
     maxima: str = "grid"
 
     def __post_init__(self):
-        if self.maxima not in ("grid", "refined"):
-            raise ValueError(f"maxima: must be grid or refined, got {self.maxima!r}")
+        if self.maxima not in MAXIMA_METHODS:
+            raise ValueError(f"maxima: must be {' or '.join(MAXIMA_METHODS)}, got {self.maxima!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)  # raises naming the field

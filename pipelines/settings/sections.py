@@ -28,6 +28,7 @@ import dataclasses
 from dataclasses import dataclass, field, fields
 from typing import Any, Optional
 
+from engine.analysis import MAXIMA_METHODS, SOLVERS
 from engine.errors import ASSEMBLY_ERRORS, ERRORS, Registry
 from engine.geometry import Design, Modification
 
@@ -39,8 +40,7 @@ SECTIONS: dict[str, type] = {}
 DRIVERS = ("margin", "scipy-direct", "scipy-direct-l", "nlopt-orig-direct")
 INFEASIBLE_MODES = ("penalty", "hidden")
 EXECUTOR_KINDS = ("local", "dask")
-#: how each reducer's maxima are obtained (pipelines.jobs.reliability.screened)
-MAXIMA_METHODS = ("refined", "grid")
+#: MAXIMA_METHODS (how each reducer's maxima are obtained) and SOLVERS: engine.analysis, imported above
 
 
 def samples_needed(pc: float, confidence: float) -> int:
@@ -194,8 +194,8 @@ class SamplingSection:
             raise SettingError("samples", "must be >= 1")
         if self.seed < 0:
             raise SettingError("seed", "must be >= 0")
-        if self.solver not in ("exact", "tpdpm"):
-            raise SettingError("solver", f"must be exact or tpdpm, got {self.solver!r}")
+        if self.solver not in SOLVERS:
+            raise SettingError("solver", f"must be {' or '.join(SOLVERS)}, got {self.solver!r}")
         if self.step_deg <= 0:
             raise SettingError("step_deg", "must be > 0")
         if self.stop_deg < self.start_deg:

@@ -26,6 +26,7 @@ from .diagnose import Nominal, part_deviations
 from ..lake import Lake, LakeError
 from ..lake.assembly_convert import is_assembly_table, table_to_assembly
 from ..lake.convert import table_to_geometry
+from ..support.jsonable import list_with_nulls
 from ..model.measured_eval import assembly_profiles, assembly_trace_teeth, measured_profiles, trace_teeth
 
 
@@ -112,6 +113,40 @@ def _suprema(method: str, grid, solver: str, **model) -> dict | None:
     return {k: np.array([values[k]]) for k in SUPREMA_KEYS}
 
 
+def verdict_of(result: dict | None) -> str | None:
+    """PASS / FAIL of a reducer's recorded evaluation (its ``is_*_failure`` flags, written by the one
+    failure rule ``pipelines.model.failure.is_failure``); None when it was not evaluated."""
+    if not result:
+        return None
+    return "FAIL" if result["is_ke_failure"] or result["is_backlash_failure"] else "PASS"
+
+
+def _finite(v) -> float | None:
+    v = float(v)
+    return v if v == v and abs(v) != float("inf") else None
+
+
+def recomputed_maxima(s: dict) -> dict:
+    """The story's recomputed maxima as ``cyclo show --json`` states them: those obtained the way the
+    evaluation obtained them (``maxima_method``: over every angle when refined) beside the grid's."""
+    a, ref = s["analysis"], s["refined"]
+    return {"maxima_method": s["maxima_method"],
+            "max_ke_arcsec": a.max_ke_arcsec if ref is None else float(ref["max_ke_arcsec"][0]),
+            "max_backlash_arcsec": a.max_backlash_arcsec if ref is None else float(ref["max_backlash_arcsec"][0]),
+            "grid_max_ke_arcsec": a.max_ke_arcsec, "grid_max_backlash_arcsec": a.max_backlash_arcsec,
+            "interference": a.interference, "n_interfering_angles": a.n_interfering_angles,
+            "min_clearance_mm": a.min_clearance_mm, "input_deg": a.input_deg.tolist(),
+            "ke_arcsec": list_with_nulls(a.ke_arcsec), "backlash_arcsec": list_with_nulls(a.backlash_arcsec)}
+
+
+def refined_marks(s: dict, name: str) -> dict | None:
+    """The plot's marks of the maxima over every angle (``plot_curves(maxima=...)``), None on a grid."""
+    ref = s["refined"]
+    if ref is None:
+        return None
+    return {name: (_finite(ref["max_ke_arcsec"][0]), _finite(ref["max_backlash_arcsec"][0]), "over every angle, refined")}
+
+
 def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | None = None,
           lot: str | None = None) -> dict:
     """Everything ``cyclo show`` prints: identity, maxima, part deviations, recomputed curves.
@@ -152,7 +187,7 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
         .sort("zone_ratio", descending=True)
     return {"serial": serial, "sample_run_id": sample_run, "sample_index": index, "lot": params.get("lot"),
             "held_by": held,
-            "results": result, "analysis": analysis, "solver": solver, "grid_deg": grid,
+            "results": result, "verdict": verdict_of(result), "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,
             "profile_model": "parametric" if profile is None else "measured",
             "deviations": deviations, "zones_source": Nominal.of_run(lake, sample_run, (result or {}).get("run_id")).zones_source,

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.analysis import input_grid_deg
+from engine.analysis import MAXIMA_METHODS, input_grid_deg
 from engine.errors import is_failure
 
-METHODS = ("refined", "grid")
+METHODS = MAXIMA_METHODS
 #: the staged screen of refined maxima (measured, docs/recommendations_measured.md): a 15° grid
 #: (25 exact solves) decides most reducers of a design near its optimum; the few it leaves open get
 #: the 10° grid (37 solves), then full refinement. Not coarser: on a 30° grid the backlash bound

@@ -62,6 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.analysis import SOLVERS
 from engine.casefile import Case, CaseFileError, parse_case
 
 from .assembly import TWIN_SUFFIX, AssemblyBase, assembly_base
@@ -374,8 +375,8 @@ def _parse_one(raw: dict, src: str) -> SweepSpec:
         if not isinstance(v, str):
             raise SweepError(src, k, f"must be a string, got {v!r}")
     solver = raw.get("solver", "exact")
-    if solver not in ("exact", "tpdpm"):
-        raise SweepError(src, "solver", f"must be exact or tpdpm, got {solver!r}")
+    if solver not in SOLVERS:
+        raise SweepError(src, "solver", f"must be {' or '.join(SOLVERS)}, got {solver!r}")
     compare = raw.get("compare_one_disk", False)
     if not isinstance(compare, bool):
         raise SweepError(src, "compare_one_disk", f"must be true or false, got {compare!r}")
