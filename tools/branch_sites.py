@@ -4,7 +4,7 @@
 A site is a line of code (comments and docstrings excluded) that matches one of ``PATTERNS``: an
 ``assembly`` / ``profiles`` / ``traces`` value tested against None, an ``isinstance`` against a
 geometry, analysis or case type, ``is_assembly_table(...)``, or a ``profile_model`` compared to a
-kind. The count is by this regex list (it can miss a branch spelled otherwise and can count a line
+kind (a ``def`` line is not a site). The count is by this regex list (it can miss a branch spelled otherwise and can count a line
 that only passes the value on); per file, files with none left out.
 
 Usage: ``python3 tools/branch_sites.py [DIR ...]`` (default ``pipelines``); ``--rev REV`` counts the
@@ -57,6 +57,8 @@ def count(files: dict[str, str]) -> dict[str, list[tuple[int, str, str]]]:
     sites: dict[str, list[tuple[int, str, str]]] = {}
     for path, text in sorted(files.items()):
         for n, line in code_lines(text):
+            if line.lstrip().startswith(("def ", "async def ")):  # a dispatch helper's own definition
+                continue
             for name, pat in PATTERNS.items():
                 if pat.search(line):
                     sites.setdefault(path, []).append((n, name, line.strip()))
