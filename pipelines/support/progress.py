@@ -26,6 +26,22 @@ def _interval_s() -> float:
     return 1.0 if _VERBOSITY >= 2 else LINE_INTERVAL_S
 
 
+def _fmt_rate(per_s: float) -> str:
+    """At most 4 characters below a million per second, and never 0.0 for a slow but moving rate (the
+    margin driver's exact passes take minutes each): ``<.01``, ``0.05``, ``2.5``, ``123``, ``1.2k``, ``12k``."""
+    if per_s <= 0:
+        return "0"
+    if per_s < 0.995:
+        return f"{per_s:.2f}" if per_s >= 0.0095 else "<.01"
+    if per_s < 9.95:
+        return f"{per_s:.1f}"
+    if per_s < 999.5:
+        return f"{per_s:.0f}"
+    if per_s < 9950:
+        return f"{per_s / 1000:.1f}k"
+    return f"{per_s / 1000:.0f}k"
+
+
 def _fmt_s(seconds: float) -> str:
     m, s = divmod(int(seconds), 60)
     return f"{m}:{s:02d}"
@@ -115,7 +131,7 @@ def optimize_progress(enabled: bool, budget: int, label: str, unit: str = "evals
             best = f"{p.best.objective_mm:.4f} mm" if p.best is not None else "none yet"
             rate = p.computed / p.elapsed_s if p.elapsed_s > 0 and p.computed else 0.0
             hot = " hot start" if p.is_hot_start else ""
-            lines.update(done=p.done, status=f"best f {best}, {p.n_feasible} feasible, {rate:.1f}/s{hot}")
+            lines.update(done=p.done, status=f"best f {best}, {p.n_feasible} feasible, {_fmt_rate(rate)}/s{hot}")
 
         try:
             yield update_line
@@ -134,7 +150,7 @@ def optimize_progress(enabled: bool, budget: int, label: str, unit: str = "evals
             rate = p.computed / p.elapsed_s if p.elapsed_s > 0 and p.computed else 0.0
             hot = " hot start" if p.is_hot_start else ""
             progress.update(task, completed=p.done,
-                            status=f"best f {best}, {p.n_feasible} feasible, {rate:.1f}/s{hot}")
+                            status=f"best f {best}, {p.n_feasible} feasible, {_fmt_rate(rate)}/s{hot}")
 
         yield update
 
