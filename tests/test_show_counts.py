@@ -23,11 +23,12 @@ def test_a_refined_count_does_not_pretend_to_be_on_the_input_grid():
     assert interference_text({"is_interfering": False}) == "no interference"
 
 
-@pytest.mark.parametrize("value, zone, shown", [(0.7504, 0.75, 4), (0.76, 0.75, 2), (0.75, 0.75, 2), (-0.7511, 0.75, 3)])
+@pytest.mark.parametrize("value, zone, shown", [(0.7504, 0.75, 4), (0.76, 0.75, 2), (0.75, 0.75, 2), (-0.7511, 0.75, 3),
+                                               (-4.000000000001, 4.0, 2), (0.1 + 0.2, 0.3, 2)])
 def test_deviation_and_zone_are_printed_apart(value, zone, shown):
     d = decimals_apart(value, zone, at_least=2)
     assert d == shown
-    if abs(value) != zone:
+    if abs(abs(value) - zone) > 1e-9:
         assert f"{abs(value):.{d}f}" != f"{zone:.{d}f}"
 
 

@@ -326,7 +326,10 @@ def assembly_limits(lake: Lake, results_run: str, sample_run: str, indices: list
 def decimals_apart(value: float, zone: float, at_least: int = 1, at_most: int = 6) -> int:
     """Decimals that show |value| and zone apart (+0.7504 outside ±0.75 is not printed '+0.75 ±0.75')."""
     d = at_least
-    while d < at_most and abs(value) != zone and round(abs(value), d) == round(zone, d):
+    # a deviation equal to the zone but for float noise (µm from mm, −4.000000000001 against ±4) is a tie
+    # printed as one, not with 6 decimals
+    tie = abs(abs(value) - zone) <= 1e-9 * max(1.0, abs(zone))
+    while d < at_most and not tie and round(abs(value), d) == round(zone, d):
         d += 1
     return d
 
