@@ -1,7 +1,8 @@
 """The one HTML template of every report page (reliability, sensitivity run, sensitivity sweeps, index).
 
 A page is a title, an optional lead paragraph, sections of ready HTML (tables and figures built by
-the report modules, already escaped) and optionally the run's parameters as JSON. Text given as
+the report modules, already escaped) and optionally the run's parameters as a table of dotted keys
+(``section.key``, as a config's sections nest them). Text given as
 plain strings is escaped by jinja2.
 """
 from __future__ import annotations
@@ -29,12 +30,31 @@ figure { display: inline-block; margin: 0 1em 1em 0; } img { max-width: 100%; }
 <h1>{{ heading }}</h1>
 {% if lead %}<p>{{ lead }}</p>
 {% endif %}{% for section in sections %}{{ section }}
-{% endfor %}{% if parameters is not none %}<h2>{{ parameters_title }}</h2><pre>{{ parameters }}</pre>
+{% endfor %}{% if parameters is not none %}<h2>{{ parameters_title }}</h2>
+<table class="params"><tr><th>parameter (<code>section.key</code>)</th><th>value</th></tr>
+{% for key, value in parameters %}<tr><td><code>{{ key }}</code></td><td class="id">{{ value }}</td></tr>
+{% endfor %}</table>
 {% endif %}</body></html>
 """
 
 _ENV = jinja2.Environment(autoescape=True, keep_trailing_newline=True, undefined=jinja2.StrictUndefined)
 PAGE = _ENV.from_string(_TEMPLATE)
+
+
+def parameter_rows(parameters: dict, prefix: str = "") -> list[tuple[str, str]]:
+    """A run's nested parameters as sorted (dotted key, value) rows; lists and other values as compact JSON.
+
+    >>> parameter_rows({"optimize": {"seed": 2016, "zones": [1, 2]}, "solver": "exact"})
+    [('optimize.seed', '2016'), ('optimize.zones', '[1, 2]'), ('solver', 'exact')]
+    """
+    rows: list[tuple[str, str]] = []
+    for key in sorted(parameters, key=str):
+        value, name = parameters[key], f"{prefix}{key}"
+        if isinstance(value, dict) and value:
+            rows.extend(parameter_rows(value, name + "."))
+        else:
+            rows.append((name, value if isinstance(value, str) else json.dumps(value, ensure_ascii=False, default=str)))
+    return rows
 
 
 def render_page(title: str, heading: str, sections: list[str], *, lead: str = "", parameters: dict | None = None,
@@ -45,5 +65,5 @@ def render_page(title: str, heading: str, sections: list[str], *, lead: str = ""
     True
     """
     return PAGE.render(title=title, heading=heading, lead=lead, sections=[Markup(s) for s in sections],
-                       parameters=None if parameters is None else json.dumps(parameters, indent=1, sort_keys=True),
+                       parameters=None if parameters is None else parameter_rows(parameters),
                        parameters_title=parameters_title)
