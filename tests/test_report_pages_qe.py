@@ -33,6 +33,8 @@ def test_a_monte_carlo_page_lists_failing_samples_and_counts_the_near_ones(tmp_p
     assert "(no serial)" not in page and "Failing samples" in page
     assert "near-limit reducers" not in page.lower() or "Monte Carlo samples have no parts" in page
     assert "sample " in page and "errors outside their zones" in page
+    # figures are captioned in words, not by their column names
+    assert "<figcaption>max_ke_arcsec" not in page and "Histogram of max kinematic error (arcsec)" in page
 
 
 def test_cause_text_of_a_sampled_error_names_the_feature_not_a_missing_serial():

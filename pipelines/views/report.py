@@ -24,6 +24,11 @@ FIGURES = {"max_ke_arcsec": ("max kinematic error", "max_ke_hist.png", "ke_limit
                                    "n_backlash_failures")}
 
 
+#: a figure's caption in words (its column name otherwise)
+_FIGURE_CAPTIONS = {"max_ke_arcsec": "Histogram of max kinematic error (arcsec), limit dashed",
+                    "max_backlash_arcsec": "Histogram of max backlash (arcsec), limit dashed"}
+
+
 def resolve_results_run(lake: Lake, run_id: str) -> str:
     """``run_id`` if it holds results, else the newest evaluate run of the samples ``run_id``."""
     if not lake.has_run(run_id):
@@ -234,8 +239,9 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
     design_rows += _assembly_rows(lake, rel["sample_run_id"])
     design_html = _table(design_rows) if design_rows else "<p>—</p>"
     imgs = "".join(
-        f'<figure><img alt="{html.escape(m)} histogram" src="data:image/png;base64,'
-        f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(m)}</figcaption></figure>'
+        f'<figure><img alt="{html.escape(_FIGURE_CAPTIONS.get(m, m))} histogram" src="data:image/png;base64,'
+        f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(_FIGURE_CAPTIONS.get(m, m))}'
+        f'</figcaption></figure>'
         for m, p in figures.items())
     lead = ("A sample fails on KE if it interferes or its max KE exceeds the limit, likewise on backlash "
             "(thesis §4.4.3). Rates carry exact 95 % Clopper–Pearson intervals. Max KE and max backlash have an upper "
