@@ -51,3 +51,5 @@ def test_a_two_disk_lot_page_shows_the_assembly_in_its_design_table(tmp_path):
     page = _page(lake, "ev", tmp_path / "r")
     assert "<th>assembly: disks</th><td>2</td>" in page
     assert "output pins nw" in page and "disk hole radius rh_mm" in page
+    # no empty tz_* rows: a lot's parts are judged against the zones its Run table names
+    assert "<th>tz_A_Rrp_mm</th>" not in page and "parts judged against the zones of" in page

@@ -236,6 +236,8 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
                 ("input grid (deg)", grid or f"{params.get('start_deg')} .. {params.get('stop_deg')} step {params.get('step_deg')}"),
                 ("created (UTC)", info["created_at_utc"]), ("code version", info["code_version"])]
     design_rows = list(design.drop("run_id").row(0, named=True).items()) if design.height else []
+    # a lot has no sampled zones (tz_* null): the zones that judged its parts are in the Run table
+    design_rows = [(k, v) for k, v in design_rows if not (k.startswith("tz_") and v is None)]
     design_rows += _assembly_rows(lake, rel["sample_run_id"])
     design_html = _table(design_rows) if design_rows else "<p>—</p>"
     imgs = "".join(
