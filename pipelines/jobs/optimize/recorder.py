@@ -59,6 +59,19 @@ def _nan(v) -> float:
     return math.nan if v is None else float(v)
 
 
+
+def lock_journal(path: Path):
+    """The open, exclusively locked ``<journal>.lock`` file beside ``path`` (its folder made); JournalBusy
+    when another process holds it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lock = open(path.with_name(path.name + ".lock"), "a")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        raise JournalBusy(f"another 'cyclo optimize' is running this problem (journal {path} is locked)") from None
+    return lock
+
 class JournalBusy(RuntimeError):
     """Another process is running the same problem (it holds the journal lock)."""
 
@@ -94,14 +107,7 @@ class Journal:
             raise JournalError(str(_io_error(exc, self.path, "writing the optimisation journal"))) from None
 
     def _open(self, header: dict, fresh: bool) -> tuple[dict, list[tuple[Evaluation, float]]]:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        lock = open(self.path.with_name(self.path.name + ".lock"), "a")
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            lock.close()
-            raise JournalBusy(f"another 'cyclo optimize' is running this problem (journal {self.path} is locked)") from None
-        self._lock = lock
+        self._lock = lock_journal(self.path)
         lines = [] if fresh or not self.path.exists() else self.path.read_text(encoding="utf-8").split("\n")
         recorded, old_header = [], None
         for i, line in enumerate(lines):
@@ -256,15 +262,7 @@ class PassStore:
         import shutil
 
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            lock = open(self.path.with_name(self.path.name + ".lock"), "a")
-            try:
-                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                lock.close()
-                raise JournalBusy(f"another 'cyclo optimize' is running this problem (journal {self.path} is "
-                                  f"locked)") from None
-            self._lock = lock
+            self._lock = lock_journal(self.path)
             head = self.path / "header.json"
             if self.path.exists() and (fresh or not head.exists()):
                 shutil.rmtree(self.path)
