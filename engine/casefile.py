@@ -108,6 +108,19 @@ class Case:
         return {}
 
 
+_NUMBER_TYPES = {int, float}
+
+
+def _numbers(path, field: str, values: list) -> np.ndarray:
+    """A JSON list of finite numbers as a float array; else :func:`_number`'s error naming ``field[i]``
+    (1-based). One C pass when every entry is an int or a float (bools are neither), then the finiteness."""
+    if set(map(type, values)) <= _NUMBER_TYPES:
+        arr = np.array(values, dtype=float)
+        if np.isfinite(arr).all():
+            return arr
+    return np.array([_number(path, f"{field}[{i + 1}]", x) for i, x in enumerate(values)])
+
+
 def _errors(path, block: dict, np_: int) -> dict:
     """The ``errors`` block as engine values: per-pin lists of np numbers (or None), scalars (0 if absent)."""
     errors: dict = {}
@@ -123,7 +136,7 @@ def _errors(path, block: dict, np_: int) -> dict:
             raise CaseFileError(path, f"errors.{k}", f"must be a list of {np_} numbers or null")
         if len(v) != np_:
             raise CaseFileError(path, f"errors.{k}", f"needs {np_} entries (one per pin, np = nc + 1), got {len(v)}")
-        errors[k] = np.array([_number(path, f"errors.{k}[{i + 1}]", x) for i, x in enumerate(v)])
+        errors[k] = _numbers(path, f"errors.{k}", v)
         if spec.nonnegative and np.any(errors[k] < 0):
             i = int(np.flatnonzero(errors[k] < 0)[0])
             raise CaseFileError(path, f"errors.{k}[{i + 1}]", f"{spec.label} must be >= 0")
@@ -153,9 +166,21 @@ def _with_tooth_pitch(path, geometry, block: dict, errors: dict, design):
     return dataclasses.replace(geometry, tooth_angle_rad=np.ascontiguousarray(theta))
 
 
-def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
-    """Validate a decoded case object and build its geometry."""
-    path = Path(path)
+@dataclass(frozen=True)
+class _Parts:
+    """What :func:`parse_case` reads of a case before it builds the geometry (every check up to it done)."""
+
+    raw: dict
+    path: Path
+    design_block: dict
+    errors_block: dict
+    errors: dict
+    grid: dict
+    design: Design
+    modification: Modification
+
+
+def _parts(raw: dict, path: Path) -> _Parts:
     if not isinstance(raw, dict):
         raise CaseFileError(path, "(top level)", "must be a JSON object")
     unknown = set(raw) - TOP_KEYS
@@ -184,13 +209,38 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     try:
         design = Design(nc=nc, **values)
         modification = Modification(**mod)
+    except GeometryError as exc:
+        raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
+    return _Parts(raw, path, d, errors_block, errors, grid, design, modification)
+
+
+def _geometry(parts: _Parts, errors: dict | None = None) -> ReducerGeometry:
+    """The case's single-disk geometry (validated), or of many cases of one design and modification given
+    their stacked ``errors`` ((n, np) and (n,) arrays; :func:`load_cases`)."""
+    path, design, modification = parts.path, parts.design, parts.modification
+    try:
         check_design_space(design, modification)
-        geometry = geometry_from_errors(design, modification, **errors)
-        if errors_block.get(PITCH_KEY) is not None:  # measured per-tooth pitch instead of the Fp model
-            geometry = _with_tooth_pitch(path, geometry, errors_block, errors, design)
+        geometry = geometry_from_errors(design, modification, **(parts.errors if errors is None else errors))
+        if parts.errors_block.get(PITCH_KEY) is not None:  # measured per-tooth pitch instead of the Fp model
+            geometry = _with_tooth_pitch(path, geometry, parts.errors_block, parts.errors, design)
         geometry.validate()
     except GeometryError as exc:
         raise CaseFileError(path, CASE_FIELDS.get(exc.field, exc.field), exc.message) from None
+    return geometry
+
+
+def _is_single_parametric(parts: _Parts) -> bool:
+    """One disk, the ideal output, the Fp pitch model and a parametric profile (the geometry is all there is)."""
+    raw, d, errors_block = parts.raw, parts.design_block, parts.errors_block
+    return (d.get("disks", 1) == 1 and "disk" not in errors_block and errors_block.get(PITCH_KEY) is None
+            and raw.get("output") is None and raw.get("profile") is None and raw.get("profiles") is None)
+
+
+def _case(parts: _Parts, geometry: ReducerGeometry) -> Case:
+    """The case of ``parts`` with its single-disk ``geometry`` (:func:`_geometry`): its assembly, profiles
+    and loaded settings read."""
+    raw, path, d, errors_block, errors = parts.raw, parts.path, parts.design_block, parts.errors_block, parts.errors
+    design, modification = parts.design, parts.modification
     assembly, profiles, profile = None, None, None
     if errors_block.get(PITCH_KEY) is not None and (d.get("disks", 1) != 1 or "disk" in errors_block
                                                     or raw.get("output") is not None or raw.get("profile") is not None):
@@ -214,8 +264,14 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
         except LoadedSpecError as exc:
             raise CaseFileError(path, exc.field, exc.message) from None
     name = raw.get("name") or path.stem
-    return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, grid, geometry,
+    return Case(str(name) if raw.get("name") else path.stem, path, design, modification, errors, parts.grid, geometry,
                 profile, assembly, profiles, loaded)
+
+
+def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
+    """Validate a decoded case object and build its geometry."""
+    parts = _parts(raw, Path(path))
+    return _case(parts, _geometry(parts))
 
 
 def load_case(path: str | Path) -> Case:
@@ -229,6 +285,63 @@ def load_case(path: str | Path) -> Case:
     except UserFileError as exc:
         raise CaseFileError(path, "(file)", exc.message) from None
     return parse_case(raw, path)
+
+
+def _read(path: Path) -> dict:
+    from .userfiles import UserFileError, load_user_json
+
+    try:
+        return load_user_json(path, "case file")
+    except UserFileError as exc:
+        raise CaseFileError(path, "(file)", exc.message) from None
+
+
+def load_cases(paths) -> list[Case]:
+    """The cases of ``paths``, equal to ``[load_case(p) for p in paths]`` field for field and bit for bit, and
+    the first bad file's error as that list would raise it.
+
+    The single-disk parametric cases of one design and modification (a directory of one product's
+    reducers) get their geometry built and validated once, as one geometry of n reducers (every
+    operation elementwise, so each reducer's arrays are those its own build gives), each case a row of
+    it: a case file costs its JSON and field checks, not a dozen numpy calls of a few elements. Any
+    error anywhere: the cases are read again one by one, so the error named is the first file's.
+    """
+    paths = [Path(p) for p in paths]
+    try:
+        return _load_batched(paths)
+    except CaseFileError:
+        return [load_case(p) for p in paths]  # raises the error of the first bad file, as one by one
+
+
+def _load_batched(paths: list[Path]) -> list[Case]:
+    cases: list = [None] * len(paths)
+    groups: dict = {}
+    for i, path in enumerate(paths):
+        parts = _parts(_read(path), path)
+        if _is_single_parametric(parts):
+            groups.setdefault((parts.design, parts.modification), []).append((i, parts))
+        else:
+            cases[i] = _case(parts, _geometry(parts))
+    for members in groups.values():
+        if len(members) == 1:
+            i, parts = members[0]
+            cases[i] = _case(parts, _geometry(parts))
+            continue
+        n, np_ = len(members), members[0][1].design.np
+        stacked = {}
+        for name, spec in ERRORS.items():
+            if spec.per_pin:
+                rows = np.zeros((n, np_))
+                for j, (_, parts) in enumerate(members):
+                    if parts.errors[name] is not None:
+                        rows[j] = parts.errors[name]
+            else:
+                rows = np.array([parts.errors[name] for _, parts in members], dtype=float)
+            stacked[name] = rows
+        geometry = _geometry(members[0][1], stacked)
+        for j, (i, parts) in enumerate(members):
+            cases[i] = _case(parts, geometry[j])
+    return cases
 
 
 def case_paths(path: str | Path) -> list[Path]:

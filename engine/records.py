@@ -26,6 +26,7 @@ Results: :class:`DiskCurves` (per disk, per angle) and :class:`OutputCurves` (pe
 """
 from __future__ import annotations
 
+import functools
 from collections import namedtuple
 
 import numpy as np
@@ -60,6 +61,8 @@ def traces_of(profiles, nc: int) -> tuple[Traces, np.ndarray]:
     profile that appears twice (the same object) takes one row.
     """
     rows, table = [], []
+    if all(p is None for p in profiles):  # no traced disk: the placeholder table of this nc (built once)
+        return no_traces(nc), np.full(len(profiles), -1, np.int64)
     for p in profiles:
         if p is None:
             rows.append(-1)
@@ -73,6 +76,10 @@ def traces_of(profiles, nc: int) -> tuple[Traces, np.ndarray]:
         else:
             rows.append(len(table))
             table.append(p)
+    return _table(table, nc), np.asarray(rows, np.int64)
+
+
+def _table(table: list, nc: int) -> Traces:
     m = max([p.knots.shape[1] for p in table] + [2])
     P = max(len(table), 1)
     knots = np.zeros((P, nc, m))
@@ -84,12 +91,14 @@ def traces_of(profiles, nc: int) -> tuple[Traces, np.ndarray]:
         knots[t, :, :k], knots[t, :, k:] = p.knots, p.knots[:, -1:]
         count[t] = p.count
         coef_x[t, :, :k - 1], coef_y[t, :, :k - 1] = p.coef_x, p.coef_y
-    return Traces(knots, count, coef_x, coef_y), np.asarray(rows, np.int64)
+    return Traces(knots, count, coef_x, coef_y)
 
 
+@functools.lru_cache(maxsize=64)
 def no_traces(nc: int) -> Traces:
-    """The placeholder table of a reducer without traced disks."""
-    return traces_of((), nc)[0]
+    """The placeholder table of a reducer without traced disks (one per nc, shared: the kernels never
+    read nor write it)."""
+    return _table([], int(nc))
 
 
 def _disks(Rg, rg, eg, teeth, ea, crank_offset, output_shift, trace) -> Disks:

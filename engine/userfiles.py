@@ -152,8 +152,9 @@ def _depth(text: str) -> int:
 
 def parse_user_json(path, text: str, what: str = "case file"):
     """Decode JSON ``text`` of ``path``: duplicated keys, huge integers, deep nesting refused."""
-    deepest = _depth(text)
-    if deepest > MAX_JSON_DEPTH:
+    # a text with at most MAX_JSON_DEPTH brackets in all (a parametric case file has about ten) cannot nest
+    # deeper: the scan (a regex and two passes, about 0.3 ms a case file) is only for the others
+    if text.count("[") + text.count("{") > MAX_JSON_DEPTH and (deepest := _depth(text)) > MAX_JSON_DEPTH:
         raise UserFileError(path, f"nested {deepest} deep; a {what} is at most {MAX_JSON_DEPTH} deep")
     try:
         return json.loads(text, object_pairs_hook=_pairs, parse_int=_integer)

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 import typer
 
 from engine.analysis import MAXIMA_METHODS, SOLVERS, input_grid_deg
-from engine.casefile import CaseFileError, case_paths, load_case
+from engine.casefile import CaseFileError, case_paths, load_cases
 from .common import fail
 
 from ..views.case_output import case_record, json_line, summary_lines
@@ -43,10 +43,19 @@ def analyze_command(
             check_output_file(plot, "--plot", suffix=".png", make_folders=True)
         except OutputError as exc:
             fail(str(exc))
+    paths, missing = [], None
+    for path in case:  # the files of every --case in order; one that names no case file stops the list there
+        try:
+            paths += case_paths(path)
+        except CaseFileError as exc:
+            missing = exc
+            break
     try:
-        cases = [load_case(p) for path in case for p in case_paths(path)]
+        cases = load_cases(paths)  # a bad file before the stop is named first, as when read one by one
     except CaseFileError as exc:
         fail(str(exc))
+    if missing is not None:
+        fail(str(missing))
     results, loaded_results = {}, {}
     for c in cases:
         grid = dict(c.input)

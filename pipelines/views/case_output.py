@@ -15,13 +15,20 @@ import orjson
 from engine.analysis import Analysis
 from engine.assembly import AssemblyAnalysis
 
-from ..support.jsonable import list_with_nulls, null_if_nan
+from ..support.jsonable import null_if_nan
 
 
 def json_line(record: dict) -> str:
     """One ``--json`` line: compact JSON (orjson: about 30x faster than ``json.dumps`` on the curves,
-    which dominated the time per case of a directory), NaN and numpy scalars as the records hold them."""
+    which dominated the time per case of a directory). The records hold the curves as numpy arrays, which
+    orjson writes itself: a non-finite float as null (the rule of ``support.jsonable``), the same digits as
+    ``tolist()`` would give (``tests/test_analyze_dir_bytes.py`` pins the bytes)."""
     return orjson.dumps(record, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+
+def _curve(values) -> np.ndarray:
+    """A curve as ``json_line`` writes it: a C-contiguous numpy array (NaN → null when written)."""
+    return np.ascontiguousarray(values)
 
 
 def assembly_of(a: Analysis) -> AssemblyAnalysis | None:
@@ -39,13 +46,13 @@ def analysis_record(name: str, a: Analysis) -> dict:
         "interference": a.interference,
         "n_interfering_angles": a.n_interfering_angles,
         "min_clearance_mm": null_if_nan(a.min_clearance_mm),
-        "input_deg": a.input_deg.tolist(),
-        "ke_arcsec": list_with_nulls(a.ke_arcsec),
-        "lag_arcsec": list_with_nulls(a.lag_arcsec),
-        "lead_arcsec": list_with_nulls(a.lead_arcsec),
-        "backlash_arcsec": list_with_nulls(a.backlash_arcsec),
-        "contact_pin_lag": a.contact_pin_lag.tolist(),
-        "contact_pin_lead": a.contact_pin_lead.tolist(),
+        "input_deg": _curve(a.input_deg),
+        "ke_arcsec": _curve(a.ke_arcsec),
+        "lag_arcsec": _curve(a.lag_arcsec),
+        "lead_arcsec": _curve(a.lead_arcsec),
+        "backlash_arcsec": _curve(a.backlash_arcsec),
+        "contact_pin_lag": _curve(a.contact_pin_lag),
+        "contact_pin_lead": _curve(a.contact_pin_lead),
     }
 
 
@@ -57,18 +64,18 @@ def assembly_fields(a: AssemblyAnalysis) -> dict:
         "n_binding_angles": a.n_binding_angles,
         "max_binding_overlap_arcsec": a.max_binding_overlap_arcsec,
         "n_hole_interfering_angles": a.n_hole_interfering_angles,
-        "binding_overlap_arcsec": list_with_nulls(a.binding_overlap_arcsec),
-        "contact_disk_lag": a.contact_disk_lag.tolist(),
-        "contact_disk_lead": a.contact_disk_lead.tolist(),
+        "binding_overlap_arcsec": _curve(a.binding_overlap_arcsec),
+        "contact_disk_lag": _curve(a.contact_disk_lag),
+        "contact_disk_lead": _curve(a.contact_disk_lead),
         "disk_curves": [
             {
                 "disk": d + 1,
-                "lag_arcsec": list_with_nulls(a.disk_lag_arcsec[d]),
-                "lead_arcsec": list_with_nulls(a.disk_lead_arcsec[d]),
-                "contact_pin_lag": a.disk_contact_pin_lag[d].tolist(),
-                "contact_pin_lead": a.disk_contact_pin_lead[d].tolist(),
+                "lag_arcsec": _curve(a.disk_lag_arcsec[d]),
+                "lead_arcsec": _curve(a.disk_lead_arcsec[d]),
+                "contact_pin_lag": _curve(a.disk_contact_pin_lag[d]),
+                "contact_pin_lead": _curve(a.disk_contact_pin_lead[d]),
                 "min_clearance_mm": null_if_nan(float(a.disk_clearance_mm[d].min())),
-                "hole_play_arcsec": list_with_nulls(a.hole_play_arcsec[d]),
+                "hole_play_arcsec": _curve(a.hole_play_arcsec[d]),
             }
             for d in range(a.disks)
         ],
