@@ -11,7 +11,10 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from conftest import REFERENCE
@@ -82,3 +85,72 @@ if __name__ == "__main__":  # regenerate the golden hashes (only on the commit w
         folder = case_directory(Path(tmp) / "cases")
         for run, options in RUNS.items():
             (GOLDEN / f"{run}.sha256").write_text("\n".join(line_hashes(folder, options)) + "\n")
+
+
+def _same_case(a, b) -> None:
+    from engine.geometry import ARRAY_FIELDS
+
+    assert (a.name, a.path, a.design, a.modification, a.input) == (b.name, b.path, b.design, b.modification, b.input)
+    for f in ARRAY_FIELDS:  # bit for bit, not to a tolerance
+        assert getattr(a.geometry, f).tobytes() == getattr(b.geometry, f).tobytes(), f
+        assert getattr(a.geometry, f).shape == getattr(b.geometry, f).shape, f
+    assert a.errors.keys() == b.errors.keys()
+    for k, v in a.errors.items():
+        assert (v is None and b.errors[k] is None) or np.array_equal(v, b.errors[k]), k
+    assert (a.assembly is None) == (b.assembly is None) and (a.loaded is None) == (b.loaded is None)
+
+
+def test_load_cases_equals_loading_one_by_one(tmp_path):
+    from engine.casefile import case_paths, load_case, load_cases
+
+    paths = case_paths(case_directory(tmp_path / "cases"))
+    for a, b in zip(load_cases(paths), [load_case(p) for p in paths], strict=True):
+        _same_case(a, b)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(-0.004, 0.004), st.floats(0.0, 0.003), st.sampled_from([None, 0.001, -0.002]),
+                          st.booleans()), min_size=2, max_size=6))
+def test_load_cases_of_one_design_equal_each_case_alone(draws):
+    """Cases of one design batched into one geometry: each row is its own case's geometry bit for bit
+    (per-pin errors given or null, scalars present or absent)."""
+    import tempfile
+
+    from engine.casefile import load_case, load_cases
+
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = []
+        for i, (a_rp, re, a_a, with_pins) in enumerate(draws):
+            errors = {"A_Rp": [a_rp * (k % 3 - 1) for k in range(11)] if with_pins else None,
+                      "Re": [re] * 11, "Re_theta": [0.1 * k for k in range(11)], "Fp": abs(a_rp)}
+            if a_a is not None:
+                errors["A_A"] = a_a
+            path = Path(tmp) / f"c{i}.json"
+            path.write_text(json.dumps({"design": {"nc": 10, "Rp": 30.0, "Rrp": 3.0, "e": 1.1},
+                                        "modification": {"dRp": 0.01, "dRrp": 0.03}, "errors": errors}))
+            paths.append(path)
+        for a, b in zip(load_cases(paths), [load_case(p) for p in paths], strict=True):
+            _same_case(a, b)
+
+
+def test_a_directory_with_bad_files_names_the_first_as_one_by_one(tmp_path):
+    """A geometry error in an early file and a JSON error in a later one: the early file is named (the
+    batched build would otherwise meet the JSON error first), exit 2, nothing on stdout."""
+    folder = tmp_path / "cases"
+    folder.mkdir()
+    good = json.loads((REFERENCE / "cases" / "appendix1_set1.json").read_text())
+    for i in range(4):
+        (folder / f"c{i}.json").write_text(json.dumps(good))
+    undercut = json.loads(json.dumps(good))
+    undercut["modification"]["dRrp"] = 20.0
+    (folder / "c1.json").write_text(json.dumps(undercut))
+    (folder / "c3.json").write_text("{not json")
+    result = CliRunner().invoke(app, ["analyze", "--case", str(folder), "--json", "--maxima", "grid"])
+    assert result.exit_code == 2 and result.stdout == ""
+    assert "c1.json" in result.stderr and "modification.dRrp" in result.stderr and "c3.json" not in result.stderr
+    # an empty directory given after a directory with a bad file: the bad file is named first
+    (tmp_path / "empty").mkdir()
+    result = CliRunner().invoke(app, ["analyze", "--case", str(folder), "--case", str(tmp_path / "empty")])
+    assert result.exit_code == 2 and "c1.json" in result.stderr
+    result = CliRunner().invoke(app, ["analyze", "--case", str(folder / "c0.json"), "--case", str(tmp_path / "empty")])
+    assert result.exit_code == 2 and "holds no *.json" in result.stderr

@@ -93,3 +93,15 @@ def test_samples_needed_of_the_config__equals_samples_to_demonstrate(pc, confide
     from pipelines.settings.sections import samples_needed
 
     assert samples_needed(pc, confidence) == samples_to_demonstrate(pc, 0, confidence)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(1e-6, 0.5), st.floats(0.5, 0.999))
+def test_samples_needed_is_the_fewest_reducers_that_demonstrate_pc(pc, confidence):
+    """The configuration's N (``samples = "auto"``) is the bound's own answer: with n reducers and no
+    failure the Clopper–Pearson bound is <= pc, with n − 1 it is not (one definition, pipelines.model.bounds)."""
+    from pipelines.settings.sections import samples_needed
+
+    n = samples_needed(pc, confidence)
+    assert upper_bound(0, n, confidence) <= pc
+    assert n == 1 or upper_bound(0, n - 1, confidence) > pc

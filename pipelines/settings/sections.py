@@ -44,22 +44,12 @@ EXECUTOR_KINDS = ("local", "dask")
 
 
 def samples_needed(pc: float, confidence: float) -> int:
-    """Fewest reducers whose Clopper–Pearson bound with no failure is <= ``pc`` (29 956 for 1e-4 at 0.95).
+    """Fewest reducers whose Clopper–Pearson bound with no failure is <= ``pc`` (29 956 for 1e-4 at 0.95):
+    :func:`pipelines.model.bounds.samples_to_demonstrate` with k = 0, the one definition (imported when
+    called: scipy.stats stays out of the configuration's import)."""
+    from ..model.bounds import samples_to_demonstrate
 
-    With no failure the bound is 1 − (1 − c)^(1/n), so n = ⌈ln(1 − c)/ln(1 − pc)⌉ (checked and
-    nudged against floating-point rounding; equals ``reliability.bounds.samples_to_demonstrate``).
-    """
-    import math
-
-    def bound(n: int) -> float:
-        return -math.expm1(math.log1p(-confidence) / n)
-
-    n = max(1, math.ceil(math.log1p(-confidence) / math.log1p(-pc)))
-    while bound(n) > pc:
-        n += 1
-    while n > 1 and bound(n - 1) <= pc:
-        n -= 1
-    return n
+    return samples_to_demonstrate(pc, 0, confidence)
 
 
 class SettingError(ValueError):
