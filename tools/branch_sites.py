@@ -30,6 +30,9 @@ PATTERNS = {
     "profile_model ==": re.compile(r"profile_model\W{0,3}\s*(?:==|!=)"),
 }
 
+#: the one dispatch point over the reducer kind (issue 19): its sites are the tests the others ask it for
+DISPATCH_POINTS = ("pipelines/model/reducer.py",)
+
 
 def code_lines(text: str) -> list[tuple[int, str]]:
     """(line number, code) with comments and string-only statements (docstrings) blanked."""
@@ -81,13 +84,16 @@ def main(argv=None) -> int:
                 files[name] = subprocess.run(["git", "show", f"{args.rev}:{name}"], check=True, capture_output=True,
                                              text=True).stdout
     else:
-        for d in args.dirs:
-            for p in sorted(Path(d).rglob("*.py")):
+        for d in args.dirs:  # a folder (every *.py below it) or one file
+            for p in ([Path(d)] if Path(d).is_file() else sorted(Path(d).rglob("*.py"))):
                 files[str(p)] = p.read_text(encoding="utf-8")
     sites = count(files)
     total = sum(len(v) for v in sites.values())
     print(f"{total} model-kind branch sites in {len(sites)} files ({', '.join(args.dirs)}"
           f"{', ' + args.rev if args.rev else ''})")
+    inside = sum(len(v) for k, v in sites.items() if k in DISPATCH_POINTS)
+    if inside:
+        print(f"  ({total - inside} outside the one dispatch point, {inside} in it: {', '.join(DISPATCH_POINTS)})")
     for path, rows in sorted(sites.items(), key=lambda kv: (-len(kv[1]), kv[0])):
         print(f"  {len(rows):3d}  {path}")
         if args.verbose:

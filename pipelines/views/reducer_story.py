@@ -17,9 +17,9 @@ import math
 import numpy as np
 import polars as pl
 
-from engine.analysis import analyze, input_grid_deg
+from engine.analysis import input_grid_deg
 from engine.casefile import PITCH_KEY
-from engine.suprema import KEYS as SUPREMA_KEYS, reducer_suprema
+from engine.suprema import KEYS as SUPREMA_KEYS
 from engine.geometry import Design, Modification, geometry_from_errors, nominal_pin_angles, tooth_angles
 
 from .diagnose import Nominal, part_deviations
@@ -28,6 +28,7 @@ from ..lake.assembly_convert import is_assembly_table, table_to_assembly
 from ..lake.convert import table_to_geometry
 from ..support.jsonable import list_with_nulls
 from ..model.measured_eval import assembly_profiles, assembly_trace_teeth, measured_profiles, trace_teeth
+from ..model.reducer import Reducer
 
 
 class ReducerNotFound(LakeError):
@@ -101,15 +102,30 @@ def reducer_geometry(lake: Lake, sample_run: str, index: int):
 
 def reducer_assembly(lake: Lake, sample_run: str, index: int):
     """The reducer's ``AssemblyGeometry`` when it is an assembly, else None."""
-    table = lake.read("samples", sample_run).filter(pl.col("sample_index") == index).drop("run_id").to_arrow()
-    return table_to_assembly(table) if is_assembly_table(table) else None
+    return reducer_of(lake, sample_run, index, profiles=False).assembly
 
 
-def _suprema(method: str, grid, solver: str, **model) -> dict | None:
+def reducer_of(lake: Lake, sample_run: str, index: int, profiles: bool = True, teeth: bool = False) -> Reducer:
+    """The reducer ``index`` of ``sample_run`` as one :class:`pipelines.model.reducer.Reducer`, any kind:
+    with its traced disks' profiles as the evaluation used them (``profiles``) and their traces as the
+    lake holds them (``teeth``). The one place this module learns which kind the lake holds."""
+    table = lake.read("samples", sample_run).filter(pl.col("sample_index") == index).drop("run_id")
+    geometry = table_to_geometry(table)
+    arrow = table.to_arrow()
+    if not is_assembly_table(arrow):
+        trace = trace_teeth(lake, sample_run).get(index) if teeth else None
+        return Reducer.of(geometry, None, measured_profiles(lake, sample_run).get(index) if profiles else None,
+                          {} if trace is None else {1: trace})
+    return Reducer.of(geometry, table_to_assembly(arrow),
+                      assembly_profiles(lake, sample_run).get(index) if profiles else None,
+                      assembly_trace_teeth(lake, sample_run)[0].get(index, {}) if teeth else {})
+
+
+def _suprema(method: str, grid, solver: str, reducer: Reducer) -> dict | None:
     """The maxima over the continuous angle (as 1-element arrays) when the evaluation refined them."""
     if method != "refined":
         return None
-    values = reducer_suprema(grid[0], grid[1], step_deg=grid[2], solver=solver, **model)
+    values = reducer.suprema(grid[0], grid[1], grid[2], solver)
     return {k: np.array([values[k]]) for k in SUPREMA_KEYS}
 
 
@@ -162,26 +178,10 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
     if step_deg is not None:
         grid = (grid[0], grid[1], step_deg)
     solver = solver or (result["solver"] if result else "exact")
-    assembly = reducer_assembly(lake, sample_run, index)
-    limits = None
-    profile = None
-    if assembly is not None:  # the output's maxima, obtained as its evaluation obtained them
-        from engine.assembly import analyze_assembly
-
-        from ..model.assembly_limits import limits as assembly_limits
-
-        profiles = assembly_profiles(lake, sample_run).get(index)  # its traced disks, as the evaluation used them
-        profile = profiles  # with a traced disk the result is the measured model's
-        analysis = analyze_assembly(assembly, input_grid_deg(*grid), solver, profiles=profiles)
-        method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
-        refined = _suprema(method, grid, solver, assembly=assembly, profiles=profiles)
-        limits = assembly_limits(assembly, analysis)
-    else:
-        geometry = reducer_geometry(lake, sample_run, index)
-        profile = measured_profiles(lake, sample_run).get(index)  # its disk's trace, as the evaluation used it
-        analysis = analyze(geometry, input_grid_deg(*grid), solver, profile=profile)
-        method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
-        refined = _suprema(method, grid, solver, geometry=geometry, profile=profile)
+    reducer = reducer_of(lake, sample_run, index)  # its traced disks as the evaluation used them
+    analysis = reducer.analyze(input_grid_deg(*grid), solver)  # maxima obtained as its evaluation obtained them
+    method = (result or {}).get("maxima_method") or ("refined" if result is None else f"grid {grid[2]:g}°")
+    refined = _suprema(method, grid, solver, reducer)
     params = lake.run_info(sample_run)["parameters"]
     deviations = part_deviations(lake, sample_run, [index], results_run=(result or {}).get("run_id")) \
         .sort("zone_ratio", descending=True)
@@ -189,9 +189,9 @@ def story(lake: Lake, ref: str, step_deg: float | None = None, solver: str | Non
             "held_by": held,
             "results": result, "verdict": verdict_of(result), "analysis": analysis, "solver": solver, "grid_deg": grid,
             "maxima_method": method, "refined": refined,
-            "profile_model": "parametric" if profile is None else "measured",
+            "profile_model": reducer.profile_model,
             "deviations": deviations, "zones_source": Nominal.of_run(lake, sample_run, (result or {}).get("run_id")).zones_source,
-            "assembly": None if assembly is None else {"disks": assembly.disks, "nw": assembly.nw, "limits": limits}}
+            "assembly": reducer.summary(reducer.limits(analysis))}
 
 
 def _case_errors(geometry, design: Design, modification: Modification) -> dict:
@@ -221,23 +221,17 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9, lot: str | None = 
     d = lake.read("designs", sample_run).row(0, named=True)
     design = Design(d["nc"], d["Rp_mm"], d["Rrp_mm"], d["e_mm"])
     modification = Modification(d["dRp_mm"], d["dRrp_mm"])
-    assembly = reducer_assembly(lake, sample_run, index)
-    disks = [reducer_geometry(lake, sample_run, index)] if assembly is None else \
-        [_disk_of(assembly, k) for k in range(assembly.disks)]
-    teeth = trace_teeth(lake, sample_run).get(index) if assembly is None else None
-    disk_teeth = assembly_trace_teeth(lake, sample_run)[0].get(index, {}) if assembly is not None else {}
+    reducer = reducer_of(lake, sample_run, index, profiles=False, teeth=True)
     diff = pitch = 0.0
     per_disk = []
-    for k, geometry in enumerate(disks):
+    for k, geometry in enumerate(reducer.disk_geometries()):
         errors = _case_errors(geometry, design, modification)
         rebuilt = geometry_from_errors(design, modification, **errors)
         diff = max(diff, *(float(np.max(np.abs(np.asarray(getattr(rebuilt, f)) - np.asarray(getattr(geometry, f)))))
                            for f in ("pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm")))
-        if teeth is not None:  # the disk's measured trace holds its form and pitch (docs/measured-profiles.md)
-            errors.update(D_A=0.0, Fp=0.0)
-        elif k + 1 not in disk_teeth:
+        if reducer.trace_of(k + 1) is None:  # a traced disk's trace holds its form and pitch (below)
             off = float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad))) * (design.Rp - design.Rrp)
-            if off > tolerance_mm and assembly is None:  # measured per-tooth pitch (a CMM's output): as it is
+            if off > tolerance_mm and reducer.takes_tooth_pitch:  # measured per-tooth pitch (a CMM's output): as it is
                 errors["Fp"] = 0.0
                 errors[PITCH_KEY] = [float(v) for v in geometry.tooth_angle_rad[0] * (design.Rp - design.Rrp)]
             else:
@@ -257,23 +251,14 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9, lot: str | None = 
             "design": {"nc": design.nc, "np": design.np, "Rp": design.Rp, "Rrp": design.Rrp, "e": design.e},
             "modification": {"dRp": modification.dRp, "dRrp": modification.dRrp},
             "errors": errors, "input": grid}
-    if teeth is not None:
-        case["profile"] = {"teeth": [t.tolist() for t in teeth]}
-    if assembly is not None:
-        case, more = _assembly_case(case, assembly, per_disk, design, modification, lake, sample_run)
+    if not reducer.is_one_disk:  # the case file's layout of N disks and output pins
+        case, more = _assembly_case(case, reducer.assembly, per_disk, design, modification, lake, sample_run)
         diff = max(diff, more)
-        if disk_teeth:  # traced disks: their traces, D_A and Fp 0 (docs/assemblies.md, measured disk profiles)
-            for d in disk_teeth:
-                case["errors"]["disk"][d - 1].update(D_A=0.0, Fp=0.0)
-            case["profiles"] = [None if d not in disk_teeth else {"teeth": [t.tolist() for t in disk_teeth[d]]}
-                                for d in range(1, assembly.disks + 1)]
+    for d, disk_errors in enumerate(reducer.case_disk_errors(case), 1):
+        if reducer.trace_of(d) is not None:  # traced disks: their traces, D_A and Fp 0 (docs/measured-profiles.md)
+            disk_errors.update(D_A=0.0, Fp=0.0)
+    case.update(reducer.case_profiles())
     return case, max(diff, pitch)
-
-
-def _disk_of(g, d: int):
-    from ..model.assembly_errors import disk_geometry
-
-    return disk_geometry(g, d)
 
 
 def _assembly_case(case: dict, g, per_disk: list[dict], design: Design, modification: Modification, lake: Lake,
