@@ -82,7 +82,7 @@ def analyze_command(
                 from ..views.loaded_output import loaded_record
 
                 record["loaded"] = loaded_record(*loaded_results[c.name])
-            typer.echo(json_line(record))
+            typer.echo(json_line(record), color=True)  # JSON escapes control characters: no ANSI scan of 30 kB
         else:
             typer.echo("\n".join(summary_lines(c.name, c.path, a, refined)))
             if loaded is not None:

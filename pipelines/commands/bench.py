@@ -14,6 +14,7 @@ from .common import fail
 #: name -> (module:function, keyword arguments for the full run, for the --quick run)
 BENCHMARKS = {
     "kernels": ("benchmarks.kernels:bench_kernels", {}, {}),
+    "analyze_dir": ("benchmarks.analyze_dir:bench_analyze_dir", {"cases": 500}, {"cases": 100, "rounds": 1}),
     "assembly": ("benchmarks.assembly:bench_assembly", {}, {}),
     "assembly_batch": ("benchmarks.assembly:bench_assembly_batch", {}, {"count": 40}),
     "evaluate": ("benchmarks.evaluate:bench_evaluate",
