@@ -16,7 +16,10 @@ at most 8 Mi rows: 2 segments, 10 files; pipelines/lake/compact.py). Timed, each
 * ``lake_query_10k_runs_s``: ``cyclo query runs`` end to end as the command runs it: connect, the
   runs query, its rows formatted (target 1 s);
 * ``lake_reliability_1e7_rows_s``: ``run_query(lake, "reliability")`` over every results row of the
-  lake, Clopper-Pearson bounds included (target 2 s).
+  lake, Clopper-Pearson bounds included (target 2 s): the median of ``reliability_repeat``; ``_first_s``
+  the first of them (the process's lazy imports included), ``_cpu_s`` the median CPU seconds of all
+  the process's threads (DuckDB's), which the other processes' load does not inflate as much as the
+  wall; ``lake_load_1min`` the load average when it ended.
 """
 from __future__ import annotations
 
@@ -65,7 +68,13 @@ def fixture_root(runs: int, rows: int) -> Path:
 def build_fixture(root: Path, runs: int = 10_000, rows: int = 1_000, seed: int = 21) -> Path:
     """A lake of ``runs`` evaluate runs of ``rows`` results rows each at ``root`` (reused if complete)."""
     done = root / "_fixture_complete"
-    if done.is_file() and done.read_text() == f"{runs} {rows} compacted":
+    compacted = any((root / "segments").glob("segment=*"))  # a marker shared by a hard-linked copy is no proof
+    if done.is_file() and done.read_text() == f"{runs} {rows} compacted" and compacted:
+        return root
+    if done.is_file() and done.read_text() == f"{runs} {rows} compacted":  # marker without segments: compact
+        done.unlink()
+        compact(Lake(root))
+        done.write_text(f"{runs} {rows} compacted")
         return root
     if done.is_file() and done.read_text() == f"{runs} {rows}":  # built before compaction: compacted now
         compact(Lake(root))
@@ -104,15 +113,22 @@ def build_fixture(root: Path, runs: int = 10_000, rows: int = 1_000, seed: int =
 
 
 def _median(fn, repeat: int) -> float:
-    times = []
+    return _timed(fn, repeat)[0]
+
+
+def _timed(fn, repeat: int) -> tuple[float, float, float]:
+    """(median wall s, median CPU s of this process, all its threads (DuckDB's included), first wall s)."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        t = time.perf_counter()
+        c, t = os.times(), time.perf_counter()
         fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+        walls.append(time.perf_counter() - t)
+        c2 = os.times()
+        cpus.append(c2.user - c.user + c2.system - c.system)
+    return statistics.median(walls), statistics.median(cpus), walls[0]
 
 
-def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliability_repeat: int = 1) -> dict:
+def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliability_repeat: int = 3) -> dict:
     """Open, ``query runs`` and a reliability query of a lake of ``runs`` runs (fixture built once)."""
     import io
     from contextlib import redirect_stdout
@@ -154,6 +170,8 @@ def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliabili
                                                                     classic.column("files").to_pylist()))
     stats += sum(1 + len(e["table_dirs"]) + len(e["files"]) for e in rec.segments)
     tag = f"{runs // 1000}k" if runs % 1000 == 0 else str(runs)
+    rel = f"lake_reliability_{runs * rows:.0e}_rows".replace("+", "")
+    rel_wall, rel_cpu, rel_first = _timed(reliability, reliability_repeat)
     return {
         f"lake_fixture_{tag}_runs_build_s": build_s,
         f"lake_index_read_{tag}_runs_s": _median(read_index, repeat),
@@ -161,5 +179,8 @@ def bench_lake(runs: int = 10_000, rows: int = 1_000, repeat: int = 3, reliabili
         f"lake_verify_{tag}_runs_stats": stats,
         f"lake_open_{tag}_runs_s": _median(open_, repeat),
         f"lake_query_{tag}_runs_s": _median(query_runs, repeat),
-        f"lake_reliability_{runs * rows:.0e}_rows_s".replace("+", ""): _median(reliability, reliability_repeat),
+        f"{rel}_s": rel_wall,
+        f"{rel}_first_s": rel_first,  # the first call of the process: its lazy imports included
+        f"{rel}_cpu_s": rel_cpu,  # CPU seconds of every thread: comparable under another load
+        "lake_load_1min": os.getloadavg()[0],
     }

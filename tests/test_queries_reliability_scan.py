@@ -133,3 +133,49 @@ def test_reliability__duckdb_streams_one_results_scan_with_no_materialised_cte(t
     assert len(re.findall(r"READ_PARQUET|PARQUET_SCAN", new)) == 3, new  # results, assemblies, inspections
     assert "CTE" not in new, new
     assert "CTE" in _plan(con, OLD_SQL)  # what the test would catch coming back
+
+
+def test_reliability__a_run_with_two_solvers_and_grids_reports_the_least_of_each_as_the_two_scan_query(tmp_path):
+    """The text and grid columns of a run are min() over its rows, as in the query replaced (not
+    any_value(), whose pick would depend on the scan order): a sensitivity run may hold sweeps on
+    two solvers and grids. The first rows written are the larger values, so a pick of the first row fails."""
+    lake = Lake(tmp_path / "lake")
+    rng = np.random.default_rng(5)
+    n = 50
+    parts = []
+    for solver, step in (("tpdpm", 10.0), ("exact", 1.0)):
+        out = {"max_ke_arcsec": rng.gamma(4.0, 12.0, n), "max_backlash_arcsec": rng.normal(450.0, 25.0, n),
+               "n_interfering_angles": np.zeros(n, np.int32), "min_clearance_mm": np.full(n, 0.01),
+               "is_interfering": np.zeros(n, bool)}
+        parts.append(results_to_table(out, sample_run_id=f"s-{solver}", sample_index=np.arange(n), serial=[None] * n,
+                                      solver=solver, start_deg=0, stop_deg=360, step_deg=step,
+                                      ke_limit_arcsec=60.0, backlash_limit_arcsec=480.0))
+    with lake.run("sensitivity", {"v": 1}, run_id="sens-two") as w:
+        for t in parts:
+            w.write("results", t)
+    con = lake.connect()
+    con.execute(FAILURE_MACRO_SQL)
+    old, new = _run(con, OLD_SQL, {}), _run(con, NEW.sql, {})
+    assert new.select("solver", "step_deg", "sample_run_id").row(0) == ("exact", 1.0, "s-exact")
+    assert_frame_equal(new, old, check_exact=False, rel_tol=1e-9, abs_tol=1e-9)
+
+
+def test_clopper_pearson__betaincinv_is_scipy_stats_beta_ppf_bit_for_bit():
+    """pipelines/model/bounds.py takes the beta quantile from scipy.special (no scipy.stats import, about
+    1.3 CPU-s of every `cyclo query reliability`): the very values scipy.stats.beta.ppf gave."""
+    from scipy.stats import beta
+
+    from pipelines.model.bounds import clopper_pearson_arrays, clopper_pearson_interval
+
+    rng = np.random.default_rng(21)
+    n = np.concatenate([np.arange(1, 400), rng.integers(1, 10**7, 3000)]).astype(float)
+    k = np.minimum(np.floor(rng.random(n.size) * (n + 1)), n)
+    for level in (0.9, 0.95, 0.99):
+        q = (1.0 + level) / 2.0
+        lower, upper = clopper_pearson_arrays(k, n, level)
+        want_lo = np.where(k > 0, beta.ppf(1.0 - q, k, n - k + 1), 0.0)
+        want_up = np.where(k < n, beta.ppf(q, k + 1, n - k), 1.0)
+        np.testing.assert_array_equal(lower, want_lo)
+        np.testing.assert_array_equal(upper, want_up)
+    q = (1.0 + 0.95) / 2.0
+    assert clopper_pearson_interval(3, 100) == (float(beta.ppf(1.0 - q, 3, 98)), float(beta.ppf(q, 4, 97)))

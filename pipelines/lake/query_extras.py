@@ -34,12 +34,12 @@ def add_clopper_pearson(frame: pl.DataFrame, level: float = 0.95) -> pl.DataFram
 def reliability_clopper_pearson(frame: pl.DataFrame, params: dict | None = None) -> pl.DataFrame:
     """Replace the SQL's Wilson score bounds of ``queries/reliability.sql`` by exact two-sided
     Clopper–Pearson bounds at the level of its ``$z`` (95 % by default), from the counts."""
-    from scipy.stats import norm
+    from scipy.special import ndtr  # what scipy.stats.norm.cdf computes, without importing scipy.stats
 
     from ..model.bounds import clopper_pearson_arrays
 
     z = float((params or {}).get("z") or 1.959963984540054)
-    level = 2.0 * norm.cdf(z) - 1.0
+    level = 2.0 * float(ndtr(z)) - 1.0
     n = frame["n_samples"].cast(pl.Float64).to_numpy()
     columns = []
     for mode in ("ke", "backlash"):

@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.stats import beta
+# scipy.stats.beta.ppf(q, a, b) is scipy.special.betaincinv(a, b, q) (the same Boost quantile, bit for bit:
+# tests/test_queries_reliability_scan.py); scipy.special spares every importer scipy.stats (about 1.3 CPU-s)
+from scipy.special import betaincinv
 
 
 def _check(k: int, n: int) -> None:
@@ -31,7 +33,7 @@ def upper_bound(k: int, n: int, confidence: float = 0.95) -> float:
     _check_level("confidence", confidence)
     if k == n:
         return 1.0
-    return float(beta.ppf(confidence, k + 1, n - k))
+    return float(betaincinv(k + 1, n - k, confidence))
 
 
 def lower_bound(k: int, n: int, confidence: float = 0.95) -> float:
@@ -40,7 +42,7 @@ def lower_bound(k: int, n: int, confidence: float = 0.95) -> float:
     _check_level("confidence", confidence)
     if k == 0:
         return 0.0
-    return float(beta.ppf(1.0 - confidence, k, n - k + 1))
+    return float(betaincinv(k, n - k + 1, 1.0 - confidence))
 
 
 def clopper_pearson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
@@ -66,10 +68,10 @@ def clopper_pearson_arrays(k, n, level: float = 0.95):
     upper = np.full(k.shape, np.nan)
     lo = ok & (k > 0)
     lower[ok & (k == 0)] = 0.0
-    lower[lo] = beta.ppf(1.0 - one_sided, k[lo], n[lo] - k[lo] + 1)
+    lower[lo] = betaincinv(k[lo], n[lo] - k[lo] + 1, 1.0 - one_sided)
     up = ok & (k < n)
     upper[ok & (k == n)] = 1.0
-    upper[up] = beta.ppf(one_sided, k[up] + 1, n[up] - k[up])
+    upper[up] = betaincinv(k[up] + 1, n[up] - k[up], one_sided)
     return lower, upper
 
 
