@@ -4,6 +4,7 @@
 "design": {"nc": 10, "Rp": 30, "Rrp": 3, "e": 1.1, "disks": 2},
 "errors": {"A_Rrp": [...], ..., "disk": [{"D_A": 0.004, "Fp": 0.005, "A_A": 0.001,
                                           "crank_phase_error_rad": 0.0002}, {...}]},
+  (a disk's measured per-tooth pitch: "tooth_pitch_deviation_mm": [nc numbers] in its errors.disk entry, Fp 0)
 "output": {"nw": 8, "Rw": 18, "rw": 3, "rh": 4.12,
            "errors": {"A_Rw": [nw], "A_Tw": [nw], "A_rw": [nw], "A_Rh": [[nw], [nw]], "A_Th": ..., "A_rh": ...}}
 ```
@@ -19,6 +20,39 @@ from .errors import ERRORS
 from .geometry import GeometryError
 
 OUTPUT_KEYS = {"nw", "Rw", "rw", "rh", "errors"}
+#: a disk's per-tooth pitch in a case file (``errors`` of one disk, ``errors.disk[d]`` of an assembly): each
+#: tooth's cumulative pitch deviation, tooth 1 first, mm as an arc at Rp − Rrp (what a CMM reports)
+PITCH_KEY = "tooth_pitch_deviation_mm"
+
+
+def tooth_pitch_rad(path, field: str, value, design, fp) -> "np.ndarray":
+    """The tooth rotations (rad, nc) of a case file's per-tooth pitch ``value`` at ``field`` (errors raise
+    ``CaseFileError`` naming it): nc numbers, no Fp beside them, each within 10 % of Rp − Rrp."""
+    import numpy as np
+
+    if not isinstance(value, list) or len(value) != design.nc:
+        _fail(path, field, f"must be a list of {design.nc} numbers (one per tooth, tooth 1 first)")
+    if fp:
+        _fail(path, field, "give either the per-tooth pitch or Fp (its model), not both")
+    arc = np.array([_number(path, f"{field}[{k + 1}]", x) for k, x in enumerate(value)])
+    if np.any(np.abs(arc) > 0.1 * (design.Rp - design.Rrp)):
+        _fail(path, field, "a tooth turned by more than 10 % of Rp − Rrp is no pitch deviation (mm expected)")
+    return arc / (design.Rp - design.Rrp)
+
+
+def with_disk_tooth_pitch(assembly: AssemblyGeometry, pitch_rad: list) -> AssemblyGeometry:
+    """``assembly`` with disk d's teeth turned by ``pitch_rad[d]`` (rad, nc; None: as its Fp model made them)."""
+    import dataclasses
+
+    import numpy as np
+
+    if all(p is None for p in pitch_rad):
+        return assembly
+    teeth = np.array(assembly.tooth_angle_rad, dtype=float, copy=True)
+    for d, p in enumerate(pitch_rad):
+        if p is not None:
+            teeth[:, d, :] = p
+    return dataclasses.replace(assembly, tooth_angle_rad=np.ascontiguousarray(teeth))
 
 
 def _fail(path, field, message):
@@ -46,8 +80,9 @@ def _check_offsets(path, field: str, values: dict, e: float) -> None:
             _fail(path, f"{field}.{k}", f"{what} must be positive (e = {e:g} mm), got {k} = {v:.6g} mm")
 
 
-def _disk_errors(path, errors_block: dict, disks: int, e: float | None = None) -> list[dict]:
-
+def _disk_errors(path, errors_block: dict, disks: int, e: float | None = None, design=None) -> list[dict]:
+    """Each disk's errors (``errors.disk``, or the top level's for every disk); with ``design``, a disk's
+    per-tooth pitch as rotations under ``PITCH_KEY`` (rad)."""
     top = [k for k in DISK_ERROR_NAMES if k in ERRORS and errors_block.get(k) is not None]
     listed = errors_block.get("disk")
     if listed is None:
@@ -64,10 +99,14 @@ def _disk_errors(path, errors_block: dict, disks: int, e: float | None = None) -
         field = f"errors.disk[{d + 1}]"
         if not isinstance(entry, dict):
             _fail(path, field, f"must be an object, got {type(entry).__name__}")
-        unknown = set(entry) - set(DISK_ERROR_NAMES)
+        unknown = set(entry) - set(DISK_ERROR_NAMES) - {PITCH_KEY}
         if unknown:
-            _fail(path, f"{field}.{sorted(unknown)[0]}", f"unknown key (allowed: {', '.join(DISK_ERROR_NAMES)})")
-        out.append({k: _number(path, f"{field}.{k}", v) for k, v in entry.items() if v is not None})
+            _fail(path, f"{field}.{sorted(unknown)[0]}",
+                  f"unknown key (allowed: {', '.join([*DISK_ERROR_NAMES, PITCH_KEY])})")
+        out.append({k: _number(path, f"{field}.{k}", v) for k, v in entry.items() if v is not None and k != PITCH_KEY})
+        if entry.get(PITCH_KEY) is not None and design is not None:
+            out[-1][PITCH_KEY] = tooth_pitch_rad(path, f"{field}.{PITCH_KEY}", entry[PITCH_KEY], design,
+                                                 out[-1].get("Fp"))
         if e is not None:
             _check_offsets(path, field, out[-1], e)
     return out
@@ -119,12 +158,14 @@ def parse_assembly(path, raw: dict, design_block: dict, errors_block: dict, erro
     disks = _number(path, "design.disks", design_block.get("disks", 1), integer=True)
     if disks < 1:
         _fail(path, "design.disks", f"must be an integer >= 1, got {disks}")
-    disk_errors = _disk_errors(path, errors_block, disks, design.e)
+    disk_errors = _disk_errors(path, errors_block, disks, design.e, design)
+    pitch = [d.pop(PITCH_KEY, None) for d in disk_errors]  # measured per-tooth pitch instead of the Fp model
     output, output_errors = _output(path, raw, disks, design, modification)
     pin_errors = {k: v for k, v in errors.items() if ERRORS[k].per_pin}
     try:
-        return assembly_from_errors(design, modification, disks=disks, disk_errors=disk_errors, output=output,
-                                    output_errors=output_errors, **pin_errors).validate()
+        return with_disk_tooth_pitch(assembly_from_errors(
+            design, modification, disks=disks, disk_errors=disk_errors, output=output, output_errors=output_errors,
+            **pin_errors), pitch).validate()
     except GeometryError as exc:
         _fail(path, CASE_FIELDS.get(exc.field, exc.field), exc.message)
 
@@ -154,5 +195,7 @@ def parse_profiles(path, raw: dict, errors_block: dict, disks: int, design, modi
             errs, field = {k: errors_block.get(k) for k in ("D_A", "Fp")}, "errors"
         else:
             errs, field = per_disk[d], f"errors.disk[{d + 1}]"
+            if isinstance(errs, dict) and errs.get(PITCH_KEY) is not None:
+                _fail(path, f"{field}.{PITCH_KEY}", "a traced disk's profile holds its own pitch: give one or the other")
         out.append(_profile(path, {key: block}, design, modification, errs, key, field))
     return tuple(out)

@@ -18,7 +18,7 @@ from .geometry import (
     check_design_space,
     geometry_from_errors,
 )
-from .assembly_case import _check_offsets, parse_assembly, parse_profiles
+from .assembly_case import PITCH_KEY, _check_offsets, parse_assembly, parse_profiles, tooth_pitch_rad  # noqa: F401
 from .case_parts import CASE_FIELDS, CaseFileError, _block, _number, _profile  # noqa: F401 (re-exported)
 from .measured_profile import MeasuredProfile
 
@@ -130,26 +130,11 @@ def _errors(path, block: dict, np_: int) -> dict:
     return errors
 
 
-#: the case file's per-tooth pitch (one disk): each tooth's cumulative pitch deviation, tooth 1 first, mm as an
-#: arc at Rp − Rrp (what a CMM reports; ``cyclo export-case`` writes it for pitch that the Fp model cannot express)
-PITCH_KEY = "tooth_pitch_deviation_mm"
-
-
 def _with_tooth_pitch(path, geometry, block: dict, errors: dict, design):
     """``geometry`` with its teeth turned by ``errors.tooth_pitch_deviation_mm`` (instead of Fp's Eq. 3.2)."""
     import dataclasses
 
-    v = block[PITCH_KEY]
-    if not isinstance(v, list) or len(v) != design.nc:
-        raise CaseFileError(path, f"errors.{PITCH_KEY}", f"must be a list of {design.nc} numbers (one per tooth, "
-                            "tooth 1 first)")
-    if errors.get("Fp"):
-        raise CaseFileError(path, f"errors.{PITCH_KEY}", "give either the per-tooth pitch or Fp (its model), not both")
-    arc = np.array([_number(path, f"errors.{PITCH_KEY}[{k + 1}]", x) for k, x in enumerate(v)])
-    if np.any(np.abs(arc) > 0.1 * (design.Rp - design.Rrp)):
-        raise CaseFileError(path, f"errors.{PITCH_KEY}", "a tooth turned by more than 10 % of Rp − Rrp is no "
-                            "pitch deviation (mm expected)")
-    theta = (arc / (design.Rp - design.Rrp))[None, :]
+    theta = tooth_pitch_rad(path, f"errors.{PITCH_KEY}", block[PITCH_KEY], design, errors.get("Fp"))[None, :]
     return dataclasses.replace(geometry, tooth_angle_rad=np.ascontiguousarray(theta))
 
 
@@ -195,7 +180,8 @@ def parse_case(raw: dict, path: str | Path = "<case>") -> Case:
     if errors_block.get(PITCH_KEY) is not None and (d.get("disks", 1) != 1 or "disk" in errors_block
                                                     or raw.get("output") is not None or raw.get("profile") is not None):
         raise CaseFileError(path, f"errors.{PITCH_KEY}", "is for one disk with the ideal output and a parametric "
-                            "profile (a traced profile holds its own pitch)")
+                            "profile (an assembly's disk gives it in its errors.disk entry; a traced profile "
+                            "holds its own pitch)")
     if d.get("disks", 1) != 1 or "disk" in errors_block or raw.get("output") is not None:
         assembly = parse_assembly(path, raw, d, errors_block, errors, design, modification)
         geometry = assembly.disk(0)

@@ -35,6 +35,13 @@ def test_a_monte_carlo_page_lists_failing_samples_and_counts_the_near_ones(tmp_p
     assert "sample " in page and "errors outside their zones" in page
     # figures are captioned in words, not by their column names
     assert "<figcaption>max_ke_arcsec" not in page and "Histogram of max kinematic error (arcsec)" in page
+    # the Design table in words and units, the sampled zones as the lot page states zones (before: tz_A_Rrp_mm, dRp_mm)
+    design = page[page.index("<h2>Design</h2>"):]
+    design = design[:design.index("</table>")]
+    assert "tz_" not in design and "_mm<" not in design and "dRp_mm" not in design
+    assert "<th>pin-circle profile modification dRp (mm)</th><td>0.02</td>" in design
+    assert "<th>pin radius error A_Rrp: zone ±TZ/2</th><td>±1.25 µm</td>" in design
+    assert "<th>KE limit (arcsec)</th>" in design
 
 
 def test_cause_text_of_a_sampled_error_names_the_feature_not_a_missing_serial():
@@ -50,6 +57,6 @@ def test_a_two_disk_lot_page_shows_the_assembly_in_its_design_table(tmp_path):
     cli("evaluate", "lot", "--lake", lake, "--step-deg", "30", "--maxima", "grid", "--run-id", "ev")
     page = _page(lake, "ev", tmp_path / "r")
     assert "<th>assembly: disks</th><td>2</td>" in page
-    assert "output pins nw" in page and "disk hole radius rh_mm" in page
+    assert "output pins nw" in page and "<th>disk hole radius rh (mm)</th>" in page
     # no empty tz_* rows: a lot's parts are judged against the zones its Run table names
     assert "<th>tz_A_Rrp_mm</th>" not in page and "parts judged against the zones of" in page

@@ -212,8 +212,8 @@ def _case_errors(geometry, design: Design, modification: Modification) -> dict:
 def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9, lot: str | None = None) -> tuple[dict, float]:
     """The case file (a dict) of one reducer and the largest difference (mm) of its rebuilt geometry.
 
-    Per-tooth pitch deviations that do not follow the thesis's Fp model (Eq. 3.2) cannot be written
-    as a case file; the difference then exceeds ``tolerance_mm`` and :class:`ValueError` names it.
+    Per-tooth pitch deviations that do not follow the thesis's Fp model (Eq. 3.2) are written as they
+    are (``errors.tooth_pitch_deviation_mm``, Fp 0; an assembly's disk in its ``errors.disk`` entry).
     A reducer whose disk has a measured trace gets it as ``profile.teeth`` (D_A and Fp 0: the trace
     holds them), so the case analyses as the evaluation did.
     """
@@ -237,16 +237,12 @@ def case_of(lake: Lake, ref: str, tolerance_mm: float = 1e-9, lot: str | None = 
             errors.update(D_A=0.0, Fp=0.0)
         elif k + 1 not in disk_teeth:
             off = float(np.max(np.abs(rebuilt.tooth_angle_rad - geometry.tooth_angle_rad))) * (design.Rp - design.Rrp)
-            if off > tolerance_mm and assembly is None:  # measured per-tooth pitch (a CMM's output): as it is
+            if off > tolerance_mm:  # measured per-tooth pitch (a CMM's output): as it is, one disk or each of N
                 errors["Fp"] = 0.0
                 errors[PITCH_KEY] = [float(v) for v in geometry.tooth_angle_rad[0] * (design.Rp - design.Rrp)]
             else:
                 pitch = max(pitch, off)
         per_disk.append(errors)
-        if pitch > tolerance_mm:
-            raise ValueError(f"reducer {serial or ref}: disk {k + 1}'s per-tooth pitch deviations do not follow the "
-                             f"Fp model of a case file (Eq. 3.2; differ by {pitch * 1e3:.2f} µm at Rp − Rrp), and "
-                             "an assembly's case file has no per-tooth pitch yet")
     errors = per_disk[0]
     result = newest_results(lake, sample_run, index)
     grid = {"start_deg": 0.0, "stop_deg": 360.0, "step_deg": 1.0}
@@ -291,18 +287,25 @@ def _assembly_case(case: dict, g, per_disk: list[dict], design: Design, modifica
         from ..model.assembly_errors import nominal_output
 
         output = nominal_output(g)
-    errors = {k: v for k, v in per_disk[0].items() if k not in ("D_A", "Fp", "A_A")}
+    from engine.assembly_case import PITCH_KEY as pitch_key, with_disk_tooth_pitch
+
+    errors = {k: v for k, v in per_disk[0].items() if k not in ("D_A", "Fp", "A_A", pitch_key)}
     errors["disk"] = [{"D_A": p["D_A"], "Fp": p["Fp"], "A_A": p["A_A"],
-                       "crank_phase_error_rad": float(e["crank_phase_error_rad"][0, k])} for k, p in enumerate(per_disk)]
+                       "crank_phase_error_rad": float(e["crank_phase_error_rad"][0, k]),
+                       **({pitch_key: p[pitch_key]} if pitch_key in p else {})} for k, p in enumerate(per_disk)]
     case = {**case, "design": {**case["design"], "disks": g.disks}, "errors": errors}
     output_errors = None
     if g.has_output:
         output_errors = {k: e[k][0].tolist() for k in ("A_Rw", "A_Tw", "A_rw", "A_Rh", "A_Th", "A_rh")}
         case["output"] = {"nw": output.nw, "Rw": output.Rw, "rw": output.rw, "rh": output.rh, "errors": output_errors}
     ring = {k: v for k, v in errors.items() if k != "disk"}
-    rebuilt = assembly_from_errors(design, modification, disks=g.disks, disk_errors=errors["disk"],
-                                   output=output if g.has_output else None, output_errors=output_errors, **ring)
-    fields = ["pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm", "crank_offset_rad"]
+    disk_errors = [{k: v for k, v in d.items() if k != pitch_key} for d in errors["disk"]]
+    rebuilt = with_disk_tooth_pitch(assembly_from_errors(
+        design, modification, disks=g.disks, disk_errors=disk_errors, output=output if g.has_output else None,
+        output_errors=output_errors, **ring),
+        [None if pitch_key not in d else np.asarray(d[pitch_key]) / (design.Rp - design.Rrp) for d in errors["disk"]])
+    fields = ["pin_x_mm", "pin_y_mm", "pin_radius_mm", "profile_eg_mm", "crank_eccentricity_mm", "crank_offset_rad",
+              "tooth_angle_rad"]
     if g.has_output:
         fields += ["output_pin_x_mm", "output_pin_y_mm", "output_pin_radius_mm", "hole_x_mm", "hole_y_mm",
                    "hole_radius_mm"]

@@ -153,6 +153,37 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30, p
             "figures": {**{k: str(v) for k, v in figures.items()}, **{Path(p).stem: str(p) for p in extra_pngs}}}
 
 
+#: the Design table's words: designs column -> (words, symbol) (units from the column's name: mm, arcsec)
+_DESIGN_WORDS = {"nc": ("disk teeth", "nc"), "np": ("ring pins", "np"), "Rp_mm": ("pin-circle radius", "Rp"),
+                 "Rrp_mm": ("pin radius", "Rrp"), "e_mm": ("crank eccentricity", "e"),
+                 "dRp_mm": ("pin-circle profile modification", "dRp"),
+                 "dRrp_mm": ("equidistant profile modification", "dRrp"),
+                 "ke_limit_arcsec": ("KE limit", ""), "backlash_limit_arcsec": ("backlash limit", "")}
+
+
+def design_rows(row: dict) -> list[tuple[str, object]]:
+    """The Design table in words and units (the designs table's columns; its sampled zones as the lot
+    page states zones: ±TZ/2 in µm); a zone not recorded (a lot's) is left out."""
+    from engine.errors import ERRORS
+
+    from ..lake.schema import COLUMNS, TZ_COLUMNS, TOLERANCE_NAMES
+
+    zones = dict(zip(TZ_COLUMNS, TOLERANCE_NAMES))
+    out: list[tuple[str, object]] = []
+    for key, value in row.items():
+        if key == "run_id":
+            continue
+        if key in zones:
+            if value is not None:
+                name = zones[key]
+                out.append((f"{ERRORS[name].label} {name}: zone ±TZ/2", f"±{value * 1e3 / 2:.2f} µm"))
+            continue
+        unit = COLUMNS[key].unit if key in COLUMNS else ""
+        words, symbol = _DESIGN_WORDS.get(key, (COLUMNS[key].doc.split(" (")[0] if key in COLUMNS else key, ""))
+        out.append((" ".join(w for w in (words, symbol) if w) + (f" ({unit})" if unit else ""), value))
+    return out
+
+
 def _assembly_rows(lake: Lake, sample_run: str) -> list[tuple[str, object]]:
     """The Design table's rows of an assembly (docs/assemblies.md): its disks and output mechanism, as
     recorded with the samples ([assembly]); none for one disk with the ideal output."""
@@ -169,8 +200,8 @@ def _assembly_rows(lake: Lake, sample_run: str) -> list[tuple[str, object]]:
     if o is None:
         rows.append(("output", "ideal (no output pins)"))
     else:
-        rows += [("output pins nw", o.nw), ("output pin circle Rw_mm", o.Rw), ("output pin radius rw_mm", o.rw),
-                 ("disk hole radius rh_mm", o.rh)]
+        rows += [("output pins nw", o.nw), ("output pin circle radius Rw (mm)", o.Rw),
+                 ("output pin radius rw (mm)", o.rw), ("disk hole radius rh (mm)", o.rh)]
     return rows
 
 
@@ -235,11 +266,10 @@ def _page(lake: Lake, run_id: str, info: dict, rel: dict, ver: dict, design: pl.
                 ("solver", rel["solver"]),
                 ("input grid (deg)", grid or f"{params.get('start_deg')} .. {params.get('stop_deg')} step {params.get('step_deg')}"),
                 ("created (UTC)", info["created_at_utc"]), ("code version", info["code_version"])]
-    design_rows = list(design.drop("run_id").row(0, named=True).items()) if design.height else []
     # a lot has no sampled zones (tz_* null): the zones that judged its parts are in the Run table
-    design_rows = [(k, v) for k, v in design_rows if not (k.startswith("tz_") and v is None)]
-    design_rows += _assembly_rows(lake, rel["sample_run_id"])
-    design_html = _table(design_rows) if design_rows else "<p>—</p>"
+    rows = design_rows(design.row(0, named=True)) if design.height else []
+    rows += _assembly_rows(lake, rel["sample_run_id"])
+    design_html = _table(rows) if rows else "<p>—</p>"
     imgs = "".join(
         f'<figure><img alt="{html.escape(_FIGURE_CAPTIONS.get(m, m))} histogram" src="data:image/png;base64,'
         f'{base64.b64encode(Path(p).read_bytes()).decode()}"><figcaption>{html.escape(_FIGURE_CAPTIONS.get(m, m))}'
