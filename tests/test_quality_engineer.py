@@ -235,3 +235,27 @@ def test_failing_parts_lists_only_the_features_outside_their_zones(faulty):
     assert outside and len(outside) < len(every)
     assert all(abs(p["deviation_um"]) > p["zone_um"] for p in outside)
     assert causes[PITCH_REDUCER] in {p["part_serial"] for p in outside if p["serial"] == PITCH_REDUCER}
+
+
+def test_i_chart_draws_the_specification_limit_apart_from_the_control_limits(tmp_path, monkeypatch):
+    """Issue 22.7: the spec line is told from the control limits (colour, style, label), upper only."""
+    import matplotlib.figure
+    import numpy as np
+
+    from pipelines.views.control_chart import plot_imr
+
+    seen = {}
+
+    def keep(fig, *args, **kwargs):
+        seen["fig"] = fig
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    x = np.random.default_rng(3).normal(60.0, 5.0, 25)
+    plot_imr([f"G{i}" for i in range(25)], {"max KE": x}, tmp_path / "c.png", timed=True,
+             limits_arcsec={"max KE": 150.0})
+    lines = {ln.get_label(): ln for ln in seen["fig"].axes[0].get_lines()}
+    spec = next(ln for label, ln in lines.items() if label.startswith("specification limit 150"))
+    control = lines["control limits x̄ ± 3σ̂"]
+    assert "upper only" in spec.get_label()
+    assert spec.get_color() != control.get_color() and spec.get_linestyle() != control.get_linestyle()
+    assert spec.get_ydata()[0] == 150.0
