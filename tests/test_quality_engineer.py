@@ -259,3 +259,12 @@ def test_i_chart_draws_the_specification_limit_apart_from_the_control_limits(tmp
     assert "upper only" in spec.get_label()
     assert spec.get_color() != control.get_color() and spec.get_linestyle() != control.get_linestyle()
     assert spec.get_ydata()[0] == 150.0
+
+
+def test_counts_and_articles_read_as_english():
+    """Issue 22.8: "1 part deviations", "1 interfering reducer count as failures", "is a 'evaluate' run"."""
+    from pipelines.views.diagnose import plural, with_article
+
+    assert plural(1, "part deviation") == "1 part deviation" and plural(2, "part deviation") == "2 part deviations"
+    assert plural(0, "reducer") == "0 reducers" and plural(1, "analysis", "analyses") == "1 analysis"
+    assert with_article("'evaluate'") == "an 'evaluate'" and with_article("sample") == "a sample"
