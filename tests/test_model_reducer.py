@@ -23,7 +23,7 @@ def test_one_disk_is_the_engine_single_disk():
     grid = np.arange(0.0, 361.0, 5.0)
     got, want = r.analyze(grid, "exact"), analyze(c.geometry, grid, "exact")
     assert got.lag_arcsec.tobytes() == want.lag_arcsec.tobytes()
-    assert (r.is_one_disk, r.disks, r.profile_model, r.takes_tooth_pitch) == (True, 1, "parametric", True)
+    assert (r.is_one_disk, r.disks, r.profile_model) == (True, 1, "parametric")
     assert r.summary() is None and r.limits(got) is None
     assert r.disk_geometries() == [c.geometry] and r.case_profiles() == {}
     case = {"errors": {"D_A": 0.01}}
@@ -35,7 +35,7 @@ def test_an_assembly_is_the_engine_assembly():
     grid = np.arange(0.0, 361.0, 10.0)
     got, want = r.analyze(grid, "exact"), analyze_assembly(c.assembly, grid, "exact")
     assert got.lag_arcsec.tobytes() == want.lag_arcsec.tobytes()
-    assert (r.is_one_disk, r.disks, r.takes_tooth_pitch) == (False, c.assembly.disks, False)
+    assert (r.is_one_disk, r.disks) == (False, c.assembly.disks)
     summary = r.summary(r.limits(got))
     assert summary["disks"] == c.assembly.disks and summary["nw"] == c.assembly.nw
     assert set(summary["limits"]) >= {"backlash", "ke"}

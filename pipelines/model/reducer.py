@@ -60,12 +60,6 @@ class Reducer:
         return "measured" if self.is_traced else "parametric"
 
     @property
-    def takes_tooth_pitch(self) -> bool:
-        """A case file can state this reducer's per-tooth pitch (``errors.tooth_pitch_deviation_mm``): one
-        disk with the ideal output and a parametric profile."""
-        return self.is_one_disk and not self.is_traced
-
-    @property
     def model(self) -> dict:
         """The reducer as the engine's functions take it: ``geometry`` and ``profile`` for the one disk
         with the ideal output, ``assembly`` and per-disk ``profiles`` otherwise."""
