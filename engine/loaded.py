@@ -371,3 +371,41 @@ def loaded_summaries(batch: Reducer, input_deg, spec: LoadedSpec, Rp_mm: float, 
     out["min_loaded_pins"] = out["min_loaded_pins"].astype(np.int64)
     out["n_unsolved_angles"] = out["n_unsolved_angles"].astype(np.int64)
     return out
+
+
+def geometry_loaded_summaries(geometry, input_deg, spec: LoadedSpec, Rp_mm: float,
+                              profiles=None) -> dict[str, np.ndarray]:
+    """:func:`loaded_summaries` of every reducer of a geometry, any kind: a one-disk
+    :class:`engine.geometry.ReducerGeometry` (``profiles``: per reducer its measured disk profile or None)
+    or an :class:`engine.assembly.AssemblyGeometry` (``profiles``: per assembly a list per disk, or None
+    for an assembly without traces). The same records and kernel for both (engine/records.py), so
+    the batch loop of the lake (``cyclo evaluate`` with ``[loaded]``) and ``cyclo analyze`` agree."""
+    from .assembly import AssemblyGeometry
+    from .records import assembly_batch, single_disk_batch, traces_of
+
+    g = geometry
+    n = int(g.n)
+    if profiles is not None and len(profiles) != n:
+        raise ValueError(f"profiles: needs {n} entries (one per reducer, None for parametric), got {len(profiles)}")
+    if isinstance(g, AssemblyGeometry):
+        rows = [None] * n if profiles is None else list(profiles)
+        flat = []
+        for row in rows:
+            row = [None] * g.disks if row is None else list(row)
+            if len(row) != g.disks:
+                raise ValueError(f"profiles: needs {g.disks} entries per assembly (one per disk), got {len(row)}")
+            flat.extend(row)
+        traces, trace = traces_of(flat, int(g.nc))
+        batch = assembly_batch(g, slice(None), traces, trace.reshape(n, g.disks))
+    else:
+        traces, trace = traces_of([None] * n if profiles is None else list(profiles), int(g.nc))
+        batch = single_disk_batch(g, slice(None), trace[:, None], traces)
+    if n == 0:
+        from .loaded_numba import SUMMARY_COLUMNS
+
+        empty = {k: np.empty(0) for k in SUMMARY_COLUMNS}
+        empty["is_preloaded"] = np.empty(0, bool)
+        empty["min_loaded_pins"] = np.empty(0, np.int64)
+        empty["n_unsolved_angles"] = np.empty(0, np.int64)
+        return empty
+    return loaded_summaries(batch, input_deg, spec, Rp_mm)

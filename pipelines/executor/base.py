@@ -39,6 +39,7 @@ class Executor:
     sample_task: Callable = staticmethod(tasks.sample_partition)
     maxima_task: Callable = staticmethod(tasks.maxima_partition)
     assembly_task: Callable = staticmethod(tasks.assembly_partition)
+    loaded_task: Callable = staticmethod(tasks.loaded_partition)
 
     def __init__(self, pool: FuturesExecutor, slots: int, partition_rows: int = 0):
         self.pool = pool
@@ -118,6 +119,19 @@ class Executor:
         parts = ((geometry[lo:lo + count], grid, solver, refine, *self._with(profiles, lo, count))
                  for lo, count in ranges(0, n, rows))
         return concat_summaries(list(self.map(self.assembly_task, parts)))
+
+    def loaded(self, geometry, input_deg, spec, Rp_mm: float, profiles=None) -> dict:
+        """Same output as ``engine.loaded.geometry_loaded_summaries(geometry, input_deg, spec, Rp_mm,
+        profiles=profiles)``, bit for bit, for one-disk reducers and assemblies alike: each reducer is
+        solved on its own, so partitions change only speed."""
+        grid = np.asarray(input_deg, dtype=float)
+        n = geometry.n
+        if n == 0:
+            return tasks.loaded_partition(geometry, grid, spec, Rp_mm)
+        rows = partition_rows_for(n, self.slots, self.partition_rows, ASSEMBLY_MIN_PARTITION_ROWS)
+        parts = ((geometry[lo:lo + count], grid, spec, float(Rp_mm), *self._with(profiles, lo, count))
+                 for lo, count in ranges(0, n, rows))
+        return concat_summaries(list(self.map(self.loaded_task, parts)))
 
     def sample_geometry(self, design: Design, modification: Modification, tolerances, seed: int,
                         start: int = 0, count: int = 1000) -> ReducerGeometry:

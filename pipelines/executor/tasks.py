@@ -41,6 +41,14 @@ def assembly_partition(geometry, input_deg: np.ndarray, solver: str, refine: boo
     return evaluate_assemblies(geometry, input_deg, solver, refine=refine, row_profiles=profiles)
 
 
+def loaded_partition(geometry, input_deg: np.ndarray, spec, Rp_mm: float, profiles=None) -> dict[str, np.ndarray]:
+    """``engine.loaded.geometry_loaded_summaries`` of one partition (one-disk reducers or assemblies) on
+    the calling thread: the loaded summary per reducer (``profiles`` carried by the partition)."""
+    from engine.loaded import geometry_loaded_summaries
+
+    return geometry_loaded_summaries(geometry, input_deg, spec, Rp_mm, profiles=profiles)
+
+
 def maxima_partition(geometry: ReducerGeometry, start_deg: float, stop_deg: float | None,
                      options: dict, profiles=None) -> dict[str, np.ndarray]:
     """``engine.maxima.maxima`` of one partition on the calling thread (without its ``method`` string).

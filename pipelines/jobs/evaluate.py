@@ -48,6 +48,9 @@ class EvaluationSettings:
     #: keep their meaning); "refined": over the continuous input angle (``engine.maxima``, the
     #: default of ``[sampling] maxima`` and so of ``cyclo evaluate``)
     maxima: str = "grid"
+    #: the ``[loaded]`` keys given (``LoadedSection.recorded()``): the loaded summary columns per reducer
+    #: over the ``[loaded] step_deg`` grid of the same range (docs/loaded.md); None: no loaded analysis
+    loaded: dict | None = None
 
     def __post_init__(self):
         if self.maxima not in MAXIMA_METHODS:
@@ -55,11 +58,35 @@ class EvaluationSettings:
         if self.solver not in SOLVERS:
             raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         input_grid_deg(self.start_deg, self.stop_deg, self.step_deg)  # raises naming the field
+        if self.loaded is not None:
+            self.loaded_grid_deg()  # raises naming the key
+
+    def _loaded_section(self):
+        from ..settings.sections import LoadedSection
+
+        return LoadedSection(**self.loaded)
+
+    def loaded_spec(self):
+        """The ``engine.loaded.LoadedSpec`` of ``loaded`` (None without it)."""
+        return None if self.loaded is None else self._loaded_section().spec()
+
+    def loaded_grid_deg(self) -> np.ndarray:
+        """The loaded grid: the evaluation's range at ``[loaded] step_deg``."""
+        return input_grid_deg(self.start_deg, self.stop_deg, self._loaded_section().step_deg)
+
+    @property
+    def loaded_maxima_method(self) -> str:
+        return f"grid {self._loaded_section().step_deg:g}°"
+
+    def recorded(self) -> dict:
+        """The run parameters of the settings (``loaded`` only when given: runs without it are unchanged)."""
+        return {k: v for k, v in self.__dict__.items() if not (k == "loaded" and v is None)}
 
     @classmethod
     def from_config(cls, config) -> "EvaluationSettings":
         s, lim = config.sampling, config.limits
-        return cls(s.solver, s.start_deg, s.stop_deg, s.step_deg, lim.ke_arcsec, lim.backlash_arcsec, s.maxima)
+        return cls(s.solver, s.start_deg, s.stop_deg, s.step_deg, lim.ke_arcsec, lim.backlash_arcsec, s.maxima,
+                   config.loaded.recorded())
 
     @property
     def maxima_method(self) -> str:
@@ -89,6 +116,16 @@ def _cut(carried: list | None, lo: int, count: int) -> list | None:
     return carried if carried is None else carried[lo:lo + count]
 
 
+def _loaded_job(settings: EvaluationSettings, designs, sample_run_id: str) -> tuple | None:
+    """(loaded grid, spec, Rp) of an evaluation with ``[loaded]`` (Rp, the cap on Johnson's log radii, from
+    the samples' designs row), else None."""
+    if settings.loaded is None:
+        return None
+    if not designs.height:
+        raise LakeError(f"run {sample_run_id!r} has no designs row: the loaded analysis needs its Rp")
+    return settings.loaded_grid_deg(), settings.loaded_spec(), float(designs["Rp_mm"][0])
+
+
 def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *, threads: int | None = None,
                  batch_rows: int = ROW_GROUP_ROWS, run_id: str | None = None, progress: bool = False,
                  executor=None, zones_run: str | None = None) -> dict:
@@ -111,7 +148,7 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             hint = f": it is a results run (of {', '.join(sources)}); evaluate the samples run instead"
         raise LakeError(f"run {sample_run_id!r} has no samples to evaluate{hint}")
     grid = settings.grid_deg()
-    parameters = {"sample_run_id": sample_run_id, **settings.__dict__, "input_angles": int(grid.size)}
+    parameters = {"sample_run_id": sample_run_id, **settings.recorded(), "input_angles": int(grid.size)}
     if zones_run:
         parameters["zones_run"] = zones_run
     refine = settings.maxima == "refined"
@@ -124,6 +161,7 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
     nc = int((designs if designs.height else lake.read("samples", sample_run_id, columns=["nc"]))["nc"][0])
     check_fits(evaluate_need(total, nc, int(grid.size), batch_rows, slots,
                              **run_shape(lake.run_info(sample_run_id)["parameters"])), lake.root)  # before any writing
+    loaded = _loaded_job(settings, designs, sample_run_id)
     profiles = measured_profiles(lake, sample_run_id)  # reducers whose disk has a measured trace
     traced_assemblies = assembly_profiles(lake, sample_run_id)  # assemblies with a traced disk
     started = time.perf_counter()
@@ -143,6 +181,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         grid_method = f"grid {settings.step_deg:g}°"
 
         def write_results(out, batch, method):
+            if loaded:
+                out["loaded_maxima_method"] = settings.loaded_maxima_method
             table = results_to_table(
                 out, sample_run_id=sample_run_id, sample_index=batch.column("sample_index"),
                 serial=batch.column("serial"), solver=settings.solver, start_deg=settings.start_deg,
@@ -168,6 +208,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
                     part = assemblies[lo:lo + a_step]
                     parts.append(executor.evaluate_assemblies(part, assembly_grid, settings.solver, refine=refine,
                                                               profiles=_cut(carried, lo, a_step)))
+                    if loaded:  # the same partitions through the executor: the loaded summary per assembly
+                        parts[-1] |= executor.loaded(part, *loaded, profiles=_cut(carried, lo, a_step))
                     advance(part.n)
                 out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
                 if traced_assemblies:  # which rows ran on a trace
@@ -184,6 +226,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
                     parts.append(executor.maxima(part, settings.start_deg, settings.stop_deg, profiles=chunk))
                 else:
                     parts.append(executor.evaluate(part, grid, settings.solver, profiles=chunk))
+                if loaded:
+                    parts[-1] |= executor.loaded(part, *loaded, profiles=chunk)
                 advance(part.n)
             keys = [k for k in parts[0] if k != "method"]
             out = {k: np.concatenate([p[k] for p in parts]) for k in keys}

@@ -9,7 +9,7 @@ from engine.geometry import Design, Modification, ReducerGeometry
 
 from ..model.failure import is_failure
 from ..model.sampling import TOLERANCE_NAMES
-from .schema import ASSEMBLY_COLUMNS, GEOMETRY_COLUMNS, file_schema
+from .schema import ASSEMBLY_COLUMNS, GEOMETRY_COLUMNS, LOADED_RESULT_COLUMNS, file_schema
 from .store import LakeError
 
 #: ReducerGeometry fields stored as list columns (one entry per pin) and as one value per reducer
@@ -132,8 +132,30 @@ def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, sol
         "max_binding_overlap_arcsec": maybe_null(out.get("max_binding_overlap_arcsec", np.full(n, np.nan))),
         "maxima_method": (pa.array(list(maxima_method), pa.string()) if isinstance(maxima_method, (list, np.ndarray))
                           else constant(maxima_method, pa.string())),
+        **_loaded_columns(out, n),
     }
     return pa.Table.from_pydict(cols, schema=file_schema("results"))
+
+
+def _loaded_columns(out: dict, n: int) -> dict:
+    """The loaded summary columns of results (``engine.loaded.geometry_loaded_summaries`` keys in ``out``,
+    plus ``loaded_maxima_method``); all null when the evaluation had no ``[loaded]``."""
+    if "max_lost_motion_arcmin" not in out:
+        return {c: pa.nulls(n, file_schema("results").field(c).type) for c in LOADED_RESULT_COLUMNS}
+
+    def f64(key):
+        x = np.asarray(out[key], dtype=float)
+        return pa.array(x, mask=np.isnan(x))
+
+    return {"max_lost_motion_arcmin": f64("max_lost_motion_arcmin"),
+            "min_rigidity_Nm_per_arcmin": f64("min_rigidity_Nm_per_arcmin"),
+            "max_hertz_pressure_MPa": f64("max_hertz_pressure_MPa"),
+            "max_contact_force_N": f64("max_contact_force_N"),
+            "min_loaded_pins": pa.array(np.asarray(out["min_loaded_pins"], dtype=np.int32)),
+            "is_preloaded": pa.array(np.asarray(out["is_preloaded"], dtype=bool)),
+            "preload_N": f64("preload_N"),
+            "n_loaded_unsolved_angles": pa.array(np.asarray(out["n_unsolved_angles"], dtype=np.int32)),
+            "loaded_maxima_method": pa.array([str(out["loaded_maxima_method"])] * n, pa.string())}
 
 
 def design_to_table(design: Design, modification: Modification, tolerances=None,

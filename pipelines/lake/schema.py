@@ -119,6 +119,21 @@ _COLUMNS = [
     Column("is_binding", _bool, "", "the disks preload each other at some angle (a failure of both limits); "
            "null for one disk"),
     Column("max_binding_overlap_arcsec", _f64, "arcsec", "largest lag − lead where the disks bind; null if none"),
+    # the loaded analysis of an evaluation with [loaded] (docs/loaded.md); null without one (and in older lakes)
+    Column("max_lost_motion_arcmin", _f64, "arcmin", "largest lost motion θ(−x·T_r) − θ(+x·T_r) over the loaded "
+           "grid (loaded_maxima_method); null if no angle solved"),
+    Column("min_rigidity_Nm_per_arcmin", _f64, "N·m/arcmin", "smallest torsional rigidity K = (K₊ + K₋)/2 over the "
+           "loaded grid; null if no angle solved"),
+    Column("max_hertz_pressure_MPa", _f64, "MPa", "largest Hertz pressure p0 of any pin at ±T_r over the loaded grid"),
+    Column("max_contact_force_N", _f64, "N", "largest pin contact force at ±T_r over the loaded grid"),
+    Column("min_loaded_pins", _i32, "", "fewest pins with F > 0 at ±T_r (all disks) over the loaded grid; "
+           "-1 if no angle solved"),
+    Column("is_preloaded", _bool, "", "some pin carries load at T = 0 at some loaded grid angle"),
+    Column("preload_N", _f64, "N", "largest pin force at T = 0 over the loaded grid (0: free)"),
+    Column("n_loaded_unsolved_angles", _i32, "", "loaded grid angles where a torque level was not solved "
+           "(a reducer with one fails every loaded mode)"),
+    Column("loaded_maxima_method", _str, "", "how the loaded extrema were obtained: grid <step>° (the [loaded] "
+           "step_deg grid over the evaluation's range)"),
     # inspections and assemblies
     Column("part_kind", _str, "", "ring | pin | disk | crank (or another part kind)"),
     Column("part_serial", _str, "", "serial number of the measured part"),
@@ -284,6 +299,12 @@ ASSEMBLY_COLUMNS: dict[str, str] = {
 _ASSEMBLY_NULL = ["disks?", *(f"{c}?" for c in ASSEMBLY_COLUMNS.values())]
 
 _TZ = list(TZ_COLUMNS)
+#: the loaded summary columns of results (docs/loaded.md), all nullable: an evaluation without [loaded]
+#: and the results of older lakes have none (read as null)
+LOADED_RESULT_COLUMNS = ("max_lost_motion_arcmin", "min_rigidity_Nm_per_arcmin", "max_hertz_pressure_MPa",
+                         "max_contact_force_N", "min_loaded_pins", "is_preloaded", "preload_N",
+                         "n_loaded_unsolved_angles", "loaded_maxima_method")
+LOADED_RESULT_NULL = [f"{c}?" for c in LOADED_RESULT_COLUMNS]
 _TZ_NULL = [f"{c}?" for c in TZ_COLUMNS]
 
 #: table -> its columns in order (``name?``: nullable in that table)
@@ -298,7 +319,7 @@ TABLE_COLUMNS: dict[str, list[str]] = {
     "results": ["run_id", "sample_run_id", "sample_index", "serial?", "max_ke_arcsec?", "max_backlash_arcsec?",
                 "is_interfering", "n_interfering_angles", "min_clearance_mm", "solver", "start_deg", "stop_deg",
                 "step_deg", "ke_limit_arcsec?", "backlash_limit_arcsec?", "is_ke_failure?", "is_backlash_failure?",
-                "is_binding?", "max_binding_overlap_arcsec?", "maxima_method?"],
+                "is_binding?", "max_binding_overlap_arcsec?", "maxima_method?", *LOADED_RESULT_NULL],
     "inspections": ["run_id", "part_kind", "part_serial", "feature", "feature_index?", "value", "unit", "nominal?",
                     "measured_at_utc?", "source_file", "source_line?", "source_sha256"],
     "assemblies": ["run_id", "serial", "sample_index", "part_kind", "part_serial", "position?"],

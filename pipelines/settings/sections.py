@@ -585,6 +585,8 @@ class LoadedSection:
                                                 default=None)
     min_rigidity_Nm_per_arcmin: Optional[float] = _help("limit: a reducer fails when its min torsional rigidity is "
                                                         "below it, N·m/arcmin", default=None)
+    step_deg: float = _help("input step of the loaded grid of `cyclo evaluate`, deg, over the evaluation's range "
+                            "(10: 37 angles a turn; the loaded extrema are this grid's)", default=10.0)
 
     def given(self) -> dict:
         """The keys set to something other than their default (the ``"loaded"`` block they make)."""
@@ -598,7 +600,7 @@ class LoadedSection:
         """The :class:`engine.loaded.LoadedSpec`, or None without a ``[loaded]`` section."""
         from engine.loaded import loaded_spec
 
-        return loaded_spec(self.given()) if self.enabled else None
+        return loaded_spec({k: v for k, v in self.given().items() if k != "step_deg"}) if self.enabled else None
 
     def recorded(self):
         """Run parameters: the keys given (None without a section, so a run without one records nothing)."""
@@ -607,6 +609,8 @@ class LoadedSection:
     def __post_init__(self):
         from engine.loaded import LoadedSpecError
 
+        if isinstance(self.step_deg, bool) or not isinstance(self.step_deg, (int, float)) or not self.step_deg > 0:
+            raise SettingError("step_deg", f"must be a number > 0, got {self.step_deg!r}")
         try:
             self.spec()
         except LoadedSpecError as exc:
