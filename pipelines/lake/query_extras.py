@@ -31,9 +31,11 @@ def add_clopper_pearson(frame: pl.DataFrame, level: float = 0.95) -> pl.DataFram
     return frame.with_columns(columns)
 
 
-def reliability_clopper_pearson(frame: pl.DataFrame, params: dict | None = None) -> pl.DataFrame:
+def reliability_clopper_pearson(frame: pl.DataFrame, params: dict | None = None,
+                                modes: tuple[str, ...] = ("ke", "backlash")) -> pl.DataFrame:
     """Replace the SQL's Wilson score bounds of ``queries/reliability.sql`` by exact two-sided
-    Clopper–Pearson bounds at the level of its ``$z`` (95 % by default), from the counts."""
+    Clopper–Pearson bounds at the level of its ``$z`` (95 % by default), from the counts
+    ``n_<mode>_failures`` of ``modes`` (the rate columns ``<mode>_failure_rate_lower/_upper``)."""
     from scipy.stats import norm
 
     from ..model.bounds import clopper_pearson_arrays
@@ -42,7 +44,7 @@ def reliability_clopper_pearson(frame: pl.DataFrame, params: dict | None = None)
     level = 2.0 * norm.cdf(z) - 1.0
     n = frame["n_samples"].cast(pl.Float64).to_numpy()
     columns = []
-    for mode in ("ke", "backlash"):
+    for mode in modes:
         k = frame[f"n_{mode}_failures"].cast(pl.Float64).to_numpy()  # a null count: NaN, no bound
         lower, upper = clopper_pearson_arrays(k, n, level)  # one call per column, not one per run
         columns += [pl.Series(f"{mode}_failure_rate_lower", lower, pl.Float64, nan_to_null=True),
@@ -52,9 +54,11 @@ def reliability_clopper_pearson(frame: pl.DataFrame, params: dict | None = None)
 
 #: query name -> function of its result frame (and, where it takes them, the query's parameters)
 POSTPROCESS = {"lots": add_clopper_pearson, "failure_weeks": add_clopper_pearson,
-               "reliability": reliability_clopper_pearson}
+               "reliability": reliability_clopper_pearson,
+               "loaded_reliability": lambda frame, params=None: reliability_clopper_pearson(
+                   frame, params, ("lost_motion", "rigidity", "hertz"))}
 #: postprocessors that also read the query's bound parameters
-POSTPROCESS_WITH_PARAMS = {"reliability"}
+POSTPROCESS_WITH_PARAMS = {"reliability", "loaded_reliability"}
 
 
 def register_columns(con) -> None:
