@@ -163,6 +163,12 @@ def test_evaluate_with_loaded__traced_disks_on_their_trace(tmp_path):
     for col, key in KEYS.items():
         assert r[col][row] == on_trace[key], col
     assert not math.isclose(r["max_lost_motion_arcmin"][row], plain["max_lost_motion_arcmin"][0], rel_tol=1e-9)
+    # the lot's page has the loaded rates too
+    from pipelines.views.report import build_report
+
+    page = Path(build_report(lake, s["run_id"], tmp_path / "rep")["html"]).read_text()
+    k = int((r["max_lost_motion_arcmin"].to_numpy() > LOADED["lost_motion_arcmin"]).sum())
+    assert "Under load" in page and f"<td>{k} / {r.height}</td>" in page and "lot " in page
 
 
 def test_loaded_step_deg__a_bad_value_is_one_line_naming_the_key(tmp_path):
@@ -236,3 +242,38 @@ def test_loaded_reliability_sql__the_rates_of_a_numpy_count_on_the_same_rows(mc)
     assert run_query(lake, "loaded_reliability", {"run_id": plain}).height == 0
     none = run_query(lake, "loaded_reliability", {"run_id": "e-alone"}).to_dicts()[0]
     assert none["n_rigidity_failures"] is None and none["rigidity_failure_rate_upper"] is None
+
+
+def test_show_report_and_loaded_failing_state_the_loaded_modes(mc, tmp_path):
+    """`cyclo show` of a reducer prints its loaded summary and verdict, `cyclo query loaded_failing` lists
+    the reducers failing a loaded mode with their causes, and the report page has the rates."""
+    from pipelines.lake.queries import run_query
+    from pipelines.views.query_causes import with_causes
+    from pipelines.views.report import build_report
+
+    lake, run = mc
+    if not lake.has_run("e-alone"):
+        evaluate_run(lake, run, SETTINGS, threads=1, run_id="e-alone")
+    r = _results(lake, "e-alone")
+    lm = r["max_lost_motion_arcmin"].to_numpy()
+    p0 = r["max_hertz_pressure_MPa"].to_numpy()
+    failing = with_causes(lake, "loaded_failing", run_query(lake, "loaded_failing", {"run_id": "e-alone"}),
+                          {"run_id": "e-alone"})
+    fails = (lm > LOADED["lost_motion_arcmin"]) | (p0 > LOADED["allowable_hertz_MPa"])
+    assert sorted(failing["sample_index"].to_list()) == sorted(r["sample_index"].to_numpy()[fails].tolist())
+    assert {"cause_part", "causes"} <= set(failing.columns)
+    i = int(np.flatnonzero(lm > LOADED["lost_motion_arcmin"])[0])
+    index = int(r["sample_index"][i])
+    row = failing.filter(failing["sample_index"] == index).row(0, named=True)
+    assert "lost motion" in row["failure_modes"]
+    out = CliRunner().invoke(app, ["show", f"e-alone:{index}", "--lake", str(lake.root)])
+    assert out.exit_code == 0, out.output
+    line = next(x for x in out.output.splitlines() if x.strip().startswith("loaded (grid 30°)"))
+    assert "FAIL: lost motion" in line and f"{lm[i]:.2f}′ (limit {LOADED['lost_motion_arcmin']:g}′)" in line
+    js = CliRunner().invoke(app, ["show", f"e-alone:{index}", "--lake", str(lake.root), "--json"])
+    assert "lost motion" in json.loads(js.stdout)["loaded"]["failure_modes"]
+    page = Path(build_report(lake, "e-alone", tmp_path / "rep")["html"]).read_text()
+    k = int((lm > LOADED["lost_motion_arcmin"]).sum())
+    assert "Under load" in page and f"<td>{k} / {r.height}</td>" in page
+    plain = evaluate_run(lake, run, EvaluationSettings(step_deg=30.0), threads=1)["run_id"]
+    assert "Under load" not in Path(build_report(lake, plain, tmp_path / "rep")["html"]).read_text()

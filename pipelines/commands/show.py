@@ -41,7 +41,15 @@ def show_command(
 
     if plot is not None:  # before any work; a name without .png would get one appended by matplotlib
         check_output_file(plot, "--plot", suffix=".png", make_folders=True)
-    s = story(Lake(lake).require(), reducer, step_deg=step_deg, lot=lot)
+    the_lake = Lake(lake).require()
+    s = story(the_lake, reducer, step_deg=step_deg, lot=lot)
+    loaded = None  # the loaded summary of an evaluation with [loaded] (docs/loaded.md)
+    if s["results"] and s["results"].get("loaded_maxima_method"):
+        from ..views.loaded_output import lake_summary_lines, loaded_failure_modes, loaded_limits
+
+        limits = loaded_limits(the_lake, s["results"]["run_id"])
+        loaded = {"limits": limits, "failure_modes": loaded_failure_modes(s["results"], limits),
+                  "lines": lake_summary_lines(s["results"], limits)}
     a, devs = s["analysis"], s["deviations"]
     if plot is not None:
         from ..views.plots import plot_curves
@@ -60,6 +68,8 @@ def show_command(
         out["deviations"] = json_ready(devs.drop("sample_index", "serial").to_dicts())
         if s.get("assembly") is not None:
             out["assembly"] = json_ready(s["assembly"])
+        if loaded is not None:
+            out["loaded"] = {"limits": loaded["limits"], "failure_modes": loaded["failure_modes"]}
         if plot is not None:
             out["plot"] = str(plot)
         typer.echo(json.dumps(json_ready(out)))
@@ -81,6 +91,8 @@ def show_command(
                      + f", min clearance {_num(1e3 * r['min_clearance_mm'])} µm")
     else:
         lines.append("  not evaluated yet (cyclo evaluate " + s["sample_run_id"] + ")")
+    if loaded is not None:
+        lines += loaded["lines"]
     g = s["grid_deg"]
     on = ", on the disk's measured trace" if s["profile_model"] == "measured" else ""
     lines.append(f"  recomputed ({s['solver']}, {g[0]:g}..{g[1]:g} step {g[2]:g}°{on}): max KE {_num(a.max_ke_arcsec)}″, "

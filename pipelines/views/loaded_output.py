@@ -108,3 +108,103 @@ def plot_loaded(results: dict, path) -> Path:
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
     return Path(path)
+
+
+#: the loaded modes: name in words, results column, [loaded] limit key, the failing side
+LOADED_MODES = (("lost motion", "max_lost_motion_arcmin", "lost_motion_arcmin", ">"),
+                ("rigidity", "min_rigidity_Nm_per_arcmin", "min_rigidity_Nm_per_arcmin", "<"),
+                ("Hertz pressure", "max_hertz_pressure_MPa", "allowable_hertz_MPa", ">"))
+
+
+def loaded_limits(lake, results_run_id: str) -> dict:
+    """The loaded limits recorded with an evaluate run (its ``[loaded]`` keys; {} without)."""
+    loaded = lake.run_info(results_run_id)["parameters"].get("loaded") or {}
+    return {key: loaded.get(key) for _, _, key, _ in LOADED_MODES}
+
+
+def loaded_failure_modes(row: dict, limits: dict) -> list[str]:
+    """The loaded modes a results row fails (the rule of queries/loaded_reliability.sql): an unsolved
+    loaded angle fails every mode with a limit; else a value beyond its limit."""
+    unsolved = (row.get("n_loaded_unsolved_angles") or 0) > 0 or row.get("max_lost_motion_arcmin") is None
+    out = []
+    for name, col, key, side in LOADED_MODES:
+        limit, v = limits.get(key), row.get(col)
+        if limit is None:
+            continue
+        if unsolved or (v > limit if side == ">" else v < limit):
+            out.append(name)
+    return out
+
+
+def lake_summary_lines(row: dict, limits: dict) -> list[str]:
+    """``cyclo show``'s lines of a results row's loaded summary (``cyclo evaluate`` with ``[loaded]``)."""
+    def f(v, fmt=".2f"):
+        return "—" if v is None or v != v else format(v, fmt)
+
+    def lim(key, unit):
+        return f" (limit {limits[key]:g}{unit})" if limits.get(key) is not None else ""
+
+    fails = loaded_failure_modes(row, limits)
+    verdict = ("FAIL: " + ", ".join(fails)) if fails else (
+        "PASS" if any(v is not None for v in limits.values()) else "no loaded limits")
+    preload = f"preloaded, {f(row['preload_N'], '.1f')} N at T = 0" if row.get("is_preloaded") else "no preload"
+    unsolved = row.get("n_loaded_unsolved_angles") or 0
+    return [f"  loaded ({row['loaded_maxima_method']}): {verdict}; max lost motion "
+            f"{f(row['max_lost_motion_arcmin'])}′{lim('lost_motion_arcmin', '′')}, min rigidity "
+            f"{f(row['min_rigidity_Nm_per_arcmin'], '.1f')} N·m/arcmin{lim('min_rigidity_Nm_per_arcmin', '')}, "
+            f"max Hertz pressure {f(row['max_hertz_pressure_MPa'], '.0f')} MPa{lim('allowable_hertz_MPa', ' MPa')}, "
+            f"max pin force {f(row['max_contact_force_N'], '.0f')} N, at least {row['min_loaded_pins']} pins loaded, "
+            f"{preload}" + (f", {unsolved} unsolved angles" if unsolved else "")]
+
+
+def loaded_report_section(lake, results_run: str, con=None) -> str:
+    """The report page's "Under load" section of a results run with a loaded analysis (a Monte Carlo or a
+    lot): per loaded mode the limit, failures / n, the rate with its 95 % Clopper–Pearson interval
+    (queries/loaded_reliability.sql), and the extrema; "" for a run without one."""
+    import html
+
+    from ..lake.queries import run_query
+
+    rows = run_query(lake, "loaded_reliability", {"run_id": results_run}, con=con)
+    if rows.height == 0:
+        return ""
+    r = rows.row(0, named=True)
+    n = r["n_samples"]
+
+    def num(v, fmt=".4g"):
+        return "—" if v is None or v != v else format(v, fmt)
+
+    body = []
+    for name, prefix, limit_key, unit in (("lost motion > limit", "lost_motion", "lost_motion_limit_arcmin", "arcmin"),
+                                          ("rigidity < limit", "rigidity", "rigidity_limit_Nm_per_arcmin",
+                                           "N·m/arcmin"),
+                                          ("Hertz pressure > allowable", "hertz", "allowable_hertz_MPa", "MPa")):
+        k = r[f"n_{prefix}_failures"]
+        if k is None:
+            cells = (f"{name}", "no limit", "—", "—")
+        else:
+            cells = (name, f"{num(r[limit_key], 'g')} {unit}", f"{k} / {n}",
+                     f"{100 * r[f'{prefix}_failure_rate']:.4g} % [{100 * r[f'{prefix}_failure_rate_lower']:.3g} %, "
+                     f"{100 * r[f'{prefix}_failure_rate_upper']:.3g} %]")
+        body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+    modes = ("<table><tr><th>mode</th><th>limit</th><th>failures / n</th><th>rate [95 % Clopper–Pearson]</th></tr>"
+             + "".join(body) + "</table>")
+    extrema = [("largest max lost motion (arcmin)", num(r["max_lost_motion_arcmin"])),
+               ("mean max lost motion (arcmin)", num(r["mean_max_lost_motion_arcmin"])),
+               ("smallest min rigidity (N·m/arcmin)", num(r["min_rigidity_Nm_per_arcmin"])),
+               ("largest Hertz pressure p0 (MPa)", num(r["max_hertz_pressure_MPa"])),
+               ("largest pin force (N)", num(r["max_contact_force_N"])),
+               ("preloaded reducers", f"{r['n_preloaded']} / {n}"),
+               ("reducers with an unsolved loaded angle (fail every mode)", f"{r['n_unsolved']} / {n}"),
+               ("extrema over", r["loaded_maxima_method"])]
+    table = "<table>" + "".join(f"<tr><th>{html.escape(a)}</th><td>{html.escape(str(b))}</td></tr>"
+                                for a, b in extrema) + "</table>"
+    given = lake.run_info(results_run)["parameters"].get("loaded") or {}
+    setting = ", ".join(f"{label} {given[key]:g} {unit}" for key, label, unit in (
+        ("rated_torque_Nm", "rated torque T_r", "N·m"), ("face_width_mm", "face width L", "mm")) if key in given)
+    return ("<h2>Under load (docs/loaded.md)</h2><p>Quasi-static, frictionless analysis of the evaluation's "
+            f"[loaded] section ({html.escape(setting)}): lost motion at ±{100 * given.get('test_torque_fraction', 0.03):g} % "
+            "of T_r, rigidity between 50 % and 100 % of T_r, pin forces and Hertz pressure at ±T_r; the extrema "
+            "are the loaded grid's. The failing reducers: "
+            f"<code>cyclo query loaded_failing -p run_id={html.escape(results_run)}</code>.</p>"
+            f'<div class="grid"><div>{modes}</div><div>{table}</div></div>')

@@ -73,7 +73,8 @@ def failing_parts_outside(frame: pl.DataFrame, params: dict, lake) -> pl.DataFra
 
 
 #: query name -> function of (frame, bound parameters, lake) adding the causes
-CAUSES = {"failing": failing_causes, "failing_parts": failing_parts_outside}
+CAUSES = {"failing": failing_causes, "failing_parts": failing_parts_outside,
+          "loaded_failing": failing_causes}  # the loaded modes' failing reducers (queries/loaded_failing.sql)
 
 
 def with_causes(lake, name: str, frame: pl.DataFrame, values: dict | None = None) -> pl.DataFrame:

@@ -144,6 +144,9 @@ def build_report(lake: Lake, run_id: str, out_dir: str | Path, bins: int = 30, p
 
     form_html, form_png = form_deviation_section(lake, results_run, out)  # only runs with measured profiles
     extra_html, extra_pngs = extra_html + form_html, [*extra_pngs, *([form_png] if form_png else [])]
+    from .loaded_output import loaded_report_section
+
+    extra_html = loaded_report_section(lake, results_run, con=con) + extra_html  # with [loaded] only
     step("verdict, causes and page")
     page = _page(lake, results_run, info, rel, ver, design, figures, extra_html, grid=_grid_text(con, results_run))
     _atomic_write(out / "report.html", page.encode("utf-8"))
