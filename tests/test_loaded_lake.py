@@ -277,3 +277,13 @@ def test_show_report_and_loaded_failing_state_the_loaded_modes(mc, tmp_path):
     assert "Under load" in page and f"<td>{k} / {r.height}</td>" in page
     plain = evaluate_run(lake, run, EvaluationSettings(step_deg=30.0), threads=1)["run_id"]
     assert "Under load" not in Path(build_report(lake, plain, tmp_path / "rep")["html"]).read_text()
+
+
+def test_cli_evaluate__the_recorded_loaded_section_gives_the_columns_and_the_rates(mc):
+    lake, run = mc
+    out = CliRunner().invoke(app, ["evaluate", run, "--lake", str(lake.root), "--run-id", "e-cli", "--threads", "1"])
+    assert out.exit_code == 0, out.output
+    r = _results(lake, "e-cli")
+    k = int((r["max_lost_motion_arcmin"].to_numpy() > LOADED["lost_motion_arcmin"]).sum())
+    assert f"lost motion > {LOADED['lost_motion_arcmin']:g}′: {k} of {r.height}" in out.output
+    assert "under load (grid 30°)" in out.output

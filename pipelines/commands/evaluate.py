@@ -83,6 +83,10 @@ def evaluate_command(
     typer.echo(f"  KE failures {summary['n_ke_failures']}, backlash failures {summary['n_backlash_failures']}, "
                f"interfering {summary['n_interfering']}")
     typer.echo(f"  parts judged against the tolerance zones of: {summary['zones_source']}")
+    if settings.loaded is not None:  # [loaded]: the loaded modes' rates (docs/loaded.md)
+        from ..views.loaded_output import evaluate_lines
+
+        typer.echo("\n".join(evaluate_lines(the_lake, summary["run_id"])))
     typer.echo("\n".join(summary_lines(explained, n, summary["run_id"])))
     typer.echo(f"next: cyclo query reliability --param run_id={summary['run_id']}   or   "
                f"cyclo report {summary['run_id']}")

@@ -208,3 +208,29 @@ def loaded_report_section(lake, results_run: str, con=None) -> str:
             "are the loaded grid's. The failing reducers: "
             f"<code>cyclo query loaded_failing -p run_id={html.escape(results_run)}</code>.</p>"
             f'<div class="grid"><div>{modes}</div><div>{table}</div></div>')
+
+
+def evaluate_lines(lake, results_run: str) -> list[str]:
+    """``cyclo evaluate``'s lines of a run with ``[loaded]``: per loaded mode with a limit its failures of
+    n and the 95 % Clopper–Pearson interval (queries/loaded_reliability.sql); [] without a loaded analysis."""
+    from ..lake.queries import run_query
+
+    rows = run_query(lake, "loaded_reliability", {"run_id": results_run})
+    if rows.height == 0:
+        return []
+    r = rows.row(0, named=True)
+    n = r["n_samples"]
+    parts = []
+    for name, prefix, limit_key, unit in (("lost motion", "lost_motion", "lost_motion_limit_arcmin", "′"),
+                                          ("rigidity", "rigidity", "rigidity_limit_Nm_per_arcmin", " N·m/arcmin"),
+                                          ("Hertz pressure", "hertz", "allowable_hertz_MPa", " MPa")):
+        if r[f"n_{prefix}_failures"] is None:
+            continue
+        side = "<" if prefix == "rigidity" else ">"
+        parts.append(f"{name} {side} {r[limit_key]:g}{unit}: {r[f'n_{prefix}_failures']} of {n} "
+                     f"[{100 * r[f'{prefix}_failure_rate_lower']:.3g} %, {100 * r[f'{prefix}_failure_rate_upper']:.3g} %]")
+    head = (f"  under load ({r['loaded_maxima_method']}): max lost motion up to {r['max_lost_motion_arcmin']:.3f}′, "
+            f"min rigidity down to {r['min_rigidity_Nm_per_arcmin']:.2f} N·m/arcmin, max Hertz pressure up to "
+            f"{r['max_hertz_pressure_MPa']:.0f} MPa, {r['n_preloaded']} preloaded, {r['n_unsolved']} unsolved")
+    return [head] + ([f"  loaded failures (95 % Clopper–Pearson): {'; '.join(parts)}"] if parts else
+                     ["  no loaded limits ([loaded] lost_motion_arcmin, min_rigidity_Nm_per_arcmin, allowable_hertz_MPa)"])
