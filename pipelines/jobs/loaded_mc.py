@@ -1,7 +1,8 @@
 """A Monte Carlo of the loaded analysis over a config's tolerance zones (docs/loaded.md): per reducer the
 loaded summary, and the rates P(LM > limit), P(K < limit), P(p0 > allowable) with 95 % Clopper–Pearson
 intervals. The reducers are the config's common-random-number draws (``pipelines.model.sampling``), so the same
-seed gives the same table. Not yet a lake run: ``evaluate`` with ``[loaded]`` is issue 20's next step.
+seed gives the same table. A library function; the lake run of the same summaries is ``cyclo evaluate`` with
+``[loaded]`` (``pipelines.jobs.evaluate``, rates: ``queries/loaded_reliability.sql``).
 """
 from __future__ import annotations
 

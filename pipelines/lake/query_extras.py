@@ -2,8 +2,8 @@
 columns added after it (``POSTPROCESS``).
 
 DuckDB has no beta quantile, so the Clopper–Pearson intervals of ``queries/lots.sql``,
-``queries/failure_weeks.sql`` and ``queries/reliability.sql`` (whose SQL gives Wilson score bounds to
-plain-SQL users) are computed here from their counts with
+``queries/failure_weeks.sql``, ``queries/reliability.sql`` and ``queries/loaded_reliability.sql`` (whose SQL
+gives Wilson score bounds to plain-SQL users) are computed here from their counts with
 :mod:`pipelines.model.bounds`; ``queries/columns.sql`` reads the ``lake_columns`` table built
 from :mod:`pipelines.lake.schema`.
 """
