@@ -48,6 +48,9 @@ def test_loaded_section__absent_is_no_loaded_analysis_and_no_recorded_key(tmp_pa
     ("rated_torque_Nm = 50\nface_width_mm = 10\nallowable_hertz_MPa = 0", r"\[loaded\] allowable_hertz_MPa: must be > 0"),
     ("lost_motion_arcmin = 1", r"\[loaded\] rated_torque_Nm: missing"),
     ("rated_torque_Nm = 50", r"\[loaded\] face_width_mm: missing"),
+    ("rated_torque_Nm = 50\nface_width_mm = 10\nstep_deg = -1", r"\[loaded\] step_deg: must be a finite number > 0"),
+    ("rated_torque_Nm = 50\nface_width_mm = 10\nstep_deg = inf", r"\[loaded\] step_deg: expected a finite number"),
+    ("step_deg = 5", r"\[loaded\] rated_torque_Nm: missing"),
     ("rated_torque_Nm = 50\nface_width_mm = 10\npin = {E_MPa = 1" + "0" * 400 + "}", r"\[loaded\] pin.E_MPa: must be a number of sensible size"),
 ])
 def test_loaded_section__bad_values_name_the_key(tmp_path, body, message):
@@ -69,7 +72,7 @@ def test_loaded_section__a_command_exits_2_with_one_line_and_writes_nothing(tmp_
                        st.lists(st.integers(), max_size=2), st.dictionaries(st.sampled_from(["E_MPa", "nu", "x"]),
                                                                            st.floats(-1e6, 1e6), max_size=2)),
        key=st.sampled_from(["rated_torque_Nm", "face_width_mm", "test_torque_fraction", "contact_law", "pin", "disk",
-                            "allowable_hertz_MPa", "lost_motion_arcmin", "min_rigidity_Nm_per_arcmin"]))
+                            "allowable_hertz_MPa", "lost_motion_arcmin", "min_rigidity_Nm_per_arcmin", "step_deg"]))
 def test_property__any_loaded_value_is_a_spec_or_a_config_error_naming_the_key(tmp_path_factory, value, key):
     import tomllib
 

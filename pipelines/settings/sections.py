@@ -609,8 +609,9 @@ class LoadedSection:
     def __post_init__(self):
         from engine.loaded import LoadedSpecError
 
-        if isinstance(self.step_deg, bool) or not isinstance(self.step_deg, (int, float)) or not self.step_deg > 0:
-            raise SettingError("step_deg", f"must be a number > 0, got {self.step_deg!r}")
+        if isinstance(self.step_deg, bool) or not isinstance(self.step_deg, (int, float)) \
+                or not 0 < self.step_deg < float("inf"):
+            raise SettingError("step_deg", f"must be a finite number > 0, got {self.step_deg!r}")
         try:
             self.spec()
         except LoadedSpecError as exc:
