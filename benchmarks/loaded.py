@@ -8,7 +8,10 @@ solver's work, independent of the machine's load), and the kinematic 361-angle a
 (``loaded_kinematic_<case>_ms``) for a ratio measured under the same load; the Monte Carlo's grid summary
 (LM, K, p0,max ...: ``engine.loaded.loaded_summaries``, one compiled loop) of 200 class 1 set 1 reducers
 at 37 angles, single thread, in CPU time (``loaded_mc_37_angles_cpu_ms_per_reducer``) and that rate scaled
-to 10⁵ reducers on 2 cores (``loaded_mc_1e5_reducers_2_cores_estimate_s``; the issue's target ≤ 60 s).
+to 10⁵ reducers on 2 cores (``loaded_mc_1e5_reducers_2_cores_estimate_s``; the issue's target ≤ 60 s); the
+same reducers through the executor on 2 threads, the path of ``cyclo evaluate`` with ``[loaded]``
+(``loaded_executor_2_threads_wall_ms_per_reducer``, ``..._cpu_ms_per_reducer``, and the wall rate scaled to
+10⁵ reducers, ``loaded_executor_1e5_reducers_estimate_s``).
 """
 from __future__ import annotations
 
@@ -66,5 +69,18 @@ def bench_loaded_mc(reducers: int = 200) -> dict:
     t = time.process_time()
     loaded_summaries(batch, deg, spec, design.Rp)
     per = (time.process_time() - t) / reducers
-    return {"loaded_mc_37_angles_cpu_ms_per_reducer": per * 1e3,
-            "loaded_mc_1e5_reducers_2_cores_estimate_s": per * 1e5 / 2}
+    out = {"loaded_mc_37_angles_cpu_ms_per_reducer": per * 1e3,
+           "loaded_mc_1e5_reducers_2_cores_estimate_s": per * 1e5 / 2}
+    # the lake path: the same reducers through the executor (`cyclo evaluate` with [loaded]: the
+    # executor's loaded task on 2 threads), wall and process CPU (both threads) per reducer
+    from pipelines.executor import LocalExecutor
+
+    with LocalExecutor(2) as ex:
+        ex.loaded(g[:2], deg, spec, design.Rp)
+        t, c = time.perf_counter(), time.process_time()
+        ex.loaded(g, deg, spec, design.Rp)
+        wall, cpu = (time.perf_counter() - t) / reducers, (time.process_time() - c) / reducers
+    out["loaded_executor_2_threads_wall_ms_per_reducer"] = wall * 1e3
+    out["loaded_executor_2_threads_cpu_ms_per_reducer"] = cpu * 1e3
+    out["loaded_executor_1e5_reducers_estimate_s"] = wall * 1e5
+    return out
