@@ -287,3 +287,27 @@ def test_cli_evaluate__the_recorded_loaded_section_gives_the_columns_and_the_rat
     k = int((r["max_lost_motion_arcmin"].to_numpy() > LOADED["lost_motion_arcmin"]).sum())
     assert f"lost motion > {LOADED['lost_motion_arcmin']:g}′: {k} of {r.height}" in out.output
     assert "under load (grid 30°)" in out.output
+
+
+def test_geometry_loaded_summaries__an_assembly_with_a_traced_disk_is_that_reducer_on_its_trace():
+    """The partitions' function for assemblies carrying per-disk traces (a traced two-disk lot), through the
+    executor: each assembly's row is its own reducer record's summary on its trace."""
+    from engine.casefile import load_case
+
+    case = load_case(ROOT / "data" / "examples" / "loaded" / "two_disk_output_pins_loaded.json")
+    g = case.assembly
+    from engine.measured_profile import measured_profile
+
+    trace = measured_profile(synthetic_trace(case.design, case.modification, D_A=0.003, Fp=0.002, points_per_tooth=120),
+                             case.design, case.modification)
+    traces, rows = traces_of([None, trace], g.nc)
+    on_trace = analyze_loaded(one(assembly_batch(g, slice(0, 1), traces, rows[None])), GRID, case.loaded,
+                              case.design.Rp, refine=False).summary()
+    with LocalExecutor(2, partition_rows=1) as ex:
+        got = ex.loaded(g, GRID, case.loaded, case.design.Rp, profiles=[[None, trace]])
+        plain = ex.loaded(g, GRID, case.loaded, case.design.Rp, profiles=[None])
+    for key in KEYS.values():
+        assert got[key][0] == on_trace[key], key
+    parametric = analyze_loaded(case.reducer(), GRID, case.loaded, case.design.Rp, refine=False).summary()
+    assert plain["max_lost_motion_arcmin"][0] == parametric["max_lost_motion_arcmin"]
+    assert got["max_lost_motion_arcmin"][0] != plain["max_lost_motion_arcmin"][0]
