@@ -252,13 +252,12 @@ def test_show_report_and_loaded_failing_state_the_loaded_modes(mc, tmp_path):
     from pipelines.views.report import build_report
 
     lake, run = mc
-    if not lake.has_run("e-alone"):
-        evaluate_run(lake, run, SETTINGS, threads=1, run_id="e-alone")
-    r = _results(lake, "e-alone")
+    evaluate_run(lake, run, SETTINGS, threads=1, run_id="e-show")  # the newest evaluation: the one show takes
+    r = _results(lake, "e-show")
     lm = r["max_lost_motion_arcmin"].to_numpy()
     p0 = r["max_hertz_pressure_MPa"].to_numpy()
-    failing = with_causes(lake, "loaded_failing", run_query(lake, "loaded_failing", {"run_id": "e-alone"}),
-                          {"run_id": "e-alone"})
+    failing = with_causes(lake, "loaded_failing", run_query(lake, "loaded_failing", {"run_id": "e-show"}),
+                          {"run_id": "e-show"})
     fails = (lm > LOADED["lost_motion_arcmin"]) | (p0 > LOADED["allowable_hertz_MPa"])
     assert sorted(failing["sample_index"].to_list()) == sorted(r["sample_index"].to_numpy()[fails].tolist())
     assert {"cause_part", "causes"} <= set(failing.columns)
@@ -266,13 +265,13 @@ def test_show_report_and_loaded_failing_state_the_loaded_modes(mc, tmp_path):
     index = int(r["sample_index"][i])
     row = failing.filter(failing["sample_index"] == index).row(0, named=True)
     assert "lost motion" in row["failure_modes"]
-    out = CliRunner().invoke(app, ["show", f"e-alone:{index}", "--lake", str(lake.root)])
+    out = CliRunner().invoke(app, ["show", f"e-show:{index}", "--lake", str(lake.root)])
     assert out.exit_code == 0, out.output
     line = next(x for x in out.output.splitlines() if x.strip().startswith("loaded (grid 30°)"))
     assert "FAIL: lost motion" in line and f"{lm[i]:.2f}′ (limit {LOADED['lost_motion_arcmin']:g}′)" in line
-    js = CliRunner().invoke(app, ["show", f"e-alone:{index}", "--lake", str(lake.root), "--json"])
+    js = CliRunner().invoke(app, ["show", f"e-show:{index}", "--lake", str(lake.root), "--json"])
     assert "lost motion" in json.loads(js.stdout)["loaded"]["failure_modes"]
-    page = Path(build_report(lake, "e-alone", tmp_path / "rep")["html"]).read_text()
+    page = Path(build_report(lake, "e-show", tmp_path / "rep")["html"]).read_text()
     k = int((lm > LOADED["lost_motion_arcmin"]).sum())
     assert "Under load" in page and f"<td>{k} / {r.height}</td>" in page
     plain = evaluate_run(lake, run, EvaluationSettings(step_deg=30.0), threads=1)["run_id"]
