@@ -286,6 +286,12 @@ def test_cli_evaluate__the_recorded_loaded_section_gives_the_columns_and_the_rat
     k = int((r["max_lost_motion_arcmin"].to_numpy() > LOADED["lost_motion_arcmin"]).sum())
     assert f"lost motion > {LOADED['lost_motion_arcmin']:g}′: {k} of {r.height}" in out.output
     assert "under load (grid 30°)" in out.output
+    js = CliRunner().invoke(app, ["evaluate", run, "--lake", str(lake.root), "--run-id", "e-cli-json", "--threads", "1",
+                                  "--json"])
+    assert js.exit_code == 0, js.output
+    loaded = json.loads(js.stdout)["loaded"]
+    assert loaded["n_lost_motion_failures"] == k and loaded["n_samples"] == r.height
+    assert loaded["lost_motion_failure_rate_upper"] > loaded["lost_motion_failure_rate"]
 
 
 def test_geometry_loaded_summaries__an_assembly_with_a_traced_disk_is_that_reducer_on_its_trace():

@@ -75,6 +75,10 @@ def evaluate_command(
         from ..support.jsonable import json_ready
 
         summary["failing"] = [json_ready({k: v for k, v in i.items() if k != "sample_run_id"}) for i in explained]
+        if settings.loaded is not None:  # the loaded modes' rates (queries/loaded_reliability.sql)
+            from ..views.loaded_output import loaded_rates_record
+
+            summary["loaded"] = loaded_rates_record(the_lake, summary["run_id"])
         typer.echo(json.dumps(summary))
         return
     n = summary["n_samples"]

@@ -210,6 +210,15 @@ def loaded_report_section(lake, results_run: str, con=None) -> str:
             f'<div class="grid"><div>{modes}</div><div>{table}</div></div>')
 
 
+def loaded_rates_record(lake, results_run: str) -> dict | None:
+    """``cyclo evaluate --json``'s ``"loaded"``: the run's row of queries/loaded_reliability.sql (None without
+    a loaded analysis)."""
+    from ..lake.queries import run_query
+
+    rows = run_query(lake, "loaded_reliability", {"run_id": results_run})
+    return json_ready(rows.row(0, named=True)) if rows.height else None
+
+
 def evaluate_lines(lake, results_run: str) -> list[str]:
     """``cyclo evaluate``'s lines of a run with ``[loaded]``: per loaded mode with a limit its failures of
     n and the 95 % Clopper–Pearson interval (queries/loaded_reliability.sql); [] without a loaded analysis."""
