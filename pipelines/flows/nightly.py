@@ -188,7 +188,7 @@ class Nightly:
             return s["run_id"], s, (f"{s['n_samples']} reducers: {s['n_ke_failures']} KE, "
                                     f"{s['n_backlash_failures']} backlash failures -> {s['run_id']}")
 
-        return self._stage("evaluate", lot, lambda: _key("evaluate", sample_run, asdict(settings)), work)
+        return self._stage("evaluate", lot, lambda: _key("evaluate", sample_run, settings.recorded()), work)
 
     def reliability(self, lot: str, results_run: str) -> StageRecord:
         from ..lake.queries import run_query
