@@ -75,6 +75,10 @@ def evaluate_command(
         from ..support.jsonable import json_ready
 
         summary["failing"] = [json_ready({k: v for k, v in i.items() if k != "sample_run_id"}) for i in explained]
+        if settings.loaded is not None:  # the loaded modes' rates (queries/loaded_reliability.sql)
+            from ..views.loaded_output import loaded_rates_record
+
+            summary["loaded"] = loaded_rates_record(the_lake, summary["run_id"])
         typer.echo(json.dumps(summary))
         return
     n = summary["n_samples"]
@@ -83,6 +87,10 @@ def evaluate_command(
     typer.echo(f"  KE failures {summary['n_ke_failures']}, backlash failures {summary['n_backlash_failures']}, "
                f"interfering {summary['n_interfering']}")
     typer.echo(f"  parts judged against the tolerance zones of: {summary['zones_source']}")
+    if settings.loaded is not None:  # [loaded]: the loaded modes' rates (docs/loaded.md)
+        from ..views.loaded_output import evaluate_lines
+
+        typer.echo("\n".join(evaluate_lines(the_lake, summary["run_id"])))
     typer.echo("\n".join(summary_lines(explained, n, summary["run_id"])))
     typer.echo(f"next: cyclo query reliability --param run_id={summary['run_id']}   or   "
                f"cyclo report {summary['run_id']}")
