@@ -2,9 +2,10 @@
 
 A design picked as the best of many on the same draws is confirmed on a disjoint stream
 (DESIGN.md §8): the recommendation's zones and modification are re-sampled with a seed derived
-from the optimisation seed, the key VERIFY_STREAM and an *attempt* number, so every verification
-of a run (each repair step, each later ``cyclo verify``) gets draws of its own — never the same
-stream twice, so no verdict is had by redrawing one stream.
+from the optimisation seed, the key VERIFY_STREAM and an *attempt* number (and, for a re-run of a
+recorded run, the run id), so every verification of a run (each repair step, each later
+``cyclo verify``) gets draws of its own — never the same stream twice, so no verdict is had by
+redrawing one stream — and no two runs' re-runs share their draws.
 
 The verdict comes from a declared single sampling plan (n, c) per failure mode
 (:meth:`OptimizeConfig.verification_plan`, ``pipelines.jobs.reliability.plan``): a mode is accepted when
@@ -25,6 +26,7 @@ seeds) and judges them with ``pipelines.jobs.reliability.assembly_flags.assembly
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass
 
@@ -48,9 +50,25 @@ VERIFY_STREAM = 0x766572696679
 CHUNK = 4096
 
 
-def verification_seed(optimize_seed: int, attempt: int = 0) -> int:
-    """A seed of fresh draws for attempt ``attempt``, of another stream than ``optimize_seed``."""
-    state = np.random.SeedSequence([int(optimize_seed), VERIFY_STREAM, int(attempt)]).generate_state(1, np.uint32)
+def run_entropy(run_id: str) -> int:
+    """The 256-bit integer of sha256(``run_id``): a run id's share of a verification seed."""
+    return int.from_bytes(hashlib.sha256(run_id.encode()).digest(), "big")
+
+
+def verification_seed(optimize_seed: int, attempt: int = 0, run_id: str | None = None) -> int:
+    """A seed of fresh draws for attempt ``attempt``, of another stream than ``optimize_seed``.
+
+    ``run_id``: the optimize run whose recommendation is verified again (``cyclo verify RUN``, the nightly's
+    verify stage, ``--method subset``). Its sha256 joins the entropy, so the k-th re-run of two runs draws two
+    different streams even when both were optimised with the same seed (before, it depended on the seed and
+    the attempt only, and every recommendation's k-th re-run drew the same reducers); the same run and
+    attempt give the same seed. Without it (the optimisation's own attempts, made before the run has an
+    id) the seed is a function of ``optimize_seed`` and ``attempt`` as before.
+    """
+    entropy = [int(optimize_seed), VERIFY_STREAM, int(attempt)]
+    if run_id is not None:
+        entropy.append(run_entropy(run_id))
+    state = np.random.SeedSequence(entropy).generate_state(1, np.uint32)
     return int(state[0])
 
 

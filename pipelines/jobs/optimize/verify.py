@@ -2,7 +2,8 @@
 
 The recommendation is the run's ``optimize_results`` row (after repair and rounding; an assembly's zones
 in ``recommended_zones``, in the run's zone order); each call draws a new stream (attempt
-``CLI_ATTEMPTS`` + the verifications already recorded for the run), see :mod:`pipelines.jobs.optimize.fresh`,
+``CLI_ATTEMPTS`` + the verifications already recorded for the run, with the run id in the seed's
+entropy: ``verification_seed(seed, attempt, run_id=...)``), see :mod:`pipelines.jobs.optimize.fresh`,
 and is judged by the run's verification plan. One ``verify`` run holds the ``optimize_verifications``
 row. Every verification of an optimisation is a row of that table: the optimize run's own attempts
 (its repair steps, rows of the optimize run itself, :func:`verification_table`) and every later
@@ -56,6 +57,8 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
     how = verification_method(config, maxima, step_deg)
     if threads is not None:
         config = OptimizeConfig(**{**config.__dict__, "threads": int(threads)})
+    if seed is None:  # the run id joins the entropy: another run's k-th re-run draws another stream
+        seed = verification_seed(config.seed, attempt, run_id=optimize_run_id)
     v = fresh_verification(config, tol, mod, attempt=attempt, how=how, seed=seed, executor=executor, plan=plan)
     row = verification_row(config, optimize_run_id, v, how.step_deg)
     params = {"optimize_run_id": optimize_run_id, "samples": plan.n, "maxima_method": v.method, "seed": v.seed,
