@@ -10,7 +10,10 @@ The bound. Each curve is, locally, one *branch*: the root δ_i(φ1) of one pin's
 one tooth (or that pin's clearance itself for g_min). A branch is smooth wherever its contact is
 regular (∂g/∂δ ≠ 0), and its slope follows from the implicit function theorem with the envelope
 theorem's dg/dδ: dδ/dφ1 = −(∂g/∂φ1)/(∂g/∂δ); ∂g/∂φ1 at fixed δ is a central difference of the
-pin's clearance (step 1e-5 rad, error ~1e-8 of the slope). So at every evaluated angle we know F,
+pin's clearance (step 1e-5 rad, error ~1e-8 of the slope), and ∂g/∂δ the mean of the envelope
+theorem's values at its two ends (error O(ε²), ~1e-10: two clearance solves per contact pin, not
+three; measured 5–14 % less CPU per screened reducer, docs/recommendations_measured.md §12, with
+every decision unchanged). So at every evaluated angle we know F,
 F' and the branch id (pin, tooth). On [a, b] of width w, a branch with |F''| ≤ K lies below the
 Taylor parabolas T_a(x) = F(a) + F'(a)(x−a) + K(x−a)²/2 and T_b(x) = F(b) − F'(b)(b−x) + K(b−x)²/2.
 - −δ− = min_i t_i and δ+ − δ− = min_i t⁺_i + min_j t⁻_j are *minima* of branches (a concave cusp
@@ -76,22 +79,25 @@ Limits = namedtuple("Limits", ["use", "ke_rad", "backlash_rad", "refine"])
 
 
 @njit
-def _clearance_at(prof, px, py, r, ea, phi1, delta):
-    """(g, ∂g/∂δ, tooth) of one pin at input φ1 and output φ1/nc + δ."""
+def _clearance_at(prof, px, py, r, ocx, ocy, phi1, delta):
+    """(g, ∂g/∂δ, tooth) of one pin at input φ1 (disk centre ``ocx, ocy`` there) and output φ1/nc + δ."""
     nc = prof.nc
-    ocx, ocy = ea * math.cos(phi1), ea * math.sin(phi1)
     guess = nominal_contact_parameter(px, py, phi1, nc) - nc * delta
     g, _, k, dg = clearance(prof, px, py, r, ocx, ocy, phi1 / nc + delta, guess)
     return g, dg, k
 
 
 @njit
-def _dg_dphi(prof, px, py, r, ea, phi1, delta):
-    """∂g/∂φ1 at fixed δ (central difference) and the tooth faced at φ1."""
-    gp, _, _ = _clearance_at(prof, px, py, r, ea, phi1 + FD_STEP_RAD, delta)
-    gm, _, _ = _clearance_at(prof, px, py, r, ea, phi1 - FD_STEP_RAD, delta)
-    _, dg, k = _clearance_at(prof, px, py, r, ea, phi1, delta)
-    return (gp - gm) / (2.0 * FD_STEP_RAD), dg, k
+def _dg_dphi(prof, px, py, r, fd, delta):
+    """∂g/∂φ1 at fixed δ (central difference), ∂g/∂δ and the tooth faced at φ1, from the clearances at
+    φ1 ± FD_STEP_RAD only (``fd``: φ1 − ε, φ1 + ε and the disk centre at each; two clearance solves, not
+    three): ∂g/∂δ is the mean of the two ends' (its error O(ε²), ~1e-10 of it), and the tooth is theirs
+    when both face the same one, else −1 (a tooth boundary within ±ε: no branch, the bounds of the
+    intervals at this angle then take the branch-change form, the larger one)."""
+    phi_m, phi_p, ocx_m, ocy_m, ocx_p, ocy_p = fd
+    gp, dgp, kp = _clearance_at(prof, px, py, r, ocx_p, ocy_p, phi_p, delta)
+    gm, dgm, km = _clearance_at(prof, px, py, r, ocx_m, ocy_m, phi_m, delta)
+    return (gp - gm) / (2.0 * FD_STEP_RAD), 0.5 * (dgp + dgm), kp if kp == km else -1
 
 
 @njit
@@ -122,17 +128,20 @@ def evaluate_point(prof, ring, ea, work, pt, c):
         for o in range(3):
             val[o], der[o], branch[o] = -math.inf, 0.0, -1
         return gmin
+    # the contact pins' slopes: the disk centre at φ1 ± ε once for both pins
+    phi_m = phi1 - FD_STEP_RAD
+    fd = (phi_m, phi_f, ea * math.cos(phi_m), ea * math.sin(phi_m), ocx, ocy)
     p = pin_lag - 1
-    gphi, gd, ka = _dg_dphi(prof, pin_x[p], pin_y[p], pin_r[p], ea, phi1, lag)
+    gphi, gd, ka = _dg_dphi(prof, pin_x[p], pin_y[p], pin_r[p], fd, lag)
     dlag = -gphi / gd
     q = pin_lead - 1
-    gphi, gd, kb = _dg_dphi(prof, pin_x[q], pin_y[q], pin_r[q], ea, phi1, lead)
+    gphi, gd, kb = _dg_dphi(prof, pin_x[q], pin_y[q], pin_r[q], fd, lead)
     dlead = -gphi / gd
-    ba = p * nc + ka
-    bb = q * nc + kb
+    ba = p * nc + ka if ka >= 0 else -1
+    bb = q * nc + kb if kb >= 0 else -1
     val[0], der[0], branch[0] = lag, dlag, ba
     val[1], der[1], branch[1] = -lag, -dlag, ba
-    val[2], der[2], branch[2] = lead - lag, dlead - dlag, ba * npins * nc + bb
+    val[2], der[2], branch[2] = lead - lag, dlead - dlag, ba * npins * nc + bb if ba >= 0 and bb >= 0 else -1
     return gmin
 
 
