@@ -70,3 +70,17 @@ def test_verify__two_runs_first_re_runs_draw_different_streams_and_a_run_and_att
     assert {k: again[k] for k in same} == {k: first[0][k] for k in same}
     second = _json("verify", runs[0]["run_id"], "--lake", lake, "--json")
     assert second["verification"]["attempt"] == CLI_ATTEMPTS + 1 and second["seed"] not in {v["seed"] for v in first}
+
+
+def test_verify__an_explicit_seed_already_drawn_for_the_run_is_refused_naming_the_earlier_verification(tmp_path):
+    """`cyclo verify RUN --seed S` twice: before, the second recorded another verify run over the same
+    reducers (attempt + 1), so the pooled count held them twice. Now: exit 2 naming the earlier run, nothing
+    recorded; another seed is a new verification."""
+    lake = tmp_path / "lake"
+    run = _json("optimize", *TINY, "--lake", lake, "--json")["run_id"]
+    first = _json("verify", run, "--seed", 777, "--lake", lake, "--json")
+    again = runner.invoke(app, ["verify", run, "--seed", "777", "--lake", str(lake), "--json"])
+    assert again.exit_code == 2, again.stdout
+    assert "--seed 777" in again.stderr and first["run_id"] in again.stderr and "nothing recomputed" in again.stderr
+    other = _json("verify", run, "--seed", 778, "--lake", lake, "--json")
+    assert other["pooled"]["verifications"] == first["pooled"]["verifications"] + 1

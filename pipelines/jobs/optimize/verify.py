@@ -59,6 +59,8 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
         config = OptimizeConfig(**{**config.__dict__, "threads": int(threads)})
     if seed is None:  # the run id joins the entropy: another run's k-th re-run draws another stream
         seed = verification_seed(config.seed, attempt, run_id=optimize_run_id)
+    else:
+        _refuse_a_stream_used_before(lake, optimize_run_id, int(seed))
     v = fresh_verification(config, tol, mod, attempt=attempt, how=how, seed=seed, executor=executor, plan=plan)
     row = verification_row(config, optimize_run_id, v, how.step_deg)
     params = {"optimize_run_id": optimize_run_id, "samples": plan.n, "maxima_method": v.method, "seed": v.seed,
@@ -79,6 +81,17 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
             "optimisation": {"samples": config.samples, "maxima_method": result.get("maxima_method"),
                              "repair_steps": result.get("repair_steps"),
                              "verify_verdict": result.get("verify_verdict")}}
+
+
+def _refuse_a_stream_used_before(lake: Lake, optimize_run_id: str, seed: int) -> None:
+    """An explicit ``--seed`` that one of the run's recorded verifications already drew: the same
+    reducers again are no new evidence, and recording them twice would count them twice in the pool."""
+    for row in recorded_verifications(lake, optimize_run_id):
+        if row.get("seed") is not None and int(row["seed"]) == seed:
+            raise ValueError(
+                f"--seed {seed}: run {optimize_run_id} was already verified on that stream by {row['run_id']} "
+                f"({row['verdict']}, attempt {row['attempt']}); nothing recomputed or recorded. Omit --seed for a "
+                f"fresh stream")
 
 
 def pooled(history: list[dict]) -> dict:
