@@ -75,3 +75,13 @@ def test_a_wider_form_zone_from_the_lot_config_clears_the_cause(tmp_path):
     devs = part_deviations(Lake(lake), ingest, results_run="ev2")
     form = devs.filter(devs["error"] == "form")
     assert form.height == 10 and not form["is_outside_zone"].any() and (form["zone_half_um"] == 25.0).all()
+
+
+def test_the_failing_query_states_a_form_p_p_without_a_sign_against_the_form_zone(traced_lot):
+    """`cyclo query failing`'s causes column printed '+20.38 µm (zone 5.00 µm)' for a form p-p: a
+    peak-to-peak has no sign and its zone is the whole form zone, as `show` and the report say."""
+    lake, _ = traced_lot
+    out = _cli("query", "failing", "-p", "run_id=ev", "--lake", lake.root, "-f", "csv").stdout
+    line = next(x for x in out.splitlines() if "G-A008" in x)
+    assert "profile form p-p (tooth 3, after registration) 20.38 µm (form zone 5.00 µm)" in line
+    assert "+20.38" not in line

@@ -18,6 +18,14 @@ def _part_name(d: dict) -> str:
     return f"{d['part_kind']} {d['part_serial'] or '(no serial)'}{where}"
 
 
+def _cause_words(d: dict) -> str:
+    """'pin P-A0143 (hole 3) radius − Rrp +29.50 µm (zone ±1.25 µm)'; a traced disk's form p-p has no sign
+    (a peak-to-peak is ≥ 0) and is judged against the whole form zone: '... 20.38 µm (form zone 5.00 µm)'."""
+    if d["error"] == "form":
+        return f"{_part_name(d)} {d['quantity']} {d['deviation_um']:.2f} µm (form zone {d['zone_half_um']:.2f} µm)"
+    return f"{_part_name(d)} {d['quantity']} {d['deviation_um']:+.2f} µm (zone ±{d['zone_half_um']:.2f} µm)"
+
+
 def failing_causes(frame: pl.DataFrame, params: dict, lake) -> pl.DataFrame:
     """``queries/failing.sql`` with its reducers' causes (:mod:`pipelines.views.diagnose`): the part outside
     its zone by the largest ratio (``cause_part``, ``cause_feature``, ``cause_deviation_um``,
@@ -42,9 +50,7 @@ def failing_causes(frame: pl.DataFrame, params: dict, lake) -> pl.DataFrame:
         cols["cause_deviation_um"].append(first["deviation_um"] if first else None)
         cols["cause_zone_um"].append(first["zone_half_um"] if first else None)
         cols["n_parts_outside"].append(len(mine))
-        cols["causes"].append("; ".join(f"{_part_name(d)} {d['quantity']} {d['deviation_um']:+.2f} µm "
-                                        f"(zone {'' if d['error'] == 'form' else '±'}{d['zone_half_um']:.2f} µm)"
-                                        for d in mine) or None)
+        cols["causes"].append("; ".join(_cause_words(d) for d in mine) or None)
     return frame.with_columns([pl.Series(k, v, dtype=empty[k]) for k, v in cols.items()])
 
 
