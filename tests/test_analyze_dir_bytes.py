@@ -73,8 +73,12 @@ def line_hashes(folder: Path, options: list[str]) -> list[str]:
 def test_directory_json_is_byte_identical_to_the_per_case_path(tmp_path, run):
     got = line_hashes(case_directory(tmp_path / "cases"), RUNS[run])
     want = (GOLDEN / f"{run}.sha256").read_text().splitlines()
-    assert len(got) == len(want) == 34
-    for g, w in zip(got, want):
+    assert len(want) == 34
+    # the 34 pinned cases, in their order; bundled cases added since (e.g. loaded examples) are analysed too
+    pinned = {w.split()[0] for w in want}
+    kept = [g for g in got if g.split()[0] in pinned]
+    assert len(kept) == len(want) and len(got) >= len(want)
+    for g, w in zip(kept, want):
         assert g == w, f"{run}: case {w.split()[0]}: its JSON line changed"
 
 

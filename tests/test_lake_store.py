@@ -301,7 +301,8 @@ def test_every_column_is_declared_once_with_its_unit_suffix():
         assert names[0] == "run_id" and len(set(names)) == len(names), table
         for n in names:
             assert n.rstrip("?") in COLUMNS, f"{table}.{n}"
-    suffix = {"mm": "_mm", "deg": "_deg", "rad": "_rad", "arcsec": "_arcsec", "s": "seconds"}
+    suffix = {"mm": "_mm", "deg": "_deg", "rad": "_rad", "arcsec": "_arcsec", "s": "seconds", "arcmin": "_arcmin",
+              "N·m/arcmin": "_Nm_per_arcmin", "MPa": "_MPa", "N": "_N"}
     for c in COLUMNS.values():
         if c.unit:
             assert c.name.endswith(suffix[c.unit]), c.name

@@ -44,7 +44,7 @@ def verify_command(
     maxima: Annotated[Optional[str], typer.Option(help="refined (default: the supremum over the continuous input angle) or grid (the thesis's grid of --step-deg).")] = None,
     step_deg: Annotated[Optional[float], typer.Option(min=1e-9, help="Input step of the grid method, deg (thesis: 1).")] = None,
     method: Annotated[str, typer.Option(help="mc (plain Monte Carlo, default) or subset (subset simulation, for rare rates 1e-5…1e-6).")] = "mc",
-    seed: Annotated[Optional[int], typer.Option(min=0, help="Seed of the fresh draws (default: derived from the optimisation seed, RUN and the attempt: a new stream at every verification, none shared with another run's). Recorded.")] = None,
+    seed: Annotated[Optional[int], typer.Option(min=0, help="Seed of the fresh draws (default: derived from the optimisation seed, the recommendation (design, modification, zones) and the attempt: a new stream at every verification, none shared with another recommendation's). A seed already verified with the same n and maxima is refused (exit 2). Recorded.")] = None,
     threads: Annotated[Optional[int], typer.Option(min=1, help="Worker threads (default: every core).")] = None,
     lake: LakeOption = None,
     executor: ExecutorOption = None,

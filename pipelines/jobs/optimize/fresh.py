@@ -27,6 +27,7 @@ seeds) and judges them with ``pipelines.jobs.reliability.assembly_flags.assembly
 from __future__ import annotations
 
 import hashlib
+import json
 import time
 from dataclasses import dataclass
 
@@ -50,24 +51,33 @@ VERIFY_STREAM = 0x766572696679
 CHUNK = 4096
 
 
-def run_entropy(run_id: str) -> int:
-    """The 256-bit integer of sha256(``run_id``): a run id's share of a verification seed."""
-    return int.from_bytes(hashlib.sha256(run_id.encode()).digest(), "big")
+def key_entropy(key: str) -> int:
+    """The 256-bit integer of sha256(``key``): a verified recommendation's share of a verification seed."""
+    return int.from_bytes(hashlib.sha256(key.encode()).digest(), "big")
 
 
-def verification_seed(optimize_seed: int, attempt: int = 0, run_id: str | None = None) -> int:
+def recommendation_key(design, modification, zones: dict) -> str:
+    """What a re-run verifies, as canonical text: the design, the modification and the zones (mm)."""
+    return json.dumps({"design": [design.nc, design.Rp, design.Rrp, design.e],
+                       "modification": [float(modification.dRp), float(modification.dRrp)],
+                       "zones": {k: (None if v is None else float(v)) for k, v in sorted(zones.items())}},
+                      sort_keys=True, separators=(",", ":"))
+
+
+def verification_seed(optimize_seed: int, attempt: int = 0, key: str | None = None) -> int:
     """A seed of fresh draws for attempt ``attempt``, of another stream than ``optimize_seed``.
 
-    ``run_id``: the optimize run whose recommendation is verified again (``cyclo verify RUN``, the nightly's
-    verify stage, ``--method subset``). Its sha256 joins the entropy, so the k-th re-run of two runs draws two
-    different streams even when both were optimised with the same seed (before, it depended on the seed and
-    the attempt only, and every recommendation's k-th re-run drew the same reducers); the same run and
-    attempt give the same seed. Without it (the optimisation's own attempts, made before the run has an
-    id) the seed is a function of ``optimize_seed`` and ``attempt`` as before.
+    ``key``: the recommendation verified again (``cyclo verify RUN``, the nightly's verify stage,
+    ``--method subset``): :func:`recommendation_key` of its design, modification and zones. Its sha256 joins
+    the entropy, so the k-th re-run of two different recommendations draws two different streams even when
+    both were optimised with the same seed (before, it depended on the seed and the attempt only, and every
+    recommendation's k-th re-run drew the same reducers). It is the content, not the run id, so the same
+    seed still gives the same table (a nightly rerun on a fresh lake, local threads or Dask). Without it
+    (the optimisation's own attempts) the seed is a function of ``optimize_seed`` and ``attempt`` as before.
     """
     entropy = [int(optimize_seed), VERIFY_STREAM, int(attempt)]
-    if run_id is not None:
-        entropy.append(run_entropy(run_id))
+    if key is not None:
+        entropy.append(key_entropy(key))
     state = np.random.SeedSequence(entropy).generate_state(1, np.uint32)
     return int(state[0])
 

@@ -18,7 +18,7 @@ from engine.geometry import Modification
 from ...lake import Lake
 from ..reliability.subset import ReducerLimitState, reducer_failure_rate
 from ...model.sampling import Tolerances
-from .fresh import verification_seed
+from .fresh import recommendation_key, verification_seed
 from .runner import load_run
 
 CAVEAT = ("caveat: subset simulation agrees with plain Monte Carlo at Pf ≈ 1e-3 and converges at 1e-3…1e-5; "
@@ -42,7 +42,8 @@ def subset_verify(lake: Lake, optimize_run_id: str, *, seed: int | None = None, 
     mod = Modification(result["dRp_mm"], result["dRrp_mm"])
     step = config.verify_step_deg if step_deg is None else step_deg
     grid = input_grid_deg(config.input.start_deg, config.input.stop_deg, step)
-    seed = verification_seed(config.seed, 2000, run_id=optimize_run_id) if seed is None else int(seed)
+    key = recommendation_key(config.design, mod, tol.as_dict())
+    seed = verification_seed(config.seed, 2000, key=key) if seed is None else int(seed)
     # judged by the run's plan: its LTPD at the confidence 1 − β of one attempt (what a plan's PASS claims)
     plan = config.verification_plan()
     confidence = 1.0 - plan.consumer_risk

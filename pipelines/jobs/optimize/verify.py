@@ -3,7 +3,7 @@
 The recommendation is the run's ``optimize_results`` row (after repair and rounding; an assembly's zones
 in ``recommended_zones``, in the run's zone order); each call draws a new stream (attempt
 ``CLI_ATTEMPTS`` + the verifications already recorded for the run, with the run id in the seed's
-entropy: ``verification_seed(seed, attempt, run_id=...)``), see :mod:`pipelines.jobs.optimize.fresh`,
+entropy: ``verification_seed(seed, attempt, key=recommendation_key(...))``), see :mod:`pipelines.jobs.optimize.fresh`,
 and is judged by the run's verification plan. One ``verify`` run holds the ``optimize_verifications``
 row. Every verification of an optimisation is a row of that table: the optimize run's own attempts
 (its repair steps, rows of the optimize run itself, :func:`verification_table`) and every later
@@ -21,7 +21,8 @@ from ...lake.find import runs_with
 from ...lake.schema import file_schema
 from ...model.sampling import Tolerances
 from .config import OptimizeConfig
-from .fresh import VERIFY_STREAM, Verification, fresh_verification, verification_method, verification_seed
+from .fresh import (VERIFY_STREAM, Verification, fresh_verification, recommendation_key, verification_method,
+                    verification_seed)
 from .recorder import verification_row, verification_table
 from .runner import load_run
 
@@ -57,10 +58,10 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
     how = verification_method(config, maxima, step_deg)
     if threads is not None:
         config = OptimizeConfig(**{**config.__dict__, "threads": int(threads)})
-    if seed is None:  # the run id joins the entropy: another run's k-th re-run draws another stream
-        seed = verification_seed(config.seed, attempt, run_id=optimize_run_id)
+    if seed is None:  # the recommendation joins the entropy: another one's k-th re-run draws another stream
+        seed = verification_seed(config.seed, attempt, key=recommendation_key(config.design, mod, tol.as_dict()))
     else:
-        _refuse_a_stream_used_before(lake, optimize_run_id, int(seed))
+        _refuse_a_verification_made_before(lake, optimize_run_id, int(seed), plan.n, how.label)
     v = fresh_verification(config, tol, mod, attempt=attempt, how=how, seed=seed, executor=executor, plan=plan)
     row = verification_row(config, optimize_run_id, v, how.step_deg)
     params = {"optimize_run_id": optimize_run_id, "samples": plan.n, "maxima_method": v.method, "seed": v.seed,
@@ -83,15 +84,15 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
                              "verify_verdict": result.get("verify_verdict")}}
 
 
-def _refuse_a_stream_used_before(lake: Lake, optimize_run_id: str, seed: int) -> None:
-    """An explicit ``--seed`` that one of the run's recorded verifications already drew: the same
-    reducers again are no new evidence, and recording them twice would count them twice in the pool."""
-    for row in recorded_verifications(lake, optimize_run_id):
-        if row.get("seed") is not None and int(row["seed"]) == seed:
-            raise ValueError(
-                f"--seed {seed}: run {optimize_run_id} was already verified on that stream by {row['run_id']} "
-                f"({row['verdict']}, attempt {row['attempt']}); nothing recomputed or recorded. Omit --seed for a "
-                f"fresh stream")
+def _refuse_a_verification_made_before(lake: Lake, optimize_run_id: str, seed: int, n: int, method: str) -> None:
+    """An explicit ``--seed`` with the same n and maxima method as a recorded verification of the run is
+    that verification again: no new evidence, and recording it twice would count its reducers twice in
+    the pool. (Another method on the same stream, e.g. grid against refined, is a comparison: allowed.)"""
+    earlier = runs_with(lake, "verify", optimize_run_id=optimize_run_id, seed=seed, samples=n, maxima_method=method)
+    if earlier:
+        raise ValueError(
+            f"--seed {seed}: run {optimize_run_id} was already verified on that stream ({n} reducers, {method} "
+            f"maxima) by {earlier[0]}; nothing recomputed or recorded. Omit --seed for a fresh stream")
 
 
 def pooled(history: list[dict]) -> dict:
