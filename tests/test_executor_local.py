@@ -160,13 +160,13 @@ def test_library_calls_without_an_executor__run_on_a_local_executor(tmp_path, mo
     from pipelines.jobs.sample import write_samples
 
     calls = []
-    for name in ("evaluate", "sample_geometry"):
+    for name in ("evaluate_reducers", "sample_geometry"):
         real = getattr(LocalExecutor, name)
         monkeypatch.setattr(LocalExecutor, name, lambda self, *a, _real=real, _n=name, **k: (calls.append(_n), _real(self, *a, **k))[1])
     lake = Lake(tmp_path)
     write_samples(lake, load_config(assignments=["sampling.samples=20"]), run_id="s")
     evaluate_run(lake, "s", EvaluationSettings(step_deg=30.0), run_id="r")
-    assert "sample_geometry" in calls and "evaluate" in calls
+    assert "sample_geometry" in calls and "evaluate_reducers" in calls
     assert lake.count("results", "r") == 20
 
 

@@ -64,14 +64,14 @@ def test_evaluate_with_loaded__each_reducers_summary_off_the_calling_thread_the_
     threads_seen, lock = set(), threading.Lock()
 
     def counted(*args, **kw):
-        from pipelines.executor.tasks import loaded_partition
+        from pipelines.executor.tasks import reducer_partition
 
         with lock:
             threads_seen.add(threading.current_thread() is threading.main_thread())
-        return loaded_partition(*args, **kw)
+        return reducer_partition(*args, **kw)
 
     with LocalExecutor(2, partition_rows=3) as ex:
-        ex.loaded_task = counted
+        ex.reducer_task = counted
         split = evaluate_run(lake, run, SETTINGS, executor=ex, run_id="e-split")
     alone = evaluate_run(lake, run, SETTINGS, threads=1, run_id="e-alone")
     assert threads_seen == {False}  # on the executor's slots, never on the calling thread

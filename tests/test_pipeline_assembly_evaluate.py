@@ -13,6 +13,7 @@ from pipelines.executor import LocalExecutor
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
 from pipelines.jobs.sample import write_samples
+from pipelines.model.reducer_batch import ASSEMBLY_RELATIVE_COST
 
 CONFIG = ["sampling.samples=20", "sampling.step_deg=10.0", "assembly.disks=2", "assembly.nw=8", "assembly.Rw=18.0",
           "assembly.rw=3.0", "assembly.rh=4.11"]
@@ -46,11 +47,11 @@ def test_assemblies_go_through_the_executor_and_advance_the_progress_per_chunk(t
         yield steps.append
 
     monkeypatch.setattr(evaluate_module, "progress_bar", recorder)
-    monkeypatch.setattr(evaluate_module, "ASSEMBLY_PROGRESS_ROWS", 3)
+    monkeypatch.setattr(evaluate_module, "PROGRESS_ROWS", 3 * ASSEMBLY_RELATIVE_COST)  # 3 assemblies
     chunks = []
     with LocalExecutor(2, partition_rows=2) as ex:
-        task = ex.assembly_task
-        ex.assembly_task = lambda g, *args: chunks.append((g.n, args[2])) or task(g, *args)
+        task = ex.reducer_task
+        ex.reducer_task = lambda g, job, *args: chunks.append((g.n, job.refined)) or task(g, job, *args)
         summary = evaluate_run(lake, run, settings, executor=ex, progress=True)
     assert steps == [6, 6, 6, 2]  # 3 assemblies per slot and chunk, 2 slots
     assert sorted(n for n, _ in chunks) == [2] * 10 and all(refine for _, refine in chunks)

@@ -16,6 +16,7 @@ import numpy as np
 
 from engine.geometry import Design, Modification, ReducerGeometry
 
+from ..model.reducer_batch import relative_cost
 from . import tasks
 from .partition import concat_geometry, concat_summaries, partition_rows_for, ranges
 
@@ -40,6 +41,7 @@ class Executor:
     maxima_task: Callable = staticmethod(tasks.maxima_partition)
     assembly_task: Callable = staticmethod(tasks.assembly_partition)
     loaded_task: Callable = staticmethod(tasks.loaded_partition)
+    reducer_task: Callable = staticmethod(tasks.reducer_partition)
 
     def __init__(self, pool: FuturesExecutor, slots: int, partition_rows: int = 0):
         self.pool = pool
@@ -75,7 +77,7 @@ class Executor:
     def _with(profiles, lo: int, count: int) -> tuple:
         """The partition's slice of ``profiles`` as a trailing task argument (none when absent; the
         engine checks its length)."""
-        return () if profiles is None else (list(profiles[lo:lo + count]),)
+        return (list(profiles[lo:lo + count]),) if profiles else ()
 
     def evaluate(self, geometry: ReducerGeometry, input_deg, solver: str = "exact", profiles=None) -> dict[str, np.ndarray]:
         """Same output as ``engine.batch.evaluate(geometry, input_deg, solver, profiles=profiles)``, bit for bit."""
@@ -132,6 +134,21 @@ class Executor:
         parts = ((geometry[lo:lo + count], grid, spec, float(Rp_mm), *self._with(profiles, lo, count))
                  for lo, count in ranges(0, n, rows))
         return concat_summaries(list(self.map(self.loaded_task, parts)))
+
+    def evaluate_reducers(self, geometry, job, profiles=None) -> dict[str, np.ndarray]:
+        """Same output as ``pipelines.model.reducer_batch.evaluate_batch(geometry, job, profiles)``, bit for
+        bit, for every reducer kind: one partition type (a contiguous range of reducers with the measured
+        profiles its rows reference) and one task (:func:`pipelines.executor.tasks.reducer_partition`),
+        on local threads and Dask workers alike. Partitions are sized by the kind's cost
+        (:func:`pipelines.model.reducer_batch.relative_cost`); each reducer is evaluated once, on its own."""
+        n = geometry.n
+        if n == 0:
+            return tasks.reducer_partition(geometry, job)
+        cost = relative_cost(geometry)
+        rows = partition_rows_for(n, self.slots, self.partition_rows,
+                                  max(ASSEMBLY_MIN_PARTITION_ROWS, self.min_partition_rows // cost))
+        parts = ((geometry[lo:lo + count], job, *self._with(profiles, lo, count)) for lo, count in ranges(0, n, rows))
+        return concat_summaries(list(self.map(self.reducer_task, parts)))
 
     def sample_geometry(self, design: Design, modification: Modification, tolerances, seed: int,
                         start: int = 0, count: int = 1000) -> ReducerGeometry:

@@ -51,41 +51,21 @@ def loaded_partition(geometry, input_deg: np.ndarray, spec, Rp_mm: float, profil
 
 def maxima_partition(geometry: ReducerGeometry, start_deg: float, stop_deg: float | None,
                      options: dict, profiles=None) -> dict[str, np.ndarray]:
-    """``engine.maxima.maxima`` of one partition on the calling thread (without its ``method`` string).
+    """``engine.maxima.maxima`` of one partition on the calling thread (without its ``method`` string);
+    ``profiles`` carried by the partition (:func:`pipelines.model.reducer_batch.one_disk_maxima`)."""
+    from ..model.reducer_batch import one_disk_maxima
 
-    ``profiles`` (per reducer a measured disk profile or None): the reducers with one are refined on
-    their trace (``engine.measured_maxima.traced_maxima``, on the exact solver as ``maxima`` is) and
-    the others by ``maxima``, each once; the bounds of a traced reducer are unknown (NaN), it is never
-    bounded only, and its limit decision is −1.
-    """
-    from engine.maxima import maxima
-    from engine.measured_maxima import traced_maxima
+    return one_disk_maxima(geometry, start_deg, stop_deg, options, profiles)
 
-    traced = np.zeros(geometry.n, dtype=bool) if profiles is None else np.array([p is not None for p in profiles],
-                                                                                dtype=bool)
-    if not traced.any():
-        out = maxima(geometry, start_deg, stop_deg, **options)
-        out.pop("method")
-        return out
-    plain = np.flatnonzero(~traced)
-    out = maxima(geometry[plain], start_deg, stop_deg, **options)
-    out.pop("method")
-    full = {k: np.empty(geometry.n, dtype=v.dtype) for k, v in out.items()}
-    for k, v in out.items():
-        full[k][plain] = v
-    rows = np.flatnonzero(traced)
-    stop = stop_deg if stop_deg is not None else 360.0 * (geometry.nc if options.get("full_cycle") else 1)
-    got = traced_maxima(geometry[rows], [profiles[int(i)] for i in rows], start_deg, stop)
-    for k in full:
-        if k in got:
-            full[k][rows] = got[k]
-        elif full[k].dtype == bool:
-            full[k][rows] = False
-        elif k == "passes_limits":
-            full[k][rows] = -1
-        else:  # the bounds: unknown on a trace
-            full[k][rows] = np.nan
-    return full
+
+def reducer_partition(geometry, job, profiles=None) -> dict[str, np.ndarray]:
+    """THE task of an evaluation, every reducer kind: :func:`pipelines.model.reducer_batch.evaluate_batch`
+    of one partition (one disk or assemblies, parametric or traced: ``profiles``, per reducer what it
+    references, travel with the partition) on the calling thread, one numba thread."""
+    from ..model.reducer_batch import evaluate_batch
+
+    _one_numba_thread()
+    return evaluate_batch(geometry, job, profiles)
 
 
 def sample_partition(design: Design, modification: Modification, tolerances, seed: int, start: int,

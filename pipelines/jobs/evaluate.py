@@ -19,17 +19,17 @@ from engine.assembly_batch import REFINE_GRID_STEP_DEG
 from ..executor import executor_or_local
 from .guards import check_fits, evaluate_need, run_shape
 from ..lake import Lake, LakeError
-from ..lake.assembly_convert import is_assembly_table, table_to_assembly
-from ..lake.convert import results_to_table, table_to_geometry
+from ..lake.assembly_convert import table_to_reducers
+from ..lake.convert import results_to_table
 from ..lake.store import ROW_GROUP_ROWS
 from .form_deviation import registrations_frame
+from ..model.reducer_batch import EvaluationJob, relative_cost
 from ..model.measured_eval import assembly_profiles, measured_profiles, profile_models, profile_models_frame
 from ..support.progress import progress_bar
 
-#: reducers per executor slot (thread or Dask worker) evaluated between two progress-bar updates
+#: single disks per executor slot (thread or Dask worker) evaluated between two progress-bar updates
+#: (assemblies: this over their relative cost, pipelines.model.reducer_batch.relative_cost)
 PROGRESS_ROWS = 4096
-#: the same for assemblies (each costs about what 10–50 single disks do)
-ASSEMBLY_PROGRESS_ROWS = 128
 #: coarse grid of refined assembly maxima (at most): measured against dense scans (docs/assemblies.md)
 ASSEMBLY_REFINE_STEP_DEG = REFINE_GRID_STEP_DEG
 
@@ -113,7 +113,7 @@ def _carried(by_index: dict, index) -> list | None:
 
 
 def _cut(carried: list | None, lo: int, count: int) -> list | None:
-    return carried if carried is None else carried[lo:lo + count]
+    return carried[lo:lo + count] if carried else carried
 
 
 def _loaded_job(settings: EvaluationSettings, designs, sample_run_id: str) -> tuple | None:
@@ -153,17 +153,17 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         parameters["zones_run"] = zones_run
     refine = settings.maxima == "refined"
     assembly_grid = assembly_grid_deg(settings)
-    assembly_method = settings.maxima_method
     if "assembly" in lake.run_info(sample_run_id)["parameters"].get("config", {}):
-        parameters["maxima_method"] = assembly_method
+        parameters["maxima_method"] = settings.maxima_method  # recorded so since assemblies came (run ids keep)
     designs = lake.read("designs", sample_run_id)
     slots = executor.slots if executor is not None else (threads or os.cpu_count() or 1)
     nc = int((designs if designs.height else lake.read("samples", sample_run_id, columns=["nc"]))["nc"][0])
     check_fits(evaluate_need(total, nc, int(grid.size), batch_rows, slots,
                              **run_shape(lake.run_info(sample_run_id)["parameters"])), lake.root)  # before any writing
     loaded = _loaded_job(settings, designs, sample_run_id)
-    profiles = measured_profiles(lake, sample_run_id)  # reducers whose disk has a measured trace
-    traced_assemblies = assembly_profiles(lake, sample_run_id)  # assemblies with a traced disk
+    # sample_index -> what the reducer references: its disk's measured profile, or per disk of an
+    # assembly its measured profile or None (a run holds one kind); {} without traces
+    profiles = measured_profiles(lake, sample_run_id) | assembly_profiles(lake, sample_run_id)
     started = time.perf_counter()
     counts = {"n_samples": 0, "n_interfering": 0, "n_ke_failures": 0, "n_backlash_failures": 0}
     with executor_or_local(executor, threads) as executor, \
@@ -172,14 +172,8 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
         if designs.height:
             run.write("designs", designs.drop("run_id").with_columns(
                 ke_limit_arcsec=settings.ke_limit_arcsec, backlash_limit_arcsec=settings.backlash_limit_arcsec))
-        if profiles or traced_assemblies:  # each traced disk's registration: its residual form deviation per tooth
+        if profiles:  # each traced disk's registration: its residual form deviation per tooth
             run.write("disk_form_deviations", registrations_frame(lake, sample_run_id))
-        # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
-        # results are per reducer, so they do not depend on the step
-        step = PROGRESS_ROWS * executor.slots
-
-        grid_method = f"grid {settings.step_deg:g}°"
-
         def write_results(out, batch, method):
             if loaded:
                 out["loaded_maxima_method"] = settings.loaded_maxima_method
@@ -194,44 +188,25 @@ def evaluate_run(lake: Lake, sample_run_id: str, settings: EvaluationSettings, *
             counts["n_interfering"] += int(np.count_nonzero(out["is_interfering"]))
             for key, col in (("n_ke_failures", "is_ke_failure"), ("n_backlash_failures", "is_backlash_failure")):
                 counts[key] += int(pc.sum(table.column(col).cast("int64")).as_py() or 0)
-        # one partition type for every reducer kind: traced reducers go through the executor with the
-        # parametric ones, each partition carrying the measured profiles its rows reference, so each
-        # reducer is evaluated once, on its own profile, by the same task on threads and on Dask
+        # one partition type and one task for every reducer kind (pipelines.model.reducer_batch): each
+        # partition carries the measured profiles its rows reference, so each reducer, traced or not,
+        # is evaluated once, on its own profiles, by the same task on threads and on Dask
+        job = EvaluationJob(settings.solver, grid, refined=refine, start_deg=settings.start_deg,
+                            stop_deg=settings.stop_deg, refine_grid_deg=assembly_grid, loaded=loaded)
         for batch in lake.iter_batches("samples", sample_run_id, batch_rows):
             index = np.asarray(batch.column("sample_index"), dtype=np.int64)
-            if is_assembly_table(batch):  # the output's maxima (engine.assembly_batch), per chunk of assemblies
-                assemblies = table_to_assembly(batch)
-                carried = _carried(traced_assemblies, index)
-                a_step = ASSEMBLY_PROGRESS_ROWS * executor.slots
-                parts = []
-                for lo in range(0, assemblies.n, a_step):
-                    part = assemblies[lo:lo + a_step]
-                    parts.append(executor.evaluate_assemblies(part, assembly_grid, settings.solver, refine=refine,
-                                                              profiles=_cut(carried, lo, a_step)))
-                    if loaded:  # the same partitions through the executor: the loaded summary per assembly
-                        parts[-1] |= executor.loaded(part, *loaded, profiles=_cut(carried, lo, a_step))
-                    advance(part.n)
-                out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-                if traced_assemblies:  # which rows ran on a trace
-                    run.write("result_profiles", profile_models_frame(index, profile_models(carried or [None] * len(index))))
-                write_results(out, batch, assembly_method)
-                continue
-            geometry = table_to_geometry(batch)
+            reducers = table_to_reducers(batch)
             carried = _carried(profiles, index)
+            # the progress bar advances every `step` reducers, not once per (up to 65,536-row) batch;
+            # results are per reducer, so they do not depend on the step
+            step = max(1, PROGRESS_ROWS // relative_cost(reducers)) * executor.slots
             parts = []
-            for lo in range(0, geometry.n, step):
-                part = geometry[lo:lo + step] if geometry.n > step else geometry
-                chunk = _cut(carried, lo, step)
-                if settings.maxima == "refined":
-                    parts.append(executor.maxima(part, settings.start_deg, settings.stop_deg, profiles=chunk))
-                else:
-                    parts.append(executor.evaluate(part, grid, settings.solver, profiles=chunk))
-                if loaded:
-                    parts[-1] |= executor.loaded(part, *loaded, profiles=chunk)
+            for lo in range(0, reducers.n, step):
+                part = reducers[lo:lo + step] if reducers.n > step else reducers
+                parts.append(executor.evaluate_reducers(part, job, profiles=_cut(carried, lo, step)))
                 advance(part.n)
-            keys = [k for k in parts[0] if k != "method"]
-            out = {k: np.concatenate([p[k] for p in parts]) for k in keys}
-            if profiles:  # which rows ran on their measured profile
+            out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+            if profiles:  # which rows ran on a measured profile
                 run.write("result_profiles", profile_models_frame(index, profile_models(carried or [None] * len(index))))
             write_results(out, batch, settings.maxima_method)
     elapsed = time.perf_counter() - started

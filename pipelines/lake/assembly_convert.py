@@ -95,3 +95,11 @@ def table_to_assembly(table) -> AssemblyGeometry:
             arrays[f] = _array(table, ASSEMBLY_COLUMNS[f], (n, N, nw))
     return AssemblyGeometry(nc=nc, disks=N, pin_x_mm=ring.pin_x_mm, pin_y_mm=ring.pin_y_mm,
                             pin_radius_mm=ring.pin_radius_mm, **arrays)
+
+
+def table_to_reducers(table):
+    """The samples rows as the engine's geometry of their kind: an ``AssemblyGeometry`` of assemblies,
+    else the one-disk ``ReducerGeometry`` (one design per batch)."""
+    if not isinstance(table, pa.Table):
+        table = table.to_arrow()
+    return table_to_assembly(table) if is_assembly_table(table) else table_to_geometry(table)
