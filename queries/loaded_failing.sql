@@ -15,15 +15,7 @@
 --   $min_rigidity_Nm_per_arcmin  DOUBLE  = NULL  rigidity limit, N·m/arcmin (NULL: the run's [loaded] min_rigidity_Nm_per_arcmin)
 --   $allowable_hertz_MPa         DOUBLE  = NULL  allowable Hertz pressure, MPa (NULL: the run's [loaded] allowable_hertz_MPa)
 WITH limits AS (
-    SELECT
-        run_id,
-        COALESCE(CAST($lost_motion_arcmin AS DOUBLE),
-                 CAST(json_extract(parameters_json, '$.loaded.lost_motion_arcmin') AS DOUBLE)) AS lm_limit,
-        COALESCE(CAST($min_rigidity_Nm_per_arcmin AS DOUBLE),
-                 CAST(json_extract(parameters_json, '$.loaded.min_rigidity_Nm_per_arcmin') AS DOUBLE)) AS k_limit,
-        COALESCE(CAST($allowable_hertz_MPa AS DOUBLE),
-                 CAST(json_extract(parameters_json, '$.loaded.allowable_hertz_MPa') AS DOUBLE)) AS p0_limit
-    FROM runs
+    SELECT * FROM cyclo_loaded_limits($lost_motion_arcmin, $min_rigidity_Nm_per_arcmin, $allowable_hertz_MPa)
     WHERE run_id = CAST($run_id AS VARCHAR)
 ),
 judged AS (

@@ -16,15 +16,7 @@
 --   $allowable_hertz_MPa         DOUBLE  = NULL  allowable Hertz pressure, MPa (NULL: the run's [loaded] allowable_hertz_MPa)
 --   $z                           DOUBLE  = 1.959963984540054  normal quantile of the two-sided interval (95 %) (in [0.01, 10])
 WITH limits AS (  -- each results run's limits: the parameter, else the one recorded with the run
-    SELECT
-        run_id,
-        COALESCE(CAST($lost_motion_arcmin AS DOUBLE),
-                 CAST(json_extract(parameters_json, '$.loaded.lost_motion_arcmin') AS DOUBLE)) AS lm_limit,
-        COALESCE(CAST($min_rigidity_Nm_per_arcmin AS DOUBLE),
-                 CAST(json_extract(parameters_json, '$.loaded.min_rigidity_Nm_per_arcmin') AS DOUBLE)) AS k_limit,
-        COALESCE(CAST($allowable_hertz_MPa AS DOUBLE),
-                 CAST(json_extract(parameters_json, '$.loaded.allowable_hertz_MPa') AS DOUBLE)) AS p0_limit
-    FROM runs
+    SELECT * FROM cyclo_loaded_limits($lost_motion_arcmin, $min_rigidity_Nm_per_arcmin, $allowable_hertz_MPa)
     WHERE CAST($run_id AS VARCHAR) IS NULL OR run_id = CAST($run_id AS VARCHAR)
 ),
 judged AS (
@@ -70,7 +62,7 @@ counts AS (
     GROUP BY run_id
 ),
 rates AS (
-    SELECT *, k_lm / n AS p_lm, k_k / n AS p_k, k_p0 / n AS p_p0, z * z / n AS z2n FROM counts
+    SELECT *, k_lm / n AS p_lm, k_k / n AS p_k, k_p0 / n AS p_p0 FROM counts
 )
 SELECT
     run_id::VARCHAR AS run_id,                                   -- results run
@@ -82,23 +74,23 @@ SELECT
     lm_limit::DOUBLE AS lost_motion_limit_arcmin,
     k_lm::BIGINT AS n_lost_motion_failures,                      -- unsolved or max LM > limit
     p_lm::DOUBLE AS lost_motion_failure_rate,
-    CASE WHEN p_lm IS NULL THEN NULL WHEN p_lm = 0 THEN 0.0 ELSE greatest(0.0, (p_lm + z2n / 2 - z * sqrt(p_lm * (1 - p_lm) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_lower(p_lm, n, z)::DOUBLE
         AS lost_motion_failure_rate_lower,                       -- Wilson score lower bound (cyclo: Clopper-Pearson)
-    CASE WHEN p_lm IS NULL THEN NULL WHEN p_lm = 1 THEN 1.0 ELSE least(1.0, (p_lm + z2n / 2 + z * sqrt(p_lm * (1 - p_lm) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_upper(p_lm, n, z)::DOUBLE
         AS lost_motion_failure_rate_upper,                       -- Wilson score upper bound (cyclo: Clopper-Pearson)
     k_limit::DOUBLE AS rigidity_limit_Nm_per_arcmin,
     k_k::BIGINT AS n_rigidity_failures,                          -- unsolved or min K < limit
     p_k::DOUBLE AS rigidity_failure_rate,
-    CASE WHEN p_k IS NULL THEN NULL WHEN p_k = 0 THEN 0.0 ELSE greatest(0.0, (p_k + z2n / 2 - z * sqrt(p_k * (1 - p_k) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_lower(p_k, n, z)::DOUBLE
         AS rigidity_failure_rate_lower,
-    CASE WHEN p_k IS NULL THEN NULL WHEN p_k = 1 THEN 1.0 ELSE least(1.0, (p_k + z2n / 2 + z * sqrt(p_k * (1 - p_k) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_upper(p_k, n, z)::DOUBLE
         AS rigidity_failure_rate_upper,
     p0_limit::DOUBLE AS allowable_hertz_MPa,
     k_p0::BIGINT AS n_hertz_failures,                            -- unsolved or max p0 > allowable
     p_p0::DOUBLE AS hertz_failure_rate,
-    CASE WHEN p_p0 IS NULL THEN NULL WHEN p_p0 = 0 THEN 0.0 ELSE greatest(0.0, (p_p0 + z2n / 2 - z * sqrt(p_p0 * (1 - p_p0) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_lower(p_p0, n, z)::DOUBLE
         AS hertz_failure_rate_lower,
-    CASE WHEN p_p0 IS NULL THEN NULL WHEN p_p0 = 1 THEN 1.0 ELSE least(1.0, (p_p0 + z2n / 2 + z * sqrt(p_p0 * (1 - p_p0) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_upper(p_p0, n, z)::DOUBLE
         AS hertz_failure_rate_upper,
     lm_mean::DOUBLE AS mean_max_lost_motion_arcmin,
     lm_max::DOUBLE AS max_lost_motion_arcmin,                    -- the largest over the reducers

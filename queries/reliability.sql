@@ -128,8 +128,7 @@ rates AS (
         CASE WHEN n_subgroups >= 2 THEN (ke_limit - ke_mean) / (3 * nullif(ke_sd_within, 0)) END AS cpk_ke_value,
         CASE WHEN n_subgroups >= 2 THEN (bl_limit - bl_mean) / (3 * nullif(bl_sd_within, 0)) END AS cpk_bl_value,
         CASE WHEN has_ke_limit THEN k_ke / n END AS p_ke,
-        CASE WHEN has_bl_limit THEN k_bl / n END AS p_bl,
-        z * z / n AS z2n
+        CASE WHEN has_bl_limit THEN k_bl / n END AS p_bl
     FROM counts
 )
 SELECT
@@ -146,15 +145,15 @@ SELECT
     ke_limit::DOUBLE AS ke_limit_arcsec,
     bl_limit::DOUBLE AS backlash_limit_arcsec,
     p_ke::DOUBLE AS ke_failure_rate,                             -- fraction of samples, 0..1
-    CASE WHEN p_ke IS NULL THEN NULL WHEN p_ke = 0 THEN 0.0 ELSE greatest(0.0, (p_ke + z2n / 2 - z * sqrt(p_ke * (1 - p_ke) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_lower(p_ke, n, z)::DOUBLE
         AS ke_failure_rate_lower,                                -- Wilson score lower bound (cyclo: Clopper-Pearson)
-    CASE WHEN p_ke IS NULL THEN NULL WHEN p_ke = 1 THEN 1.0 ELSE least(1.0, (p_ke + z2n / 2 + z * sqrt(p_ke * (1 - p_ke) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_upper(p_ke, n, z)::DOUBLE
         AS ke_failure_rate_upper,                                -- Wilson score upper bound (cyclo: Clopper-Pearson)
     (p_ke * 1e6)::DOUBLE AS ke_failure_ppm,                      -- parts per million
     p_bl::DOUBLE AS backlash_failure_rate,
-    CASE WHEN p_bl IS NULL THEN NULL WHEN p_bl = 0 THEN 0.0 ELSE greatest(0.0, (p_bl + z2n / 2 - z * sqrt(p_bl * (1 - p_bl) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_lower(p_bl, n, z)::DOUBLE
         AS backlash_failure_rate_lower,
-    CASE WHEN p_bl IS NULL THEN NULL WHEN p_bl = 1 THEN 1.0 ELSE least(1.0, (p_bl + z2n / 2 + z * sqrt(p_bl * (1 - p_bl) / n + z2n / (4 * n))) / (1 + z2n)) END::DOUBLE
+    cyclo_wilson_upper(p_bl, n, z)::DOUBLE
         AS backlash_failure_rate_upper,
     (p_bl * 1e6)::DOUBLE AS backlash_failure_ppm,
     (k_int / n)::DOUBLE AS interference_rate,

@@ -15,7 +15,7 @@ import pyarrow as pa
 import pytest
 from polars.testing import assert_frame_equal
 
-from pipelines.model.failure import FAILURE_MACRO_SQL
+from pipelines.lake.queries import QUERY_MACROS_SQL
 from pipelines.lake import Lake
 from pipelines.lake.compact import compact
 from pipelines.lake.convert import results_to_table
@@ -108,7 +108,7 @@ def test_reliability__one_scan_gives_the_answers_of_the_two_scan_query_own_files
         if state == "compacted":
             assert compact(lake, min_runs=2), "nothing compacted"
         con = lake.connect()
-        con.execute(FAILURE_MACRO_SQL)
+        con.execute(QUERY_MACROS_SQL)
         for values in PARAMETERS:
             old, new = _run(con, OLD_SQL, values), _run(con, NEW.sql, values)
             assert old.height == new.height > 0
@@ -128,7 +128,7 @@ def test_reliability__duckdb_streams_one_results_scan_with_no_materialised_cte(t
     3.6 CPU-s at 10 000 compacted runs); the new plan reads each parquet source once and streams."""
     lake = _generated(tmp_path / "lake", 4)
     con = lake.connect(tables={"results", "assemblies", "inspections"})
-    con.execute(FAILURE_MACRO_SQL)
+    con.execute(QUERY_MACROS_SQL)
     new = _plan(con, NEW.sql)
     assert len(re.findall(r"READ_PARQUET|PARQUET_SCAN", new)) == 3, new  # results, assemblies, inspections
     assert "CTE" not in new, new
@@ -154,7 +154,7 @@ def test_reliability__a_run_with_two_solvers_and_grids_reports_the_least_of_each
         for t in parts:
             w.write("results", t)
     con = lake.connect()
-    con.execute(FAILURE_MACRO_SQL)
+    con.execute(QUERY_MACROS_SQL)
     old, new = _run(con, OLD_SQL, {}), _run(con, NEW.sql, {})
     assert new.select("solver", "step_deg", "sample_run_id").row(0) == ("exact", 1.0, "s-exact")
     assert_frame_equal(new, old, check_exact=False, rel_tol=1e-9, abs_tol=1e-9)

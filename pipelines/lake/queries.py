@@ -27,6 +27,41 @@ import polars as pl
 from ..model.failure import FAILURE_MACRO_SQL
 
 QUERIES_DIR = Path(__file__).resolve().parents[2] / "queries"
+
+#: two-sided Wilson score bounds of a rate ``p`` = k / n at the normal quantile ``z`` (the plain-SQL
+#: interval of queries/reliability.sql and queries/loaded_reliability.sql; ``cyclo query`` replaces it
+#: by the exact Clopper–Pearson bounds, pipelines/lake/query_extras.py): 0 and 1 at k = 0 and k = n,
+#: NULL where ``p`` is (a mode without a limit)
+WILSON_MACRO_SQL = """
+CREATE OR REPLACE TEMP MACRO cyclo_wilson_lower(p, n, z) AS
+    CASE WHEN p IS NULL THEN NULL WHEN p = 0 THEN 0.0
+         ELSE greatest(0.0, (p + (z * z / n) / 2 - z * sqrt(p * (1 - p) / n + (z * z / n) / (4 * n)))
+                            / (1 + (z * z / n))) END;
+CREATE OR REPLACE TEMP MACRO cyclo_wilson_upper(p, n, z) AS
+    CASE WHEN p IS NULL THEN NULL WHEN p = 1 THEN 1.0
+         ELSE least(1.0, (p + (z * z / n) / 2 + z * sqrt(p * (1 - p) / n + (z * z / n) / (4 * n)))
+                         / (1 + (z * z / n))) END;
+"""
+
+#: each run's loaded limits (docs/loaded.md): the query's parameter where given, else the key the
+#: run recorded under ``[loaded]`` (NULL: the mode has no limit); one row per run of ``runs``
+LOADED_LIMITS_MACRO_SQL = """
+CREATE OR REPLACE TEMP MACRO cyclo_loaded_limits(lm_param, k_param, p0_param) AS TABLE
+    SELECT
+        run_id,
+        COALESCE(CAST(lm_param AS DOUBLE),
+                 CAST(json_extract(parameters_json, '$.loaded.lost_motion_arcmin') AS DOUBLE)) AS lm_limit,
+        COALESCE(CAST(k_param AS DOUBLE),
+                 CAST(json_extract(parameters_json, '$.loaded.min_rigidity_Nm_per_arcmin') AS DOUBLE)) AS k_limit,
+        COALESCE(CAST(p0_param AS DOUBLE),
+                 CAST(json_extract(parameters_json, '$.loaded.allowable_hertz_MPa') AS DOUBLE)) AS p0_limit
+    FROM runs;
+"""
+
+#: every macro a query may call, defined on each connection of :func:`run_query` (plain DuckDB: run
+#: this first): the failure rule (``cyclo_is_failure``, pipelines/model/failure.py), the Wilson bounds,
+#: the loaded limits
+QUERY_MACROS_SQL = FAILURE_MACRO_SQL.rstrip().rstrip(";") + ";\n" + WILSON_MACRO_SQL + LOADED_LIMITS_MACRO_SQL
 _PARAM = re.compile(r"^--\s+\$(\w+)\s+([A-Za-z]+)\s*(?:=\s*('[^']*'|\S+))?\s*(.*)$")
 #: a parameter's declared range, written in its help: ``(in [1, 10000])``
 _RANGE = re.compile(r"\(in \[([-+0-9.eE]+), ([-+0-9.eE]+)\]\)")
@@ -203,10 +238,10 @@ def run_query(lake, name: str, values: dict | None = None, con=None) -> pl.DataF
         from .schema import TABLES
         from .query_extras import PREPARE as _prepare
 
-        words = set(re.findall(r"\w+", _strip_comments(query.sql) + FAILURE_MACRO_SQL))
+        words = set(re.findall(r"\w+", _strip_comments(query.sql) + QUERY_MACROS_SQL))
         needed = None if name in _prepare else {t for t in TABLES if t in words}
         con = lake.connect(history=bool(name == "runs" and bound.get("history")), tables=needed)
-    con.execute(FAILURE_MACRO_SQL)
+    con.execute(QUERY_MACROS_SQL)
     from .query_extras import POSTPROCESS, POSTPROCESS_WITH_PARAMS, PREPARE
 
     if name in PREPARE:
