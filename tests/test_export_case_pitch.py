@@ -50,7 +50,7 @@ def test_every_reducer_of_the_lot_exports_and_per_tooth_pitch_is_kept(lake, tmp_
     samples = Lake(lake).read("samples", "lot")
     stored = samples.filter(samples["serial"] == serial)
     rebuilt = parse_case(case).geometry
-    assert np.max(np.abs(rebuilt.tooth_angle_rad[0] - np.asarray(stored["tooth_angle_rad"][0]))) < 1e-12
+    assert np.max(np.abs(rebuilt.tooth_angle_rad[0] - np.asarray(stored["disk_tooth_angle_rad"][0][0]))) < 1e-12
     analysed = json.loads(cli("analyze", "--case", tmp_path / f"{serial}.json", "--step-deg", "10",
                               "--maxima", "grid", "--json").stdout.splitlines()[0])
     results = Lake(lake).read("results", "ev")

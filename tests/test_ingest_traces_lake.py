@@ -12,6 +12,7 @@ from engine.geometry import tooth_angles
 from engine.measured_profile import synthetic_trace
 from pipelines.cli import app
 from pipelines.lake import Lake
+from pipelines.lake.layout import with_one_disk_columns
 from pipelines.jobs.ingest.traces import write_trace_csv
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "inspection" / "csv"
@@ -49,7 +50,7 @@ def test_traced_disks_are_stored_registered_and_evaluated_on_their_trace(tmp_pat
     lake, ingest_run, eval_run = runs["traced"]
     traces = lake.read("disk_traces", ingest_run)
     assert sorted(traces["disk_serial"].unique()) == ["D-A01", "D-A02"] and traces.height == 2 * 10 * 200
-    samples = lake.read("samples", ingest_run).sort("sample_index")
+    samples = with_one_disk_columns(lake.read("samples", ingest_run).sort("sample_index"))
     disks = lake.read("assemblies", ingest_run).filter(pl.col("part_kind") == "disk").sort("sample_index")
     row = disks["part_serial"].to_list().index("D-A02")
     # the trace-only disk's D_A and pitch are its registration's

@@ -12,7 +12,10 @@ from typer.testing import CliRunner
 
 from pipelines.cli import app
 from pipelines.lake import Lake
+from pipelines.lake.layout import LEGACY_SCALAR_COLUMNS
 from pipelines.lake.schema import COLUMNS, GEOMETRY_COLUMNS, LEGACY_COLUMNS, TABLES
+
+from legacy_lake import old_writer
 
 runner = CliRunner()
 
@@ -27,9 +30,13 @@ def test_every_column_name_is_unique_ignoring_case_across_every_table():
 
 
 def test_geometry_fields_map_to_declared_samples_columns():
-    assert set(GEOMETRY_COLUMNS.values()) <= set(TABLES["samples"].names)
+    # the pin ring's columns are samples columns; disk 1's scalar ones are the view samples_one_disk of the
+    # per-disk lists (pipelines/lake/layout.py), which the samples columns hold
+    names = set(TABLES["samples"].names)
+    assert set(GEOMETRY_COLUMNS.values()) <= names | set(LEGACY_SCALAR_COLUMNS)
+    assert set(LEGACY_SCALAR_COLUMNS.values()) <= names and not set(LEGACY_SCALAR_COLUMNS) & names
     for table, renames in LEGACY_COLUMNS.items():
-        assert not set(renames) & set(TABLES[table].names) and set(renames.values()) <= set(TABLES[table].names)
+        assert not set(renames) & set(TABLES[table].names) and set(renames.values()) <= names | set(LEGACY_SCALAR_COLUMNS)
 
 
 def test_duckdb_reads_each_profile_value_by_its_lower_case_name(tmp_path):
@@ -38,7 +45,7 @@ def test_duckdb_reads_each_profile_value_by_its_lower_case_name(tmp_path):
     assert r.exit_code == 0, r.stderr
     con = Lake(lake).connect()
     rg_big, rg_small, eg = con.execute("SELECT profile_generating_radius_mm, profile_generating_pin_radius_mm, "
-                                       "profile_generating_eccentricity_mm FROM samples LIMIT 1").fetchone()
+                                       "profile_generating_eccentricity_mm FROM samples_one_disk LIMIT 1").fetchone()
     assert (rg_big, rg_small) == (30.0 + 0.02, 3.0 + 0.03)  # quickstart defaults: Rp + dRp, Rrp + dRrp
     assert abs(eg - 1.1) < 0.1
     described = [row[0] for row in con.execute("DESCRIBE samples").fetchall()]
@@ -51,7 +58,7 @@ def _write_old_schema_run(lake_root: Path) -> tuple[str, Path]:
     assert r.exit_code == 0, r.stderr
     run_id = json.loads(r.stdout)["run_id"]
     f = sorted((lake_root / "runs" / f"run_id={run_id}" / "samples").glob("*.parquet"))[0]
-    t = pq.read_table(f)
+    t = old_writer(pq.read_table(f))  # the layout of lakes written before the rename
     back = {v: k for k, v in LEGACY_COLUMNS["samples"].items()}
     pq.write_table(t.rename_columns([back.get(n, n) for n in t.column_names]), f)
     return run_id, f

@@ -80,8 +80,8 @@ def test_write__rejects_missing_extra_and_mistyped_columns_by_name(tmp_path):
     with pytest.raises(LakeError, match="unknown column.*bogus"):
         with lake.run("sample", {}) as run:
             run.write("samples", good.append_column("bogus", pa.array([1] * 5)))
-    bad = good.set_column(good.schema.get_field_index("profile_generating_radius_mm"), "profile_generating_radius_mm", pa.array(["a"] * 5))
-    with pytest.raises(LakeError, match=r"samples\.profile_generating_radius_mm"):
+    bad = good.set_column(good.schema.get_field_index("disks"), "disks", pa.array(["a"] * 5))
+    with pytest.raises(LakeError, match=r"samples\.disks"):
         with lake.run("sample", {}) as run:
             run.write("samples", bad)
     nulls = good.set_column(good.schema.get_field_index("nc"), "nc", pa.array([10, None, 10, 10, 10], pa.int32()))
@@ -290,7 +290,7 @@ def test_connect_in_a_fresh_interpreter__has_a_view_of_every_declared_table(tmp_
     out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1])
     assert out.returncode == 0, out.stderr
-    assert set(out.stdout.split()) == set(TABLES)
+    assert set(out.stdout.split()) == set(TABLES) | {"samples_one_disk"}  # + disk 1's scalar columns (layout.py)
     assert {"sweep_points", "contributions", "optimize_verifications", "nightly_stages"} <= set(TABLES)
 
 

@@ -19,8 +19,7 @@ from engine.assembly_batch import REFINE_GRID_STEP_DEG
 from ..executor import executor_or_local
 from .guards import check_fits, evaluate_need, run_shape
 from ..lake import Lake, LakeError
-from ..lake.assembly_convert import table_to_reducers
-from ..lake.convert import results_to_table
+from ..lake.convert import results_to_table, table_to_reducers
 from ..lake.store import ROW_GROUP_ROWS
 from .form_deviation import registrations_frame
 from ..model.reducer_batch import EvaluationJob, relative_cost

@@ -9,8 +9,7 @@ from ..settings.config import Config
 from ..executor import executor_or_local
 from .guards import check_fits, sample_need
 from ..lake import Lake
-from ..lake.assembly_convert import assembly_to_table
-from ..lake.convert import design_to_table, geometry_to_table
+from ..lake.convert import design_to_table, reducers_to_table
 from ..lake.store import ROW_GROUP_ROWS
 from ..support.progress import progress_bar
 
@@ -43,11 +42,10 @@ def write_samples(lake: Lake, config: Config, *, run_id: str | None = None, chun
                                              config.limits.ke_arcsec, config.limits.backlash_arcsec))
         for start in range(0, s.samples, chunk_rows):
             count = min(chunk_rows, s.samples - start)
-            if config.assembly.is_assembly:
-                run.write("samples", assembly_to_table(_sample_assemblies(config, start, count), start_index=start))
-            else:
-                g = executor.sample_geometry(design, modification, tolerances, s.seed, start, count)
-                run.write("samples", geometry_to_table(g, start_index=start))
+            # one layout and one converter for every reducer kind (pipelines/lake/layout.py)
+            reducers = _sample_assemblies(config, start, count) if config.assembly.is_assembly else \
+                executor.sample_geometry(design, modification, tolerances, s.seed, start, count)
+            run.write("samples", reducers_to_table(reducers, start_index=start))
             advance(count)
     return {"run_id": run.run_id, "samples": s.samples, "seed": s.seed, "lake": str(lake.root),
             "elapsed_s": time.perf_counter() - started}

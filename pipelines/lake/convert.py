@@ -1,90 +1,182 @@
-"""Engine geometry and results <-> lake tables (samples, results, designs)."""
+"""Engine geometry and results <-> lake tables (samples, results, designs).
+
+Samples have one layout for every reducer kind (pipelines/lake/layout.py): :func:`reducers_to_table`
+writes it, :func:`table_to_reducers` reads it back (and the rows of lakes written before), as the
+engine's geometry of the rows' kind; :func:`table_to_geometry` is every reducer's disk 1 on its ring.
+"""
 from __future__ import annotations
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from engine.assembly import AssemblyGeometry
 from engine.geometry import Design, Modification, ReducerGeometry
 
 from ..model.failure import is_failure
+from ..model.reducer_batch import is_assemblies
 from ..model.sampling import TOLERANCE_NAMES
+from .layout import upgrade_samples
 from .schema import ASSEMBLY_COLUMNS, GEOMETRY_COLUMNS, LOADED_RESULT_COLUMNS, file_schema
 from .store import LakeError
 
-#: ReducerGeometry fields stored as list columns (one entry per pin) and as one value per reducer
+#: ReducerGeometry fields of the pin ring: one list entry per pin
 PER_PIN_FIELDS = ("pin_x_mm", "pin_y_mm", "pin_radius_mm")
-PER_REDUCER_FIELDS = ("profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm")
 PER_PIN_COLUMNS = tuple(GEOMETRY_COLUMNS[f] for f in PER_PIN_FIELDS)
-PER_REDUCER_COLUMNS = tuple(GEOMETRY_COLUMNS[f] for f in PER_REDUCER_FIELDS)
-SAMPLE_COLUMNS = ("sample_index", "serial", "nc", *PER_PIN_COLUMNS, *PER_REDUCER_COLUMNS,
-                  GEOMETRY_COLUMNS["tooth_angle_rad"])
+#: AssemblyGeometry fields with one list (per disk) or a list of lists (per disk and tooth/hole) per row,
+#: and one list per output pin (pipelines/lake/layout.py: the one samples layout, N = 1 included)
+PER_DISK_FIELDS = ("profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm",
+                   "crank_offset_rad", "output_shift_rad")
+NESTED_FIELDS = ("tooth_angle_rad", "hole_x_mm", "hole_y_mm", "hole_radius_mm")
+OUTPUT_PIN_FIELDS = ("output_pin_x_mm", "output_pin_y_mm", "output_pin_radius_mm")
+#: the one-disk geometry's per-reducer fields (disk 1 of the per-disk columns)
+PER_REDUCER_FIELDS = ("profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm")
 
 
-def null_assembly_columns(n: int) -> dict[str, pa.Array]:
-    """The assembly columns of ``n`` single-disk, ideal-output samples rows (all null)."""
-    schema = file_schema("samples")
-    return {c: pa.nulls(n, schema.field(c).type) for c in ("disks", *ASSEMBLY_COLUMNS.values())}
+def _lists(values: np.ndarray) -> pa.ListArray:
+    """(n, w) -> list<double>; (n, N, w) -> list<list<double>>."""
+    values = np.ascontiguousarray(values, dtype=float)
+    if values.ndim == 3:
+        n, k, w = values.shape
+        inner = _lists(values.reshape(n * k, w))
+        return pa.ListArray.from_arrays(pa.array(np.arange(0, n * k + 1, k, dtype=np.int32)), inner)
+    n, w = values.shape
+    return pa.ListArray.from_arrays(pa.array(np.arange(0, n * w + 1, w, dtype=np.int32)), pa.array(values.ravel()))
 
 
-def _list_column(values: np.ndarray) -> pa.ListArray:
-    n, width = values.shape
-    offsets = pa.array(np.arange(0, n * width + 1, width, dtype=np.int32))
-    return pa.ListArray.from_arrays(offsets, pa.array(np.ascontiguousarray(values, dtype=float).ravel()))
-
-
-def geometry_to_table(geometry: ReducerGeometry, start_index: int = 0, sample_index=None,
-                      serials=None) -> pa.Table:
-    """Samples rows (file schema, no run_id) of ``geometry``: one row per reducer, per-pin lists.
+def reducers_to_table(geometry, start_index: int = 0, sample_index=None, serials=None) -> pa.Table:
+    """Samples rows (file schema, no run_id) of reducers of any kind — one disk (``ReducerGeometry``:
+    N = 1, the ideal output) or assemblies (``AssemblyGeometry``) — in the one layout: one row per
+    reducer, the pin ring per pin, each disk per disk (``disks`` = N), the output per output pin and
+    hole (null: ideal). THE converter of samples (its inverse :func:`table_to_reducers`).
 
     ``sample_index`` defaults to ``start_index .. start_index + n - 1``; ``serials`` to null.
     """
-    g = geometry
+    g = geometry if is_assemblies(geometry) else AssemblyGeometry.of_single_disk(geometry)
     n = g.n
+    schema = file_schema("samples")
     idx = np.arange(start_index, start_index + n, dtype=np.int64) if sample_index is None \
         else np.asarray(sample_index, dtype=np.int64)
     cols = {
         "sample_index": pa.array(idx),
         "serial": pa.nulls(n, pa.string()) if serials is None else pa.array(list(serials), pa.string()),
         "nc": pa.array(np.full(n, g.nc, dtype=np.int32)),
+        **{GEOMETRY_COLUMNS[f]: _lists(getattr(g, f)) for f in PER_PIN_FIELDS},
+        "disks": pa.array(np.full(n, g.disks, dtype=np.int32)),
     }
-    for name in PER_PIN_FIELDS:
-        cols[GEOMETRY_COLUMNS[name]] = _list_column(getattr(g, name))
-    for name in PER_REDUCER_FIELDS:
-        cols[GEOMETRY_COLUMNS[name]] = pa.array(np.asarray(getattr(g, name), dtype=float))
-    cols["tooth_angle_rad"] = _list_column(g.tooth_angle_rad)
-    cols.update(null_assembly_columns(n))
-    return pa.Table.from_pydict(cols, schema=file_schema("samples"))
+    for f in PER_DISK_FIELDS + NESTED_FIELDS + OUTPUT_PIN_FIELDS:
+        v = getattr(g, f)
+        cols[ASSEMBLY_COLUMNS[f]] = pa.nulls(n, schema.field(ASSEMBLY_COLUMNS[f]).type) if v is None else _lists(v)
+    return pa.Table.from_pydict(cols, schema=schema)
 
 
-def _matrix(table: pa.Table, name: str, width: int, what: str) -> np.ndarray:
+def geometry_to_table(geometry: ReducerGeometry, start_index: int = 0, sample_index=None,
+                      serials=None) -> pa.Table:
+    """Samples rows of one-disk reducers: :func:`reducers_to_table` (kept for its callers)."""
+    return reducers_to_table(geometry, start_index, sample_index, serials)
+
+
+def _array(table: pa.Table, name: str, shape: tuple, what: str = "") -> np.ndarray:
+    """The list (of lists) column ``name`` as an array of ``shape``; a null or a wrong length names the
+    row (its sample_index) and the column."""
     col = table.column(name).combine_chunks()
     if col.null_count:
-        raise LakeError(f"samples.{name}: null list at row {pc.index(pc.is_null(col), True).as_py()}")
-    lengths = pc.list_value_length(col).to_numpy(zero_copy_only=False)
-    bad = np.flatnonzero(lengths != width)
-    if bad.size:
-        i = int(bad[0])
-        raise LakeError(f"samples.{name}: row {i} (sample_index "
-                        f"{table.column('sample_index')[i].as_py()}) has {lengths[i]} entries, expected {width} ({what})")
-    flat = pc.list_flatten(col).to_numpy(zero_copy_only=False)
-    return np.ascontiguousarray(flat.reshape(len(col), width), dtype=float)
+        i = pc.index(pc.is_null(col), True).as_py()
+        raise LakeError(f"samples.{name}: null at row {i} (sample_index {table.column('sample_index')[i].as_py()})")
+    flat, width = col, 1
+    for size in shape[1:]:
+        lengths = pc.list_value_length(flat).to_numpy(zero_copy_only=False)
+        bad = np.flatnonzero(lengths != size)
+        if bad.size:
+            i = int(bad[0]) // width
+            raise LakeError(f"samples.{name}: row {i} (sample_index {table.column('sample_index')[i].as_py()}) has "
+                            f"{lengths[bad[0]]} entries, expected {size}{f' ({what})' if what else ''}")
+        flat, width = pc.list_flatten(flat), width * size
+    values = flat.to_numpy(zero_copy_only=False)
+    return np.ascontiguousarray(values.reshape(shape), dtype=float)
+
+
+def _one(table: pa.Table, name: str) -> int:
+    values = pc.unique(table.column(name)).to_pylist()
+    if len(values) != 1 or values[0] is None:
+        what = "design" if name == "nc" else "disk count"
+        raise LakeError(f"samples.{name}: one {what} per batch expected, got {name} values {values}")
+    return int(values[0])
+
+
+def _ring(table: pa.Table, nc: int) -> dict:
+    return {f: _array(table, GEOMETRY_COLUMNS[f], (table.num_rows, nc + 1), "one per pin, np = nc + 1")
+            for f in PER_PIN_FIELDS}
+
+
+def is_assembly_table(table: pa.Table) -> bool:
+    """Whether the samples rows are assemblies (N > 1 disks or output pins), not one disk with the ideal output."""
+    table = upgrade_samples(table)
+    if not table.num_rows:
+        return False
+    disks = pc.max(table.column("disks")).as_py()
+    return bool(disks and disks > 1) or table.column("output_pin_x_mm").null_count < table.num_rows
+
+
+def table_to_assembly(table) -> AssemblyGeometry:
+    """AssemblyGeometry of samples rows (one design and disk count per batch; a single disk: N = 1)."""
+    if not isinstance(table, pa.Table):
+        table = table.to_arrow()
+    table = upgrade_samples(table)
+    nc, N, n = _one(table, "nc"), _one(table, "disks"), table.num_rows
+    arrays = _ring(table, nc)
+    for f in PER_DISK_FIELDS:
+        arrays[f] = _array(table, ASSEMBLY_COLUMNS[f], (n, N), "one per disk")
+    arrays["tooth_angle_rad"] = _array(table, ASSEMBLY_COLUMNS["tooth_angle_rad"], (n, N, nc), "per disk, one per tooth")
+    if table.column("output_pin_x_mm").null_count < n:
+        nw = len(table.column("output_pin_x_mm")[0])
+        for f in OUTPUT_PIN_FIELDS:
+            arrays[f] = _array(table, ASSEMBLY_COLUMNS[f], (n, nw), "one per output pin")
+        for f in ("hole_x_mm", "hole_y_mm", "hole_radius_mm"):
+            arrays[f] = _array(table, ASSEMBLY_COLUMNS[f], (n, N, nw), "per disk, one per hole")
+    return AssemblyGeometry(nc=nc, disks=N, **arrays)
 
 
 def table_to_geometry(table) -> ReducerGeometry:
-    """ReducerGeometry of the samples rows in ``table`` (pyarrow Table or polars DataFrame)."""
+    """ReducerGeometry of the samples rows in ``table`` (pyarrow Table or polars DataFrame): each
+    reducer's disk 1 on its pin ring (the reducer itself for one disk with the ideal output)."""
     if not isinstance(table, pa.Table):
         table = table.to_arrow()
-    nc_values = pc.unique(table.column("nc")).to_pylist()
-    if len(nc_values) != 1:
-        raise LakeError(f"samples.nc: one design per batch expected, got nc values {sorted(nc_values)}")
-    nc = int(nc_values[0])
-    arrays = {name: _matrix(table, GEOMETRY_COLUMNS[name], nc + 1, "one per pin, np = nc + 1")
-              for name in PER_PIN_FIELDS}
-    for name in PER_REDUCER_FIELDS:
-        arrays[name] = np.ascontiguousarray(table.column(GEOMETRY_COLUMNS[name]).to_numpy(), dtype=float)
-    arrays["tooth_angle_rad"] = _matrix(table, "tooth_angle_rad", nc, "one per tooth")
+    table = upgrade_samples(table)
+    nc, n = _one(table, "nc"), table.num_rows
+    arrays = _ring(table, nc)
+    first = pc.list_element  # disk 1 of each per-disk list
+    for f in PER_REDUCER_FIELDS:
+        col = table.column(ASSEMBLY_COLUMNS[f]).combine_chunks()
+        _lengths_at_least_one(table, ASSEMBLY_COLUMNS[f], col)
+        arrays[f] = np.ascontiguousarray(first(col, 0).to_numpy(zero_copy_only=False), dtype=float)
+    teeth = table.column(ASSEMBLY_COLUMNS["tooth_angle_rad"]).combine_chunks()
+    _lengths_at_least_one(table, ASSEMBLY_COLUMNS["tooth_angle_rad"], teeth)
+    arrays["tooth_angle_rad"] = _array(pa.table({"sample_index": table.column("sample_index"),
+                                                 "tooth_angle_rad": first(teeth, 0)}), "tooth_angle_rad", (n, nc),
+                                       "one per tooth")
     return ReducerGeometry(nc=nc, **arrays)
+
+
+def _lengths_at_least_one(table: pa.Table, name: str, col) -> None:
+    if col.null_count:
+        i = pc.index(pc.is_null(col), True).as_py()
+        raise LakeError(f"samples.{name}: null at row {i} (sample_index {table.column('sample_index')[i].as_py()})")
+    lengths = pc.list_value_length(col).to_numpy(zero_copy_only=False)
+    bad = np.flatnonzero(lengths < 1)
+    if bad.size:
+        i = int(bad[0])
+        raise LakeError(f"samples.{name}: row {i} (sample_index {table.column('sample_index')[i].as_py()}) has no "
+                        "entry (one per disk expected)")
+
+
+def table_to_reducers(table):
+    """The samples rows as the engine's geometry of their kind (THE reader of samples, any lake): an
+    ``AssemblyGeometry`` of assemblies, else the one-disk ``ReducerGeometry`` (one design per batch)."""
+    if not isinstance(table, pa.Table):
+        table = table.to_arrow()
+    table = upgrade_samples(table)
+    return table_to_assembly(table) if is_assembly_table(table) else table_to_geometry(table)
 
 
 def results_to_table(out: dict, *, sample_run_id: str, sample_index, serial, solver: str,

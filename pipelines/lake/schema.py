@@ -87,8 +87,8 @@ _COLUMNS = [
     Column("crank_eccentricity_mm", _f64, "mm", "assembly eccentricity, e + A_A"),
     Column("tooth_angle_rad", _list_f64, "rad", "rigid rotation of each tooth, nc entries (pitch error)"),
     # samples of assemblies (docs/assemblies.md): null for one disk with the ideal output
-    Column("disks", _i32, "", "disks of the assembly (null: one disk, ideal output; the scalar profile "
-           "and crank columns are disk 1's)"),
+    Column("disks", _i32, "", "disks N of the reducer, 1 for the single disk (the disk_* lists have N entries; "
+           "null only in lakes written before, where a single disk's columns were scalars)"),
     Column("disk_profile_generating_radius_mm", _list_f64, "mm", "Rg of each disk, N entries, disk 1 first"),
     Column("disk_profile_generating_pin_radius_mm", _list_f64, "mm", "rg of each disk, N entries"),
     Column("disk_profile_generating_eccentricity_mm", _list_f64, "mm", "eg = e + D_A of each disk, N entries"),
@@ -280,7 +280,7 @@ LEGACY_COLUMNS: dict[str, dict[str, str]] = {
     "samples": {k: v for k, v in GEOMETRY_COLUMNS.items() if k != v},
 }
 
-#: AssemblyGeometry field -> samples column (per disk, output pin or hole; all nullable)
+#: AssemblyGeometry field -> samples column (per disk, output pin or hole)
 ASSEMBLY_COLUMNS: dict[str, str] = {
     "profile_Rg_mm": "disk_profile_generating_radius_mm",
     "profile_rg_mm": "disk_profile_generating_pin_radius_mm",
@@ -296,7 +296,13 @@ ASSEMBLY_COLUMNS: dict[str, str] = {
     "hole_y_mm": "hole_y_mm",
     "hole_radius_mm": "hole_radius_mm",
 }
-_ASSEMBLY_NULL = ["disks?", *(f"{c}?" for c in ASSEMBLY_COLUMNS.values())]
+#: the samples columns of the disks (``disks`` = N and the per-disk lists, non-null for every reducer)
+#: and of the output (output pins and holes; null: the ideal output)
+SAMPLES_DISK_COLUMNS = ("disks", *(ASSEMBLY_COLUMNS[f] for f in (
+    "profile_Rg_mm", "profile_rg_mm", "profile_eg_mm", "crank_eccentricity_mm", "tooth_angle_rad", "crank_offset_rad",
+    "output_shift_rad")))
+SAMPLES_OUTPUT_COLUMNS = tuple(ASSEMBLY_COLUMNS[f] for f in ("output_pin_x_mm", "output_pin_y_mm", "output_pin_radius_mm",
+                                                            "hole_x_mm", "hole_y_mm", "hole_radius_mm"))
 
 _TZ = list(TZ_COLUMNS)
 #: the loaded summary columns of results (docs/loaded.md), all nullable: an evaluation without [loaded]
@@ -313,9 +319,10 @@ TABLE_COLUMNS: dict[str, list[str]] = {
              "code_version", "tables_json"],
     "designs": ["run_id", "nc", "np", "Rp_mm", "Rrp_mm", "e_mm", "dRp_mm", "dRrp_mm", *_TZ_NULL,
                 "ke_limit_arcsec?", "backlash_limit_arcsec?"],
-    "samples": ["run_id", "sample_index", "serial?", "nc", "pin_x_mm", "pin_y_mm", "pin_radius_mm",
-                "profile_generating_radius_mm", "profile_generating_pin_radius_mm",
-                "profile_generating_eccentricity_mm", "crank_eccentricity_mm", "tooth_angle_rad", *_ASSEMBLY_NULL],
+    # one layout for every reducer (pipelines/lake/layout.py): the pin ring, N >= 1 disks (N = 1 included),
+    # the output (null: ideal); disk 1's scalar columns are the view samples_one_disk
+    "samples": ["run_id", "sample_index", "serial?", "nc", "pin_x_mm", "pin_y_mm", "pin_radius_mm", *SAMPLES_DISK_COLUMNS,
+                *(f"{c}?" for c in SAMPLES_OUTPUT_COLUMNS)],
     "results": ["run_id", "sample_run_id", "sample_index", "serial?", "max_ke_arcsec?", "max_backlash_arcsec?",
                 "is_interfering", "n_interfering_angles", "min_clearance_mm", "solver", "start_deg", "stop_deg",
                 "step_deg", "ke_limit_arcsec?", "backlash_limit_arcsec?", "is_ke_failure?", "is_backlash_failure?",

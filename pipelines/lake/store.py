@@ -49,7 +49,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from . import catalog
+from . import catalog, layout
 from .schema import PARTITION_COLUMN, TABLES, file_schema, table_schema
 
 ROW_GROUP_ROWS = 65_536
@@ -784,10 +784,17 @@ class Lake:
             present = set(pq.read_schema(f).names)
             segment = PARTITION_COLUMN in present
             want = [n for n in file_names if n in present] + ([PARTITION_COLUMN] if segment else [])
+            legacy = schema is TABLES["samples"] and layout.is_legacy(present)
+            if legacy:  # written before the one samples layout: read whole, then in the one layout
+                want = [n for n in present if n != PARTITION_COLUMN] + ([PARTITION_COLUMN] if segment else [])
             if segment and run_id is not None:
                 t = pq.read_table(f, columns=want, filters=[(PARTITION_COLUMN, "=", run_id)])
             else:
                 t = pq.read_table(f, columns=want)
+        if legacy:
+            t = layout.upgrade_samples(t)
+            present = set(t.column_names)
+            t = t.select([n for n in file_names if n in present] + ([PARTITION_COLUMN] if segment else []))
         if segment and exclude:
             t = t.filter(pc.invert(pc.is_in(t.column(PARTITION_COLUMN), pa.array(exclude, pa.string()))))
         for name in file_names:  # a nullable column declared after the file was written (assemblies)
@@ -880,14 +887,22 @@ class Lake:
                     k = pf.schema_arrow.get_field_index(PARTITION_COLUMN)
                     groups = [i for i in groups if _may_hold(pf.metadata.row_group(i).column(k).statistics, run_id)]
                     want = None if columns is None else [*columns, PARTITION_COLUMN]
+                legacy = table_name == "samples" and layout.is_legacy(pf.schema_arrow.names)
+                if legacy:  # written before the one samples layout: whole row groups, then in the one layout
+                    want = None
                 for i in groups:
                     with _reading(f):
-                        group = pf.read_row_group(i, columns=want if segment else columns, use_threads=False)
+                        group = pf.read_row_group(i, columns=want if segment or legacy else columns,
+                                                  use_threads=False)
+                    if legacy:
+                        group = layout.upgrade_samples(group)
                     if segment:
                         group = group.filter(pc.equal(group.column(PARTITION_COLUMN), run_id)).drop_columns(
                             [PARTITION_COLUMN])
                         if columns is None:
                             group = group.select(file_schema(table_name).names)
+                    if legacy:
+                        group = group.select(columns or file_schema(table_name).names)
                     for start in range(0, group.num_rows, batch_rows):
                         yield group.slice(start, batch_rows)
                     del group
@@ -926,7 +941,7 @@ class Lake:
                 column_sets = snap.columns(name)
                 union = ", union_by_name = true" if len(column_sets) > 1 else ""
                 present = set().union(*column_sets) | {PARTITION_COLUMN}
-                select = _select_declared(schema, present) if schema is not None \
+                select = _select_declared(schema, present, name) if schema is not None \
                     else "run_id, * EXCLUDE (run_id)"  # a table no module registered: as stored
                 sources = []
                 if files:  # runs holding their own files: run_id from the directory name
@@ -941,9 +956,12 @@ class Lake:
                     sources.append(f"SELECT {select} FROM read_parquet([{listing}], hive_partitioning = false"
                                    f"{union}){where}")
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS " + " UNION ALL ".join(sources))
+
             elif schema is not None:
                 cols = ", ".join(f"CAST(NULL AS {_duck_type(f.type)}) AS {_quote(f.name)}" for f in schema)
                 con.execute(f"CREATE OR REPLACE TEMP VIEW {_quote(name)} AS SELECT {cols} LIMIT 0")
+            if name == "samples":  # disk 1's scalar columns (the layout of lakes written before)
+                con.execute(layout.one_disk_view_sql().replace("CREATE OR REPLACE VIEW", "CREATE OR REPLACE TEMP VIEW"))
         return con
 
     # -- history --------------------------------------------------------------------------------
@@ -1133,8 +1151,13 @@ def _inode(path: Path) -> int | None:
         return None
 
 
-def _select_declared(schema: pa.Schema, present: set[str]) -> str:
-    """The declared columns; a nullable one no file holds (declared after they were written) as NULL."""
+def _select_declared(schema: pa.Schema, present: set[str], table: str | None = None) -> str:
+    """The declared columns; a nullable one no file holds (declared after they were written) as NULL;
+    samples of lakes written before the one layout in it (:func:`pipelines.lake.layout.samples_select_sql`)."""
+    types = {f.name: f.type for f in schema}
+    if table == "samples":
+        return ", ".join(layout.samples_select_sql(schema.names, present, _quote,
+                                                   lambda n: f"CAST(NULL AS {_duck_type(types[n])}) AS {_quote(n)}"))
     return ", ".join(_quote(f.name) if f.name in present or not f.nullable
                      else f"CAST(NULL AS {_duck_type(f.type)}) AS {_quote(f.name)}" for f in schema)
 

@@ -20,9 +20,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from . import layout
 from .catalog import POINTER_FILE, SEGMENT_PREFIX
 from .schema import PARTITION_COLUMN, TABLES
-from .store import MANIFEST_FILE, Lake, _quote, _sql_string
+from .store import MANIFEST_FILE, Lake, _duck_type, _quote, _sql_string
 
 _POINTERS_VIEW = "lake_segment_pointers"
 
@@ -70,7 +71,15 @@ def plain_views_sql(lake: Lake) -> str:
                 f"                  filename = true, union_by_name = true) AS s\n"
                 f"JOIN {_POINTERS_VIEW} AS p ON p.run_id = s.{PARTITION_COLUMN}\n"
                 f" AND p.segment = regexp_extract(s.filename, '{SEGMENT_PREFIX}([^/]+)/{table}/', 1)")
-        if sources:
+        if sources and table == "samples":  # one layout, lakes written before included (pipelines/lake/layout.py)
+            present = set().union(*snap.columns(table)) | {PARTITION_COLUMN}
+            types = {f.name: f.type for f in TABLES[table]}
+            select = ",\n       ".join(layout.samples_select_sql(
+                TABLES[table].names, present, _quote, lambda n: f"CAST(NULL AS {_duck_type(types[n])}) AS {_quote(n)}"))
+            out.append(f"CREATE OR REPLACE VIEW {_quote(table)} AS\nSELECT {select}\nFROM (\n"
+                       + "\nUNION ALL BY NAME\n".join(sources) + "\n);")
+            out.append(layout.one_disk_view_sql().rstrip())
+        elif sources:
             out.append(f"CREATE OR REPLACE VIEW {_quote(table)} AS\n" + "\nUNION ALL BY NAME\n".join(sources) + ";")
     return "\n".join(out) + "\n"
 

@@ -37,6 +37,7 @@ from engine.geometry import nominal_pin_angles
 
 from ..lake import Lake, LakeError
 from ..lake.assembly_convert import is_assembly_table, table_to_assembly
+from ..lake.layout import with_one_disk_columns
 from ..lake.schema import GEOMETRY_COLUMNS
 from ..lake.queries import run_query
 
@@ -236,12 +237,11 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
     (:func:`form_rows`) is one more deviation, so waviness can be the cause of a failure.
     """
     nom = Nominal.of_run(lake, sample_run, results_run)
-    cols = ["sample_index", "serial", "pin_x_mm", "pin_y_mm", "pin_radius_mm", GEOMETRY_COLUMNS["profile_eg_mm"],
-            "crank_eccentricity_mm", "tooth_angle_rad"]
-    samples = lake.read("samples", sample_run, columns=[*cols, "disks"])
+    samples = lake.read("samples", sample_run)
     if sample_indices is not None:
         samples = samples.filter(pl.col("sample_index").is_in(list(sample_indices)))
-    assembly = bool(samples.height) and samples["disks"].null_count() < samples.height
+    assembly = is_assembly_table(samples.to_arrow())
+    samples = with_one_disk_columns(samples)  # disk 1's scalar columns
     every = None
     if assembly:  # the assembly's list columns too
         every = lake.read("samples", sample_run).filter(pl.col("sample_index").is_in(samples["sample_index"].to_list()))
