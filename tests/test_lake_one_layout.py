@@ -23,6 +23,7 @@ from pipelines.cli import app
 from pipelines.jobs.evaluate import EvaluationSettings, evaluate_run
 from pipelines.jobs.sample import write_samples
 from pipelines.lake import Lake
+from pipelines.lake.compact import compact
 from pipelines.lake.convert import table_to_assembly, table_to_geometry, table_to_reducers
 from pipelines.lake.layout import LEGACY_SCALAR_COLUMNS
 from pipelines.lake.queries import list_queries, run_query
@@ -113,7 +114,13 @@ def test_lake_written_before__reads_evaluates_and_answers_every_query_as_the_one
     for lake in (old, new):
         evaluate_run(lake, "s", SETTINGS, threads=1, run_id="r")
     assert old.read("results").equals(new.read("results"))
-    assert _answers(old) == _answers(new)
+    answers = _answers(new)
+    assert _answers(old) == answers
+    # compaction moves the old run's samples into a segment in the one layout; every answer stays
+    assert compact(old, min_runs=2) and compact(new, min_runs=2)
+    assert old.read("samples").equals(new.read("samples")) and _answers(old) == answers
+    segment = sorted((tmp_path / "old" / "segments").glob("segment=*/samples/*.parquet"))
+    assert segment and not set(LEGACY_SCALAR_COLUMNS) & set(pq.read_schema(segment[0]).names)
     # nothing to report in the old lake; plain DuckDB over it and the new one together
     r = runner.invoke(app, ["lake", "check", "--lake", str(tmp_path / "old")])
     assert r.exit_code == 0, r.stdout + r.stderr

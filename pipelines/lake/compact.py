@@ -41,7 +41,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from . import catalog, store
+from . import catalog, layout, store
 from .schema import PARTITION_COLUMN, TABLES, file_schema
 
 #: a run is compacted when it holds at most this many rows in all (the runs of a night)
@@ -78,6 +78,8 @@ def _eligible(snap: "catalog.Snapshot", max_run_rows: int) -> list[dict]:
                 break
             have = set(f["columns"].split(",")) if f["columns"] else set()
             want = file_schema(f["table"])
+            if f["table"] == "samples" and layout.is_legacy(have):  # before the one layout: upgraded as moved
+                have = (have - set(layout.LEGACY_SCALAR_COLUMNS)) | set(layout.UPGRADED_COLUMNS)
             if have - set(want.names) or any(not fld.nullable for fld in want if fld.name not in have):
                 ok = False  # old-schema columns, or a table written under another schema: left as it is
                 break
@@ -128,6 +130,8 @@ def _read_run_table(lake: "store.Lake", run_id: str, table: str, files: list[dic
         path = lake.run_dir(run_id) / table / f["name"]
         with store._reading(path):
             t = pq.read_table(path)
+        if table == "samples":  # a lake written before the one samples layout: moved in it
+            t = layout.upgrade_samples(t)
         for fld in schema:
             if fld.name not in t.column_names:
                 t = t.append_column(fld, pa.nulls(t.num_rows, fld.type))

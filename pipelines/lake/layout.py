@@ -6,7 +6,8 @@ the ideal output). Lakes written before this layout held a single disk's profile
 angles in scalar columns (:data:`LEGACY_SCALAR_COLUMNS`, ``disks`` null; an assembly's rows held
 disk 1 there as well as its lists). Such rows read in the one layout everywhere cyclo reads samples:
 :func:`upgrade_samples` for pyarrow (``Lake.read``, ``Lake.iter_batches``), :func:`samples_select_sql`
-for DuckDB (``Lake.connect``, ``cyclo lake views``). The single-disk scalar columns, for plain
+for DuckDB (``Lake.connect``, ``cyclo lake views``); ``cyclo lake compact`` moves them into
+segments in the one layout. The single-disk scalar columns, for plain
 DuckDB users, are the view ``samples_one_disk`` (queries/views/samples_one_disk.sql) over ``samples``.
 """
 from __future__ import annotations
@@ -29,6 +30,8 @@ LEGACY_SCALAR_COLUMNS: dict[str, str] = {
 }
 #: per-disk columns a single disk of those lakes had no value for: its one entry is 0 (no phase, no shift)
 LEGACY_ZERO_COLUMNS = ("disk_crank_offset_rad", "disk_output_shift_rad")
+#: the columns :func:`upgrade_samples` gives such a file
+UPGRADED_COLUMNS = ("disks", *LEGACY_SCALAR_COLUMNS.values(), *LEGACY_ZERO_COLUMNS)
 
 #: the view of the single-disk scalar columns (disk 1 of every reducer) for plain DuckDB
 ONE_DISK_VIEW_SQL = Path(__file__).resolve().parents[2] / "queries" / "views" / "samples_one_disk.sql"
