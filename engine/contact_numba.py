@@ -6,6 +6,8 @@ solvers call one function here with the disk's :class:`engine.records.Profile`; 
 only place a kernel learns which profile it holds:
 
 - :func:`clearance` — a pin's clearance to the profile, its foot, tooth and dclearance/dδ;
+  :func:`clearance_gradient` — beside it, the gradient of that clearance with respect to the pin centre
+  (the foot's outward normal in the fixed frame), for analytic slopes d/dφ1 (engine/maxima_numba.py);
 - :func:`tooth_turn` and :func:`facing_point` — TPDPM's discrete profile point (the tooth's rotation,
   the point at trochoid parameter φ); :func:`searches_across_valleys` — whether TPDPM's descent also
   searches the tooth across a near valley (the parametric method's; a traced disk's discrete points
@@ -28,6 +30,10 @@ from .accelerate import njit
 from .profile_numba import TWO_PI, pin_clearance, profile_point, tooth_of, trochoid
 from .records import PARAMETRIC, TRACED, Disks, Output, Profile, Reducer, Ring
 from .spline_numba import spline_clearance, spline_point, spline_profile_point
+
+#: a returned clearance is the regular foot's when the foot's g and dg/dδ, recomputed, agree to this
+#: (relative; parametric: bit for bit in practice, traced: the foot's local u is re-derived from φ)
+REGULAR_FOOT_RTOL = 1e-12
 
 #: margin on the nominal trochoid curvature in the exact solver's bound, for a traced disk
 CURVATURE_MARGIN = 1.25
@@ -102,6 +108,40 @@ def clearance(prof, px, py, r, ocx, ocy, output_angle, phi_guess):
         g, phi, dg = spline_clearance(prof, px, py, r, ocx, ocy, output_angle, phi_guess)
         return g, phi, tooth_of(phi, prof.nc), dg
     return pin_clearance(prof, px, py, r, ocx, ocy, output_angle, phi_guess)
+
+
+@njit
+def clearance_gradient(prof, px, py, r, ocx, ocy, output_angle, phi, k, g, dg):
+    """∇_P g: the gradient (mm/mm, fixed frame) of a pin's clearance with respect to its centre P, from
+    what :func:`clearance` returned at this pose (foot φ, tooth k, clearance g, dg/dδ).
+
+    At a regular foot the envelope theorem gives dg = n·dc, n the foot's outward normal in the disk
+    frame and c = Rot(a)(P − O_c) the pin centre there (a the disk angle less the tooth's turn), so
+    ∇_P g = Rot(a)ᵀ n and ∇_{O_c} g = −∇_P g: with dg/dδ this is every first derivative of the
+    clearance (e.g. ∂g/∂φ1 at fixed δ = (dg/dδ)/nc − ∇_P g · dO_c/dφ1) from the one solve.
+    Returns (gx, gy, ok). ok is False where the clearance was not taken at a regular foot of tooth k at
+    φ (a tooth's end, the valley between two turned teeth, a neighbouring tooth's arc): recognised by the
+    regular foot's g and dg/dδ, recomputed here from φ, not agreeing with the returned ones to
+    REGULAR_FOOT_RTOL; the caller then keeps its difference quotient."""
+    if prof.kind == TRACED:
+        q = math.floor(phi / TWO_PI)
+        kk = int(q) % prof.nc
+        tx, ty, dx, dy, _, _ = spline_point(prof, kk, phi - TWO_PI * q)
+        a = output_angle
+        off = -r
+    else:
+        tx, ty, dx, dy, _, _ = trochoid(phi, prof.Rg, prof.eg, prof.nc)
+        a = output_angle - prof.teeth[k]
+        off = prof.rg - r
+    ca, sa = math.cos(a), math.sin(a)
+    ux, uy = px - ocx, py - ocy
+    cx, cy = ca * ux - sa * uy, sa * ux + ca * uy
+    inv = 1.0 / math.hypot(dx, dy)
+    nx, ny = -dy * inv, dx * inv
+    g2 = (cx - tx) * nx + (cy - ty) * ny + off
+    dg2 = -cy * nx + cx * ny
+    ok = abs(g2 - g) <= REGULAR_FOOT_RTOL * (1.0 + abs(g)) and abs(dg2 - dg) <= REGULAR_FOOT_RTOL * (1.0 + abs(dg))
+    return ca * nx + sa * ny, -sa * nx + ca * ny, ok
 
 
 @njit(inline="always")

@@ -50,7 +50,7 @@ from collections import namedtuple
 import numpy as np
 
 from .accelerate import njit
-from .contact_numba import clearance, disk_profile, prepare, reducer_at
+from .contact_numba import clearance, clearance_gradient, disk_profile, prepare, reducer_at
 from .errors import INTERFERENCE_TOL_MM
 from .exact_numba import ExactWork, exact_angle
 from .profile_numba import nominal_contact_parameter, tooth_of
@@ -101,26 +101,54 @@ def _dg_dphi(prof, px, py, r, fd, delta):
 
 
 @njit
+def _contact_slope(prof, px, py, r, ocx, ocy, phi1, delta, fd):
+    """∂g/∂φ1 at fixed δ, ∂g/∂δ and the tooth of a contact pin at input φ1 and output φ1/nc + δ: one
+    clearance solve and its foot normal (:func:`engine.contact_numba.clearance_gradient`, the analytic
+    derivative), or, where the foot is not a regular one, :func:`_dg_dphi`'s two solves at φ1 ± ε."""
+    nc = prof.nc
+    guess = nominal_contact_parameter(px, py, phi1, nc) - nc * delta
+    out = phi1 / nc + delta
+    g, phi, k, dg = clearance(prof, px, py, r, ocx, ocy, out, guess)
+    gx, gy, ok = clearance_gradient(prof, px, py, r, ocx, ocy, out, phi, k, g, dg)
+    if ok:
+        return dg / nc + gx * ocy - gy * ocx, dg, k
+    return _dg_dphi(prof, px, py, r, fd, delta)
+
+
+@njit
 def evaluate_point(prof, ring, ea, work, pt, c):
     """Objective values, slopes d/dφ1 and branch ids at input angle ``pt.x[c]`` (into row c of
     pt.val/der/br), and every pin's clearance, its slope d/dφ1 and the tooth it faces (into row c of
     pt.g/dg/k).
 
+    Slopes are analytic where the pin's foot is a regular one (the foot normal of
+    :func:`engine.contact_numba.clearance_gradient`: ∂g/∂φ1 = (∂g/∂δ)/nc − ∇_P g · dO_c/dφ1 with
+    dO_c/dφ1 = (−O_c,y, O_c,x)), from the solves the exact solver already made (every pin at δ = 0) or
+    one solve per contact pin; elsewhere difference quotients (a forward one for a pin at δ = 0, the
+    central one of :func:`_dg_dphi` for a contact pin), as every slope was before (docs/recommendations_measured.md §21).
     Interfering angles give −inf for the three angle objectives. Returns the min clearance (mm).
     """
     phi1 = pt.x[c]
     val, der, branch, pin_g, pin_dg, pin_k = pt.val[c], pt.der[c], pt.br[c], pt.g[c], pt.dg[c], pt.k[c]
     pin_x, pin_y, pin_r, nc = ring.x, ring.y, ring.r, ring.nc
-    g0, phi0 = work.g0, work.phi0
+    g0, dg0, phi0 = work.g0, work.dg0, work.phi0
     lag, lead, pin_lag, pin_lead, gmin = exact_angle(prof, ring, ea, phi1, work, False)
     npins = pin_x.shape[0]
     j = 0
-    # every pin's slope: a forward difference, its foot started from the one at φ1 (moved by −ε)
+    ocx0, ocy0 = ea * math.cos(phi1), ea * math.sin(phi1)
+    out0 = phi1 / nc
     phi_f = phi1 + FD_STEP_RAD
     ocx, ocy = ea * math.cos(phi_f), ea * math.sin(phi_f)
     for i in range(npins):
-        g1, _, _, _ = clearance(prof, pin_x[i], pin_y[i], pin_r[i], ocx, ocy, phi_f / nc, phi0[i] - FD_STEP_RAD)
-        pin_g[i], pin_dg[i], pin_k[i] = g0[i], (g1 - g0[i]) / FD_STEP_RAD, tooth_of(phi0[i], nc)
+        k = tooth_of(phi0[i], nc)
+        gx, gy, ok = clearance_gradient(prof, pin_x[i], pin_y[i], pin_r[i], ocx0, ocy0, out0, phi0[i], k, g0[i],
+                                        dg0[i])
+        if ok:
+            slope = dg0[i] / nc + gx * ocy0 - gy * ocx0
+        else:  # a forward difference, its foot started from the one at φ1 (moved by −ε)
+            g1, _, _, _ = clearance(prof, pin_x[i], pin_y[i], pin_r[i], ocx, ocy, phi_f / nc, phi0[i] - FD_STEP_RAD)
+            slope = (g1 - g0[i]) / FD_STEP_RAD
+        pin_g[i], pin_dg[i], pin_k[i] = g0[i], slope, k
         if g0[i] < g0[j]:
             j = i
     val[3], der[3], branch[3] = -gmin, -pin_dg[j], j * nc + pin_k[j]
@@ -128,14 +156,13 @@ def evaluate_point(prof, ring, ea, work, pt, c):
         for o in range(3):
             val[o], der[o], branch[o] = -math.inf, 0.0, -1
         return gmin
-    # the contact pins' slopes: the disk centre at φ1 ± ε once for both pins
     phi_m = phi1 - FD_STEP_RAD
     fd = (phi_m, phi_f, ea * math.cos(phi_m), ea * math.sin(phi_m), ocx, ocy)
     p = pin_lag - 1
-    gphi, gd, ka = _dg_dphi(prof, pin_x[p], pin_y[p], pin_r[p], fd, lag)
+    gphi, gd, ka = _contact_slope(prof, pin_x[p], pin_y[p], pin_r[p], ocx0, ocy0, phi1, lag, fd)
     dlag = -gphi / gd
     q = pin_lead - 1
-    gphi, gd, kb = _dg_dphi(prof, pin_x[q], pin_y[q], pin_r[q], fd, lead)
+    gphi, gd, kb = _contact_slope(prof, pin_x[q], pin_y[q], pin_r[q], ocx0, ocy0, phi1, lead, fd)
     dlead = -gphi / gd
     ba = p * nc + ka if ka >= 0 else -1
     bb = q * nc + kb if kb >= 0 else -1
