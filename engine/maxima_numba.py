@@ -9,11 +9,14 @@ value found by more than ``tol``.
 The bound. Each curve is, locally, one *branch*: the root δ_i(φ1) of one pin's clearance against
 one tooth (or that pin's clearance itself for g_min). A branch is smooth wherever its contact is
 regular (∂g/∂δ ≠ 0), and its slope follows from the implicit function theorem with the envelope
-theorem's dg/dδ: dδ/dφ1 = −(∂g/∂φ1)/(∂g/∂δ); ∂g/∂φ1 at fixed δ is a central difference of the
-pin's clearance (step 1e-5 rad, error ~1e-8 of the slope), and ∂g/∂δ the mean of the envelope
-theorem's values at its two ends (error O(ε²), ~1e-10: two clearance solves per contact pin, not
-three; measured 5–14 % less CPU per screened reducer, docs/recommendations_measured.md §12, with
-every decision unchanged). So at every evaluated angle we know F,
+theorem's dg/dδ: dδ/dφ1 = −(∂g/∂φ1)/(∂g/∂δ). Both derivatives come from one clearance solve per
+contact pin and its foot's outward normal (engine.contact_numba.clearance_gradient: ∂g/∂φ1 at fixed
+δ = (∂g/∂δ)/nc − ∇_P g · dO_c/dφ1, exact to the foot's convergence), and every pin's clearance slope
+from the solves the exact solver made at δ = 0, with no further solve; where a foot is not a regular
+one (a tooth's end, a valley between turned teeth: ~0.15 % of them) the slope is a difference quotient
+as before (central, step 1e-5 rad, for a contact pin; forward for a pin at rest). Measured 20–23 % less
+CPU per screened reducer than the quotients everywhere, every decision unchanged
+(docs/recommendations_measured.md §21). So at every evaluated angle we know F,
 F' and the branch id (pin, tooth). On [a, b] of width w, a branch with |F''| ≤ K lies below the
 Taylor parabolas T_a(x) = F(a) + F'(a)(x−a) + K(x−a)²/2 and T_b(x) = F(b) − F'(b)(b−x) + K(b−x)²/2.
 - −δ− = min_i t_i and δ+ − δ− = min_i t⁺_i + min_j t⁻_j are *minima* of branches (a concave cusp
