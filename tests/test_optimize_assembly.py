@@ -105,13 +105,13 @@ def test_one_disk_ideal_output_through_the_assembly_path__optimises_exactly_like
            [(e.x, e.objective_mm, e.decision, e.n_ke_failures, e.n_backlash_failures, e.failed_samples)
             for e, _, _ in assembly.records]
     assert single.best_index == assembly.best_index and any(e.is_feasible for e, _, _ in single.records)
-    # the recommendations differ on purpose: the single disk's is verified under the sampling plan with
-    # the margin-gradient back-off (pipelines.jobs.optimize.repair.plan_recommendation); an assembly keeps the
-    # older uniform back-off until it has margin models
+    # the recommendations may differ: the single disk's is verified under the sampling plan with β split
+    # over its attempts (pipelines.jobs.optimize.repair.plan_recommendation); an assembly's by the plan of one
+    # attempt (repair.recommend); both back off along the failing reducers' margin gradient per unit weight
     a, b = single.recommendation, assembly.recommendation
     assert a.verifications[0].plan is not None and b.verifications[0].plan is not None  # both judged by the plan
     assert a.objective_mm <= single.best.objective_mm + 1e-12 and b.objective_mm <= assembly.best.objective_mm + 1e-12
-    assert a.back_off == MARGIN_BACK_OFF and b.back_off == UNIFORM_BACK_OFF  # and the output says which
+    assert a.back_off == MARGIN_BACK_OFF and b.back_off == MARGIN_BACK_OFF  # and the output says which
 
 
 def test_assembly_repair_step__the_output_states_that_the_back_off_is_uniform():
