@@ -280,8 +280,9 @@ class OptimizeSection:
     confidence: float = _help("one-sided confidence of the Clopper–Pearson bound that must be <= Pc", default=0.95)
     zone_step_mm: float = _help("recommended zones are rounded down to this manufacturable step, mm", default=0.001)
     verify: bool = _help("verify the recommendation on fresh reducers and repair it until it passes", default=True)
-    repair_factor: float = _help("repair: scale the zones toward their lower bounds by this factor per step",
-                                 default=0.9)
+    repair_factor: float = _help("not used: a repair step backs off along the failing reducers' margin gradient "
+                                 "per unit weight (one disk and assemblies alike); the key is kept so that older "
+                                 "configuration files still load", default=0.9)
     max_repairs: int = _help("repair: back-off steps at most before giving up", default=30)
     it_grade: int = _help("0: the [optimize_bounds] box as given; 1..18: the upper bounds of the size-type zones "
                           "(the pin radius A_Rrp; an assembly's pin and hole radii; not the position zones such as A_Rp) at most "
