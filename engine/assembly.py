@@ -9,20 +9,20 @@ rw on radius Rw of the flange in holes of radius rh on radius Rw of each disk, o
 angle 2π·m/nw (pin nw on the flange's +x axis at output angle 0), hole m of every disk nominally
 centred on pin m's centre plus the disk's eccentricity vector.
 
-The single-disk, ideal-output reducer is ``engine.analyze`` (unchanged); :func:`analyze_assembly` gives
-the same curves bit for bit for it.
+The geometry type is :class:`engine.geometry.AssemblyGeometry` (re-exported here), the one geometry
+of every reducer; the single-disk, ideal-output reducer is its N = 1 case (``ReducerGeometry.as_assembly()``),
+``engine.analyze`` its thesis view, and :func:`analyze_assembly` gives the same curves bit for bit for it.
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from .analysis import RAD_TO_ARCSEC, SOLVERS, Analysis
 from .errors import ASSEMBLY_ERRORS, ERRORS
-from .geometry import (Design, GeometryError, Modification, ReducerGeometry, _check_finite, _check_positive,
-                       errors_from_geometry, geometry_from_errors)
+from .geometry import (AssemblyGeometry, Design, GeometryError, Modification, ReducerGeometry,  # noqa: F401
+                       _check_finite, _check_positive, errors_from_geometry, geometry_from_errors)
 
 PIN_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_pin)
 DISK_ERROR_NAMES = tuple(n for n, s in ASSEMBLY_ERRORS.items() if s.per_disk)
@@ -71,111 +71,6 @@ class OutputDesign:
     def angles_rad(self) -> np.ndarray:
         """Output pin angles 2π·m/nw, m = 1..nw."""
         return 2.0 * np.pi * np.arange(1, self.nw + 1) / self.nw
-
-
-@dataclass(frozen=True)
-class AssemblyGeometry:
-    """Physical geometry of ``n`` assemblies of ``disks`` disks (leading reducer axis on every array).
-
-    Attributes
-    ----------
-    nc, disks : int
-    pin_x_mm, pin_y_mm, pin_radius_mm : (n, np) the shared pin ring.
-    profile_Rg_mm, profile_rg_mm, profile_eg_mm, crank_eccentricity_mm : (n, N) each disk's profile
-        and eccentric (as in :class:`engine.geometry.ReducerGeometry`).
-    tooth_angle_rad : (n, N, nc) each disk's tooth rotations (pitch error).
-    crank_offset_rad : (n, N) 2π(d−1)/N + ε_d, the eccentric of disk d ahead of the input crank.
-    output_shift_rad : (n, N) ε_d/nc, disk d's free interval in the output's coordinates.
-    output_pin_x_mm, output_pin_y_mm, output_pin_radius_mm : (n, nw) output pins (flange frame), or
-        None for the ideal output.
-    hole_x_mm, hole_y_mm, hole_radius_mm : (n, N, nw) each disk's holes (disk frame aligned with the
-        flange when the disk is at output coordinate 0), or None.
-    """
-
-    nc: int
-    disks: int
-    pin_x_mm: np.ndarray
-    pin_y_mm: np.ndarray
-    pin_radius_mm: np.ndarray
-    profile_Rg_mm: np.ndarray
-    profile_rg_mm: np.ndarray
-    profile_eg_mm: np.ndarray
-    crank_eccentricity_mm: np.ndarray
-    tooth_angle_rad: np.ndarray
-    crank_offset_rad: np.ndarray
-    output_shift_rad: np.ndarray
-    output_pin_x_mm: np.ndarray | None = None
-    output_pin_y_mm: np.ndarray | None = None
-    output_pin_radius_mm: np.ndarray | None = None
-    hole_x_mm: np.ndarray | None = None
-    hole_y_mm: np.ndarray | None = None
-    hole_radius_mm: np.ndarray | None = None
-
-    @property
-    def n(self) -> int:
-        return self.pin_x_mm.shape[0]
-
-    @property
-    def has_output(self) -> bool:
-        return self.output_pin_x_mm is not None
-
-    @property
-    def nw(self) -> int:
-        return 0 if self.output_pin_x_mm is None else self.output_pin_x_mm.shape[1]
-
-    def __getitem__(self, rows: slice) -> "AssemblyGeometry":
-        """Assemblies ``rows`` (a slice) of this batch, every array cut along its reducer axis."""
-        if not isinstance(rows, slice):
-            raise TypeError(f"AssemblyGeometry takes a slice of assemblies, got {type(rows).__name__}")
-        cut = {f.name: (v[rows] if isinstance(v := getattr(self, f.name), np.ndarray) else v)
-               for f in dataclasses.fields(self)}
-        return AssemblyGeometry(**cut)
-
-    @classmethod
-    def of_single_disk(cls, g: ReducerGeometry) -> "AssemblyGeometry":
-        """The single-disk reducers ``g`` as what they are: N = 1 assemblies with the ideal output (views
-        of ``g``'s arrays with a disk axis; no crank offset, no output shift). ``.disk(0, i)`` gives
-        reducer i of ``g`` back, and every kernel gives both the same results bit for bit."""
-        zero = np.zeros((g.n, 1))
-        return cls(g.nc, 1, g.pin_x_mm, g.pin_y_mm, g.pin_radius_mm, g.profile_Rg_mm[:, None], g.profile_rg_mm[:, None],
-                   g.profile_eg_mm[:, None], g.crank_eccentricity_mm[:, None], g.tooth_angle_rad[:, None, :], zero,
-                   zero)
-
-    def disk(self, d: int, i: int = 0) -> ReducerGeometry:
-        """Disk ``d`` (0-based) of assembly ``i`` as a single-disk reducer on the shared pin ring."""
-        return ReducerGeometry(
-            self.nc, self.pin_x_mm[i:i + 1], self.pin_y_mm[i:i + 1], self.pin_radius_mm[i:i + 1],
-            self.profile_Rg_mm[i:i + 1, d], self.profile_rg_mm[i:i + 1, d], self.profile_eg_mm[i:i + 1, d],
-            self.crank_eccentricity_mm[i:i + 1, d], np.ascontiguousarray(self.tooth_angle_rad[i:i + 1, d]),
-        )
-
-    def kernel_args(self, i: int = 0) -> tuple:
-        """Geometry arguments of :func:`engine.assembly_numba.assembly_curves` for assembly ``i``."""
-        c = np.ascontiguousarray
-        if self.has_output:
-            out = (True, c(self.output_pin_x_mm[i]), c(self.output_pin_y_mm[i]), c(self.output_pin_radius_mm[i]),
-                   c(self.hole_x_mm[i]), c(self.hole_y_mm[i]), c(self.hole_radius_mm[i]))
-        else:
-            empty = np.zeros(1)
-            out = (False, empty, empty, empty, np.zeros((self.disks, 1)), np.zeros((self.disks, 1)),
-                   np.zeros((self.disks, 1)))
-        return (c(self.pin_x_mm[i]), c(self.pin_y_mm[i]), c(self.pin_radius_mm[i]), c(self.profile_Rg_mm[i]),
-                c(self.profile_rg_mm[i]), c(self.profile_eg_mm[i]), c(self.crank_eccentricity_mm[i]),
-                c(self.tooth_angle_rad[i]), int(self.nc), c(self.crank_offset_rad[i]), c(self.output_shift_rad[i]),
-                *out)
-
-    def validate(self) -> "AssemblyGeometry":
-        """Each disk's geometry (shapes, positivity, undercut) and the output's radii; errors name the field."""
-        for d in range(self.disks):
-            for i in range(self.n):
-                try:
-                    self.disk(d, i).validate()
-                except GeometryError as exc:
-                    raise GeometryError(exc.field, f"{exc.message} (disk {d + 1})") from None
-        if self.has_output:
-            _check_positive("output.rw", self.output_pin_radius_mm)
-            _check_positive("output.rh", self.hole_radius_mm)
-        return self
 
 
 def _per(values, count: int, field: str) -> np.ndarray:
@@ -335,7 +230,7 @@ def errors_from_assemblies(geometry: AssemblyGeometry, design: Design, output: O
                                                      g.crank_eccentricity_mm[:, d], g.tooth_angle_rad[:, d]), design)
                 for d in range(g.disks)]
     out = {k: per_disk[0][k] for k in ("A_Rrp", "A_Rp", "Re_t", "Re_r")}
-    for k in ("D_A", "Fp", "A_A"):
+    for k in (k for k, s in ERRORS.items() if s.per_disk):  # D_A, Fp, A_A: each disk's, as the builder's
         out[k] = np.stack([e[k] for e in per_disk], axis=1)
     out["crank_phase_error_rad"] = g.crank_offset_rad - 2.0 * np.pi * np.arange(g.disks)[None, :] / g.disks
     if output is not None and g.has_output:

@@ -36,24 +36,24 @@ def evaluate(geometry: ReducerGeometry, input_deg, solver: str = "exact", chunk:
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
-    from .batch_numba import evaluate_batch
-    from .records import single_disk_batch, traces_of
+    from .assembly_batch import evaluate_assemblies
 
     g = geometry
     n = g.n
     profiles = [None] * n if profiles is None else list(profiles)
     if len(profiles) != n:
         raise ValueError(f"profiles: needs {n} entries (one per reducer, None for parametric), got {len(profiles)}")
-    input_rad = np.ascontiguousarray(np.deg2rad(np.asarray(input_deg, dtype=float)))
-    use_tpdpm = solver == "tpdpm"
-    rows = np.empty((n, N_SUMMARY))
+    input_deg = np.asarray(input_deg, dtype=float)
+    out = {c: np.empty(n) for c in SUMMARY_COLUMNS}
     chunk = max(1, int(chunk))
+    # the one batch path: these reducers as N = 1 geometries with the ideal output (their one-disk
+    # summary is the assembly's columns 0, 1, 2 and 6), chunk by chunk (one traces table per chunk)
     for lo in range(0, n, chunk):
         s = slice(lo, min(lo + chunk, n))
-        traces, trace = traces_of(profiles[s], int(g.nc))  # the placeholder table when none is traced
-        evaluate_batch(single_disk_batch(g, s, trace[:, None], traces), input_rad, use_tpdpm, False, 0.0, 0.0, rows[s])
-    # the one-disk reducer's summary row (engine.assembly_numba.grid_summary): columns 0, 1, 2 and 6
-    out = {c: np.ascontiguousarray(rows[:, k]) for c, k in zip(SUMMARY_COLUMNS, (0, 1, 2, 6))}
+        rows = evaluate_assemblies(g[s].as_assembly(), input_deg, solver,
+                                   row_profiles=[None if p is None else [p] for p in profiles[s]])
+        for c in SUMMARY_COLUMNS:
+            out[c][s] = rows[c]
     out["n_interfering_angles"] = out["n_interfering_angles"].astype(np.int64)
     out["is_interfering"] = out["n_interfering_angles"] > 0
     return out

@@ -1,11 +1,19 @@
-"""Reducer geometry: nominal design, profile modification, the six error models, physical parts.
+"""Reducer geometry: nominal design, profile modification, the error models, physical parts.
 
 Conventions are those of DESIGN.md §2–3 (thesis Ch. 2, §3.2). All lengths in mm, angles in rad.
-A :class:`ReducerGeometry` holds one *or many* reducers (a leading reducer axis on every array),
-so the same value feeds ``cyclo analyze`` (one reducer) and the batch pipelines (millions).
+
+The one geometry (issue 19) is :class:`AssemblyGeometry`: a pin ring, N >= 1 disks (each its own
+profile, eccentric, pitch and crank phase) and an output (ideal, or output pins in holes), for one *or
+many* reducers (a leading reducer axis on every array), so the same value feeds ``cyclo analyze`` (one
+reducer) and the batch pipelines (millions). :class:`ReducerGeometry` is its thesis view: one disk on
+the pin ring with the ideal output (``AssemblyGeometry.disk(d)`` gives disk d as one;
+``ReducerGeometry.as_assembly()`` the N = 1 geometry back; both are views of the same arrays), the
+type of the single-disk API (``engine.analyze``, ``engine.batch.evaluate``, ``geometry_from_errors``),
+whose kernels are the assembly's (engine/records.py builds one record from either).
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -119,6 +127,118 @@ class ReducerGeometry:
     def validate(self) -> "ReducerGeometry":
         """Raise :class:`GeometryError` naming the field for impossible or undercut geometry."""
         validate_geometry(self)
+        return self
+
+    def as_assembly(self) -> "AssemblyGeometry":
+        """These reducers as what the engine holds: N = 1 reducers with the ideal output
+        (:meth:`AssemblyGeometry.of_single_disk`, views of these arrays; ``.disk(0, i)`` gives reducer
+        ``i`` back). Every kernel takes that geometry (engine/records.py)."""
+        return AssemblyGeometry.of_single_disk(self)
+
+
+@dataclass(frozen=True)
+class AssemblyGeometry:
+    """THE reducer geometry: ``n`` reducers of ``disks`` disks each (leading reducer axis on every array);
+    the single disk of the thesis is ``disks = 1`` with the ideal output (:meth:`of_single_disk`).
+
+    Attributes
+    ----------
+    nc, disks : int
+    pin_x_mm, pin_y_mm, pin_radius_mm : (n, np) the shared pin ring.
+    profile_Rg_mm, profile_rg_mm, profile_eg_mm, crank_eccentricity_mm : (n, N) each disk's profile
+        and eccentric (as in :class:`engine.geometry.ReducerGeometry`).
+    tooth_angle_rad : (n, N, nc) each disk's tooth rotations (pitch error).
+    crank_offset_rad : (n, N) 2π(d−1)/N + ε_d, the eccentric of disk d ahead of the input crank.
+    output_shift_rad : (n, N) ε_d/nc, disk d's free interval in the output's coordinates.
+    output_pin_x_mm, output_pin_y_mm, output_pin_radius_mm : (n, nw) output pins (flange frame), or
+        None for the ideal output.
+    hole_x_mm, hole_y_mm, hole_radius_mm : (n, N, nw) each disk's holes (disk frame aligned with the
+        flange when the disk is at output coordinate 0), or None.
+    """
+
+    nc: int
+    disks: int
+    pin_x_mm: np.ndarray
+    pin_y_mm: np.ndarray
+    pin_radius_mm: np.ndarray
+    profile_Rg_mm: np.ndarray
+    profile_rg_mm: np.ndarray
+    profile_eg_mm: np.ndarray
+    crank_eccentricity_mm: np.ndarray
+    tooth_angle_rad: np.ndarray
+    crank_offset_rad: np.ndarray
+    output_shift_rad: np.ndarray
+    output_pin_x_mm: np.ndarray | None = None
+    output_pin_y_mm: np.ndarray | None = None
+    output_pin_radius_mm: np.ndarray | None = None
+    hole_x_mm: np.ndarray | None = None
+    hole_y_mm: np.ndarray | None = None
+    hole_radius_mm: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return self.pin_x_mm.shape[0]
+
+    @property
+    def has_output(self) -> bool:
+        return self.output_pin_x_mm is not None
+
+    @property
+    def nw(self) -> int:
+        return 0 if self.output_pin_x_mm is None else self.output_pin_x_mm.shape[1]
+
+    def __getitem__(self, rows: slice) -> "AssemblyGeometry":
+        """Assemblies ``rows`` (a slice) of this batch, every array cut along its reducer axis."""
+        if not isinstance(rows, slice):
+            raise TypeError(f"AssemblyGeometry takes a slice of assemblies, got {type(rows).__name__}")
+        cut = {f.name: (v[rows] if isinstance(v := getattr(self, f.name), np.ndarray) else v)
+               for f in dataclasses.fields(self)}
+        return AssemblyGeometry(**cut)
+
+    @classmethod
+    def of_single_disk(cls, g: ReducerGeometry) -> "AssemblyGeometry":
+        """The single-disk reducers ``g`` as what they are: N = 1 assemblies with the ideal output (views
+        of ``g``'s arrays with a disk axis; no crank offset, no output shift). ``.disk(0, i)`` gives
+        reducer i of ``g`` back, and every kernel gives both the same results bit for bit."""
+        zero = np.zeros((g.n, 1))
+        return cls(g.nc, 1, g.pin_x_mm, g.pin_y_mm, g.pin_radius_mm, g.profile_Rg_mm[:, None], g.profile_rg_mm[:, None],
+                   g.profile_eg_mm[:, None], g.crank_eccentricity_mm[:, None], g.tooth_angle_rad[:, None, :], zero,
+                   zero)
+
+    def disk(self, d: int, i: int = 0) -> ReducerGeometry:
+        """Disk ``d`` (0-based) of assembly ``i`` as a single-disk reducer on the shared pin ring."""
+        return ReducerGeometry(
+            self.nc, self.pin_x_mm[i:i + 1], self.pin_y_mm[i:i + 1], self.pin_radius_mm[i:i + 1],
+            self.profile_Rg_mm[i:i + 1, d], self.profile_rg_mm[i:i + 1, d], self.profile_eg_mm[i:i + 1, d],
+            self.crank_eccentricity_mm[i:i + 1, d], np.ascontiguousarray(self.tooth_angle_rad[i:i + 1, d]),
+        )
+
+    def kernel_args(self, i: int = 0) -> tuple:
+        """Geometry arguments of :func:`engine.assembly_numba.assembly_curves` for assembly ``i``."""
+        c = np.ascontiguousarray
+        if self.has_output:
+            out = (True, c(self.output_pin_x_mm[i]), c(self.output_pin_y_mm[i]), c(self.output_pin_radius_mm[i]),
+                   c(self.hole_x_mm[i]), c(self.hole_y_mm[i]), c(self.hole_radius_mm[i]))
+        else:
+            empty = np.zeros(1)
+            out = (False, empty, empty, empty, np.zeros((self.disks, 1)), np.zeros((self.disks, 1)),
+                   np.zeros((self.disks, 1)))
+        return (c(self.pin_x_mm[i]), c(self.pin_y_mm[i]), c(self.pin_radius_mm[i]), c(self.profile_Rg_mm[i]),
+                c(self.profile_rg_mm[i]), c(self.profile_eg_mm[i]), c(self.crank_eccentricity_mm[i]),
+                c(self.tooth_angle_rad[i]), int(self.nc), c(self.crank_offset_rad[i]), c(self.output_shift_rad[i]),
+                *out)
+
+    def validate(self) -> "AssemblyGeometry":
+        """Each disk's geometry (shapes, positivity, undercut) and the output's radii; errors name the field."""
+        for d in range(self.disks):
+            for i in range(self.n):
+                try:
+                    self.disk(d, i).validate()
+                except GeometryError as exc:
+                    raise GeometryError(exc.field, f"{exc.message} (disk {d + 1})") from None
+        if self.has_output:
+            _check_positive("output.rw", self.output_pin_radius_mm)
+            _check_positive("output.rh", self.hole_radius_mm)
         return self
 
 

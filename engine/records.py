@@ -116,14 +116,9 @@ def ideal_output(lead_shape: tuple, disks: int) -> Output:
 
 def single_disk_batch(g, idx=slice(None), trace=-1, traces: Traces | None = None) -> Reducer:
     """Reducers ``idx`` of a :class:`engine.geometry.ReducerGeometry` as a batch of one-disk reducers
-    with the ideal output (N = 1); ``trace``: the disk's row in ``traces`` (−1: parametric)."""
-    Rg = g.profile_Rg_mm[idx][:, None]
-    n = Rg.shape[0]
-    zero = np.zeros((n, 1))
-    ring = Ring(_c(g.pin_x_mm[idx]), _c(g.pin_y_mm[idx]), _c(g.pin_radius_mm[idx]), int(g.nc))
-    disks = _disks(Rg, g.profile_rg_mm[idx][:, None], g.profile_eg_mm[idx][:, None], g.tooth_angle_rad[idx][:, None, :],
-                   g.crank_eccentricity_mm[idx][:, None], zero, zero, trace)
-    return Reducer(ring, disks, traces if traces is not None else no_traces(int(g.nc)), ideal_output((n,), 1))
+    with the ideal output (N = 1); ``trace``: the disk's row in ``traces`` (−1: parametric). The one
+    record builder's (:func:`assembly_batch`) on the N = 1 geometry (``g.as_assembly()``)."""
+    return assembly_batch(g[idx].as_assembly(), slice(None), traces, trace)  # cut first: O(chunk), not O(n)
 
 
 def assembly_batch(g, idx=slice(None), traces: Traces | None = None, trace=-1) -> Reducer:

@@ -35,9 +35,8 @@ def result_summary(result) -> dict:
         "n_refined": sum(e.n_refined for e, _, _ in result.records), "recommendation": None,
         "stream": result.stream_note,
     }
-    if c.assembly is not None:
-        out["assembly"] = {"disks": c.assembly.disks, "nw": c.assembly.nw,
-                           "zone_units": {k: c.registry[k].unit for k in c.zone_names}}
+    if (summary := c.reducer.summary()) is not None:
+        out["assembly"] = summary
     if best is not None:
         tol, mod = split_design_vector(c, best.x)
         out["optimum"] = {

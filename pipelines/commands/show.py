@@ -7,6 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..model.reducer import Reducer
 from ..views.diagnose import decimals_apart, interference_text
 from ..support.jsonable import json_ready
 from ..lake import Lake, LakeError
@@ -66,8 +67,7 @@ def show_command(
         out["results"] = json_ready(s["results"])
         out["recomputed"] = recomputed_maxima(s)
         out["deviations"] = json_ready(devs.drop("sample_index", "serial").to_dicts())
-        if s.get("assembly") is not None:
-            out["assembly"] = json_ready(s["assembly"])
+        out |= json_ready(Reducer.summary_json(s.get("assembly")))
         if loaded is not None:
             out["loaded"] = {"limits": loaded["limits"], "failure_modes": loaded["failure_modes"]}
         if plot is not None:
@@ -94,7 +94,7 @@ def show_command(
     if loaded is not None:
         lines += loaded["lines"]
     g = s["grid_deg"]
-    on = ", on the disk's measured trace" if s["profile_model"] == "measured" else ""
+    on = Reducer.trace_note(s["profile_model"])
     lines.append(f"  recomputed ({s['solver']}, {g[0]:g}..{g[1]:g} step {g[2]:g}°{on}): max KE {_num(a.max_ke_arcsec)}″, "
                  f"max backlash {_num(a.max_backlash_arcsec)}″, "
                  + (f"interfering at {a.n_interfering_angles} of {a.input_deg.size} angles of this grid"
@@ -105,13 +105,7 @@ def show_command(
         lines.append(f"  over the continuous input angle (refined): max KE {_num(float(ref['max_ke_arcsec'][0]))}″, "
                      f"max backlash {_num(float(ref['max_backlash_arcsec'][0]))}″, "
                      f"min clearance {_num(1e3 * float(ref['min_clearance_mm'][0]))} µm")
-    if s.get("assembly") is not None:
-        from ..model.assembly_limits import limits_text
-
-        asm = s["assembly"]
-        lines.append(f"  assembly of {asm['disks']} disks" + (f", {asm['nw']} output pins" if asm["nw"] else
-                                                              ", ideal output")
-                     + f"; set by: {limits_text(asm['limits'])}")
+    lines += Reducer.summary_lines(s.get("assembly"))
     outside = devs.filter(devs["is_outside_zone"])
     shown = devs if all_parts else (outside if outside.height else devs.head(3))
     title = "every part deviation" if all_parts else (

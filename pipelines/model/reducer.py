@@ -29,7 +29,8 @@ class Reducer:
     @classmethod
     def of(cls, geometry: ReducerGeometry, assembly=None, profiles=None, disk_teeth: dict | None = None) -> "Reducer":
         """The reducer of ``geometry`` (disk 1), ``assembly`` (None: one disk) and ``profiles`` (a
-        MeasuredProfile or None for one disk; a sequence per disk, or None, for an assembly)."""
+        MeasuredProfile or None for one disk; a sequence per disk, or None, for an assembly); ``disk_teeth``:
+        disk (1-based) -> its trace, a parametric disk's None left out."""
         disks = 1 if assembly is None else int(assembly.disks)
         if isinstance(profiles, (list, tuple)):
             profiles = tuple(profiles)
@@ -37,7 +38,7 @@ class Reducer:
             profiles = (profiles,) + (None,) * (disks - 1)
         if len(profiles) != disks:
             raise ValueError(f"profiles: one per disk ({disks}), got {len(profiles)}")
-        return cls(geometry, assembly, profiles, dict(disk_teeth or {}))
+        return cls(geometry, assembly, profiles, {d: t for d, t in (disk_teeth or {}).items() if t is not None})
 
     # -- what it is ------------------------------------------------------------------------------
     @property
@@ -99,6 +100,35 @@ class Reducer:
         if self.is_one_disk:
             return None
         return {"disks": self.assembly.disks, "nw": self.assembly.nw, "limits": limits}
+
+    @staticmethod
+    def assembly_analysis(analysis):
+        """``analysis`` when it is an assembly's (an AssemblyAnalysis: disks' curves, states, binding),
+        None for the one disk's (:meth:`analyze` gives either)."""
+        from engine.assembly import AssemblyAnalysis
+
+        return analysis if isinstance(analysis, AssemblyAnalysis) else None
+
+    @staticmethod
+    def summary_lines(summary: dict | None) -> list[str]:
+        """What a person reads of :meth:`summary` (the assembly's disks, output and what sets the
+        maxima); [] for one disk."""
+        if summary is None:
+            return []
+        from .assembly_limits import limits_text
+
+        output = f", {summary['nw']} output pins" if summary["nw"] else ", ideal output"
+        return [f"  assembly of {summary['disks']} disks{output}; set by: {limits_text(summary['limits'])}"]
+
+    @staticmethod
+    def summary_json(summary: dict | None) -> dict:
+        """The JSON keys of :meth:`summary`: ``{"assembly": ...}``, {} for one disk."""
+        return {} if summary is None else {"assembly": summary}
+
+    @staticmethod
+    def trace_note(profile_model: str) -> str:
+        """``", on the disk's measured trace"`` for a traced reducer (its :attr:`profile_model`), else ""."""
+        return ", on the disk's measured trace" if profile_model == "measured" else ""
 
     def disk_geometries(self) -> list[ReducerGeometry]:
         """Each disk on the pin ring as a one-disk geometry (disk 1 first)."""

@@ -15,6 +15,7 @@ import orjson
 from engine.analysis import Analysis
 from engine.assembly import AssemblyAnalysis
 
+from ..model.reducer import Reducer
 from ..support.jsonable import null_if_nan
 
 
@@ -32,8 +33,9 @@ def _curve(values) -> np.ndarray:
 
 
 def assembly_of(a: Analysis) -> AssemblyAnalysis | None:
-    """The one test of the reducer kind: ``a`` when it is an assembly's analysis, else None."""
-    return a if isinstance(a, AssemblyAnalysis) else None
+    """``a`` when it is an assembly's analysis, else None (the test is the dispatch point's:
+    :meth:`pipelines.model.reducer.Reducer.assembly_analysis`)."""
+    return Reducer.assembly_analysis(a)
 
 
 def analysis_record(name: str, a: Analysis) -> dict:

@@ -126,9 +126,7 @@ def recommended_zones(lake: Lake, optimize_run: str, design_row: dict | None = N
             raise ZonesError(f"--zones {optimize_run!r}: recommends zones for the design nc={theirs[0]} Rp={theirs[1]:g} "
                              f"Rrp={theirs[2]:g} e={theirs[3]:g} mm; this lot is nc={mine[0]} Rp={mine[1]:g} "
                              f"Rrp={mine[2]:g} e={mine[3]:g} mm")
-    if config.assembly is None:
-        return {k: float(result[f"tz_{k}_mm"]) for k in config.zone_names if result.get(f"tz_{k}_mm") is not None}
-    return {k: float(v) for k, v in zip(config.zone_names, result["recommended_zones"]) if v is not None}
+    return {k: float(v) for k, v in config.reducer.zones_of(result).items() if v is not None}
 
 
 def _assembly_rows(row: pl.DataFrame, parts: dict, nom: Nominal) -> list[tuple]:
@@ -246,12 +244,11 @@ def part_deviations(lake: Lake, sample_run: str, sample_indices: list[int] | Non
     if assembly:  # the assembly's list columns too
         every = lake.read("samples", sample_run).filter(pl.col("sample_index").is_in(samples["sample_index"].to_list()))
         every = samples.select("sample_index").join(every, on="sample_index", how="left")
-    assemblies = lake.read("assemblies", sample_run, columns=["sample_index", "part_kind", "part_serial", "position"]) \
-        if lake.count("assemblies", sample_run) else None
+    parts_of = lake.read("assemblies", sample_run, columns=["sample_index", "part_kind", "part_serial", "position"]) \
+        .iter_rows(named=True) if lake.count("assemblies", sample_run) else ()  # the lot's part serials, if any
     by_reducer: dict = {}
-    if assemblies is not None:
-        for a in assemblies.iter_rows(named=True):
-            by_reducer.setdefault(a["sample_index"], {})[(a["part_kind"], a["position"])] = a["part_serial"]
+    for a in parts_of:
+        by_reducer.setdefault(a["sample_index"], {})[(a["part_kind"], a["position"])] = a["part_serial"]
     out = []
     for i, s in enumerate(samples.iter_rows(named=True)):
         parts = by_reducer.get(s["sample_index"], {})

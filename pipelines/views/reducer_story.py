@@ -115,7 +115,7 @@ def reducer_of(lake: Lake, sample_run: str, index: int, profiles: bool = True, t
     if not is_assembly_table(arrow):
         trace = trace_teeth(lake, sample_run).get(index) if teeth else None
         return Reducer.of(geometry, None, measured_profiles(lake, sample_run).get(index) if profiles else None,
-                          {} if trace is None else {1: trace})
+                          {1: trace})
     return Reducer.of(geometry, table_to_assembly(arrow),
                       assembly_profiles(lake, sample_run).get(index) if profiles else None,
                       assembly_trace_teeth(lake, sample_run)[0].get(index, {}) if teeth else {})

@@ -58,10 +58,7 @@ def recommendation_page(lake: Lake, run_id: str) -> str:
         sections.append('<p class="verdict fail" id="verdict"><strong>FAIL</strong>: no feasible point was found; '
                         "there is no recommendation.</p>")
     else:
-        if config.assembly is None:
-            zones = {k: result[f"tz_{k}_mm"] for k in config.zone_names}
-        else:
-            zones = dict(zip(config.zone_names, result["recommended_zones"]))
+        zones = config.reducer.zones_of(result)
         latest = history[-1] if history else None
         verdict = None if latest is None else latest["verdict"]
         if verdict is None:

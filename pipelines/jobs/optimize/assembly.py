@@ -21,11 +21,13 @@ from dataclasses import asdict, dataclass, field, replace
 from engine.assembly import AssemblyGeometry, OutputDesign
 from engine.assembly_batch import build_assemblies
 from engine.errors import ASSEMBLY_ERRORS, ERRORS, Registry
-from engine.geometry import Design, Modification
+from engine.geometry import Design, Modification, PinBasis, ReducerGeometry, build_geometry
 
-from ...model.assembly_sampling import assembly_standard_draws
+from ...model.assembly_sampling import assembly_standard_draws, sample_assemblies
+from ..reliability.assembly_flags import assembly_mode_flags
 from ..reliability.rounding import round_down_mm
-from ...model.sampling import tolerances_class
+from ..reliability.screened import mode_flags
+from ...model.sampling import Tolerances, errors_from_draws, standard_draws, tolerances_class
 
 
 def applicable_names(disks: int, nw: int) -> tuple[str, ...]:
@@ -99,6 +101,93 @@ class AssemblySpec:
         """Zone of every error drawn for this assembly: the design variables ``tol`` and the fixed zones."""
         return {**self.fixed_zones, **tol.as_dict()}
 
+    # -- what the optimisation asks of its reducer (the same methods as OneDiskSpec) ----------------
+    #: the margin driver's margin models and subset simulation cover the one disk only
+    margin_models = False
+    subset_simulation = False
+
+    def sample_flags(self, executor, design: Design, modification: Modification, tol, seed: int, start: int,
+                     count: int, how, ke_limit_arcsec: float, backlash_limit_arcsec: float):
+        """Failure flags of fresh assemblies ``start .. start + count`` of stream ``seed`` at ``tol``."""
+        g = sample_assemblies(design, modification, self.disks, self.output(), self.zones(tol), seed, start, count)
+        return assembly_mode_flags(executor, g, how, ke_limit_arcsec, backlash_limit_arcsec)
+
+    def recommended(self, result: dict):
+        """The recommended zones of an optimize run's result row."""
+        return self.tolerances(*result["recommended_zones"])
+
+    def zones_of(self, result: dict) -> dict:
+        """Zone name -> the result row's recommended zone (None where the row has none)."""
+        return dict(zip(self.registry.zone_names, result["recommended_zones"]))
+
+    def result_columns(self, tol) -> dict:
+        """The result row's columns of the recommendation beyond the ``tz_*`` ones."""
+        return {"recommended_zones": [float(v) for v in tol.as_dict().values()]}
+
+    def draws(self, design: Design, seed: int, samples: int) -> "AssemblyDraws":
+        """The optimisation's common random numbers of this reducer (:class:`AssemblyDraws`)."""
+        return AssemblyDraws(design, self, seed, samples)
+
+    def summary(self) -> dict | None:
+        """The ``assembly`` block of the optimize command's JSON (None for the one disk)."""
+        return {"disks": self.disks, "nw": self.nw,
+                "zone_units": {k: self.registry[k].unit for k in self.registry.zone_names}}
+
+
+@dataclass(frozen=True)
+class OneDiskSpec:
+    """The one disk with the ideal output as an optimisation's reducer: the twin of :class:`AssemblySpec`
+    (the same attributes and methods), so ``OptimizeConfig.reducer`` answers for either kind and the
+    optimisation's modules do not test which they hold."""
+
+    disks = 1
+    nw = 0
+    fixed_zones = {}
+    margin_models = True
+    subset_simulation = True
+
+    @property
+    def variable_names(self) -> tuple[str, ...]:
+        return ()
+
+    @property
+    def registry(self) -> Registry:
+        return ERRORS
+
+    @property
+    def tolerances(self) -> type:
+        return Tolerances
+
+    def output(self) -> None:
+        return None
+
+    def zones(self, tol) -> dict[str, float]:
+        return tol.as_dict()
+
+    def sample_flags(self, executor, design: Design, modification: Modification, tol, seed: int, start: int,
+                     count: int, how, ke_limit_arcsec: float, backlash_limit_arcsec: float):
+        g = executor.sample_geometry(design, modification, tol, seed, start, count)
+        return mode_flags(executor, g, how, ke_limit_arcsec, backlash_limit_arcsec)
+
+    def recommended(self, result: dict):
+        return Tolerances(**{k: result[f"tz_{k}_mm"] for k in ERRORS.zone_names})
+
+    def zones_of(self, result: dict) -> dict:
+        return {k: result.get(f"tz_{k}_mm") for k in ERRORS.zone_names}
+
+    def result_columns(self, tol) -> dict:
+        return {}
+
+    def draws(self, design: Design, seed: int, samples: int) -> "OneDiskDraws":
+        return OneDiskDraws(design, seed, samples)
+
+    def summary(self) -> dict | None:
+        return None
+
+
+#: the one-disk reducer of every config without an ``[assembly]``
+ONE_DISK = OneDiskSpec()
+
 
 def round_zones_down(tol, step_mm: float, design: Design):
     """``tol`` with each zone rounded down: mm to ``step_mm``, an angle so that its arc at the eccentricity
@@ -112,6 +201,11 @@ def round_zones_down(tol, step_mm: float, design: Design):
 
 class AssemblyDraws:
     """The common random numbers of an assembly optimisation and the geometry they give at any zones."""
+
+    #: the screened decision of assemblies (pipelines.jobs.reliability.assembly_flags)
+    flags = staticmethod(assembly_mode_flags)
+    #: the margin driver's margin models cover the one-disk reducer only
+    has_margin_models = False
 
     def __init__(self, design: Design, spec: AssemblySpec, seed: int, samples: int):
         self.design, self.spec = design, spec
@@ -127,3 +221,25 @@ class AssemblyDraws:
             errors[name] = spec.scale(d[sel], zones.get(name, 0.0) if spec.has_zone else None)
         return build_assemblies(self.design, modification, self.spec.disks, self.spec.output(), errors,
                                 n=errors["A_Rrp"].shape[0])
+
+
+class OneDiskDraws:
+    """The common random numbers of a one-disk optimisation (ideal output) and the geometry they give at
+    any zones: the twin of :class:`AssemblyDraws` (same methods), so
+    the problem holds either without asking which (``OptimizeConfig.reducer.draws``)."""
+
+    #: the screened decision of one-disk reducers (pipelines.jobs.reliability.screened)
+    flags = staticmethod(mode_flags)
+    #: the margin driver's finite-difference margin models cover this reducer
+    has_margin_models = True
+
+    def __init__(self, design, seed: int, samples: int):
+        self.design = design
+        self.draws = standard_draws(seed, 0, samples, design.np)
+        self.basis = PinBasis.of(design.np, ERRORS["Re_theta"].scale(self.draws["Re_theta"], None))
+
+    def geometry(self, tol, modification: Modification, idx=None) -> ReducerGeometry:
+        """Reducers ``idx`` (all by default) at zones ``tol`` and ``modification``: the draws rescaled."""
+        sel = slice(None) if idx is None else idx
+        e = errors_from_draws({k: v[sel] for k, v in self.draws.items()}, tol)
+        return build_geometry(self.design, e, modification.dRp, modification.dRrp, self.basis.rows(sel))

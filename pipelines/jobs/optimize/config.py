@@ -42,7 +42,7 @@ from engine.errors import ERRORS, Registry
 
 from ...settings.config import Config, ConfigError, load_config
 from ...settings.sections import OptimizeBoundsSection, OptimizeWeightsSection, samples_needed
-from .assembly import AssemblySpec
+from .assembly import ONE_DISK, AssemblySpec, OneDiskSpec  # noqa: F401 (OneDiskSpec: the annotation)
 
 MODIFICATION_VARIABLES = ("dRp", "dRrp_minus_dRp")
 
@@ -123,9 +123,15 @@ class OptimizeConfig:
         return plan if n is None or n == plan.n else plan_for_samples(plan, int(n))
 
     @property
+    def reducer(self) -> "AssemblySpec | OneDiskSpec":
+        """The reducer optimised: the ``[assembly]`` spec, else the one disk with the ideal output
+        (:data:`~pipelines.jobs.optimize.assembly.ONE_DISK`; the same methods: the one place that picks)."""
+        return self.assembly or ONE_DISK
+
+    @property
     def registry(self) -> Registry:
         """The errors whose zones are design variables, in design-vector order."""
-        return ERRORS if self.assembly is None else self.assembly.registry
+        return self.reducer.registry
 
     @property
     def zone_names(self) -> tuple[str, ...]:

@@ -36,12 +36,10 @@ import numpy as np
 from engine.geometry import Modification
 
 from ...executor import executor_or_local
-from ...model.assembly_sampling import sample_assemblies
-from ..reliability.assembly_flags import assembly_mode_flags
 from ...model.bounds import RateClaim, rate_claim
 from ..reliability.plan import SamplingPlan
 from ..reliability.sequential import FIRST_CHUNK, chunk_schedule
-from ..reliability.screened import MaximaMethod, mode_flags
+from ..reliability.screened import MaximaMethod
 from ...model.sampling import Tolerances
 from .config import OptimizeConfig
 
@@ -182,13 +180,8 @@ def fresh_verification(config: OptimizeConfig, tol: Tolerances, mod: Modificatio
             if stop_on_fail and max(n_ke, n_bl) > plan.c:
                 break
             done = stop
-            if config.assembly is None:
-                g = ex.sample_geometry(config.design, mod, tol, seed, start, stop - start)
-                f = mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
-            else:
-                a = config.assembly
-                g = sample_assemblies(config.design, mod, a.disks, a.output(), a.zones(tol), seed, start, stop - start)
-                f = assembly_mode_flags(ex, g, how, config.ke_limit_arcsec, config.backlash_limit_arcsec)
+            f = config.reducer.sample_flags(ex, config.design, mod, tol, seed, start, stop - start, how,
+                                            config.ke_limit_arcsec, config.backlash_limit_arcsec)
             n_ke += int(f.ke.sum())
             n_bl += int(f.backlash.sum())
             if collect_failed:

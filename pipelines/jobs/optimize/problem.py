@@ -36,16 +36,14 @@ import numpy as np
 
 from engine.analysis import input_grid_deg
 from engine.errors import ERRORS, Registry
-from engine.geometry import Modification, PinBasis, ReducerGeometry, build_geometry
+from engine.geometry import AssemblyGeometry, Modification, ReducerGeometry
 
 from ...executor.local import LocalExecutor
 from ...model.bounds import max_allowed_failures
 from ..reliability.plan import SamplingPlan
-from ..reliability.assembly_flags import assembly_mode_flags
-from ..reliability.screened import MaximaMethod, ModeFlags, mode_flags
+from ..reliability.screened import MaximaMethod, ModeFlags
 from ..reliability.sequential import FIRST_CHUNK, MAX_CHUNK, UNDECIDED, SequentialPass, chunk_schedule
-from ...model.sampling import Tolerances, errors_from_draws, standard_draws, tolerances_class
-from .assembly import AssemblyDraws
+from ...model.sampling import Tolerances, standard_draws, tolerances_class
 from .config import OptimizeConfig, check_undercut
 from .fresh import Verification
 
@@ -103,10 +101,10 @@ def split_design_vector(config: OptimizeConfig, x, registry: Registry | None = N
     if registry is None:
         registry = config.registry
     k = len(registry.zone_names)
-    if registry is ERRORS:
+    if registry is config.registry:
+        tol = config.reducer.tolerances.from_vector(x[:k])
+    elif registry is ERRORS:
         tol = Tolerances.from_vector(x[:k])
-    elif config.assembly is not None and registry is config.assembly.registry:
-        tol = config.assembly.tolerances.from_vector(x[:k])
     else:
         tol = tolerances_class(registry).from_vector(x[:k])
     if config.problem_class == 2:
@@ -135,13 +133,7 @@ class ToleranceProblem:
         self.weights = np.array([config.weights[k] for k in self.zone_names])
         self.how = maxima_method(config)
         self.allowed_failures = max_allowed_failures(config.samples, config.max_failure_rate, config.confidence)
-        d = config.design
-        self.assemblies = None
-        if config.assembly is not None:
-            self.assemblies = AssemblyDraws(d, config.assembly, config.seed, config.samples)
-            return
-        self.draws = standard_draws(config.seed, 0, config.samples, d.np)
-        self.basis = PinBasis.of(d.np, ERRORS["Re_theta"].scale(self.draws["Re_theta"], None))
+        self.reducers = config.reducer.draws(config.design, config.seed, config.samples)
 
     # --- design vector ---------------------------------------------------------------------------
     def split(self, x) -> tuple[Tolerances, Modification]:
@@ -152,21 +144,17 @@ class ToleranceProblem:
         return float(np.dot(self.weights, np.asarray(x, dtype=float)[:len(self.zone_names)]))
 
     # --- Monte Carlo -----------------------------------------------------------------------------
-    def geometry(self, x, idx: np.ndarray | None = None) -> ReducerGeometry:
+    def geometry(self, x, idx: np.ndarray | None = None) -> ReducerGeometry | AssemblyGeometry:
         """Geometry of samples ``idx`` (all by default) at x: the draws rescaled, no new random numbers
         (an ``engine.assembly.AssemblyGeometry`` for an assembly config)."""
         tol, mod = self.split(x)
-        if self.assemblies is not None:
-            return self.assemblies.geometry(tol, mod, idx)
-        sel = slice(None) if idx is None else idx
-        e = errors_from_draws({k: v[sel] for k, v in self.draws.items()}, tol)
-        return build_geometry(self.config.design, e, mod.dRp, mod.dRrp, self.basis.rows(sel))
+        return self.reducers.geometry(tol, mod, idx)
 
     def flags(self, x, idx: np.ndarray) -> ModeFlags:
         """Per-mode failure flags of reducers ``idx`` at x."""
         c = self.config
-        flags = mode_flags if self.assemblies is None else assembly_mode_flags
-        return flags(self.executor, self.geometry(x, idx), self.how, c.ke_limit_arcsec, c.backlash_limit_arcsec)
+        return self.reducers.flags(self.executor, self.geometry(x, idx), self.how, c.ke_limit_arcsec,
+                                   c.backlash_limit_arcsec)
 
     def excess_failures(self, n_ke: float, n_bl: float) -> float:
         """Failing samples beyond the allowance K, summed over the KE and backlash constraints."""
@@ -231,7 +219,7 @@ class StreamLimitState:
 
     def __init__(self, problem: "ToleranceProblem"):
         c = problem.config
-        if problem.assemblies is not None:
+        if not problem.reducers.has_margin_models:
             raise ValueError("driver margin: covers the single-disk reducer; use a DIRECT driver for an [assembly]")
         self.problem, self.config = problem, c
         self.lower, self.upper = problem.lower, problem.upper

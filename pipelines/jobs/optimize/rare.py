@@ -31,7 +31,7 @@ def subset_verify(lake: Lake, optimize_run_id: str, *, seed: int | None = None, 
                   executor=None) -> dict:
     """Subset-simulation claims (KE, backlash) of the recommendation of ``optimize_run_id``."""
     config, _, result = load_run(lake, optimize_run_id)
-    if config.assembly is not None:
+    if not config.reducer.subset_simulation:
         raise ValueError(f"run {optimize_run_id}: [assembly]: subset simulation covers the single-disk reducer "
                          "only; verify an assembly with --method mc")
     if result.get(f"tz_{ERRORS.zone_names[0]}_mm") is None:

@@ -24,7 +24,6 @@ import numpy as np
 
 from engine.geometry import Modification
 
-from ..reliability.rounding import round_tolerances_down
 from ...model.sampling import Tolerances
 from .assembly import round_zones_down
 from .fresh import Verification, fresh_verification
@@ -103,7 +102,7 @@ def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
     """Round, verify and (while it fails) back off from design vector ``x`` of ``problem``: a single-disk
     problem by :func:`plan_recommendation`; an assembly by the uniform back-off below."""
     c = problem.config
-    if (c.verify if verify is None else verify) and c.assembly is None:
+    if (c.verify if verify is None else verify) and c.reducer.margin_models:
         return plan_recommendation(problem, x)
     k = len(problem.zone_names)
     x = np.asarray(x, dtype=float).copy()
@@ -113,8 +112,7 @@ def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
     verifications: list[Verification] = []
     for step in range(c.max_repairs + 1):
         tol0, mod = problem.split(x)
-        tol = (round_tolerances_down(tol0, c.zone_step_mm) if c.assembly is None
-               else round_zones_down(tol0, c.zone_step_mm, c.design))
+        tol = round_zones_down(tol0, c.zone_step_mm, c.design)  # every zone by its unit (mm zones to the step)
         objective = float(np.dot(weights, list(tol.as_dict().values())))
         if not verify:
             return Recommendation(tol, mod, objective, 0, back_off=UNIFORM_BACK_OFF)

@@ -361,8 +361,7 @@ def result_row(result: OptimizeResult) -> pa.Table:
             objective = best.objective_mm
         row |= {f"tz_{k}_mm": v for k, v in tol.as_dict().items()}
         row |= {"dRp_mm": mod.dRp, "dRrp_mm": mod.dRrp, "objective_mm": objective}
-        if c.assembly is not None:
-            row["recommended_zones"] = [float(v) for v in tol.as_dict().values()]
+        row |= c.reducer.result_columns(tol)
     if best is not None:
         row |= {"optimum_objective_mm": best.objective_mm, "n_ke_failures": best.n_ke_failures,
                 "n_backlash_failures": best.n_backlash_failures}

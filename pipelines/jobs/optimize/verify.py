@@ -19,7 +19,6 @@ from engine.geometry import Modification
 from ...lake import Lake
 from ...lake.find import runs_with
 from ...lake.schema import file_schema
-from ...model.sampling import Tolerances
 from .config import OptimizeConfig
 from .fresh import (VERIFY_STREAM, Verification, fresh_verification, recommendation_key, verification_method,
                     verification_seed)
@@ -48,10 +47,7 @@ def verify(lake: Lake, optimize_run_id: str, *, samples: int | None = None, maxi
     config, _, result = load_run(lake, optimize_run_id)
     if result.get(f"tz_{ERRORS.zone_names[0]}_mm") is None:
         raise ValueError(f"run {optimize_run_id}: found no feasible point, there is no recommendation to verify")
-    if config.assembly is None:
-        tol = Tolerances(**{k: result[f"tz_{k}_mm"] for k in ERRORS.zone_names})
-    else:
-        tol = config.assembly.tolerances(*result["recommended_zones"])
+    tol = config.reducer.recommended(result)
     mod = Modification(result["dRp_mm"], result["dRrp_mm"])
     plan = config.verification_plan(samples=samples)  # ValueError "samples: ..." below the plan's n
     attempt = CLI_ATTEMPTS + len(runs_with(lake, "verify", optimize_run_id=optimize_run_id))

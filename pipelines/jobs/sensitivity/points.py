@@ -14,7 +14,7 @@ import pyarrow as pa
 from engine.assembly import AssemblyGeometry
 from engine.geometry import GeometryError, ReducerGeometry, geometry_from_errors
 
-from .assembly import build_points, point_arrays, take
+from .assembly import build_points, point_arrays
 from .parameters import PARAMETERS, PER_PIN_TARGETS, SCALAR_TARGETS
 from ...lake.schema import file_schema
 from .spec import SweepError, SweepSpec
@@ -168,7 +168,7 @@ def _validate(spec: SweepSpec, geometry: ReducerGeometry, steps: np.ndarray) -> 
         pass
     for i in range(geometry.n):
         try:
-            (take(geometry, slice(i, i + 1)) if isinstance(geometry, AssemblyGeometry) else geometry[i]).validate()
+            geometry[i:i + 1].validate()  # either geometry type cuts by a slice
         except GeometryError as exc:
             where = ", ".join(
                 f"{t.label} = {t.values(axis.count)[steps[i, a]]:g}"
