@@ -150,7 +150,7 @@ def _um(mm: float) -> str:
 
 def _nominals(design, assembly) -> dict:
     out = {"A_Rrp": 2 * design.Rrp, "A_Rp": design.Rp, "Re": None, "D_A": design.e, "Fp": None, "A_A": design.e}
-    if getattr(assembly, "nw", 0):  # the output pins' and holes' sizes (an [assembly] with nw > 0)
+    if assembly is not None:
         out |= {"A_rw": 2 * assembly.rw, "A_rh": 2 * assembly.rh, "A_Rw": assembly.Rw, "A_Rh": assembly.Rw}
     return out
 
