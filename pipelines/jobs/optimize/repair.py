@@ -27,7 +27,6 @@ import numpy as np
 
 from engine.geometry import Modification
 
-from ..reliability.rounding import round_tolerances_down
 from ...model.sampling import Tolerances
 from .assembly import round_zones_down
 from .fresh import Verification, fresh_verification
@@ -182,7 +181,7 @@ def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
     up to ``[optimize] max_repairs`` back-offs, each along the failing assemblies' margin gradient per
     unit weight: :func:`_assembly_back_off`)."""
     c = problem.config
-    if (c.verify if verify is None else verify) and c.assembly is None:
+    if (c.verify if verify is None else verify) and c.reducer.margin_models:
         return plan_recommendation(problem, x)
     x = np.asarray(x, dtype=float).copy()
     verify = c.verify if verify is None else verify
@@ -190,8 +189,7 @@ def recommend(problem, x, *, verify: bool | None = None) -> Recommendation:
     verifications: list[Verification] = []
     for step in range(c.max_repairs + 1):
         tol0, mod = problem.split(x)
-        tol = (round_tolerances_down(tol0, c.zone_step_mm) if c.assembly is None
-               else round_zones_down(tol0, c.zone_step_mm, c.design))
+        tol = round_zones_down(tol0, c.zone_step_mm, c.design)  # every zone by its unit (mm zones to the step)
         objective = float(np.dot(weights, list(tol.as_dict().values())))
         if not verify:  # nothing verified, nothing backed off
             return Recommendation(tol, mod, objective, 0, back_off=UNIFORM_BACK_OFF)
