@@ -13,10 +13,12 @@ from pipelines.jobs.evaluate import EvaluationSettings, assembly_grid_deg, evalu
 from pipelines.jobs.optimize.config import load_optimize_config
 from pipelines.lake import Lake
 from pipelines.lake.assembly_convert import table_to_assembly
-from pipelines.lake.schema import ASSEMBLY_COLUMNS
+from pipelines.lake.schema import ASSEMBLY_COLUMNS, SAMPLES_DISK_COLUMNS, SAMPLES_OUTPUT_COLUMNS
 from pipelines.lake.queries import run_query
 from pipelines.jobs.sample import write_samples
 from pipelines.model.sampling import sample_geometry
+
+from legacy_lake import old_writer
 
 OUTPUT = ["assembly.nw=8", "assembly.Rw=18.0", "assembly.rw=3.0", "assembly.rh=4.11"]
 
@@ -63,12 +65,20 @@ def test_assembly_samples_round_trip_and_disk_one_is_the_single_disk_draw(tmp_pa
     assert table.column("hole_x_mm").type.value_type.value_type.id == table.column("pin_x_mm").type.value_type.id
 
 
-def test_single_disk_samples_leave_the_assembly_columns_null(tmp_path):
+def test_single_disk_samples_are_the_one_disk_layout_with_the_ideal_output(tmp_path):
+    """One layout for every reducer (issue 19.5): a single disk is N = 1 per-disk lists, its output null."""
     lake = Lake(tmp_path / "lake")
-    run = write_samples(lake, _config())["run_id"]
+    c = _config()
+    run = write_samples(lake, c)["run_id"]
     table = lake.read("samples", run)
-    for col in ("disks", *ASSEMBLY_COLUMNS.values()):
+    assert table["disks"].to_list() == [1] * table.height
+    for col in SAMPLES_DISK_COLUMNS[1:]:
+        assert table[col].null_count() == 0 and table[col].list.len().to_list() == [1] * table.height, col
+    for col in SAMPLES_OUTPUT_COLUMNS:
         assert table[col].null_count() == table.height, col
+    single = sample_geometry(c.design.engine(), c.modification.engine(), c.tolerances.engine(), c.sampling.seed, 0, 24)
+    np.testing.assert_array_equal(np.array([v[0] for v in table["disk_profile_generating_eccentricity_mm"].to_list()]),
+                                  single.profile_eg_mm)
 
 
 def test_evaluate_assembly_run_equals_the_engine_and_counts_binding(tmp_path):
@@ -109,18 +119,20 @@ def test_is_failure_binding_defaults_to_the_single_disk_rule():
 
 
 def test_lakes_written_before_the_assembly_columns_stay_readable(tmp_path):
+    """A lake from before assemblies: scalar single-disk columns only (the old writer without ``disks``,
+    the per-disk lists, the output and the binding columns) reads in the one layout and evaluates alike."""
     lake = Lake(tmp_path / "lake")
     run = write_samples(lake, _config())["run_id"]
     first = evaluate_run(lake, run, EvaluationSettings(step_deg=10.0), threads=1)["run_id"]
     new = ("disks", *ASSEMBLY_COLUMNS.values())
     for f in lake.files("samples", run):
-        pq.write_table(pq.read_table(f).drop_columns(list(new)), f)
+        pq.write_table(old_writer(pq.read_table(f)).drop_columns(list(new)), f)
     for f in lake.files("results", first):
         pq.write_table(pq.read_table(f).drop_columns(["is_binding", "max_binding_overlap_arcsec"]), f)
     # a lake written before these columns was also written before the run index: it is built from the files
     (lake.root / "_index.parquet").unlink()
     lake = Lake(lake.root)
-    assert lake.read("samples", run)["disks"].null_count() == 24
+    assert lake.read("samples", run)["disks"].to_list() == [1] * 24
     assert lake.read("results", first)["is_binding"].null_count() == 24
     again = evaluate_run(lake, run, EvaluationSettings(step_deg=10.0), threads=1)["run_id"]
     a = lake.read("results", first).drop("run_id", "is_binding", "max_binding_overlap_arcsec")
