@@ -322,7 +322,29 @@ def check_undercut(c: OptimizeConfig, source=None) -> None:
                               f"(trochoid curvature radius {rho:.4f} mm < Rrp + dRrp)")
 
 
+#: the ``[loaded]`` limits (docs/loaded.md) that the optimiser does not take as constraints yet
+LOADED_LIMIT_KEYS = ("lost_motion_arcmin", "min_rigidity_Nm_per_arcmin", "allowable_hertz_MPa")
+
+
+def check_no_loaded_limits(cfg: Config) -> None:
+    """Refuse a ``[loaded]`` limit in an optimisation config (ConfigError naming the key): neither driver
+    (DIRECT nor margin) nor the verification plan counts loaded failures yet, and a recommendation that
+    silently ignored a limit the engineer set would be a wrong answer (issue 20)."""
+    loaded = cfg["loaded"] if "loaded" in cfg else None
+    if loaded is None:
+        return
+    for key in LOADED_LIMIT_KEYS:
+        if getattr(loaded, key) is not None:
+            loc = f"{cfg.source}: " if cfg.source else ""
+            raise ConfigError(f"{loc}[loaded] {key}: the optimiser does not take loaded limits as constraints yet "
+                              f"(driver {cfg['optimize'].driver}: only [limits] KE and backlash count); remove "
+                              "the key, and judge the recommended zones under load with cyclo sample + cyclo "
+                              "evaluate with [loaded] and cyclo query loaded_reliability")
+
+
 def load_optimize_config(path: str | Path | None = None, assignments: list[str] = ()) -> tuple[Config, OptimizeConfig]:
-    """Load a TOML file (``--set`` assignments on top) and resolve the optimisation problem."""
+    """Load a TOML file (``--set`` assignments on top) and resolve the optimisation problem (a ``[loaded]``
+    limit refused: :func:`check_no_loaded_limits`)."""
     cfg = load_config(path, assignments=list(assignments))
+    check_no_loaded_limits(cfg)
     return cfg, optimize_config(cfg)
