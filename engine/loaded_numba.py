@@ -58,7 +58,7 @@ ABS_TOL_NMM = 1e-9
 ROTATION_TOL_RAD = 1e-15
 
 
-@njit
+@njit(inline="always")
 def johnson_force(law, w, R, R1, R2, q_guess):
     """Force (N) and stiffness dF/dw (N/mm) of a line contact at approach ``w`` (mm, > 0), and ln P.
 
@@ -91,7 +91,7 @@ def johnson_force(law, w, R, R1, R2, q_guess):
     return P * L, L / max(dw_dP, 1e-300), q
 
 
-@njit
+@njit(inline="always")
 def contact_force(law, w, R, R1, R2, q_guess):
     """(F N, dF/dw N/mm, ln P or NaN) of the contact law at approach ``w`` mm; (0, 0, NaN) for w ≤ 0."""
     if w <= 0.0:
@@ -103,7 +103,7 @@ def contact_force(law, w, R, R1, R2, q_guess):
     return johnson_force(law, w, R, R1, R2, q_guess)
 
 
-@njit
+@njit(inline="always")
 def hertz(law, F, R):
     """Hertz line contact of force F (N) on the relative radius R (mm): (p0 MPa, half-width mm)."""
     if F <= 0.0:
@@ -112,7 +112,7 @@ def hertz(law, F, R):
     return math.sqrt(P * law.e_star_MPa / (math.pi * R)), math.sqrt(4.0 * P * R / (math.pi * law.e_star_MPa))
 
 
-@njit
+@njit(inline="always")
 def disk_torque(reducer, d, phi1, x, law, work):
     """Torque τ_d (N·mm) of disk ``d`` at its own coordinate x (rad) and its exact derivative dτ_d/dx;
     each pin's force, p0 and half-width go into ``work`` (row d).
@@ -160,7 +160,7 @@ def disk_torque(reducer, d, phi1, x, law, work):
     return tau, dtau
 
 
-@njit
+@njit(inline="always")
 def _disk_at(reducer, d, phi1, y, upper, work):
     """Disk ``d``'s own coordinate when the output is at y (rad): the ideal output's y − shift, or with
     output pins the solution of y = x + shift + u(x) (u = u− of the hole interval, u+ with ``upper``;
@@ -191,13 +191,13 @@ def _disk_at(reducer, d, phi1, y, upper, work):
     return xo - shift
 
 
-@njit
+@njit(inline="always")
 def _zero_row(work, d):
     for j in range(work.force.shape[1]):
         work.force[d, j], work.p0[d, j], work.half_width[d, j] = 0.0, 0.0, 0.0
 
 
-@njit
+@njit(inline="always")
 def output_torque(reducer, phi1, y, law, work, lead_side):
     """Σ_d of each disk's transmitted torque (N·mm) at output rotation y (rad), and its y-derivative
     (each disk's dτ_d/dx; du/dx ~ 1e-4 neglected: a tangent, not the residual); each pin's force, p0
@@ -286,7 +286,7 @@ def solve_rotation(reducer, phi1, T, y0, t0, dt0, known, y_zero, guess, law, tol
     return y, t - T, dt, not math.isnan(t)
 
 
-@njit
+@njit(inline="always")
 def _step(y, t, dt, T, y_zero, lo, hi):
     """The next point from (y, τ, dτ/dy): the power-law step about ``y_zero`` where τ and T have one
     sign beyond it, else Newton; NaN without a tangent."""
